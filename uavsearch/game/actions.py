@@ -1,0 +1,66 @@
+"""Action spaces (paper Tables 4 and 5) and their decoding, for both action modes.
+
+``discrete`` (the paper's form): UAV MultiDiscrete([N_h, 2]) = (heading, MAD on); helicopter
+MultiDiscrete([N_h, 2, 2]) = (heading, weapon release, buoy deployment).
+
+``continuous`` (for the SAC family; SB3's SAC takes only Box): UAV Box([-1, 1], (3,)), helicopter Box([-1, 1], (4,)).
+The first two components are a direction vector (a0 east, a1 north): the heading is the one of the N_h headings
+nearest to atan2(a1, a0) (east when both are 0); each further component is a switch, on when > 0. A direction vector,
+unlike one scalar binned into N_h headings, has no jump between the last heading and the first.
+
+With shared spaces (parameter sharing) every agent has the helicopter's space and a UAV ignores the last component.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from gymnasium import spaces
+
+ACTION_MODES = ("continuous", "discrete")
+_TOL = 1e-6
+
+
+def n_switches(is_uav: bool) -> int:
+    return 1 if is_uav else 2
+
+
+def make_action_space(mode: str, n_headings: int, n_sw: int) -> spaces.Space:
+    if mode == "discrete":
+        return spaces.MultiDiscrete([n_headings] + [2] * n_sw)
+    return spaces.Box(-1.0, 1.0, shape=(2 + n_sw,), dtype=np.float32)
+
+
+def decode(agent: str, action, mode: str, n_headings: int, size: int) -> tuple[int, list[bool]]:
+    """Validate one agent's action and return (heading index, switches). ``size`` is the action's length.
+    Raises ValueError naming the agent, what was wrong and what is allowed."""
+    arr = np.asarray(action)
+    if arr.shape != (size,):
+        raise ValueError(f"action for {agent!r} has shape {arr.shape}; expected ({size},) in {mode} mode")
+    v = arr.tolist()
+    if mode == "discrete":
+        if not all(isinstance(x, int) for x in v):
+            raise ValueError(f"action for {agent!r} must be integers in discrete mode, got {v}")
+        if not 0 <= v[0] < n_headings or not all(x in (0, 1) for x in v[1:]):
+            raise ValueError(f"action for {agent!r} = {v} out of range; allowed: heading in [0, {n_headings - 1}], "
+                             f"switches in {{0, 1}}")
+        return v[0], [bool(x) for x in v[1:]]
+    if not all(-1.0 - _TOL <= x <= 1.0 + _TOL for x in v):  # also false for NaN
+        bad = "NaN" if any(x != x for x in v) else "out of range"
+        raise ValueError(f"action for {agent!r} = {v} is {bad}; allowed: finite values in [-1, 1]")
+    if v[0] == 0.0 and v[1] == 0.0:
+        heading = 0
+    else:
+        heading = int(round(math.atan2(v[1], v[0]) / (2.0 * math.pi / n_headings))) % n_headings
+    return heading, [x > 0.0 for x in v[2:]]
+
+
+def encode(heading: int, switches: list[bool], mode: str, n_headings: int, size: int) -> np.ndarray:
+    """The inverse of :func:`decode`: an action in ``mode`` that decodes to (heading, switches); pads to ``size``."""
+    sw = list(switches) + [False] * (size - 2 - len(switches)) if mode == "continuous" else list(switches)
+    if mode == "discrete":
+        sw = sw + [False] * (size - 1 - len(sw))
+        return np.array([heading] + [int(s) for s in sw], dtype=np.int64)
+    th = 2.0 * math.pi * heading / n_headings
+    return np.array([math.cos(th), math.sin(th)] + [0.5 if s else -0.5 for s in sw], dtype=np.float32)

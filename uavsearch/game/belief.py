@@ -1,0 +1,134 @@
+"""Grid Bayes filter over the UUV's position (paper sections 3.3-3.4).
+
+The belief is a probability map of shape (nx, ny), index [i, j] the cell x in [i c, (i+1) c) km, y in [j c, (j+1) c) km
+for cell size c. In the game it lives inside a zero-padded buffer (see ``world.py``) so that sensor footprints and
+observation patches near the edge need no clipping; these functions take any 2-D array.
+
+Unlike the paper's equation 2, which normalizes over the sensing UAV's neighbourhood N only, we normalize over the
+whole grid: a miss must move probability mass *out of* the searched cells into the rest of the map, which a
+neighbourhood-only normalization cannot do (it leaves the searched cells' total unchanged, so it is not a posterior).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def cell_centres(nx: int, ny: int, cell_km: float) -> tuple[np.ndarray, np.ndarray]:
+    """Cell-centre coordinates in km: x of shape (nx, 1), y of shape (1, ny)."""
+    x = (np.arange(nx) + 0.5) * cell_km
+    y = (np.arange(ny) + 0.5) * cell_km
+    return x[:, None], y[None, :]
+
+
+def gaussian_prior(nx: int, ny: int, cell_km: float, datum_km, sigma_km: float, uniform_weight: float = 0.0) -> np.ndarray:
+    """Equation 1: an isotropic Gaussian at the datum, normalized over the grid, mixed with ``uniform_weight`` of a
+    uniform map so that an intelligence error never leaves the true cell at exactly zero. Shape (nx, ny), sums to 1."""
+    return furthest_on_circle_prior(nx, ny, cell_km, datum_km, 0.0, sigma_km, uniform_weight)
+
+
+def furthest_on_circle_prior(
+    nx: int, ny: int, cell_km: float, datum_km, radius_km: float, sigma_km: float, uniform_weight: float = 0.0
+) -> np.ndarray:
+    """Prior for an old cue: uniform inside the furthest-on circle (radius = UUV speed x cue age) around the datum,
+    falling off as a Gaussian of ``sigma_km`` outside it. ``radius_km=0`` is the plain Gaussian. Shape (nx, ny)."""
+    x, y = cell_centres(nx, ny, cell_km)
+    r = np.hypot(x - datum_km[0], y - datum_km[1])
+    outside = np.maximum(r - radius_km, 0.0)
+    p = np.exp(-0.5 * (outside / sigma_km) ** 2)
+    p /= p.sum()
+    p = (1.0 - uniform_weight) * p + uniform_weight / p.size
+    return p / p.sum()
+
+
+def motion_stencil(speed_kmh: float, step_min: float, cell_km: float, course_deg: float | None) -> tuple[float, ...]:
+    """Weights (stay, east, west, north, south) of the prediction step, in cells per step.
+
+    The UUV moves ``v dt`` per step. With a reported course the mass drifts along it (mean shift v dt); without one the
+    heading is uniform, which spreads each axis with variance (v dt)^2 / 2 and no drift. A 5-point stencil with
+    weights p_e, p_w on the x axis has mean p_e - p_w and second moment p_e + p_w, so p_e = (m2 + mu) / 2,
+    p_w = (m2 - mu) / 2; where the drift per step is larger than the spread (p_w < 0) the weight is clipped to 0,
+    a slightly wider spread than the truth, which errs on the safe side for a search.
+    """
+    step_cells = speed_kmh * step_min / 60.0 / cell_km
+    if course_deg is None:
+        mu_x = mu_y = 0.0
+        var = 0.5 * step_cells**2
+        var_x = var_y = var
+    else:
+        th = np.deg2rad(course_deg)
+        mu_x, mu_y = step_cells * np.cos(th), step_cells * np.sin(th)
+        # the course is known only roughly: spread a quarter of the step sideways and along it
+        var_x = var_y = (0.25 * step_cells) ** 2
+    weights = []
+    for mu, var in ((mu_x, var_x), (mu_y, var_y)):
+        m2 = var + mu * mu
+        plus, minus = max(0.0, (m2 + mu) / 2.0), max(0.0, (m2 - mu) / 2.0)
+        s = plus + minus
+        if s > 0.5:  # a step of more than about one cell: cap so the stay weight stays non-negative
+            plus, minus = plus * 0.5 / s, minus * 0.5 / s
+        weights.append((plus, minus))
+    (pe, pw), (pn, ps) = weights
+    return (1.0 - pe - pw - pn - ps, pe, pw, pn, ps)
+
+
+def predict(padded: np.ndarray, stencil: tuple[float, ...], out: np.ndarray, pad: int) -> None:
+    """Prediction step on a zero-padded belief buffer of shape (nx + 2 pad, ny + 2 pad), written into ``out``
+    (same shape, not ``padded``). Mass pushed across the sea area's edge is dropped here and returned to the map by
+    the normalization that follows the sensor update; the border ring is zeroed again."""
+    stay, east, west, north, south = stencil
+    flat, res = padded.reshape(-1), out.reshape(-1)
+    row = padded.shape[1]  # +1 in x is +row in the flat index
+    np.multiply(flat, stay, out=res)
+    # mass moving east from cell k lands at k + row, and so on
+    res[row:] += east * flat[:-row]
+    res[:-row] += west * flat[row:]
+    res[1:] += north * flat[:-1]
+    res[:-1] += south * flat[1:]
+    out[pad - 1, :] = 0.0
+    out[-pad, :] = 0.0
+    out[:, pad - 1] = 0.0
+    out[:, -pad] = 0.0
+
+
+def normalize(belief: np.ndarray) -> float:
+    """Scale ``belief`` in place to sum to 1; returns the total before scaling (the evidence of the step)."""
+    total = float(belief.sum())
+    if not total > 0.0:
+        raise FloatingPointError("belief has no mass left: every cell is ruled out (check pd/pfa of the sensors)")
+    belief *= 1.0 / total
+    return total
+
+
+def miss_kernel(mask: np.ndarray, pd: float) -> np.ndarray:
+    """Relative likelihood of 'no report' over a footprint box: 1 - pd inside the disk, 1 outside.
+    (The (1 - pfa) factor is common to every cell, so the normalization cancels it.)"""
+    return np.where(mask, 1.0 - pd, 1.0).astype(np.float32)
+
+
+def apply_miss(belief_box: np.ndarray, kernel: np.ndarray) -> None:
+    """Bayes update for a miss, in place on the footprint box (normalize the whole map afterwards)."""
+    belief_box *= kernel
+
+
+def apply_hit(belief: np.ndarray, box: tuple[slice, slice], mask: np.ndarray, pd: float, pfa: float) -> None:
+    """Bayes update for a report: cells inside the footprint get likelihood 1 - (1 - pd)(1 - pfa), every other cell
+    pfa (the report is a false alarm there). In place on the whole map; normalize afterwards."""
+    inside = 1.0 - (1.0 - pd) * (1.0 - pfa)
+    saved = belief[box] * np.where(mask, inside, pfa)
+    belief *= pfa
+    belief[box] = saved
+
+
+def covered_mass(belief_box: np.ndarray, detect_kernel: np.ndarray) -> float:
+    """Probability that a look detects the UUV: sum of belief x P(detect) over the footprint box."""
+    return float(np.vdot(belief_box, detect_kernel))
+
+
+def pooled(belief: np.ndarray, pool: int) -> np.ndarray:
+    """Sum of belief over pool x pool blocks (edge blocks may be partial). Shape (ceil(nx/pool), ceil(ny/pool))."""
+    nx, ny = belief.shape
+    px, py = -(-nx // pool), -(-ny // pool)
+    buf = np.zeros((px * pool, py * pool), dtype=np.float64)
+    buf[:nx, :ny] = belief
+    return buf.reshape(px, pool, py, pool).sum(axis=(1, 3))

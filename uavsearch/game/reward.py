@@ -1,0 +1,31 @@
+"""Reward terms (paper section 3.6): R_i = l1 R_target + l2 R_explore - l3 C_exec - l4 C_collision, per agent per step.
+
+- R_target,i = P_i + b_det 1[first detection] + b_loc 1[localized] + b_neut 1[neutralized], where P_i is the
+  probability that agent i's sensors detect the UUV this step under the current belief (sum over its footprint of
+  belief x pd; for a helicopter, over its sonar buoys). The event bonuses are team events, paid to every agent on
+  the step they happen.
+- R_explore,i = mean over agent i's sensor footprint of (1 - pheromone) before its own deposit: 1 on fresh ground,
+  0 on ground just searched. A helicopter has no search sensor of its own and gets 0.
+- C_exec,i = dt / T_max + fuel_i, the time and the fraction of a full tank spent this step.
+- C_collision,i = the number of other Red units within d_col after the move.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def target_term(cover_prob: np.ndarray, first_detection: bool, localized: bool, neutralized: bool,
+                detect_bonus: float, localize_bonus: float, neutralize_bonus: float) -> np.ndarray:
+    events = detect_bonus * first_detection + localize_bonus * localized + neutralize_bonus * neutralized
+    return cover_prob + events
+
+
+def execution_cost(step_min: float, t_max_min: float, fuel_used: np.ndarray) -> np.ndarray:
+    return step_min / t_max_min + fuel_used
+
+
+def total_reward(target: np.ndarray, explore: np.ndarray, execution: np.ndarray, collision: np.ndarray,
+                 l1: float, l2: float, l3: float, l4: float) -> np.ndarray:
+    """Shape (n_agents,)."""
+    return l1 * target + l2 * explore - l3 * execution - l4 * collision

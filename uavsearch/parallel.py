@@ -1,0 +1,218 @@
+"""The PettingZoo ParallelEnv: a thin shell over ``uavsearch.game``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from pettingzoo import ParallelEnv
+
+from uavsearch.game import actions as act
+from uavsearch.game import world
+from uavsearch.scenario import Scenario, load_scenario
+
+
+@dataclass(frozen=True)
+class TeamPicture:
+    """What the Red team knows at a step (its common operational picture): no ground truth.
+
+    :param belief: (nx, ny) the shared belief map, a copy
+    :param red_pos: (n, 2) km; ``red_heading`` (n,) heading index; ``energy`` (n,) fraction of a tank
+    :param buoys: (k, 2) km, deployed sonar buoys; ``reports``: this step's reports (kind, unit, x km, y km)
+    """
+
+    t_min: float
+    belief: np.ndarray
+    red_pos: np.ndarray
+    red_heading: np.ndarray
+    energy: np.ndarray
+    buoys: np.ndarray
+    buoys_left: np.ndarray
+    torpedoes_left: np.ndarray
+    reports: tuple
+
+
+class SearchParallelEnv(ParallelEnv):
+    """Red team (UAVs and helicopters) searching a grid sea area for a Blue UUV.
+
+    ## Agents
+    ``uav_0 .. uav_{n-1}`` then ``helicopter_0 ..`` (counts from the scenario; the paper's force is 2 UAVs, 1
+    helicopter). All agents stay in play until the episode ends; a unit out of fuel stops and senses nothing.
+
+    ## Observation (Table 3), float32 Box in [-1, 1]
+    | part | size | meaning |
+    |---|---|---|
+    | [is_uav, is_helicopter] | 2 | only with ``shared_spaces=True`` |
+    | position | 2 | x / W, y / H (W x H km sea area) |
+    | energy | 1 | fuel left, fraction of a full tank |
+    | belief patch | m x m | belief in the m x m cells around the unit / map maximum (row-major, x outer; 0 off the map) |
+    | neighbours | 3 (n - 1) | per other unit: (dx, dy) / d_comm and 1 if within d_comm, else zeros |
+    | helicopter: UAV positions | 2 n_uavs | every UAV's x / W, y / H (zeros in UAV rows when shared) |
+    | helicopter: B, T | 2 | sonar buoys and torpedoes left, over their starting counts |
+
+    ## Action (Tables 4 and 5): see ``uavsearch.game.actions``.
+
+    ## Reward: see ``uavsearch.game.reward`` (R = l1 R_target + l2 R_explore - l3 C_exec - l4 C_collision).
+
+    ## Episode end
+    Terminated on success (localized for surveillance and interception, neutralized for countermeasures), on failure
+    (interception: the UUV reaches the protected point first) or when the team can no longer act (no fuel left;
+    countermeasures: no weapon left). Truncated at T_max.
+
+    :param scenario: a shipped scenario name, a YAML path or a :class:`Scenario`
+    :param level: difficulty level of the scenario
+    :param action_mode: ``"continuous"`` (Box, for SAC-type learners) or ``"discrete"`` (MultiDiscrete)
+    :param render_mode: None, ``"rgb_array"`` or ``"human"``
+    :param shared_spaces: give every agent the same spaces (observation padded, agent-type indicator prepended, the
+        helicopter's action space), for parameter sharing without SuperSuit's padding wrappers
+    :param overrides: Scenario fields, validated like the YAML
+    """
+
+    metadata = {"name": "uavsearch_v0", "render_modes": ["human", "rgb_array"], "render_fps": 4,
+                "is_parallelizable": True}
+
+    def __init__(self, scenario: str | Scenario = "surveillance", level: int = 1, action_mode: str = "continuous",
+                 render_mode: str | None = None, shared_spaces: bool = False, **overrides):
+        if action_mode not in act.ACTION_MODES:
+            raise ValueError(f"action_mode {action_mode!r} is not allowed; allowed: {', '.join(act.ACTION_MODES)}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode {render_mode!r} is not allowed; allowed: None, "
+                             f"{', '.join(self.metadata['render_modes'])}")
+        self.scenario = load_scenario(scenario, level, **overrides)
+        self.model = world.build_model(self.scenario)
+        self.action_mode = action_mode
+        self.render_mode = render_mode
+        self.shared_spaces = shared_spaces
+        self.possible_agents = self.scenario.agents
+        self.agents = []
+        sc, m = self.scenario, self.model
+        nu = sc.n_uavs
+        full = (m.obs_dim_heli if sc.n_helicopters else m.obs_dim_uav) + (2 if shared_spaces else 0)
+        self._obs_len = {a: (full if shared_spaces or i >= nu else m.obs_dim_uav)
+                         for i, a in enumerate(self.possible_agents)}
+        max_sw = 2 if sc.n_helicopters else 1
+        self._act_sw = {a: (max_sw if shared_spaces else act.n_switches(i < nu)) for i, a in enumerate(self.possible_agents)}
+        self._obs_spaces = {a: spaces.Box(-1.0, 1.0, shape=(self._obs_len[a],), dtype=np.float32)
+                            for a in self.possible_agents}
+        self._act_spaces = {a: act.make_action_space(action_mode, sc.n_headings, self._act_sw[a])
+                            for a in self.possible_agents}
+        self._act_size = {a: (1 if action_mode == "discrete" else 2) + self._act_sw[a] for a in self.possible_agents}
+        n_state = len(world.global_state(m, world.new_game(m, np.random.default_rng(0))))
+        self.state_space = spaces.Box(-1.0, 1.0, shape=(n_state,), dtype=np.float32)
+        self.np_random, self.np_random_seed = seeding.np_random(None)
+        self.game: world.Game | None = None
+        self.trails: list = []
+        self._renderer = None
+
+    # -- PettingZoo API -------------------------------------------------------------------------------------------
+    def observation_space(self, agent: str) -> spaces.Box:
+        return self._obs_spaces[agent]
+
+    def action_space(self, agent: str) -> spaces.Space:
+        return self._act_spaces[agent]
+
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        if seed is not None or self.game is None:
+            self.np_random, self.np_random_seed = seeding.np_random(seed)
+        self.game = world.new_game(self.model, self.np_random)
+        self.agents = list(self.possible_agents)
+        self.trails = [self._snapshot()] if self.render_mode else []
+        obs = self._observations()
+        infos = self._infos(0, 0)
+        if self.render_mode == "human":
+            self.render()
+        return obs, infos
+
+    def step(self, actions: dict):
+        if not self.agents:
+            raise RuntimeError("step() called on a finished episode; call reset() first")
+        sc, m, g = self.scenario, self.model, self.game
+        if len(actions) != len(self.agents) or any(a not in actions for a in self.agents):
+            missing = [a for a in self.agents if a not in actions]
+            extra = [a for a in actions if a not in self._act_size]
+            raise ValueError(f"actions must hold one entry per live agent {self.agents}; missing: {missing}, "
+                             f"unknown: {extra}")
+        nu, nh = sc.n_uavs, sc.n_helicopters
+        headings = np.empty(m.n_units, dtype=np.int64)
+        mad = np.zeros(nu, dtype=bool)
+        release = np.zeros(nh, dtype=bool)
+        deploy = np.zeros(nh, dtype=bool)
+        for k, agent in enumerate(self.possible_agents):
+            h, sw = act.decode(agent, actions[agent], self.action_mode, sc.n_headings, self._act_size[agent])
+            headings[k] = h
+            if k < nu:
+                mad[k] = sw[0]
+            else:
+                release[k - nu], deploy[k - nu] = sw[0], sw[1]
+        res = world.advance(m, g, headings, mad, release, deploy, self.np_random)
+        obs = self._observations()
+        rewards = dict(zip(self.possible_agents, res.rewards.tolist()))
+        terms = {a: res.terminated for a in self.agents}
+        truncs = {a: res.truncated for a in self.agents}
+        infos = self._infos(res.collisions, res.avoidance_overrides)
+        if self.render_mode:
+            self.trails.append(self._snapshot())
+        if res.terminated or res.truncated:
+            self.agents = []
+        if self.render_mode == "human":
+            self.render()
+        return obs, rewards, terms, truncs, infos
+
+    def state(self) -> np.ndarray:
+        if self.game is None:
+            raise RuntimeError("state() called before reset()")
+        return world.global_state(self.model, self.game)
+
+    def render(self):
+        if self.render_mode is None:
+            import gymnasium
+
+            gymnasium.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
+            return None
+        from uavsearch import render
+
+        if self._renderer is None:
+            self._renderer = render.Renderer(self)
+        return self._renderer.draw(self.render_mode)
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # -- helpers --------------------------------------------------------------------------------------------------
+    def _observations(self) -> dict:
+        rows = world.observe(self.model, self.game, self.shared_spaces)
+        return {a: rows[k, :self._obs_len[a]] for k, a in enumerate(self.possible_agents)}
+
+    def _infos(self, collisions, overrides: int) -> dict:
+        g = self.game
+        coll = np.broadcast_to(np.asarray(collisions), (self.model.n_units,)).tolist()
+        base = {"detected": g.detected, "localized": g.localized, "neutralized": g.neutralized,
+                "success": (g.neutralized if self.scenario.mode == "countermeasures" else g.localized),
+                "failed": g.failed, "completion_min": g.completion_min, "first_detection_min": g.first_detection_min,
+                "elapsed_min": g.t * self.scenario.step_min, "avoidance_overrides": overrides}
+        return {a: dict(base, collisions=coll[k]) for k, a in enumerate(self.possible_agents)}
+
+    def _snapshot(self):
+        g = self.game
+        return g.red_pos.copy(), (g.uuv.x, g.uuv.y)
+
+    def picture(self) -> TeamPicture:
+        """The Red team's common picture, for the non-learned teams (no ground truth in it)."""
+        g, m = self.game, self.model
+        return TeamPicture(
+            t_min=g.t * self.scenario.step_min, belief=g.belief(m).copy(), red_pos=g.red_pos.copy(),
+            red_heading=g.red_heading.copy(), energy=g.energy.copy(),
+            buoys=np.array([(b.x, b.y) for b in g.buoys]).reshape(-1, 2), buoys_left=g.buoys_left.copy(),
+            torpedoes_left=g.torpedoes_left.copy(), reports=tuple(g.reports))
+
+    def encode_action(self, agent: str, heading: int, switches) -> np.ndarray:
+        """An action of this env's mode for ``agent`` that decodes to (heading, switches)."""
+        return act.encode(heading, list(switches), self.action_mode, self.scenario.n_headings, self._act_size[agent])
+
+    def __repr__(self) -> str:
+        sc = self.scenario
+        return f"SearchParallelEnv({sc.name!r}, level={sc.level}, mode={sc.mode!r}, action_mode={self.action_mode!r})"

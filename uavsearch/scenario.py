@@ -1,0 +1,215 @@
+"""The scenario: every number of the game in one typed, validated config.
+
+Units: distances in km, speeds in km/h, times in minutes, probabilities per look (one look per step).
+Positions are (x, y) with x east and y north, measured from the south-west corner of the sea area.
+
+Shipped scenarios live in ``uavsearch/scenarios/<mode>.yml``; a file holds the level-1 fields at top level and a
+``levels`` mapping of per-level overrides. A user's YAML (same format, by path) is accepted anywhere a name is.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import yaml
+
+from uavsearch.config import ConfigError, from_dict, merge
+
+MODES = ("surveillance", "interception", "countermeasures")
+SCENARIO_DIR = Path(__file__).parent / "scenarios"
+
+Prob = {"range": (0.0, 1.0)}
+Positive = {"range": (0.0, None), "open": (True, False)}
+NonNegative = {"range": (0.0, None)}
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    """A footprint sensor: it looks at the cells whose centres lie within ``radius_km`` of its cell's centre."""
+
+    radius_km: float = field(default=1.5, metadata=Positive)
+    pd: float = field(default=0.5, metadata=Prob)  # P(report | UUV in footprint), per look
+    pfa: float = field(default=0.001, metadata=Prob)  # P(report | UUV not in footprint), per look
+
+
+@dataclass(frozen=True)
+class UAVSpec:
+    speed_kmh: float = field(default=180.0, metadata=Positive)
+    endurance_min: float = field(default=120.0, metadata=Positive)  # on-station fuel at cruise, minutes
+    mad_extra_burn: float = field(default=0.25, metadata=NonNegative)  # MAD on: extra fuel, fraction of cruise burn
+    camera: SensorSpec = SensorSpec(radius_km=1.5, pd=0.3, pfa=0.002)
+    mad: SensorSpec = SensorSpec(radius_km=1.0, pd=0.8, pfa=0.001)
+
+
+@dataclass(frozen=True)
+class HelicopterSpec:
+    speed_kmh: float = field(default=220.0, metadata=Positive)
+    endurance_min: float = field(default=120.0, metadata=Positive)
+    sonar_buoys: int = field(default=6, metadata={"range": (0, 64)})  # B at the start
+    torpedoes: int = field(default=2, metadata={"range": (0, 16)})  # T at the start
+    buoy: SensorSpec = SensorSpec(radius_km=2.0, pd=0.8, pfa=0.0005)
+    weapon_pk_max: float = field(default=0.9, metadata=Prob)  # kill probability for a release right over the UUV
+    weapon_sigma_km: float = field(default=0.7, metadata=Positive)  # P_kill(d) = pk_max * exp(-d^2 / (2 sigma^2))
+
+
+@dataclass(frozen=True)
+class UUVSpec:
+    speed_kmh: float = field(default=9.26, metadata=Positive)  # 5 kn transit
+    evasion_speed_kmh: float = field(default=18.5, metadata=Positive)  # 10 kn sprint
+    evasion: bool = True
+    detect_radius_km: float = field(default=2.0, metadata=NonNegative)  # its sonar hears a Red unit within this
+    evasion_radius_km: float = field(default=3.0, metadata=Positive)  # circle around the threat's last position
+    evasion_duration_min: float = field(default=5.0, metadata=NonNegative)  # keeps evading after losing contact
+    # Mission routes: waypoint offsets (dx, dy) km from the UUV's true start; one is drawn per episode.
+    routes: tuple[tuple[tuple[float, float], ...], ...] = (
+        ((10.0, 0.0), (20.0, 5.0)),
+        ((8.0, 6.0), (16.0, 12.0)),
+        ((8.0, -6.0), (16.0, -12.0)),
+        ((5.0, 5.0), (10.0, 0.0), (15.0, 5.0)),
+    )
+
+
+@dataclass(frozen=True)
+class RewardSpec:
+    """R = l1 R_target + l2 R_explore - l3 C_exec - l4 C_collision (see uavsearch/game/reward.py)."""
+
+    target: float = field(default=5.0, metadata=NonNegative)  # l1
+    explore: float = field(default=0.1, metadata=NonNegative)  # l2
+    execution: float = field(default=1.0, metadata=NonNegative)  # l3
+    collision: float = field(default=1.0, metadata=NonNegative)  # l4
+    detect_bonus: float = field(default=0.5, metadata=NonNegative)  # in R_target, the step of the first true detection
+    localize_bonus: float = field(default=1.0, metadata=NonNegative)  # in R_target, the step of localization
+    neutralize_bonus: float = field(default=1.0, metadata=NonNegative)  # in R_target, the step of neutralization
+    pheromone_deposit: float = field(default=1.0, metadata=Positive)  # added on a visited cell, capped at 1
+    pheromone_evaporation_per_min: float = field(default=0.02, metadata={"range": (0.0, 1.0), "open": (False, True)})
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str = "custom"
+    mode: Literal["surveillance", "interception", "countermeasures"] = "surveillance"
+    level: int = field(default=1, metadata={"range": (1, None)})
+    # Sea area and clock
+    width_km: float = field(default=100.0, metadata=Positive)
+    height_km: float = field(default=50.0, metadata=Positive)
+    cell_km: float = field(default=1.0, metadata=Positive)
+    step_min: float = field(default=0.5, metadata=Positive)
+    t_max_min: float = field(default=30.0, metadata=Positive)
+    # Intelligence: the prior is a Gaussian at the datum; the true start is drawn around the datum
+    datum_km: tuple[float, float] = (50.0, 25.0)
+    prior_sigma_km: float = field(default=4.0, metadata=Positive)
+    prior_uniform_weight: float = field(default=1e-3, metadata={"range": (0.0, 1.0), "open": (False, True)})
+    intel_error_km: float = field(default=3.0, metadata=NonNegative)  # std of true start around the datum, per axis
+    reported_course_deg: float | None = None  # the intelligence's course (0 = east, 90 = north) for the belief drift
+    cue_age_min: float = field(default=0.0, metadata=NonNegative)  # interception: how old the cue is
+    protected_point_km: tuple[float, float] | None = None  # interception: the UUV's objective
+    protect_radius_km: float = field(default=2.0, metadata=Positive)
+    # Red team
+    n_uavs: int = field(default=2, metadata={"range": (0, 16)})
+    n_helicopters: int = field(default=1, metadata={"range": (0, 4)})
+    red_start_km: tuple[float, float] = (40.0, 25.0)
+    formation_spacing_km: float = field(default=4.0, metadata=NonNegative)
+    d_comm_km: float = field(default=20.0, metadata=Positive)
+    d_col_km: float = field(default=0.5, metadata=NonNegative)
+    collision_avoidance: bool = True
+    n_headings: int = field(default=8, metadata={"range": (4, 64)})
+    obs_patch_cells: int = field(default=11, metadata={"range": (1, 101)})  # m of the m x m belief patch (odd)
+    state_pool_cells: int = field(default=5, metadata={"range": (1, 100)})  # belief pooling for state()
+    uav: UAVSpec = UAVSpec()
+    helicopter: HelicopterSpec = HelicopterSpec()
+    uuv: UUVSpec = UUVSpec()
+    reward: RewardSpec = RewardSpec()
+
+    def validate(self) -> None:
+        if self.n_uavs + self.n_helicopters < 1:
+            raise ConfigError("Scenario: n_uavs + n_helicopters must be at least 1")
+        if self.obs_patch_cells % 2 == 0:
+            raise ConfigError(f"Scenario.obs_patch_cells = {self.obs_patch_cells} must be odd (the agent is at the centre)")
+        for name in ("datum_km", "red_start_km", "protected_point_km"):
+            p = getattr(self, name)
+            if p is not None and not (0 <= p[0] <= self.width_km and 0 <= p[1] <= self.height_km):
+                raise ConfigError(
+                    f"Scenario.{name} = {list(p)} lies outside the sea area; allowed: x in [0, {self.width_km}], "
+                    f"y in [0, {self.height_km}]"
+                )
+        if self.mode == "interception" and self.protected_point_km is None:
+            raise ConfigError("Scenario.protected_point_km is required when mode is 'interception'")
+        if not self.uuv.routes or any(len(r) == 0 for r in self.uuv.routes):
+            raise ConfigError("Scenario.uuv.routes must hold at least one route of at least one waypoint")
+
+    # Derived quantities (cheap, so not stored)
+    @property
+    def nx(self) -> int:
+        return max(1, round(self.width_km / self.cell_km))
+
+    @property
+    def ny(self) -> int:
+        return max(1, round(self.height_km / self.cell_km))
+
+    @property
+    def n_steps(self) -> int:
+        """Steps in T_max (the truncation horizon)."""
+        return max(1, math.ceil(self.t_max_min / self.step_min - 1e-9))
+
+    @property
+    def agents(self) -> list[str]:
+        return [f"uav_{i}" for i in range(self.n_uavs)] + [f"helicopter_{i}" for i in range(self.n_helicopters)]
+
+
+def available_scenarios() -> list[str]:
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.yml"))
+
+
+def _read_yaml(path: Path) -> dict:
+    with open(path) as fh:
+        data = yaml.safe_load(fh) or {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: a scenario file must be a mapping of Scenario fields")
+    return data
+
+
+def load_scenario(scenario: str | Path | Scenario = "surveillance", level: int = 1, **overrides) -> Scenario:
+    """Load a shipped scenario by name (``surveillance``, ``interception``, ``countermeasures``) or a YAML by path.
+
+    :param scenario: a name from :func:`available_scenarios`, a path to a YAML file, or a ready :class:`Scenario`
+    :param level: difficulty level; the file's ``levels`` mapping says what each changes
+    :param overrides: Scenario fields to replace, validated like the YAML; nested specs take dicts
+        (``uav={"speed_kmh": 200}``) that merge into the level's values
+    """
+    if isinstance(scenario, Scenario):
+        base = dataclasses.asdict(scenario)
+        base.pop("level")
+        data, levels = base, {}
+    else:
+        text = str(scenario)
+        path = Path(text)
+        if text.endswith((".yml", ".yaml")) or path.exists():
+            if not path.exists():
+                raise ConfigError(f"scenario file {text!r} does not exist")
+        else:
+            path = SCENARIO_DIR / f"{text}.yml"
+            if not path.exists():
+                raise ConfigError(
+                    f"unknown scenario {text!r}; allowed: {', '.join(available_scenarios())}, or a path to a YAML file"
+                )
+        data = _read_yaml(path)
+        data.setdefault("name", path.stem)
+        levels = data.pop("levels", None) or {}
+        if not isinstance(levels, dict):
+            raise ConfigError(f"{path}: 'levels' must map a level number to field overrides")
+    if not isinstance(level, int) or isinstance(level, bool):
+        raise ConfigError(f"level must be an integer, got {level!r}")
+    if levels:
+        allowed = sorted(int(k) for k in levels)
+        if level not in allowed:
+            raise ConfigError(f"level {level} is not defined for scenario {data.get('name')!r}; allowed: {allowed}")
+        data = merge(data, levels.get(level, levels.get(str(level))) or {})
+    elif level != 1 and not isinstance(scenario, Scenario):
+        raise ConfigError(f"scenario {data.get('name')!r} defines no levels; allowed: [1]")
+    data = merge(data, overrides)
+    data["level"] = level
+    return from_dict(Scenario, data, "Scenario")
