@@ -134,21 +134,19 @@ class SearchParallelEnv(ParallelEnv):
             extra = [a for a in actions if a not in self._act_size]
             raise ValueError(f"actions must hold one entry per live agent {self.agents}; missing: {missing}, "
                              f"unknown: {extra}")
-        nu, nh = sc.n_uavs, sc.n_helicopters
-        headings = np.empty(m.n_units, dtype=np.int64)
-        mad = np.zeros(nu, dtype=bool)
-        release = np.zeros(nh, dtype=bool)
-        deploy = np.zeros(nh, dtype=bool)
+        nu = sc.n_uavs
+        headings, mad, release, deploy = [], [], [], []
         for k, agent in enumerate(self.possible_agents):
             h, sw = act.decode(agent, actions[agent], self.action_mode, sc.n_headings, self._act_size[agent])
-            headings[k] = h
+            headings.append(h)
             if k < nu:
-                mad[k] = sw[0]
+                mad.append(sw[0])
             else:
-                release[k - nu], deploy[k - nu] = sw[0], sw[1]
+                release.append(sw[0])
+                deploy.append(sw[1])
         res = world.advance(m, g, headings, mad, release, deploy, self.np_random)
         obs = self._observations()
-        rewards = dict(zip(self.possible_agents, res.rewards.tolist()))
+        rewards = dict(zip(self.possible_agents, res.rewards))
         terms = {a: res.terminated for a in self.agents}
         truncs = {a: res.truncated for a in self.agents}
         infos = self._infos(res.collisions, res.avoidance_overrides)
@@ -189,7 +187,7 @@ class SearchParallelEnv(ParallelEnv):
 
     def _infos(self, collisions, overrides: int) -> dict:
         g = self.game
-        coll = np.broadcast_to(np.asarray(collisions), (self.model.n_units,)).tolist()
+        coll = collisions if isinstance(collisions, list) else [collisions] * self.model.n_units
         base = {"detected": g.detected, "localized": g.localized, "neutralized": g.neutralized,
                 "success": (g.neutralized if self.scenario.mode == "countermeasures" else g.localized),
                 "failed": g.failed, "completion_min": g.completion_min, "first_detection_min": g.first_detection_min,

@@ -35,20 +35,22 @@ def make_action_space(mode: str, n_headings: int, n_sw: int) -> spaces.Space:
 def decode(agent: str, action, mode: str, n_headings: int, size: int) -> tuple[int, list[bool]]:
     """Validate one agent's action and return (heading index, switches). ``size`` is the action's length.
     Raises ValueError naming the agent, what was wrong and what is allowed."""
-    arr = np.asarray(action)
+    arr = action if type(action) is np.ndarray else np.asarray(action)
     if arr.shape != (size,):
         raise ValueError(f"action for {agent!r} has shape {arr.shape}; expected ({size},) in {mode} mode")
     v = arr.tolist()
     if mode == "discrete":
-        if not all(isinstance(x, int) for x in v):
-            raise ValueError(f"action for {agent!r} must be integers in discrete mode, got {v}")
+        for x in v:
+            if type(x) is not int:
+                raise ValueError(f"action for {agent!r} must be integers in discrete mode, got {v}")
         if not 0 <= v[0] < n_headings or not all(x in (0, 1) for x in v[1:]):
             raise ValueError(f"action for {agent!r} = {v} out of range; allowed: heading in [0, {n_headings - 1}], "
                              f"switches in {{0, 1}}")
-        return v[0], [bool(x) for x in v[1:]]
-    if not all(-1.0 - _TOL <= x <= 1.0 + _TOL for x in v):  # also false for NaN
-        bad = "NaN" if any(x != x for x in v) else "out of range"
-        raise ValueError(f"action for {agent!r} = {v} is {bad}; allowed: finite values in [-1, 1]")
+        return v[0], [x == 1 for x in v[1:]]
+    for x in v:
+        if not -1.0 - _TOL <= x <= 1.0 + _TOL:  # also true for NaN
+            bad = "NaN" if x != x else "out of range"
+            raise ValueError(f"action for {agent!r} = {v} is {bad}; allowed: finite values in [-1, 1]")
     if v[0] == 0.0 and v[1] == 0.0:
         heading = 0
     else:

@@ -63,7 +63,7 @@ def motion_stencil(speed_kmh: float, step_min: float, cell_km: float, course_deg
     weights = []
     for mu, var in ((mu_x, var_x), (mu_y, var_y)):
         m2 = var + mu * mu
-        plus, minus = max(0.0, (m2 + mu) / 2.0), max(0.0, (m2 - mu) / 2.0)
+        plus, minus = max(0.0, (m2 + mu) / 2.0, mu), max(0.0, (m2 - mu) / 2.0, -mu)  # clipped: keep the mean
         s = plus + minus
         if s > 0.5:  # a step of more than about one cell: cap so the stay weight stays non-negative
             plus, minus = plus * 0.5 / s, minus * 0.5 / s

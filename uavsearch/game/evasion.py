@@ -58,16 +58,19 @@ def route_heading(x: float, y: float, heading: float, route: np.ndarray, waypoin
     return heading, waypoint
 
 
-def nearest_threat(x: float, y: float, red_pos: np.ndarray, radius_km: float) -> int:
-    """Index of the nearest Red unit within ``radius_km``, or -1 if none."""
-    if len(red_pos) == 0 or radius_km <= 0.0:
+def nearest_threat(x: float, y: float, red_pos: list, radius_km: float) -> int:
+    """Index of the nearest Red unit (``red_pos`` a list of [x, y] km) within ``radius_km``, or -1 if none."""
+    best, best_d2 = -1, radius_km * radius_km
+    if radius_km <= 0.0:
         return -1
-    d2 = (red_pos[:, 0] - x) ** 2 + (red_pos[:, 1] - y) ** 2
-    k = int(np.argmin(d2))
-    return k if d2[k] <= radius_km * radius_km else -1
+    for k, (rx, ry) in enumerate(red_pos):
+        d2 = (rx - x) ** 2 + (ry - y) ** 2
+        if d2 <= best_d2:
+            best, best_d2 = k, d2
+    return best
 
 
-def uuv_step(s: UUVState, route: np.ndarray, red_pos: np.ndarray, t_min: float, dt_min: float, speed_kmh: float,
+def uuv_step(s: UUVState, route: np.ndarray, red_pos: list, t_min: float, dt_min: float, speed_kmh: float,
              evasion_speed_kmh: float, evasion: bool, detect_radius_km: float, evasion_radius_km: float,
              evasion_duration_min: float, width_km: float, height_km: float) -> UUVState:
     """One step of the UUV: listen, pick a heading (evade or follow the route), move, stay in the area."""
@@ -76,8 +79,8 @@ def uuv_step(s: UUVState, route: np.ndarray, red_pos: np.ndarray, t_min: float, 
         k = nearest_threat(s.x, s.y, red_pos, detect_radius_km)
         if k >= 0:
             if t_min >= until:  # a new evasion: pick the direction once, so it does not flip-flop
-                direction = choose_direction(s.x, s.y, s.heading, red_pos[k, 0], red_pos[k, 1])
-            cx, cy = float(red_pos[k, 0]), float(red_pos[k, 1])
+                direction = choose_direction(s.x, s.y, s.heading, red_pos[k][0], red_pos[k][1])
+            cx, cy = float(red_pos[k][0]), float(red_pos[k][1])
             until = t_min + evasion_duration_min
     waypoint = s.waypoint
     if evasion and t_min < until:

@@ -9,7 +9,7 @@ import numpy as np
 
 def heading_vectors(n_headings: int) -> np.ndarray:
     """Unit vectors of the N_h headings, shape (N_h, 2); heading k points 360 k / N_h degrees counter-clockwise from
-    east (k = 0 east, N_h / 4 north)."""
+    east (k = 0 east, N_h / 4 north). The step functions below take ``heading_vectors(n).tolist()``."""
     th = 2.0 * np.pi * np.arange(n_headings) / n_headings
     return np.stack([np.cos(th), np.sin(th)], axis=1)
 
@@ -21,45 +21,69 @@ def heading_towards(dx: float, dy: float, n_headings: int) -> int:
     return int(round(math.atan2(dy, dx) / (2.0 * math.pi / n_headings))) % n_headings
 
 
-def move(pos: np.ndarray, headings: np.ndarray, step_km: np.ndarray, vectors: np.ndarray, width: float,
-         height: float) -> np.ndarray:
-    """New positions (n, 2) after flying ``step_km`` (n,) along ``headings`` (n,), clamped to the sea area."""
-    new = pos + vectors[headings] * step_km[:, None]
-    np.clip(new[:, 0], 0.0, width, out=new[:, 0])
-    np.clip(new[:, 1], 0.0, height, out=new[:, 1])
-    return new
+def move(pos: list, headings: list, step_km: list, vectors: list, width: float, height: float) -> list:
+    """New positions [[x, y], ...] km after flying ``step_km[i]`` along heading ``headings[i]``, clamped to the
+    sea area. Plain lists: for a handful of units Python floats beat numpy's per-call cost."""
+    out = []
+    for (x, y), h, d in zip(pos, headings, step_km):
+        vx, vy = vectors[h]
+        out.append([min(max(x + vx * d, 0.0), width), min(max(y + vy * d, 0.0), height)])
+    return out
 
 
-def avoid_collisions(pos: np.ndarray, headings: np.ndarray, step_km: np.ndarray, vectors: np.ndarray, width: float,
-                     height: float, d_col_km: float) -> tuple[np.ndarray, int]:
+def any_too_close(new: list, d_col_km: float) -> bool:
+    """Whether any two of the positions lie within ``d_col_km``."""
+    d2_min = d_col_km * d_col_km
+    n = len(new)
+    for i in range(n):
+        xi, yi = new[i]
+        for j in range(i + 1, n):
+            if (xi - new[j][0]) ** 2 + (yi - new[j][1]) ** 2 < d2_min:
+                return True
+    return False
+
+
+def avoid_collisions(pos: list, headings: list, step_km: list, vectors: list, width: float, height: float,
+                     d_col_km: float) -> tuple[list, int]:
     """Algorithm 2's collision avoidance: units move in index order; a unit whose move would end within ``d_col_km``
     of a unit already placed turns to the nearest heading (alternating left and right) that keeps the separation.
     A unit with no safe heading keeps its own. Returns (headings, number of overrides)."""
+    d2 = d_col_km * d_col_km
     n_h = len(vectors)
-    out = headings.copy()
-    placed = []
+    turns = [0] + [s * k for k in range(1, n_h // 2 + 1) for s in (1, -1)]
+    out = list(headings)
+    placed: list = []
     overrides = 0
-    for i in range(len(pos)):
+    for i, (x0, y0) in enumerate(pos):
+        h = headings[i]
         if step_km[i] > 0.0 and placed:
-            for turn in [0] + [s * k for k in range(1, n_h // 2 + 1) for s in (1, -1)]:
-                h = (int(headings[i]) + turn) % n_h
-                x = min(max(pos[i, 0] + vectors[h, 0] * step_km[i], 0.0), width)
-                y = min(max(pos[i, 1] + vectors[h, 1] * step_km[i], 0.0), height)
-                if all((x - px) ** 2 + (y - py) ** 2 >= d_col_km**2 for px, py in placed):
+            for turn in turns:
+                cand = (headings[i] + turn) % n_h
+                vx, vy = vectors[cand]
+                x = min(max(x0 + vx * step_km[i], 0.0), width)
+                y = min(max(y0 + vy * step_km[i], 0.0), height)
+                if all((x - px) ** 2 + (y - py) ** 2 >= d2 for px, py in placed):
+                    h = cand
                     break
-            else:
-                h = int(headings[i])
             if h != headings[i]:
                 out[i] = h
                 overrides += 1
-        placed.append(tuple(pos[i] + vectors[out[i]] * step_km[i]))
+        vx, vy = vectors[out[i]]
+        placed.append((min(max(x0 + vx * step_km[i], 0.0), width), min(max(y0 + vy * step_km[i], 0.0), height)))
     return out, overrides
 
 
-def collisions(pos: np.ndarray, d_col_km: float) -> np.ndarray:
-    """How many other units lie within ``d_col_km`` of each unit, shape (n,)."""
-    d2 = ((pos[:, None, :] - pos[None, :, :]) ** 2).sum(-1)
-    return (d2 < d_col_km**2).sum(1) - 1
+def collisions(pos: list, d_col_km: float) -> list:
+    """How many other units lie within ``d_col_km`` of each unit."""
+    d2 = d_col_km * d_col_km
+    n = len(pos)
+    out = [0] * n
+    for i in range(n):
+        for j in range(i + 1, n):
+            if (pos[i][0] - pos[j][0]) ** 2 + (pos[i][1] - pos[j][1]) ** 2 < d2:
+                out[i] += 1
+                out[j] += 1
+    return out
 
 
 def fuel_burn(step_min: float, endurance_min: np.ndarray, extra_burn: np.ndarray) -> np.ndarray:

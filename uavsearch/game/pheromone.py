@@ -14,15 +14,20 @@ def decay_factor(rho_per_min: float, dt_min: float) -> float:
     return (1.0 - rho_per_min) ** dt_min
 
 
-def novelty(stored_box: np.ndarray, mask: np.ndarray, g: float) -> float:
-    """Mean of (1 - pheromone) over the footprint cells: 1 for unvisited ground, 0 for just-searched ground."""
-    return 1.0 - float(stored_box[mask].mean()) * g
+def novelty(stored_box: np.ndarray, mask_f: np.ndarray, n_cells: int, g: float) -> float:
+    """Mean of (1 - pheromone) over the footprint cells (``mask_f`` 0/1 over the box, ``n_cells`` its sum):
+    1 for unvisited ground, 0 for just-searched ground."""
+    return 1.0 - float(np.vdot(stored_box, mask_f)) * g / n_cells
 
 
-def deposit(stored_box: np.ndarray, mask: np.ndarray, g: float, amount: float) -> None:
-    """Add ``amount`` to the true level on the footprint cells, capped at 1 (in place, in stored units)."""
-    level = np.minimum(stored_box * g + amount, 1.0)
-    stored_box[mask] = level[mask] / g
+def deposit(stored_box: np.ndarray, mask_f: np.ndarray, g: float, amount: float) -> None:
+    """Add ``amount`` to the true level on the footprint cells, capped at 1 (in place, in stored units).
+    Cells outside the footprint are unchanged: their stored value is at most 1 / g already."""
+    if amount >= 1.0:  # the common case: a visit saturates the cell
+        np.copyto(stored_box, 1.0 / g, where=mask_f > 0.0)
+        return
+    stored_box += mask_f * (amount / g)
+    np.minimum(stored_box, 1.0 / g, out=stored_box)
 
 
 def level(stored: np.ndarray, g: float) -> np.ndarray:

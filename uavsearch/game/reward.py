@@ -15,17 +15,13 @@ from __future__ import annotations
 import numpy as np
 
 
-def target_term(cover_prob: np.ndarray, first_detection: bool, localized: bool, neutralized: bool,
-                detect_bonus: float, localize_bonus: float, neutralize_bonus: float) -> np.ndarray:
-    events = detect_bonus * first_detection + localize_bonus * localized + neutralize_bonus * neutralized
-    return cover_prob + events
+def event_bonus(first_detection: bool, localized: bool, neutralized: bool, detect_bonus: float, localize_bonus: float,
+                neutralize_bonus: float) -> float:
+    """The team-event part of R_target, paid to every agent on the step the event happens."""
+    return detect_bonus * first_detection + localize_bonus * localized + neutralize_bonus * neutralized
 
 
-def execution_cost(step_min: float, t_max_min: float, fuel_used: np.ndarray) -> np.ndarray:
-    return step_min / t_max_min + fuel_used
-
-
-def total_reward(target: np.ndarray, explore: np.ndarray, execution: np.ndarray, collision: np.ndarray,
-                 l1: float, l2: float, l3: float, l4: float) -> np.ndarray:
-    """Shape (n_agents,)."""
+def agent_reward(target: float, explore: float, execution: float, collision: float, l1: float, l2: float, l3: float,
+                 l4: float) -> float:
+    """R = l1 R_target + l2 R_explore - l3 C_exec - l4 C_collision for one agent."""
     return l1 * target + l2 * explore - l3 * execution - l4 * collision

@@ -8,6 +8,7 @@ simulated reports come from the same model.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -31,9 +32,14 @@ class Footprint:
     pd: float
     pfa: float
 
-    @property
+    @cached_property
     def n_cells(self) -> int:
         return int(self.mask.sum())
+
+    @cached_property
+    def mask_f(self) -> np.ndarray:
+        """The mask as float64 0/1, for dot products with the pheromone map."""
+        return self.mask.astype(np.float64)
 
 
 def disk_mask(radius_km: float, cell_km: float) -> np.ndarray:

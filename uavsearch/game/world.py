@@ -41,6 +41,16 @@ class Model:
     obs_dim_uav: int
     obs_dim_heli: int
     others: np.ndarray  # (n, n - 1) the other units of each unit, in index order
+    pheromone_decay: float  # evaporation factor per step
+    # plain-list copies for the per-step Python code (numpy's per-call cost dominates for a few units)
+    vectors_list: list = field(default_factory=list)
+    step_km_list: list = field(default_factory=list)
+    endurance_list: list = field(default_factory=list)
+
+    def __post_init__(self):
+        self.vectors_list = self.vectors.tolist()
+        self.step_km_list = self.step_km.tolist()
+        self.endurance_list = self.endurance_min.tolist()
 
     @property
     def half_patch(self) -> int:
@@ -71,6 +81,7 @@ def build_model(sc: Scenario) -> Model:
         camera=camera, mad=mad, camera_mad=sensors.combine(camera, mad), buoy=buoy,
         stencil=bf.motion_stencil(sc.uuv.speed_kmh, sc.step_min, sc.cell_km, sc.reported_course_deg),
         prior=prior, obs_dim_uav=obs_dim_uav, obs_dim_heli=obs_dim_heli, others=others,
+        pheromone_decay=pheromone.decay_factor(sc.reward.pheromone_evaporation_per_min, sc.step_min),
     )
 
 
@@ -100,6 +111,7 @@ class Game:
     buoy_miss_field: np.ndarray  # padded, product of the deployed buoys' miss kernels
     pheromone_stored: np.ndarray  # padded, float64, true level = stored * pheromone_g
     pheromone_g: float = 1.0
+    buoy_detect_field: np.ndarray | None = None  # 1 - buoy_miss_field, cached
     detected: bool = False
     localized: bool = False
     neutralized: bool = False
@@ -107,6 +119,7 @@ class Game:
     first_detection_min: float = math.nan
     completion_min: float = math.nan
     reports: list = field(default_factory=list)  # this step's sensor reports: (kind, unit index, x km, y km)
+    red_cells: list = field(default_factory=list)  # grid cell (i, j) of each unit
 
     def belief(self, m: Model) -> np.ndarray:
         """The belief map, shape (nx, ny) (a view into the padded buffer)."""
@@ -151,15 +164,16 @@ def new_game(m: Model, rng: np.random.Generator) -> Game:
         torpedoes_left=np.full(nh, sc.helicopter.torpedoes, dtype=np.int64), buoys=[], uuv=uuv, route=route,
         belief_buf=buf, spare_buf=np.zeros_like(buf), buoy_miss_field=np.ones_like(buf),
         pheromone_stored=np.zeros(shape, dtype=np.float64),
+        red_cells=[sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in red.tolist()],
     )
 
 
 @dataclass
 class StepResult:
-    rewards: np.ndarray  # (n,)
+    rewards: list  # n floats
     terminated: bool
     truncated: bool
-    collisions: np.ndarray  # (n,)
+    collisions: list  # n ints
     avoidance_overrides: int
     first_detection: bool
     newly_localized: bool
@@ -173,131 +187,141 @@ def _box(buf: np.ndarray, m: Model, cell: tuple[int, int], half: int) -> np.ndar
 
 
 
-def advance(m: Model, g: Game, headings: np.ndarray, mad_on: np.ndarray, release: np.ndarray, deploy: np.ndarray,
-            rng: np.random.Generator) -> StepResult:
-    """One step of ``m.sc.step_min`` minutes.
+def _slices(cell: tuple[int, int], pad: int, half: int) -> tuple[slice, slice]:
+    i, j = cell[0] + pad, cell[1] + pad
+    return slice(i - half, i + half + 1), slice(j - half, j + half + 1)
 
-    :param headings: (n,) int heading index per unit
-    :param mad_on: (n_uavs,) bool, magnetic anomaly detector switched on
-    :param release: (n_helicopters,) bool, release a weapon at the helicopter's position
-    :param deploy: (n_helicopters,) bool, drop a sonar buoy at the helicopter's position
+
+def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, deploy: list,
+            rng: np.random.Generator) -> StepResult:
+    """One step of ``m.sc.step_min`` minutes. Order: Red moves, the UUV moves, helicopters drop buoys and release
+    weapons, the belief is predicted, every sensor looks and the belief is updated, then events and rewards.
+
+    :param headings: n heading indices, one per unit
+    :param mad_on: n_uavs bools, magnetic anomaly detector switched on
+    :param release: n_helicopters bools, release a weapon at the helicopter's position
+    :param deploy: n_helicopters bools, drop a sonar buoy at the helicopter's position
     """
     sc, pad = m.sc, m.pad
     n, nu = m.n_units, m.n_uavs
     t_min = g.t * sc.step_min
-    alive = g.energy > 0.0
-    step_km = m.step_km * alive
+    energy = g.energy.tolist()
+    alive = [e > 0.0 for e in energy]
+    step_km = [d if a else 0.0 for d, a in zip(m.step_km_list, alive)]
+    pos = g.red_pos.tolist()
     # 1. Red moves (Algorithm 2's avoidance first), burning fuel
     overrides = 0
-    if sc.collision_avoidance and n > 1:
-        headings, overrides = motion.avoid_collisions(g.red_pos, headings, step_km, m.vectors, sc.width_km,
+    new_pos = motion.move(pos, headings, step_km, m.vectors_list, sc.width_km, sc.height_km)
+    if sc.collision_avoidance and n > 1 and motion.any_too_close(new_pos, sc.d_col_km):
+        headings, overrides = motion.avoid_collisions(pos, headings, step_km, m.vectors_list, sc.width_km,
                                                       sc.height_km, sc.d_col_km)
-    g.red_pos = motion.move(g.red_pos, headings, step_km, m.vectors, sc.width_km, sc.height_km)
-    g.red_heading = headings
-    mad_active = mad_on & alive[:nu]
-    extra = np.zeros(n)
-    extra[:nu] = mad_active * sc.uav.mad_extra_burn
-    burn = np.minimum(motion.fuel_burn(sc.step_min, m.endurance_min, extra) * alive, g.energy)
-    g.energy = g.energy - burn
+        new_pos = motion.move(pos, headings, step_km, m.vectors_list, sc.width_km, sc.height_km)
+    pos = new_pos
+    g.red_pos = np.array(pos)
+    cells = [sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in pos]
+    g.red_cells = cells
+    g.red_heading = np.array(headings, dtype=np.int64)
+    mad_active = [bool(mad_on[k]) and alive[k] for k in range(nu)]
+    burn = []
+    for k in range(n):
+        extra = sc.uav.mad_extra_burn if k < nu and mad_active[k] else 0.0
+        b = min(sc.step_min / m.endurance_list[k] * (1.0 + extra), energy[k]) if alive[k] else 0.0
+        energy[k] -= b
+        burn.append(b)
+    g.energy = np.array(energy)
     # 2. The UUV listens, evades or follows its route
-    u = g.uuv
-    g.uuv = u = uuv_step(u, g.route, g.red_pos, t_min, sc.step_min, sc.uuv.speed_kmh, sc.uuv.evasion_speed_kmh,
+    u = g.uuv = uuv_step(g.uuv, g.route, pos, t_min, sc.step_min, sc.uuv.speed_kmh, sc.uuv.evasion_speed_kmh,
                          sc.uuv.evasion, sc.uuv.detect_radius_km, sc.uuv.evasion_radius_km,
                          sc.uuv.evasion_duration_min, sc.width_km, sc.height_km)
     uuv_cell = sensors.cell_of(u.x, u.y, sc.cell_km, m.nx, m.ny)
-    draws = rng.random(4 * nu + 2 * len(g.buoys) + 4 * max(sc.n_helicopters, 1)).tolist()
-    k_draw = 0
-    # 3. Helicopters drop buoys and release weapons where they are now
     was_neutralized, was_localized, was_detected = g.neutralized, g.localized, g.detected
+    # 3. Helicopters drop buoys and release weapons where they are now
     for h in range(sc.n_helicopters):
         k = nu + h
         if not alive[k]:
             continue
-        x, y = g.red_pos[k]
+        x, y = pos[k]
         if deploy[h] and g.buoys_left[h] > 0:
             g.buoys_left[h] -= 1
-            cell = sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny)
-            g.buoys.append(Buoy(float(x), float(y), cell, t_min))
-            _box(g.buoy_miss_field, m, cell, m.buoy.half)[...] *= m.buoy.miss
-            draws.extend(rng.random(2).tolist())
+            cell = cells[k]
+            g.buoys.append(Buoy(x, y, cell, t_min))
+            g.buoy_miss_field[_slices(cell, pad, m.buoy.half)] *= m.buoy.miss
+            g.buoy_detect_field = None  # recomputed on demand
         if release[h] and g.torpedoes_left[h] > 0:
             g.torpedoes_left[h] -= 1
             pk = sensors.kill_probability(math.hypot(x - u.x, y - u.y), sc.helicopter.weapon_pk_max,
                                           sc.helicopter.weapon_sigma_km)
-            if draws[k_draw] < pk:
+            if rng.random() < pk:
                 g.neutralized = True
-        k_draw += 1
     # 4. Belief prediction for the UUV's motion
     bf.predict(g.belief_buf, m.stencil, g.spare_buf, pad)
     g.belief_buf, g.spare_buf = g.spare_buf, g.belief_buf
     buf = g.belief_buf
     # 5. Sensing and the Bayes update, misses and hits
-    cover = np.zeros(n)
-    explore = np.zeros(n)
+    draws = rng.random(4 * nu + 2 * len(g.buoys)).tolist()
+    cover = [0.0] * n
+    explore = [0.0] * n
     reports = []
     true_detection = False
-    gph = g.pheromone_g * pheromone.decay_factor(sc.reward.pheromone_evaporation_per_min, sc.step_min)
+    gph = g.pheromone_g * m.pheromone_decay
     if gph < 1e-6:  # fold the global decay back into the map before it underflows
         g.pheromone_stored *= gph
         gph = 1.0
     g.pheromone_g = gph
+    cam, mad = m.camera, m.mad
     for k in range(nu):
         if not alive[k]:
             continue
-        x, y = g.red_pos[k]
-        cell = sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny)
-        fp = m.camera_mad if mad_active[k] else m.camera
-        box = _box(buf, m, cell, fp.half)
+        x, y = pos[k]
+        cell = cells[k]
+        fp = m.camera_mad if mad_active[k] else cam
+        sl = _slices(cell, pad, fp.half)
+        box = buf[sl]
         cover[k] = bf.covered_mass(box, fp.detect)
-        rep_cam, det_cam = sensors.look(sensors.in_footprint(cell, uuv_cell, m.camera.r2_cells), m.camera.pd,
-                                        m.camera.pfa, draws[k_draw], draws[k_draw + 1])
+        d = 4 * k
+        rep_cam, det_cam = sensors.look(sensors.in_footprint(cell, uuv_cell, cam.r2_cells), cam.pd, cam.pfa,
+                                        draws[d], draws[d + 1])
         rep_mad = det_mad = False
         if mad_active[k]:
-            rep_mad, det_mad = sensors.look(sensors.in_footprint(cell, uuv_cell, m.mad.r2_cells), m.mad.pd, m.mad.pfa,
-                                            draws[k_draw + 2], draws[k_draw + 3])
-        k_draw += 4
-        true_detection |= det_cam or det_mad
+            rep_mad, det_mad = sensors.look(sensors.in_footprint(cell, uuv_cell, mad.r2_cells), mad.pd, mad.pfa,
+                                            draws[d + 2], draws[d + 3])
+        true_detection = true_detection or det_cam or det_mad
         if not (rep_cam or rep_mad):
             box *= fp.miss
         else:
-            for used, rep, sfp, kind in ((True, rep_cam, m.camera, "camera"), (mad_active[k], rep_mad, m.mad, "mad")):
-                if not used:
-                    continue
-                if rep:
-                    bf.apply_hit(buf, (slice(cell[0] + pad - sfp.half, cell[0] + pad + sfp.half + 1),
-                                       slice(cell[1] + pad - sfp.half, cell[1] + pad + sfp.half + 1)), sfp.mask, sfp.pd,
-                                 sfp.pfa)
-                    reports.append((kind, k, float(x), float(y)))
-                else:
-                    _box(buf, m, cell, sfp.half)[...] *= sfp.miss
-        pbox = _box(g.pheromone_stored, m, cell, fp.half)
-        explore[k] = pheromone.novelty(pbox, fp.mask, gph)
-        pheromone.deposit(pbox, fp.mask, gph, sc.reward.pheromone_deposit)
+            for used, rep, sfp, kind in ((True, rep_cam, cam, "camera"), (mad_active[k], rep_mad, mad, "mad")):
+                if used and rep:
+                    bf.apply_hit(buf, _slices(cell, pad, sfp.half), sfp.mask, sfp.pd, sfp.pfa)
+                    reports.append((kind, k, x, y))
+                elif used:
+                    buf[_slices(cell, pad, sfp.half)] *= sfp.miss
+        pbox = g.pheromone_stored[sl]
+        explore[k] = pheromone.novelty(pbox, fp.mask_f, fp.n_cells, gph)
+        pheromone.deposit(pbox, fp.mask_f, gph, sc.reward.pheromone_deposit)
     buoy_true = False
     if g.buoys:
         if sc.n_helicopters:
-            cover[nu] += float(np.vdot(buf, 1.0 - g.buoy_miss_field))  # P(some buoy detects), credited to helicopter 0
-        any_report = False
+            if g.buoy_detect_field is None:
+                g.buoy_detect_field = 1.0 - g.buoy_miss_field
+            cover[nu] += float(np.vdot(buf, g.buoy_detect_field))  # P(some buoy detects), to helicopter 0
         looks = []
+        d = 4 * nu
+        bfp = m.buoy
         for b in g.buoys:
-            rep, det = sensors.look(sensors.in_footprint(b.cell, uuv_cell, m.buoy.r2_cells), m.buoy.pd, m.buoy.pfa,
-                                    draws[k_draw], draws[k_draw + 1])
-            k_draw += 2
+            rep, det = sensors.look(sensors.in_footprint(b.cell, uuv_cell, bfp.r2_cells), bfp.pd, bfp.pfa,
+                                    draws[d], draws[d + 1])
+            d += 2
             looks.append(rep)
-            any_report |= rep
-            buoy_true |= det
-        if not any_report:
+            buoy_true = buoy_true or det
+        if not any(looks):
             buf *= g.buoy_miss_field
         else:
             for b, rep in zip(g.buoys, looks):
                 if rep:
-                    hb = m.buoy.half
-                    bf.apply_hit(buf, (slice(b.cell[0] + pad - hb, b.cell[0] + pad + hb + 1),
-                                       slice(b.cell[1] + pad - hb, b.cell[1] + pad + hb + 1)), m.buoy.mask, m.buoy.pd,
-                                 m.buoy.pfa)
+                    bf.apply_hit(buf, _slices(b.cell, pad, bfp.half), bfp.mask, bfp.pd, bfp.pfa)
                     reports.append(("buoy", -1, b.x, b.y))
                 else:
-                    _box(buf, m, b.cell, m.buoy.half)[...] *= m.buoy.miss
+                    buf[_slices(b.cell, pad, bfp.half)] *= bfp.miss
     bf.normalize(buf)
     g.reports = reports
     # 6. Mission events
@@ -315,8 +339,8 @@ def advance(m: Model, g: Game, headings: np.ndarray, mad_on: np.ndarray, release
     if success and math.isnan(g.completion_min):
         g.completion_min = now
     g.t += 1
-    cannot_act = not (g.energy > 0.0).any() or (
-        sc.mode == "countermeasures" and not g.neutralized and g.torpedoes_left.sum() == 0)
+    cannot_act = not any(e > 0.0 for e in energy) or (
+        sc.mode == "countermeasures" and not g.neutralized and int(g.torpedoes_left.sum()) == 0)
     terminated = bool(success or g.failed or cannot_act)
     truncated = (not terminated) and g.t >= sc.n_steps
     # 7. Rewards
@@ -324,11 +348,12 @@ def advance(m: Model, g: Game, headings: np.ndarray, mad_on: np.ndarray, release
     new_loc = g.localized and not was_localized
     new_neut = g.neutralized and not was_neutralized
     rw = sc.reward
-    target = reward.target_term(cover, first_det, new_loc, new_neut, rw.detect_bonus, rw.localize_bonus,
+    hits = motion.collisions(pos, sc.d_col_km)
+    events = reward.event_bonus(first_det, new_loc, new_neut, rw.detect_bonus, rw.localize_bonus,
                                 rw.neutralize_bonus)
-    hits = motion.collisions(g.red_pos, sc.d_col_km) if n > 1 else np.zeros(n, dtype=np.int64)
-    r = reward.total_reward(target, explore, reward.execution_cost(sc.step_min, sc.t_max_min, burn), hits,
-                            rw.target, rw.explore, rw.execution, rw.collision)
+    exec_time = sc.step_min / sc.t_max_min
+    r = [reward.agent_reward(cover[k] + events, explore[k], exec_time + burn[k], hits[k], rw.target, rw.explore,
+                             rw.execution, rw.collision) for k in range(n)]
     return StepResult(r, terminated, truncated, hits, overrides, first_det, new_loc, new_neut)
 
 
@@ -346,37 +371,41 @@ def observe(m: Model, g: Game, shared: bool) -> np.ndarray:
     off = 2 if shared else 0
     width = off + (m.obs_dim_heli if sc.n_helicopters else m.obs_dim_uav)
     obs = np.zeros((n, width), dtype=np.float32)
-    if shared:
-        obs[:nu, 0] = 1.0
-        obs[nu:, 1] = 1.0
-    pos = g.red_pos
-    obs[:, off] = pos[:, 0] / sc.width_km
-    obs[:, off + 1] = pos[:, 1] / sc.height_km
-    obs[:, off + 2] = g.energy
+    pos = g.red_pos.tolist()
+    energy = g.energy.tolist()
+    w, h, dc = sc.width_km, sc.height_km, sc.d_comm_km
+    head, tail = [], []
+    b0, t0 = max(sc.helicopter.sonar_buoys, 1), max(sc.helicopter.torpedoes, 1)
+    uav_xy = [c for k in range(nu) for c in (pos[k][0] / w, pos[k][1] / h)]
+    for k in range(n):
+        x, y = pos[k]
+        row = ([1.0, 0.0] if k < nu else [0.0, 1.0]) if shared else []
+        head.append(row + [x / w, y / h, energy[k]])
+        nb = []
+        for j in range(n):
+            if j != k:
+                dx, dy = (pos[j][0] - x) / dc, (pos[j][1] - y) / dc
+                nb += [dx, dy, 1.0] if dx * dx + dy * dy <= 1.0 else [0.0, 0.0, 0.0]
+        if sc.n_helicopters:
+            if k >= nu:
+                hh = k - nu
+                nb += uav_xy + [float(g.buoys_left[hh]) / b0, float(g.torpedoes_left[hh]) / t0]
+            else:
+                nb += [0.0] * (2 * nu + 2)
+        tail.append(nb)
+    a = off + 3
+    mm = sc.obs_patch_cells
+    obs[:, :a] = head
+    obs[:, a + mm * mm:] = tail
     buf = g.belief_buf
     inv_max = 1.0 / float(buf.max())
-    mm = sc.obs_patch_cells
     hp = mm // 2
-    a = off + 3
+    cells = g.red_cells
     for k in range(n):
-        i, j = sensors.cell_of(pos[k, 0], pos[k, 1], sc.cell_km, m.nx, m.ny)
+        i, j = cells[k]
         i += m.pad - hp
         j += m.pad - hp
         np.multiply(buf[i:i + mm, j:j + mm], inv_max, out=obs[k, a:a + mm * mm].reshape(mm, mm))
-    a += mm * mm
-    if n > 1:
-        rel = (pos[m.others] - pos[:, None, :]) / sc.d_comm_km  # (n, n - 1, 2)
-        near = ((rel**2).sum(-1) <= 1.0)
-        nb = np.concatenate([rel * near[..., None], near[..., None]], axis=-1)
-        obs[:, a:a + 3 * (n - 1)] = nb.reshape(n, -1)
-        a += 3 * (n - 1)
-    if sc.n_helicopters:
-        if nu:
-            obs[nu:, a:a + 2 * nu] = (pos[:nu] / (sc.width_km, sc.height_km)).reshape(-1)
-        a += 2 * nu
-        b0, t0 = max(sc.helicopter.sonar_buoys, 1), max(sc.helicopter.torpedoes, 1)
-        obs[nu:, a] = g.buoys_left / b0
-        obs[nu:, a + 1] = g.torpedoes_left / t0
     return obs
 
 

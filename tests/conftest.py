@@ -1,0 +1,29 @@
+"""Shared fixtures: small scenarios that keep the environment tests fast."""
+
+from __future__ import annotations
+
+import pytest
+
+import uavsearch
+
+# A 20 x 10 km sea area with the datum in the middle and the Red team 5 km west of it.
+SMALL = {"width_km": 20.0, "height_km": 10.0, "datum_km": [10.0, 5.0], "red_start_km": [5.0, 5.0]}
+
+
+def small_overrides(mode: str = "surveillance", **extra) -> dict:
+    """Overrides that shrink ``mode``'s scenario to the small sea area (interception needs its protected point in it)."""
+    out = dict(SMALL)
+    if mode == "interception":
+        out["protected_point_km"] = [16.0, 5.0]
+    out.update(extra)
+    return out
+
+
+@pytest.fixture
+def small():
+    """Factory: ``small(mode, level=1, action_mode="continuous", **overrides)`` -> a small ParallelEnv."""
+
+    def make(mode: str = "surveillance", level: int = 1, action_mode: str = "continuous", **extra):
+        return uavsearch.parallel_env(mode, level, action_mode, **small_overrides(mode, **extra))
+
+    return make

@@ -1,0 +1,100 @@
+"""Reward terms, alone and as the environment pays them."""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+
+from uavsearch.game import reward
+
+from conftest import small_overrides
+
+import uavsearch
+
+BONUS = dict(detect_bonus=0.5, localize_bonus=1.0, neutralize_bonus=2.0)
+
+
+def test_event_bonus_each_event():
+    assert reward.event_bonus(False, False, False, **BONUS) == 0.0
+    assert reward.event_bonus(True, False, False, **BONUS) == pytest.approx(0.5)
+    assert reward.event_bonus(False, True, False, **BONUS) == pytest.approx(1.0)
+    assert reward.event_bonus(False, False, True, **BONUS) == pytest.approx(2.0)
+    for ev in itertools.product((False, True), repeat=3):
+        assert reward.event_bonus(*ev, **BONUS) == pytest.approx(0.5 * ev[0] + 1.0 * ev[1] + 2.0 * ev[2])
+
+
+def test_agent_reward_weights_each_term():
+    l1, l2, l3, l4 = 5.0, 0.1, 1.0, 2.0
+    assert reward.agent_reward(1.0, 0.0, 0.0, 0.0, l1, l2, l3, l4) == pytest.approx(5.0)
+    assert reward.agent_reward(0.0, 1.0, 0.0, 0.0, l1, l2, l3, l4) == pytest.approx(0.1)
+    assert reward.agent_reward(0.0, 0.0, 1.0, 0.0, l1, l2, l3, l4) == pytest.approx(-1.0)
+    assert reward.agent_reward(0.0, 0.0, 0.0, 1.0, l1, l2, l3, l4) == pytest.approx(-2.0)
+    assert reward.agent_reward(0.3, 0.7, 0.02, 2.0, l1, l2, l3, l4) == pytest.approx(5 * 0.3 + 0.1 * 0.7 - 0.02 - 4.0)
+    assert reward.agent_reward(0.3, 0.7, 0.02, 2.0, 0.0, 0.0, 0.0, 0.0) == 0.0
+
+
+# -- as the environment pays them -------------------------------------------------------------------------------------
+ONLY = {k: {"target": 0.0, "explore": 0.0, "execution": 0.0, "collision": 0.0, k: 1.0}
+        for k in ("target", "explore", "execution", "collision")}
+
+
+def _env(term, **extra):
+    return uavsearch.parallel_env("surveillance", 1, "discrete", **small_overrides(reward=ONLY[term], **extra))
+
+
+def _act(env, heading, mad=0):
+    return {a: [heading, mad] if a.startswith("uav") else [heading, 0, 0] for a in env.agents}
+
+
+def test_execution_cost_is_time_plus_fuel():
+    env = _env("execution")
+    env.reset(seed=0)
+    sc = env.scenario
+    _, r, *_ = env.step(_act(env, 4))
+    assert r["uav_0"] == pytest.approx(-(sc.step_min / sc.t_max_min + sc.step_min / sc.uav.endurance_min))
+    assert r["helicopter_0"] == pytest.approx(
+        -(sc.step_min / sc.t_max_min + sc.step_min / sc.helicopter.endurance_min))
+    _, r, *_ = env.step(_act(env, 4, mad=1))  # MAD on burns mad_extra_burn more fuel
+    assert r["uav_1"] == pytest.approx(
+        -(sc.step_min / sc.t_max_min + sc.step_min / sc.uav.endurance_min * (1 + sc.uav.mad_extra_burn)))
+
+
+def test_collision_cost_counts_the_other_units_within_d_col():
+    env = _env("collision", formation_spacing_km=0.0, collision_avoidance=False)
+    env.reset(seed=0)
+    # all three start at one point; after a step east the UAVs are together and the faster helicopter 1/3 km ahead
+    _, r, _, _, infos = env.step(_act(env, 0))
+    assert r == pytest.approx({"uav_0": -2.0, "uav_1": -2.0, "helicopter_0": -2.0})
+    assert [infos[a]["collisions"] for a in env.possible_agents] == [2, 2, 2]
+    _, r, _, _, infos = env.step(_act(env, 0))  # now 2/3 km: the helicopter is clear
+    assert r == pytest.approx({"uav_0": -1.0, "uav_1": -1.0, "helicopter_0": 0.0})
+
+
+def test_collision_avoidance_keeps_the_team_apart():
+    env = _env("collision", formation_spacing_km=0.0, collision_avoidance=True)
+    env.reset(seed=0)
+    _, r, _, _, infos = env.step(_act(env, 0))
+    assert infos["uav_0"]["avoidance_overrides"] >= 1
+    assert r["uav_1"] == 0.0 or r["uav_1"] > -2.0
+
+
+def test_exploration_pays_fresh_ground_and_evaporates():
+    env = _env("explore")
+    env.reset(seed=0)
+    _, r, *_ = env.step(_act(env, 0))  # east
+    assert r["uav_0"] == pytest.approx(1.0) and r["uav_1"] == pytest.approx(1.0)
+    assert r["helicopter_0"] == 0.0  # no search sensor of its own
+    env.step(_act(env, 4))  # back west, onto ground not yet sensed at this step... the start cell
+    _, r, *_ = env.step(_act(env, 0))  # east again: onto the cells sensed two steps ago
+    rho = env.scenario.reward.pheromone_evaporation_per_min
+    left = (1.0 - rho) ** (2 * env.scenario.step_min)
+    assert r["uav_0"] == pytest.approx(1.0 - left, abs=1e-6)
+
+
+def test_target_term_without_buoys_is_zero_for_the_helicopter_and_small_far_from_the_datum():
+    env = _env("target")
+    env.reset(seed=0)
+    _, r, *_ = env.step(_act(env, 4))  # west, away from the datum
+    assert r["helicopter_0"] == 0.0
+    assert 0.0 <= r["uav_0"] < 1e-3

@@ -1,0 +1,118 @@
+"""Run teams on a scenario and make the paper's table (Table 8): detection success rate and completion time.
+
+Columns: algorithm, scenario, level, seeds, episodes, detection_rate, detection_rate_ci95, completion_min_mean,
+completion_min_ci95, neutralization_rate, neutralization_rate_ci95. Rates are fractions in [0, 1]; detection_rate
+is the fraction of episodes whose mode goal is met within T_max (localized; neutralized in countermeasures);
+completion_min is over successful episodes; ci95 is the half-width of a 95% interval (Wilson for rates, Student t
+for times).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from uavsearch.parallel import SearchParallelEnv
+from uavsearch.stats import t_halfwidth, wilson_halfwidth
+
+COLUMNS = ["algorithm", "scenario", "level", "seeds", "episodes", "detection_rate", "detection_rate_ci95",
+           "completion_min_mean", "completion_min_ci95", "neutralization_rate", "neutralization_rate_ci95"]
+
+
+@dataclass
+class Episode:
+    seed: int
+    success: bool
+    detected: bool
+    localized: bool
+    neutralized: bool
+    completion_min: float
+    first_detection_min: float
+    team_return: float
+    steps: int
+
+
+def run_episode(env: SearchParallelEnv, policy, seed: int) -> Episode:
+    """One episode with ``policy.predict(obs, episode_start=...) -> (actions, state)``; the env is reset with
+    ``seed``."""
+    obs, infos = env.reset(seed=seed)
+    start = True
+    total, steps = 0.0, 0
+    info = next(iter(infos.values()))
+    while env.agents:
+        actions, _ = policy.predict(obs, episode_start=np.array([start]), deterministic=True)
+        start = False
+        obs, rewards, _, _, infos = env.step(actions)
+        total += sum(rewards.values())
+        steps += 1
+        info = next(iter(infos.values()))
+    return Episode(seed, bool(info["success"]), bool(info["detected"]), bool(info["localized"]),
+                   bool(info["neutralized"]), float(info["completion_min"]), float(info["first_detection_min"]), total,
+                   steps)
+
+
+def evaluate(make_env: Callable[[], SearchParallelEnv], make_policy: Callable, episodes: int, seed: int,
+             progress=None) -> list[Episode]:
+    """``episodes`` episodes with seeds ``seed, seed + 1, ...``; ``make_policy(env, seed)`` builds the policy."""
+    env = make_env()
+    policy = make_policy(env, seed)
+    out = []
+    for k in range(episodes):
+        out.append(run_episode(env, policy, seed + k))
+        if progress is not None:
+            progress.update(1)
+    env.close()
+    return out
+
+
+def summarize(algorithm: str, scenario: str, level: int, runs: dict[int, list[Episode]]) -> dict:
+    """One table row from the episodes of each seed (``runs``: seed -> episodes); seeds are pooled."""
+    eps = [e for v in runs.values() for e in v]
+    n = len(eps)
+    succ = sum(e.success for e in eps)
+    neut = sum(e.neutralized for e in eps)
+    times = [e.completion_min for e in eps if e.success and not math.isnan(e.completion_min)]
+    return {
+        "algorithm": algorithm, "scenario": scenario, "level": level, "seeds": len(runs), "episodes": n,
+        "detection_rate": succ / n if n else math.nan, "detection_rate_ci95": wilson_halfwidth(succ, n),
+        "completion_min_mean": float(np.mean(times)) if times else math.nan,
+        "completion_min_ci95": t_halfwidth(times),
+        "neutralization_rate": neut / n if n else math.nan, "neutralization_rate_ci95": wilson_halfwidth(neut, n),
+    }
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return "nan" if math.isnan(v) else f"{v:.4f}"
+    return str(v)
+
+
+def write_table(rows: list[dict], out_dir: str | Path) -> tuple[Path, Path]:
+    """Write ``table.csv`` and ``table.md`` into ``out_dir``; returns their paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    csv_path, md_path = out / "table.csv", out / "table.md"
+    with open(csv_path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=COLUMNS)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: _fmt(r[k]) for k in COLUMNS})
+    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
+    lines += ["| " + " | ".join(_fmt(r[k]) for k in COLUMNS) + " |" for r in rows]
+    md_path.write_text("\n".join(lines) + "\n")
+    return csv_path, md_path
+
+
+def format_summary(rows: list[dict]) -> str:
+    """A short human-readable form of the table (percent and minutes with their 95% half-widths)."""
+    out = []
+    for r in rows:
+        out.append(f"{r['algorithm']:>8}: success {100 * r['detection_rate']:5.1f}% +- {100 * r['detection_rate_ci95']:4.1f}"
+                   f" | completion {r['completion_min_mean']:5.2f} +- {r['completion_min_ci95']:4.2f} min"
+                   f" | neutralized {100 * r['neutralization_rate']:5.1f}% ({r['episodes']} episodes, {r['seeds']} seeds)")
+    return "\n".join(out)
