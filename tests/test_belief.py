@@ -242,6 +242,30 @@ def test_predict_without_a_course_spreads_the_variance_and_keeps_the_mean():
     assert vx > vx0 and vy > vy0
 
 
+@pytest.mark.parametrize("course_deg", [None, 60.0])
+def test_predict_with_elapsed_steps_spreads_ballistically(course_deg):
+    """With the stencil of each elapsed step, the spread after k steps is that of k steps in one unknown direction:
+    per-axis variance (v dt k)^2 / 2 without a course, (v dt k / 4)^2 with one; the drift stays v dt per step."""
+    pad, steps, dt, v = 2, 15, 0.5, 18.5  # 0.154 cells a step: below the half-cell cap for all 15 steps
+    buf = _padded_prior(60, 60, pad, (30.0, 30.0), 2.0)
+    _, mx0, my0, vx0, vy0 = _moments(buf, pad)
+    spare = np.zeros_like(buf)
+    for k in range(steps):
+        bf.predict(buf, bf.motion_stencil(v, dt, 1.0, course_deg, k), spare, pad)
+        buf, spare = spare, buf
+    _, mx, my, vx, vy = _moments(buf, pad)
+    dist = v * dt / 60.0 * steps
+    if course_deg is None:
+        assert mx == pytest.approx(mx0, abs=1e-9) and my == pytest.approx(my0, abs=1e-9)
+        assert vx - vx0 == pytest.approx(0.5 * dist**2, rel=0.02)
+        assert vy - vy0 == pytest.approx(0.5 * dist**2, rel=0.02)
+    else:
+        th = math.radians(course_deg)
+        assert mx - mx0 == pytest.approx(dist * math.cos(th), rel=0.02)
+        assert my - my0 == pytest.approx(dist * math.sin(th), rel=0.02)
+        assert vx > vx0 + (0.25 * dist) ** 2 * 0.9  # at least the stated spread (clipping only widens it)
+
+
 @pytest.mark.parametrize("speed_kmh", [0.5, 9.26, 18.5, 60.0, 150.0, 600.0])
 @pytest.mark.parametrize("course_deg", [None, 0.0, 37.0, 90.0, 180.0, 270.0, 333.0])
 def test_motion_stencil_is_a_probability_vector(speed_kmh, course_deg):

@@ -39,7 +39,9 @@ def test_check_env_with_rgb_array_render():
 def test_make_with_level_and_overrides():
     env = gymnasium.make("uavsearch/Surveillance-v0", level=2, action_mode="discrete", t_max_min=5.0)
     u = env.unwrapped
-    assert u.scenario.level == 2 and u.scenario.intel_error_km == 5.0 and u.scenario.n_steps == 10
+    from uavsearch.scenario import load_scenario
+
+    assert u.scenario == load_scenario("surveillance", 2, t_max_min=5.0) and u.scenario.n_steps == 10
     assert isinstance(env.action_space, gymnasium.spaces.MultiDiscrete)
     obs, info = env.reset(seed=0)
     assert env.observation_space.contains(obs)

@@ -75,8 +75,8 @@ def test_collision_avoidance_keeps_the_team_apart():
     env = _env("collision", formation_spacing_km=0.0, collision_avoidance=True)
     env.reset(seed=0)
     _, r, _, _, infos = env.step(_act(env, 0))
-    assert infos["uav_0"]["avoidance_overrides"] >= 1
-    assert r["uav_1"] == 0.0 or r["uav_1"] > -2.0
+    assert infos["uav_0"]["avoidance_overrides"] == 2  # uav_1 and the helicopter turn away from uav_0
+    assert r == {"uav_0": 0.0, "uav_1": 0.0, "helicopter_0": 0.0}
 
 
 def test_exploration_pays_fresh_ground_and_evaporates():
@@ -85,16 +85,22 @@ def test_exploration_pays_fresh_ground_and_evaporates():
     _, r, *_ = env.step(_act(env, 0))  # east
     assert r["uav_0"] == pytest.approx(1.0) and r["uav_1"] == pytest.approx(1.0)
     assert r["helicopter_0"] == 0.0  # no search sensor of its own
-    env.step(_act(env, 4))  # back west, onto ground not yet sensed at this step... the start cell
-    _, r, *_ = env.step(_act(env, 0))  # east again: onto the cells sensed two steps ago
-    rho = env.scenario.reward.pheromone_evaporation_per_min
-    left = (1.0 - rho) ** (2 * env.scenario.step_min)
-    assert r["uav_0"] == pytest.approx(1.0 - left, abs=1e-6)
+    # uav_0 flies (5, 1) -> (6.5, 1) -> (5, 1) -> (6.5, 1); its 3 x 3 camera box is centred on cell column 6, then 5,
+    # then 6 again: of the last box's three columns, 5 and 6 were sensed one step ago and 7 two steps ago
+    env.step(_act(env, 4))
+    _, r, *_ = env.step(_act(env, 0))
+    decay = (1.0 - env.scenario.reward.pheromone_evaporation_per_min) ** env.scenario.step_min
+    assert r["uav_0"] == pytest.approx((2 * (1.0 - decay) + (1.0 - decay**2)) / 3.0, abs=1e-6)
 
 
-def test_target_term_without_buoys_is_zero_for_the_helicopter_and_small_far_from_the_datum():
+def test_target_term_is_the_covered_probability():
     env = _env("target")
     env.reset(seed=0)
-    _, r, *_ = env.step(_act(env, 4))  # west, away from the datum
-    assert r["helicopter_0"] == 0.0
-    assert 0.0 <= r["uav_0"] < 1e-3
+    # uav_0 (5, 1) flies east towards the datum (10, 5), uav_1 (5, 9) west away from it: mirror images in y
+    _, r, *_ = env.step({"uav_0": [0, 0], "uav_1": [4, 0], "helicopter_0": [4, 0, 0]})
+    assert r["helicopter_0"] == 0.0  # no buoys in the water
+    assert 0.0 < r["uav_1"] < r["uav_0"] < env.scenario.uav.camera.pd
+    env.reset(seed=0)
+    _, r_mad, *_ = env.step({"uav_0": [0, 1], "uav_1": [4, 0], "helicopter_0": [4, 0, 0]})
+    assert r_mad["uav_0"] > r["uav_0"]  # the MAD adds detection probability
+    assert r_mad["uav_1"] == pytest.approx(r["uav_1"])

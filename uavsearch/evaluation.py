@@ -51,9 +51,12 @@ def run_episode(env: SearchParallelEnv, policy, seed: int) -> Episode:
         total += sum(rewards.values())
         steps += 1
         info = next(iter(infos.values()))
+    def minutes(v) -> float:
+        return math.nan if v is None else float(v)
+
     return Episode(seed, bool(info["success"]), bool(info["detected"]), bool(info["localized"]),
-                   bool(info["neutralized"]), float(info["completion_min"]), float(info["first_detection_min"]), total,
-                   steps)
+                   bool(info["neutralized"]), minutes(info["completion_min"]), minutes(info["first_detection_min"]),
+                   total, steps)
 
 
 def evaluate(make_env: Callable[[], SearchParallelEnv], make_policy: Callable, episodes: int, seed: int,

@@ -34,6 +34,12 @@ class TeamPicture:
     reports: tuple
 
 
+def _or_none(minutes: float) -> float | None:
+    """Event times go into infos as None until the event happens: NaN would break equality checks on infos
+    (PettingZoo's seed test, Gymnasium's check_env), since NaN != NaN."""
+    return None if minutes != minutes else minutes
+
+
 class SearchParallelEnv(ParallelEnv):
     """Red team (UAVs and helicopters) searching a grid sea area for a Blue UUV.
 
@@ -55,6 +61,10 @@ class SearchParallelEnv(ParallelEnv):
     ## Action (Tables 4 and 5): see ``uavsearch.game.actions``.
 
     ## Reward: see ``uavsearch.game.reward`` (R = l1 R_target + l2 R_explore - l3 C_exec - l4 C_collision).
+
+    ## Infos (the same team facts for every agent, plus its own ``collisions``)
+    detected, localized, neutralized, success, failed (bools); completion_min and first_detection_min (minutes, None
+    until the event); elapsed_min; avoidance_overrides (Algorithm 2 maneuvers this step); collisions.
 
     ## Episode end
     Terminated on success (localized for surveillance and interception, neutralized for countermeasures), on failure
@@ -190,7 +200,8 @@ class SearchParallelEnv(ParallelEnv):
         coll = collisions if isinstance(collisions, list) else [collisions] * self.model.n_units
         base = {"detected": g.detected, "localized": g.localized, "neutralized": g.neutralized,
                 "success": (g.neutralized if self.scenario.mode == "countermeasures" else g.localized),
-                "failed": g.failed, "completion_min": g.completion_min, "first_detection_min": g.first_detection_min,
+                "failed": g.failed, "completion_min": _or_none(g.completion_min),
+                "first_detection_min": _or_none(g.first_detection_min),
                 "elapsed_min": g.t * self.scenario.step_min, "avoidance_overrides": overrides}
         return {a: dict(base, collisions=coll[k]) for k, a in enumerate(self.possible_agents)}
 

@@ -64,12 +64,15 @@ class UUVSpec:
     detect_radius_km: float = field(default=2.0, metadata=NonNegative)  # its sonar hears a Red unit within this
     evasion_radius_km: float = field(default=3.0, metadata=Positive)  # circle around the threat's last position
     evasion_duration_min: float = field(default=5.0, metadata=NonNegative)  # keeps evading after losing contact
-    # Mission routes: waypoint offsets (dx, dy) km from the UUV's true start; one is drawn per episode.
+    # Mission routes: waypoint offsets (dx, dy) km from the UUV's true start; one is drawn per episode. The default
+    # six legs point every way, so that without a reported course the UUV's heading is unknown to the searcher.
     routes: tuple[tuple[tuple[float, float], ...], ...] = (
-        ((10.0, 0.0), (20.0, 5.0)),
-        ((8.0, 6.0), (16.0, 12.0)),
-        ((8.0, -6.0), (16.0, -12.0)),
-        ((5.0, 5.0), (10.0, 0.0), (15.0, 5.0)),
+        ((12.0, 0.0), (24.0, 4.0)),
+        ((-12.0, 0.0), (-24.0, -4.0)),
+        ((6.0, 10.0), (12.0, 20.0)),
+        ((-6.0, -10.0), (-12.0, -20.0)),
+        ((6.0, -10.0), (12.0, -20.0)),
+        ((-6.0, 10.0), (-12.0, 20.0)),
     )
 
 

@@ -41,31 +41,36 @@ def furthest_on_circle_prior(
     return p / p.sum()
 
 
-def motion_stencil(speed_kmh: float, step_min: float, cell_km: float, course_deg: float | None) -> tuple[float, ...]:
-    """Weights (stay, east, west, north, south) of the prediction step, in cells per step.
+def motion_stencil(speed_kmh: float, step_min: float, cell_km: float, course_deg: float | None,
+                   elapsed_steps: int = 0) -> tuple[float, ...]:
+    """Weights (stay, east, west, north, south) of the prediction step from ``elapsed_steps`` to the next.
 
-    The UUV moves ``v dt`` per step. With a reported course the mass drifts along it (mean shift v dt); without one the
-    heading is uniform, which spreads each axis with variance (v dt)^2 / 2 and no drift. A 5-point stencil with
-    weights p_e, p_w on the x axis has mean p_e - p_w and second moment p_e + p_w, so p_e = (m2 + mu) / 2,
-    p_w = (m2 - mu) / 2; where the drift per step is larger than the spread (p_w < 0) the weight is clipped to 0,
-    a slightly wider spread than the truth, which errs on the safe side for a search.
+    A UUV holds its course for long legs, so its displacement grows with time (ballistically), not with its square
+    root as a random walk's would: after t steps of v dt cells each in an unknown direction the per-axis variance is
+    (v dt t)^2 / 2, so step k adds (v dt)^2 (2 k + 1) / 2 with no drift: the furthest-on circle growing at the UUV's
+    speed. With a reported course the mass drifts v dt per step along it and spreads a quarter of that sideways and
+    along, growing the same way. A 5-point stencil with weights p_e, p_w on the x axis has mean p_e - p_w and second
+    moment p_e + p_w, so p_e = (m2 + mu) / 2, p_w = (m2 - mu) / 2; where the drift is larger than the spread
+    (p_w < 0) it is set to 0 and p_e to mu, which keeps the drift and gives a slightly wider spread than the truth, which errs on the safe side for a
+    search. More than half a cell of motion per step is capped at half a cell (use a shorter step).
     """
     step_cells = speed_kmh * step_min / 60.0 / cell_km
+    growth = 2 * elapsed_steps + 1
     if course_deg is None:
         mu_x = mu_y = 0.0
-        var = 0.5 * step_cells**2
-        var_x = var_y = var
+        var_x = var_y = 0.5 * step_cells**2 * growth
     else:
         th = np.deg2rad(course_deg)
         mu_x, mu_y = step_cells * np.cos(th), step_cells * np.sin(th)
-        # the course is known only roughly: spread a quarter of the step sideways and along it
-        var_x = var_y = (0.25 * step_cells) ** 2
+        var_x = var_y = (0.25 * step_cells) ** 2 * growth
     weights = []
     for mu, var in ((mu_x, var_x), (mu_y, var_y)):
         m2 = var + mu * mu
-        plus, minus = max(0.0, (m2 + mu) / 2.0, mu), max(0.0, (m2 - mu) / 2.0, -mu)  # clipped: keep the mean
+        plus, minus = (m2 + mu) / 2.0, (m2 - mu) / 2.0
+        if minus < 0.0 or plus < 0.0:  # drift beats spread: keep the mean, widen the spread to |mu|
+            plus, minus = max(mu, 0.0), max(-mu, 0.0)
         s = plus + minus
-        if s > 0.5:  # a step of more than about one cell: cap so the stay weight stays non-negative
+        if s > 0.5:  # cap so the stay weight stays non-negative
             plus, minus = plus * 0.5 / s, minus * 0.5 / s
         weights.append((plus, minus))
     (pe, pw), (pn, ps) = weights

@@ -36,7 +36,7 @@ class Model:
     mad: sensors.Footprint
     camera_mad: sensors.Footprint
     buoy: sensors.Footprint
-    stencil: tuple
+    stencils: list  # the prediction step's stencil for each step (it widens with the time since the datum)
     prior: np.ndarray  # (nx, ny) float64, sums to 1
     obs_dim_uav: int
     obs_dim_heli: int
@@ -70,6 +70,7 @@ def build_model(sc: Scenario) -> Model:
     else:
         radius = 0.0
     prior = bf.furthest_on_circle_prior(nx, ny, sc.cell_km, sc.datum_km, radius, sc.prior_sigma_km, sc.prior_uniform_weight)
+    k0 = int(round(sc.cue_age_min / sc.step_min))  # the prior already holds the cue's age
     m2 = sc.obs_patch_cells**2
     obs_dim_uav = 3 + m2 + 3 * (n - 1)
     obs_dim_heli = obs_dim_uav + 2 * n_uavs + 2 if sc.n_helicopters else obs_dim_uav
@@ -79,7 +80,8 @@ def build_model(sc: Scenario) -> Model:
         step_km=speeds * sc.step_min / 60.0,
         endurance_min=np.array([sc.uav.endurance_min] * n_uavs + [sc.helicopter.endurance_min] * sc.n_helicopters),
         camera=camera, mad=mad, camera_mad=sensors.combine(camera, mad), buoy=buoy,
-        stencil=bf.motion_stencil(sc.uuv.speed_kmh, sc.step_min, sc.cell_km, sc.reported_course_deg),
+        stencils=[bf.motion_stencil(sc.uuv.speed_kmh, sc.step_min, sc.cell_km, sc.reported_course_deg, k0 + k)
+                  for k in range(sc.n_steps + 1)],
         prior=prior, obs_dim_uav=obs_dim_uav, obs_dim_heli=obs_dim_heli, others=others,
         pheromone_decay=pheromone.decay_factor(sc.reward.pheromone_evaporation_per_min, sc.step_min),
     )
@@ -254,7 +256,7 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
             if rng.random() < pk:
                 g.neutralized = True
     # 4. Belief prediction for the UUV's motion
-    bf.predict(g.belief_buf, m.stencil, g.spare_buf, pad)
+    bf.predict(g.belief_buf, m.stencils[min(g.t, len(m.stencils) - 1)], g.spare_buf, pad)
     g.belief_buf, g.spare_buf = g.spare_buf, g.belief_buf
     buf = g.belief_buf
     # 5. Sensing and the Bayes update, misses and hits

@@ -8,8 +8,11 @@ cell_km: 1.0
 step_min: 0.5
 t_max_min: 30.0
 datum_km: [50.0, 25.0]
-prior_sigma_km: 4.0
-intel_error_km: 3.0
+# Calibrated (see README, "Calibration"): with sigma = intel error = 5.8 km the rule team of Algorithm 2 lands at
+# 51.0% +- 6.9 / 13.8 min over 200 episodes, next to the paper's 52.0% / 13 min. The prior is honest: its sigma is
+# the true spread of the UUV's start around the datum.
+prior_sigma_km: 5.8
+intel_error_km: 5.8
 red_start_km: [40.0, 25.0]
 formation_spacing_km: 4.0
 d_comm_km: 20.0
@@ -32,12 +35,12 @@ uuv:
 levels:
   1: {}
   2:   # faster, warier UUV; worse intelligence; noisier sensors
-    intel_error_km: 5.0
-    prior_sigma_km: 6.0
+    intel_error_km: 7.0
+    prior_sigma_km: 7.0
     uuv: {speed_kmh: 14.8, evasion_speed_kmh: 25.9, detect_radius_km: 2.5}
     uav: {camera: {pfa: 0.005}, mad: {pfa: 0.002}}
-  3:
-    intel_error_km: 7.0
+  3:   # fast, wary UUV that keeps evading; poor intelligence that understates its error; false alarms
+    intel_error_km: 9.0
     prior_sigma_km: 8.0
     uuv: {speed_kmh: 18.5, evasion_speed_kmh: 33.3, detect_radius_km: 3.5, evasion_duration_min: 10.0}
     uav: {camera: {pfa: 0.01}, mad: {pfa: 0.005}}

@@ -49,8 +49,8 @@ class HelicopterRules:
     point the team gives it.
     """
 
-    def __init__(self, env: SearchParallelEnv, theta_deploy: float = 0.25, theta_release: float = 0.5,
-                 confirm_radius_km: float = 2.0, contact_memory_min: float = 2.0, release_within_km: float = 0.6):
+    def __init__(self, env: SearchParallelEnv, theta_deploy: float = 0.25, theta_release: float = 0.4,
+                 confirm_radius_km: float = 2.0, contact_memory_min: float = 2.0, release_within_km: float = 1.0):
         self.env = env
         self.theta_deploy, self.theta_release = theta_deploy, theta_release
         self.confirm_radius_km, self.contact_memory_min = confirm_radius_km, contact_memory_min
@@ -84,7 +84,7 @@ class HelicopterRules:
             step_km = sc.helicopter.speed_kmh * sc.step_min / 60.0
             if not covered and pic.buoys_left[h] > 0 and d <= max(step_km, sc.cell_km):
                 deploy = True
-            _, _, fire_mass = self.peak(pic.belief, sc.helicopter.weapon_sigma_km)
+            _, _, fire_mass = self.peak(pic.belief, max(sc.helicopter.weapon_sigma_km, sc.cell_km))
             contact = pic.t_min - self.last_contact_min <= self.contact_memory_min
             if (sc.mode == "countermeasures" and contact and fire_mass >= self.theta_release
                     and d <= self.release_within_km and pic.torpedoes_left[h] > 0):

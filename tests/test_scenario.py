@@ -1,0 +1,228 @@
+"""Scenario loading and validation: every error names the bad key and says what is allowed."""
+
+from __future__ import annotations
+
+import pytest
+import yaml
+
+import uavsearch
+from uavsearch.config import ConfigError, from_dict, parse_assignments, to_dict
+from uavsearch.scenario import MODES, Scenario, UAVSpec, available_scenarios, load_scenario
+
+
+def test_available_scenarios_are_the_modes():
+    assert available_scenarios() == sorted(MODES)
+
+
+@pytest.mark.parametrize("name", MODES)
+@pytest.mark.parametrize("level", [1, 2, 3])
+def test_every_shipped_scenario_and_level_loads(name, level):
+    sc = load_scenario(name, level)
+    assert isinstance(sc, Scenario)
+    assert sc.mode == name and sc.name == name and sc.level == level
+    assert sc.n_steps >= 1 and sc.nx >= 1 and sc.ny >= 1
+    if name == "interception":
+        assert sc.protected_point_km is not None
+
+
+def test_levels_get_harder():
+    for name in MODES:
+        l1, l2, l3 = (load_scenario(name, k) for k in (1, 2, 3))
+        assert l1.intel_error_km < l2.intel_error_km < l3.intel_error_km or l1.cue_age_min < l2.cue_age_min < l3.cue_age_min
+        assert l1.uuv.detect_radius_km < l2.uuv.detect_radius_km < l3.uuv.detect_radius_km
+    # nested overrides merge into the level-1 values instead of replacing them
+    l3 = load_scenario("surveillance", 3)
+    assert l3.uav.camera.pfa == 0.01 and l3.uav.camera.pd == 0.3 and l3.uav.camera.radius_km == 1.5
+    assert l3.helicopter.buoy.pfa == 0.002 and l3.helicopter.buoy.pd == 0.8
+
+
+def test_level_1_surveillance_is_the_papers_setup():
+    sc = load_scenario("surveillance", 1)
+    assert (sc.width_km, sc.height_km, sc.cell_km) == (100.0, 50.0, 1.0)
+    assert (sc.nx, sc.ny) == (100, 50)
+    assert sc.n_uavs == 2 and sc.n_helicopters == 1
+    assert sc.agents == ["uav_0", "uav_1", "helicopter_0"]
+    assert sc.n_steps == round(sc.t_max_min / sc.step_min)
+
+
+def test_n_steps_rounds_up():
+    assert load_scenario("surveillance", t_max_min=10.0, step_min=3.0).n_steps == 4
+    assert load_scenario("surveillance", t_max_min=10.0, step_min=2.5).n_steps == 4
+
+
+# -- errors ----------------------------------------------------------------------------------------------------------
+def _error(**kw) -> str:
+    with pytest.raises(ConfigError) as info:
+        load_scenario("surveillance", **kw)
+    return str(info.value)
+
+
+def test_unknown_top_level_key():
+    msg = _error(bogus=1)
+    assert "'bogus'" in msg and "allowed keys" in msg
+    assert "width_km" in msg and "n_uavs" in msg
+
+
+def test_unknown_nested_key():
+    msg = _error(uav={"bogus": 1})
+    assert "'bogus'" in msg and "Scenario.uav" in msg
+    assert "speed_kmh" in msg and "endurance_min" in msg
+    msg = _error(uav={"camera": {"range_km": 2}})
+    assert "'range_km'" in msg and "Scenario.uav.camera" in msg and "radius_km" in msg and "pfa" in msg
+
+
+def test_bad_literal():
+    msg = _error(mode="patrol")
+    assert "Scenario.mode" in msg and "'patrol'" in msg
+    for m in MODES:
+        assert repr(m) in msg
+
+
+@pytest.mark.parametrize(
+    "kw, key, allowed",
+    [({"uav": {"camera": {"pd": 1.5}}}, "Scenario.uav.camera.pd", "[0.0, 1.0]"),
+     ({"uav": {"speed_kmh": -5.0}}, "Scenario.uav.speed_kmh", "(0.0, inf]"),
+     ({"helicopter": {"speed_kmh": 0.0}}, "Scenario.helicopter.speed_kmh", "(0.0, inf]"),
+     ({"n_uavs": 99}, "Scenario.n_uavs", "[0, 16]"),
+     ({"reward": {"pheromone_evaporation_per_min": 1.0}}, "Scenario.reward.pheromone_evaporation_per_min", "[0.0, 1.0)"),
+     ({"helicopter": {"buoy": {"pfa": -0.1}}}, "Scenario.helicopter.buoy.pfa", "[0.0, 1.0]")],
+)
+def test_out_of_range(kw, key, allowed):
+    msg = _error(**kw)
+    assert key in msg and "out of range" in msg and allowed in msg
+
+
+@pytest.mark.parametrize(
+    "kw, key",
+    [({"width_km": "wide"}, "Scenario.width_km"),
+     ({"n_uavs": 1.5}, "Scenario.n_uavs"),
+     ({"n_uavs": True}, "Scenario.n_uavs"),
+     ({"collision_avoidance": "yes"}, "Scenario.collision_avoidance"),
+     ({"uav": 3}, "Scenario.uav"),
+     ({"datum_km": 5.0}, "Scenario.datum_km"),
+     ({"datum_km": [1.0, 2.0, 3.0]}, "Scenario.datum_km"),
+     ({"datum_km": [1.0, "x"]}, "Scenario.datum_km[1]"),
+     ({"uuv": {"speed_kmh": float("nan")}}, "Scenario.uuv.speed_kmh"),
+     ({"name": 5}, "Scenario.name")],
+)
+def test_wrong_type(kw, key):
+    assert key in _error(**kw)
+
+
+def test_validate_cross_field_rules():
+    assert "obs_patch_cells" in _error(obs_patch_cells=10)
+    assert "datum_km" in _error(datum_km=[150.0, 10.0])
+    assert "n_uavs + n_helicopters" in _error(n_uavs=0, n_helicopters=0)
+    with pytest.raises(ConfigError, match="protected_point_km"):
+        load_scenario("interception", protected_point_km=None)
+    assert "routes" in _error(uuv={"routes": []})
+
+
+def test_unknown_scenario_name():
+    with pytest.raises(ConfigError) as info:
+        load_scenario("patrol")
+    msg = str(info.value)
+    assert "'patrol'" in msg
+    for name in MODES:
+        assert name in msg
+
+
+def test_unknown_level():
+    with pytest.raises(ConfigError) as info:
+        load_scenario("countermeasures", 7)
+    assert "level 7" in str(info.value) and "[1, 2, 3]" in str(info.value)
+    with pytest.raises(ConfigError, match=r"level 0 .*\[1, 2, 3\]"):
+        load_scenario("surveillance", 0)
+    with pytest.raises(ConfigError):
+        load_scenario("surveillance", "2")
+
+
+def test_missing_yaml_path(tmp_path):
+    path = tmp_path / "nope.yml"
+    with pytest.raises(ConfigError) as info:
+        load_scenario(str(path))
+    assert "nope.yml" in str(info.value) and "does not exist" in str(info.value)
+
+
+# -- user YAML and overrides ------------------------------------------------------------------------------------------
+def test_user_yaml_by_path_loads(tmp_path):
+    path = tmp_path / "mine.yml"
+    path.write_text(yaml.safe_dump({
+        "mode": "countermeasures", "width_km": 30.0, "height_km": 20.0, "datum_km": [15.0, 10.0],
+        "red_start_km": [5.0, 10.0], "helicopter": {"torpedoes": 4},
+        "levels": {1: {}, 2: {"uuv": {"speed_kmh": 15.0}}},
+    }))
+    sc = load_scenario(path)
+    assert sc.name == "mine" and sc.mode == "countermeasures" and (sc.nx, sc.ny) == (30, 20)
+    assert sc.helicopter.torpedoes == 4 and sc.helicopter.sonar_buoys == 6  # the rest are defaults
+    assert load_scenario(str(path), 2).uuv.speed_kmh == 15.0
+    env = uavsearch.parallel_env(str(path))
+    obs, _ = env.reset(seed=0)
+    assert set(obs) == {"uav_0", "uav_1", "helicopter_0"}
+
+
+def test_user_yaml_without_levels_has_only_level_1(tmp_path):
+    path = tmp_path / "flat.yaml"
+    path.write_text("width_km: 30.0\nheight_km: 20.0\ndatum_km: [15.0, 10.0]\nred_start_km: [5.0, 10.0]\n")
+    assert load_scenario(path).width_km == 30.0
+    with pytest.raises(ConfigError, match=r"allowed: \[1\]"):
+        load_scenario(path, 2)
+
+
+def test_user_yaml_errors_name_the_key(tmp_path):
+    path = tmp_path / "bad.yml"
+    path.write_text("uav:\n  camera:\n    pd: 2.0\n")
+    with pytest.raises(ConfigError, match=r"Scenario\.uav\.camera\.pd"):
+        load_scenario(path)
+    path.write_text("- 1\n- 2\n")
+    with pytest.raises(ConfigError, match="mapping"):
+        load_scenario(path)
+
+
+def test_overrides_through_parallel_env_apply_and_merge():
+    env = uavsearch.parallel_env("surveillance", uav={"speed_kmh": 200.0}, t_max_min=10.0)
+    sc = env.scenario
+    assert sc.uav.speed_kmh == 200.0
+    assert sc.uav.endurance_min == 120.0 and sc.uav.camera.pd == 0.3  # the rest of uav is the scenario's
+    assert sc.t_max_min == 10.0 and sc.n_steps == 20
+    assert env.model.step_km[0] == pytest.approx(200.0 * sc.step_min / 60.0)
+    # the override changes the game: a UAV flies 200 km/h
+    env.reset(seed=0)
+    x0 = env.state()[0] * sc.width_km
+    env.step({a: env.encode_action(a, 0, []) for a in env.agents})
+    assert env.state()[0] * sc.width_km - x0 == pytest.approx(200.0 * sc.step_min / 60.0, rel=1e-5)
+
+
+def test_overrides_through_parallel_env_are_validated():
+    with pytest.raises(ConfigError, match=r"Scenario\.uav\.speed_kmh"):
+        uavsearch.parallel_env("surveillance", uav={"speed_kmh": -1.0})
+    with pytest.raises(ConfigError, match="'warp'"):
+        uavsearch.parallel_env("surveillance", uav={"warp": 9})
+    with pytest.raises(ConfigError, match="'patrol'"):
+        uavsearch.parallel_env("patrol")
+
+
+def test_a_scenario_object_round_trips():
+    sc = load_scenario("interception", 2)
+    again = load_scenario(sc)
+    assert again.protected_point_km == sc.protected_point_km and again.uuv == sc.uuv
+    assert from_dict(Scenario, to_dict(sc)) == sc
+    assert load_scenario(sc, n_uavs=3).n_uavs == 3
+
+
+def test_from_dict_defaults_and_errors():
+    assert from_dict(UAVSpec, {}) == UAVSpec()
+    with pytest.raises(ConfigError, match="must be a mapping"):
+        from_dict(UAVSpec, [1, 2])
+
+
+def test_parse_assignments():
+    out = parse_assignments(["uav.speed_kmh=200", "reward.target=2.5", "mode=interception", "uav.camera.pd=0.4",
+                             "collision_avoidance=false", "datum_km=[10, 5]", "reported_course_deg=null"])
+    assert out == {"uav": {"speed_kmh": 200, "camera": {"pd": 0.4}}, "reward": {"target": 2.5}, "mode": "interception",
+                   "collision_avoidance": False, "datum_km": [10, 5], "reported_course_deg": None}
+    sc = load_scenario("surveillance", **parse_assignments(["uav.speed_kmh=200", "uav.camera.pd=0.4"]))
+    assert sc.uav.speed_kmh == 200.0 and sc.uav.camera.pd == 0.4
+    with pytest.raises(ConfigError, match="key=value"):
+        parse_assignments(["uav.speed_kmh"])
+    assert parse_assignments(["name=a=b"]) == {"name": "a=b"}
