@@ -31,9 +31,10 @@ def test_levels_get_harder():
         assert l1.intel_error_km < l2.intel_error_km < l3.intel_error_km or l1.cue_age_min < l2.cue_age_min < l3.cue_age_min
         assert l1.uuv.detect_radius_km < l2.uuv.detect_radius_km < l3.uuv.detect_radius_km
     # nested overrides merge into the level-1 values instead of replacing them
-    l3 = load_scenario("surveillance", 3)
-    assert l3.uav.camera.pfa == 0.01 and l3.uav.camera.pd == 0.3 and l3.uav.camera.radius_km == 1.5
-    assert l3.helicopter.buoy.pfa == 0.002 and l3.helicopter.buoy.pd == 0.8
+    l1, l3 = load_scenario("surveillance", 1), load_scenario("surveillance", 3)
+    assert l3.uav.camera.pfa > l1.uav.camera.pfa  # level 3 overrides only the camera's pfa ...
+    assert l3.uav.camera.pd == l1.uav.camera.pd and l3.uav.camera.radius_km == l1.uav.camera.radius_km  # ... not these
+    assert l3.helicopter.buoy.pd == l1.helicopter.buoy.pd and l3.helicopter.speed_kmh == l1.helicopter.speed_kmh
 
 
 def test_level_1_surveillance_is_the_papers_setup():

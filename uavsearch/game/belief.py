@@ -41,6 +41,32 @@ def furthest_on_circle_prior(
     return p / p.sum()
 
 
+def _step_moments(speed_kmh: float, step_min: float, cell_km: float, course_deg: float | None,
+                  elapsed_steps: int) -> tuple[float, float, float]:
+    """(mu_x, mu_y, var) per axis of the UUV's motion in one step, in cells (see :func:`motion_stencil`)."""
+    step_cells = speed_kmh * step_min / 60.0 / cell_km
+    growth = 2 * elapsed_steps + 1
+    if course_deg is None:
+        return 0.0, 0.0, 0.5 * step_cells**2 * growth
+    th = np.deg2rad(course_deg)
+    return step_cells * float(np.cos(th)), step_cells * float(np.sin(th)), (0.25 * step_cells) ** 2 * growth
+
+
+def _stencil(mu_x: float, mu_y: float, var: float) -> tuple[float, ...]:
+    weights = []
+    for mu in (mu_x, mu_y):
+        m2 = var + mu * mu
+        plus, minus = (m2 + mu) / 2.0, (m2 - mu) / 2.0
+        if minus < 0.0 or plus < 0.0:  # drift beats spread: keep the mean, widen the spread to |mu|
+            plus, minus = max(mu, 0.0), max(-mu, 0.0)
+        s = plus + minus
+        if s > 0.5:  # cap so the stay weight stays non-negative (prediction_substeps avoids reaching it)
+            plus, minus = plus * 0.5 / s, minus * 0.5 / s
+        weights.append((plus, minus))
+    (pe, pw), (pn, ps) = weights
+    return (max(0.0, 1.0 - pe - pw - pn - ps), pe, pw, pn, ps)
+
+
 def motion_stencil(speed_kmh: float, step_min: float, cell_km: float, course_deg: float | None,
                    elapsed_steps: int = 0) -> tuple[float, ...]:
     """Weights (stay, east, west, north, south) of the prediction step from ``elapsed_steps`` to the next.
@@ -51,45 +77,45 @@ def motion_stencil(speed_kmh: float, step_min: float, cell_km: float, course_deg
     speed. With a reported course the mass drifts v dt per step along it and spreads a quarter of that sideways and
     along, growing the same way. A 5-point stencil with weights p_e, p_w on the x axis has mean p_e - p_w and second
     moment p_e + p_w, so p_e = (m2 + mu) / 2, p_w = (m2 - mu) / 2; where the drift is larger than the spread
-    (p_w < 0) it is set to 0 and p_e to mu, which keeps the drift and gives a slightly wider spread than the truth, which errs on the safe side for a
-    search. More than half a cell of motion per step is capped at half a cell (use a shorter step).
+    (p_w < 0) it is set to 0 and p_e to mu, which keeps the drift and gives a slightly wider spread, erring on the
+    safe side for a search. One stencil moves at most half a cell; :func:`prediction_substeps` splits larger steps.
     """
-    step_cells = speed_kmh * step_min / 60.0 / cell_km
-    growth = 2 * elapsed_steps + 1
-    if course_deg is None:
-        mu_x = mu_y = 0.0
-        var_x = var_y = 0.5 * step_cells**2 * growth
-    else:
-        th = np.deg2rad(course_deg)
-        mu_x, mu_y = step_cells * np.cos(th), step_cells * np.sin(th)
-        var_x = var_y = (0.25 * step_cells) ** 2 * growth
-    weights = []
-    for mu, var in ((mu_x, var_x), (mu_y, var_y)):
-        m2 = var + mu * mu
-        plus, minus = (m2 + mu) / 2.0, (m2 - mu) / 2.0
-        if minus < 0.0 or plus < 0.0:  # drift beats spread: keep the mean, widen the spread to |mu|
-            plus, minus = max(mu, 0.0), max(-mu, 0.0)
-        s = plus + minus
-        if s > 0.5:  # cap so the stay weight stays non-negative
-            plus, minus = plus * 0.5 / s, minus * 0.5 / s
-        weights.append((plus, minus))
-    (pe, pw), (pn, ps) = weights
-    return (1.0 - pe - pw - pn - ps, pe, pw, pn, ps)
+    return _stencil(*_step_moments(speed_kmh, step_min, cell_km, course_deg, elapsed_steps))
 
 
-def predict(padded: np.ndarray, stencil: tuple[float, ...], out: np.ndarray, pad: int) -> None:
+def prediction_substeps(speed_kmh: float, step_min: float, cell_km: float, course_deg: float | None,
+                        elapsed_steps: int = 0) -> tuple[tuple[float, ...], int]:
+    """(stencil, repeats): the step's motion split into ``repeats`` equal sub-steps of at most 0.4 cell^2 of second
+    moment each, so that the stencil's half-cell cap never cuts the spread (means add, variances add)."""
+    mu_x, mu_y, var = _step_moments(speed_kmh, step_min, cell_km, course_deg, elapsed_steps)
+    m2 = var + max(abs(mu_x), abs(mu_y)) ** 2 + max(abs(mu_x), abs(mu_y))
+    repeats = max(1, int(np.ceil(m2 / 0.4)))
+    return _stencil(mu_x / repeats, mu_y / repeats, var / repeats), repeats
+
+
+def predict(padded: np.ndarray, stencil: tuple[float, ...], out: np.ndarray, pad: int,
+            scratch: np.ndarray | None = None) -> None:
     """Prediction step on a zero-padded belief buffer of shape (nx + 2 pad, ny + 2 pad), written into ``out``
     (same shape, not ``padded``). Mass pushed across the sea area's edge is dropped here and returned to the map by
-    the normalization that follows the sensor update; the border ring is zeroed again."""
-    stay, east, west, north, south = stencil
+    the normalization that follows the sensor update; the border ring is zeroed again. ``scratch`` (same shape) saves
+    an allocation; equal weights share one scaled copy (without a course all four are equal)."""
+    stay = stencil[0]
     flat, res = padded.reshape(-1), out.reshape(-1)
+    tmp = np.empty_like(flat) if scratch is None else scratch.reshape(-1)
     row = padded.shape[1]  # +1 in x is +row in the flat index
     np.multiply(flat, stay, out=res)
-    # mass moving east from cell k lands at k + row, and so on
-    res[row:] += east * flat[:-row]
-    res[:-row] += west * flat[row:]
-    res[1:] += north * flat[:-1]
-    res[:-1] += south * flat[1:]
+    scaled_by = None
+    # mass moving east from flat cell k lands at k + row; west at k - row; north at k + 1; south at k - 1
+    for weight, shift in zip(stencil[1:], (row, -row, 1, -1)):
+        if weight == 0.0:
+            continue
+        if weight != scaled_by:
+            np.multiply(flat, weight, out=tmp)
+            scaled_by = weight
+        if shift > 0:
+            res[shift:] += tmp[:-shift]
+        else:
+            res[:shift] += tmp[-shift:]
     out[pad - 1, :] = 0.0
     out[-pad, :] = 0.0
     out[:, pad - 1] = 0.0

@@ -36,7 +36,7 @@ class Model:
     mad: sensors.Footprint
     camera_mad: sensors.Footprint
     buoy: sensors.Footprint
-    stencils: list  # the prediction step's stencil for each step (it widens with the time since the datum)
+    stencils: list  # (stencil, repeats) of the prediction for each step (it widens with the time since the datum)
     prior: np.ndarray  # (nx, ny) float64, sums to 1
     obs_dim_uav: int
     obs_dim_heli: int
@@ -45,12 +45,18 @@ class Model:
     # plain-list copies for the per-step Python code (numpy's per-call cost dominates for a few units)
     vectors_list: list = field(default_factory=list)
     step_km_list: list = field(default_factory=list)
-    endurance_list: list = field(default_factory=list)
+    burn_list: list = field(default_factory=list)  # fuel fraction per step at cruise, per unit
+    burn_mad: float = 0.0  # a UAV's fuel fraction per step with the MAD on
+    patch_index: np.ndarray | None = None  # flat offsets of an m x m patch in the padded buffer, from its corner
 
     def __post_init__(self):
         self.vectors_list = self.vectors.tolist()
         self.step_km_list = self.step_km.tolist()
-        self.endurance_list = self.endurance_min.tolist()
+        self.burn_list = motion.fuel_burn(self.sc.step_min, self.endurance_min, np.zeros(self.n_units)).tolist()
+        self.burn_mad = float(self.sc.step_min / self.sc.uav.endurance_min * (1.0 + self.sc.uav.mad_extra_burn))
+        mm = self.sc.obs_patch_cells
+        row = self.ny + 2 * self.pad
+        self.patch_index = (np.arange(mm)[:, None] * row + np.arange(mm)[None, :]).reshape(-1)
 
     @property
     def half_patch(self) -> int:
@@ -80,7 +86,7 @@ def build_model(sc: Scenario) -> Model:
         step_km=speeds * sc.step_min / 60.0,
         endurance_min=np.array([sc.uav.endurance_min] * n_uavs + [sc.helicopter.endurance_min] * sc.n_helicopters),
         camera=camera, mad=mad, camera_mad=sensors.combine(camera, mad), buoy=buoy,
-        stencils=[bf.motion_stencil(sc.uuv.speed_kmh, sc.step_min, sc.cell_km, sc.reported_course_deg, k0 + k)
+        stencils=[bf.prediction_substeps(sc.uuv.speed_kmh, sc.step_min, sc.cell_km, sc.reported_course_deg, k0 + k)
                   for k in range(sc.n_steps + 1)],
         prior=prior, obs_dim_uav=obs_dim_uav, obs_dim_heli=obs_dim_heli, others=others,
         pheromone_decay=pheromone.decay_factor(sc.reward.pheromone_evaporation_per_min, sc.step_min),
@@ -114,6 +120,7 @@ class Game:
     pheromone_stored: np.ndarray  # padded, float64, true level = stored * pheromone_g
     pheromone_g: float = 1.0
     buoy_detect_field: np.ndarray | None = None  # 1 - buoy_miss_field, cached
+    scratch_buf: np.ndarray | None = None  # working space of the prediction step
     detected: bool = False
     localized: bool = False
     neutralized: bool = False
@@ -164,7 +171,7 @@ def new_game(m: Model, rng: np.random.Generator) -> Game:
         t=0, red_pos=red, red_heading=np.full(n, heading, dtype=np.int64), energy=np.ones(n),
         buoys_left=np.full(nh, sc.helicopter.sonar_buoys, dtype=np.int64),
         torpedoes_left=np.full(nh, sc.helicopter.torpedoes, dtype=np.int64), buoys=[], uuv=uuv, route=route,
-        belief_buf=buf, spare_buf=np.zeros_like(buf), buoy_miss_field=np.ones_like(buf),
+        belief_buf=buf, spare_buf=np.zeros_like(buf), scratch_buf=np.zeros_like(buf), buoy_miss_field=np.ones_like(buf),
         pheromone_stored=np.zeros(shape, dtype=np.float64),
         red_cells=[sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in red.tolist()],
     )
@@ -214,20 +221,22 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
     # 1. Red moves (Algorithm 2's avoidance first), burning fuel
     overrides = 0
     new_pos = motion.move(pos, headings, step_km, m.vectors_list, sc.width_km, sc.height_km)
-    if sc.collision_avoidance and n > 1 and motion.any_too_close(new_pos, sc.d_col_km):
+    close = n > 1 and motion.any_too_close(new_pos, sc.d_col_km)
+    if close and sc.collision_avoidance:
         headings, overrides = motion.avoid_collisions(pos, headings, step_km, m.vectors_list, sc.width_km,
                                                       sc.height_km, sc.d_col_km)
         new_pos = motion.move(pos, headings, step_km, m.vectors_list, sc.width_km, sc.height_km)
+        close = motion.any_too_close(new_pos, sc.d_col_km)
     pos = new_pos
     g.red_pos = np.array(pos)
-    cells = [sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in pos]
+    c = sc.cell_km
+    cells = [(min(int(x / c), m.nx - 1), min(int(y / c), m.ny - 1)) for x, y in pos]
     g.red_cells = cells
     g.red_heading = np.array(headings, dtype=np.int64)
     mad_active = [bool(mad_on[k]) and alive[k] for k in range(nu)]
     burn = []
     for k in range(n):
-        extra = sc.uav.mad_extra_burn if k < nu and mad_active[k] else 0.0
-        b = min(sc.step_min / m.endurance_list[k] * (1.0 + extra), energy[k]) if alive[k] else 0.0
+        b = min(m.burn_mad if k < nu and mad_active[k] else m.burn_list[k], energy[k]) if alive[k] else 0.0
         energy[k] -= b
         burn.append(b)
     g.energy = np.array(energy)
@@ -256,8 +265,10 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
             if rng.random() < pk:
                 g.neutralized = True
     # 4. Belief prediction for the UUV's motion
-    bf.predict(g.belief_buf, m.stencils[min(g.t, len(m.stencils) - 1)], g.spare_buf, pad)
-    g.belief_buf, g.spare_buf = g.spare_buf, g.belief_buf
+    stencil, repeats = m.stencils[min(g.t, len(m.stencils) - 1)]
+    for _ in range(repeats):
+        bf.predict(g.belief_buf, stencil, g.spare_buf, pad, g.scratch_buf)
+        g.belief_buf, g.spare_buf = g.spare_buf, g.belief_buf
     buf = g.belief_buf
     # 5. Sensing and the Bayes update, misses and hits
     draws = rng.random(4 * nu + 2 * len(g.buoys)).tolist()
@@ -306,14 +317,15 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
             if g.buoy_detect_field is None:
                 g.buoy_detect_field = 1.0 - g.buoy_miss_field
             cover[nu] += float(np.vdot(buf, g.buoy_detect_field))  # P(some buoy detects), to helicopter 0
-        looks = []
-        d = 4 * nu
         bfp = m.buoy
-        for b in g.buoys:
-            rep, det = sensors.look(sensors.in_footprint(b.cell, uuv_cell, bfp.r2_cells), bfp.pd, bfp.pfa,
-                                    draws[d], draws[d + 1])
-            d += 2
-            looks.append(rep)
+        u_det = draws[4 * nu::2]
+        u_false = draws[4 * nu + 1::2]
+        ui, uj = uuv_cell
+        looks = []
+        for b, u1, u2 in zip(g.buoys, u_det, u_false):
+            di, dj = b.cell[0] - ui, b.cell[1] - uj
+            det = di * di + dj * dj <= bfp.r2_cells and u1 < bfp.pd
+            looks.append(det or u2 < bfp.pfa)
             buoy_true = buoy_true or det
         if not any(looks):
             buf *= g.buoy_miss_field
@@ -350,12 +362,13 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
     new_loc = g.localized and not was_localized
     new_neut = g.neutralized and not was_neutralized
     rw = sc.reward
-    hits = motion.collisions(pos, sc.d_col_km)
+    hits = motion.collisions(pos, sc.d_col_km) if close else [0] * n
     events = reward.event_bonus(first_det, new_loc, new_neut, rw.detect_bonus, rw.localize_bonus,
                                 rw.neutralize_bonus)
     exec_time = sc.step_min / sc.t_max_min
-    r = [reward.agent_reward(cover[k] + events, explore[k], exec_time + burn[k], hits[k], rw.target, rw.explore,
-                             rw.execution, rw.collision) for k in range(n)]
+    l1, l2, l3, l4 = rw.target, rw.explore, rw.execution, rw.collision
+    r = [reward.agent_reward(cover[k] + events, explore[k], exec_time + burn[k], hits[k], l1, l2, l3, l4)
+         for k in range(n)]
     return StepResult(r, terminated, truncated, hits, overrides, first_det, new_loc, new_neut)
 
 
@@ -400,14 +413,11 @@ def observe(m: Model, g: Game, shared: bool) -> np.ndarray:
     obs[:, :a] = head
     obs[:, a + mm * mm:] = tail
     buf = g.belief_buf
-    inv_max = 1.0 / float(buf.max())
-    hp = mm // 2
-    cells = g.red_cells
-    for k in range(n):
-        i, j = cells[k]
-        i += m.pad - hp
-        j += m.pad - hp
-        np.multiply(buf[i:i + mm, j:j + mm], inv_max, out=obs[k, a:a + mm * mm].reshape(mm, mm))
+    flat = buf.reshape(-1)
+    row = buf.shape[1]
+    shift = m.pad - mm // 2
+    corners = np.array([(i + shift) * row + j + shift for i, j in g.red_cells])
+    np.multiply(flat[corners[:, None] + m.patch_index], 1.0 / float(buf.max()), out=obs[:, a:a + mm * mm])
     return obs
 
 
