@@ -213,7 +213,7 @@ class SearchParallelEnv(ParallelEnv):
         """The Red team's common picture, for the non-learned teams (no ground truth in it)."""
         g, m = self.game, self.model
         return TeamPicture(
-            t_min=g.t * self.scenario.step_min, belief=g.belief(m).copy(), red_pos=g.red_pos.copy(),
+            t_min=g.t * self.scenario.step_min, belief=g.belief(m), red_pos=g.red_pos.copy(),
             red_heading=g.red_heading.copy(), energy=g.energy.copy(),
             buoys=np.array([(b.x, b.y) for b in g.buoys]).reshape(-1, 2), buoys_left=g.buoys_left.copy(),
             torpedoes_left=g.torpedoes_left.copy(), reports=tuple(g.reports))

@@ -114,11 +114,12 @@ class Game:
     buoys: list[Buoy]
     uuv: UUVState
     route: np.ndarray  # (k, 2) km
-    belief_buf: np.ndarray  # padded, float32, sums to 1
+    belief_buf: np.ndarray  # padded, float32; the belief is belief_buf * belief_scale (normalized lazily)
     spare_buf: np.ndarray  # the prediction step writes here, then the two swap
     buoy_miss_field: np.ndarray  # padded, product of the deployed buoys' miss kernels
     pheromone_stored: np.ndarray  # padded, float64, true level = stored * pheromone_g
     pheromone_g: float = 1.0
+    belief_scale: float = 1.0
     buoy_detect_field: np.ndarray | None = None  # 1 - buoy_miss_field, cached
     scratch_buf: np.ndarray | None = None  # working space of the prediction step
     detected: bool = False
@@ -131,9 +132,9 @@ class Game:
     red_cells: list = field(default_factory=list)  # grid cell (i, j) of each unit
 
     def belief(self, m: Model) -> np.ndarray:
-        """The belief map, shape (nx, ny) (a view into the padded buffer)."""
+        """The belief map, shape (nx, ny), summing to 1 (a new array)."""
         p = m.pad
-        return self.belief_buf[p:p + m.nx, p:p + m.ny]
+        return self.belief_buf[p:p + m.nx, p:p + m.ny] * self.belief_scale
 
     def pheromone(self, m: Model) -> np.ndarray:
         p = m.pad
@@ -266,8 +267,10 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
                 g.neutralized = True
     # 4. Belief prediction for the UUV's motion
     stencil, repeats = m.stencils[min(g.t, len(m.stencils) - 1)]
-    for _ in range(repeats):
-        bf.predict(g.belief_buf, stencil, g.spare_buf, pad, g.scratch_buf)
+    for r in range(repeats):
+        # the last step's normalization rides on the first sub-step's weights (saves a pass over the map)
+        weights = tuple(w * g.belief_scale for w in stencil) if r == 0 else stencil
+        bf.predict(g.belief_buf, weights, g.spare_buf, pad, g.scratch_buf)
         g.belief_buf, g.spare_buf = g.spare_buf, g.belief_buf
     buf = g.belief_buf
     # 5. Sensing and the Bayes update, misses and hits
@@ -336,7 +339,10 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
                     reports.append(("buoy", -1, b.x, b.y))
                 else:
                     buf[_slices(b.cell, pad, bfp.half)] *= bfp.miss
-    bf.normalize(buf)
+    total = float(buf.sum())
+    if not total > 0.0:
+        raise FloatingPointError("belief has no mass left: every cell is ruled out (check pd/pfa of the sensors)")
+    g.belief_scale = 1.0 / total
     g.reports = reports
     # 6. Mission events
     now = t_min + sc.step_min
