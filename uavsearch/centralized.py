@@ -7,8 +7,6 @@ Registered as ``uavsearch/Surveillance-v0``, ``uavsearch/Interception-v0`` and `
 
 from __future__ import annotations
 
-import math
-
 import gymnasium
 import numpy as np
 from gymnasium import spaces
@@ -35,9 +33,8 @@ class CentralizedSearchEnv(gymnasium.Env):
     ## Reward, episode end, info
     The team reward is the sum of the agents' rewards. ``terminated`` / ``truncated`` are the agents' (all agents end
     together). ``info`` is the first agent's info dict (detected, localized, neutralized, success, failed,
-    completion_min, first_detection_min, elapsed_min, avoidance_overrides, collisions of that agent), except that
-    ``completion_min`` and ``first_detection_min`` are None instead of NaN until the event happens (NaN != NaN would
-    make equal episodes compare unequal, e.g. in gymnasium's env checker).
+    completion_min, first_detection_min, elapsed_min, avoidance_overrides, collisions of that agent);
+    ``completion_min`` and ``first_detection_min`` are None until the event happens.
 
     :param scenario: a shipped scenario name, a YAML path or a :class:`uavsearch.scenario.Scenario`
     :param level: difficulty level
@@ -84,7 +81,7 @@ class CentralizedSearchEnv(gymnasium.Env):
         # One generator for the whole game: the parallel env's (so that seeding either is the same).
         self._np_random = self.parallel_env.np_random
         self._np_random_seed = self.parallel_env.np_random_seed
-        return self._joint(obs), _info(infos[self.possible_agents[0]])
+        return self._joint(obs), dict(infos[self.possible_agents[0]])
 
     def step(self, action):
         arr = np.asarray(action)
@@ -96,7 +93,7 @@ class CentralizedSearchEnv(gymnasium.Env):
         obs, rewards, terms, truncs, infos = self.parallel_env.step(actions)
         first = self.possible_agents[0]
         team_reward = float(sum(rewards[a] for a in self.possible_agents))
-        return self._joint(obs), team_reward, bool(terms[first]), bool(truncs[first]), _info(infos[first])
+        return self._joint(obs), team_reward, bool(terms[first]), bool(truncs[first]), dict(infos[first])
 
     def render(self):
         return self.parallel_env.render()
@@ -111,11 +108,6 @@ class CentralizedSearchEnv(gymnasium.Env):
         sc = self.scenario
         return (f"CentralizedSearchEnv({sc.name!r}, level={sc.level}, mode={sc.mode!r}, "
                 f"action_mode={self.action_mode!r})")
-
-
-def _info(info: dict) -> dict:
-    """A copy of an agent's info dict with NaN floats replaced by None."""
-    return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in info.items()}
 
 
 def _slices(sizes: list[int]) -> list[slice]:

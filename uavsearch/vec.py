@@ -107,7 +107,8 @@ class TeamVecEnv(VecEnvWrapper):
         return obs
 
     def step_wait(self) -> VecEnvStepReturn:
-        return self.venv.step_wait()
+        obs, rewards, dones, infos = self.venv.step_wait()
+        return obs, rewards, dones.astype(bool), infos  # SuperSuit's are uint8 (``~dones`` would be all True)
 
 
 class TeamMonitor(VecEnvWrapper):

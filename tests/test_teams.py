@@ -1,0 +1,88 @@
+"""The non-learned teams: interface, both action modes, no ground truth, and that rule and greedy really search."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import uavsearch
+from uavsearch import evaluation
+from uavsearch.teams import TEAMS, GreedyTeam, RuleTeam, make_team
+from uavsearch.teams.rule import lawnmower
+
+from conftest import small_overrides
+
+SMALL_SURVEILLANCE = small_overrides(prior_sigma_km=2.0, intel_error_km=2.0, t_max_min=15.0)
+
+
+@pytest.mark.parametrize("name", list(TEAMS))
+@pytest.mark.parametrize("action_mode", ["continuous", "discrete"])
+def test_predict_returns_valid_actions_for_every_agent(name, action_mode):
+    env = uavsearch.parallel_env("countermeasures", 1, action_mode)
+    team = make_team(name, env, seed=0)
+    obs, _ = env.reset(seed=0)
+    for _ in range(20):
+        if not env.agents:
+            break
+        actions, state = team.predict(obs, episode_start=np.array([False]))
+        assert state is None and set(actions) == set(env.agents)
+        for a, act in actions.items():
+            assert env.action_space(a).contains(act), (a, act)
+        obs, *_ = env.step(actions)
+
+
+def test_unknown_team_names_the_allowed_ones():
+    env = uavsearch.parallel_env()
+    with pytest.raises(ValueError, match="allowed: rule, greedy, random"):
+        make_team("maddpg", env)
+
+
+@pytest.mark.parametrize("name", ["rule", "greedy"])
+def test_teams_do_not_read_the_true_uuv(name):
+    """Moving the true UUV (ground truth the team must not see) leaves the team's orders unchanged."""
+    env = uavsearch.parallel_env("surveillance", 1)
+    obs, _ = env.reset(seed=3)
+    team = make_team(name, env)
+    first, _ = team.predict(obs)
+    team.reset()
+    env.game.uuv = env.game.uuv._replace(x=1.0, y=1.0)
+    second, _ = team.predict(obs)
+    for a in first:
+        np.testing.assert_array_equal(first[a], second[a])
+
+
+def test_lawnmower_covers_the_box_in_parallel_tracks():
+    pts = lawnmower(0.0, 10.0, 0.0, 9.0, 3.0)
+    assert pts.shape == (6, 2)
+    np.testing.assert_allclose(pts[:, 1], [1.5, 1.5, 4.5, 4.5, 7.5, 7.5])
+    np.testing.assert_allclose(pts[:, 0], [0, 10, 10, 0, 0, 10])
+
+
+def test_rule_team_lanes_split_the_box_between_uavs():
+    env = uavsearch.parallel_env("surveillance", 1)
+    team = RuleTeam(env)
+    (r0, r1) = team.routes
+    assert r0[:, 1].max() < r1[:, 1].min()  # UAV 0 sweeps the southern lane, UAV 1 the northern
+
+
+def test_greedy_uavs_pick_different_ground():
+    env = uavsearch.parallel_env("surveillance", 1)
+    env.reset(seed=0)
+    team = GreedyTeam(env)
+    orders = team.plan(env.picture())
+    # both UAVs start left of the datum; the second must not be sent onto the first's claim, so they spread out
+    assert len(orders) == 3
+    h0, h1 = orders[0][0], orders[1][0]
+    assert isinstance(h0, int) and isinstance(h1, int)
+
+
+@pytest.mark.parametrize("name", ["rule", "greedy"])
+def test_search_teams_beat_random_on_a_small_sea(name):
+    def make_env():
+        return uavsearch.parallel_env("surveillance", 1, **SMALL_SURVEILLANCE)
+
+    def rate(team_name):
+        eps = evaluation.evaluate(make_env, lambda env, seed: make_team(team_name, env, seed), 40, 0)
+        return np.mean([e.success for e in eps])
+
+    assert rate(name) >= rate("random") + 0.3

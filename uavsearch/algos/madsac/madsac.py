@@ -1,0 +1,156 @@
+"""MADSAC: multi-agent SAC with decentralized actors and a centralized critic (SB3's SAC, train() replaced).
+
+Differences from SB3's SAC, and nothing else:
+
+- the policy is :class:`MADSACPolicy` (shared actor pi(a_i|o_i), twin critic Q_j(o_1..o_n, a_1..a_n) per agent);
+- the replay buffer is :class:`JointReplayBuffer`: a sample is every agent's row of one copy at one time;
+- ``train()``: for every agent i,
+  target y_i = r_i + gamma (1 - d_i) (min_j Q_j^targ,i(s', a'_1..a'_n) - alpha log pi(a'_i|o'_i)), a'_k ~ pi(.|o'_k);
+  actor loss = mean_i [alpha log pi(a~_i|o_i) - min_j Q_j^i(s, a_1..a~_i..a_n)], a~_i ~ pi(.|o_i) and the other
+  agents' actions from the buffer (as MADDPG); alpha is tuned against ``target_entropy`` (default -dim(A), one
+  agent's action); the actor and alpha update every ``policy_delay`` gradient steps.
+
+The VecEnv is one of agent rows (:func:`uavsearch.vec.make_vec_env`): timesteps count agent-steps, as for SAC on the
+same VecEnv, and ``batch_size`` counts joint transitions (each holds n_agents rows).
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+import torch as th
+from stable_baselines3 import SAC
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.utils import polyak_update
+from torch.nn import functional as F
+
+from uavsearch.algos.buffers import JointReplayBuffer
+from uavsearch.algos.madsac.policies import MADSACPolicy
+
+
+class MADSAC(SAC):
+    """Multi-agent SAC with a centralized critic; takes SB3 SAC's arguments, plus:
+
+    :param n_agents: agents per game copy (rows per copy in the VecEnv); read from ``env.n_agents`` when None
+        (:func:`uavsearch.vec.make_vec_env` and :func:`uavsearch.vec.vectorize` set it)
+    :param policy_delay: the actor and the entropy temperature update once every ``policy_delay`` gradient steps
+        (1, the SAC default, updates them at every step)
+    """
+
+    policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MADSACPolicy, "MADSACPolicy": MADSACPolicy}
+    policy: MADSACPolicy
+
+    def __init__(self, policy, env, *args, n_agents: int | None = None, policy_delay: int = 1, **kwargs):
+        init_setup_model = kwargs.pop("_init_setup_model", True)
+        super().__init__(policy, env, *args, _init_setup_model=False, **kwargs)
+        if self.replay_buffer_class is None:  # SB3 would pick its ReplayBuffer, which mixes rows of all copies
+            self.replay_buffer_class = JointReplayBuffer
+        if n_agents is None and self.env is not None:
+            try:
+                n_agents = int(self.env.n_agents)
+            except AttributeError:
+                raise ValueError("MADSAC needs n_agents (agents per copy): pass n_agents=, or build the env with "
+                                 "uavsearch.vec.make_vec_env / vectorize") from None
+        self.n_agents = n_agents
+        self.policy_delay = policy_delay
+        if init_setup_model:  # SB3's load() sets n_agents from the saved data, then calls _setup_model()
+            self._setup_model()
+
+    def _setup_model(self) -> None:
+        if self.n_envs % self.n_agents:
+            raise ValueError(f"the env's {self.n_envs} rows do not split into copies of n_agents = {self.n_agents}")
+        self.policy_kwargs["n_agents"] = self.n_agents
+        self.replay_buffer_kwargs["n_agents"] = self.n_agents
+        super()._setup_model()
+
+    def _actor_action_log_prob(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
+        """a_i ~ pi(.|o_i) for every agent of every sample: obs (B, n, *obs_shape) -> (B, n, A), log_prob (B, n)."""
+        batch, n = obs.shape[:2]
+        actions, log_prob = self.actor.action_log_prob(obs.flatten(0, 1))
+        return actions.reshape(batch, n, -1), log_prob.reshape(batch, n)
+
+    def _q_own_action_replaced(self, obs: th.Tensor, actions: th.Tensor, actions_pi: th.Tensor) -> th.Tensor:
+        """min_j Q_j^i(s, a_1 .. a~_i .. a_n) for every agent i: (B, n, *obs_shape), (B, n, A), (B, n, A) -> (B, n).
+
+        Variant i of the joint action holds the buffer's actions with agent i's replaced by ``actions_pi[:, i]``;
+        the n variants go through the critic as one batch of B * n, and agent i reads its own head in variant i.
+        """
+        batch, n = actions.shape[:2]
+        own = th.eye(n, device=actions.device).reshape(1, n, n, 1)  # [., i, k, .] = 1 where agent k is agent i
+        joint = own * actions_pi.unsqueeze(1) + (1 - own) * actions.unsqueeze(1)  # (B, n variants, n agents, A)
+        joint_obs = obs.unsqueeze(1).expand(batch, n, *obs.shape[1:])  # the same observation for each variant
+        q = th.stack(self.critic(joint_obs.flatten(0, 1), joint.flatten(0, 1)))  # (n_critics, B * n, n)
+        q = q.reshape(-1, batch, n, n).diagonal(dim1=2, dim2=3)  # Q^i of variant i: (n_critics, B, n)
+        return q.min(dim=0).values
+
+    def train(self, gradient_steps: int, batch_size: int = 64) -> None:
+        # Switch to train mode (this affects batch norm / dropout)
+        self.policy.set_training_mode(True)
+        optimizers = [self.actor.optimizer, self.critic.optimizer]
+        if self.ent_coef_optimizer is not None:
+            optimizers += [self.ent_coef_optimizer]
+        self._update_learning_rate(optimizers)
+
+        ent_coef_losses, ent_coefs = [], []
+        actor_losses, critic_losses = [], []
+
+        for gradient_step in range(gradient_steps):
+            self._n_updates += 1
+            # Joint transitions: observations (B, n, *obs_shape), actions (B, n, A), rewards and dones (B, n)
+            replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            if self.use_sde:
+                self.actor.reset_noise()
+
+            if self.ent_coef_optimizer is not None and self.log_ent_coef is not None:
+                ent_coef = th.exp(self.log_ent_coef.detach())
+            else:
+                ent_coef = self.ent_coef_tensor
+            ent_coefs.append(ent_coef.item())
+
+            with th.no_grad():
+                # a'_k ~ pi(.|o'_k) for every agent, each from its own observation only
+                next_actions, next_log_prob = self._actor_action_log_prob(replay_data.next_observations)
+                next_q_values = th.stack(self.critic_target(replay_data.next_observations, next_actions))
+                next_q_values = next_q_values.min(dim=0).values - ent_coef * next_log_prob  # (B, n)
+                target_q_values = replay_data.rewards + (1 - replay_data.dones) * self.gamma * next_q_values
+
+            current_q_values = self.critic(replay_data.observations, replay_data.actions)
+            critic_loss = 0.5 * sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
+            assert isinstance(critic_loss, th.Tensor)  # for type checker
+            critic_losses.append(critic_loss.item())
+            self.critic.optimizer.zero_grad()
+            critic_loss.backward()
+            self.critic.optimizer.step()
+
+            # Delayed actor and temperature updates
+            if self._n_updates % self.policy_delay == 0:
+                actions_pi, log_prob = self._actor_action_log_prob(replay_data.observations)
+                if self.ent_coef_optimizer is not None and self.log_ent_coef is not None:
+                    # As SB3: detach log_prob, so that only alpha moves with this loss
+                    ent_coef_loss = -(self.log_ent_coef * (log_prob + self.target_entropy).detach()).mean()
+                    ent_coef_losses.append(ent_coef_loss.item())
+                    self.ent_coef_optimizer.zero_grad()
+                    ent_coef_loss.backward()
+                    self.ent_coef_optimizer.step()
+
+                min_qf_pi = self._q_own_action_replaced(replay_data.observations, replay_data.actions, actions_pi)
+                actor_loss = (ent_coef * log_prob - min_qf_pi).mean()
+                actor_losses.append(actor_loss.item())
+                self.actor.optimizer.zero_grad()
+                actor_loss.backward()
+                self.actor.optimizer.step()
+
+            # Update target networks
+            if gradient_step % self.target_update_interval == 0:
+                polyak_update(self.critic.parameters(), self.critic_target.parameters(), self.tau)
+                # Copy running stats, see SB3 GH issue #996
+                polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
+
+        self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
+        self.logger.record("train/ent_coef", np.mean(ent_coefs))
+        self.logger.record("train/critic_loss", np.mean(critic_losses))
+        if len(actor_losses) > 0:
+            self.logger.record("train/actor_loss", np.mean(actor_losses))
+        if len(ent_coef_losses) > 0:
+            self.logger.record("train/ent_coef_loss", np.mean(ent_coef_losses))
