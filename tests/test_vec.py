@@ -6,6 +6,7 @@ import csv
 
 import numpy as np
 import pytest
+import torch as th
 from stable_baselines3 import SAC
 
 import uavsearch
@@ -18,6 +19,16 @@ TINY = dict(width_km=20.0, height_km=10.0, datum_km=[10.0, 5.0], red_start_km=[5
 N_AGENTS = 3  # 2 UAVs + 1 helicopter
 N_STEPS = 20
 SMALL_SAC = dict(learning_starts=30, batch_size=32, buffer_size=2000, policy_kwargs=dict(net_arch=[16, 16]))
+
+
+@pytest.fixture(autouse=True, scope="module")
+def one_torch_thread():
+    """Small nets on a shared CPU: torch's intra-op threads cost more than they give (10x slower measured here)."""
+    threads = th.get_num_threads()
+    th.set_num_threads(1)
+    yield
+    th.set_num_threads(threads)
+
 
 
 def random_actions(venv, rng):

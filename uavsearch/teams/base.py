@@ -44,8 +44,8 @@ class HelicopterRules:
 
     When the belief is concentrated (mass within ``confirm_radius_km`` of the belief's peak above ``theta_deploy``)
     the helicopter flies to the peak and drops a sonar buoy there, unless one of its buoys already covers it. When a
-    buoy holds contact (reported within the last ``contact_memory_min``) and the mass within the weapon's sigma of
-    the peak passes ``theta_release``, it releases a weapon from right over the peak. Otherwise it loiters at the
+    buoy holds contact (reported within the last ``contact_memory_min``, and since the last release) and the mass
+    within the weapon's sigma of the peak passes ``theta_release``, it releases a weapon from right over the peak. Otherwise it loiters at the
     point the team gives it.
     """
 
@@ -55,10 +55,11 @@ class HelicopterRules:
         self.theta_deploy, self.theta_release = theta_deploy, theta_release
         self.confirm_radius_km, self.contact_memory_min = confirm_radius_km, contact_memory_min
         self.release_within_km = release_within_km
-        self.last_contact_min = -math.inf
+        self.reset()
 
     def reset(self) -> None:
         self.last_contact_min = -math.inf
+        self.last_release_min = -math.inf
 
     def peak(self, belief: np.ndarray, radius_km: float) -> tuple[float, float, float]:
         """(x km, y km, mass within radius) of the belief's highest cell."""
@@ -85,10 +86,13 @@ class HelicopterRules:
             if not covered and pic.buoys_left[h] > 0 and d <= max(step_km, sc.cell_km):
                 deploy = True
             _, _, fire_mass = self.peak(pic.belief, max(sc.helicopter.weapon_sigma_km, sc.cell_km))
-            contact = pic.t_min - self.last_contact_min <= self.contact_memory_min
+            # fire on a fresh contact only: after a miss, wait for a buoy to report again before the next release
+            contact = (pic.t_min - self.last_contact_min <= self.contact_memory_min
+                       and self.last_contact_min > self.last_release_min)
             if (sc.mode == "countermeasures" and contact and fire_mass >= self.theta_release
                     and d <= self.release_within_km and pic.torpedoes_left[h] > 0):
                 release = True
+                self.last_release_min = pic.t_min
         else:
             target = loiter_xy
         heading = heading_towards(target[0] - x, target[1] - y, sc.n_headings)

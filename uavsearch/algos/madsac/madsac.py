@@ -60,8 +60,9 @@ class MADSAC(SAC):
     def _setup_model(self) -> None:
         if self.n_envs % self.n_agents:
             raise ValueError(f"the env's {self.n_envs} rows do not split into copies of n_agents = {self.n_agents}")
-        self.policy_kwargs["n_agents"] = self.n_agents
-        self.replay_buffer_kwargs["n_agents"] = self.n_agents
+        # New dicts: SB3 keeps the caller's dicts, which may be passed on to another model (e.g. a SAC baseline)
+        self.policy_kwargs = {**self.policy_kwargs, "n_agents": self.n_agents}
+        self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "n_agents": self.n_agents}
         super()._setup_model()
 
     def _actor_action_log_prob(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
