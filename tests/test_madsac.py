@@ -19,7 +19,7 @@ SMALL = dict(learning_starts=100, batch_size=64, buffer_size=5000, policy_kwargs
 
 @pytest.fixture(autouse=True, scope="module")
 def one_torch_thread():
-    """Small nets on a shared CPU: torch's intra-op threads cost more than they give (10x slower measured here)."""
+    """Small nets on a shared CPU: torch's intra-op threads cost more than they give (10x slower on a busy 2-core box)."""
     threads = th.get_num_threads()
     th.set_num_threads(1)
     yield
@@ -246,7 +246,8 @@ def test_callers_kwargs_are_left_alone():
     policy_kwargs, buffer_kwargs = dict(net_arch=[8]), dict(handle_timeout_termination=True)
     MADSAC("MlpPolicy", make_vec_env(n_envs=1, seed=0, **TINY), policy_kwargs=policy_kwargs,
            replay_buffer_kwargs=buffer_kwargs, buffer_size=100)
-    assert policy_kwargs == dict(net_arch=[8]) and buffer_kwargs == dict(handle_timeout_termination=True)
+    # (SB3 itself adds use_sde to policy_kwargs; n_agents would break a SAC built from the same dict)
+    assert "n_agents" not in policy_kwargs and "n_agents" not in buffer_kwargs
 
 
 def test_needs_n_agents_for_a_plain_vec_env():

@@ -23,7 +23,7 @@ SMALL_SAC = dict(learning_starts=30, batch_size=32, buffer_size=2000, policy_kwa
 
 @pytest.fixture(autouse=True, scope="module")
 def one_torch_thread():
-    """Small nets on a shared CPU: torch's intra-op threads cost more than they give (10x slower measured here)."""
+    """Small nets on a shared CPU: torch's intra-op threads cost more than they give (10x slower on a busy 2-core box)."""
     threads = th.get_num_threads()
     th.set_num_threads(1)
     yield

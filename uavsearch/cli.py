@@ -21,7 +21,10 @@ def evaluate_parser() -> argparse.ArgumentParser:
 
     p = argparse.ArgumentParser(prog="evaluate.py", description="Evaluate Red teams; writes OUT/table.md and OUT/table.csv.")
     p.add_argument("--baselines", default="rule,greedy,random",
-                   help=f"comma-separated non-learned teams, from: {', '.join(TEAMS)} (default: %(default)s)")
+                   help=f"comma-separated non-learned teams, from: {', '.join(TEAMS)}, or '' for none "
+                        f"(default: %(default)s)")
+    p.add_argument("--runs", nargs="+", default=[], metavar="DIR",
+                   help="trained run folders (or folders holding them); one row per algorithm, seeds pooled")
     p.add_argument("--scenario", default="surveillance", help="a shipped scenario name or a YAML path")
     p.add_argument("--level", type=int, default=1)
     p.add_argument("--episodes", type=int, default=200, help="episodes per team (and per seed)")
@@ -42,7 +45,7 @@ def evaluate_main(argv: list[str]) -> int:
     args = evaluate_parser().parse_args(argv)
     teams = _parse_list(args.baselines)
     bad = [t for t in teams if t not in TEAMS]
-    if bad or not teams:
+    if bad or not (teams or args.runs):
         print(f"evaluate.py: error: --baselines: unknown team(s) {bad}; allowed: {', '.join(TEAMS)}", file=sys.stderr)
         return 2
     if args.episodes < 1:
@@ -50,24 +53,87 @@ def evaluate_main(argv: list[str]) -> int:
         return 2
     try:
         sc = load_scenario(args.scenario, args.level)
-    except ConfigError as err:
+        runs = evaluation.find_runs(args.runs) if args.runs else []
+    except (ConfigError, FileNotFoundError) as err:
         print(f"evaluate.py: error: {err}", file=sys.stderr)
         return 2
 
-    def make_env():
-        return SearchParallelEnv(sc, sc.level, args.action_mode)
+    def make_env(shared: bool = False):
+        return SearchParallelEnv(sc, sc.level, "continuous" if shared else args.action_mode, shared_spaces=shared)
 
     rows = []
-    with tqdm(total=args.episodes * len(teams), desc="evaluate", unit="ep", disable=args.no_progress) as bar:
+    total = args.episodes * (len(teams) + len(runs))
+    with tqdm(total=total, desc="evaluate", unit="ep", disable=args.no_progress) as bar:
         for name in teams:
             bar.set_postfix_str(name)
             eps = evaluation.evaluate(make_env, lambda env, seed, name=name: make_team(name, env, seed), args.episodes,
                                       args.seed, progress=bar)
             rows.append(evaluation.summarize(name, sc.name, sc.level, {args.seed: eps}))
+        by_algo: dict = {}
+        for run in runs:
+            algo, seed, model = evaluation.load_run(run)
+            bar.set_postfix_str(f"{algo} s{seed}")
+            try:
+                eps = evaluation.evaluate(lambda: make_env(shared=True),
+                                          lambda env, _seed, model=model: evaluation.TrainedTeam(model, env),
+                                          args.episodes, args.seed, progress=bar)
+            except ValueError as err:
+                print(f"evaluate.py: error: {run}: {err}", file=sys.stderr)
+                return 2
+            by_algo.setdefault(algo, {})[(seed, str(run))] = eps
+        for algo, per_run in by_algo.items():
+            rows.append(evaluation.summarize(algo, sc.name, sc.level, per_run))
     csv_path, md_path = evaluation.write_table(rows, args.out)
     out = Path(args.out)
     (out / "command.txt").write_text(" ".join(shlex.quote(a) for a in ["python", "evaluate.py", *argv]) + "\n")
     (out / "args.json").write_text(json.dumps(vars(args), indent=2) + "\n")
     print(evaluation.format_summary(rows))
     print(f"wrote {md_path} and {csv_path}")
+    return 0
+
+
+def train_parser() -> argparse.ArgumentParser:
+    from uavsearch.hparams import CONFIGS
+
+    p = argparse.ArgumentParser(prog="train.py", description="Train a Red team on a scenario; writes a run folder "
+                                "(model.zip, config.yml, monitor.csv, tb/, checkpoints/).")
+    p.add_argument("--algo", default="madsac", help=f"one of: {', '.join(CONFIGS)} (default: %(default)s)")
+    p.add_argument("--scenario", default="surveillance", help="a shipped scenario name or a YAML path")
+    p.add_argument("--level", type=int, default=1)
+    p.add_argument("--timesteps", type=int, default=None,
+                   help="agent-steps to train (one step of one game copy = n_agents agent-steps); "
+                        "default: the hparams' n_timesteps")
+    p.add_argument("--episodes", type=int, default=None, help="also stop after this many team episodes")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--log-dir", default="runs", help="runs go to LOG_DIR/ALGO/SCENARIO-LEVEL_sSEED/")
+    p.add_argument("--run-dir", default=None, help="an explicit run folder instead")
+    p.add_argument("--hparams", default=None, help="hyperparameter YAML (default: hparams/ALGO.yml)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a hyperparameter, e.g. --set batch_size=64 --set policy.net_arch=[64,64] "
+                        "--set env_kwargs.reward.target=2 (repeatable)")
+    p.add_argument("--n-envs", type=int, default=None, help="game copies (overrides the hparams' n_envs)")
+    p.add_argument("--save-freq", type=int, default=0, help="checkpoint every this many agent-steps (0: never)")
+    p.add_argument("--resume", default=None, help="a run folder or checkpoint .zip: continue it (model, replay "
+                   "buffer and step count)")
+    p.add_argument("--device", default="cpu", help="cpu (default), cuda, cuda:N or auto")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def train_main(argv: list[str]) -> int:
+    from uavsearch.experiment import TrainArgs, train
+
+    a = train_parser().parse_args(argv)
+    args = TrainArgs(algo=a.algo, scenario=a.scenario, level=a.level, timesteps=a.timesteps, episodes=a.episodes,
+                     seed=a.seed, log_dir=a.log_dir, hparams=a.hparams, set=tuple(a.set), n_envs=a.n_envs,
+                     save_freq=a.save_freq, resume=a.resume, device=a.device, progress=not a.no_progress,
+                     run_dir=a.run_dir)
+    try:
+        run_dir = train(args, argv)
+    except ConfigError as err:
+        print(f"train.py: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    print(f"wrote {run_dir}")
     return 0

@@ -76,6 +76,10 @@ def _convert(value: Any, tp: Any, where: str, meta: dict) -> Any:
         if not isinstance(value, dict):
             raise ConfigError(f"{where} must be a mapping of {tp.__name__} fields, got {value!r}")
         return from_dict(tp, value, where)
+    if tp is dict or origin is dict:  # a free mapping, validated by whoever consumes it (e.g. Scenario overrides)
+        if not isinstance(value, dict):
+            raise ConfigError(f"{where} must be a mapping, got {value!r}")
+        return dict(value)
     if tp is bool:
         if not isinstance(value, bool):
             raise ConfigError(f"{where} must be true or false, got {value!r}")

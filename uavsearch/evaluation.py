@@ -37,6 +37,58 @@ class Episode:
     steps: int
 
 
+class TrainedTeam:
+    """A trained SB3 model acting for the whole team, each agent from its own local observation only (the actor is
+    applied row by row: decentralized execution). The env must have ``shared_spaces=True`` and continuous actions,
+    as in training.
+
+    :param model: a loaded SB3 algorithm (SAC, MADSAC, MADDPG ...)
+    :param env: the parallel env it acts in
+    """
+
+    def __init__(self, model, env: SearchParallelEnv):
+        self.model, self.env = model, env
+        want, got = model.observation_space.shape, env.observation_space(env.possible_agents[0]).shape
+        if want != got:
+            raise ValueError(f"the model was trained on observations of shape {want}, but this scenario gives {got}: "
+                             f"evaluate it on the scenario it was trained on (same force and patch size)")
+
+    def predict(self, observation: dict, state=None, episode_start=None, deterministic: bool = True):
+        agents = self.env.possible_agents
+        rows = np.stack([observation[a] for a in agents])
+        actions, _ = self.model.predict(rows, deterministic=deterministic)
+        return {a: actions[k] for k, a in enumerate(agents)}, None
+
+
+def find_runs(paths) -> list[Path]:
+    """Run folders (holding ``model.zip`` and ``config.yml``) at or below each path, sorted."""
+    out = []
+    for p in map(Path, paths):
+        if (p / "model.zip").exists():
+            out.append(p)
+        elif p.is_dir():
+            out += sorted(q.parent for q in p.rglob("model.zip") if (q.parent / "config.yml").exists())
+        else:
+            raise FileNotFoundError(f"--runs {str(p)!r}: not a run folder (no model.zip there or below)")
+    if not out:
+        raise FileNotFoundError(f"--runs {[str(p) for p in paths]}: no run folder (model.zip + config.yml) found")
+    return out
+
+
+def load_run(run_dir: Path, device: str = "cpu"):
+    """(algorithm name, seed, model) of a run folder written by ``train.py``."""
+    import yaml
+
+    from uavsearch.algos import ALGOS
+
+    with open(run_dir / "config.yml") as fh:
+        cfg = yaml.safe_load(fh)
+    algo = cfg["algo"]
+    if algo not in ALGOS:
+        raise ValueError(f"{run_dir}: unknown algorithm {algo!r} in config.yml; allowed: {', '.join(ALGOS)}")
+    return algo, int(cfg["seed"]), ALGOS[algo].load(run_dir / "model.zip", device=device)
+
+
 def run_episode(env: SearchParallelEnv, policy, seed: int) -> Episode:
     """One episode with ``policy.predict(obs, episode_start=...) -> (actions, state)``; the env is reset with
     ``seed``."""

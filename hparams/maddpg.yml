@@ -1,0 +1,21 @@
+# MADDPG (Lowe et al. 2017): deterministic shared actor, one centralized critic; Table 7 defaults.
+# Keyed by scenario name; every entry merges into `default`. Timesteps count agent-steps.
+default:
+  n_timesteps: 360000
+  n_envs: 4
+  learning_rate: 0.001
+  buffer_size: 100000
+  batch_size: 256
+  gamma: 0.95
+  tau: 0.001
+  learning_starts: 3000
+  train_freq: 1
+  gradient_steps: 1
+  exploration_noise: 0.1    # Gaussian std on the actions while collecting
+  policy_delay: 1
+  policy:
+    net_arch: [256, 256]
+    activation: relu
+surveillance: {}
+interception: {}
+countermeasures: {}

@@ -1,0 +1,22 @@
+# SAC: SB3's SAC unchanged, parameter-shared independent learners (the paper's SAC row of Table 8).
+# Table 7 defaults. Keyed by scenario name; every entry merges into `default`.
+# Timesteps count agent-steps (rows of the VecEnv): one step of one game copy = n_agents timesteps.
+default:
+  n_timesteps: 360000       # ~2,000 team episodes of 60 steps with 3 agents (the paper trains 2,000 episodes)
+  n_envs: 4
+  learning_rate: 0.001      # Table 7: actor and critic
+  buffer_size: 100000       # Table 7
+  batch_size: 256           # Table 7
+  gamma: 0.95               # Table 7
+  tau: 0.001                # Table 7
+  learning_starts: 3000
+  train_freq: 1
+  gradient_steps: 1
+  ent_coef: auto
+  target_entropy: auto      # -dim(A)
+  policy:
+    net_arch: [256, 256]
+    activation: relu
+surveillance: {}
+interception: {}
+countermeasures: {}

@@ -1,0 +1,123 @@
+"""Hyperparameters: ``hparams/<algo>.yml`` -> a typed dataclass -> the SB3 constructor's keyword arguments.
+
+A file is keyed by scenario name, in rl-baselines3-zoo's style, with a ``default`` entry that every scenario entry
+merges into; values are plain YAML (no Python strings evaluated). Timesteps count agent-steps, as SB3 does on the
+VecEnv of agent rows: one step of one game copy is ``n_agents`` timesteps.
+Defaults are the paper's Table 7: learning rate 0.001 (actor and critic), replay buffer 100,000, minibatch 256,
+discount 0.95, soft update 0.001, Adam.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import yaml
+
+from uavsearch.config import ConfigError, from_dict, merge
+
+HPARAMS_DIR = Path(__file__).resolve().parents[1] / "hparams"
+ACTIVATIONS = ("relu", "tanh", "elu")
+
+
+@dataclass(frozen=True)
+class PolicyConfig:
+    net_arch: tuple[int, ...] = (256, 256)  # hidden layers of the actor and of each critic
+    activation: Literal["relu", "tanh", "elu"] = "relu"
+
+    def to_kwargs(self) -> dict:
+        import torch.nn as nn
+
+        return {"net_arch": list(self.net_arch),
+                "activation_fn": {"relu": nn.ReLU, "tanh": nn.Tanh, "elu": nn.ELU}[self.activation]}
+
+
+@dataclass(frozen=True)
+class OffPolicyConfig:
+    """What SAC, MADSAC and MADDPG share."""
+
+    n_timesteps: int = field(default=360_000, metadata={"range": (1, None)})  # default budget (agent-steps)
+    n_envs: int = field(default=4, metadata={"range": (1, 256)})  # game copies
+    learning_rate: float = field(default=1e-3, metadata={"range": (0.0, 1.0), "open": (True, False)})
+    buffer_size: int = field(default=100_000, metadata={"range": (1, None)})
+    batch_size: int = field(default=256, metadata={"range": (1, None)})
+    gamma: float = field(default=0.95, metadata={"range": (0.0, 1.0)})
+    tau: float = field(default=0.001, metadata={"range": (0.0, 1.0)})
+    learning_starts: int = field(default=3000, metadata={"range": (0, None)})  # agent-steps before learning
+    train_freq: int = field(default=1, metadata={"range": (1, None)})  # vec steps between updates
+    gradient_steps: int = field(default=1, metadata={"range": (-1, None)})
+    policy: PolicyConfig = PolicyConfig()
+    env_kwargs: dict = field(default_factory=dict)  # scenario overrides (reward weights, sizes ...), validated there
+
+    def sb3_kwargs(self) -> dict:
+        return {"learning_rate": self.learning_rate, "buffer_size": self.buffer_size, "batch_size": self.batch_size,
+                "gamma": self.gamma, "tau": self.tau, "learning_starts": self.learning_starts,
+                "train_freq": self.train_freq, "gradient_steps": self.gradient_steps,
+                "policy_kwargs": self.policy.to_kwargs()}
+
+
+@dataclass(frozen=True)
+class SACConfig(OffPolicyConfig):
+    ent_coef: str | float = "auto"  # "auto", "auto_<init>" or a fixed float
+    target_entropy: str | float = "auto"  # "auto" = -dim(A)
+
+    def validate(self) -> None:
+        for name in ("ent_coef", "target_entropy"):
+            v = getattr(self, name)
+            if isinstance(v, str) and not (v == "auto" or (name == "ent_coef" and v.startswith("auto_"))):
+                allowed = "'auto', 'auto_<init>'" if name == "ent_coef" else "'auto'"
+                raise ConfigError(f"{type(self).__name__}.{name} = {v!r}; allowed: {allowed} or a number")
+
+    def sb3_kwargs(self) -> dict:
+        return {**super().sb3_kwargs(), "ent_coef": self.ent_coef, "target_entropy": self.target_entropy}
+
+
+@dataclass(frozen=True)
+class MADSACConfig(SACConfig):
+    policy_delay: int = field(default=2, metadata={"range": (1, None)})  # actor and alpha update every k steps
+
+    def sb3_kwargs(self) -> dict:
+        return {**super().sb3_kwargs(), "policy_delay": self.policy_delay}
+
+
+@dataclass(frozen=True)
+class MADDPGConfig(OffPolicyConfig):
+    exploration_noise: float = field(default=0.1, metadata={"range": (0.0, None)})  # Gaussian std on actions
+    policy_delay: int = field(default=1, metadata={"range": (1, None)})
+
+    def sb3_kwargs(self) -> dict:
+        return {**super().sb3_kwargs(), "policy_delay": self.policy_delay}
+
+
+CONFIGS: dict[str, type[OffPolicyConfig]] = {"sac": SACConfig, "madsac": MADSACConfig, "maddpg": MADDPGConfig}
+
+
+def hparams_path(algo: str) -> Path:
+    return HPARAMS_DIR / f"{algo}.yml"
+
+
+def load_hparams(algo: str, scenario: str, path: str | Path | None = None, overrides: dict | None = None):
+    """The typed config of ``algo`` for ``scenario`` from ``path`` (default ``hparams/<algo>.yml``): its
+    ``default`` entry, merged with the ``scenario`` entry if any, merged with ``overrides``."""
+    if algo not in CONFIGS:
+        raise ConfigError(f"unknown algorithm {algo!r}; allowed: {', '.join(CONFIGS)}")
+    file = Path(path) if path is not None else hparams_path(algo)
+    data: dict = {}
+    if file.exists():
+        with open(file) as fh:
+            data = yaml.safe_load(fh) or {}
+    elif path is not None:
+        raise ConfigError(f"hparams file {str(file)!r} does not exist")
+    if not isinstance(data, dict) or any(not isinstance(v, dict) for v in data.values()):
+        raise ConfigError(f"{file}: an hparams file maps scenario names (and 'default') to mappings of fields")
+    merged = merge(data.get("default", {}), data.get(scenario, {}))
+    merged = merge(merged, overrides or {})
+    return from_dict(CONFIGS[algo], merged, f"{file.name}[{scenario}]")
+
+
+def to_yaml_dict(cfg) -> dict:
+    from uavsearch.config import to_dict
+
+    return to_dict(cfg) if dataclasses.is_dataclass(cfg) else dict(cfg)
