@@ -14,6 +14,7 @@ default:
   ent_coef: auto
   target_entropy: auto      # -dim(A)
   policy_delay: 2           # delayed actor updates (section 3.7.1)
+  policy_gradient: joint    # actor loss with every agent's action from the current actor (one critic pass)
   policy:
     net_arch: [256, 256]
     activation: relu

@@ -116,6 +116,8 @@ def train_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", default=None, help="a run folder or checkpoint .zip: continue it (model, replay "
                    "buffer and step count)")
     p.add_argument("--device", default="cpu", help="cpu (default), cuda, cuda:N or auto")
+    p.add_argument("--threads", type=int, default=1,
+                   help="torch CPU threads (default 1: small nets on a few cores run fastest single-threaded)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
@@ -124,6 +126,12 @@ def train_main(argv: list[str]) -> int:
     from uavsearch.experiment import TrainArgs, train
 
     a = train_parser().parse_args(argv)
+    if a.threads < 1:
+        print("train.py: error: --threads must be at least 1", file=sys.stderr)
+        return 2
+    import torch
+
+    torch.set_num_threads(a.threads)
     args = TrainArgs(algo=a.algo, scenario=a.scenario, level=a.level, timesteps=a.timesteps, episodes=a.episodes,
                      seed=a.seed, log_dir=a.log_dir, hparams=a.hparams, set=tuple(a.set), n_envs=a.n_envs,
                      save_freq=a.save_freq, resume=a.resume, device=a.device, progress=not a.no_progress,

@@ -77,9 +77,10 @@ class SACConfig(OffPolicyConfig):
 @dataclass(frozen=True)
 class MADSACConfig(SACConfig):
     policy_delay: int = field(default=2, metadata={"range": (1, None)})  # actor and alpha update every k steps
+    policy_gradient: Literal["joint", "own"] = "joint"  # see uavsearch.algos.madsac.MADSAC
 
     def sb3_kwargs(self) -> dict:
-        return {**super().sb3_kwargs(), "policy_delay": self.policy_delay}
+        return {**super().sb3_kwargs(), "policy_delay": self.policy_delay, "policy_gradient": self.policy_gradient}
 
 
 @dataclass(frozen=True)

@@ -1,9 +1,12 @@
 """Reward terms (paper section 3.6): R_i = l1 R_target + l2 R_explore - l3 C_exec - l4 C_collision, per agent per step.
 
-- R_target,i = P_i + b_det 1[first detection] + b_loc 1[localized] + b_neut 1[neutralized], where P_i is the
+- R_target,i = P_i U + b_det 1[first detection] + b_loc 1[localized] + b_neut 1[neutralized], where P_i is the
   probability that agent i's sensors detect the UUV this step under the current belief (sum over its footprint of
-  belief x pd; for a helicopter, over its sonar buoys). The event bonuses are team events, paid to every agent on
-  the step they happen.
+  belief x pd; for a helicopter, over its sonar buoys) and U the probability, under the same model, that nothing
+  has detected it before this step (U <- U (1 - sum_i P_i) each step). So the dense part is agent i's share of the
+  increase in the team's cumulative probability of detection: summed over an episode and the team it is at most 1,
+  and a team cannot farm it by lingering over good ground (or over a buoy field) instead of finishing the mission.
+  The event bonuses are team events, paid to every agent on the step they happen.
 - R_explore,i = mean over agent i's sensor footprint of (1 - pheromone) before its own deposit: 1 on fresh ground,
   0 on ground just searched. A helicopter has no search sensor of its own and gets 0.
 - C_exec,i = dt / T_max + fuel_i, the time and the fraction of a full tank spent this step.
@@ -19,6 +22,16 @@ def event_bonus(first_detection: bool, localized: bool, neutralized: bool, detec
                 neutralize_bonus: float) -> float:
     """The team-event part of R_target, paid to every agent on the step the event happens."""
     return detect_bonus * first_detection + localize_bonus * localized + neutralize_bonus * neutralized
+
+
+def detection_gain(cover: list, undetected: float) -> tuple[list, float]:
+    """Each agent's share of this step's gain in cumulative detection probability, and the new P(undetected).
+
+    :param cover: P_i, the probability that agent i's sensors detect the UUV this step (belief-weighted)
+    :param undetected: P(no detection before this step), in [0, 1]
+    """
+    p_team = min(1.0, sum(cover))
+    return [c * undetected for c in cover], undetected * (1.0 - p_team)
 
 
 def agent_reward(target: float, explore: float, execution: float, collision: float, l1: float, l2: float, l3: float,

@@ -120,6 +120,7 @@ class Game:
     pheromone_stored: np.ndarray  # padded, float64, true level = stored * pheromone_g
     pheromone_g: float = 1.0
     belief_scale: float = 1.0
+    undetected: float = 1.0  # P(no detection yet) under the team's own model: the product of (1 - P_team) so far
     buoy_detect_field: np.ndarray | None = None  # 1 - buoy_miss_field, cached
     scratch_buf: np.ndarray | None = None  # working space of the prediction step
     detected: bool = False
@@ -373,7 +374,8 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
                                 rw.neutralize_bonus)
     exec_time = sc.step_min / sc.t_max_min
     l1, l2, l3, l4 = rw.target, rw.explore, rw.execution, rw.collision
-    r = [reward.agent_reward(cover[k] + events, explore[k], exec_time + burn[k], hits[k], l1, l2, l3, l4)
+    gain, g.undetected = reward.detection_gain(cover, g.undetected)
+    r = [reward.agent_reward(gain[k] + events, explore[k], exec_time + burn[k], hits[k], l1, l2, l3, l4)
          for k in range(n)]
     return StepResult(r, terminated, truncated, hits, overrides, first_det, new_loc, new_neut)
 

@@ -6,9 +6,11 @@ Differences from SB3's SAC, and nothing else:
 - the replay buffer is :class:`JointReplayBuffer`: a sample is every agent's row of one copy at one time;
 - ``train()``: for every agent i,
   target y_i = r_i + gamma (1 - d_i) (min_j Q_j^targ,i(s', a'_1..a'_n) - alpha log pi(a'_i|o'_i)), a'_k ~ pi(.|o'_k);
-  actor loss = mean_i [alpha log pi(a~_i|o_i) - min_j Q_j^i(s, a_1..a~_i..a_n)], a~_i ~ pi(.|o_i) and the other
-  agents' actions from the buffer (as MADDPG); alpha is tuned against ``target_entropy`` (default -dim(A), one
-  agent's action); the actor and alpha update every ``policy_delay`` gradient steps.
+  actor loss = mean_i [alpha log pi(a~_i|o_i) - min_j Q_j^i(s, a~_1..a~_n)], a~_k ~ pi(.|o_k) for every agent
+  (``policy_gradient="joint"``, FACMAC's centralised gradient, one critic pass) or with only agent i's action from
+  pi and the others' from the buffer (``"own"``, MADDPG's form, n passes); alpha is tuned against
+  ``target_entropy`` (default -dim(A), one agent's action); the actor and alpha update every ``policy_delay``
+  gradient steps.
 
 The VecEnv is one of agent rows (:func:`uavsearch.vec.make_vec_env`): timesteps count agent-steps, as for SAC on the
 same VecEnv, and ``batch_size`` counts joint transitions (each holds n_agents rows).
@@ -26,6 +28,7 @@ from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
 from uavsearch.algos.buffers import JointReplayBuffer
+from uavsearch.algos.common import n_agents_of, q_own_action_replaced
 from uavsearch.algos.madsac.policies import MADSACPolicy
 
 
@@ -36,23 +39,25 @@ class MADSAC(SAC):
         (:func:`uavsearch.vec.make_vec_env` and :func:`uavsearch.vec.vectorize` set it)
     :param policy_delay: the actor and the entropy temperature update once every ``policy_delay`` gradient steps
         (1, the SAC default, updates them at every step)
+    :param policy_gradient: ``"joint"`` (default): the actor loss evaluates min_j Q_j^i(s, a~_1..a~_n) with every
+        agent's action drawn from the current actor, one critic pass per batch (the centralised policy gradient of
+        FACMAC, Peng et al. 2021); ``"own"``: only agent i's action from the actor and the others' from the buffer
+        (MADDPG's form), n critic passes
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MADSACPolicy, "MADSACPolicy": MADSACPolicy}
     policy: MADSACPolicy
 
-    def __init__(self, policy, env, *args, n_agents: int | None = None, policy_delay: int = 1, **kwargs):
+    def __init__(self, policy, env, *args, n_agents: int | None = None, policy_delay: int = 1,
+                 policy_gradient: str = "joint", **kwargs):
+        if policy_gradient not in ("joint", "own"):
+            raise ValueError(f"policy_gradient {policy_gradient!r} is not allowed; allowed: 'joint', 'own'")
+        self.policy_gradient = policy_gradient
         init_setup_model = kwargs.pop("_init_setup_model", True)
         super().__init__(policy, env, *args, _init_setup_model=False, **kwargs)
         if self.replay_buffer_class is None:  # SB3 would pick its ReplayBuffer, which mixes rows of all copies
             self.replay_buffer_class = JointReplayBuffer
-        if n_agents is None and self.env is not None:
-            try:
-                n_agents = int(self.env.n_agents)
-            except AttributeError:
-                raise ValueError("MADSAC needs n_agents (agents per copy): pass n_agents=, or build the env with "
-                                 "uavsearch.vec.make_vec_env / vectorize") from None
-        self.n_agents = n_agents
+        self.n_agents = n_agents_of(self.env, n_agents, "MADSAC")
         self.policy_delay = policy_delay
         if init_setup_model:  # SB3's load() sets n_agents from the saved data, then calls _setup_model()
             self._setup_model()
@@ -74,15 +79,9 @@ class MADSAC(SAC):
     def _q_own_action_replaced(self, obs: th.Tensor, actions: th.Tensor, actions_pi: th.Tensor) -> th.Tensor:
         """min_j Q_j^i(s, a_1 .. a~_i .. a_n) for every agent i: (B, n, *obs_shape), (B, n, A), (B, n, A) -> (B, n).
 
-        Variant i of the joint action holds the buffer's actions with agent i's replaced by ``actions_pi[:, i]``;
-        the n variants go through the critic as one batch of B * n, and agent i reads its own head in variant i.
+        See :func:`uavsearch.algos.common.q_own_action_replaced` (the n variants in one critic pass).
         """
-        batch, n = actions.shape[:2]
-        own = th.eye(n, device=actions.device).reshape(1, n, n, 1)  # [., i, k, .] = 1 where agent k is agent i
-        joint = own * actions_pi.unsqueeze(1) + (1 - own) * actions.unsqueeze(1)  # (B, n variants, n agents, A)
-        joint_obs = obs.unsqueeze(1).expand(batch, n, *obs.shape[1:])  # the same observation for each variant
-        q = th.stack(self.critic(joint_obs.flatten(0, 1), joint.flatten(0, 1)))  # (n_critics, B * n, n)
-        q = q.reshape(-1, batch, n, n).diagonal(dim1=2, dim2=3)  # Q^i of variant i: (n_critics, B, n)
+        q = q_own_action_replaced(lambda o, a: th.stack(self.critic(o, a)), obs, actions, actions_pi)
         return q.min(dim=0).values
 
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
@@ -135,7 +134,10 @@ class MADSAC(SAC):
                     ent_coef_loss.backward()
                     self.ent_coef_optimizer.step()
 
-                min_qf_pi = self._q_own_action_replaced(replay_data.observations, replay_data.actions, actions_pi)
+                if self.policy_gradient == "joint":  # every agent acts from pi: one critic pass (as FACMAC)
+                    min_qf_pi = th.stack(self.critic(replay_data.observations, actions_pi)).min(dim=0).values
+                else:  # only agent i's action from pi, the others' from the buffer (as MADDPG): n critic passes
+                    min_qf_pi = self._q_own_action_replaced(replay_data.observations, replay_data.actions, actions_pi)
                 actor_loss = (ent_coef * log_prob - min_qf_pi).mean()
                 actor_losses.append(actor_loss.item())
                 self.actor.optimizer.zero_grad()

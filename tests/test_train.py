@@ -1,0 +1,110 @@
+"""train.py and evaluate.py --runs end to end on a few hundred steps; config errors; resume; reproducibility."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+import torch
+import yaml
+
+from uavsearch.cli import evaluate_main, train_main
+from uavsearch.config import ConfigError
+from uavsearch.hparams import load_hparams
+
+TINY = ["--set", "learning_starts=60", "--set", "batch_size=16", "--set", "policy.net_arch=[16,16]",
+        "--set", "env_kwargs.width_km=20.0", "--set", "env_kwargs.height_km=10.0",
+        "--set", "env_kwargs.datum_km=[10.0,5.0]", "--set", "env_kwargs.red_start_km=[5.0,5.0]",
+        "--set", "env_kwargs.t_max_min=5.0", "--n-envs", "2", "--no-progress"]
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    n = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(n)
+
+
+def _train(tmp_path, algo="madsac", steps=300, seed=0, *extra):
+    rc = train_main(["--algo", algo, "--timesteps", str(steps), "--seed", str(seed), "--log-dir", str(tmp_path / "runs"),
+                     *TINY, *extra])
+    assert rc == 0
+    return tmp_path / "runs" / algo / f"surveillance-1_s{seed}"
+
+
+@pytest.mark.parametrize("algo", ["madsac", "sac"])
+def test_train_writes_the_run_folder(tmp_path, algo):
+    run = _train(tmp_path, algo, 360, 0, "--save-freq", "120")
+    for name in ("model.zip", "replay_buffer.pkl", "config.yml", "monitor.csv"):
+        assert (run / name).exists(), name
+    assert any((run / "tb").iterdir())
+    assert sorted(p.name for p in (run / "checkpoints").glob("*.zip"))[:1] == ["rl_model_120_steps.zip"]
+    cfg = yaml.safe_load(open(run / "config.yml"))
+    assert cfg["algo"] == algo and cfg["hparams"]["batch_size"] == 16 and cfg["scenario"]["width_km"] == 20.0
+    assert "train.py" in cfg["command"] and "--timesteps 360" in cfg["command"]
+    rows = list(csv.reader(open(run / "monitor.csv")))
+    assert rows[1] == ["r", "l", "t", "detected", "localized", "neutralized", "success", "completion_min"]
+    assert len(rows) > 2  # 5-minute episodes: several finished in 360 agent-steps
+
+
+def test_same_seed_same_model(tmp_path):
+    a = _train(tmp_path / "a", "madsac", 240, 3)
+    b = _train(tmp_path / "b", "madsac", 240, 3)
+    from uavsearch.algos import MADSAC
+
+    pa = MADSAC.load(a / "model.zip").policy.state_dict()
+    pb = MADSAC.load(b / "model.zip").policy.state_dict()
+    assert all(torch.equal(pa[k], pb[k]) for k in pa)
+
+
+def test_resume_continues_the_step_count(tmp_path):
+    run = _train(tmp_path, "madsac", 240, 0, "--save-freq", "120")
+    rc = train_main(["--algo", "madsac", "--timesteps", "480", "--resume", str(run / "checkpoints" /
+                     "rl_model_240_steps.zip"), *TINY])
+    assert rc == 0
+    from uavsearch.algos import MADSAC
+
+    model = MADSAC.load(run / "model.zip")
+    assert model.num_timesteps == 480
+    assert (run / "resumed-240.monitor.csv").exists() and (run / "monitor.csv").exists()
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--algo", "ppo"], "unknown algorithm 'ppo'; allowed: madsac, maddpg, sac"),
+    (["--set", "bogus=1"], "unknown key(s) 'bogus'"),
+    (["--set", "env_kwargs.uav.warp=9"], "unknown key(s) 'warp' in Scenario.uav"),
+    (["--scenario", "harbour"], "unknown scenario 'harbour'"),
+    (["--device", "tpu"], "--device 'tpu' is not allowed"),
+    (["--resume", "/nonexistent/run"], "no model there"),
+])
+def test_bad_input_is_a_clear_error(tmp_path, capsys, argv, message):
+    rc = train_main(["--timesteps", "10", "--log-dir", str(tmp_path), "--no-progress", *argv])
+    assert rc == 2
+    assert message in capsys.readouterr().err
+
+
+def test_hparams_files_resolve_to_the_papers_table_7():
+    for algo in ("sac", "madsac", "maddpg"):
+        cfg = load_hparams(algo, "surveillance")
+        assert (cfg.learning_rate, cfg.buffer_size, cfg.batch_size, cfg.gamma, cfg.tau) == (1e-3, 100_000, 256, 0.95,
+                                                                                            0.001)
+    with pytest.raises(ConfigError, match="allowed keys"):
+        load_hparams("sac", "surveillance", overrides={"policy_delay": 2})  # a MADSAC field, not SAC's
+
+
+def test_evaluate_runs_pools_seeds_into_one_row(tmp_path):
+    _train(tmp_path, "madsac", 240, 0)
+    _train(tmp_path, "madsac", 240, 1)
+    scen = tmp_path / "tiny.yml"
+    scen.write_text("width_km: 20.0\nheight_km: 10.0\ndatum_km: [10.0, 5.0]\nred_start_km: [5.0, 5.0]\n"
+                    "t_max_min: 5.0\n")
+    out = tmp_path / "eval"
+    rc = evaluate_main(["--baselines", "rule", "--runs", str(tmp_path / "runs"), "--scenario", str(scen),
+                        "--episodes", "4", "--out", str(out), "--no-progress"])
+    assert rc == 0
+    rows = list(csv.DictReader(open(out / "table.csv")))
+    assert [r["algorithm"] for r in rows] == ["rule", "madsac"]
+    assert rows[1]["seeds"] == "2" and rows[1]["episodes"] == "8"
+    assert np.isfinite(float(rows[1]["detection_rate"]))
