@@ -1,4 +1,4 @@
-"""MADDPG: local deterministic actor, centralized critic, the exact targets and losses, save/load, other envs, learning."""
+"""MADDPG: local deterministic actor, centralized critic, exact targets and losses, save/load, other envs, learning."""
 
 from __future__ import annotations
 

@@ -1,0 +1,69 @@
+"""Training throughput: agent-steps (and game steps) per second for sac, madsac and maddpg, same nets and batch.
+
+    python benchmarks/bench_train.py [--scenario surveillance] [--steps 2400] [--batch 256] [--net 256,256]
+
+Each algorithm trains on the same VecEnv (4 game copies x 3 agents = 12 rows) with the hparams file's settings,
+except the nets, the batch and learning_starts, which the flags set for all alike. It first fills the buffer past
+learning_starts, then times ``--steps`` agent-steps of collection plus updates (one gradient step per vec step).
+torch runs one thread. MADSAC's and MADDPG's batch counts joint transitions (each holds n_agents rows); ``--rows``
+also times them with batch / n_agents joint transitions, the same number of agent rows per update as SAC.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+
+def bench(algo: str, scenario: str, steps: int, batch: int, net: list[int], n_envs: int = 4) -> float:
+    import torch
+
+    from uavsearch.experiment import _maddpg_noise, algorithms
+    from uavsearch.hparams import load_hparams
+    from uavsearch.vec import make_vec_env
+
+    torch.set_num_threads(1)
+    env = make_vec_env(scenario, 1, n_envs=n_envs, seed=0)
+    cfg = load_hparams(algo, scenario, overrides={"batch_size": batch, "policy": {"net_arch": net}})
+    kwargs = cfg.sb3_kwargs()
+    kwargs["learning_starts"] = 20 * env.num_envs
+    if algo == "maddpg":
+        kwargs.update(_maddpg_noise(cfg, env))
+    model = algorithms()[algo]("MlpPolicy", env, seed=0, **kwargs)
+    model.learn(kwargs["learning_starts"] + env.num_envs)
+    t0 = time.perf_counter()
+    model.learn(steps, reset_num_timesteps=False)
+    dt = time.perf_counter() - t0
+    env.close()
+    return steps / dt
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--scenario", default="surveillance")
+    p.add_argument("--steps", type=int, default=2400)
+    p.add_argument("--batch", type=int, default=256)
+    p.add_argument("--net", default="256,256")
+    p.add_argument("--algos", default="sac,madsac,maddpg")
+    p.add_argument("--rows", action="store_true", help="also time the multi-agent ones at batch / n_agents")
+    args = p.parse_args()
+    net = [int(x) for x in args.net.split(",")]
+    print(f"# bench_train: {args.scenario}, nets {net}, batch {args.batch}, {args.steps} agent-steps, 1 torch thread\n")
+    print("| algorithm | batch | agent-steps/s | game steps/s | vs sac |")
+    print("|---|---|---|---|---|")
+    results = {}
+    for algo in args.algos.split(","):
+        sps = bench(algo, args.scenario, args.steps, args.batch, net)
+        results[algo] = sps
+        base = results.get("sac")
+        print(f"| {algo} | {args.batch} | {sps:,.0f} | {sps / 3:,.0f} | {sps / base:.2f} |" if base else
+              f"| {algo} | {args.batch} | {sps:,.0f} | {sps / 3:,.0f} | |", flush=True)
+        if args.rows and algo != "sac":
+            b = max(1, args.batch // 3)
+            sps = bench(algo, args.scenario, args.steps, b, net)
+            print(f"| {algo} | {b} joint (= {3 * b} rows) | {sps:,.0f} | {sps / 3:,.0f} | "
+                  f"{sps / base:.2f} |" if base else f"| {algo} | {b} | {sps:,.0f} | |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
