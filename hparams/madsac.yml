@@ -11,7 +11,8 @@ default:
   learning_starts: 3000
   train_freq: 1
   gradient_steps: 1
-  ent_coef: auto
+  ent_coef: auto_0.02       # start alpha at 0.02, not 1: rewards are ~0.05 per step, so alpha = 1 keeps the policy
+                            # random for ~25k steps (measured: SAC 22% vs 11% success in its first 100 episodes)
   target_entropy: auto      # -dim(A)
   policy_delay: 2           # delayed actor updates (section 3.7.1)
   policy_gradient: joint    # actor loss with every agent's action from the current actor (one critic pass)
