@@ -28,7 +28,8 @@ def test_madsac_beats_random_on_a_tiny_sea():
     torch.set_num_threads(1)
     env = make_vec_env("surveillance", 1, n_envs=4, seed=0, **TINY)
     model = MADSAC("MlpPolicy", env, seed=0, learning_rate=1e-3, batch_size=64, buffer_size=20_000, gamma=0.95,
-                   tau=0.01, learning_starts=300, policy_delay=2, policy_kwargs={"net_arch": [64, 64]})
+                   tau=0.01, learning_starts=300, policy_delay=2, ent_coef="auto_0.02",
+                   policy_kwargs={"net_arch": [64, 64]})
     model.learn(12_000)
     env.close()
     learned = _rate(lambda e, s: evaluation.TrainedTeam(model, e))
