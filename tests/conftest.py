@@ -7,7 +7,24 @@ import pytest
 import uavsearch
 
 # A 20 x 10 km sea area with the datum in the middle and the Red team 5 km west of it.
+# TINY_LEARNING adds a 2 km prior and a 10-minute mission (20 steps): the learners' tests use it.
 SMALL = {"width_km": 20.0, "height_km": 10.0, "datum_km": [10.0, 5.0], "red_start_km": [5.0, 5.0]}
+
+
+TINY_LEARNING = dict(width_km=20.0, height_km=10.0, datum_km=[10.0, 5.0], red_start_km=[5.0, 5.0], prior_sigma_km=2.0,
+                     intel_error_km=2.0, t_max_min=10.0)
+
+
+@pytest.fixture
+def one_torch_thread():
+    """Small nets on a shared CPU: torch's intra-op threads cost more than they give (10x slower on a busy 2-core box).
+    Use with ``pytestmark = pytest.mark.usefixtures("one_torch_thread")``."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
 
 
 def small_overrides(mode: str = "surveillance", **extra) -> dict:

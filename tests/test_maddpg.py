@@ -24,13 +24,7 @@ def noise(dim: int, std: float = 0.1) -> NormalActionNoise:
     return NormalActionNoise(np.zeros(dim), std * np.ones(dim))
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_torch_thread():
-    """Small nets on a shared CPU: torch's intra-op threads cost more than they give."""
-    threads = th.get_num_threads()
-    th.set_num_threads(1)
-    yield
-    th.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.fixture(scope="module")

@@ -11,20 +11,13 @@ from pettingzoo import ParallelEnv
 
 from uavsearch.algos import ALGOS, MADSAC, JointReplayBuffer, MADSACPolicy
 from uavsearch.vec import make_vec_env, vectorize
+from conftest import TINY_LEARNING
 
-TINY = dict(width_km=20.0, height_km=10.0, datum_km=[10.0, 5.0], red_start_km=[5.0, 5.0], prior_sigma_km=2.0,
-            intel_error_km=2.0, t_max_min=10.0)
+TINY = TINY_LEARNING  # 20 x 10 km, T_max = 10 min = 20 steps
 N_AGENTS = 3
 SMALL = dict(learning_starts=100, batch_size=64, buffer_size=5000, policy_kwargs=dict(net_arch=[64, 64]))
 
-@pytest.fixture(autouse=True, scope="module")
-def one_torch_thread():
-    """Small nets on a shared CPU: torch's intra-op threads cost more than they give (10x slower on a busy 2-core box)."""
-    threads = th.get_num_threads()
-    th.set_num_threads(1)
-    yield
-    th.set_num_threads(threads)
-
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.fixture(scope="module")

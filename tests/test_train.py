@@ -19,12 +19,7 @@ TINY = ["--set", "learning_starts=60", "--set", "batch_size=16", "--set", "polic
         "--set", "env_kwargs.t_max_min=5.0", "--n-envs", "2", "--no-progress"]
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def _train(tmp_path, algo="madsac", steps=300, seed=0, *extra):

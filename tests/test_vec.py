@@ -12,23 +12,14 @@ from stable_baselines3 import SAC
 import uavsearch
 from uavsearch.game import world
 from uavsearch.vec import TeamMonitor, TeamVecEnv, make_vec_env, vectorize
+from conftest import TINY_LEARNING
 
-# A tiny game: 20 x 10 km, T_max = 10 min = 20 steps.
-TINY = dict(width_km=20.0, height_km=10.0, datum_km=[10.0, 5.0], red_start_km=[5.0, 5.0], prior_sigma_km=2.0,
-            intel_error_km=2.0, t_max_min=10.0)
+TINY = TINY_LEARNING  # 20 x 10 km, T_max = 10 min = 20 steps
 N_AGENTS = 3  # 2 UAVs + 1 helicopter
 N_STEPS = 20
 SMALL_SAC = dict(learning_starts=30, batch_size=32, buffer_size=2000, policy_kwargs=dict(net_arch=[16, 16]))
 
-
-@pytest.fixture(autouse=True, scope="module")
-def one_torch_thread():
-    """Small nets on a shared CPU: torch's intra-op threads cost more than they give (10x slower on a busy 2-core box)."""
-    threads = th.get_num_threads()
-    th.set_num_threads(1)
-    yield
-    th.set_num_threads(threads)
-
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def random_actions(venv, rng):

@@ -1,4 +1,5 @@
-"""What the centralized-critic algorithms (MADSAC, MADDPG) share: finding n_agents, and the MADDPG-form actor loss."""
+"""What the centralized-critic algorithms (MADSAC, MADDPG) share: the joint-transition setup, finding n_agents, and
+the MADDPG-form actor loss."""
 
 from __future__ import annotations
 
@@ -17,6 +18,34 @@ def n_agents_of(env, n_agents: int | None, algo: str) -> int | None:
             raise ValueError(f"{algo} needs n_agents (agents per copy): pass n_agents=, or build the env with "
                              "uavsearch.vec.make_vec_env / vectorize") from None
     return n_agents
+
+
+class JointTransitions:
+    """Mixin for an SB3 off-policy algorithm whose critic takes the joint transition of one game copy.
+
+    Put it before the SB3 class (``class MADSAC(JointTransitions, SAC)``); the subclass's ``__init__`` builds the SB3
+    part with ``_init_setup_model=False``, then calls :meth:`_init_joint`. It defaults the replay buffer to
+    :class:`uavsearch.algos.buffers.JointReplayBuffer` and passes ``n_agents`` to the policy and the buffer.
+    """
+
+    n_agents: int | None
+
+    def _init_joint(self, n_agents: int | None, init_setup_model: bool) -> None:
+        from uavsearch.algos.buffers import JointReplayBuffer
+
+        if self.replay_buffer_class is None:  # SB3 would pick its ReplayBuffer, which mixes rows of all copies
+            self.replay_buffer_class = JointReplayBuffer
+        self.n_agents = n_agents_of(self.env, n_agents, type(self).__name__)
+        if init_setup_model:  # SB3's load() sets n_agents from the saved data, then calls _setup_model()
+            self._setup_model()
+
+    def _setup_model(self) -> None:
+        if self.n_envs % self.n_agents:
+            raise ValueError(f"the env's {self.n_envs} rows do not split into copies of n_agents = {self.n_agents}")
+        # New dicts: SB3 keeps the caller's dicts, which may be passed on to another model (e.g. a SAC baseline)
+        self.policy_kwargs = {**self.policy_kwargs, "n_agents": self.n_agents}
+        self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "n_agents": self.n_agents}
+        super()._setup_model()
 
 
 def q_own_action_replaced(q_fn: Callable[[th.Tensor, th.Tensor], th.Tensor], obs: th.Tensor, actions: th.Tensor,

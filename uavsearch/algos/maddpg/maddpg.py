@@ -31,12 +31,11 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
-from uavsearch.algos.buffers import JointReplayBuffer
-from uavsearch.algos.common import n_agents_of, q_own_action_replaced
+from uavsearch.algos.common import JointTransitions, q_own_action_replaced
 from uavsearch.algos.maddpg.policies import MADDPGPolicy
 
 
-class MADDPG(TD3):
+class MADDPG(JointTransitions, TD3):
     """Multi-agent DDPG with a shared deterministic actor and a centralized critic; takes SB3 TD3's arguments, plus:
 
     :param n_agents: agents per game copy (rows per copy in the VecEnv); read from ``env.n_agents`` when None
@@ -54,19 +53,7 @@ class MADDPG(TD3):
         init_setup_model = kwargs.pop("_init_setup_model", True)
         super().__init__(policy, env, *args, policy_delay=policy_delay, target_policy_noise=target_policy_noise,
                          target_noise_clip=target_noise_clip, _init_setup_model=False, **kwargs)
-        if self.replay_buffer_class is None:  # SB3 would pick its ReplayBuffer, which mixes rows of all copies
-            self.replay_buffer_class = JointReplayBuffer
-        self.n_agents = n_agents_of(self.env, n_agents, "MADDPG")
-        if init_setup_model:  # SB3's load() sets n_agents from the saved data, then calls _setup_model()
-            self._setup_model()
-
-    def _setup_model(self) -> None:
-        if self.n_envs % self.n_agents:
-            raise ValueError(f"the env's {self.n_envs} rows do not split into copies of n_agents = {self.n_agents}")
-        # New dicts: SB3 keeps the caller's dicts, which may be passed on to another model
-        self.policy_kwargs = {**self.policy_kwargs, "n_agents": self.n_agents}
-        self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "n_agents": self.n_agents}
-        super()._setup_model()
+        self._init_joint(n_agents, init_setup_model)
 
     @staticmethod
     def _act(actor: th.nn.Module, obs: th.Tensor) -> th.Tensor:

@@ -27,12 +27,11 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
-from uavsearch.algos.buffers import JointReplayBuffer
-from uavsearch.algos.common import n_agents_of, q_own_action_replaced
+from uavsearch.algos.common import JointTransitions, q_own_action_replaced
 from uavsearch.algos.madsac.policies import MADSACPolicy
 
 
-class MADSAC(SAC):
+class MADSAC(JointTransitions, SAC):
     """Multi-agent SAC with a centralized critic; takes SB3 SAC's arguments, plus:
 
     :param n_agents: agents per game copy (rows per copy in the VecEnv); read from ``env.n_agents`` when None
@@ -55,20 +54,8 @@ class MADSAC(SAC):
         self.policy_gradient = policy_gradient
         init_setup_model = kwargs.pop("_init_setup_model", True)
         super().__init__(policy, env, *args, _init_setup_model=False, **kwargs)
-        if self.replay_buffer_class is None:  # SB3 would pick its ReplayBuffer, which mixes rows of all copies
-            self.replay_buffer_class = JointReplayBuffer
-        self.n_agents = n_agents_of(self.env, n_agents, "MADSAC")
         self.policy_delay = policy_delay
-        if init_setup_model:  # SB3's load() sets n_agents from the saved data, then calls _setup_model()
-            self._setup_model()
-
-    def _setup_model(self) -> None:
-        if self.n_envs % self.n_agents:
-            raise ValueError(f"the env's {self.n_envs} rows do not split into copies of n_agents = {self.n_agents}")
-        # New dicts: SB3 keeps the caller's dicts, which may be passed on to another model (e.g. a SAC baseline)
-        self.policy_kwargs = {**self.policy_kwargs, "n_agents": self.n_agents}
-        self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "n_agents": self.n_agents}
-        super()._setup_model()
+        self._init_joint(n_agents, init_setup_model)
 
     def _actor_action_log_prob(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
         """a_i ~ pi(.|o_i) for every agent of every sample: obs (B, n, *obs_shape) -> (B, n, A), log_prob (B, n)."""
