@@ -103,3 +103,27 @@ def test_evaluate_runs_pools_seeds_into_one_row(tmp_path):
     assert [r["algorithm"] for r in rows] == ["rule", "madsac"]
     assert rows[1]["seeds"] == "2" and rows[1]["episodes"] == "8"
     assert np.isfinite(float(rows[1]["detection_rate"]))
+
+
+def test_ctrl_c_saves_a_checkpoint(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    cmd = [sys.executable, str(root / "train.py"), "--algo", "sac", "--timesteps", "10000000", "--log-dir",
+           str(tmp_path), *TINY]
+    proc = subprocess.Popen(cmd, cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    run = tmp_path / "sac" / "surveillance-1_s0"
+    deadline = time.time() + 60
+    while not (run / "monitor.csv").exists() and time.time() < deadline:  # training has started
+        time.sleep(0.2)
+    time.sleep(2.0)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert list((run / "checkpoints").glob("interrupted_*_steps.zip")), err
+    assert list((run / "checkpoints").glob("interrupted_replay_buffer_*_steps.pkl"))
+    assert "--resume" in err
