@@ -203,24 +203,12 @@ def _slices(cell: tuple[int, int], pad: int, half: int) -> tuple[slice, slice]:
     return slice(i - half, i + half + 1), slice(j - half, j + half + 1)
 
 
-def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, deploy: list,
-            rng: np.random.Generator) -> StepResult:
-    """One step of ``m.sc.step_min`` minutes. Order: Red moves, the UUV moves, helicopters drop buoys and release
-    weapons, the belief is predicted, every sensor looks and the belief is updated, then events and rewards.
-
-    :param headings: n heading indices, one per unit
-    :param mad_on: n_uavs bools, magnetic anomaly detector switched on
-    :param release: n_helicopters bools, release a weapon at the helicopter's position
-    :param deploy: n_helicopters bools, drop a sonar buoy at the helicopter's position
-    """
-    sc, pad = m.sc, m.pad
-    n, nu = m.n_units, m.n_uavs
-    t_min = g.t * sc.step_min
-    energy = g.energy.tolist()
-    alive = [e > 0.0 for e in energy]
-    step_km = [d if a else 0.0 for d, a in zip(m.step_km_list, alive)]
+def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[list, bool, int, list, list]:
+    """Red moves (Algorithm 2's avoidance first) and burns fuel. Returns (positions, any pair still within d_col,
+    avoidance overrides, MAD really on per UAV, fuel burnt per unit)."""
+    sc, n, nu = m.sc, m.n_units, m.n_uavs
     pos = g.red_pos.tolist()
-    # 1. Red moves (Algorithm 2's avoidance first), burning fuel
+    step_km = [d if a else 0.0 for d, a in zip(m.step_km_list, alive)]
     overrides = 0
     new_pos = motion.move(pos, headings, step_km, m.vectors_list, sc.width_km, sc.height_km)
     close = n > 1 and motion.any_too_close(new_pos, sc.d_col_km)
@@ -229,26 +217,26 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
                                                       sc.height_km, sc.d_col_km)
         new_pos = motion.move(pos, headings, step_km, m.vectors_list, sc.width_km, sc.height_km)
         close = motion.any_too_close(new_pos, sc.d_col_km)
-    pos = new_pos
-    g.red_pos = np.array(pos)
+    g.red_pos = np.array(new_pos)
     c = sc.cell_km
-    cells = [(min(int(x / c), m.nx - 1), min(int(y / c), m.ny - 1)) for x, y in pos]
-    g.red_cells = cells
+    g.red_cells = [(min(int(x / c), m.nx - 1), min(int(y / c), m.ny - 1)) for x, y in new_pos]
     g.red_heading = np.array(headings, dtype=np.int64)
     mad_active = [bool(mad_on[k]) and alive[k] for k in range(nu)]
+    energy = g.energy.tolist()
     burn = []
     for k in range(n):
         b = min(m.burn_mad if k < nu and mad_active[k] else m.burn_list[k], energy[k]) if alive[k] else 0.0
         energy[k] -= b
         burn.append(b)
     g.energy = np.array(energy)
-    # 2. The UUV listens, evades or follows its route
-    u = g.uuv = uuv_step(g.uuv, g.route, pos, t_min, sc.step_min, sc.uuv.speed_kmh, sc.uuv.evasion_speed_kmh,
-                         sc.uuv.evasion, sc.uuv.detect_radius_km, sc.uuv.evasion_radius_km,
-                         sc.uuv.evasion_duration_min, sc.width_km, sc.height_km)
-    uuv_cell = sensors.cell_of(u.x, u.y, sc.cell_km, m.nx, m.ny)
-    was_neutralized, was_localized, was_detected = g.neutralized, g.localized, g.detected
-    # 3. Helicopters drop buoys and release weapons where they are now
+    return new_pos, close, overrides, mad_active, burn
+
+
+def _helicopter_stores(m: Model, g: Game, pos: list, alive: list, release: list, deploy: list, t_min: float,
+                       rng: np.random.Generator) -> None:
+    """Helicopters drop a sonar buoy and release a weapon where they are now."""
+    sc, nu = m.sc, m.n_uavs
+    u = g.uuv
     for h in range(sc.n_helicopters):
         k = nu + h
         if not alive[k]:
@@ -256,9 +244,9 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
         x, y = pos[k]
         if deploy[h] and g.buoys_left[h] > 0:
             g.buoys_left[h] -= 1
-            cell = cells[k]
+            cell = g.red_cells[k]
             g.buoys.append(Buoy(x, y, cell, t_min))
-            g.buoy_miss_field[_slices(cell, pad, m.buoy.half)] *= m.buoy.miss
+            g.buoy_miss_field[_slices(cell, m.pad, m.buoy.half)] *= m.buoy.miss
             g.buoy_detect_field = None  # recomputed on demand
         if release[h] and g.torpedoes_left[h] > 0:
             g.torpedoes_left[h] -= 1
@@ -266,31 +254,31 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
                                           sc.helicopter.weapon_sigma_km)
             if rng.random() < pk:
                 g.neutralized = True
-    # 4. Belief prediction for the UUV's motion
+
+
+def _predict(m: Model, g: Game) -> None:
+    """The belief's prediction step (in sub-steps); the last step's normalization rides on the first sub-step's
+    weights, which saves a pass over the map."""
     stencil, repeats = m.stencils[min(g.t, len(m.stencils) - 1)]
     for r in range(repeats):
-        # the last step's normalization rides on the first sub-step's weights (saves a pass over the map)
         weights = tuple(w * g.belief_scale for w in stencil) if r == 0 else stencil
-        bf.predict(g.belief_buf, weights, g.spare_buf, pad, g.scratch_buf)
+        bf.predict(g.belief_buf, weights, g.spare_buf, m.pad, g.scratch_buf)
         g.belief_buf, g.spare_buf = g.spare_buf, g.belief_buf
-    buf = g.belief_buf
-    # 5. Sensing and the Bayes update, misses and hits
-    draws = rng.random(4 * nu + 2 * len(g.buoys)).tolist()
-    cover = [0.0] * n
-    explore = [0.0] * n
-    reports = []
-    true_detection = False
-    gph = g.pheromone_g * m.pheromone_decay
-    if gph < 1e-6:  # fold the global decay back into the map before it underflows
-        g.pheromone_stored *= gph
-        gph = 1.0
-    g.pheromone_g = gph
+
+
+def _sense_uavs(m: Model, g: Game, pos: list, alive: list, mad_active: list, uuv_cell: tuple, draws: list,
+                cover: list, explore: list, reports: list) -> bool:
+    """Every UAV's camera (and MAD) looks; Bayes update for misses and reports; pheromone. Fills ``cover`` (P_i),
+    ``explore`` (novelty) and ``reports``; returns whether any look was a true detection."""
+    buf, pad = g.belief_buf, m.pad
     cam, mad = m.camera, m.mad
-    for k in range(nu):
+    gph = g.pheromone_g
+    true_detection = False
+    for k in range(m.n_uavs):
         if not alive[k]:
             continue
         x, y = pos[k]
-        cell = cells[k]
+        cell = g.red_cells[k]
         fp = m.camera_mad if mad_active[k] else cam
         sl = _slices(cell, pad, fp.half)
         box = buf[sl]
@@ -314,38 +302,75 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
                     buf[_slices(cell, pad, sfp.half)] *= sfp.miss
         pbox = g.pheromone_stored[sl]
         explore[k] = pheromone.novelty(pbox, fp.mask_f, fp.n_cells, gph)
-        pheromone.deposit(pbox, fp.mask_f, gph, sc.reward.pheromone_deposit)
+        pheromone.deposit(pbox, fp.mask_f, gph, m.sc.reward.pheromone_deposit)
+    return true_detection
+
+
+def _sense_buoys(m: Model, g: Game, uuv_cell: tuple, draws: list, cover: list, reports: list) -> bool:
+    """Every deployed buoy looks; Bayes update; the helicopter's P_i. Returns whether a buoy truly detected."""
+    if not g.buoys:
+        return False
+    buf, pad, nu = g.belief_buf, m.pad, m.n_uavs
+    if m.sc.n_helicopters:
+        if g.buoy_detect_field is None:
+            g.buoy_detect_field = 1.0 - g.buoy_miss_field
+        cover[nu] += float(np.vdot(buf, g.buoy_detect_field))  # P(some buoy detects), credited to helicopter 0
+    bfp = m.buoy
+    ui, uj = uuv_cell
+    looks = []
     buoy_true = False
-    if g.buoys:
-        if sc.n_helicopters:
-            if g.buoy_detect_field is None:
-                g.buoy_detect_field = 1.0 - g.buoy_miss_field
-            cover[nu] += float(np.vdot(buf, g.buoy_detect_field))  # P(some buoy detects), to helicopter 0
-        bfp = m.buoy
-        u_det = draws[4 * nu::2]
-        u_false = draws[4 * nu + 1::2]
-        ui, uj = uuv_cell
-        looks = []
-        for b, u1, u2 in zip(g.buoys, u_det, u_false):
-            di, dj = b.cell[0] - ui, b.cell[1] - uj
-            det = di * di + dj * dj <= bfp.r2_cells and u1 < bfp.pd
-            looks.append(det or u2 < bfp.pfa)
-            buoy_true = buoy_true or det
-        if not any(looks):
-            buf *= g.buoy_miss_field
-        else:
-            for b, rep in zip(g.buoys, looks):
-                if rep:
-                    bf.apply_hit(buf, _slices(b.cell, pad, bfp.half), bfp.mask, bfp.pd, bfp.pfa)
-                    reports.append(("buoy", -1, b.x, b.y))
-                else:
-                    buf[_slices(b.cell, pad, bfp.half)] *= bfp.miss
-    total = float(buf.sum())
+    for b, u1, u2 in zip(g.buoys, draws[4 * nu::2], draws[4 * nu + 1::2]):
+        di, dj = b.cell[0] - ui, b.cell[1] - uj
+        det = di * di + dj * dj <= bfp.r2_cells and u1 < bfp.pd
+        looks.append(det or u2 < bfp.pfa)
+        buoy_true = buoy_true or det
+    if not any(looks):
+        buf *= g.buoy_miss_field
+    else:
+        for b, rep in zip(g.buoys, looks):
+            if rep:
+                bf.apply_hit(buf, _slices(b.cell, pad, bfp.half), bfp.mask, bfp.pd, bfp.pfa)
+                reports.append(("buoy", -1, b.x, b.y))
+            else:
+                buf[_slices(b.cell, pad, bfp.half)] *= bfp.miss
+    return buoy_true
+
+
+def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, deploy: list,
+            rng: np.random.Generator) -> StepResult:
+    """One step of ``m.sc.step_min`` minutes. Order: Red moves, the UUV moves, helicopters drop buoys and release
+    weapons, the belief is predicted, every sensor looks and the belief is updated, then events and rewards.
+
+    :param headings: n heading indices, one per unit
+    :param mad_on: n_uavs bools, magnetic anomaly detector switched on
+    :param release: n_helicopters bools, release a weapon at the helicopter's position
+    :param deploy: n_helicopters bools, drop a sonar buoy at the helicopter's position
+    """
+    sc, n = m.sc, m.n_units
+    t_min = g.t * sc.step_min
+    alive = [e > 0.0 for e in g.energy.tolist()]
+    pos, close, overrides, mad_active, burn = _fly(m, g, headings, mad_on, alive)
+    u = g.uuv = uuv_step(g.uuv, g.route, pos, t_min, sc.step_min, sc.uuv.speed_kmh, sc.uuv.evasion_speed_kmh,
+                         sc.uuv.evasion, sc.uuv.detect_radius_km, sc.uuv.evasion_radius_km,
+                         sc.uuv.evasion_duration_min, sc.width_km, sc.height_km)
+    uuv_cell = sensors.cell_of(u.x, u.y, sc.cell_km, m.nx, m.ny)
+    was_neutralized, was_localized, was_detected = g.neutralized, g.localized, g.detected
+    _helicopter_stores(m, g, pos, alive, release, deploy, t_min, rng)
+    _predict(m, g)
+    draws = rng.random(4 * m.n_uavs + 2 * len(g.buoys)).tolist()
+    g.pheromone_g *= m.pheromone_decay
+    if g.pheromone_g < 1e-6:  # fold the global decay back into the map before it underflows
+        g.pheromone_stored *= g.pheromone_g
+        g.pheromone_g = 1.0
+    cover, explore, reports = [0.0] * n, [0.0] * n, []
+    true_detection = _sense_uavs(m, g, pos, alive, mad_active, uuv_cell, draws, cover, explore, reports)
+    buoy_true = _sense_buoys(m, g, uuv_cell, draws, cover, reports)
+    total = float(g.belief_buf.sum())
     if not total > 0.0:
         raise FloatingPointError("belief has no mass left: every cell is ruled out (check pd/pfa of the sensors)")
     g.belief_scale = 1.0 / total
     g.reports = reports
-    # 6. Mission events
+    # Mission events
     now = t_min + sc.step_min
     if (true_detection or buoy_true) and not g.detected:
         g.detected = True
@@ -360,11 +385,11 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
     if success and math.isnan(g.completion_min):
         g.completion_min = now
     g.t += 1
-    cannot_act = not any(e > 0.0 for e in energy) or (
+    cannot_act = not any(e > 0.0 for e in g.energy.tolist()) or (
         sc.mode == "countermeasures" and not g.neutralized and int(g.torpedoes_left.sum()) == 0)
     terminated = bool(success or g.failed or cannot_act)
     truncated = (not terminated) and g.t >= sc.n_steps
-    # 7. Rewards
+    # Rewards
     first_det = g.detected and not was_detected
     new_loc = g.localized and not was_localized
     new_neut = g.neutralized and not was_neutralized
@@ -373,10 +398,9 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
     events = reward.event_bonus(first_det, new_loc, new_neut, rw.detect_bonus, rw.localize_bonus,
                                 rw.neutralize_bonus)
     exec_time = sc.step_min / sc.t_max_min
-    l1, l2, l3, l4 = rw.target, rw.explore, rw.execution, rw.collision
     gain, g.undetected = reward.detection_gain(cover, g.undetected)
-    r = [reward.agent_reward(gain[k] + events, explore[k], exec_time + burn[k], hits[k], l1, l2, l3, l4)
-         for k in range(n)]
+    r = [reward.agent_reward(gain[k] + events, explore[k], exec_time + burn[k], hits[k], rw.target, rw.explore,
+                             rw.execution, rw.collision) for k in range(n)]
     return StepResult(r, terminated, truncated, hits, overrides, first_det, new_loc, new_neut)
 
 
