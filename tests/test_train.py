@@ -118,9 +118,10 @@ def test_ctrl_c_saves_a_checkpoint(tmp_path):
     proc = subprocess.Popen(cmd, cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     run = tmp_path / "sac" / "surveillance-1_s0"
     deadline = time.time() + 60
-    while not (run / "monitor.csv").exists() and time.time() < deadline:  # training has started
+    # learn() has started once SB3's logger has written its TensorBoard file
+    while not list(run.glob("tb/*/events*")) and time.time() < deadline:
         time.sleep(0.2)
-    time.sleep(2.0)
+    time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
