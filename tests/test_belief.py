@@ -99,7 +99,7 @@ def test_miss_update_matches_hand_computation(prior5, radius, corner):
     assert mask.shape == (3, 3)
     b = prior5.copy()
     box = b[corner[0]:corner[0] + 3, corner[1]:corner[1] + 3]
-    bf.apply_miss(box, bf.miss_kernel(mask, pd))
+    bf.apply_miss(box, np.where(mask, 1.0 - pd, 1.0))  # the relative likelihood of no report
     evidence = bf.normalize(b)
     expected = _hand_posterior(prior5.tolist(), mask.tolist(), corner, pd, pfa, report=False)
     np.testing.assert_allclose(b, expected, rtol=1e-6)
@@ -131,9 +131,9 @@ def test_hit_update_matches_hand_computation(prior5, radius, corner):
     assert (b[~searched] < prior5[~searched]).all()
 
 
-def test_footprint_miss_kernel_is_the_belief_miss_kernel():
+def test_footprint_miss_kernel_is_one_minus_pd_inside():
     fp = sensors.make_footprint(2.0, 1.0, 0.7, 0.01)
-    np.testing.assert_allclose(fp.miss, bf.miss_kernel(fp.mask, 0.7))
+    np.testing.assert_allclose(fp.miss, np.where(fp.mask, 0.3, 1.0))
 
 
 def test_covered_mass_is_belief_times_pd_over_the_footprint(prior5):

@@ -104,3 +104,18 @@ def test_target_term_is_the_covered_probability():
     _, r_mad, *_ = env.step({"uav_0": [0, 1], "uav_1": [4, 0], "helicopter_0": [4, 0, 0]})
     assert r_mad["uav_0"] > r["uav_0"]  # the MAD adds detection probability
     assert r_mad["uav_1"] == pytest.approx(r["uav_1"])
+
+
+def test_detection_gain_sums_to_the_cumulative_detection_probability():
+    from uavsearch.game.reward import detection_gain
+
+    undetected, total = 1.0, 0.0
+    for cover in ([0.2, 0.1, 0.0], [0.3, 0.0, 0.1], [0.5, 0.4, 0.3]):
+        gain, new = detection_gain(cover, undetected)
+        assert gain == pytest.approx([c * undetected for c in cover])
+        total += sum(gain)
+        undetected = new
+    # U = (1 - 0.3)(1 - 0.4)(1 - 1.0): the team detected for sure by the third step; the gains sum to P(detected)
+    assert undetected == pytest.approx(0.0)
+    assert total == pytest.approx(0.3 + 0.7 * 0.4 + 0.7 * 0.6 * 1.2)
+    assert detection_gain([0.1], 0.0) == ([0.0], 0.0)  # nothing left to gain once detection is certain

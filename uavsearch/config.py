@@ -107,10 +107,6 @@ def _convert(value: Any, tp: Any, where: str, meta: dict) -> Any:
     raise TypeError(f"unsupported config type {tp!r} at {where}")  # a bug in our dataclasses, not in the user's input
 
 
-def field_names(cls: type) -> list[str]:
-    return [f.name for f in dataclasses.fields(cls)]
-
-
 def from_dict(cls: type[T], data: dict, where: str | None = None) -> T:
     """Build dataclass ``cls`` from ``data``; missing keys take their defaults, unknown keys are an error."""
     where = where or cls.__name__

@@ -23,7 +23,7 @@ from pathlib import Path
 import yaml
 
 from uavsearch.config import ConfigError, to_dict
-from uavsearch.hparams import CONFIGS, load_hparams
+from uavsearch.hparams import load_hparams
 from uavsearch.scenario import load_scenario
 
 
@@ -193,6 +193,3 @@ def _versions() -> dict:
             "stable_baselines3": stable_baselines3.__version__, "supersuit": supersuit.__version__,
             "gymnasium": gymnasium.__version__, "pettingzoo": pettingzoo.__version__, "torch": torch.__version__}
 
-
-def known_algorithms() -> list[str]:
-    return list(CONFIGS)

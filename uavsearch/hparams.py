@@ -9,7 +9,6 @@ discount 0.95, soft update 0.001, Adam.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -117,8 +116,3 @@ def load_hparams(algo: str, scenario: str, path: str | Path | None = None, overr
     merged = merge(merged, overrides or {})
     return from_dict(CONFIGS[algo], merged, f"{file.name}[{scenario}]")
 
-
-def to_yaml_dict(cfg) -> dict:
-    from uavsearch.config import to_dict
-
-    return to_dict(cfg) if dataclasses.is_dataclass(cfg) else dict(cfg)

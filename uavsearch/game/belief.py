@@ -122,19 +122,19 @@ def predict(padded: np.ndarray, stencil: tuple[float, ...], out: np.ndarray, pad
     out[:, -pad] = 0.0
 
 
-def normalize(belief: np.ndarray) -> float:
-    """Scale ``belief`` in place to sum to 1; returns the total before scaling (the evidence of the step)."""
+def evidence(belief: np.ndarray) -> float:
+    """The total mass of an unnormalized belief (the evidence of the step's observations); an error if none is left."""
     total = float(belief.sum())
     if not total > 0.0:
         raise FloatingPointError("belief has no mass left: every cell is ruled out (check pd/pfa of the sensors)")
-    belief *= 1.0 / total
     return total
 
 
-def miss_kernel(mask: np.ndarray, pd: float) -> np.ndarray:
-    """Relative likelihood of 'no report' over a footprint box: 1 - pd inside the disk, 1 outside.
-    (The (1 - pfa) factor is common to every cell, so the normalization cancels it.)"""
-    return np.where(mask, 1.0 - pd, 1.0).astype(np.float32)
+def normalize(belief: np.ndarray) -> float:
+    """Scale ``belief`` in place to sum to 1; returns the total before scaling (the evidence of the step)."""
+    total = evidence(belief)
+    belief *= 1.0 / total
+    return total
 
 
 def apply_miss(belief_box: np.ndarray, kernel: np.ndarray) -> None:

@@ -15,8 +15,6 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 
 def event_bonus(first_detection: bool, localized: bool, neutralized: bool, detect_bonus: float, localize_bonus: float,
                 neutralize_bonus: float) -> float:

@@ -292,14 +292,14 @@ def _sense_uavs(m: Model, g: Game, pos: list, alive: list, mad_active: list, uuv
                                             draws[d + 2], draws[d + 3])
         true_detection = true_detection or det_cam or det_mad
         if not (rep_cam or rep_mad):
-            box *= fp.miss
+            bf.apply_miss(box, fp.miss)
         else:
             for used, rep, sfp, kind in ((True, rep_cam, cam, "camera"), (mad_active[k], rep_mad, mad, "mad")):
                 if used and rep:
                     bf.apply_hit(buf, _slices(cell, pad, sfp.half), sfp.mask, sfp.pd, sfp.pfa)
                     reports.append((kind, k, x, y))
                 elif used:
-                    buf[_slices(cell, pad, sfp.half)] *= sfp.miss
+                    bf.apply_miss(buf[_slices(cell, pad, sfp.half)], sfp.miss)
         pbox = g.pheromone_stored[sl]
         explore[k] = pheromone.novelty(pbox, fp.mask_f, fp.n_cells, gph)
         pheromone.deposit(pbox, fp.mask_f, gph, m.sc.reward.pheromone_deposit)
@@ -332,7 +332,7 @@ def _sense_buoys(m: Model, g: Game, uuv_cell: tuple, draws: list, cover: list, r
                 bf.apply_hit(buf, _slices(b.cell, pad, bfp.half), bfp.mask, bfp.pd, bfp.pfa)
                 reports.append(("buoy", -1, b.x, b.y))
             else:
-                buf[_slices(b.cell, pad, bfp.half)] *= bfp.miss
+                bf.apply_miss(buf[_slices(b.cell, pad, bfp.half)], bfp.miss)
     return buoy_true
 
 
@@ -365,10 +365,7 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
     cover, explore, reports = [0.0] * n, [0.0] * n, []
     true_detection = _sense_uavs(m, g, pos, alive, mad_active, uuv_cell, draws, cover, explore, reports)
     buoy_true = _sense_buoys(m, g, uuv_cell, draws, cover, reports)
-    total = float(g.belief_buf.sum())
-    if not total > 0.0:
-        raise FloatingPointError("belief has no mass left: every cell is ruled out (check pd/pfa of the sensors)")
-    g.belief_scale = 1.0 / total
+    g.belief_scale = 1.0 / bf.evidence(g.belief_buf)  # normalized lazily, by the next prediction step
     g.reports = reports
     # Mission events
     now = t_min + sc.step_min
