@@ -4,8 +4,9 @@
   probability that agent i's sensors detect the UUV this step under the current belief (sum over its footprint of
   belief x pd; for a helicopter, over its sonar buoys) and U the probability, under the same model, that nothing
   has detected it before this step (U <- U (1 - sum_i P_i) each step). So the dense part is agent i's share of the
-  increase in the team's cumulative probability of detection: summed over an episode and the team it is at most 1,
-  and a team cannot farm it by lingering over good ground (or over a buoy field) instead of finishing the mission.
+  increase in the team's cumulative probability of detection: summed over an episode and the team it is about 1 at
+  most (more only on steps where the P_i add up past 1, overlapping sensors over a concentrated belief), and a team
+  cannot farm it by lingering over good ground (or over a buoy field) instead of finishing the mission.
   The event bonuses are team events, paid to every agent on the step they happen.
 - R_explore,i = mean over agent i's sensor footprint of (1 - pheromone) before its own deposit: 1 on fresh ground,
   0 on ground just searched. A helicopter has no search sensor of its own and gets 0.
