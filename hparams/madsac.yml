@@ -16,6 +16,7 @@ default:
   target_entropy: auto      # -dim(A)
   policy_delay: 2           # delayed actor updates (section 3.7.1)
   policy_gradient: joint    # actor loss with every agent's action from the current actor (one critic pass)
+  critic_observes: joint    # the twin critic sees every agent's observation (own: only the agent's; actions joint)
   policy:
     net_arch: [256, 256]
     activation: relu

@@ -249,3 +249,17 @@ def test_needs_n_agents_for_a_plain_vec_env():
     with pytest.raises(ValueError, match="n_agents"):
         MADSAC("MlpPolicy", sb3_make_vec_env("Pendulum-v1", n_envs=2), **SMALL)
     MADSAC("MlpPolicy", sb3_make_vec_env("Pendulum-v1", n_envs=2), n_agents=2, **SMALL)  # 1 copy of 2 "agents"
+
+
+def test_critic_that_observes_only_the_own_agent():
+    m = MADSAC("MlpPolicy", make_vec_env(n_envs=1, seed=0, **TINY), seed=0,
+               **{**SMALL, "policy_kwargs": {"net_arch": [16, 16], "critic_observes": "own"}})
+    obs = th.rand(5, N_AGENTS, *m.observation_space.shape)
+    act = th.rand(5, N_AGENTS, m.action_space.shape[0]) * 2 - 1
+    q = m.critic(obs, act)[0]
+    other_obs, other_act = obs.clone(), act.clone()
+    other_obs[:, 1] *= 0.5
+    other_act[:, 1] = -other_act[:, 1]
+    assert th.equal(m.critic(other_obs, act)[0][:, 0], q[:, 0])  # agent 0 does not see agent 1's observation
+    assert not th.allclose(m.critic(obs, other_act)[0][:, 0], q[:, 0])  # but its value depends on agent 1's action
+    m.learn(150)

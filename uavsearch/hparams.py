@@ -77,9 +77,12 @@ class SACConfig(OffPolicyConfig):
 class MADSACConfig(SACConfig):
     policy_delay: int = field(default=2, metadata={"range": (1, None)})  # actor and alpha update every k steps
     policy_gradient: Literal["joint", "own"] = "joint"  # see uavsearch.algos.madsac.MADSAC
+    critic_observes: Literal["joint", "own"] = "joint"  # the critic's observations: all agents', or the agent's own
 
     def sb3_kwargs(self) -> dict:
-        return {**super().sb3_kwargs(), "policy_delay": self.policy_delay, "policy_gradient": self.policy_gradient}
+        kw = super().sb3_kwargs()
+        kw["policy_kwargs"] = {**kw["policy_kwargs"], "critic_observes": self.critic_observes}
+        return {**kw, "policy_delay": self.policy_delay, "policy_gradient": self.policy_gradient}
 
 
 @dataclass(frozen=True)
