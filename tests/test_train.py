@@ -103,6 +103,13 @@ def test_evaluate_runs_pools_seeds_into_one_row(tmp_path):
     assert [r["algorithm"] for r in rows] == ["rule", "madsac"]
     assert rows[1]["seeds"] == "2" and rows[1]["episodes"] == "8"
     assert np.isfinite(float(rows[1]["detection_rate"]))
+    # LABEL=DIR names a row, to tell variants of one algorithm apart
+    rc = evaluate_main(["--baselines", "", "--runs", f"variant={tmp_path / 'runs' / 'madsac' / 'surveillance-1_s0'}",
+                        str(tmp_path / "runs" / "madsac" / "surveillance-1_s1"), "--scenario", str(scen),
+                        "--episodes", "2", "--out", str(out), "--no-progress"])
+    assert rc == 0
+    rows = list(csv.DictReader(open(out / "table.csv")))
+    assert [(r["algorithm"], r["seeds"]) for r in rows] == [("variant", "1"), ("madsac", "1")]
 
 
 def test_ctrl_c_saves_a_checkpoint(tmp_path):

@@ -12,6 +12,15 @@ from uavsearch.config import ConfigError
 from uavsearch.scenario import load_scenario
 
 
+def _labelled(items: list[str]) -> list[tuple[str | None, list[str]]]:
+    """``["a=runs/x", "runs/y"]`` -> ``[("a", ["runs/x"]), (None, ["runs/y"])]`` (a label only before a '=')."""
+    out = []
+    for item in items:
+        label, sep, path = item.partition("=")
+        out.append((label, [path]) if sep and label and "/" not in label else (None, [item]))
+    return out
+
+
 def _parse_list(text: str) -> list[str]:
     return [t.strip() for t in text.split(",") if t.strip()]
 
@@ -23,8 +32,9 @@ def evaluate_parser() -> argparse.ArgumentParser:
     p.add_argument("--baselines", default="rule,greedy,random",
                    help=f"comma-separated non-learned teams, from: {', '.join(TEAMS)}, or '' for none "
                         f"(default: %(default)s)")
-    p.add_argument("--runs", nargs="+", default=[], metavar="DIR",
-                   help="trained run folders (or folders holding them); one row per algorithm, seeds pooled")
+    p.add_argument("--runs", nargs="+", default=[], metavar="[LABEL=]DIR",
+                   help="trained run folders (or folders holding them); one row per algorithm, seeds pooled; "
+                        "LABEL=DIR names the row (to tell variants of one algorithm apart)")
     p.add_argument("--scenario", default="surveillance", help="a shipped scenario name or a YAML path")
     p.add_argument("--level", type=int, default=1)
     p.add_argument("--episodes", type=int, default=200, help="episodes per team (and per seed)")
@@ -53,7 +63,7 @@ def evaluate_main(argv: list[str]) -> int:
         return 2
     try:
         sc = load_scenario(args.scenario, args.level)
-        runs = evaluation.find_runs(args.runs) if args.runs else []
+        runs = [(label, run) for label, paths in _labelled(args.runs) for run in evaluation.find_runs(paths)]
     except (ConfigError, FileNotFoundError) as err:
         print(f"evaluate.py: error: {err}", file=sys.stderr)
         return 2
@@ -70,8 +80,9 @@ def evaluate_main(argv: list[str]) -> int:
                                       args.seed, progress=bar)
             rows.append(evaluation.summarize(name, sc.name, sc.level, {args.seed: eps}))
         by_algo: dict = {}
-        for run in runs:
+        for label, run in runs:
             algo, seed, model = evaluation.load_run(run)
+            algo = label or algo
             bar.set_postfix_str(f"{algo} s{seed}")
             try:
                 eps = evaluation.evaluate(lambda: make_env(shared=True),
