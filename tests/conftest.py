@@ -44,3 +44,18 @@ def small():
         return uavsearch.parallel_env(mode, level, action_mode, **small_overrides(mode, **extra))
 
     return make
+
+
+def check_actor_uses_own_observation(model) -> None:
+    """A shared actor's action for one agent row ignores the other rows (decentralized execution)."""
+    import numpy as np
+
+    obs = model.env.reset()
+    before, _ = model.predict(obs, deterministic=True)
+    changed = obs.copy()
+    changed[1] = np.random.default_rng(0).uniform(-1, 1, size=obs.shape[1])  # agent 1 of copy 0
+    after, _ = model.predict(changed, deterministic=True)
+    np.testing.assert_array_equal(np.delete(after, 1, axis=0), np.delete(before, 1, axis=0))
+    assert not np.allclose(after[1], before[1])
+    single, _ = model.predict(obs[0], deterministic=True)  # one agent's local observation is enough
+    np.testing.assert_allclose(single, before[0], atol=1e-6)

@@ -14,6 +14,7 @@ from uavsearch.algos import ALGOS, MADDPG, JointReplayBuffer, MADDPGPolicy
 from uavsearch.algos.common import q_own_action_replaced
 from uavsearch.algos.madsac.policies import CentralizedCritic
 from uavsearch.vec import make_vec_env, vectorize
+from conftest import check_actor_uses_own_observation
 
 TINY = dict(width_km=20.0, height_km=10.0, datum_km=[10.0, 5.0], red_start_km=[5.0, 5.0])
 N_AGENTS = 3
@@ -69,15 +70,7 @@ def test_exploration_noise_is_drawn_per_row(model):
 
 
 def test_actor_uses_its_own_observation_only(model):
-    obs = model.env.reset()
-    before, _ = model.predict(obs, deterministic=True)
-    changed = obs.copy()
-    changed[1] = np.random.default_rng(0).uniform(-1, 1, size=obs.shape[1])  # agent 1 of copy 0
-    after, _ = model.predict(changed, deterministic=True)
-    np.testing.assert_array_equal(np.delete(after, 1, axis=0), np.delete(before, 1, axis=0))
-    assert not np.allclose(after[1], before[1])
-    single, _ = model.predict(obs[0], deterministic=True)  # one agent's local observation is enough
-    np.testing.assert_allclose(single, before[0], atol=1e-6)
+    check_actor_uses_own_observation(model)
 
 
 def test_critic_sees_every_agents_action_and_observation(model):

@@ -11,7 +11,7 @@ from pettingzoo import ParallelEnv
 
 from uavsearch.algos import ALGOS, MADSAC, JointReplayBuffer, MADSACPolicy
 from uavsearch.vec import make_vec_env, vectorize
-from conftest import TINY_LEARNING
+from conftest import TINY_LEARNING, check_actor_uses_own_observation
 
 TINY = TINY_LEARNING  # 20 x 10 km, T_max = 10 min = 20 steps
 N_AGENTS = 3
@@ -55,15 +55,7 @@ def test_learn_ran_and_logged(model):
 
 
 def test_actor_uses_its_own_observation_only(model):
-    obs = model.env.reset()
-    before, _ = model.predict(obs, deterministic=True)
-    changed = obs.copy()
-    changed[1] = np.random.default_rng(0).uniform(-1, 1, size=obs.shape[1])  # agent 1 of copy 0
-    after, _ = model.predict(changed, deterministic=True)
-    np.testing.assert_array_equal(np.delete(after, 1, axis=0), np.delete(before, 1, axis=0))
-    assert not np.allclose(after[1], before[1])
-    single, _ = model.predict(obs[0], deterministic=True)  # one agent's local observation is enough
-    np.testing.assert_allclose(single, before[0], atol=1e-6)
+    check_actor_uses_own_observation(model)
 
 
 def test_critic_sees_every_agents_action_and_observation(model):
