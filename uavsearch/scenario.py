@@ -84,6 +84,8 @@ class RewardSpec:
     explore: float = field(default=0.1, metadata=NonNegative)  # l2
     execution: float = field(default=1.0, metadata=NonNegative)  # l3
     collision: float = field(default=1.0, metadata=NonNegative)  # l4
+    # in C_exec: the fraction of the helicopter's stores spent this step (buoys / B0 + weapons / T0), times this
+    stores: float = field(default=1.0, metadata=NonNegative)
     detect_bonus: float = field(default=0.5, metadata=NonNegative)  # in R_target, the step of the first true detection
     localize_bonus: float = field(default=1.0, metadata=NonNegative)  # in R_target, the step of localization
     neutralize_bonus: float = field(default=1.0, metadata=NonNegative)  # in R_target, the step of neutralization
@@ -122,6 +124,12 @@ class Scenario:
     n_headings: int = field(default=8, metadata={"range": (4, 64)})
     obs_patch_cells: int = field(default=11, metadata={"range": (1, 101)})  # m of the m x m belief patch (odd)
     state_pool_cells: int = field(default=5, metadata={"range": (1, 100)})  # belief pooling for state()
+    # Knowledge context appended to Table 3's observation (0 = off, the strict Table 3 row): an m_c x m_c patch of
+    # the belief pooled over obs_context_block_cells blocks around the unit, the belief peak's offset and mass, and
+    # the elapsed time. It tells a unit where the team's belief mass and latest contact lie beyond its own patch.
+    obs_context_cells: int = field(default=5, metadata={"range": (0, 41)})  # m_c (odd), 0 = no context
+    obs_context_block_cells: int = field(default=5, metadata={"range": (1, 50)})
+    peak_radius_km: float = field(default=2.0, metadata=NonNegative)  # mass counted around the belief peak
     uav: UAVSpec = UAVSpec()
     helicopter: HelicopterSpec = HelicopterSpec()
     uuv: UUVSpec = UUVSpec()
@@ -130,6 +138,9 @@ class Scenario:
     def validate(self) -> None:
         if self.n_uavs + self.n_helicopters < 1:
             raise ConfigError("Scenario: n_uavs + n_helicopters must be at least 1")
+        if self.obs_context_cells and self.obs_context_cells % 2 == 0:
+            raise ConfigError(f"Scenario.obs_context_cells = {self.obs_context_cells} must be odd or 0 (the unit is at "
+                              "the centre; 0 switches the context off)")
         if self.obs_patch_cells % 2 == 0:
             raise ConfigError(f"Scenario.obs_patch_cells = {self.obs_patch_cells} must be odd (the agent is at the centre)")
         for name in ("datum_km", "red_start_km", "protected_point_km"):

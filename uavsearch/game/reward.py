@@ -10,7 +10,9 @@
   The event bonuses are team events, paid to every agent on the step they happen.
 - R_explore,i = mean over agent i's sensor footprint of (1 - pheromone) before its own deposit: 1 on fresh ground,
   0 on ground just searched. A helicopter has no search sensor of its own and gets 0.
-- C_exec,i = dt / T_max + fuel_i, the time and the fraction of a full tank spent this step.
+- C_exec,i = dt / T_max + fuel_i + w_s stores_i: the time, the fraction of a full tank and (helicopters) the
+  fraction of the stores spent this step (buoys dropped / B0 + weapons released / T0; ``RewardSpec.stores`` = w_s).
+  Expendables have a price, so a buoy or a weapon let go at random costs something.
 - C_collision,i = the number of other Red units within d_col after the move.
 """
 

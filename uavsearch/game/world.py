@@ -48,6 +48,12 @@ class Model:
     burn_list: list = field(default_factory=list)  # fuel fraction per step at cruise, per unit
     burn_mad: float = 0.0  # a UAV's fuel fraction per step with the MAD on
     patch_index: np.ndarray | None = None  # flat offsets of an m x m patch in the padded buffer, from its corner
+    # knowledge context (Scenario.obs_context_cells > 0): the belief pooled into blocks, in a zero-padded buffer
+    ctx_cells: int = 0
+    ctx_block: int = 1
+    ctx_shape: tuple = (0, 0)  # (blocks along x, blocks along y)
+    ctx_index: np.ndarray | None = None  # flat offsets of an m_c x m_c patch in the padded pooled buffer
+    peak_half: int = 0  # half-width in cells of the box counted as the peak's mass
 
     def __post_init__(self):
         self.vectors_list = self.vectors.tolist()
@@ -57,6 +63,17 @@ class Model:
         mm = self.sc.obs_patch_cells
         row = self.ny + 2 * self.pad
         self.patch_index = (np.arange(mm)[:, None] * row + np.arange(mm)[None, :]).reshape(-1)
+        self.ctx_cells, self.ctx_block = self.sc.obs_context_cells, self.sc.obs_context_block_cells
+        self.ctx_shape = (-(-self.nx // self.ctx_block), -(-self.ny // self.ctx_block))
+        mc = self.ctx_cells
+        crow = self.ctx_shape[1] + 2 * (mc // 2)
+        self.ctx_index = (np.arange(mc)[:, None] * crow + np.arange(mc)[None, :]).reshape(-1)
+        self.peak_half = int(self.sc.peak_radius_km / self.sc.cell_km)
+
+    @property
+    def ctx_dim(self) -> int:
+        """Length of the knowledge context: the m_c x m_c pooled patch, peak (dx, dy, mass) and elapsed time."""
+        return self.ctx_cells**2 + 4 if self.ctx_cells else 0
 
     @property
     def half_patch(self) -> int:
@@ -69,7 +86,7 @@ def build_model(sc: Scenario) -> Model:
     camera = sensors.make_footprint(sc.uav.camera.radius_km, sc.cell_km, sc.uav.camera.pd, sc.uav.camera.pfa)
     mad = sensors.make_footprint(sc.uav.mad.radius_km, sc.cell_km, sc.uav.mad.pd, sc.uav.mad.pfa)
     buoy = sensors.make_footprint(sc.helicopter.buoy.radius_km, sc.cell_km, sc.helicopter.buoy.pd, sc.helicopter.buoy.pfa)
-    pad = max(sc.obs_patch_cells // 2, camera.half, mad.half, buoy.half) + 1
+    pad = max(sc.obs_patch_cells // 2, camera.half, mad.half, buoy.half, int(sc.peak_radius_km / sc.cell_km)) + 1
     speeds = np.array([sc.uav.speed_kmh] * n_uavs + [sc.helicopter.speed_kmh] * sc.n_helicopters, dtype=np.float64)
     if sc.mode == "interception":
         radius = sc.uuv.speed_kmh * sc.cue_age_min / 60.0
@@ -78,7 +95,8 @@ def build_model(sc: Scenario) -> Model:
     prior = bf.furthest_on_circle_prior(nx, ny, sc.cell_km, sc.datum_km, radius, sc.prior_sigma_km, sc.prior_uniform_weight)
     k0 = int(round(sc.cue_age_min / sc.step_min))  # the prior already holds the cue's age
     m2 = sc.obs_patch_cells**2
-    obs_dim_uav = 3 + m2 + 3 * (n - 1)
+    ctx = sc.obs_context_cells**2 + 4 if sc.obs_context_cells else 0
+    obs_dim_uav = 3 + m2 + ctx + 3 * (n - 1)
     obs_dim_heli = obs_dim_uav + 2 * n_uavs + 2 if sc.n_helicopters else obs_dim_uav
     others = np.array([[j for j in range(n) if j != i] for i in range(n)], dtype=np.int64).reshape(n, n - 1)
     return Model(
@@ -233,10 +251,12 @@ def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[
 
 
 def _helicopter_stores(m: Model, g: Game, pos: list, alive: list, release: list, deploy: list, t_min: float,
-                       rng: np.random.Generator) -> None:
-    """Helicopters drop a sonar buoy and release a weapon where they are now."""
+                       rng: np.random.Generator) -> list:
+    """Helicopters drop a sonar buoy and release a weapon where they are now. Returns, per helicopter, the fraction
+    of its stores spent (buoys / B0 + weapons / T0)."""
     sc, nu = m.sc, m.n_uavs
     u = g.uuv
+    spent = [0.0] * sc.n_helicopters
     for h in range(sc.n_helicopters):
         k = nu + h
         if not alive[k]:
@@ -248,12 +268,15 @@ def _helicopter_stores(m: Model, g: Game, pos: list, alive: list, release: list,
             g.buoys.append(Buoy(x, y, cell, t_min))
             g.buoy_miss_field[_slices(cell, m.pad, m.buoy.half)] *= m.buoy.miss
             g.buoy_detect_field = None  # recomputed on demand
+            spent[h] += 1.0 / sc.helicopter.sonar_buoys
         if release[h] and g.torpedoes_left[h] > 0:
             g.torpedoes_left[h] -= 1
+            spent[h] += 1.0 / sc.helicopter.torpedoes
             pk = sensors.kill_probability(math.hypot(x - u.x, y - u.y), sc.helicopter.weapon_pk_max,
                                           sc.helicopter.weapon_sigma_km)
             if rng.random() < pk:
                 g.neutralized = True
+    return spent
 
 
 def _predict(m: Model, g: Game) -> None:
@@ -355,7 +378,7 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
                          sc.uuv.evasion_duration_min, sc.width_km, sc.height_km)
     uuv_cell = sensors.cell_of(u.x, u.y, sc.cell_km, m.nx, m.ny)
     was_neutralized, was_localized, was_detected = g.neutralized, g.localized, g.detected
-    _helicopter_stores(m, g, pos, alive, release, deploy, t_min, rng)
+    spent = _helicopter_stores(m, g, pos, alive, release, deploy, t_min, rng)
     _predict(m, g)
     draws = rng.random(4 * m.n_uavs + 2 * len(g.buoys)).tolist()
     g.pheromone_g *= m.pheromone_decay
@@ -396,19 +419,25 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
                                 rw.neutralize_bonus)
     exec_time = sc.step_min / sc.t_max_min
     gain, g.undetected = reward.detection_gain(cover, g.undetected)
-    r = [reward.agent_reward(gain[k] + events, explore[k], exec_time + burn[k], hits[k], rw.target, rw.explore,
-                             rw.execution, rw.collision) for k in range(n)]
+    nu = m.n_uavs
+    r = [reward.agent_reward(gain[k] + events, explore[k],
+                             exec_time + burn[k] + (rw.stores * spent[k - nu] if k >= nu else 0.0), hits[k],
+                             rw.target, rw.explore, rw.execution, rw.collision) for k in range(n)]
     return StepResult(r, terminated, truncated, hits, overrides, first_det, new_loc, new_neut)
 
 
 def observe(m: Model, g: Game, shared: bool) -> np.ndarray:
-    """Every unit's local observation (paper Table 3) as rows of one float32 array.
+    """Every unit's local observation (paper Table 3, plus the knowledge context) as rows of one float32 array.
 
     Row layout (``shared`` prepends the agent-type indicator [is_uav, is_helicopter]):
     own x / W, own y / H, energy, the m x m belief patch around the unit divided by the map's maximum (row-major,
-    x outer), then for each other unit in index order (dx / d_comm, dy / d_comm, 1) if within d_comm else (0, 0, 0);
-    helicopter rows add every UAV's (x / W, y / H) and B / B0, T / T0. UAV rows are ``m.obs_dim_uav`` long
-    (padded with zeros to the helicopter's length when ``shared``).
+    x outer); then, when ``obs_context_cells`` = m_c > 0, the knowledge context: the m_c x m_c patch of the belief
+    pooled over blocks of ``obs_context_block_cells`` cells around the unit's block, divided by the pooled map's
+    maximum, the belief peak's offset from the unit ((px - x) / W, (py - y) / H), the belief mass within
+    ``peak_radius_km`` of the peak, and elapsed / T_max; then for each other unit in index order
+    (dx / d_comm, dy / d_comm, 1) if within d_comm else (0, 0, 0); helicopter rows add every UAV's (x / W, y / H)
+    and B / B0, T / T0. UAV rows are ``m.obs_dim_uav`` long (padded with zeros to the helicopter's length when
+    ``shared``).
     """
     sc = m.sc
     n, nu = m.n_units, m.n_uavs
@@ -439,15 +468,43 @@ def observe(m: Model, g: Game, shared: bool) -> np.ndarray:
         tail.append(nb)
     a = off + 3
     mm = sc.obs_patch_cells
+    b = a + mm * mm
     obs[:, :a] = head
-    obs[:, a + mm * mm:] = tail
+    obs[:, b + m.ctx_dim:] = tail
     buf = g.belief_buf
     flat = buf.reshape(-1)
     row = buf.shape[1]
     shift = m.pad - mm // 2
     corners = np.array([(i + shift) * row + j + shift for i, j in g.red_cells])
-    np.multiply(flat[corners[:, None] + m.patch_index], 1.0 / float(buf.max()), out=obs[:, a:a + mm * mm])
+    peak = int(np.argmax(flat))
+    np.multiply(flat[corners[:, None] + m.patch_index], 1.0 / float(flat[peak]), out=obs[:, a:b])
+    if m.ctx_cells:
+        _context(m, g, pos, peak, obs[:, b:b + m.ctx_dim])
     return obs
+
+
+def _context(m: Model, g: Game, pos: list, peak: int, out: np.ndarray) -> None:
+    """Fill the knowledge context rows ``out`` (n, m_c^2 + 4); ``peak`` is the flat index of the belief's highest
+    cell in the padded buffer."""
+    sc, pad, bl, mc = m.sc, m.pad, m.ctx_block, m.ctx_cells
+    cx, cy = m.ctx_shape
+    hc = mc // 2
+    pooled = np.zeros((cx + 2 * hc, cy + 2 * hc))
+    # Block sums of the belief (the buffer's zero border pads partial edge blocks)
+    inner = g.belief_buf[pad:pad + cx * bl, pad:pad + cy * bl]
+    if inner.shape != (cx * bl, cy * bl):
+        inner = np.pad(inner, ((0, cx * bl - inner.shape[0]), (0, cy * bl - inner.shape[1])))
+    pooled[hc:hc + cx, hc:hc + cy] = inner.reshape(cx, bl, cy, bl).sum(axis=(1, 3))
+    crow = cy + 2 * hc
+    corners = np.array([(i // bl) * crow + j // bl for i, j in g.red_cells])
+    np.multiply(pooled.reshape(-1)[corners[:, None] + m.ctx_index], 1.0 / float(pooled.max()), out=out[:, :mc * mc])
+    row = g.belief_buf.shape[1]
+    pi, pj = divmod(peak, row)
+    r = m.peak_half
+    mass = float(g.belief_buf[pi - r:pi + r + 1, pj - r:pj + r + 1].sum()) * g.belief_scale
+    px, py = (pi - pad + 0.5) * sc.cell_km, (pj - pad + 0.5) * sc.cell_km
+    w, h = sc.width_km, sc.height_km
+    out[:, mc * mc:] = [[(px - x) / w, (py - y) / h, min(mass, 1.0), min(g.t / sc.n_steps, 1.0)] for x, y in pos]
 
 
 def global_state(m: Model, g: Game) -> np.ndarray:
