@@ -1,0 +1,92 @@
+"""uavsearch/game/world.py: the knowledge context in the observation, and the price of expendables in C_exec."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import uavsearch
+from uavsearch.config import ConfigError
+from uavsearch.game import world
+
+
+def _concentrate(env, cell):
+    """Put all the belief on one cell (the team 'knows' where the UUV is)."""
+    m, g = env.model, env.game
+    g.belief_buf[:] = 0.0
+    g.belief_buf[cell[0] + m.pad, cell[1] + m.pad] = 1.0
+    g.belief_scale = 1.0
+
+
+def test_context_points_at_the_belief_peak():
+    env = uavsearch.parallel_env("surveillance", 1)
+    env.reset(seed=0)
+    m, g = env.model, env.game
+    sc = env.scenario
+    _concentrate(env, (62, 30))  # the cell whose centre is (62.5, 30.5) km
+    obs = world.observe(m, g, shared=False)
+    mc, bl = sc.obs_context_cells, sc.obs_context_block_cells
+    start = 3 + sc.obs_patch_cells**2
+    for k, (x, y) in enumerate(g.red_pos.tolist()):
+        ctx = obs[k, start:start + m.ctx_dim]
+        patch = ctx[:mc * mc].reshape(mc, mc)
+        ui, uj = g.red_cells[k]
+        # the peak's block, relative to the unit's block, lies at the centre plus the block offset (if in view)
+        di, dj = 62 // bl - ui // bl, 30 // bl - uj // bl
+        if abs(di) <= mc // 2 and abs(dj) <= mc // 2:
+            assert patch[mc // 2 + di, mc // 2 + dj] == pytest.approx(1.0)
+            assert patch.sum() == pytest.approx(1.0)
+        else:
+            assert patch.sum() == 0.0
+        dx, dy, mass, elapsed = ctx[mc * mc:]
+        assert dx == pytest.approx((62.5 - x) / sc.width_km, abs=1e-6)
+        assert dy == pytest.approx((30.5 - y) / sc.height_km, abs=1e-6)
+        assert mass == pytest.approx(1.0)
+        assert elapsed == 0.0
+
+
+def test_context_mass_and_time_follow_the_game():
+    env = uavsearch.parallel_env("surveillance", 1)
+    env.reset(seed=0)
+    start = 3 + env.scenario.obs_patch_cells**2 + env.scenario.obs_context_cells**2
+    obs, *_ = env.step({a: env.action_space(a).sample() * 0 for a in env.agents})
+    row = obs["uav_0"][start:start + 4]
+    # the prior's mass within 2 km (a 5 x 5 box) of its peak: a small share of a 5.8 km Gaussian, not all of it
+    assert 0.0 < row[2] < 0.3
+    assert row[3] == pytest.approx(1 / env.scenario.n_steps)
+
+
+def test_context_off_gives_table_3_row():
+    on = uavsearch.parallel_env("surveillance", 1)
+    off = uavsearch.parallel_env("surveillance", 1, obs_context_cells=0)
+    n = len(off.possible_agents)
+    assert off.observation_space("uav_0").shape == (3 + 11 * 11 + 3 * (n - 1),)
+    assert on.observation_space("uav_0").shape[0] - off.observation_space("uav_0").shape[0] == 5 * 5 + 4
+    # the Table 3 fields are the same with the context on and off
+    a, _ = on.reset(seed=3)
+    b, _ = off.reset(seed=3)
+    cut = 3 + 121
+    np.testing.assert_array_equal(a["helicopter_0"][:cut], b["helicopter_0"][:cut])
+    np.testing.assert_array_equal(a["helicopter_0"][cut + 29:], b["helicopter_0"][cut:])
+
+
+def test_even_context_size_is_rejected():
+    with pytest.raises(ConfigError, match="obs_context_cells"):
+        uavsearch.parallel_env("surveillance", 1, obs_context_cells=4)
+
+
+@pytest.mark.parametrize("stores", [0.0, 1.0, 3.0])
+def test_a_dropped_buoy_costs_its_share_of_the_stores(stores):
+    """With only C_exec in the reward, dropping one of B0 buoys costs l3 * stores / B0 more than not dropping."""
+    kw = dict(reward={"target": 0.0, "explore": 0.0, "collision": 0.0, "stores": stores})
+    rewards = []
+    for deploy in (False, True):
+        env = uavsearch.parallel_env("surveillance", 1, action_mode="discrete", **kw)
+        env.reset(seed=1)
+        acts = {a: np.array([0, 0] if a.startswith("uav") else [0, 0, int(deploy)]) for a in env.agents}
+        _, r, *_ = env.step(acts)
+        assert env.game.buoys_left[0] == env.scenario.helicopter.sonar_buoys - deploy
+        rewards.append(r)
+    b0 = env.scenario.helicopter.sonar_buoys
+    assert rewards[0]["helicopter_0"] - rewards[1]["helicopter_0"] == pytest.approx(stores / b0)
+    assert rewards[0]["uav_0"] == pytest.approx(rewards[1]["uav_0"])  # a UAV pays nothing for the helicopter's stores
