@@ -309,3 +309,14 @@ def test_pooled_sums_blocks():
             assert p[bi, bj] == pytest.approx(expected)
     assert p.sum() == pytest.approx(b.sum())
     np.testing.assert_allclose(bf.pooled(b, 1), b)
+
+
+@pytest.mark.parametrize("block", [1, 2, 3, 5, 7])
+def test_block_sums_is_bit_identical_to_numpys_reduction(block):
+    rng = np.random.default_rng(block)
+    for _ in range(50):
+        a = (rng.random((4 * block, 3 * block)) ** rng.uniform(1, 30) * rng.uniform(1e-8, 1)).astype(np.float32)
+        ref = a.reshape(4, block, 3, block).sum(axis=(1, 3))
+        got = bf.block_sums(a, block)
+        assert got.dtype == ref.dtype and got.shape == ref.shape
+        assert np.array_equal(got.view(np.uint32), ref.view(np.uint32))

@@ -163,3 +163,17 @@ def pooled(belief: np.ndarray, pool: int) -> np.ndarray:
     buf = np.zeros((px * pool, py * pool), dtype=np.float64)
     buf[:nx, :ny] = belief
     return buf.reshape(px, pool, py, pool).sum(axis=(1, 3))
+
+
+def block_sums(a: np.ndarray, block: int) -> np.ndarray:
+    """Sums of ``a`` over block x block tiles, shape (rows / block, cols / block) (both must divide), in ``a``'s
+    dtype. Bit-identical to ``a.reshape(r, block, c, block).sum(axis=(1, 3))``, which adds the ``block`` cells of each
+    tile row in order, then the tile's row sums in order; done here as 2 (block - 1) strided adds, about half the
+    time of numpy's buffered 4-D reduction for small blocks."""
+    rows = a[:, 0::block] + a[:, 1::block] if block > 1 else a.copy()
+    for k in range(2, block):
+        rows += a[:, k::block]
+    out = rows[0::block] + rows[1::block] if block > 1 else rows
+    for k in range(2, block):
+        out += rows[k::block]
+    return out

@@ -54,6 +54,9 @@ class Model:
     ctx_shape: tuple = (0, 0)  # (blocks along x, blocks along y)
     ctx_index: np.ndarray | None = None  # flat offsets of an m_c x m_c patch in the padded pooled buffer
     peak_half: int = 0  # half-width in cells of the box counted as the peak's mass
+    n_steps: int = 0  # Scenario.n_steps, cached (a property computed on every access)
+    row: int = 0  # length of a row of the padded buffers (ny + 2 pad): +1 in x is +row in the flat index
+    patch_offset: int = 0  # flat offset of the m x m patch's corner from its unit's cell (i, j) at i row + j
 
     def __post_init__(self):
         self.vectors_list = self.vectors.tolist()
@@ -69,6 +72,9 @@ class Model:
         crow = self.ctx_shape[1] + 2 * (mc // 2)
         self.ctx_index = (np.arange(mc)[:, None] * crow + np.arange(mc)[None, :]).reshape(-1)
         self.peak_half = int(self.sc.peak_radius_km / self.sc.cell_km)
+        self.n_steps = self.sc.n_steps
+        shift = self.pad - mm // 2
+        self.row, self.patch_offset = row, shift * row + shift
 
     @property
     def ctx_dim(self) -> int:
@@ -149,6 +155,7 @@ class Game:
     completion_min: float = math.nan
     reports: list = field(default_factory=list)  # this step's sensor reports: (kind, unit index, x km, y km)
     red_cells: list = field(default_factory=list)  # grid cell (i, j) of each unit
+    pooled_buf: np.ndarray | None = None  # working space of the knowledge context: the pooled belief, zero border
 
     def belief(self, m: Model) -> np.ndarray:
         """The belief map, shape (nx, ny), summing to 1 (a new array)."""
@@ -194,6 +201,7 @@ def new_game(m: Model, rng: np.random.Generator) -> Game:
         belief_buf=buf, spare_buf=np.zeros_like(buf), scratch_buf=np.zeros_like(buf), buoy_miss_field=np.ones_like(buf),
         pheromone_stored=np.zeros(shape, dtype=np.float64),
         red_cells=[sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in red.tolist()],
+        pooled_buf=np.zeros((m.ctx_shape[0] + 2 * (m.ctx_cells // 2), m.ctx_shape[1] + 2 * (m.ctx_cells // 2))),
     )
 
 
@@ -442,69 +450,73 @@ def observe(m: Model, g: Game, shared: bool) -> np.ndarray:
     sc = m.sc
     n, nu = m.n_units, m.n_uavs
     off = 2 if shared else 0
-    width = off + (m.obs_dim_heli if sc.n_helicopters else m.obs_dim_uav)
-    obs = np.zeros((n, width), dtype=np.float32)
+    mm, mc = sc.obs_patch_cells, m.ctx_cells
+    a = off + 3  # the belief patch starts here
+    b = a + mm * mm  # the pooled patch (knowledge context) starts here
+    c = b + mc * mc  # the scalars after it: context scalars, neighbours, helicopter extras
+    obs = np.zeros((n, off + (m.obs_dim_heli if sc.n_helicopters else m.obs_dim_uav)), dtype=np.float32)
     pos = g.red_pos.tolist()
+    flat = g.belief_buf.reshape(-1)
+    peak = int(flat.argmax())
+    corners = np.array([i * m.row + j for i, j in g.red_cells]) + m.patch_offset
+    np.multiply(flat[corners[:, None] + m.patch_index], 1.0 / float(flat[peak]), out=obs[:, a:b])
+    if mc:
+        _pooled_patches(m, g, obs[:, b:c])
+    # The scalar parts, built as Python lists and written in two assignments (numpy's per-call cost dominates)
     energy = g.energy.tolist()
     w, h, dc = sc.width_km, sc.height_km, sc.d_comm_km
-    head, tail = [], []
-    b0, t0 = max(sc.helicopter.sonar_buoys, 1), max(sc.helicopter.torpedoes, 1)
-    uav_xy = [c for k in range(nu) for c in (pos[k][0] / w, pos[k][1] / h)]
-    for k in range(n):
-        x, y = pos[k]
-        row = ([1.0, 0.0] if k < nu else [0.0, 1.0]) if shared else []
-        head.append(row + [x / w, y / h, energy[k]])
-        nb = []
-        for j in range(n):
+    heads = [[x / w, y / h, e] for (x, y), e in zip(pos, energy)]
+    if shared:
+        heads = [([1.0, 0.0] if k < nu else [0.0, 1.0]) + hd for k, hd in enumerate(heads)]
+    tails = _context_scalars(m, g, pos, peak) if mc else [[] for _ in range(n)]
+    for k, (x, y) in enumerate(pos):
+        nb = tails[k]
+        for j, (xj, yj) in enumerate(pos):
             if j != k:
-                dx, dy = (pos[j][0] - x) / dc, (pos[j][1] - y) / dc
+                dx, dy = (xj - x) / dc, (yj - y) / dc
                 nb += [dx, dy, 1.0] if dx * dx + dy * dy <= 1.0 else [0.0, 0.0, 0.0]
-        if sc.n_helicopters:
+    if sc.n_helicopters:
+        b0, t0 = max(sc.helicopter.sonar_buoys, 1), max(sc.helicopter.torpedoes, 1)
+        uav_xy = [v for xy in heads[:nu] for v in xy[off:off + 2]]
+        no_extras = [0.0] * (2 * nu + 2)
+        buoys_left, torpedoes_left = g.buoys_left.tolist(), g.torpedoes_left.tolist()
+        for k in range(n):
             if k >= nu:
-                hh = k - nu
-                nb += uav_xy + [float(g.buoys_left[hh]) / b0, float(g.torpedoes_left[hh]) / t0]
+                tails[k] += uav_xy + [buoys_left[k - nu] / b0, torpedoes_left[k - nu] / t0]
             else:
-                nb += [0.0] * (2 * nu + 2)
-        tail.append(nb)
-    a = off + 3
-    mm = sc.obs_patch_cells
-    b = a + mm * mm
-    obs[:, :a] = head
-    obs[:, b + m.ctx_dim:] = tail
-    buf = g.belief_buf
-    flat = buf.reshape(-1)
-    row = buf.shape[1]
-    shift = m.pad - mm // 2
-    corners = np.array([(i + shift) * row + j + shift for i, j in g.red_cells])
-    peak = int(np.argmax(flat))
-    np.multiply(flat[corners[:, None] + m.patch_index], 1.0 / float(flat[peak]), out=obs[:, a:b])
-    if m.ctx_cells:
-        _context(m, g, pos, peak, obs[:, b:b + m.ctx_dim])
+                tails[k] += no_extras
+    obs[:, :a] = heads
+    obs[:, c:] = tails
     return obs
 
 
-def _context(m: Model, g: Game, pos: list, peak: int, out: np.ndarray) -> None:
-    """Fill the knowledge context rows ``out`` (n, m_c^2 + 4); ``peak`` is the flat index of the belief's highest
-    cell in the padded buffer."""
-    sc, pad, bl, mc = m.sc, m.pad, m.ctx_block, m.ctx_cells
+def _pooled_patches(m: Model, g: Game, out: np.ndarray) -> None:
+    """Fill ``out`` (n, m_c^2) with the m_c x m_c patch of the block-pooled belief around each unit's block, divided
+    by the pooled map's maximum (the first part of the knowledge context)."""
+    pad, bl, hc = m.pad, m.ctx_block, m.ctx_cells // 2
     cx, cy = m.ctx_shape
-    hc = mc // 2
-    pooled = np.zeros((cx + 2 * hc, cy + 2 * hc))
     # Block sums of the belief (the buffer's zero border pads partial edge blocks)
     inner = g.belief_buf[pad:pad + cx * bl, pad:pad + cy * bl]
     if inner.shape != (cx * bl, cy * bl):
         inner = np.pad(inner, ((0, cx * bl - inner.shape[0]), (0, cy * bl - inner.shape[1])))
-    pooled[hc:hc + cx, hc:hc + cy] = inner.reshape(cx, bl, cy, bl).sum(axis=(1, 3))
+    sums = bf.block_sums(inner, bl)  # float32 (cx, cy), non-negative: its maximum is the padded map's
+    pooled = g.pooled_buf  # float64, zero border of hc blocks
+    pooled[hc:hc + cx, hc:hc + cy] = sums
     crow = cy + 2 * hc
     corners = np.array([(i // bl) * crow + j // bl for i, j in g.red_cells])
-    np.multiply(pooled.reshape(-1)[corners[:, None] + m.ctx_index], 1.0 / float(pooled.max()), out=out[:, :mc * mc])
-    row = g.belief_buf.shape[1]
-    pi, pj = divmod(peak, row)
-    r = m.peak_half
-    mass = float(g.belief_buf[pi - r:pi + r + 1, pj - r:pj + r + 1].sum()) * g.belief_scale
+    np.multiply(pooled.reshape(-1)[corners[:, None] + m.ctx_index], 1.0 / float(sums.max()), out=out)
+
+
+def _context_scalars(m: Model, g: Game, pos: list, peak: int) -> list:
+    """The knowledge context's scalars per unit, [(px - x) / W, (py - y) / H, peak mass, elapsed / T_max], as n
+    fresh lists; ``peak`` is the flat index of the belief's highest cell in the padded buffer."""
+    sc, pad, r = m.sc, m.pad, m.peak_half
+    pi, pj = divmod(peak, m.row)
+    mass = min(float(g.belief_buf[pi - r:pi + r + 1, pj - r:pj + r + 1].sum()) * g.belief_scale, 1.0)
     px, py = (pi - pad + 0.5) * sc.cell_km, (pj - pad + 0.5) * sc.cell_km
     w, h = sc.width_km, sc.height_km
-    out[:, mc * mc:] = [[(px - x) / w, (py - y) / h, min(mass, 1.0), min(g.t / sc.n_steps, 1.0)] for x, y in pos]
+    elapsed = min(g.t / m.n_steps, 1.0)
+    return [[(px - x) / w, (py - y) / h, mass, elapsed] for x, y in pos]
 
 
 def global_state(m: Model, g: Game) -> np.ndarray:
