@@ -6,7 +6,9 @@
   has detected it before this step (U <- U (1 - sum_i P_i) each step). So the dense part is agent i's share of the
   increase in the team's cumulative probability of detection: summed over an episode and the team it is about 1 at
   most (more only on steps where the P_i add up past 1, overlapping sensors over a concentrated belief), and a team
-  cannot farm it by lingering over good ground (or over a buoy field) instead of finishing the mission.
+  cannot farm it by lingering over good ground (or over a buoy field) instead of finishing the mission. With
+  ``RewardSpec.gain = "event"`` the dense part is instead P_i until the agent's event (UAVs: the first true detection;
+  helicopter: localization) has happened, see :func:`event_gain`.
   The event bonuses are team events, paid to every agent on the step they happen.
 - R_explore,i = mean over agent i's sensor footprint of (1 - pheromone) before its own deposit: 1 on fresh ground,
   0 on ground just searched. A helicopter has no search sensor of its own and gets 0.
@@ -33,6 +35,21 @@ def detection_gain(cover: list, undetected: float) -> tuple[list, float]:
     """
     p_team = min(1.0, sum(cover))
     return [c * undetected for c in cover], undetected * (1.0 - p_team)
+
+
+def event_gain(cover: list, n_uavs: int, detected: bool, localized: bool) -> list:
+    """Each agent's P_i paid while its event has not happened: the UAVs' (camera, MAD) until the first true
+    detection, the helicopters' (sonar buoys) until localization.
+
+    P_i is the probability, under the team's belief, that the sensors make the event happen this step, so the sum
+    of P_i over the steps before the event is its compensator: its expectation equals the probability of the event
+    (exactly, when the belief model is right). It pays the expected value of detecting and of localizing without the
+    noise of a bonus paid on the random step it happens, and it stops with the event, so it cannot be farmed.
+
+    :param cover: P_i per agent, UAVs first
+    :param detected, localized: whether the events had happened before this step
+    """
+    return [c * (not detected) if k < n_uavs else c * (not localized) for k, c in enumerate(cover)]
 
 
 def agent_reward(target: float, explore: float, execution: float, collision: float, l1: float, l2: float, l3: float,
