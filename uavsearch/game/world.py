@@ -426,7 +426,10 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
     events = reward.event_bonus(first_det, new_loc, new_neut, rw.detect_bonus, rw.localize_bonus,
                                 rw.neutralize_bonus)
     exec_time = sc.step_min / sc.t_max_min
-    gain, g.undetected = reward.detection_gain(cover, g.undetected)
+    if rw.gain == "event":
+        gain = reward.event_gain(cover, m.n_uavs, was_detected, was_localized)
+    else:
+        gain, g.undetected = reward.detection_gain(cover, g.undetected)
     nu = m.n_uavs
     r = [reward.agent_reward(gain[k] + events, explore[k],
                              exec_time + burn[k] + (rw.stores * spent[k - nu] if k >= nu else 0.0), hits[k],
