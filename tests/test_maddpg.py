@@ -52,7 +52,7 @@ def test_table_and_wiring(model):
     for critic in (model.critic, model.critic_target):
         assert isinstance(critic, CentralizedCritic) and len(critic.q_networks) == 1  # one critic, as MADDPG
         q_net = critic.q_networks[0]
-        assert q_net[0].in_features == N_AGENTS * (obs_dim + act_dim) and q_net[-1].out_features == N_AGENTS
+        assert q_net[0].in_features == N_AGENTS * (obs_dim + act_dim) and q_net[-1].out_features == 1
     for actor in (model.actor, model.actor_target):
         assert actor.mu[0].in_features == obs_dim  # the actor sees one agent's observation
 

@@ -43,7 +43,7 @@ def test_table_and_wiring(model):
     obs_dim, act_dim = model.observation_space.shape[0], model.action_space.shape[0]
     for critic in (model.critic, model.critic_target):
         for q_net in critic.q_networks:
-            assert q_net[0].in_features == N_AGENTS * (obs_dim + act_dim) and q_net[-1].out_features == N_AGENTS
+            assert q_net[0].in_features == N_AGENTS * (obs_dim + act_dim) and q_net[-1].out_features == 1
     assert model.actor.latent_pi[0].in_features == obs_dim  # the actor sees one agent's observation
 
 
@@ -72,6 +72,19 @@ def test_critic_sees_every_agents_action_and_observation(model):
         assert q[j].shape == (8, N_AGENTS)
         assert not th.allclose(q[j][:, 0], q_action[j][:, 0])  # agent 0's Q moves with agent 1's action
         assert not th.allclose(q[j][:, 0], q_obs[j][:, 0])  # ... and with agent 2's observation
+
+
+def test_critic_puts_each_agent_first(model):
+    """Q^i is the shared network on agent i's input with agent i first: swapping two agents' observations and
+    actions swaps their values (one network values every agent, as one actor acts for every agent)."""
+    obs, actions = obs_batch(model)
+    swap = [1, 0] + list(range(2, N_AGENTS))
+    with th.no_grad():
+        q = model.critic(obs, actions)
+        q_swapped = model.critic(obs[:, swap], actions[:, swap])
+    for j in range(2):
+        th.testing.assert_close(q_swapped[j][:, 0], q[j][:, 1])
+        th.testing.assert_close(q_swapped[j][:, 1], q[j][:, 0])
 
 
 def test_actor_loss_replaces_only_the_own_action(model):

@@ -2,9 +2,10 @@
 
 The actor is SB3's: pi(a_i | o_i) on one agent's own observation, shared by all agents (parameter sharing; with
 ``shared_spaces=True`` the observation starts with the agent-type indicator). The critic sees the whole copy:
-Q_j(o_1..o_n, a_1..a_n) for j = 1..n_critics, with one output per agent (Q_j^i for agent i's own return, since the
-agents' rewards differ). Its input is the joint observation of the n agents of one copy (not ``state()``: the
-joint observation holds each agent's view and needs nothing beyond the VecEnv rows) plus all agents' actions.
+Q_j^i(o_1..o_n, a_1..a_n) for j = 1..n_critics and each agent i (its own return, since the agents' rewards differ),
+with agent i's observation and action first. Its input is the joint observation of the n agents of one copy (not
+``state()``: the joint observation holds each agent's view and needs nothing beyond the VecEnv rows) plus all
+agents' actions.
 """
 
 from __future__ import annotations
@@ -21,12 +22,15 @@ from torch import nn
 
 
 class CentralizedCritic(ContinuousCritic):
-    """Twin centralized critics: Q_j(o_1..o_n, a_1..a_n) -> (Q_j^1 .. Q_j^n).
+    """Twin centralized critics: Q_j(o_i, o_-i, a_i, a_-i) -> Q_j^i, agent i's own return, for every agent i.
 
-    Every agent's observation goes through the same features extractor. With ``observe="joint"`` (default) the n
-    feature vectors and the n actions are concatenated in agent (row) order and fed to each Q network, which outputs
-    one value per agent. With ``observe="own"`` agent i's value comes from its own features and all actions (its own
-    first, then the others' in row order), one Q network shared by the agents: Q_j(o_i, a_i, a_-i) -> Q_j^i.
+    Every agent's observation goes through the same features extractor. Agent i's input puts agent i first: its
+    features, then (``observe="joint"``, default) the other agents' features in row order, then its own action and
+    the others' actions in the same order. One Q network per j is shared by the agents (parameter sharing, as the
+    actor): it learns the effect of "my" action from every agent's samples, which a network with one fixed input slot
+    and one output head per agent would have to learn n times over. With ``observe="own"`` the other agents'
+    features are left out (the actions stay joint). The agent-type indicator in the observation
+    (``shared_spaces=True``) tells the network whose return it values.
 
     Shapes: ``obs`` (B, n_agents, *obs_shape), ``actions`` (B, n_agents, action_dim) -> each Q (B, n_agents).
 
@@ -42,46 +46,38 @@ class CentralizedCritic(ContinuousCritic):
                  n_agents: int = 1, observe: str = "joint"):
         if observe not in ("joint", "own"):
             raise ValueError(f"observe {observe!r} is not allowed; allowed: 'joint', 'own'")
-        # n_critics=0: SB3 builds no Q network (its take one agent's input and give one value); ours follow.
+        # n_critics=0: SB3 builds no Q network (its take one agent's input); ours follow.
         super().__init__(observation_space, action_space, net_arch, features_extractor, features_dim, activation_fn,
                          normalize_images, n_critics=0, share_features_extractor=share_features_extractor)
         self.n_agents = n_agents
         self.n_critics = n_critics
         self.observe = observe
         action_dim = get_action_dim(action_space)
-        if observe == "joint":
-            in_dim, out_dim = n_agents * (features_dim + action_dim), n_agents
-        else:
-            in_dim, out_dim = features_dim + n_agents * action_dim, 1
-            # row i: agent i first, then the others in row order
-            order = [[i] + [k for k in range(n_agents) if k != i] for i in range(n_agents)]
-            self.register_buffer("action_order", th.tensor(order, dtype=th.long), persistent=False)
+        seen = n_agents if observe == "joint" else 1
+        in_dim = seen * features_dim + n_agents * action_dim
+        # row i: agent i first, then the others in row order
+        order = [[i] + [k for k in range(n_agents) if k != i] for i in range(n_agents)]
+        self.register_buffer("agent_order", th.tensor(order, dtype=th.long), persistent=False)
         for idx in range(n_critics):
-            q_net = nn.Sequential(*create_mlp(in_dim, out_dim, net_arch, activation_fn))
+            q_net = nn.Sequential(*create_mlp(in_dim, 1, net_arch, activation_fn))
             self.add_module(f"qf{idx}", q_net)
             self.q_networks.append(q_net)
 
     def _joint_input(self, obs: th.Tensor, actions: th.Tensor, grad: bool) -> th.Tensor:
-        """joint: (B, n, *obs_shape), (B, n, A) -> (B, n * (features_dim + A));
-        own: -> (B, n, features_dim + n * A), row i holding agent i's features and actions in its order."""
+        """(B, n, *obs_shape), (B, n, A) -> (B, n, in_dim): row i holds agent i's input, agent i first."""
         batch, n = obs.shape[:2]
         with th.set_grad_enabled(grad):
             features = self.extract_features(obs.flatten(0, 1), self.features_extractor).reshape(batch, n, -1)
-        if self.observe == "joint":
-            return th.cat([features.flatten(1), actions.flatten(1)], dim=1)
-        return th.cat([features, actions[:, self.action_order].flatten(2)], dim=2)
-
-    def _q(self, q_net: nn.Module, q_input: th.Tensor) -> th.Tensor:
-        out = q_net(q_input)
-        return out if self.observe == "joint" else out.squeeze(-1)  # (B, n) either way
+        seen = features[:, self.agent_order].flatten(2) if self.observe == "joint" else features
+        return th.cat([seen, actions[:, self.agent_order].flatten(2)], dim=2)
 
     def forward(self, obs: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, ...]:
         # As SB3: learn a shared features extractor with the policy loss only
         q_input = self._joint_input(obs, actions, grad=not self.share_features_extractor)
-        return tuple(self._q(q_net, q_input) for q_net in self.q_networks)
+        return tuple(q_net(q_input).squeeze(-1) for q_net in self.q_networks)
 
     def q1_forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
-        return self._q(self.q_networks[0], self._joint_input(obs, actions, grad=False))
+        return self.q_networks[0](self._joint_input(obs, actions, grad=False)).squeeze(-1)
 
 
 class MADSACPolicy(SACPolicy):
