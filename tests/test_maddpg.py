@@ -11,7 +11,6 @@ from stable_baselines3.common.noise import NormalActionNoise, VectorizedActionNo
 from test_madsac import Rendezvous  # the tiny cooperative ParallelEnv unrelated to the game
 
 from uavsearch.algos import ALGOS, MADDPG, JointReplayBuffer, MADDPGPolicy
-from uavsearch.algos.common import q_own_action_replaced
 from uavsearch.algos.madsac.policies import CentralizedCritic
 from uavsearch.vec import make_vec_env, vectorize
 from conftest import check_actor_uses_own_observation
@@ -95,7 +94,7 @@ def test_own_action_replaced_helper(model):
     obs, actions = data.observations, data.actions
     actions_pi = th.rand_like(actions) * 2 - 1
     with th.no_grad():
-        got = q_own_action_replaced(model.critic.q1_forward, obs, actions, actions_pi)
+        got = model.critic.q1_forward(obs, actions, own_actions=actions_pi)
         assert got.shape == (4, N_AGENTS)
         for i in range(N_AGENTS):
             joint = actions.clone()
@@ -120,8 +119,12 @@ def test_one_update_is_maddpgs(model, monkeypatch):
     assert logged["train/critic_loss"] == pytest.approx(want_critic_loss, rel=1e-5)
     with th.no_grad():
         actions_pi = actor(data.observations.flatten(0, 1)).reshape(16, N_AGENTS, -1)
-        want_actor_loss = -q_own_action_replaced(model.critic.q1_forward, data.observations, data.actions,
-                                                 actions_pi).mean().item()
+        q_pi = []
+        for i in range(N_AGENTS):  # agent i's action from the actor, the others' from the buffer
+            joint = data.actions.clone()
+            joint[:, i] = actions_pi[:, i]
+            q_pi.append(model.critic.q1_forward(data.observations, joint)[:, i])
+        want_actor_loss = -th.stack(q_pi).mean().item()
     assert logged["train/actor_loss"] == pytest.approx(want_actor_loss, rel=1e-5)
     for new, old_target, target in ((model.actor, actor_target, model.actor_target),
                                     (model.critic, critic_target, model.critic_target)):

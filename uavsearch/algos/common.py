@@ -1,11 +1,6 @@
-"""What the centralized-critic algorithms (MADSAC, MADDPG) share: the joint-transition setup, finding n_agents, and
-the MADDPG-form actor loss."""
+"""What the centralized-critic algorithms (MADSAC, MADDPG) share: the joint-transition setup and finding n_agents."""
 
 from __future__ import annotations
-
-from typing import Callable
-
-import torch as th
 
 
 def n_agents_of(env, n_agents: int | None, algo: str) -> int | None:
@@ -46,23 +41,3 @@ class JointTransitions:
         self.policy_kwargs = {**self.policy_kwargs, "n_agents": self.n_agents}
         self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "n_agents": self.n_agents}
         super()._setup_model()
-
-
-def q_own_action_replaced(q_fn: Callable[[th.Tensor, th.Tensor], th.Tensor], obs: th.Tensor, actions: th.Tensor,
-                          actions_pi: th.Tensor) -> th.Tensor:
-    """Q^i(s, a_1 .. a~_i .. a_n) for every agent i, in one critic pass: the other agents' actions from the buffer.
-
-    Variant i of the joint action holds the buffer's actions with agent i's replaced by ``actions_pi[:, i]``; the n
-    variants go through ``q_fn`` as one batch of B * n, and agent i reads its own head in variant i.
-
-    :param q_fn: the critic: obs (B', n, *obs_shape), actions (B', n, A) -> Q (..., B', n), one value per agent
-        (leading dims, e.g. one per Q network, are kept)
-    :param obs: (B, n, *obs_shape); ``actions``: the buffer's (B, n, A); ``actions_pi``: the actor's (B, n, A)
-    :return: (..., B, n)
-    """
-    batch, n = actions.shape[:2]
-    own = th.eye(n, device=actions.device).reshape(1, n, n, 1)  # [., i, k, .] = 1 where agent k is agent i
-    joint = own * actions_pi.unsqueeze(1) + (1 - own) * actions.unsqueeze(1)  # (B, n variants, n agents, A)
-    joint_obs = obs.unsqueeze(1).expand(batch, n, *obs.shape[1:])  # the same observation for each variant
-    q = q_fn(joint_obs.flatten(0, 1), joint.flatten(0, 1))  # (..., B * n, n)
-    return q.reshape(*q.shape[:-2], batch, n, n).diagonal(dim1=-2, dim2=-1)  # Q^i of variant i: (..., B, n)

@@ -31,7 +31,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
-from uavsearch.algos.common import JointTransitions, q_own_action_replaced
+from uavsearch.algos.common import JointTransitions
 from uavsearch.algos.maddpg.policies import MADDPGPolicy
 
 
@@ -103,8 +103,7 @@ class MADDPG(JointTransitions, TD3):
             if self._n_updates % self.policy_delay == 0:
                 # Actor loss: -mean_i Q_1^i(s, a_1..mu(o_i)..a_n), the other agents' actions from the buffer
                 actions_pi = self._act(self.actor, replay_data.observations)
-                q_pi = q_own_action_replaced(self.critic.q1_forward, replay_data.observations, replay_data.actions,
-                                             actions_pi)
+                q_pi = self.critic.q1_forward(replay_data.observations, replay_data.actions, own_actions=actions_pi)
                 actor_loss = -q_pi.mean()
                 actor_losses.append(actor_loss.item())
 

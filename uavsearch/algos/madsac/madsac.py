@@ -7,8 +7,8 @@ Differences from SB3's SAC, and nothing else:
 - ``train()``: for every agent i,
   target y_i = r_i + gamma (1 - d_i) (min_j Q_j^targ,i(s', a'_1..a'_n) - alpha log pi(a'_i|o'_i)), a'_k ~ pi(.|o'_k);
   actor loss = mean_i [alpha log pi(a~_i|o_i) - min_j Q_j^i(s, a~_1..a~_n)], a~_k ~ pi(.|o_k) for every agent
-  (``policy_gradient="joint"``, FACMAC's centralised gradient, one critic pass) or with only agent i's action from
-  pi and the others' from the buffer (``"own"``, MADDPG's form, n passes); alpha is tuned against
+  (``policy_gradient="joint"``, FACMAC's centralised gradient) or with only agent i's action from pi and the
+  others' from the buffer (``"own"``, MADDPG's form); alpha is tuned against
   ``target_entropy`` (default -dim(A), one agent's action); the actor and alpha update every ``policy_delay``
   gradient steps.
 
@@ -27,7 +27,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
-from uavsearch.algos.common import JointTransitions, q_own_action_replaced
+from uavsearch.algos.common import JointTransitions
 from uavsearch.algos.madsac.policies import MADSACPolicy
 
 
@@ -41,7 +41,7 @@ class MADSAC(JointTransitions, SAC):
     :param policy_gradient: ``"joint"`` (default): the actor loss evaluates min_j Q_j^i(s, a~_1..a~_n) with every
         agent's action drawn from the current actor, one critic pass per batch (the centralised policy gradient of
         FACMAC, Peng et al. 2021); ``"own"``: only agent i's action from the actor and the others' from the buffer
-        (MADDPG's form), n critic passes
+        (MADDPG's form); one critic pass either way
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MADSACPolicy, "MADSACPolicy": MADSACPolicy}
@@ -65,11 +65,8 @@ class MADSAC(JointTransitions, SAC):
 
     def _q_own_action_replaced(self, obs: th.Tensor, actions: th.Tensor, actions_pi: th.Tensor) -> th.Tensor:
         """min_j Q_j^i(s, a_1 .. a~_i .. a_n) for every agent i: (B, n, *obs_shape), (B, n, A), (B, n, A) -> (B, n).
-
-        See :func:`uavsearch.algos.common.q_own_action_replaced` (the n variants in one critic pass).
-        """
-        q = q_own_action_replaced(lambda o, a: th.stack(self.critic(o, a)), obs, actions, actions_pi)
-        return q.min(dim=0).values
+        One critic pass: agent i's row takes its own action from ``actions_pi``, the others' from the buffer."""
+        return th.stack(self.critic(obs, actions, own_actions=actions_pi)).min(dim=0).values
 
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
         # Switch to train mode (this affects batch norm / dropout)
@@ -123,7 +120,7 @@ class MADSAC(JointTransitions, SAC):
 
                 if self.policy_gradient == "joint":  # every agent acts from pi: one critic pass (as FACMAC)
                     min_qf_pi = th.stack(self.critic(replay_data.observations, actions_pi)).min(dim=0).values
-                else:  # only agent i's action from pi, the others' from the buffer (as MADDPG): n critic passes
+                else:  # only agent i's action from pi, the others' from the buffer (as MADDPG)
                     min_qf_pi = self._q_own_action_replaced(replay_data.observations, replay_data.actions, actions_pi)
                 actor_loss = (ent_coef * log_prob - min_qf_pi).mean()
                 actor_losses.append(actor_loss.item())

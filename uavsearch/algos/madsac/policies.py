@@ -63,21 +63,28 @@ class CentralizedCritic(ContinuousCritic):
             self.add_module(f"qf{idx}", q_net)
             self.q_networks.append(q_net)
 
-    def _joint_input(self, obs: th.Tensor, actions: th.Tensor, grad: bool) -> th.Tensor:
-        """(B, n, *obs_shape), (B, n, A) -> (B, n, in_dim): row i holds agent i's input, agent i first."""
+    def _joint_input(self, obs: th.Tensor, actions: th.Tensor, grad: bool,
+                     own_actions: th.Tensor | None = None) -> th.Tensor:
+        """(B, n, *obs_shape), (B, n, A) -> (B, n, in_dim): row i holds agent i's input, agent i first.
+        ``own_actions`` (B, n, A), if given, replaces each agent's own action in its row (the others' stay)."""
         batch, n = obs.shape[:2]
         with th.set_grad_enabled(grad):
             features = self.extract_features(obs.flatten(0, 1), self.features_extractor).reshape(batch, n, -1)
         seen = features[:, self.agent_order].flatten(2) if self.observe == "joint" else features
-        return th.cat([seen, actions[:, self.agent_order].flatten(2)], dim=2)
+        acts = actions[:, self.agent_order]  # (B, n rows, n agents, A); [:, i, 0] is agent i's own action
+        if own_actions is not None:
+            acts = th.cat([own_actions.unsqueeze(2), acts[:, :, 1:]], dim=2)
+        return th.cat([seen, acts.flatten(2)], dim=2)
 
-    def forward(self, obs: th.Tensor, actions: th.Tensor) -> tuple[th.Tensor, ...]:
+    def forward(self, obs: th.Tensor, actions: th.Tensor, own_actions: th.Tensor | None = None) -> tuple[th.Tensor, ...]:
+        """Q_j^i for every critic j: a tuple of (B, n). With ``own_actions``, Q_j^i(s, a_1 .. a~_i .. a_n): agent
+        i's action from ``own_actions``, the others' from ``actions`` (MADDPG's policy gradient, in one pass)."""
         # As SB3: learn a shared features extractor with the policy loss only
-        q_input = self._joint_input(obs, actions, grad=not self.share_features_extractor)
+        q_input = self._joint_input(obs, actions, not self.share_features_extractor, own_actions)
         return tuple(q_net(q_input).squeeze(-1) for q_net in self.q_networks)
 
-    def q1_forward(self, obs: th.Tensor, actions: th.Tensor) -> th.Tensor:
-        return self.q_networks[0](self._joint_input(obs, actions, grad=False)).squeeze(-1)
+    def q1_forward(self, obs: th.Tensor, actions: th.Tensor, own_actions: th.Tensor | None = None) -> th.Tensor:
+        return self.q_networks[0](self._joint_input(obs, actions, False, own_actions)).squeeze(-1)
 
 
 class MADSACPolicy(SACPolicy):
