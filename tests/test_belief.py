@@ -315,8 +315,10 @@ def test_pooled_sums_blocks():
 def test_block_sums_is_bit_identical_to_numpys_reduction(block):
     rng = np.random.default_rng(block)
     for _ in range(50):
-        a = (rng.random((4 * block, 3 * block)) ** rng.uniform(1, 30) * rng.uniform(1e-8, 1)).astype(np.float32)
-        ref = a.reshape(4, block, 3, block).sum(axis=(1, 3))
-        got = bf.block_sums(a, block)
+        a = (rng.random((4 * block + 5, 3 * block + 4)) ** rng.uniform(1, 30) * rng.uniform(1e-8, 1)).astype(np.float32)
+        top, left = rng.integers(0, 6), rng.integers(0, 5)
+        region = a[top:top + 4 * block, left:left + 3 * block]
+        ref = region.reshape(4, block, 3, block).sum(axis=(1, 3))
+        got = bf.block_sums(a, top, left, (4, 3), block)
         assert got.dtype == ref.dtype and got.shape == ref.shape
         assert np.array_equal(got.view(np.uint32), ref.view(np.uint32))

@@ -11,6 +11,8 @@ neighbourhood-only normalization cannot do (it leaves the searched cells' total 
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 
@@ -97,13 +99,19 @@ def predict(padded: np.ndarray, stencil: tuple[float, ...], out: np.ndarray, pad
             scratch: np.ndarray | None = None) -> None:
     """Prediction step on a zero-padded belief buffer of shape (nx + 2 pad, ny + 2 pad), written into ``out``
     (same shape, not ``padded``). Mass pushed across the sea area's edge is dropped here and returned to the map by
-    the normalization that follows the sensor update; the border ring is zeroed again. ``scratch`` (same shape) saves
-    an allocation; equal weights share one scaled copy (without a course all four are equal)."""
+    the normalization that follows the sensor update. ``scratch`` (same shape) saves an allocation; equal weights
+    share one scaled copy (without a course all four are equal).
+
+    Both buffers hold zeros outside the sea area (as every output of this function and the sensor updates keep
+    them), so only the sea area's rows are computed, flat (their side padding included: long contiguous loops),
+    and then only the two columns of the ring beside the sea area need zeroing; the rows above and below it are
+    never written."""
     stay = stencil[0]
-    flat, res = padded.reshape(-1), out.reshape(-1)
-    tmp = np.empty_like(flat) if scratch is None else scratch.reshape(-1)
     row = padded.shape[1]  # +1 in x is +row in the flat index
-    np.multiply(flat, stay, out=res)
+    lo, hi = pad * row, (padded.shape[0] - pad) * row  # the sea area's rows, flat
+    flat, res = padded.reshape(-1), out.reshape(-1)[lo:hi]
+    tmp = np.empty_like(flat) if scratch is None else scratch.reshape(-1)
+    np.multiply(flat[lo:hi], stay, out=res)
     scaled_by = None
     # mass moving east from flat cell k lands at k + row; west at k - row; north at k + 1; south at k - 1
     for weight, shift in zip(stencil[1:], (row, -row, 1, -1)):
@@ -112,14 +120,9 @@ def predict(padded: np.ndarray, stencil: tuple[float, ...], out: np.ndarray, pad
         if weight != scaled_by:
             np.multiply(flat, weight, out=tmp)
             scaled_by = weight
-        if shift > 0:
-            res[shift:] += tmp[:-shift]
-        else:
-            res[:shift] += tmp[-shift:]
-    out[pad - 1, :] = 0.0
-    out[-pad, :] = 0.0
-    out[:, pad - 1] = 0.0
-    out[:, -pad] = 0.0
+        res += tmp[lo - shift:hi - shift]
+    out[pad:-pad, pad - 1] = 0.0
+    out[pad:-pad, -pad] = 0.0
 
 
 def evidence(belief: np.ndarray) -> float:
@@ -165,15 +168,36 @@ def pooled(belief: np.ndarray, pool: int) -> np.ndarray:
     return buf.reshape(px, pool, py, pool).sum(axis=(1, 3))
 
 
-def block_sums(a: np.ndarray, block: int) -> np.ndarray:
-    """Sums of ``a`` over block x block tiles, shape (rows / block, cols / block) (both must divide), in ``a``'s
-    dtype. Bit-identical to ``a.reshape(r, block, c, block).sum(axis=(1, 3))``, which adds the ``block`` cells of each
-    tile row in order, then the tile's row sums in order; done here as 2 (block - 1) strided adds, about half the
-    time of numpy's buffered 4-D reduction for small blocks."""
-    rows = a[:, 0::block] + a[:, 1::block] if block > 1 else a.copy()
+def block_sums(a: np.ndarray, top: int, left: int, tiles: tuple[int, int], block: int) -> np.ndarray:
+    """Sums of the C-contiguous 2-D array ``a`` over the block x block tiles of
+    ``a[top:top + tiles[0] block, left:left + tiles[1] block]`` (which must lie inside ``a``), shape ``tiles``, in
+    ``a``'s dtype.
+
+    Bit-identical to ``region.reshape(r, block, c, block).sum(axis=(1, 3))``, which adds the ``block`` cells of each
+    tile row in order, then the tile's row sums in order. Done as 2 (block - 1) shifted adds over the flat buffer (a
+    sum at every position, then picking the tiles' first cells): long contiguous loops cost far fewer instructions
+    than numpy's buffered 4-D reduction or strided adds over small tiles."""
+    nr, nc = tiles
+    if block == 1:
+        return a[top:top + nr, left:left + nc].copy()
+    row = a.shape[1]
+    flat = a.reshape(-1)[top * row + left:]
+    n_tile = (nr - 1) * block * row + (nc - 1) * block + 1  # positions up to the last tile's first cell
+    n_row = n_tile + (block - 1) * row  # those whose in-row sums the tile sums there need
+    # along a row: s[p] = f[p] + f[p + 1] + ... + f[p + block - 1], added in that order
+    s = flat[:n_row] + flat[1:1 + n_row]
     for k in range(2, block):
-        rows += a[:, k::block]
-    out = rows[0::block] + rows[1::block] if block > 1 else rows
+        s += flat[k:k + n_row]
+    # down the tile: t[p] = s[p] + s[p + row] + ... + s[p + (block - 1) row], in that order
+    t = s[:n_tile] + s[row:row + n_tile]
     for k in range(2, block):
-        out += rows[k::block]
+        t += s[k * row:k * row + n_tile]
+    return t[_tile_corners(row, nr, nc, block)]
+
+
+@functools.lru_cache(maxsize=64)
+def _tile_corners(row: int, nr: int, nc: int, block: int) -> np.ndarray:
+    """Flat offsets (nr, nc) of the tiles' first cells from the region's first cell, in a buffer of rows ``row``."""
+    out = np.arange(nr)[:, None] * (block * row) + np.arange(nc)[None, :] * block
+    out.flags.writeable = False
     return out

@@ -498,11 +498,13 @@ def _pooled_patches(m: Model, g: Game, out: np.ndarray) -> None:
     by the pooled map's maximum (the first part of the knowledge context)."""
     pad, bl, hc = m.pad, m.ctx_block, m.ctx_cells // 2
     cx, cy = m.ctx_shape
-    # Block sums of the belief (the buffer's zero border pads partial edge blocks)
-    inner = g.belief_buf[pad:pad + cx * bl, pad:pad + cy * bl]
-    if inner.shape != (cx * bl, cy * bl):
-        inner = np.pad(inner, ((0, cx * bl - inner.shape[0]), (0, cy * bl - inner.shape[1])))
-    sums = bf.block_sums(inner, bl)  # float32 (cx, cy), non-negative: its maximum is the padded map's
+    # Block sums of the belief; the buffer's zero border pads partial edge blocks, or a zero-padded copy if it is
+    # too narrow for them
+    buf, top = g.belief_buf, pad
+    if pad + cx * bl > buf.shape[0] or pad + cy * bl > buf.shape[1]:
+        buf, top = np.zeros((cx * bl, cy * bl), dtype=buf.dtype), 0
+        buf[:m.nx, :m.ny] = g.belief_buf[pad:pad + m.nx, pad:pad + m.ny]
+    sums = bf.block_sums(buf, top, top, (cx, cy), bl)  # float32 (cx, cy), non-negative: its maximum is the padded map's
     pooled = g.pooled_buf  # float64, zero border of hc blocks
     pooled[hc:hc + cx, hc:hc + cy] = sums
     crow = cy + 2 * hc
