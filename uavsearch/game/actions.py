@@ -20,6 +20,7 @@ from gymnasium import spaces
 
 ACTION_MODES = ("continuous", "discrete")
 _TOL = 1e-6
+_LO, _HI = -1.0 - _TOL, 1.0 + _TOL  # the allowed range of a continuous component
 
 
 def n_switches(is_uav: bool) -> int:
@@ -48,7 +49,7 @@ def decode(agent: str, action, mode: str, n_headings: int, size: int) -> tuple[i
                              f"switches in {{0, 1}}")
         return v[0], [x == 1 for x in v[1:]]
     for x in v:
-        if not -1.0 - _TOL <= x <= 1.0 + _TOL:  # also true for NaN
+        if not _LO <= x <= _HI:  # also true for NaN
             bad = "NaN" if x != x else "out of range"
             raise ValueError(f"action for {agent!r} = {v} is {bad}; allowed: finite values in [-1, 1]")
     if v[0] == 0.0 and v[1] == 0.0:

@@ -27,7 +27,10 @@ def move(pos: list, headings: list, step_km: list, vectors: list, width: float, 
     out = []
     for (x, y), h, d in zip(pos, headings, step_km):
         vx, vy = vectors[h]
-        out.append([min(max(x + vx * d, 0.0), width), min(max(y + vy * d, 0.0), height)])
+        x, y = x + vx * d, y + vy * d
+        # min(max(v, 0), w) without the builtins' call cost (the same value for every non-NaN v, -0.0 included)
+        out.append([x if 0.0 <= x <= width else (0.0 if x < 0.0 else width),
+                    y if 0.0 <= y <= height else (0.0 if y < 0.0 else height)])
     return out
 
 

@@ -80,7 +80,8 @@ def combine(a: Footprint, b: Footprint) -> Footprint:
 
 def cell_of(x_km: float, y_km: float, cell_km: float, nx: int, ny: int) -> tuple[int, int]:
     """Grid cell (i, j) holding a position; positions on the far edge belong to the last cell."""
-    return min(int(x_km / cell_km), nx - 1), min(int(y_km / cell_km), ny - 1)
+    i, j = int(x_km / cell_km), int(y_km / cell_km)
+    return (i if i < nx else nx - 1), (j if j < ny else ny - 1)  # min() without the builtin's call cost
 
 
 def in_footprint(sensor_cell: tuple[int, int], target_cell: tuple[int, int], r2_cells: float) -> bool:

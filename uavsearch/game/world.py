@@ -229,9 +229,9 @@ def _slices(cell: tuple[int, int], pad: int, half: int) -> tuple[slice, slice]:
     return slice(i - half, i + half + 1), slice(j - half, j + half + 1)
 
 
-def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[list, bool, int, list, list]:
+def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[list, bool, int, list, list, list]:
     """Red moves (Algorithm 2's avoidance first) and burns fuel. Returns (positions, any pair still within d_col,
-    avoidance overrides, MAD really on per UAV, fuel burnt per unit)."""
+    avoidance overrides, MAD really on per UAV, fuel burnt per unit, fuel left per unit)."""
     sc, n, nu = m.sc, m.n_units, m.n_uavs
     pos = g.red_pos.tolist()
     step_km = [d if a else 0.0 for d, a in zip(m.step_km_list, alive)]
@@ -244,18 +244,21 @@ def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[
         new_pos = motion.move(pos, headings, step_km, m.vectors_list, sc.width_km, sc.height_km)
         close = motion.any_too_close(new_pos, sc.d_col_km)
     g.red_pos = np.array(new_pos)
-    c = sc.cell_km
-    g.red_cells = [(min(int(x / c), m.nx - 1), min(int(y / c), m.ny - 1)) for x, y in new_pos]
+    g.red_cells = [sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in new_pos]
     g.red_heading = np.array(headings, dtype=np.int64)
     mad_active = [bool(mad_on[k]) and alive[k] for k in range(nu)]
     energy = g.energy.tolist()
     burn = []
     for k in range(n):
-        b = min(m.burn_mad if k < nu and mad_active[k] else m.burn_list[k], energy[k]) if alive[k] else 0.0
+        if alive[k]:
+            rate, e = (m.burn_mad if k < nu and mad_active[k] else m.burn_list[k]), energy[k]
+            b = e if e < rate else rate  # min(rate, e) without the builtin's call cost
+        else:
+            b = 0.0
         energy[k] -= b
         burn.append(b)
     g.energy = np.array(energy)
-    return new_pos, close, overrides, mad_active, burn
+    return new_pos, close, overrides, mad_active, burn, energy
 
 
 def _helicopter_stores(m: Model, g: Game, pos: list, alive: list, release: list, deploy: list, t_min: float,
@@ -333,7 +336,7 @@ def _sense_uavs(m: Model, g: Game, pos: list, alive: list, mad_active: list, uuv
                     bf.apply_miss(buf[_slices(cell, pad, sfp.half)], sfp.miss)
         pbox = g.pheromone_stored[sl]
         explore[k] = pheromone.novelty(pbox, fp.mask_f, fp.n_cells, gph)
-        pheromone.deposit(pbox, fp.mask_f, gph, m.sc.reward.pheromone_deposit)
+        pheromone.deposit(pbox, fp.mask_f, gph, m.sc.reward.pheromone_deposit, fp.mask)
     return true_detection
 
 
@@ -380,7 +383,7 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
     sc, n = m.sc, m.n_units
     t_min = g.t * sc.step_min
     alive = [e > 0.0 for e in g.energy.tolist()]
-    pos, close, overrides, mad_active, burn = _fly(m, g, headings, mad_on, alive)
+    pos, close, overrides, mad_active, burn, energy = _fly(m, g, headings, mad_on, alive)
     u = g.uuv = uuv_step(g.uuv, g.route, pos, t_min, sc.step_min, sc.uuv.speed_kmh, sc.uuv.evasion_speed_kmh,
                          sc.uuv.evasion, sc.uuv.detect_radius_km, sc.uuv.evasion_radius_km,
                          sc.uuv.evasion_duration_min, sc.width_km, sc.height_km)
@@ -413,10 +416,10 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
     if success and math.isnan(g.completion_min):
         g.completion_min = now
     g.t += 1
-    cannot_act = not any(e > 0.0 for e in g.energy.tolist()) or (
+    cannot_act = not any(e > 0.0 for e in energy) or (
         sc.mode == "countermeasures" and not g.neutralized and int(g.torpedoes_left.sum()) == 0)
     terminated = bool(success or g.failed or cannot_act)
-    truncated = (not terminated) and g.t >= sc.n_steps
+    truncated = (not terminated) and g.t >= m.n_steps
     # Rewards
     first_det = g.detected and not was_detected
     new_loc = g.localized and not was_localized
@@ -461,11 +464,12 @@ def observe(m: Model, g: Game, shared: bool) -> np.ndarray:
     pos = g.red_pos.tolist()
     flat = g.belief_buf.reshape(-1)
     peak = int(flat.argmax())
-    corners = np.array([i * m.row + j for i, j in g.red_cells]) + m.patch_offset
-    np.multiply(flat[corners[:, None] + m.patch_index], 1.0 / float(flat[peak]), out=obs[:, a:b])
+    row, shift = m.row, m.patch_offset
+    index = np.add.outer([i * row + j + shift for i, j in g.red_cells], m.patch_index)
+    np.multiply(flat.take(index), 1.0 / float(flat[peak]), out=obs[:, a:b])
     if mc:
         _pooled_patches(m, g, obs[:, b:c])
-    # The scalar parts, built as Python lists and written in two assignments (numpy's per-call cost dominates)
+    # The scalar parts, built as Python lists and converted at once (numpy's per-call and per-element costs dominate)
     energy = g.energy.tolist()
     w, h, dc = sc.width_km, sc.height_km, sc.d_comm_km
     heads = [[x / w, y / h, e] for (x, y), e in zip(pos, energy)]
@@ -488,8 +492,10 @@ def observe(m: Model, g: Game, shared: bool) -> np.ndarray:
                 tails[k] += uav_xy + [buoys_left[k - nu] / b0, torpedoes_left[k - nu] / t0]
             else:
                 tails[k] += no_extras
-    obs[:, :a] = heads
-    obs[:, c:] = tails
+    vals = [v for hd, tl in zip(heads, tails) for v in hd + tl]
+    rows = np.fromiter(vals, dtype=np.float64, count=len(vals)).reshape(n, -1)  # the same float32 rounding
+    obs[:, :a] = rows[:, :a]
+    obs[:, c:] = rows[:, a:]
     return obs
 
 
@@ -508,8 +514,8 @@ def _pooled_patches(m: Model, g: Game, out: np.ndarray) -> None:
     pooled = g.pooled_buf  # float64, zero border of hc blocks
     pooled[hc:hc + cx, hc:hc + cy] = sums
     crow = cy + 2 * hc
-    corners = np.array([(i // bl) * crow + j // bl for i, j in g.red_cells])
-    np.multiply(pooled.reshape(-1)[corners[:, None] + m.ctx_index], 1.0 / float(sums.max()), out=out)
+    index = np.add.outer([(i // bl) * crow + j // bl for i, j in g.red_cells], m.ctx_index)
+    np.multiply(pooled.reshape(-1).take(index), 1.0 / float(sums.max()), out=out)
 
 
 def _context_scalars(m: Model, g: Game, pos: list, peak: int) -> list:
