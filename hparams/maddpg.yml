@@ -5,9 +5,9 @@ default:
   n_envs: 4
   learning_rate: 0.001
   buffer_size: 100000
-  batch_size: 256
+  batch_size: 86            # joint transitions (x 3 agents = 258 agent transitions, as MADSAC)
   gamma: 0.95
-  tau: 0.001
+  tau: 0.01                 # as SAC and MADSAC (Table 7's 0.001 is too slow for this budget)
   learning_starts: 3000
   train_freq: 1
   gradient_steps: 1

@@ -5,17 +5,20 @@ default:
   n_envs: 4
   learning_rate: 0.001      # Table 7: actor and critic
   buffer_size: 100000       # Table 7
-  batch_size: 256           # Table 7 (joint transitions for MADSAC)
+  batch_size: 86            # joint transitions: 86 x 3 agents = 258 agent transitions, Table 7's 256 (as SAC)
   gamma: 0.95               # Table 7
-  tau: 0.001                # Table 7
+  tau: 0.01                 # Table 7 says 0.001: with ~30k gradient steps in 2,000 episodes the target nets
+                            # then lag ~1,000 steps and values barely propagate (measured, see README)
   learning_starts: 3000
   train_freq: 1
   gradient_steps: 1
   ent_coef: auto_0.02       # start alpha at 0.02, not 1: rewards are ~0.05 per step, so alpha = 1 keeps the policy
                             # random for ~25k steps (measured: SAC 22% vs 11% success in its first 100 episodes)
-  target_entropy: auto      # -dim(A)
+  target_entropy: -2.0      # -dim(A) / 2; at -dim(A) = -4 the policy turned near-deterministic within
+                            # ~20k steps, before the critic knew anything (alpha fell to 0.001)
   policy_delay: 2           # delayed actor updates (section 3.7.1)
-  policy_gradient: joint    # actor loss with every agent's action from the current actor (one critic pass)
+  policy_gradient: own      # actor loss with agent i's action from the actor, the others' from the buffer
+                            # (MADDPG's form; 'joint', all from the actor, let the critic be exploited)
   critic_observes: joint    # the twin critic sees every agent's observation (own: only the agent's; actions joint)
   policy:
     net_arch: [256, 256]
