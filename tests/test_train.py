@@ -81,10 +81,13 @@ def test_bad_input_is_a_clear_error(tmp_path, capsys, argv, message):
 
 
 def test_hparams_files_resolve_to_the_papers_table_7():
+    """Table 7 where we follow it; tau is 0.01, not 0.001 (README, Training), and a minibatch is 256 agent
+    transitions: 86 joint transitions of 3 agents for the centralized critics."""
     for algo in ("sac", "madsac", "maddpg"):
         cfg = load_hparams(algo, "surveillance")
-        assert (cfg.learning_rate, cfg.buffer_size, cfg.batch_size, cfg.gamma, cfg.tau) == (1e-3, 100_000, 256, 0.95,
-                                                                                            0.001)
+        assert (cfg.learning_rate, cfg.buffer_size, cfg.gamma, cfg.tau) == (1e-3, 100_000, 0.95, 0.01)
+        agent_transitions = cfg.batch_size * (1 if algo == "sac" else 3)
+        assert abs(agent_transitions - 256) <= 2
     with pytest.raises(ConfigError, match="allowed keys"):
         load_hparams("sac", "surveillance", overrides={"policy_delay": 2})  # a MADSAC field, not SAC's
 
