@@ -119,3 +119,30 @@ def test_detection_gain_sums_to_the_cumulative_detection_probability():
     assert undetected == pytest.approx(0.0)
     assert total == pytest.approx(0.3 + 0.7 * 0.4 + 0.7 * 0.6 * 1.2)
     assert detection_gain([0.1], 0.0) == ([0.0], 0.0)  # nothing left to gain once detection is certain
+
+
+def test_event_gain_stops_with_each_agents_event():
+    cover = [0.1, 0.2, 0.3]  # two UAVs, then the helicopter
+    assert reward.event_gain(cover, 2, detected=False, localized=False) == cover
+    assert reward.event_gain(cover, 2, detected=True, localized=False) == [0.0, 0.0, 0.3]
+    assert reward.event_gain(cover, 2, detected=True, localized=True) == [0.0, 0.0, 0.0]
+
+
+def test_event_gain_sums_to_the_events_probability():
+    """A still UUV, one sensor over three of ten cells: the P_i of the Bayes filter, paid until the detection, have
+    the expectation of the detection's probability, mass(footprint) (1 - (1 - pd)^T)."""
+    import numpy as np
+
+    from uavsearch.game import belief as bf
+
+    pd, steps = 0.5, 6
+    b = np.full(10, 0.1)
+    kernel = np.full(3, 1 - pd)
+    expected_paid, survive = 0.0, 1.0
+    for _ in range(steps):
+        p = reward.event_gain([pd * float(b[:3].sum())], 1, detected=False, localized=False)[0]
+        expected_paid += survive * p  # paid on this step only on paths where it has not happened yet
+        survive *= 1 - p
+        bf.apply_miss(b[:3], kernel)
+        bf.normalize(b)
+    assert expected_paid == pytest.approx(0.3 * (1 - (1 - pd) ** steps))

@@ -106,6 +106,12 @@ def test_evaluate_runs_pools_seeds_into_one_row(tmp_path):
     assert [r["algorithm"] for r in rows] == ["rule", "madsac"]
     assert rows[1]["seeds"] == "2" and rows[1]["episodes"] == "8"
     assert np.isfinite(float(rows[1]["detection_rate"]))
+    # seeds.csv: each run's rate, then their mean (the pooled rate here, with equal episodes per seed)
+    seeds = list(csv.DictReader(open(out / "seeds.csv")))
+    assert [r["seed"] for r in seeds] == ["0", "1", "mean"]
+    rates = [float(r["detection_rate"]) for r in seeds]
+    assert rates[2] == pytest.approx((rates[0] + rates[1]) / 2, abs=1e-4)
+    assert rates[2] == pytest.approx(float(rows[1]["detection_rate"]), abs=1e-4)
     # LABEL=DIR names a row, to tell variants of one algorithm apart
     rc = evaluate_main(["--baselines", "", "--runs", f"variant={tmp_path / 'runs' / 'madsac' / 'surveillance-1_s0'}",
                         str(tmp_path / "runs" / "madsac" / "surveillance-1_s1"), "--scenario", str(scen),

@@ -92,9 +92,15 @@ def evaluate_main(argv: list[str]) -> int:
                 print(f"evaluate.py: error: {run}: {err}", file=sys.stderr)
                 return 2
             by_algo.setdefault(algo, {})[(seed, str(run))] = eps
+        per_seed = []
         for algo, per_run in by_algo.items():
             rows.append(evaluation.summarize(algo, sc.name, sc.level, per_run))
+            per_seed += evaluation.seed_rows(algo, per_run)
     csv_path, md_path = evaluation.write_table(rows, args.out)
+    if per_seed:  # trained runs: each seed's rate, and the t interval over seeds
+        evaluation.write_table(per_seed, args.out, evaluation.SEED_COLUMNS, "seeds")
+        print("\n".join(f"{r['algorithm']:>8} seed {r['seed']}: success {100 * r['detection_rate']:5.1f}%"
+                        + (f" {r['run']}" if r["seed"] == "mean" else "") for r in per_seed))
     out = Path(args.out)
     (out / "command.txt").write_text(" ".join(shlex.quote(a) for a in ["python", "evaluate.py", *argv]) + "\n")
     (out / "args.json").write_text(json.dumps(vars(args), indent=2) + "\n")

@@ -141,24 +141,46 @@ def summarize(algorithm: str, scenario: str, level: int, runs: dict[int, list[Ep
     }
 
 
+SEED_COLUMNS = ["algorithm", "seed", "run", "episodes", "detection_rate", "completion_min_mean"]
+
+
+def seed_rows(algorithm: str, runs: dict) -> list[dict]:
+    """One row per trained run (``runs``: (seed, run folder) -> episodes), then a row ``seed = "mean"`` whose rate
+    is the mean of the runs' rates with, in ``run``, the 95% Student t half-width over the runs: the spread between
+    seeds that the pooled Wilson interval of :func:`summarize` leaves out."""
+    rows = []
+    for (seed, run), eps in runs.items():
+        times = [e.completion_min for e in eps if e.success and not math.isnan(e.completion_min)]
+        rows.append({"algorithm": algorithm, "seed": seed, "run": run, "episodes": len(eps),
+                     "detection_rate": sum(e.success for e in eps) / len(eps),
+                     "completion_min_mean": float(np.mean(times)) if times else math.nan})
+    rates = [r["detection_rate"] for r in rows]
+    times = [r["completion_min_mean"] for r in rows if not math.isnan(r["completion_min_mean"])]
+    rows.append({"algorithm": algorithm, "seed": "mean", "run": f"+- {t_halfwidth(rates):.4f} (t, over seeds)",
+                 "episodes": sum(r["episodes"] for r in rows), "detection_rate": float(np.mean(rates)),
+                 "completion_min_mean": float(np.mean(times)) if times else math.nan})
+    return rows
+
+
 def _fmt(v) -> str:
     if isinstance(v, float):
         return "nan" if math.isnan(v) else f"{v:.4f}"
     return str(v)
 
 
-def write_table(rows: list[dict], out_dir: str | Path) -> tuple[Path, Path]:
-    """Write ``table.csv`` and ``table.md`` into ``out_dir``; returns their paths."""
+def write_table(rows: list[dict], out_dir: str | Path, columns: list[str] = COLUMNS,
+                stem: str = "table") -> tuple[Path, Path]:
+    """Write ``<stem>.csv`` and ``<stem>.md`` (``columns`` of ``rows``) into ``out_dir``; returns their paths."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    csv_path, md_path = out / "table.csv", out / "table.md"
+    csv_path, md_path = out / f"{stem}.csv", out / f"{stem}.md"
     with open(csv_path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=COLUMNS)
+        w = csv.DictWriter(fh, fieldnames=columns)
         w.writeheader()
         for r in rows:
-            w.writerow({k: _fmt(r[k]) for k in COLUMNS})
-    lines = ["| " + " | ".join(COLUMNS) + " |", "|" + "---|" * len(COLUMNS)]
-    lines += ["| " + " | ".join(_fmt(r[k]) for k in COLUMNS) + " |" for r in rows]
+            w.writerow({k: _fmt(r[k]) for k in columns})
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    lines += ["| " + " | ".join(_fmt(r[k]) for k in columns) + " |" for r in rows]
     md_path.write_text("\n".join(lines) + "\n")
     return csv_path, md_path
 

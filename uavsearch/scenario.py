@@ -81,15 +81,15 @@ class RewardSpec:
     """R = l1 R_target + l2 R_explore - l3 C_exec - l4 C_collision (see uavsearch/game/reward.py)."""
 
     target: float = field(default=5.0, metadata=NonNegative)  # l1
-    explore: float = field(default=0.1, metadata=NonNegative)  # l2
+    explore: float = field(default=0.02, metadata=NonNegative)  # l2
     execution: float = field(default=1.0, metadata=NonNegative)  # l3
     collision: float = field(default=1.0, metadata=NonNegative)  # l4
     # How the dense part of R_target is paid (see uavsearch/game/reward.py): "survival" weights P_i by the model's
     # P(no detection yet); "event" pays a UAV's P_i until the first true detection and the buoys' until localization
-    gain: Literal["survival", "event"] = "survival"
+    gain: Literal["survival", "event"] = "event"
     # in C_exec: the fraction of the helicopter's stores spent this step (buoys / B0 + weapons / T0), times this
     stores: float = field(default=1.0, metadata=NonNegative)
-    detect_bonus: float = field(default=0.5, metadata=NonNegative)  # in R_target, the step of the first true detection
+    detect_bonus: float = field(default=0.0, metadata=NonNegative)  # in R_target, the step of the first true detection
     localize_bonus: float = field(default=1.0, metadata=NonNegative)  # in R_target, the step of localization
     neutralize_bonus: float = field(default=1.0, metadata=NonNegative)  # in R_target, the step of neutralization
     pheromone_deposit: float = field(default=1.0, metadata=Positive)  # added on a visited cell, capped at 1
