@@ -99,8 +99,9 @@ def evaluate_main(argv: list[str]) -> int:
     csv_path, md_path = evaluation.write_table(rows, args.out)
     if per_seed:  # trained runs: each seed's rate, and the t interval over seeds
         evaluation.write_table(per_seed, args.out, evaluation.SEED_COLUMNS, "seeds")
-        print("\n".join(f"{r['algorithm']:>8} seed {r['seed']}: success {100 * r['detection_rate']:5.1f}%"
-                        + (f" {r['run']}" if r["seed"] == "mean" else "") for r in per_seed))
+        print("\n".join(f"{r['algorithm']:>8} seed {r['seed']}: success {100 * r['detection_rate']:5.1f}% +- "
+                        f"{100 * r['detection_rate_ci95']:4.1f}" + (" (t over seeds)" if r["seed"] == "mean" else "")
+                        for r in per_seed))
     out = Path(args.out)
     (out / "command.txt").write_text(" ".join(shlex.quote(a) for a in ["python", "evaluate.py", *argv]) + "\n")
     (out / "args.json").write_text(json.dumps(vars(args), indent=2) + "\n")

@@ -141,23 +141,25 @@ def summarize(algorithm: str, scenario: str, level: int, runs: dict[int, list[Ep
     }
 
 
-SEED_COLUMNS = ["algorithm", "seed", "run", "episodes", "detection_rate", "completion_min_mean"]
+SEED_COLUMNS = ["algorithm", "seed", "run", "episodes", "detection_rate", "detection_rate_ci95", "completion_min_mean"]
 
 
 def seed_rows(algorithm: str, runs: dict) -> list[dict]:
-    """One row per trained run (``runs``: (seed, run folder) -> episodes), then a row ``seed = "mean"`` whose rate
-    is the mean of the runs' rates with, in ``run``, the 95% Student t half-width over the runs: the spread between
-    seeds that the pooled Wilson interval of :func:`summarize` leaves out."""
+    """One row per trained run (``runs``: (seed, run folder) -> episodes) with its Wilson half-width, then a row
+    ``seed = "mean"`` whose rate is the mean of the runs' rates and whose half-width is Student t over the runs: the
+    spread between seeds that the pooled Wilson interval of :func:`summarize` leaves out."""
     rows = []
     for (seed, run), eps in runs.items():
         times = [e.completion_min for e in eps if e.success and not math.isnan(e.completion_min)]
+        succ = sum(e.success for e in eps)
         rows.append({"algorithm": algorithm, "seed": seed, "run": run, "episodes": len(eps),
-                     "detection_rate": sum(e.success for e in eps) / len(eps),
+                     "detection_rate": succ / len(eps), "detection_rate_ci95": wilson_halfwidth(succ, len(eps)),
                      "completion_min_mean": float(np.mean(times)) if times else math.nan})
     rates = [r["detection_rate"] for r in rows]
     times = [r["completion_min_mean"] for r in rows if not math.isnan(r["completion_min_mean"])]
-    rows.append({"algorithm": algorithm, "seed": "mean", "run": f"+- {t_halfwidth(rates):.4f} (t, over seeds)",
+    rows.append({"algorithm": algorithm, "seed": "mean", "run": "t interval over the seeds' rates",
                  "episodes": sum(r["episodes"] for r in rows), "detection_rate": float(np.mean(rates)),
+                 "detection_rate_ci95": t_halfwidth(rates),
                  "completion_min_mean": float(np.mean(times)) if times else math.nan})
     return rows
 
