@@ -145,8 +145,8 @@ SEED_COLUMNS = ["algorithm", "seed", "run", "episodes", "detection_rate", "detec
 
 
 def seed_rows(algorithm: str, runs: dict) -> list[dict]:
-    """One row per trained run (``runs``: (seed, run folder) -> episodes) with its Wilson half-width, then a row
-    ``seed = "mean"`` whose rate is the mean of the runs' rates and whose half-width is Student t over the runs: the
+    """One row per trained run (``runs``: (seed, run folder) -> episodes) with its Wilson half-width, then, for two
+    runs or more, a row ``seed = "mean"`` whose rate is the mean of the runs' rates and whose half-width is Student t over the runs: the
     spread between seeds that the pooled Wilson interval of :func:`summarize` leaves out."""
     rows = []
     for (seed, run), eps in runs.items():
@@ -155,6 +155,8 @@ def seed_rows(algorithm: str, runs: dict) -> list[dict]:
         rows.append({"algorithm": algorithm, "seed": seed, "run": run, "episodes": len(eps),
                      "detection_rate": succ / len(eps), "detection_rate_ci95": wilson_halfwidth(succ, len(eps)),
                      "completion_min_mean": float(np.mean(times)) if times else math.nan})
+    if len(rows) < 2:  # one seed: no spread to report
+        return rows
     rates = [r["detection_rate"] for r in rows]
     times = [r["completion_min_mean"] for r in rows if not math.isnan(r["completion_min_mean"])]
     rows.append({"algorithm": algorithm, "seed": "mean", "run": "t interval over the seeds' rates",
