@@ -130,9 +130,10 @@ class Game:
     """The state of one game. Only ``uuv`` and ``route`` are ground truth the Red team does not know."""
 
     t: int  # steps elapsed
-    red_pos: np.ndarray  # (n, 2) km
-    red_heading: np.ndarray  # (n,) heading index
-    energy: np.ndarray  # (n,) fraction of a full tank
+    # the units' state as plain lists (numpy's per-call cost dominates for a few units); see the array properties
+    red_xy: list  # n [x, y] km
+    red_headings: list  # n heading indices
+    fuel: list  # n fractions of a full tank
     buoys_left: np.ndarray  # (n_helicopters,) B
     torpedoes_left: np.ndarray  # (n_helicopters,) T
     buoys: list[Buoy]
@@ -146,6 +147,7 @@ class Game:
     belief_scale: float = 1.0
     undetected: float = 1.0  # P(no detection yet) under the team's own model: the product of (1 - P_team) so far
     buoy_detect_field: np.ndarray | None = None  # 1 - buoy_miss_field, cached
+    buoy_rows: tuple = (0, 0)  # [first, last + 1) rows of the padded buffers that buoy_miss_field is not 1.0 on
     scratch_buf: np.ndarray | None = None  # working space of the prediction step
     detected: bool = False
     localized: bool = False
@@ -156,6 +158,21 @@ class Game:
     reports: list = field(default_factory=list)  # this step's sensor reports: (kind, unit index, x km, y km)
     red_cells: list = field(default_factory=list)  # grid cell (i, j) of each unit
     pooled_buf: np.ndarray | None = None  # working space of the knowledge context: the pooled belief, zero border
+
+    @property
+    def red_pos(self) -> np.ndarray:
+        """(n, 2) float64 km, a new array."""
+        return np.array(self.red_xy, dtype=np.float64).reshape(-1, 2)
+
+    @property
+    def red_heading(self) -> np.ndarray:
+        """(n,) int64 heading indices, a new array."""
+        return np.array(self.red_headings, dtype=np.int64)
+
+    @property
+    def energy(self) -> np.ndarray:
+        """(n,) float64 fractions of a full tank, a new array."""
+        return np.array(self.fuel, dtype=np.float64)
 
     def belief(self, m: Model) -> np.ndarray:
         """The belief map, shape (nx, ny), summing to 1 (a new array)."""
@@ -195,7 +212,7 @@ def new_game(m: Model, rng: np.random.Generator) -> Game:
                                      sc.n_headings)
     nh = sc.n_helicopters
     return Game(
-        t=0, red_pos=red, red_heading=np.full(n, heading, dtype=np.int64), energy=np.ones(n),
+        t=0, red_xy=red.tolist(), red_headings=[int(heading)] * n, fuel=[1.0] * n,
         buoys_left=np.full(nh, sc.helicopter.sonar_buoys, dtype=np.int64),
         torpedoes_left=np.full(nh, sc.helicopter.torpedoes, dtype=np.int64), buoys=[], uuv=uuv, route=route,
         belief_buf=buf, spare_buf=np.zeros_like(buf), scratch_buf=np.zeros_like(buf), buoy_miss_field=np.ones_like(buf),
@@ -233,7 +250,7 @@ def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[
     """Red moves (Algorithm 2's avoidance first) and burns fuel. Returns (positions, any pair still within d_col,
     avoidance overrides, MAD really on per UAV, fuel burnt per unit, fuel left per unit)."""
     sc, n, nu = m.sc, m.n_units, m.n_uavs
-    pos = g.red_pos.tolist()
+    pos = g.red_xy
     step_km = [d if a else 0.0 for d, a in zip(m.step_km_list, alive)]
     overrides = 0
     new_pos = motion.move(pos, headings, step_km, m.vectors_list, sc.width_km, sc.height_km)
@@ -243,11 +260,11 @@ def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[
                                                       sc.height_km, sc.d_col_km)
         new_pos = motion.move(pos, headings, step_km, m.vectors_list, sc.width_km, sc.height_km)
         close = motion.any_too_close(new_pos, sc.d_col_km)
-    g.red_pos = np.array(new_pos)
+    g.red_xy = new_pos
     g.red_cells = [sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in new_pos]
-    g.red_heading = np.array(headings, dtype=np.int64)
+    g.red_headings = [int(h) for h in headings]
     mad_active = [bool(mad_on[k]) and alive[k] for k in range(nu)]
-    energy = g.energy.tolist()
+    energy = list(g.fuel)
     burn = []
     for k in range(n):
         if alive[k]:
@@ -257,7 +274,7 @@ def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[
             b = 0.0
         energy[k] -= b
         burn.append(b)
-    g.energy = np.array(energy)
+    g.fuel = energy
     return new_pos, close, overrides, mad_active, burn, energy
 
 
@@ -277,7 +294,10 @@ def _helicopter_stores(m: Model, g: Game, pos: list, alive: list, release: list,
             g.buoys_left[h] -= 1
             cell = g.red_cells[k]
             g.buoys.append(Buoy(x, y, cell, t_min))
-            g.buoy_miss_field[_slices(cell, m.pad, m.buoy.half)] *= m.buoy.miss
+            rows, cols = _slices(cell, m.pad, m.buoy.half)
+            g.buoy_miss_field[rows, cols] *= m.buoy.miss
+            lo, hi = g.buoy_rows
+            g.buoy_rows = (rows.start, rows.stop) if lo == hi else (min(lo, rows.start), max(hi, rows.stop))
             g.buoy_detect_field = None  # recomputed on demand
             spent[h] += 1.0 / sc.helicopter.sonar_buoys
         if release[h] and g.torpedoes_left[h] > 0:
@@ -359,7 +379,8 @@ def _sense_buoys(m: Model, g: Game, uuv_cell: tuple, draws: list, cover: list, r
         looks.append(det or u2 < bfp.pfa)
         buoy_true = buoy_true or det
     if not any(looks):
-        buf *= g.buoy_miss_field
+        lo, hi = g.buoy_rows  # the field is 1.0 outside these rows, so the rest of the map is unchanged
+        buf[lo:hi] *= g.buoy_miss_field[lo:hi]
     else:
         for b, rep in zip(g.buoys, looks):
             if rep:
@@ -382,7 +403,7 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
     """
     sc, n = m.sc, m.n_units
     t_min = g.t * sc.step_min
-    alive = [e > 0.0 for e in g.energy.tolist()]
+    alive = [e > 0.0 for e in g.fuel]
     pos, close, overrides, mad_active, burn, energy = _fly(m, g, headings, mad_on, alive)
     u = g.uuv = uuv_step(g.uuv, g.route, pos, t_min, sc.step_min, sc.uuv.speed_kmh, sc.uuv.evasion_speed_kmh,
                          sc.uuv.evasion, sc.uuv.detect_radius_km, sc.uuv.evasion_radius_km,
@@ -460,8 +481,9 @@ def observe(m: Model, g: Game, shared: bool) -> np.ndarray:
     a = off + 3  # the belief patch starts here
     b = a + mm * mm  # the pooled patch (knowledge context) starts here
     c = b + mc * mc  # the scalars after it: context scalars, neighbours, helicopter extras
-    obs = np.zeros((n, off + (m.obs_dim_heli if sc.n_helicopters else m.obs_dim_uav)), dtype=np.float32)
-    pos = g.red_pos.tolist()
+    # every column is written below (UAV rows' helicopter extras as zeros), so no zero fill
+    obs = np.empty((n, off + (m.obs_dim_heli if sc.n_helicopters else m.obs_dim_uav)), dtype=np.float32)
+    pos = g.red_xy
     flat = g.belief_buf.reshape(-1)
     peak = int(flat.argmax())
     row, shift = m.row, m.patch_offset
@@ -470,7 +492,7 @@ def observe(m: Model, g: Game, shared: bool) -> np.ndarray:
     if mc:
         _pooled_patches(m, g, obs[:, b:c])
     # The scalar parts, built as Python lists and converted at once (numpy's per-call and per-element costs dominate)
-    energy = g.energy.tolist()
+    energy = g.fuel
     w, h, dc = sc.width_km, sc.height_km, sc.d_comm_km
     heads = [[x / w, y / h, e] for (x, y), e in zip(pos, energy)]
     if shared:
