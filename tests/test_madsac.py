@@ -268,3 +268,19 @@ def test_critic_that_observes_only_the_own_agent():
     assert th.equal(m.critic(other_obs, act)[0][:, 0], q[:, 0])  # agent 0 does not see agent 1's observation
     assert not th.allclose(m.critic(obs, other_act)[0][:, 0], q[:, 0])  # but its value depends on agent 1's action
     m.learn(150)
+
+
+@pytest.mark.parametrize("form", ["own", "joint"])
+def test_policy_gradient_form_picks_the_actor_loss(model, monkeypatch, form):
+    """'own' (the default) values the actor's action with the others' from the buffer; 'joint' with all from the
+    actor. Checked by which critic call the actor loss goes through."""
+    assert MADSAC.__init__.__kwdefaults__["policy_gradient"] == "own"
+    calls = []
+    real = model._q_own_action_replaced
+    monkeypatch.setattr(model, "_q_own_action_replaced", lambda *a: calls.append(1) or real(*a))
+    monkeypatch.setattr(model, "policy_gradient", form)
+    monkeypatch.setattr(model, "policy_delay", 1)
+    model.train(gradient_steps=3, batch_size=8)
+    assert len(calls) == (3 if form == "own" else 0)
+    with pytest.raises(ValueError, match="policy_gradient"):
+        MADSAC("MlpPolicy", make_vec_env(n_envs=1, seed=0, **TINY), policy_gradient="both", **SMALL)

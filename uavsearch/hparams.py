@@ -76,7 +76,7 @@ class SACConfig(OffPolicyConfig):
 @dataclass(frozen=True)
 class MADSACConfig(SACConfig):
     policy_delay: int = field(default=2, metadata={"range": (1, None)})  # actor and alpha update every k steps
-    policy_gradient: Literal["joint", "own"] = "joint"  # see uavsearch.algos.madsac.MADSAC
+    policy_gradient: Literal["joint", "own"] = "own"  # see uavsearch.algos.madsac.MADSAC
     critic_observes: Literal["joint", "own"] = "joint"  # the critic's observations: all agents', or the agent's own
 
     def sb3_kwargs(self) -> dict:

@@ -38,17 +38,18 @@ class MADSAC(JointTransitions, SAC):
         (:func:`uavsearch.vec.make_vec_env` and :func:`uavsearch.vec.vectorize` set it)
     :param policy_delay: the actor and the entropy temperature update once every ``policy_delay`` gradient steps
         (1, the SAC default, updates them at every step)
-    :param policy_gradient: ``"joint"`` (default): the actor loss evaluates min_j Q_j^i(s, a~_1..a~_n) with every
-        agent's action drawn from the current actor, one critic pass per batch (the centralised policy gradient of
-        FACMAC, Peng et al. 2021); ``"own"``: only agent i's action from the actor and the others' from the buffer
-        (MADDPG's form); one critic pass either way
+    :param policy_gradient: ``"own"`` (default): the actor loss evaluates min_j Q_j^i(s, a_1..a~_i..a_n) with
+        only agent i's action from the actor and the others' from the buffer (MADDPG's form); ``"joint"``: every
+        agent's action drawn from the current actor (the centralised policy gradient of FACMAC, Peng et al. 2021),
+        which on our game let the actor exploit the critic's errors off the data (README, Results). One critic pass
+        either way
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MADSACPolicy, "MADSACPolicy": MADSACPolicy}
     policy: MADSACPolicy
 
     def __init__(self, policy, env, *args, n_agents: int | None = None, policy_delay: int = 1,
-                 policy_gradient: str = "joint", **kwargs):
+                 policy_gradient: str = "own", **kwargs):
         if policy_gradient not in ("joint", "own"):
             raise ValueError(f"policy_gradient {policy_gradient!r} is not allowed; allowed: 'joint', 'own'")
         self.policy_gradient = policy_gradient
