@@ -139,7 +139,7 @@ class SearchParallelEnv(ParallelEnv):
         if not self.agents:
             raise RuntimeError("step() called on a finished episode; call reset() first")
         sc, m, g = self.scenario, self.model, self.game
-        if len(actions) != len(self.agents) or any(a not in actions for a in self.agents):
+        if actions.keys() != set(self.agents):  # one entry per live agent (agent names are unique)
             missing = [a for a in self.agents if a not in actions]
             extra = [a for a in actions if a not in self._act_size]
             raise ValueError(f"actions must hold one entry per live agent {self.agents}; missing: {missing}, "
@@ -157,8 +157,8 @@ class SearchParallelEnv(ParallelEnv):
         res = world.advance(m, g, headings, mad, release, deploy, self.np_random)
         obs = self._observations()
         rewards = dict(zip(self.possible_agents, res.rewards))
-        terms = {a: res.terminated for a in self.agents}
-        truncs = {a: res.truncated for a in self.agents}
+        terms = dict.fromkeys(self.agents, res.terminated)
+        truncs = dict.fromkeys(self.agents, res.truncated)
         infos = self._infos(res.collisions, res.avoidance_overrides)
         if self.render_mode:
             self.trails.append(self._snapshot())

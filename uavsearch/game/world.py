@@ -514,7 +514,10 @@ def observe(m: Model, g: Game, shared: bool) -> np.ndarray:
                 tails[k] += uav_xy + [buoys_left[k - nu] / b0, torpedoes_left[k - nu] / t0]
             else:
                 tails[k] += no_extras
-    vals = [v for hd, tl in zip(heads, tails) for v in hd + tl]
+    vals = []
+    for hd, tl in zip(heads, tails):  # list extends run in C, a comprehension's loop in bytecode
+        vals += hd
+        vals += tl
     rows = np.fromiter(vals, dtype=np.float64, count=len(vals)).reshape(n, -1)  # the same float32 rounding
     obs[:, :a] = rows[:, :a]
     obs[:, c:] = rows[:, a:]
