@@ -12,8 +12,6 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-import numpy as np
-
 
 class UUVState(NamedTuple):
     x: float  # km
@@ -47,11 +45,12 @@ def evasion_heading(x: float, y: float, cx: float, cy: float, radius_km: float, 
     return wrap_angle(phi + direction * (math.pi / 2) * (1.0 - depth))
 
 
-def route_heading(x: float, y: float, heading: float, route: np.ndarray, waypoint: int, step_km: float) -> tuple[float, int]:
-    """Heading towards the current waypoint, advancing to the next when this step would reach it.
-    Past the last waypoint the UUV holds its heading."""
+def route_heading(x: float, y: float, heading: float, route, waypoint: int, step_km: float) -> tuple[float, int]:
+    """Heading towards the current waypoint, advancing to the next when this step would reach it; ``route`` (k, 2)
+    km, an array or (faster: no numpy scalars) a list of [x, y]. Past the last waypoint the UUV holds its heading."""
     while waypoint < len(route):
-        dx, dy = route[waypoint, 0] - x, route[waypoint, 1] - y
+        rx, ry = route[waypoint]
+        dx, dy = rx - x, ry - y
         if math.hypot(dx, dy) > step_km:
             return math.atan2(dy, dx), waypoint
         waypoint += 1
@@ -70,7 +69,7 @@ def nearest_threat(x: float, y: float, red_pos: list, radius_km: float) -> int:
     return best
 
 
-def uuv_step(s: UUVState, route: np.ndarray, red_pos: list, t_min: float, dt_min: float, speed_kmh: float,
+def uuv_step(s: UUVState, route, red_pos: list, t_min: float, dt_min: float, speed_kmh: float,
              evasion_speed_kmh: float, evasion: bool, detect_radius_km: float, evasion_radius_km: float,
              evasion_duration_min: float, width_km: float, height_km: float) -> UUVState:
     """One step of the UUV: listen, pick a heading (evade or follow the route), move, stay in the area."""

@@ -158,6 +158,7 @@ class Game:
     reports: list = field(default_factory=list)  # this step's sensor reports: (kind, unit index, x km, y km)
     red_cells: list = field(default_factory=list)  # grid cell (i, j) of each unit
     pooled_buf: np.ndarray | None = None  # working space of the knowledge context: the pooled belief, zero border
+    route_list: list = field(default_factory=list)  # ``route`` as [x, y] km lists (Python floats index cheaply)
 
     @property
     def red_pos(self) -> np.ndarray:
@@ -219,6 +220,7 @@ def new_game(m: Model, rng: np.random.Generator) -> Game:
         pheromone_stored=np.zeros(shape, dtype=np.float64),
         red_cells=[sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in red.tolist()],
         pooled_buf=np.zeros((m.ctx_shape[0] + 2 * (m.ctx_cells // 2), m.ctx_shape[1] + 2 * (m.ctx_cells // 2))),
+        route_list=route.tolist(),
     )
 
 
@@ -405,7 +407,7 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
     t_min = g.t * sc.step_min
     alive = [e > 0.0 for e in g.fuel]
     pos, close, overrides, mad_active, burn, energy = _fly(m, g, headings, mad_on, alive)
-    u = g.uuv = uuv_step(g.uuv, g.route, pos, t_min, sc.step_min, sc.uuv.speed_kmh, sc.uuv.evasion_speed_kmh,
+    u = g.uuv = uuv_step(g.uuv, g.route_list, pos, t_min, sc.step_min, sc.uuv.speed_kmh, sc.uuv.evasion_speed_kmh,
                          sc.uuv.evasion, sc.uuv.detect_radius_km, sc.uuv.evasion_radius_km,
                          sc.uuv.evasion_duration_min, sc.width_km, sc.height_km)
     uuv_cell = sensors.cell_of(u.x, u.y, sc.cell_km, m.nx, m.ny)
