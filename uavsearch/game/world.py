@@ -134,8 +134,8 @@ class Game:
     red_xy: list  # n [x, y] km
     red_headings: list  # n heading indices
     fuel: list  # n fractions of a full tank
-    buoys_left: np.ndarray  # (n_helicopters,) B
-    torpedoes_left: np.ndarray  # (n_helicopters,) T
+    buoys_count: list  # n_helicopters ints, B (see buoys_left)
+    torpedoes_count: list  # n_helicopters ints, T (see torpedoes_left)
     buoys: list[Buoy]
     uuv: UUVState
     route: np.ndarray  # (k, 2) km
@@ -174,6 +174,16 @@ class Game:
     def energy(self) -> np.ndarray:
         """(n,) float64 fractions of a full tank, a new array."""
         return np.array(self.fuel, dtype=np.float64)
+
+    @property
+    def buoys_left(self) -> np.ndarray:
+        """(n_helicopters,) int64 buoys left, a new array."""
+        return np.array(self.buoys_count, dtype=np.int64)
+
+    @property
+    def torpedoes_left(self) -> np.ndarray:
+        """(n_helicopters,) int64 weapons left, a new array."""
+        return np.array(self.torpedoes_count, dtype=np.int64)
 
     def belief(self, m: Model) -> np.ndarray:
         """The belief map, shape (nx, ny), summing to 1 (a new array)."""
@@ -214,8 +224,7 @@ def new_game(m: Model, rng: np.random.Generator) -> Game:
     nh = sc.n_helicopters
     return Game(
         t=0, red_xy=red.tolist(), red_headings=[int(heading)] * n, fuel=[1.0] * n,
-        buoys_left=np.full(nh, sc.helicopter.sonar_buoys, dtype=np.int64),
-        torpedoes_left=np.full(nh, sc.helicopter.torpedoes, dtype=np.int64), buoys=[], uuv=uuv, route=route,
+        buoys_count=[int(sc.helicopter.sonar_buoys)] * nh, torpedoes_count=[int(sc.helicopter.torpedoes)] * nh, buoys=[], uuv=uuv, route=route,
         belief_buf=buf, spare_buf=np.zeros_like(buf), scratch_buf=np.zeros_like(buf), buoy_miss_field=np.ones_like(buf),
         pheromone_stored=np.zeros(shape, dtype=np.float64),
         red_cells=[sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in red.tolist()],
@@ -292,8 +301,8 @@ def _helicopter_stores(m: Model, g: Game, pos: list, alive: list, release: list,
         if not alive[k]:
             continue
         x, y = pos[k]
-        if deploy[h] and g.buoys_left[h] > 0:
-            g.buoys_left[h] -= 1
+        if deploy[h] and g.buoys_count[h] > 0:
+            g.buoys_count[h] -= 1
             cell = g.red_cells[k]
             g.buoys.append(Buoy(x, y, cell, t_min))
             rows, cols = _slices(cell, m.pad, m.buoy.half)
@@ -302,8 +311,8 @@ def _helicopter_stores(m: Model, g: Game, pos: list, alive: list, release: list,
             g.buoy_rows = (rows.start, rows.stop) if lo == hi else (min(lo, rows.start), max(hi, rows.stop))
             g.buoy_detect_field = None  # recomputed on demand
             spent[h] += 1.0 / sc.helicopter.sonar_buoys
-        if release[h] and g.torpedoes_left[h] > 0:
-            g.torpedoes_left[h] -= 1
+        if release[h] and g.torpedoes_count[h] > 0:
+            g.torpedoes_count[h] -= 1
             spent[h] += 1.0 / sc.helicopter.torpedoes
             pk = sensors.kill_probability(math.hypot(x - u.x, y - u.y), sc.helicopter.weapon_pk_max,
                                           sc.helicopter.weapon_sigma_km)
@@ -440,7 +449,7 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
         g.completion_min = now
     g.t += 1
     cannot_act = not any(e > 0.0 for e in energy) or (
-        sc.mode == "countermeasures" and not g.neutralized and int(g.torpedoes_left.sum()) == 0)
+        sc.mode == "countermeasures" and not g.neutralized and sum(g.torpedoes_count) == 0)
     terminated = bool(success or g.failed or cannot_act)
     truncated = (not terminated) and g.t >= m.n_steps
     # Rewards
@@ -510,7 +519,7 @@ def observe(m: Model, g: Game, shared: bool) -> np.ndarray:
         b0, t0 = max(sc.helicopter.sonar_buoys, 1), max(sc.helicopter.torpedoes, 1)
         uav_xy = [v for xy in heads[:nu] for v in xy[off:off + 2]]
         no_extras = [0.0] * (2 * nu + 2)
-        buoys_left, torpedoes_left = g.buoys_left.tolist(), g.torpedoes_left.tolist()
+        buoys_left, torpedoes_left = g.buoys_count, g.torpedoes_count
         for k in range(n):
             if k >= nu:
                 tails[k] += uav_xy + [buoys_left[k - nu] / b0, torpedoes_left[k - nu] / t0]
