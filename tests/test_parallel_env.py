@@ -258,6 +258,8 @@ def test_missing_and_unknown_agents_are_named(small):
     with pytest.raises(ValueError, match="drone") as info:
         env.step(acts)
     assert "uav_0" in str(info.value)
+    with pytest.raises(ValueError, match="must be a dict"):
+        env.step(list(_valid(env).values()))
 
 
 def test_continuous_actions_accept_the_bounds_and_lists(small):

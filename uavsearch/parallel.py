@@ -139,6 +139,9 @@ class SearchParallelEnv(ParallelEnv):
         if not self.agents:
             raise RuntimeError("step() called on a finished episode; call reset() first")
         sc, m, g = self.scenario, self.model, self.game
+        if not isinstance(actions, dict):
+            raise ValueError(f"actions must be a dict of agent name -> action for {self.agents}, got "
+                             f"{type(actions).__name__}")
         if actions.keys() != set(self.agents):  # one entry per live agent (agent names are unique)
             missing = [a for a in self.agents if a not in actions]
             extra = [a for a in actions if a not in self._act_size]
