@@ -81,10 +81,6 @@ class Model:
         """Length of the knowledge context: the m_c x m_c pooled patch, peak (dx, dy, mass) and elapsed time."""
         return self.ctx_cells**2 + 4 if self.ctx_cells else 0
 
-    @property
-    def half_patch(self) -> int:
-        return self.sc.obs_patch_cells // 2
-
 
 def build_model(sc: Scenario) -> Model:
     nx, ny = sc.nx, sc.ny
@@ -243,13 +239,6 @@ class StepResult:
     first_detection: bool
     newly_localized: bool
     newly_neutralized: bool
-
-
-def _box(buf: np.ndarray, m: Model, cell: tuple[int, int], half: int) -> np.ndarray:
-    i, j = cell[0] + m.pad, cell[1] + m.pad
-    return buf[i - half:i + half + 1, j - half:j + half + 1]
-
-
 
 
 def _slices(cell: tuple[int, int], pad: int, half: int) -> tuple[slice, slice]:
