@@ -79,7 +79,12 @@ class Model:
     @property
     def ctx_dim(self) -> int:
         """Length of the knowledge context: the m_c x m_c pooled patch, peak (dx, dy, mass) and elapsed time."""
-        return self.ctx_cells**2 + 4 if self.ctx_cells else 0
+        return context_dim(self.sc)
+
+
+def context_dim(sc: Scenario) -> int:
+    """Length of the knowledge context in an observation row (0 when ``obs_context_cells`` is 0)."""
+    return sc.obs_context_cells**2 + 4 if sc.obs_context_cells else 0
 
 
 def build_model(sc: Scenario) -> Model:
@@ -97,7 +102,7 @@ def build_model(sc: Scenario) -> Model:
     prior = bf.furthest_on_circle_prior(nx, ny, sc.cell_km, sc.datum_km, radius, sc.prior_sigma_km, sc.prior_uniform_weight)
     k0 = int(round(sc.cue_age_min / sc.step_min))  # the prior already holds the cue's age
     m2 = sc.obs_patch_cells**2
-    ctx = sc.obs_context_cells**2 + 4 if sc.obs_context_cells else 0
+    ctx = context_dim(sc)
     obs_dim_uav = 3 + m2 + ctx + 3 * (n - 1)
     obs_dim_heli = obs_dim_uav + 2 * n_uavs + 2 if sc.n_helicopters else obs_dim_uav
     others = np.array([[j for j in range(n) if j != i] for i in range(n)], dtype=np.int64).reshape(n, n - 1)
