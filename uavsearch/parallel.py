@@ -54,6 +54,8 @@ class SearchParallelEnv(ParallelEnv):
     | position | 2 | x / W, y / H (W x H km sea area) |
     | energy | 1 | fuel left, fraction of a full tank |
     | belief patch | m x m | belief in the m x m cells around the unit / map maximum (row-major, x outer; 0 off the map) |
+    | knowledge context | m_c^2 + 4 | ``obs_context_cells`` > 0: see ``uavsearch.game.world.observe`` |
+    | advice | 4 | ``obs_advice``: the greedy team's order for the unit, as a continuous action |
     | neighbours | 3 (n - 1) | per other unit: (dx, dy) / d_comm and 1 if within d_comm, else zeros |
     | helicopter: UAV positions | 2 n_uavs | every UAV's x / W, y / H (zeros in UAV rows when shared) |
     | helicopter: B, T | 2 | sonar buoys and torpedoes left, over their starting counts |
@@ -113,6 +115,7 @@ class SearchParallelEnv(ParallelEnv):
         self.state_space = spaces.Box(-1.0, 1.0, shape=(n_state,), dtype=np.float32)
         self.np_random, self.np_random_seed = seeding.np_random(None)
         self.game: world.Game | None = None
+        self._advisor = None  # the greedy team whose orders are the observation's advice (obs_advice)
         self.trails: list = []
         self._renderer = None
 
@@ -128,6 +131,12 @@ class SearchParallelEnv(ParallelEnv):
             self.np_random, self.np_random_seed = seeding.np_random(seed)
         self.game = world.new_game(self.model, self.np_random)
         self.agents = list(self.possible_agents)
+        if self.scenario.obs_advice:
+            if self._advisor is None:
+                from uavsearch.teams.greedy import GreedyTeam  # teams import this module
+
+                self._advisor = GreedyTeam(self)
+            self._advisor.reset()
         self.trails = [self._snapshot()] if self.render_mode else []
         obs = self._observations()
         infos = self._infos(0, 0)
@@ -195,8 +204,15 @@ class SearchParallelEnv(ParallelEnv):
 
     # -- helpers --------------------------------------------------------------------------------------------------
     def _observations(self) -> dict:
-        rows = world.observe(self.model, self.game, self.shared_spaces)
+        rows = world.observe(self.model, self.game, self.shared_spaces, self._advice() if self._advisor else None)
         return {a: rows[k, :self._obs_len[a]] for k, a in enumerate(self.possible_agents)}
+
+    def _advice(self) -> list:
+        """Per unit, the greedy team's order for this step as a continuous action of ``world.ADVICE_DIM`` floats
+        (whatever the env's action mode: it is an observation)."""
+        n_h = self.scenario.n_headings
+        return [act.encode(h, sw, "continuous", n_h, world.ADVICE_DIM).tolist()
+                for h, sw in self._advisor.plan(self.picture())]
 
     def _infos(self, collisions, overrides: int) -> dict:
         g = self.game

@@ -20,6 +20,8 @@ import yaml
 from uavsearch.config import ConfigError, from_dict, merge
 
 MODES = ("surveillance", "interception", "countermeasures")
+# Scenario fields that shape the observation: a trained policy needs them as they were in training
+OBSERVATION_FIELDS = ("obs_patch_cells", "obs_context_cells", "obs_context_block_cells", "peak_radius_km", "obs_advice")
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
 
 Prob = {"range": (0.0, 1.0)}
@@ -133,6 +135,10 @@ class Scenario:
     obs_context_cells: int = field(default=5, metadata={"range": (0, 41)})  # m_c (odd), 0 = no context
     obs_context_block_cells: int = field(default=5, metadata={"range": (1, 50)})
     peak_radius_km: float = field(default=2.0, metadata=NonNegative)  # mass counted around the belief peak
+    # Search-theory advice appended to the observation (off by default): the greedy team's order for the unit this
+    # step, written as a continuous action [cos, sin, switch, switch]. The plan is made from the team's common
+    # picture (the fused belief and every unit's position, as the greedy team's), like the fused belief itself.
+    obs_advice: bool = False
     uav: UAVSpec = UAVSpec()
     helicopter: HelicopterSpec = HelicopterSpec()
     uuv: UUVSpec = UUVSpec()

@@ -83,8 +83,12 @@ class Model:
 
 
 def context_dim(sc: Scenario) -> int:
-    """Length of the knowledge context in an observation row (0 when ``obs_context_cells`` is 0)."""
-    return sc.obs_context_cells**2 + 4 if sc.obs_context_cells else 0
+    """Length of the knowledge context in an observation row: the pooled patch and its 4 scalars (none when
+    ``obs_context_cells`` is 0), plus the 4 advice columns when ``obs_advice``."""
+    return (sc.obs_context_cells**2 + 4 if sc.obs_context_cells else 0) + (ADVICE_DIM if sc.obs_advice else 0)
+
+
+ADVICE_DIM = 4  # the advised order as a continuous action: cos, sin of the heading, two switches (+-0.5; a UAV's second reads off)
 
 
 def build_model(sc: Scenario) -> Model:
@@ -466,7 +470,7 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
     return StepResult(r, terminated, truncated, hits, overrides, first_det, new_loc, new_neut)
 
 
-def observe(m: Model, g: Game, shared: bool) -> np.ndarray:
+def observe(m: Model, g: Game, shared: bool, advice: list | None = None) -> np.ndarray:
     """Every unit's local observation (paper Table 3, plus the knowledge context) as rows of one float32 array.
 
     Row layout (``shared`` prepends the agent-type indicator [is_uav, is_helicopter]):
@@ -474,7 +478,8 @@ def observe(m: Model, g: Game, shared: bool) -> np.ndarray:
     x outer); then, when ``obs_context_cells`` = m_c > 0, the knowledge context: the m_c x m_c patch of the belief
     pooled over blocks of ``obs_context_block_cells`` cells around the unit's block, divided by the pooled map's
     maximum, the belief peak's offset from the unit ((px - x) / W, (py - y) / H), the belief mass within
-    ``peak_radius_km`` of the peak, and elapsed / T_max; then for each other unit in index order
+    ``peak_radius_km`` of the peak, and elapsed / T_max; then, when ``obs_advice``, the unit's ``advice`` (n lists
+    of ``ADVICE_DIM`` floats, required then); then for each other unit in index order
     (dx / d_comm, dy / d_comm, 1) if within d_comm else (0, 0, 0); helicopter rows add every UAV's (x / W, y / H)
     and B / B0, T / T0. UAV rows are ``m.obs_dim_uav`` long (padded with zeros to the helicopter's length when
     ``shared``).
@@ -503,6 +508,9 @@ def observe(m: Model, g: Game, shared: bool) -> np.ndarray:
     if shared:
         heads = [([1.0, 0.0] if k < nu else [0.0, 1.0]) + hd for k, hd in enumerate(heads)]
     tails = _context_scalars(m, g, pos, peak) if mc else [[] for _ in range(n)]
+    if sc.obs_advice:
+        for k in range(n):
+            tails[k] += advice[k]
     for k, (x, y) in enumerate(pos):
         nb = tails[k]
         for j, (xj, yj) in enumerate(pos):
