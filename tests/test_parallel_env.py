@@ -450,3 +450,44 @@ def test_a_weapon_released_far_from_the_uuv_misses(small):
         _, _, terms, _, infos = env.step(acts)
         assert infos["helicopter_0"]["neutralized"] is False
         assert not any(terms.values())
+
+
+@pytest.mark.parametrize("mode", ["surveillance", "countermeasures"])
+def test_obs_advice_is_the_greedy_order_and_following_it_replays_greedy(mode):
+    """With ``obs_advice`` the four advice columns are the greedy team's order: a policy that plays them as its
+    action plays greedy's episode exactly (same steps, rewards and events)."""
+    from uavsearch.evaluation import run_episode
+    from uavsearch.game import world
+    from uavsearch.teams import make_team
+
+    advised = uavsearch.parallel_env(mode, 1, shared_spaces=True, obs_advice=True)
+    plain = uavsearch.parallel_env(mode, 1, shared_spaces=True)
+    assert advised.observation_space("uav_0").shape[0] == plain.observation_space("uav_0").shape[0] + world.ADVICE_DIM
+    sc = advised.scenario
+    start = 2 + 3 + sc.obs_patch_cells**2 + world.context_dim(plain.scenario)  # after the knowledge context
+
+    class FollowTheAdvice:
+        def predict(self, obs, episode_start=None, deterministic=True, state=None):
+            return {a: o[start:start + world.ADVICE_DIM] for a, o in obs.items()}, None
+
+    for seed in range(3):
+        followed = run_episode(advised, FollowTheAdvice(), seed)
+        greedy = run_episode(plain, make_team("greedy", plain, seed=0), seed)
+        assert followed == greedy
+    # the columns are a continuous action: a unit heading (cos, sin) and switches at +-0.5
+    obs, _ = advised.reset(seed=0)
+    for o in obs.values():
+        adv = o[start:start + world.ADVICE_DIM]
+        assert math.hypot(adv[0], adv[1]) == pytest.approx(1.0, abs=1e-6)
+        assert set(np.round(adv[2:], 6)) <= {-0.5, 0.5}
+
+
+def test_obs_advice_off_leaves_the_observation_unchanged(small):
+    env, ref = small(obs_advice=False), small()
+    a, _ = env.reset(seed=4)
+    b, _ = ref.reset(seed=4)
+    assert all(np.array_equal(a[k], b[k]) for k in a)
+
+
+def test_parallel_api_with_obs_advice(small):
+    parallel_api_test(small("countermeasures", obs_advice=True), num_cycles=200)

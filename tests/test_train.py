@@ -144,3 +144,18 @@ def test_ctrl_c_saves_a_checkpoint(tmp_path):
     assert list((run / "checkpoints").glob("interrupted_*_steps.zip")), err
     assert list((run / "checkpoints").glob("interrupted_replay_buffer_*_steps.pkl"))
     assert "--resume" in err
+
+
+def test_evaluate_runs_uses_the_observation_the_run_was_trained_on(tmp_path):
+    """A run trained with observation fields changed (the advice columns, a smaller patch) is evaluated with them,
+    on the evaluation scenario: without that, its observation would not fit the policy."""
+    run = _train(tmp_path, "sac", 120, 0, "--set", "env_kwargs.obs_advice=true", "--set", "env_kwargs.obs_patch_cells=5")
+    scen = tmp_path / "tiny.yml"
+    scen.write_text("width_km: 20.0\nheight_km: 10.0\ndatum_km: [10.0, 5.0]\nred_start_km: [5.0, 5.0]\n"
+                    "t_max_min: 5.0\n")
+    out = tmp_path / "eval"
+    rc = evaluate_main(["--baselines", "", "--runs", str(run), "--scenario", str(scen), "--episodes", "2",
+                        "--out", str(out), "--no-progress"])
+    assert rc == 0
+    rows = list(csv.DictReader(open(out / "table.csv")))
+    assert [(r["algorithm"], r["episodes"]) for r in rows] == [("sac", "2")]

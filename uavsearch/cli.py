@@ -68,8 +68,8 @@ def evaluate_main(argv: list[str]) -> int:
         print(f"evaluate.py: error: {err}", file=sys.stderr)
         return 2
 
-    def make_env(shared: bool = False):
-        return SearchParallelEnv(sc, sc.level, "continuous" if shared else args.action_mode, shared_spaces=shared)
+    def make_env(shared: bool = False, scenario=sc):
+        return SearchParallelEnv(scenario, sc.level, "continuous" if shared else args.action_mode, shared_spaces=shared)
 
     rows = []
     total = args.episodes * (len(teams) + len(runs))
@@ -85,10 +85,11 @@ def evaluate_main(argv: list[str]) -> int:
             algo = label or algo
             bar.set_postfix_str(f"{algo} s{seed}")
             try:
-                eps = evaluation.evaluate(lambda: make_env(shared=True),
+                run_sc = load_scenario(sc, sc.level, **evaluation.observation_overrides(run))  # as the policy saw it
+                eps = evaluation.evaluate(lambda run_sc=run_sc: make_env(shared=True, scenario=run_sc),
                                           lambda env, _seed, model=model: evaluation.TrainedTeam(model, env),
                                           args.episodes, args.seed, progress=bar)
-            except ValueError as err:
+            except (ValueError, ConfigError) as err:
                 print(f"evaluate.py: error: {run}: {err}", file=sys.stderr)
                 return 2
             by_algo.setdefault(algo, {})[(seed, str(run))] = eps

@@ -89,6 +89,19 @@ def load_run(run_dir: Path, device: str = "cpu"):
     return algo, int(cfg["seed"]), ALGOS[algo].load(run_dir / "model.zip", device=device)
 
 
+def observation_overrides(run_dir: Path) -> dict:
+    """The scenario fields of a run's training that shape the observation (``scenario.OBSERVATION_FIELDS``, as
+    resolved in its ``config.yml``): the run is evaluated with these on the evaluation scenario, whose other fields
+    (force, UUV, levels ...) stay as asked."""
+    import yaml
+
+    from uavsearch.scenario import OBSERVATION_FIELDS
+
+    with open(run_dir / "config.yml") as fh:
+        trained = (yaml.safe_load(fh) or {}).get("scenario") or {}
+    return {k: trained[k] for k in OBSERVATION_FIELDS if k in trained}
+
+
 def run_episode(env: SearchParallelEnv, policy, seed: int) -> Episode:
     """One episode with ``policy.predict(obs, episode_start=...) -> (actions, state)``; the env is reset with
     ``seed``."""
