@@ -126,8 +126,11 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
     kwargs = cfg.sb3_kwargs()
     if args.algo == "maddpg":
         kwargs.update(_maddpg_noise(cfg, env))
+    policy = "MlpPolicy"
+    if cfg.policy.advice_gain:
+        policy = _advised(args.algo, cfg, scenario, kwargs)
     if model is None:
-        model = algo_cls("MlpPolicy", env, seed=args.seed, device=device, verbose=0,
+        model = algo_cls(policy, env, seed=args.seed, device=device, verbose=0,
                          tensorboard_log=str(run_dir / "tb"), **kwargs)
     else:
         model.set_env(env)
@@ -170,6 +173,22 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
     model.save_replay_buffer(run_dir / "replay_buffer.pkl")
     env.close()
     return run_dir
+
+
+def _advised(algo: str, cfg, scenario, kwargs: dict):
+    """The policy (class or alias) with the advised actor (``policy.advice_gain`` > 0); adds its kwargs."""
+    from uavsearch.algos.advice import AdvisedSACPolicy
+    from uavsearch.game.world import advice_columns
+
+    if algo not in ("sac", "madsac"):
+        raise ConfigError(f"policy.advice_gain = {cfg.policy.advice_gain}: the advised actor is for sac and madsac "
+                          f"(a stochastic SAC actor), not {algo!r}; allowed: 0 for {algo}")
+    if not scenario.obs_advice:
+        raise ConfigError(f"policy.advice_gain = {cfg.policy.advice_gain} needs the advice in the observation: "
+                          "set env_kwargs.obs_advice=true")
+    kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], "advice_columns": list(advice_columns(scenario, True)),
+                               "advice_gain": cfg.policy.advice_gain}
+    return AdvisedSACPolicy if algo == "sac" else "MlpPolicy"
 
 
 def _maddpg_noise(cfg, env) -> dict:

@@ -25,6 +25,9 @@ ACTIVATIONS = ("relu", "tanh", "elu")
 class PolicyConfig:
     net_arch: tuple[int, ...] = (256, 256)  # hidden layers of the actor and of each critic
     activation: Literal["relu", "tanh", "elu"] = "relu"
+    # > 0: the actor's pre-squash mean is advice_gain x the observation's advice + the network (sac, madsac; needs
+    # env_kwargs.obs_advice: true); see uavsearch.algos.advice
+    advice_gain: float = field(default=0.0, metadata={"range": (0.0, None)})
 
     def to_kwargs(self) -> dict:
         import torch.nn as nn

@@ -88,6 +88,12 @@ def context_dim(sc: Scenario) -> int:
     return (sc.obs_context_cells**2 + 4 if sc.obs_context_cells else 0) + (ADVICE_DIM if sc.obs_advice else 0)
 
 
+def advice_columns(sc: Scenario, shared: bool) -> tuple[int, int]:
+    """[start, stop) of the advice in an observation row (``obs_advice``), after the knowledge context."""
+    start = (2 if shared else 0) + 3 + sc.obs_patch_cells**2 + (sc.obs_context_cells**2 + 4 if sc.obs_context_cells else 0)
+    return start, start + ADVICE_DIM
+
+
 ADVICE_DIM = 4  # the advised order as a continuous action: cos, sin of the heading, two switches (+-0.5; a UAV's second reads off)
 
 

@@ -17,8 +17,9 @@ from gymnasium import spaces
 from stable_baselines3.common.policies import ContinuousCritic
 from stable_baselines3.common.preprocessing import get_action_dim
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, create_mlp
-from stable_baselines3.sac.policies import SACPolicy
 from torch import nn
+
+from uavsearch.algos.advice import AdvisedSACPolicy
 
 
 class CentralizedCritic(ContinuousCritic):
@@ -87,12 +88,13 @@ class CentralizedCritic(ContinuousCritic):
         return self.q_networks[0](self._joint_input(obs, actions, False, own_actions)).squeeze(-1)
 
 
-class MADSACPolicy(SACPolicy):
+class MADSACPolicy(AdvisedSACPolicy):
     """SACPolicy whose critic (and target) is a :class:`CentralizedCritic`; ``predict`` takes local observations.
+    With ``advice_columns`` the actor is an :class:`~uavsearch.algos.advice.AdvisedActor`.
 
     :param n_agents: agents per copy, the critic's joint input size; MADSAC passes it
     :param critic_observes: the critic's ``observe``: ``"joint"`` (default) or ``"own"``
-    :param args, kwargs: as :class:`stable_baselines3.sac.policies.SACPolicy`
+    :param args, kwargs: as :class:`~uavsearch.algos.advice.AdvisedSACPolicy` (SB3's SACPolicy)
     """
 
     critic: CentralizedCritic
