@@ -81,11 +81,14 @@ class MADSACConfig(SACConfig):
     policy_delay: int = field(default=2, metadata={"range": (1, None)})  # actor and alpha update every k steps
     policy_gradient: Literal["joint", "own"] = "own"  # see uavsearch.algos.madsac.MADSAC
     critic_observes: Literal["joint", "own"] = "joint"  # the critic's observations: all agents', or the agent's own
+    actor_starts: int = field(default=0, metadata={"range": (0, None)})  # gradient steps of the critic alone first
+    advice_weight: float = field(default=0.0, metadata={"range": (0.0, None)})  # penalty on leaving the advice
 
     def sb3_kwargs(self) -> dict:
         kw = super().sb3_kwargs()
         kw["policy_kwargs"] = {**kw["policy_kwargs"], "critic_observes": self.critic_observes}
-        return {**kw, "policy_delay": self.policy_delay, "policy_gradient": self.policy_gradient}
+        return {**kw, "policy_delay": self.policy_delay, "policy_gradient": self.policy_gradient,
+                "actor_starts": self.actor_starts, "advice_weight": self.advice_weight}
 
 
 @dataclass(frozen=True)

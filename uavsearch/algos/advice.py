@@ -33,6 +33,7 @@ class AdvisedActor(Actor):
             raise ValueError(f"advice_columns = {[a, b]} must be {n_act} columns (the action's length) inside the "
                              f"observation's {n_obs}")
         self.advice_columns, self.advice_gain = (a, b), float(advice_gain)
+        self.last_correction: th.Tensor | None = None
         # the network starts as no correction at all, so the deterministic policy starts as the advice
         nn.init.zeros_(self.mu.weight)
         nn.init.zeros_(self.mu.bias)
@@ -40,6 +41,7 @@ class AdvisedActor(Actor):
     def get_action_dist_params(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor, dict[str, th.Tensor]]:
         mean_actions, log_std, kwargs = super().get_action_dist_params(obs)
         a, b = self.advice_columns
+        self.last_correction = mean_actions  # mu(o), for a penalty on departing from the advice (MADSAC)
         return mean_actions + self.advice_gain * obs[..., a:b].float(), log_std, kwargs
 
     def _get_constructor_parameters(self) -> dict[str, Any]:

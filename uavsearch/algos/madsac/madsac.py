@@ -10,7 +10,9 @@ Differences from SB3's SAC, and nothing else:
   (``policy_gradient="joint"``, FACMAC's centralised gradient) or with only agent i's action from pi and the
   others' from the buffer (``"own"``, MADDPG's form); alpha is tuned against
   ``target_entropy`` (default -dim(A), one agent's action); the actor and alpha update every ``policy_delay``
-  gradient steps.
+  gradient steps, from gradient step ``actor_starts`` on (the critic learns first);
+- with an :class:`~uavsearch.algos.advice.AdvisedActor`, ``advice_weight`` adds advice_weight * mean(mu(o)^2), the
+  squared departure from the advice before the squash, to the actor loss.
 
 The VecEnv is one of agent rows (:func:`uavsearch.vec.make_vec_env`): timesteps count agent-steps, as for SAC on the
 same VecEnv, and ``batch_size`` counts joint transitions (each holds n_agents rows).
@@ -27,6 +29,7 @@ from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
+from uavsearch.algos.advice import AdvisedActor
 from uavsearch.algos.common import JointTransitions
 from uavsearch.algos.madsac.policies import MADSACPolicy
 
@@ -43,20 +46,28 @@ class MADSAC(JointTransitions, SAC):
         agent's action drawn from the current actor (the centralised policy gradient of FACMAC, Peng et al. 2021),
         which on our game let the actor exploit the critic's errors off the data (README, Results). One critic pass
         either way
+    :param actor_starts: gradient steps of the critic alone before the actor and the temperature first update
+        (0: from the first); a policy that starts from good advice is not then moved by an untrained critic
+    :param advice_weight: weight of the penalty on the advised actor's departure from the advice (0: none; needs
+        an AdvisedActor when > 0)
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MADSACPolicy, "MADSACPolicy": MADSACPolicy}
     policy: MADSACPolicy
 
     def __init__(self, policy, env, *args, n_agents: int | None = None, policy_delay: int = 1,
-                 policy_gradient: str = "own", **kwargs):
+                 policy_gradient: str = "own", actor_starts: int = 0, advice_weight: float = 0.0, **kwargs):
         if policy_gradient not in ("joint", "own"):
             raise ValueError(f"policy_gradient {policy_gradient!r} is not allowed; allowed: 'joint', 'own'")
         self.policy_gradient = policy_gradient
+        self.actor_starts, self.advice_weight = actor_starts, advice_weight
         init_setup_model = kwargs.pop("_init_setup_model", True)
         super().__init__(policy, env, *args, _init_setup_model=False, **kwargs)
         self.policy_delay = policy_delay
         self._init_joint(n_agents, init_setup_model)
+        if init_setup_model and advice_weight and not isinstance(self.actor, AdvisedActor):
+            raise ValueError(f"advice_weight = {advice_weight} needs an advised actor (policy_kwargs advice_columns, "
+                             "or train.py's policy.advice_gain > 0); allowed without one: 0")
 
     def _actor_action_log_prob(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
         """a_i ~ pi(.|o_i) for every agent of every sample: obs (B, n, *obs_shape) -> (B, n, A), log_prob (B, n)."""
@@ -109,7 +120,7 @@ class MADSAC(JointTransitions, SAC):
             self.critic.optimizer.step()
 
             # Delayed actor and temperature updates
-            if self._n_updates % self.policy_delay == 0:
+            if self._n_updates % self.policy_delay == 0 and self._n_updates > self.actor_starts:
                 actions_pi, log_prob = self._actor_action_log_prob(replay_data.observations)
                 if self.ent_coef_optimizer is not None and self.log_ent_coef is not None:
                     # As SB3: detach log_prob, so that only alpha moves with this loss
@@ -124,6 +135,8 @@ class MADSAC(JointTransitions, SAC):
                 else:  # only agent i's action from pi, the others' from the buffer (as MADDPG)
                     min_qf_pi = self._q_own_action_replaced(replay_data.observations, replay_data.actions, actions_pi)
                 actor_loss = (ent_coef * log_prob - min_qf_pi).mean()
+                if self.advice_weight:
+                    actor_loss = actor_loss + self.advice_weight * self.actor.last_correction.pow(2).mean()
                 actor_losses.append(actor_loss.item())
                 self.actor.optimizer.zero_grad()
                 actor_loss.backward()
