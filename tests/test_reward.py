@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 
+import numpy as np
 import pytest
 
 from uavsearch.game import reward
@@ -146,3 +147,29 @@ def test_event_gain_sums_to_the_events_probability():
         bf.apply_miss(b[:3], kernel)
         bf.normalize(b)
     assert expected_paid == pytest.approx(0.3 * (1 - (1 - pd) ** steps))
+
+
+def test_team_share_mixes_each_reward_with_the_team_mean():
+    from uavsearch.game.reward import share
+
+    r = [1.0, 0.0, -2.0]
+    assert share(r, 0.0) == r
+    assert share(r, 1.0) == pytest.approx([-1 / 3] * 3)
+    assert share(r, 0.5) == pytest.approx([(1.0 - 1 / 3) / 2, -1 / 6, (-2.0 - 1 / 3) / 2])
+    assert sum(share(r, 0.3)) == pytest.approx(sum(r))  # the team's total is kept
+
+
+def test_team_share_in_the_env_gives_every_agent_the_team_mean():
+    import uavsearch
+
+    own = uavsearch.parallel_env("surveillance", 1)
+    shared = uavsearch.parallel_env("surveillance", 1, reward={"team_share": 1.0})
+    own.reset(seed=2)
+    shared.reset(seed=2)
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        acts = {a: rng.uniform(-1, 1, own.action_space(a).shape).astype(np.float32) for a in own.agents}
+        _, r_own, *_ = own.step(acts)
+        _, r_shared, *_ = shared.step(acts)
+        mean = sum(r_own.values()) / len(r_own)
+        assert list(r_shared.values()) == pytest.approx([mean] * len(r_own))

@@ -96,6 +96,8 @@ class RewardSpec:
     neutralize_bonus: float = field(default=1.0, metadata=NonNegative)  # in R_target, the step of neutralization
     pheromone_deposit: float = field(default=1.0, metadata=Positive)  # added on a visited cell, capped at 1
     pheromone_evaporation_per_min: float = field(default=0.02, metadata={"range": (0.0, 1.0), "open": (False, True)})
+    # each agent's reward is (1 - team_share) x its own + team_share x the team's mean (1: one shared team reward)
+    team_share: float = field(default=0.0, metadata={"range": (0.0, 1.0)})
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,9 @@
   fraction of the stores spent this step (buoys dropped / B0 + weapons released / T0; ``RewardSpec.stores`` = w_s).
   Expendables have a price, so a buoy or a weapon let go at random costs something.
 - C_collision,i = the number of other Red units within d_col after the move.
+
+With ``RewardSpec.team_share`` = beta > 0 each agent is paid (1 - beta) R_i + beta mean_k R_k (:func:`share`): at 1
+every agent gets the team's mean, the fully cooperative reward.
 """
 
 from __future__ import annotations
@@ -56,3 +59,9 @@ def agent_reward(target: float, explore: float, execution: float, collision: flo
                  l4: float) -> float:
     """R = l1 R_target + l2 R_explore - l3 C_exec - l4 C_collision for one agent."""
     return l1 * target + l2 * explore - l3 * execution - l4 * collision
+
+
+def share(rewards: list, team_share: float) -> list:
+    """(1 - team_share) r_i + team_share mean(r) for every agent: mixes each agent's reward with the team's."""
+    mean = sum(rewards) / len(rewards)
+    return [(1.0 - team_share) * r + team_share * mean for r in rewards]

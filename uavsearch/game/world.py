@@ -473,6 +473,8 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
     r = [reward.agent_reward(gain[k] + events, explore[k],
                              exec_time + burn[k] + (rw.stores * spent[k - nu] if k >= nu else 0.0), hits[k],
                              rw.target, rw.explore, rw.execution, rw.collision) for k in range(n)]
+    if rw.team_share:
+        r = reward.share(r, rw.team_share)
     return StepResult(r, terminated, truncated, hits, overrides, first_det, new_loc, new_neut)
 
 
