@@ -50,13 +50,14 @@ class OffPolicyConfig:
     learning_starts: int = field(default=3000, metadata={"range": (0, None)})  # agent-steps before learning
     train_freq: int = field(default=1, metadata={"range": (1, None)})  # vec steps between updates
     gradient_steps: int = field(default=1, metadata={"range": (-1, None)})
+    n_steps: int = field(default=1, metadata={"range": (1, None)})  # n-step returns (SB3's n_steps; 1 = one-step TD)
     policy: PolicyConfig = PolicyConfig()
     env_kwargs: dict = field(default_factory=dict)  # scenario overrides (reward weights, sizes ...), validated there
 
     def sb3_kwargs(self) -> dict:
         return {"learning_rate": self.learning_rate, "buffer_size": self.buffer_size, "batch_size": self.batch_size,
                 "gamma": self.gamma, "tau": self.tau, "learning_starts": self.learning_starts,
-                "train_freq": self.train_freq, "gradient_steps": self.gradient_steps,
+                "train_freq": self.train_freq, "gradient_steps": self.gradient_steps, "n_steps": self.n_steps,
                 "policy_kwargs": self.policy.to_kwargs()}
 
 

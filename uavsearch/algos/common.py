@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import warnings
+
+from uavsearch.algos.buffers import JointReplayBuffer
+
 
 def n_agents_of(env, n_agents: int | None, algo: str) -> int | None:
     """``n_agents`` if given, else ``env.n_agents`` (set by :func:`uavsearch.vec.make_vec_env` and ``vectorize``);
@@ -26,8 +30,6 @@ class JointTransitions:
     n_agents: int | None
 
     def _init_joint(self, n_agents: int | None, init_setup_model: bool) -> None:
-        from uavsearch.algos.buffers import JointReplayBuffer
-
         if self.replay_buffer_class is None:  # SB3 would pick its ReplayBuffer, which mixes rows of all copies
             self.replay_buffer_class = JointReplayBuffer
         self.n_agents = n_agents_of(self.env, n_agents, type(self).__name__)
@@ -40,4 +42,8 @@ class JointTransitions:
         # New dicts: SB3 keeps the caller's dicts, which may be passed on to another model (e.g. a SAC baseline)
         self.policy_kwargs = {**self.policy_kwargs, "n_agents": self.n_agents}
         self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "n_agents": self.n_agents}
-        super()._setup_model()
+        if self.n_steps > 1 and issubclass(self.replay_buffer_class, JointReplayBuffer):
+            self.replay_buffer_kwargs.update(n_steps=self.n_steps, gamma=self.gamma)
+        with warnings.catch_warnings():  # SB3 warns that n_steps is ignored with a custom buffer: ours takes it
+            warnings.filterwarnings("ignore", message=r"`n_steps=\d+` is ignored")
+            super()._setup_model()

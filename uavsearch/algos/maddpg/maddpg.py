@@ -84,7 +84,8 @@ class MADDPG(JointTransitions, TD3):
                 # Min over the critics' targets (Q^targ itself with one critic): (B, n), one value per agent
                 next_q_values = th.stack(self.critic_target(replay_data.next_observations, next_actions))
                 next_q_values = next_q_values.min(dim=0).values
-                target_q_values = replay_data.rewards + (1 - replay_data.dones) * self.gamma * next_q_values
+                discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma  # n-step
+                target_q_values = replay_data.rewards + (1 - replay_data.dones) * discounts * next_q_values
 
             # Get current Q-values estimates for each critic network: each (B, n)
             current_q_values = self.critic(replay_data.observations, replay_data.actions)

@@ -109,7 +109,8 @@ class MADSAC(JointTransitions, SAC):
                 next_actions, next_log_prob = self._actor_action_log_prob(replay_data.next_observations)
                 next_q_values = th.stack(self.critic_target(replay_data.next_observations, next_actions))
                 next_q_values = next_q_values.min(dim=0).values - ent_coef * next_log_prob  # (B, n)
-                target_q_values = replay_data.rewards + (1 - replay_data.dones) * self.gamma * next_q_values
+                discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma  # n-step
+                target_q_values = replay_data.rewards + (1 - replay_data.dones) * discounts * next_q_values
 
             current_q_values = self.critic(replay_data.observations, replay_data.actions)
             critic_loss = 0.5 * sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
