@@ -55,6 +55,7 @@ def test_scenario_path_and_level(tmp_path):
     (["--baselines", "rule,madsac"], "allowed: rule, greedy, random"),
     (["--scenario", "harbour"], "unknown scenario 'harbour'; allowed: countermeasures, interception, surveillance"),
     (["--level", "7"], "level 7 is not defined"),
+    (["--threads", "0"], "--threads must be at least 1"),
 ])
 def test_bad_input_is_a_clear_error(tmp_path, capsys, args, message):
     rc = evaluate_main(["--episodes", "1", "--out", str(tmp_path), "--no-progress", *args])

@@ -42,6 +42,8 @@ def evaluate_parser() -> argparse.ArgumentParser:
     p.add_argument("--action-mode", default="continuous", choices=["continuous", "discrete"])
     p.add_argument("--out", default="out/eval", help="output folder")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--threads", type=int, default=1,
+                   help="torch CPU threads for the trained runs (default 1: small nets run fastest single-threaded)")
     return p
 
 
@@ -61,6 +63,13 @@ def evaluate_main(argv: list[str]) -> int:
     if args.episodes < 1:
         print("evaluate.py: error: --episodes must be at least 1", file=sys.stderr)
         return 2
+    if args.threads < 1:
+        print("evaluate.py: error: --threads must be at least 1", file=sys.stderr)
+        return 2
+    if args.runs:
+        import torch
+
+        torch.set_num_threads(args.threads)
     try:
         sc = load_scenario(args.scenario, args.level)
         runs = [(label, run) for label, paths in _labelled(args.runs) for run in evaluation.find_runs(paths)]
