@@ -80,3 +80,15 @@ def test_one_step_samples_have_no_discounts_and_n_steps_reaches_the_buffer():
 def test_bad_n_steps():
     with pytest.raises(ValueError, match="n_steps"):
         JointReplayBuffer(8, OBS, ACT, n_envs=2, n_agents=2, n_steps=0)
+
+
+def test_a_buffer_pickled_without_n_steps_loads_as_one_step(tmp_path):
+    """Replay buffers saved before n-step returns existed have no n_steps attribute: they must still sample."""
+    import pickle
+
+    rb = _filled(JointReplayBuffer, 1, n_agents=N_AGENTS)
+    del rb.n_steps, rb.gamma  # as an old pickle holds it
+    path = tmp_path / "old.pkl"
+    path.write_bytes(pickle.dumps(rb))
+    old = pickle.loads(path.read_bytes())
+    assert old.n_steps == 1 and old.sample(4).discounts is None

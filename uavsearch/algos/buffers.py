@@ -30,6 +30,10 @@ class JointReplayBuffer(ReplayBuffer):
     :param other params: as :class:`stable_baselines3.common.buffers.ReplayBuffer`
     """
 
+    # class defaults, so that a buffer pickled before n-step returns existed loads as a one-step buffer
+    n_steps: int = 1
+    gamma: float = 0.99
+
     def __init__(self, buffer_size: int, observation_space: spaces.Space, action_space: spaces.Space,
                  device="auto", n_envs: int = 1, optimize_memory_usage: bool = False,
                  handle_timeout_termination: bool = True, n_agents: int = 1, n_steps: int = 1, gamma: float = 0.99):
