@@ -322,3 +322,7 @@ def test_block_sums_is_bit_identical_to_numpys_reduction(block):
         got = bf.block_sums(a, top, left, (4, 3), block)
         assert got.dtype == ref.dtype and got.shape == ref.shape
         assert np.array_equal(got.view(np.uint32), ref.view(np.uint32))
+        into = np.full((6, 5), -1.0, dtype=np.float32)  # a strided ``out`` inside a larger buffer
+        assert bf.block_sums(a, top, left, (4, 3), block, out=into[1:5, 1:4]) is not None
+        assert np.array_equal(into[1:5, 1:4].view(np.uint32), ref.view(np.uint32))
+        assert (into[0] == -1.0).all() and (into[:, 0] == -1.0).all()

@@ -168,36 +168,40 @@ def pooled(belief: np.ndarray, pool: int) -> np.ndarray:
     return buf.reshape(px, pool, py, pool).sum(axis=(1, 3))
 
 
-def block_sums(a: np.ndarray, top: int, left: int, tiles: tuple[int, int], block: int) -> np.ndarray:
+def block_sums(a: np.ndarray, top: int, left: int, tiles: tuple[int, int], block: int,
+               out: np.ndarray | None = None) -> np.ndarray:
     """Sums of the C-contiguous 2-D array ``a`` over the block x block tiles of
     ``a[top:top + tiles[0] block, left:left + tiles[1] block]`` (which must lie inside ``a``), shape ``tiles``, in
-    ``a``'s dtype.
+    ``a``'s dtype; written into ``out`` (shape ``tiles``, ``a``'s dtype, any strides) when given, and returned.
 
     Bit-identical to ``region.reshape(r, block, c, block).sum(axis=(1, 3))``, which adds the ``block`` cells of each
-    tile row in order, then the tile's row sums in order. Done as 2 (block - 1) shifted adds over the flat buffer (a
-    sum at every position, then picking the tiles' first cells): long contiguous loops cost far fewer instructions
-    than numpy's buffered 4-D reduction or strided adds over small tiles."""
+    tile row in order, then the tile's row sums in order. Two reductions over the first axis of stacked views, which
+    numpy runs as ``out = v[0]; out += v[1]; ...`` (the same order) with the long second axis inside: first the
+    in-row sum at every flat position of the region (``block`` overlapping views of the flat buffer, one long
+    contiguous loop each), then, at the tiles' first cells only, the sum of ``block`` in-row sums down the tile
+    (gathered by one ``take``). Long contiguous loops and few calls cost far fewer instructions than numpy's buffered
+    4-D reduction or strided adds over small tiles."""
     nr, nc = tiles
     if block == 1:
-        return a[top:top + nr, left:left + nc].copy()
-    row = a.shape[1]
-    flat = a.reshape(-1)[top * row + left:]
-    n_tile = (nr - 1) * block * row + (nc - 1) * block + 1  # positions up to the last tile's first cell
-    n_row = n_tile + (block - 1) * row  # those whose in-row sums the tile sums there need
-    # along a row: s[p] = f[p] + f[p + 1] + ... + f[p + block - 1], added in that order
-    s = flat[:n_row] + flat[1:1 + n_row]
-    for k in range(2, block):
-        s += flat[k:k + n_row]
-    # down the tile: t[p] = s[p] + s[p + row] + ... + s[p + (block - 1) row], in that order
-    t = s[:n_tile] + s[row:row + n_tile]
-    for k in range(2, block):
-        t += s[k * row:k * row + n_tile]
-    return t[_tile_corners(row, nr, nc, block)]
+        region = a[top:top + nr, left:left + nc]
+        if out is None:
+            return region.copy()
+        out[...] = region
+        return out
+    row, item = a.shape[1], a.itemsize
+    # positions whose in-row sums the tiles need: up to the last tile row's first cell of the last tile
+    n_row = (nr * block - 1) * row + (nc - 1) * block + 1
+    shifted = np.ndarray((block, n_row), a.dtype, a, (top * row + left) * item, (item, item))  # [k, p] = flat[p + k]
+    s = np.add.reduce(shifted, axis=0)  # s[p] = f[p] + f[p + 1] + ... + f[p + block - 1], in that order
+    down = s.take(_tile_rows(row, nr, nc, block))  # [k, tile] = s[tile's first cell + k row]
+    return np.add.reduce(down, axis=0, out=out)
 
 
 @functools.lru_cache(maxsize=64)
-def _tile_corners(row: int, nr: int, nc: int, block: int) -> np.ndarray:
-    """Flat offsets (nr, nc) of the tiles' first cells from the region's first cell, in a buffer of rows ``row``."""
-    out = np.arange(nr)[:, None] * (block * row) + np.arange(nc)[None, :] * block
+def _tile_rows(row: int, nr: int, nc: int, block: int) -> np.ndarray:
+    """Flat offsets (block, nr, nc) of the k-th row's first cell of each tile from the region's first cell, in a
+    buffer of rows ``row``."""
+    k = np.arange(block)[:, None, None] * row
+    out = k + np.arange(nr)[None, :, None] * (block * row) + np.arange(nc)[None, None, :] * block
     out.flags.writeable = False
     return out

@@ -229,7 +229,8 @@ def new_game(m: Model, rng: np.random.Generator) -> Game:
         belief_buf=buf, spare_buf=np.zeros_like(buf), scratch_buf=np.zeros_like(buf), buoy_miss_field=np.ones_like(buf),
         pheromone_stored=np.zeros(shape, dtype=np.float64),
         red_cells=[sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in red.tolist()],
-        pooled_buf=np.zeros((m.ctx_shape[0] + 2 * (m.ctx_cells // 2), m.ctx_shape[1] + 2 * (m.ctx_cells // 2))),
+        pooled_buf=np.zeros((m.ctx_shape[0] + 2 * (m.ctx_cells // 2), m.ctx_shape[1] + 2 * (m.ctx_cells // 2)),
+                            dtype=np.float32),
         route_list=route.tolist(),
     )
 
@@ -492,37 +493,37 @@ def observe(m: Model, g: Game, shared: bool) -> np.ndarray:
     flat = g.belief_buf.reshape(-1)
     peak = int(flat.argmax())
     row, shift = m.row, m.patch_offset
-    index = np.add.outer([i * row + j + shift for i, j in g.red_cells], m.patch_index)
+    index = np.array([i * row + j + shift for i, j in g.red_cells]).reshape(-1, 1) + m.patch_index
     np.multiply(flat.take(index), 1.0 / float(flat[peak]), out=obs[:, a:b])
     if mc:
         _pooled_patches(m, g, obs[:, b:c])
-    # The scalar parts, built as Python lists and converted at once (numpy's per-call and per-element costs dominate)
+        px, py, mass, elapsed = _peak_scalars(m, g, peak)
+    # The scalar parts, built as one Python list and converted at once (numpy's per-call and per-element costs
+    # dominate); list extends run in C
     energy = g.fuel
     w, h, dc = sc.width_km, sc.height_km, sc.d_comm_km
-    heads = [[x / w, y / h, e] for (x, y), e in zip(pos, energy)]
-    if shared:
-        heads = [([1.0, 0.0] if k < nu else [0.0, 1.0]) + hd for k, hd in enumerate(heads)]
-    tails = _context_scalars(m, g, pos, peak) if mc else [[] for _ in range(n)]
+    nh = sc.n_helicopters
+    if nh:
+        b0, t0 = max(sc.helicopter.sonar_buoys, 1), max(sc.helicopter.torpedoes, 1)
+        uav_xy = [v for x, y in pos[:nu] for v in (x / w, y / h)]
+        no_extras = (0.0,) * (2 * nu + 2)
+    vals = []
     for k, (x, y) in enumerate(pos):
-        nb = tails[k]
+        if shared:
+            vals += (1.0, 0.0) if k < nu else (0.0, 1.0)
+        vals += (x / w, y / h, energy[k])
+        if mc:
+            vals += ((px - x) / w, (py - y) / h, mass, elapsed)
         for j, (xj, yj) in enumerate(pos):
             if j != k:
                 dx, dy = (xj - x) / dc, (yj - y) / dc
-                nb += [dx, dy, 1.0] if dx * dx + dy * dy <= 1.0 else [0.0, 0.0, 0.0]
-    if sc.n_helicopters:
-        b0, t0 = max(sc.helicopter.sonar_buoys, 1), max(sc.helicopter.torpedoes, 1)
-        uav_xy = [v for xy in heads[:nu] for v in xy[off:off + 2]]
-        no_extras = [0.0] * (2 * nu + 2)
-        buoys_left, torpedoes_left = g.buoys_count, g.torpedoes_count
-        for k in range(n):
+                vals += (dx, dy, 1.0) if dx * dx + dy * dy <= 1.0 else (0.0, 0.0, 0.0)
+        if nh:
             if k >= nu:
-                tails[k] += uav_xy + [buoys_left[k - nu] / b0, torpedoes_left[k - nu] / t0]
+                vals += uav_xy
+                vals += (g.buoys_count[k - nu] / b0, g.torpedoes_count[k - nu] / t0)
             else:
-                tails[k] += no_extras
-    vals = []
-    for hd, tl in zip(heads, tails):  # list extends run in C, a comprehension's loop in bytecode
-        vals += hd
-        vals += tl
+                vals += no_extras
     rows = np.fromiter(vals, dtype=np.float64, count=len(vals)).reshape(n, -1)  # the same float32 rounding
     obs[:, :a] = rows[:, :a]
     obs[:, c:] = rows[:, a:]
@@ -540,24 +541,24 @@ def _pooled_patches(m: Model, g: Game, out: np.ndarray) -> None:
     if pad + cx * bl > buf.shape[0] or pad + cy * bl > buf.shape[1]:
         buf, top = np.zeros((cx * bl, cy * bl), dtype=buf.dtype), 0
         buf[:m.nx, :m.ny] = g.belief_buf[pad:pad + m.nx, pad:pad + m.ny]
-    sums = bf.block_sums(buf, top, top, (cx, cy), bl)  # float32 (cx, cy), non-negative: its maximum is the padded map's
-    pooled = g.pooled_buf  # float64, zero border of hc blocks
-    pooled[hc:hc + cx, hc:hc + cy] = sums
+    pooled = g.pooled_buf  # float32 like the sums, zero border of hc blocks
+    bf.block_sums(buf, top, top, (cx, cy), bl, out=pooled[hc:hc + cx, hc:hc + cy])
+    scale = 1.0 / float(pooled.max())  # the sums are non-negative: the padded map's maximum is theirs
     crow = cy + 2 * hc
-    index = np.add.outer([(i // bl) * crow + j // bl for i, j in g.red_cells], m.ctx_index)
-    np.multiply(pooled.reshape(-1).take(index), 1.0 / float(sums.max()), out=out)
+    index = np.array([(i // bl) * crow + j // bl for i, j in g.red_cells]).reshape(-1, 1) + m.ctx_index
+    # in float64 (the sums converted exactly), rounded once to float32
+    np.multiply(pooled.reshape(-1).take(index), scale, out=out, dtype=np.float64)
 
 
-def _context_scalars(m: Model, g: Game, pos: list, peak: int) -> list:
-    """The knowledge context's scalars per unit, [(px - x) / W, (py - y) / H, peak mass, elapsed / T_max], as n
-    fresh lists; ``peak`` is the flat index of the belief's highest cell in the padded buffer."""
+def _peak_scalars(m: Model, g: Game, peak: int) -> tuple[float, float, float, float]:
+    """The knowledge context's shared scalars: the belief peak's cell centre (px, py) km, the belief mass within
+    ``peak_radius_km`` of it and elapsed / T_max; ``peak`` is the flat index of the belief's highest cell in the
+    padded buffer."""
     sc, pad, r = m.sc, m.pad, m.peak_half
     pi, pj = divmod(peak, m.row)
     mass = min(float(g.belief_buf[pi - r:pi + r + 1, pj - r:pj + r + 1].sum()) * g.belief_scale, 1.0)
     px, py = (pi - pad + 0.5) * sc.cell_km, (pj - pad + 0.5) * sc.cell_km
-    w, h = sc.width_km, sc.height_km
-    elapsed = min(g.t / m.n_steps, 1.0)
-    return [[(px - x) / w, (py - y) / h, mass, elapsed] for x, y in pos]
+    return px, py, mass, min(g.t / m.n_steps, 1.0)
 
 
 def global_state(m: Model, g: Game) -> np.ndarray:
