@@ -109,6 +109,10 @@ class SearchParallelEnv(ParallelEnv):
         self._act_spaces = {a: act.make_action_space(action_mode, sc.n_headings, self._act_sw[a])
                             for a in self.possible_agents}
         self._act_size = {a: (1 if action_mode == "discrete" else 2) + self._act_sw[a] for a in self.possible_agents}
+        # per-step lookups, precomputed: the agents as a set (while an episode runs every agent is live), and per
+        # agent (name, action length, is a UAV) for decoding
+        self._agent_set = frozenset(self.possible_agents)
+        self._decode_plan = [(a, self._act_size[a], i < nu) for i, a in enumerate(self.possible_agents)]
         n_state = len(world.global_state(m, world.new_game(m, np.random.default_rng(0))))
         self.state_space = spaces.Box(-1.0, 1.0, shape=(n_state,), dtype=np.float32)
         self.np_random, self.np_random_seed = seeding.np_random(None)
@@ -142,17 +146,17 @@ class SearchParallelEnv(ParallelEnv):
         if not isinstance(actions, dict):
             raise ValueError(f"actions must be a dict of agent name -> action for {self.agents}, got "
                              f"{type(actions).__name__}")
-        if actions.keys() != set(self.agents):  # one entry per live agent (agent names are unique)
+        if actions.keys() != self._agent_set:  # one entry per live agent (agent names are unique)
             missing = [a for a in self.agents if a not in actions]
             extra = [a for a in actions if a not in self._act_size]
             raise ValueError(f"actions must hold one entry per live agent {self.agents}; missing: {missing}, "
                              f"unknown: {extra}")
-        nu = sc.n_uavs
+        mode, n_headings = self.action_mode, sc.n_headings
         headings, mad, release, deploy = [], [], [], []
-        for k, agent in enumerate(self.possible_agents):
-            h, sw = act.decode(agent, actions[agent], self.action_mode, sc.n_headings, self._act_size[agent])
+        for agent, size, is_uav in self._decode_plan:
+            h, sw = act.decode(agent, actions[agent], mode, n_headings, size)
             headings.append(h)
-            if k < nu:
+            if is_uav:
                 mad.append(sw[0])
             else:
                 release.append(sw[0])
@@ -196,7 +200,10 @@ class SearchParallelEnv(ParallelEnv):
     # -- helpers --------------------------------------------------------------------------------------------------
     def _observations(self) -> dict:
         rows = world.observe(self.model, self.game, self.shared_spaces)
-        return {a: rows[k, :self._obs_len[a]] for k, a in enumerate(self.possible_agents)}
+        nu, agents = self.scenario.n_uavs, self.possible_agents
+        if rows.shape[1] == self._obs_len[agents[0]]:  # every row whole (shared spaces, or no helicopter)
+            return dict(zip(agents, rows))
+        return dict(zip(agents, [*rows[:nu, :self._obs_len[agents[0]]], *rows[nu:]]))  # UAV rows cut to their length
 
     def _infos(self, collisions, overrides: int) -> dict:
         g = self.game
@@ -206,7 +213,7 @@ class SearchParallelEnv(ParallelEnv):
                 "failed": g.failed, "completion_min": _or_none(g.completion_min),
                 "first_detection_min": _or_none(g.first_detection_min),
                 "elapsed_min": g.t * self.scenario.step_min, "avoidance_overrides": overrides}
-        return {a: dict(base, collisions=coll[k]) for k, a in enumerate(self.possible_agents)}
+        return {a: {**base, "collisions": c} for a, c in zip(self.possible_agents, coll)}
 
     def _snapshot(self):
         g = self.game

@@ -107,8 +107,8 @@ def predict(padded: np.ndarray, stencil: tuple[float, ...], out: np.ndarray, pad
     and then only the two columns of the ring beside the sea area need zeroing; the rows above and below it are
     never written."""
     stay = stencil[0]
-    row = padded.shape[1]  # +1 in x is +row in the flat index
-    lo, hi = pad * row, (padded.shape[0] - pad) * row  # the sea area's rows, flat
+    rows, row = padded.shape  # +1 in x is +row in the flat index
+    lo, hi = pad * row, (rows - pad) * row  # the sea area's rows, flat
     flat, res = padded.reshape(-1), out.reshape(-1)[lo:hi]
     tmp = np.empty_like(flat) if scratch is None else scratch.reshape(-1)
     np.multiply(flat[lo:hi], stay, out=res)
@@ -117,12 +117,13 @@ def predict(padded: np.ndarray, stencil: tuple[float, ...], out: np.ndarray, pad
     for weight, shift in zip(stencil[1:], (row, -row, 1, -1)):
         if weight == 0.0:
             continue
-        if weight != scaled_by:
-            np.multiply(flat, weight, out=tmp)
+        if weight != scaled_by:  # only the rows next to the sea area's are read
+            np.multiply(flat[lo - row:hi + row], weight, out=tmp[lo - row:hi + row])
             scaled_by = weight
         res += tmp[lo - shift:hi - shift]
-    out[pad:-pad, pad - 1] = 0.0
-    out[pad:-pad, -pad] = 0.0
+    # the ring's two columns beside the sea area (ny + 1 apart), as one strided view
+    item = out.itemsize
+    np.ndarray((rows - 2 * pad, 2), out.dtype, out, (lo + pad - 1) * item, (row * item, (row - 2 * pad + 1) * item)).fill(0.0)
 
 
 def evidence(belief: np.ndarray) -> float:

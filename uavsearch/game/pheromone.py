@@ -20,12 +20,16 @@ def novelty(stored_box: np.ndarray, mask_f: np.ndarray, n_cells: int, g: float) 
     return 1.0 - float(np.vdot(stored_box, mask_f)) * g / n_cells
 
 
-def deposit(stored_box: np.ndarray, mask_f: np.ndarray, g: float, amount: float, mask: np.ndarray | None = None) -> None:
+def deposit(stored_box: np.ndarray, mask_f: np.ndarray, g: float, amount: float, mask: np.ndarray | None = None,
+            full: bool = False) -> None:
     """Add ``amount`` to the true level on the footprint cells, capped at 1 (in place, in stored units).
     Cells outside the footprint are unchanged: their stored value is at most 1 / g already. ``mask`` (bool, the
-    footprint, ``mask_f > 0``) saves building it."""
+    footprint, ``mask_f > 0``) saves building it; ``full`` says that it covers the whole box (a plain fill)."""
     if amount >= 1.0:  # the common case: a visit saturates the cell
-        np.copyto(stored_box, 1.0 / g, where=mask_f > 0.0 if mask is None else mask)
+        if full:
+            stored_box.fill(1.0 / g)
+        else:
+            np.copyto(stored_box, 1.0 / g, where=mask_f > 0.0 if mask is None else mask)
         return
     stored_box += mask_f * (amount / g)
     np.minimum(stored_box, 1.0 / g, out=stored_box)

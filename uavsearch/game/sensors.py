@@ -37,6 +37,11 @@ class Footprint:
         return int(self.mask.sum())
 
     @cached_property
+    def full(self) -> bool:
+        """Whether the footprint covers its whole box."""
+        return bool(self.mask.all())
+
+    @cached_property
     def mask_f(self) -> np.ndarray:
         """The mask as float64 0/1, for dot products with the pheromone map."""
         return self.mask.astype(np.float64)

@@ -57,6 +57,8 @@ class Model:
     n_steps: int = 0  # Scenario.n_steps, cached (a property computed on every access)
     row: int = 0  # length of a row of the padded buffers (ny + 2 pad): +1 in x is +row in the flat index
     patch_offset: int = 0  # flat offset of the m x m patch's corner from its unit's cell (i, j) at i row + j
+    uuv_params: tuple = ()  # uuv_step's scenario arguments after t_min, in order
+    prior_buf: np.ndarray | None = None  # the prior in a zero-padded float32 buffer, copied by new_game
 
     def __post_init__(self):
         self.vectors_list = self.vectors.tolist()
@@ -75,6 +77,9 @@ class Model:
         self.n_steps = self.sc.n_steps
         shift = self.pad - mm // 2
         self.row, self.patch_offset = row, shift * row + shift
+        sc, uv = self.sc, self.sc.uuv
+        self.uuv_params = (sc.step_min, uv.speed_kmh, uv.evasion_speed_kmh, uv.evasion, uv.detect_radius_km,
+                           uv.evasion_radius_km, uv.evasion_duration_min, sc.width_km, sc.height_km)
 
     @property
     def ctx_dim(self) -> int:
@@ -196,42 +201,52 @@ class Game:
         return pheromone.level(self.pheromone_stored[p:p + m.nx, p:p + m.ny], self.pheromone_g)
 
 
+def _clip(v: float, lo: float, hi: float) -> float:
+    """``float(np.clip(v, lo, hi))`` for a Python float, without numpy's per-call cost (the same value, -0.0 and NaN
+    included)."""
+    if v != v:
+        return v
+    v = v if v > lo else lo
+    return v if v < hi else hi
+
+
 def new_game(m: Model, rng: np.random.Generator) -> Game:
     sc = m.sc
     n, pad = m.n_units, m.pad
     shape = (m.nx + 2 * pad, m.ny + 2 * pad)
-    buf = np.zeros(shape, dtype=np.float32)
-    buf[pad:pad + m.nx, pad:pad + m.ny] = m.prior
+    if m.prior_buf is None:  # the padded float32 prior, built once
+        m.prior_buf = np.zeros(shape, dtype=np.float32)
+        m.prior_buf[pad:pad + m.nx, pad:pad + m.ny] = m.prior
+    buf = m.prior_buf.copy()
+    w, h = sc.width_km, sc.height_km
     # The true start is the datum plus the intelligence error; the route is one of the mission routes.
-    x0 = float(np.clip(sc.datum_km[0] + sc.intel_error_km * rng.standard_normal(), 0.0, sc.width_km))
-    y0 = float(np.clip(sc.datum_km[1] + sc.intel_error_km * rng.standard_normal(), 0.0, sc.height_km))
-    offsets = np.asarray(sc.uuv.routes[int(rng.integers(len(sc.uuv.routes)))], dtype=np.float64)
-    route = offsets + (x0, y0)
+    x0 = _clip(sc.datum_km[0] + sc.intel_error_km * rng.standard_normal(), 0.0, w)
+    y0 = _clip(sc.datum_km[1] + sc.intel_error_km * rng.standard_normal(), 0.0, h)
+    legs = [[dx + x0, dy + y0] for dx, dy in sc.uuv.routes[int(rng.integers(len(sc.uuv.routes)))]]
     if sc.protected_point_km is not None:
-        route = np.vstack([route, sc.protected_point_km])
-    route[:, 0] = np.clip(route[:, 0], 0.0, sc.width_km)
-    route[:, 1] = np.clip(route[:, 1], 0.0, sc.height_km)
-    uuv = UUVState(x0, y0, math.atan2(route[0, 1] - y0, route[0, 0] - x0), 0, -math.inf, 0.0, 0.0, 0)
+        legs.append([float(v) for v in sc.protected_point_km])
+    route_list = [[_clip(x, 0.0, w), _clip(y, 0.0, h)] for x, y in legs]
+    route = np.array(route_list, dtype=np.float64).reshape(-1, 2)
+    uuv = UUVState(x0, y0, math.atan2(route_list[0][1] - y0, route_list[0][0] - x0), 0, -math.inf, 0.0, 0.0, 0)
     # The cue is cue_age old: the UUV has been on its way that long before the team arrives.
-    no_red = np.zeros((0, 2))
     for k in range(int(round(sc.cue_age_min / sc.step_min))):
-        uuv = uuv_step(uuv, route, no_red, k * sc.step_min, sc.step_min, sc.uuv.speed_kmh, sc.uuv.evasion_speed_kmh,
-                       False, 0.0, sc.uuv.evasion_radius_km, 0.0, sc.width_km, sc.height_km)
-    offs = (np.arange(n) - (n - 1) / 2.0) * sc.formation_spacing_km
-    red = np.stack([np.full(n, sc.red_start_km[0]), sc.red_start_km[1] + offs], axis=1)
-    red[:, 1] = np.clip(red[:, 1], 0.0, sc.height_km)
+        uuv = uuv_step(uuv, route_list, [], k * sc.step_min, sc.step_min, sc.uuv.speed_kmh, sc.uuv.evasion_speed_kmh,
+                       False, 0.0, sc.uuv.evasion_radius_km, 0.0, w, h)
+    sx, sy = float(sc.red_start_km[0]), float(sc.red_start_km[1])
+    red = [[sx, _clip(sy + (k - (n - 1) / 2.0) * sc.formation_spacing_km, 0.0, h)] for k in range(n)]
     heading = motion.heading_towards(sc.datum_km[0] - sc.red_start_km[0], sc.datum_km[1] - sc.red_start_km[1],
                                      sc.n_headings)
     nh = sc.n_helicopters
     return Game(
-        t=0, red_xy=red.tolist(), red_headings=[int(heading)] * n, fuel=[1.0] * n,
+        t=0, red_xy=red, red_headings=[int(heading)] * n, fuel=[1.0] * n,
         buoys_count=[int(sc.helicopter.sonar_buoys)] * nh, torpedoes_count=[int(sc.helicopter.torpedoes)] * nh, buoys=[], uuv=uuv, route=route,
-        belief_buf=buf, spare_buf=np.zeros_like(buf), scratch_buf=np.zeros_like(buf), buoy_miss_field=np.ones_like(buf),
+        belief_buf=buf, spare_buf=np.zeros(shape, dtype=np.float32), scratch_buf=np.zeros(shape, dtype=np.float32),
+        buoy_miss_field=np.ones(shape, dtype=np.float32),
         pheromone_stored=np.zeros(shape, dtype=np.float64),
-        red_cells=[sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in red.tolist()],
+        red_cells=[sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in red],
         pooled_buf=np.zeros((m.ctx_shape[0] + 2 * (m.ctx_cells // 2), m.ctx_shape[1] + 2 * (m.ctx_cells // 2)),
                             dtype=np.float32),
-        route_list=route.tolist(),
+        route_list=route_list,
     )
 
 
@@ -257,7 +272,7 @@ def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[
     avoidance overrides, MAD really on per UAV, fuel burnt per unit, fuel left per unit)."""
     sc, n, nu = m.sc, m.n_units, m.n_uavs
     pos = g.red_xy
-    step_km = [d if a else 0.0 for d, a in zip(m.step_km_list, alive)]
+    step_km = m.step_km_list if all(alive) else [d if a else 0.0 for d, a in zip(m.step_km_list, alive)]
     overrides = 0
     new_pos = motion.move(pos, headings, step_km, m.vectors_list, sc.width_km, sc.height_km)
     close = n > 1 and motion.any_too_close(new_pos, sc.d_col_km)
@@ -267,7 +282,8 @@ def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[
         new_pos = motion.move(pos, headings, step_km, m.vectors_list, sc.width_km, sc.height_km)
         close = motion.any_too_close(new_pos, sc.d_col_km)
     g.red_xy = new_pos
-    g.red_cells = [sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in new_pos]
+    c, nx, ny = sc.cell_km, m.nx, m.ny
+    g.red_cells = [sensors.cell_of(x, y, c, nx, ny) for x, y in new_pos]
     g.red_headings = [int(h) for h in headings]
     mad_active = [bool(mad_on[k]) and alive[k] for k in range(nu)]
     energy = list(g.fuel)
@@ -320,8 +336,9 @@ def _predict(m: Model, g: Game) -> None:
     """The belief's prediction step (in sub-steps); the last step's normalization rides on the first sub-step's
     weights, which saves a pass over the map."""
     stencil, repeats = m.stencils[min(g.t, len(m.stencils) - 1)]
+    scale = g.belief_scale
     for r in range(repeats):
-        weights = tuple(w * g.belief_scale for w in stencil) if r == 0 else stencil
+        weights = [w * scale for w in stencil] if r == 0 else stencil
         bf.predict(g.belief_buf, weights, g.spare_buf, m.pad, g.scratch_buf)
         g.belief_buf, g.spare_buf = g.spare_buf, g.belief_buf
 
@@ -330,39 +347,42 @@ def _sense_uavs(m: Model, g: Game, pos: list, alive: list, mad_active: list, uuv
                 cover: list, explore: list, reports: list) -> bool:
     """Every UAV's camera (and MAD) looks; Bayes update for misses and reports; pheromone. Fills ``cover`` (P_i),
     ``explore`` (novelty) and ``reports``; returns whether any look was a true detection."""
-    buf, pad = g.belief_buf, m.pad
+    buf, pher, pad = g.belief_buf, g.pheromone_stored, m.pad
     cam, mad = m.camera, m.mad
-    gph = g.pheromone_g
+    gph, amount = g.pheromone_g, m.sc.reward.pheromone_deposit
+    ui, uj = uuv_cell
     true_detection = False
     for k in range(m.n_uavs):
         if not alive[k]:
             continue
-        x, y = pos[k]
         cell = g.red_cells[k]
-        fp = m.camera_mad if mad_active[k] else cam
-        sl = _slices(cell, pad, fp.half)
+        mad_k = mad_active[k]
+        fp = m.camera_mad if mad_k else cam
+        i, j, hf = cell[0] + pad, cell[1] + pad, fp.half
+        sl = slice(i - hf, i + hf + 1), slice(j - hf, j + hf + 1)
         box = buf[sl]
         cover[k] = bf.covered_mass(box, fp.detect)
+        di, dj = ui - cell[0], uj - cell[1]
+        d2 = di * di + dj * dj  # the UUV's squared distance in cells (sensors.in_footprint)
         d = 4 * k
-        rep_cam, det_cam = sensors.look(sensors.in_footprint(cell, uuv_cell, cam.r2_cells), cam.pd, cam.pfa,
-                                        draws[d], draws[d + 1])
+        rep_cam, det_cam = sensors.look(d2 <= cam.r2_cells, cam.pd, cam.pfa, draws[d], draws[d + 1])
         rep_mad = det_mad = False
-        if mad_active[k]:
-            rep_mad, det_mad = sensors.look(sensors.in_footprint(cell, uuv_cell, mad.r2_cells), mad.pd, mad.pfa,
-                                            draws[d + 2], draws[d + 3])
+        if mad_k:
+            rep_mad, det_mad = sensors.look(d2 <= mad.r2_cells, mad.pd, mad.pfa, draws[d + 2], draws[d + 3])
         true_detection = true_detection or det_cam or det_mad
         if not (rep_cam or rep_mad):
             bf.apply_miss(box, fp.miss)
         else:
-            for used, rep, sfp, kind in ((True, rep_cam, cam, "camera"), (mad_active[k], rep_mad, mad, "mad")):
+            x, y = pos[k]
+            for used, rep, sfp, kind in ((True, rep_cam, cam, "camera"), (mad_k, rep_mad, mad, "mad")):
                 if used and rep:
                     bf.apply_hit(buf, _slices(cell, pad, sfp.half), sfp.mask, sfp.pd, sfp.pfa)
                     reports.append((kind, k, x, y))
                 elif used:
                     bf.apply_miss(buf[_slices(cell, pad, sfp.half)], sfp.miss)
-        pbox = g.pheromone_stored[sl]
+        pbox = pher[sl]
         explore[k] = pheromone.novelty(pbox, fp.mask_f, fp.n_cells, gph)
-        pheromone.deposit(pbox, fp.mask_f, gph, m.sc.reward.pheromone_deposit, fp.mask)
+        pheromone.deposit(pbox, fp.mask_f, gph, amount, fp.mask, fp.full)
     return true_detection
 
 
@@ -377,14 +397,18 @@ def _sense_buoys(m: Model, g: Game, uuv_cell: tuple, draws: list, cover: list, r
         cover[nu] += float(np.vdot(buf, g.buoy_detect_field))  # P(some buoy detects), credited to helicopter 0
     bfp = m.buoy
     ui, uj = uuv_cell
+    r2, pd, pfa = bfp.r2_cells, bfp.pd, bfp.pfa
     looks = []
-    buoy_true = False
+    buoy_true = any_report = False
     for b, u1, u2 in zip(g.buoys, draws[4 * nu::2], draws[4 * nu + 1::2]):
-        di, dj = b.cell[0] - ui, b.cell[1] - uj
-        det = di * di + dj * dj <= bfp.r2_cells and u1 < bfp.pd
-        looks.append(det or u2 < bfp.pfa)
+        bi, bj = b.cell
+        di, dj = bi - ui, bj - uj
+        det = di * di + dj * dj <= r2 and u1 < pd
+        rep = det or u2 < pfa
+        looks.append(rep)
         buoy_true = buoy_true or det
-    if not any(looks):
+        any_report = any_report or rep
+    if not any_report:
         lo, hi = g.buoy_rows  # the field is 1.0 outside these rows, so the rest of the map is unchanged
         buf[lo:hi] *= g.buoy_miss_field[lo:hi]
     else:
@@ -411,9 +435,7 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
     t_min = g.t * sc.step_min
     alive = [e > 0.0 for e in g.fuel]
     pos, close, overrides, mad_active, burn, energy = _fly(m, g, headings, mad_on, alive)
-    u = g.uuv = uuv_step(g.uuv, g.route_list, pos, t_min, sc.step_min, sc.uuv.speed_kmh, sc.uuv.evasion_speed_kmh,
-                         sc.uuv.evasion, sc.uuv.detect_radius_km, sc.uuv.evasion_radius_km,
-                         sc.uuv.evasion_duration_min, sc.width_km, sc.height_km)
+    u = g.uuv = uuv_step(g.uuv, g.route_list, pos, t_min, *m.uuv_params)
     uuv_cell = sensors.cell_of(u.x, u.y, sc.cell_km, m.nx, m.ny)
     was_neutralized, was_localized, was_detected = g.neutralized, g.localized, g.detected
     spent = _helicopter_stores(m, g, pos, alive, release, deploy, t_min, rng)
