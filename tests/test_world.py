@@ -90,3 +90,16 @@ def test_a_dropped_buoy_costs_its_share_of_the_stores(stores):
     b0 = env.scenario.helicopter.sonar_buoys
     assert rewards[0]["helicopter_0"] - rewards[1]["helicopter_0"] == pytest.approx(stores / b0)
     assert rewards[0]["uav_0"] == pytest.approx(rewards[1]["uav_0"])  # a UAV pays nothing for the helicopter's stores
+
+
+@pytest.mark.parametrize("mode", ["surveillance", "interception", "countermeasures"])
+def test_a_fresh_games_observation_is_the_same_every_game_and_a_new_array(mode):
+    env = uavsearch.parallel_env(mode, 1)
+    m = env.model
+    for seed in range(4):
+        for shared in (False, True):
+            g = world.new_game(m, np.random.default_rng(seed))
+            got = world.observe_new(m, g, shared)
+            assert np.array_equal(got.view(np.uint32), world.observe(m, g, shared).view(np.uint32))
+            got[:] = -1.0  # the cached rows are not handed out
+    assert not (world.observe_new(m, world.new_game(m, np.random.default_rng(9)), False) == -1.0).any()

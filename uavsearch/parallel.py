@@ -133,7 +133,7 @@ class SearchParallelEnv(ParallelEnv):
         self.game = world.new_game(self.model, self.np_random)
         self.agents = list(self.possible_agents)
         self.trails = [self._snapshot()] if self.render_mode else []
-        obs = self._observations()
+        obs = self._observations(fresh=True)
         infos = self._infos(0, 0)
         if self.render_mode == "human":
             self.render()
@@ -198,8 +198,9 @@ class SearchParallelEnv(ParallelEnv):
             self._renderer = None
 
     # -- helpers --------------------------------------------------------------------------------------------------
-    def _observations(self) -> dict:
-        rows = world.observe(self.model, self.game, self.shared_spaces)
+    def _observations(self, fresh: bool = False) -> dict:
+        """Every agent's observation, views into one array; ``fresh``: the game has just been created."""
+        rows = (world.observe_new if fresh else world.observe)(self.model, self.game, self.shared_spaces)
         nu, agents = self.scenario.n_uavs, self.possible_agents
         if rows.shape[1] == self._obs_len[agents[0]]:  # every row whole (shared spaces, or no helicopter)
             return dict(zip(agents, rows))

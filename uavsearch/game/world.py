@@ -59,6 +59,7 @@ class Model:
     patch_offset: int = 0  # flat offset of the m x m patch's corner from its unit's cell (i, j) at i row + j
     uuv_params: tuple = ()  # uuv_step's scenario arguments after t_min, in order
     prior_buf: np.ndarray | None = None  # the prior in a zero-padded float32 buffer, copied by new_game
+    first_rows: dict = field(default_factory=dict)  # shared -> observe() of a fresh game (see observe_new)
 
     def __post_init__(self):
         self.vectors_list = self.vectors.tolist()
@@ -550,6 +551,16 @@ def observe(m: Model, g: Game, shared: bool) -> np.ndarray:
     obs[:, :a] = rows[:, :a]
     obs[:, c:] = rows[:, a:]
     return obs
+
+
+def observe_new(m: Model, g: Game, shared: bool) -> np.ndarray:
+    """:func:`observe` of a fresh game from :func:`new_game` (a new array). Every game starts from the same Red
+    picture (the prior, the start formation, full tanks and stores; the UUV's random start is not in it), so it is
+    computed once per model and copied."""
+    rows = m.first_rows.get(bool(shared))
+    if rows is None:
+        rows = m.first_rows[bool(shared)] = observe(m, g, shared)
+    return rows.copy()
 
 
 def _pooled_patches(m: Model, g: Game, out: np.ndarray) -> None:
