@@ -103,3 +103,25 @@ def test_a_fresh_games_observation_is_the_same_every_game_and_a_new_array(mode):
             assert np.array_equal(got.view(np.uint32), world.observe(m, g, shared).view(np.uint32))
             got[:] = -1.0  # the cached rows are not handed out
     assert not (world.observe_new(m, world.new_game(m, np.random.default_rng(9)), False) == -1.0).any()
+
+
+@pytest.mark.parametrize("clone", ["pickle", "deepcopy"])
+def test_a_cloned_env_mid_episode_plays_on_like_the_original(clone):
+    """The game keeps views of its buffers for the prediction step; a clone must not keep views of the copies' old
+    buffers (a pickled or deep-copied view is a separate array)."""
+    import copy
+    import pickle
+
+    env = uavsearch.parallel_env("surveillance", 1)
+    env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    plan = [{a: rng.uniform(-1, 1, env.action_space(a).shape).astype(np.float32) for a in env.possible_agents}
+            for _ in range(12)]
+    for acts in plan[:4]:
+        env.step(acts)
+    twin = pickle.loads(pickle.dumps(env)) if clone == "pickle" else copy.deepcopy(env)
+    for acts in plan[4:]:
+        a, b = env.step(acts), twin.step(acts)
+        for agent in env.possible_agents:
+            assert np.array_equal(a[0][agent], b[0][agent]) and a[1][agent] == b[1][agent]
+        np.testing.assert_array_equal(env.game.belief(env.model), twin.game.belief(twin.model))

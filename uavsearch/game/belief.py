@@ -12,6 +12,7 @@ neighbourhood-only normalization cannot do (it leaves the searched cells' total 
 from __future__ import annotations
 
 import functools
+from typing import NamedTuple
 
 import numpy as np
 
@@ -95,35 +96,56 @@ def prediction_substeps(speed_kmh: float, step_min: float, cell_km: float, cours
     return _stencil(mu_x / repeats, mu_y / repeats, var / repeats), repeats
 
 
+class PredictViews(NamedTuple):
+    """Views of one (source, output, scratch) triple of padded buffers that :func:`predict` works on; building
+    them costs about as much as the step's arithmetic, so a game keeps one per direction of its buffer swap."""
+
+    src: np.ndarray  # the source's sea-area rows, flat
+    res: np.ndarray  # the output's sea-area rows, flat
+    src_wide: np.ndarray  # the source's sea-area rows and one more row either side, flat
+    tmp_wide: np.ndarray  # the same rows of the scratch buffer
+    neighbours: tuple  # 4 views of the scratch: at each output cell, its east, west, north and south neighbour
+    edge: np.ndarray  # (sea rows, 2) the output's two ring columns beside the sea area
+
+
+def predict_views(padded: np.ndarray, out: np.ndarray, pad: int, scratch: np.ndarray) -> PredictViews:
+    """The views :func:`predict` needs, for C-contiguous buffers of one shape (nx + 2 pad, ny + 2 pad)."""
+    rows, row = padded.shape  # +1 in x is +row in the flat index
+    lo, hi = pad * row, (rows - pad) * row  # the sea area's rows, flat
+    flat, tmp, item = padded.reshape(-1), scratch.reshape(-1), out.itemsize
+    # mass moving east from flat cell k lands at k + row; west at k - row; north at k + 1; south at k - 1
+    neighbours = tuple(tmp[lo - shift:hi - shift] for shift in (row, -row, 1, -1))
+    # the ring's two columns beside the sea area are ny + 1 apart: one strided view
+    edge = np.ndarray((rows - 2 * pad, 2), out.dtype, out, (lo + pad - 1) * item, (row * item, (row - 2 * pad + 1) * item))
+    return PredictViews(flat[lo:hi], out.reshape(-1)[lo:hi], flat[lo - row:hi + row], tmp[lo - row:hi + row],
+                        neighbours, edge)
+
+
 def predict(padded: np.ndarray, stencil: tuple[float, ...], out: np.ndarray, pad: int,
-            scratch: np.ndarray | None = None) -> None:
+            scratch: np.ndarray | None = None, views: PredictViews | None = None) -> None:
     """Prediction step on a zero-padded belief buffer of shape (nx + 2 pad, ny + 2 pad), written into ``out``
     (same shape, not ``padded``). Mass pushed across the sea area's edge is dropped here and returned to the map by
-    the normalization that follows the sensor update. ``scratch`` (same shape) saves an allocation; equal weights
-    share one scaled copy (without a course all four are equal).
+    the normalization that follows the sensor update. ``scratch`` (same shape) saves an allocation; ``views``,
+    ``predict_views(padded, out, pad, scratch)`` kept from an earlier call, save building them. Equal weights share
+    one scaled copy (without a course all four are equal).
 
     Both buffers hold zeros outside the sea area (as every output of this function and the sensor updates keep
     them), so only the sea area's rows are computed, flat (their side padding included: long contiguous loops),
     and then only the two columns of the ring beside the sea area need zeroing; the rows above and below it are
     never written."""
-    stay = stencil[0]
-    rows, row = padded.shape  # +1 in x is +row in the flat index
-    lo, hi = pad * row, (rows - pad) * row  # the sea area's rows, flat
-    flat, res = padded.reshape(-1), out.reshape(-1)[lo:hi]
-    tmp = np.empty_like(flat) if scratch is None else scratch.reshape(-1)
-    np.multiply(flat[lo:hi], stay, out=res)
+    if views is None:
+        views = predict_views(padded, out, pad, np.empty_like(padded) if scratch is None else scratch)
+    res = views.res
+    np.multiply(views.src, stencil[0], out=res)
     scaled_by = None
-    # mass moving east from flat cell k lands at k + row; west at k - row; north at k + 1; south at k - 1
-    for weight, shift in zip(stencil[1:], (row, -row, 1, -1)):
+    for weight, neighbour in zip(stencil[1:], views.neighbours):
         if weight == 0.0:
             continue
         if weight != scaled_by:  # only the rows next to the sea area's are read
-            np.multiply(flat[lo - row:hi + row], weight, out=tmp[lo - row:hi + row])
+            np.multiply(views.src_wide, weight, out=views.tmp_wide)
             scaled_by = weight
-        res += tmp[lo - shift:hi - shift]
-    # the ring's two columns beside the sea area (ny + 1 apart), as one strided view
-    item = out.itemsize
-    np.ndarray((rows - 2 * pad, 2), out.dtype, out, (lo + pad - 1) * item, (row * item, (row - 2 * pad + 1) * item)).fill(0.0)
+        np.add(res, neighbour, out=res)
+    views.edge.fill(0.0)
 
 
 def evidence(belief: np.ndarray) -> float:

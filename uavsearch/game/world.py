@@ -166,6 +166,9 @@ class Game:
     red_cells: list = field(default_factory=list)  # grid cell (i, j) of each unit
     pooled_buf: np.ndarray | None = None  # working space of the knowledge context: the pooled belief, zero border
     route_list: list = field(default_factory=list)  # ``route`` as [x, y] km lists (Python floats index cheaply)
+    # bf.predict's views for belief_buf -> spare_buf, then for the way back (swapped with the buffers; built by the
+    # first prediction step)
+    predict_views: tuple = ()
 
     @property
     def red_pos(self) -> np.ndarray:
@@ -340,8 +343,15 @@ def _predict(m: Model, g: Game) -> None:
     scale = g.belief_scale
     for r in range(repeats):
         weights = [w * scale for w in stencil] if r == 0 else stencil
-        bf.predict(g.belief_buf, weights, g.spare_buf, m.pad, g.scratch_buf)
+        views = g.predict_views
+        # views of these very buffers? (a pickled or deep-copied game holds copies instead: build them again)
+        if not views or not (views[0].src.base is g.belief_buf and views[0].res.base is g.spare_buf
+                             and views[0].tmp_wide.base is g.scratch_buf):
+            views = g.predict_views = (bf.predict_views(g.belief_buf, g.spare_buf, m.pad, g.scratch_buf),
+                                       bf.predict_views(g.spare_buf, g.belief_buf, m.pad, g.scratch_buf))
+        bf.predict(g.belief_buf, weights, g.spare_buf, m.pad, g.scratch_buf, views[0])
         g.belief_buf, g.spare_buf = g.spare_buf, g.belief_buf
+        g.predict_views = views[::-1]
 
 
 def _sense_uavs(m: Model, g: Game, pos: list, alive: list, mad_active: list, uuv_cell: tuple, draws: list,
