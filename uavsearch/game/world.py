@@ -53,6 +53,7 @@ class Model:
     ctx_block: int = 1
     ctx_shape: tuple = (0, 0)  # (blocks along x, blocks along y)
     ctx_index: np.ndarray | None = None  # flat offsets of an m_c x m_c patch in the padded pooled buffer
+    ctx_table: np.ndarray | None = None  # (blocks, m_c^2) those offsets from each block's patch corner (if small)
     peak_half: int = 0  # half-width in cells of the box counted as the peak's mass
     n_steps: int = 0  # Scenario.n_steps, cached (a property computed on every access)
     row: int = 0  # length of a row of the padded buffers (ny + 2 pad): +1 in x is +row in the flat index
@@ -74,6 +75,10 @@ class Model:
         mc = self.ctx_cells
         crow = self.ctx_shape[1] + 2 * (mc // 2)
         self.ctx_index = (np.arange(mc)[:, None] * crow + np.arange(mc)[None, :]).reshape(-1)
+        cx, cy = self.ctx_shape
+        if mc and cx * cy * mc * mc <= 1 << 20:  # one row per block: a lookup is cheaper than the index arithmetic
+            corner = (np.arange(cx)[:, None] * crow + np.arange(cy)[None, :]).reshape(-1, 1)
+            self.ctx_table = corner + self.ctx_index
         self.peak_half = int(self.sc.peak_radius_km / self.sc.cell_km)
         self.n_steps = self.sc.n_steps
         shift = self.pad - mm // 2
@@ -587,8 +592,11 @@ def _pooled_patches(m: Model, g: Game, out: np.ndarray) -> None:
     pooled = g.pooled_buf  # float32 like the sums, zero border of hc blocks
     bf.block_sums(buf, top, top, (cx, cy), bl, out=pooled[hc:hc + cx, hc:hc + cy])
     scale = 1.0 / float(pooled.max())  # the sums are non-negative: the padded map's maximum is theirs
-    crow = cy + 2 * hc
-    index = np.array([(i // bl) * crow + j // bl for i, j in g.red_cells]).reshape(-1, 1) + m.ctx_index
+    if m.ctx_table is not None:
+        index = m.ctx_table.take([(i // bl) * cy + j // bl for i, j in g.red_cells], axis=0)
+    else:
+        crow = cy + 2 * hc
+        index = np.array([(i // bl) * crow + j // bl for i, j in g.red_cells]).reshape(-1, 1) + m.ctx_index
     # in float64 (the sums converted exactly), rounded once to float32
     np.multiply(pooled.reshape(-1).take(index), scale, out=out, dtype=np.float64)
 
