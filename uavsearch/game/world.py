@@ -58,6 +58,7 @@ class Model:
     n_steps: int = 0  # Scenario.n_steps, cached (a property computed on every access)
     row: int = 0  # length of a row of the padded buffers (ny + 2 pad): +1 in x is +row in the flat index
     patch_offset: int = 0  # flat offset of the m x m patch's corner from its unit's cell (i, j) at i row + j
+    patch_table: np.ndarray | None = None  # (nx ny, m^2) int32: the patch's flat offsets for cell i ny + j (if small)
     uuv_params: tuple = ()  # uuv_step's scenario arguments after t_min, in order
     prior_buf: np.ndarray | None = None  # the prior in a zero-padded float32 buffer, copied by new_game
     first_rows: dict = field(default_factory=dict)  # shared -> observe() of a fresh game (see observe_new)
@@ -83,6 +84,9 @@ class Model:
         self.n_steps = self.sc.n_steps
         shift = self.pad - mm // 2
         self.row, self.patch_offset = row, shift * row + shift
+        if self.nx * self.ny * mm * mm <= 1 << 20:  # one row per cell: a lookup is cheaper than the index arithmetic
+            corner = (np.arange(self.nx)[:, None] * row + np.arange(self.ny)[None, :]).reshape(-1, 1)
+            self.patch_table = (corner + self.patch_offset + self.patch_index).astype(np.int32)
         sc, uv = self.sc, self.sc.uuv
         self.uuv_params = (sc.step_min, uv.speed_kmh, uv.evasion_speed_kmh, uv.evasion, uv.detect_radius_km,
                            uv.evasion_radius_km, uv.evasion_duration_min, sc.width_km, sc.height_km)
@@ -530,8 +534,12 @@ def observe(m: Model, g: Game, shared: bool) -> np.ndarray:
     pos = g.red_xy
     flat = g.belief_buf.reshape(-1)
     peak = int(flat.argmax())
-    row, shift = m.row, m.patch_offset
-    index = np.array([i * row + j + shift for i, j in g.red_cells]).reshape(-1, 1) + m.patch_index
+    if m.patch_table is not None:
+        ny = m.ny
+        index = m.patch_table.take([i * ny + j for i, j in g.red_cells], axis=0)
+    else:
+        row, shift = m.row, m.patch_offset
+        index = np.array([i * row + j + shift for i, j in g.red_cells]).reshape(-1, 1) + m.patch_index
     np.multiply(flat.take(index), 1.0 / float(flat[peak]), out=obs[:, a:b])
     if mc:
         _pooled_patches(m, g, obs[:, b:c])
