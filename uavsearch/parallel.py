@@ -34,12 +34,6 @@ class TeamPicture:
     reports: tuple
 
 
-def _or_none(minutes: float) -> float | None:
-    """Event times go into infos as None until the event happens: NaN would break equality checks on infos
-    (PettingZoo's seed test, Gymnasium's check_env), since NaN != NaN."""
-    return None if minutes != minutes else minutes
-
-
 class SearchParallelEnv(ParallelEnv):
     """Red team (UAVs and helicopters) searching a grid sea area for a Blue UUV.
 
@@ -209,10 +203,13 @@ class SearchParallelEnv(ParallelEnv):
     def _infos(self, collisions, overrides: int) -> dict:
         g = self.game
         coll = collisions if isinstance(collisions, list) else [collisions] * self.model.n_units
+        # Event times are NaN until the event, None in infos: NaN would break equality checks on infos (PettingZoo's
+        # seed test, Gymnasium's check_env), since NaN != NaN
+        done, first = g.completion_min, g.first_detection_min
         base = {"detected": g.detected, "localized": g.localized, "neutralized": g.neutralized,
                 "success": (g.neutralized if self.scenario.mode == "countermeasures" else g.localized),
-                "failed": g.failed, "completion_min": _or_none(g.completion_min),
-                "first_detection_min": _or_none(g.first_detection_min),
+                "failed": g.failed, "completion_min": None if done != done else done,
+                "first_detection_min": None if first != first else first,
                 "elapsed_min": g.t * self.scenario.step_min, "avoidance_overrides": overrides}
         return {a: {**base, "collisions": c} for a, c in zip(self.possible_agents, coll)}
 

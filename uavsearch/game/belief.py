@@ -150,7 +150,7 @@ def predict(padded: np.ndarray, stencil: tuple[float, ...], out: np.ndarray, pad
 
 def evidence(belief: np.ndarray) -> float:
     """The total mass of an unnormalized belief (the evidence of the step's observations); an error if none is left."""
-    total = float(belief.sum())
+    total = float(np.add.reduce(belief, axis=None))  # belief.sum() without its Python-level wrapper
     if not total > 0.0:
         raise FloatingPointError("belief has no mass left: every cell is ruled out (check pd/pfa of the sensors)")
     return total

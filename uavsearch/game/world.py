@@ -485,7 +485,7 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
     if success and math.isnan(g.completion_min):
         g.completion_min = now
     g.t += 1
-    cannot_act = not any(e > 0.0 for e in energy) or (
+    cannot_act = max(energy) <= 0.0 or (  # no fuel left anywhere (energies are never NaN)
         sc.mode == "countermeasures" and not g.neutralized and sum(g.torpedoes_count) == 0)
     terminated = bool(success or g.failed or cannot_act)
     truncated = (not terminated) and g.t >= m.n_steps
@@ -599,7 +599,8 @@ def _pooled_patches(m: Model, g: Game, out: np.ndarray) -> None:
         buf[:m.nx, :m.ny] = g.belief_buf[pad:pad + m.nx, pad:pad + m.ny]
     pooled = g.pooled_buf  # float32 like the sums, zero border of hc blocks
     bf.block_sums(buf, top, top, (cx, cy), bl, out=pooled[hc:hc + cx, hc:hc + cy])
-    scale = 1.0 / float(pooled.max())  # the sums are non-negative: the padded map's maximum is theirs
+    # the sums are non-negative: the padded map's maximum is theirs (pooled.max() without its Python-level wrapper)
+    scale = 1.0 / float(np.maximum.reduce(pooled, axis=None))
     if m.ctx_table is not None:
         index = m.ctx_table.take([(i // bl) * cy + j // bl for i, j in g.red_cells], axis=0)
     else:
@@ -615,7 +616,8 @@ def _peak_scalars(m: Model, g: Game, peak: int) -> tuple[float, float, float, fl
     padded buffer."""
     sc, pad, r = m.sc, m.pad, m.peak_half
     pi, pj = divmod(peak, m.row)
-    mass = min(float(g.belief_buf[pi - r:pi + r + 1, pj - r:pj + r + 1].sum()) * g.belief_scale, 1.0)
+    mass = min(float(np.add.reduce(g.belief_buf[pi - r:pi + r + 1, pj - r:pj + r + 1], axis=None)) * g.belief_scale,
+               1.0)  # .sum() without its Python-level wrapper
     px, py = (pi - pad + 0.5) * sc.cell_km, (pj - pad + 0.5) * sc.cell_km
     return px, py, mass, min(g.t / m.n_steps, 1.0)
 
