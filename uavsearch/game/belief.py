@@ -193,7 +193,7 @@ def pooled(belief: np.ndarray, pool: int) -> np.ndarray:
 
 def block_sums(a: np.ndarray, top: int, left: int, tiles: tuple[int, int], block: int,
                out: np.ndarray | None = None) -> np.ndarray:
-    """Sums of the C-contiguous 2-D array ``a`` over the block x block tiles of
+    """Sums of the 2-D array ``a`` (best C-contiguous: else it is copied) over the block x block tiles of
     ``a[top:top + tiles[0] block, left:left + tiles[1] block]`` (which must lie inside ``a``), shape ``tiles``, in
     ``a``'s dtype; written into ``out`` (shape ``tiles``, ``a``'s dtype, any strides) when given, and returned.
 
@@ -214,7 +214,11 @@ def block_sums(a: np.ndarray, top: int, left: int, tiles: tuple[int, int], block
     row, item = a.shape[1], a.itemsize
     # positions whose in-row sums the tiles need: up to the last tile row's first cell of the last tile
     n_row = (nr * block - 1) * row + (nc - 1) * block + 1
-    shifted = np.ndarray((block, n_row), a.dtype, a, (top * row + left) * item, (item, item))  # [k, p] = flat[p + k]
+    try:  # [k, p] = flat[p + k]: a view needs a C-contiguous buffer
+        shifted = np.ndarray((block, n_row), a.dtype, a, (top * row + left) * item, (item, item))
+    except (TypeError, ValueError, BufferError):
+        a = np.ascontiguousarray(a)
+        shifted = np.ndarray((block, n_row), a.dtype, a, (top * row + left) * item, (item, item))
     s = np.add.reduce(shifted, axis=0)  # s[p] = f[p] + f[p + 1] + ... + f[p + block - 1], in that order
     down = s.take(_tile_rows(row, nr, nc, block))  # [k, tile] = s[tile's first cell + k row]
     return np.add.reduce(down, axis=0, out=out)
