@@ -21,6 +21,7 @@ from gymnasium import spaces
 ACTION_MODES = ("continuous", "discrete")
 _TOL = 1e-6
 _LO, _HI = -1.0 - _TOL, 1.0 + _TOL  # the allowed range of a continuous component
+_POSITIVE = (0.0).__lt__  # x > 0.0 as a C-level callable (a map over it beats a comprehension's frame)
 
 
 def n_switches(is_uav: bool) -> int:
@@ -56,7 +57,7 @@ def decode(agent: str, action, mode: str, n_headings: int, size: int) -> tuple[i
         heading = 0
     else:
         heading = int(round(math.atan2(v[1], v[0]) / (2.0 * math.pi / n_headings))) % n_headings
-    return heading, [x > 0.0 for x in v[2:]]
+    return heading, list(map(_POSITIVE, v[2:]))
 
 
 def encode(heading: int, switches: list[bool], mode: str, n_headings: int, size: int) -> np.ndarray:

@@ -297,7 +297,7 @@ def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[
     g.red_xy = new_pos
     c, nx, ny = sc.cell_km, m.nx, m.ny
     g.red_cells = [sensors.cell_of(x, y, c, nx, ny) for x, y in new_pos]
-    g.red_headings = [int(h) for h in headings]
+    g.red_headings = list(map(int, headings))
     mad_active = [bool(mad_on[k]) and alive[k] for k in range(nu)]
     energy = list(g.fuel)
     burn = []
