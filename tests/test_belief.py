@@ -326,6 +326,8 @@ def test_block_sums_is_bit_identical_to_numpys_reduction(block):
         assert bf.block_sums(a, top, left, (4, 3), block, out=into[1:5, 1:4]) is not None
         assert np.array_equal(into[1:5, 1:4].view(np.uint32), ref.view(np.uint32))
         assert (into[0] == -1.0).all() and (into[:, 0] == -1.0).all()
+        got = bf.block_sums(a, top, left, (4, 3), block, work=np.full(a.size, np.nan, dtype=np.float32))
+        assert np.array_equal(got.view(np.uint32), ref.view(np.uint32))
         strided = np.repeat(a, 2, axis=1)[:, ::2]  # the same values, not C-contiguous
         got = bf.block_sums(strided, top, left, (4, 3), block)
         assert np.array_equal(got.view(np.uint32), ref.view(np.uint32))

@@ -192,10 +192,12 @@ def pooled(belief: np.ndarray, pool: int) -> np.ndarray:
 
 
 def block_sums(a: np.ndarray, top: int, left: int, tiles: tuple[int, int], block: int,
-               out: np.ndarray | None = None) -> np.ndarray:
+               out: np.ndarray | None = None, work: np.ndarray | None = None) -> np.ndarray:
     """Sums of the 2-D array ``a`` (best C-contiguous: else it is copied) over the block x block tiles of
     ``a[top:top + tiles[0] block, left:left + tiles[1] block]`` (which must lie inside ``a``), shape ``tiles``, in
     ``a``'s dtype; written into ``out`` (shape ``tiles``, ``a``'s dtype, any strides) when given, and returned.
+    ``work`` (flat, ``a``'s dtype, at least about ``a.size`` long, not ``a``'s memory) saves allocating the
+    in-row sums.
 
     Bit-identical to ``region.reshape(r, block, c, block).sum(axis=(1, 3))``, which adds the ``block`` cells of each
     tile row in order, then the tile's row sums in order. Two reductions over the first axis of stacked views, which
@@ -219,7 +221,8 @@ def block_sums(a: np.ndarray, top: int, left: int, tiles: tuple[int, int], block
     except (TypeError, ValueError, BufferError):
         a = np.ascontiguousarray(a)
         shifted = np.ndarray((block, n_row), a.dtype, a, (top * row + left) * item, (item, item))
-    s = np.add.reduce(shifted, axis=0)  # s[p] = f[p] + f[p + 1] + ... + f[p + block - 1], in that order
+    # s[p] = f[p] + f[p + 1] + ... + f[p + block - 1], in that order
+    s = np.add.reduce(shifted, axis=0, out=None if work is None else work[:n_row])
     down = s.take(_tile_rows(row, nr, nc, block))  # [k, tile] = s[tile's first cell + k row]
     return np.add.reduce(down, axis=0, out=out)
 

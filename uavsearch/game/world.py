@@ -598,7 +598,9 @@ def _pooled_patches(m: Model, g: Game, out: np.ndarray) -> None:
         buf, top = np.zeros((cx * bl, cy * bl), dtype=buf.dtype), 0
         buf[:m.nx, :m.ny] = g.belief_buf[pad:pad + m.nx, pad:pad + m.ny]
     pooled = g.pooled_buf  # float32 like the sums, zero border of hc blocks
-    bf.block_sums(buf, top, top, (cx, cy), bl, out=pooled[hc:hc + cx, hc:hc + cy])
+    # the prediction step's scratch buffer (free between steps, and warm) holds the in-row sums
+    work = g.scratch_buf.reshape(-1) if g.scratch_buf.size >= buf.size else None
+    bf.block_sums(buf, top, top, (cx, cy), bl, out=pooled[hc:hc + cx, hc:hc + cy], work=work)
     # the sums are non-negative: the padded map's maximum is theirs (pooled.max() without its Python-level wrapper)
     scale = 1.0 / float(np.maximum.reduce(pooled, axis=None))
     if m.ctx_table is not None:
