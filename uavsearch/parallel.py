@@ -34,12 +34,6 @@ class TeamPicture:
     reports: tuple
 
 
-def _or_none(minutes: float) -> float | None:
-    """Event times go into infos as None until the event happens: NaN would break equality checks on infos
-    (PettingZoo's seed test, Gymnasium's check_env), since NaN != NaN."""
-    return None if minutes != minutes else minutes
-
-
 class SearchParallelEnv(ParallelEnv):
     """Red team (UAVs and helicopters) searching a grid sea area for a Blue UUV.
 
@@ -111,6 +105,10 @@ class SearchParallelEnv(ParallelEnv):
         self._act_spaces = {a: act.make_action_space(action_mode, sc.n_headings, self._act_sw[a])
                             for a in self.possible_agents}
         self._act_size = {a: (1 if action_mode == "discrete" else 2) + self._act_sw[a] for a in self.possible_agents}
+        # per-step lookups, precomputed: the agents as a set (while an episode runs every agent is live), and per
+        # agent (name, action length, is a UAV) for decoding
+        self._agent_set = frozenset(self.possible_agents)
+        self._decode_plan = [(a, self._act_size[a], i < nu) for i, a in enumerate(self.possible_agents)]
         n_state = len(world.global_state(m, world.new_game(m, np.random.default_rng(0))))
         self.state_space = spaces.Box(-1.0, 1.0, shape=(n_state,), dtype=np.float32)
         self.np_random, self.np_random_seed = seeding.np_random(None)
@@ -138,7 +136,7 @@ class SearchParallelEnv(ParallelEnv):
                 self._advisor = GreedyTeam(self)
             self._advisor.reset()
         self.trails = [self._snapshot()] if self.render_mode else []
-        obs = self._observations()
+        obs = self._observations(fresh=True)
         infos = self._infos(0, 0)
         if self.render_mode == "human":
             self.render()
@@ -151,17 +149,17 @@ class SearchParallelEnv(ParallelEnv):
         if not isinstance(actions, dict):
             raise ValueError(f"actions must be a dict of agent name -> action for {self.agents}, got "
                              f"{type(actions).__name__}")
-        if actions.keys() != set(self.agents):  # one entry per live agent (agent names are unique)
+        if actions.keys() != self._agent_set:  # one entry per live agent (agent names are unique)
             missing = [a for a in self.agents if a not in actions]
             extra = [a for a in actions if a not in self._act_size]
             raise ValueError(f"actions must hold one entry per live agent {self.agents}; missing: {missing}, "
                              f"unknown: {extra}")
-        nu = sc.n_uavs
+        mode, n_headings = self.action_mode, sc.n_headings
         headings, mad, release, deploy = [], [], [], []
-        for k, agent in enumerate(self.possible_agents):
-            h, sw = act.decode(agent, actions[agent], self.action_mode, sc.n_headings, self._act_size[agent])
+        for agent, size, is_uav in self._decode_plan:
+            h, sw = act.decode(agent, actions[agent], mode, n_headings, size)
             headings.append(h)
-            if k < nu:
+            if is_uav:
                 mad.append(sw[0])
             else:
                 release.append(sw[0])
@@ -203,9 +201,16 @@ class SearchParallelEnv(ParallelEnv):
             self._renderer = None
 
     # -- helpers --------------------------------------------------------------------------------------------------
-    def _observations(self) -> dict:
-        rows = world.observe(self.model, self.game, self.shared_spaces, self._advice() if self._advisor else None)
-        return {a: rows[k, :self._obs_len[a]] for k, a in enumerate(self.possible_agents)}
+    def _observations(self, fresh: bool = False) -> dict:
+        """Every agent's observation, views into one array; ``fresh``: the game has just been created."""
+        if self._advisor is not None:  # the advice depends on the step: no cached first observation
+            rows = world.observe(self.model, self.game, self.shared_spaces, self._advice())
+        else:
+            rows = (world.observe_new if fresh else world.observe)(self.model, self.game, self.shared_spaces)
+        nu, agents = self.scenario.n_uavs, self.possible_agents
+        if rows.shape[1] == self._obs_len[agents[0]]:  # every row whole (shared spaces, or no helicopter)
+            return dict(zip(agents, rows))
+        return dict(zip(agents, [*rows[:nu, :self._obs_len[agents[0]]], *rows[nu:]]))  # UAV rows cut to their length
 
     def _advice(self) -> list:
         """Per unit, the greedy team's order for this step as a continuous action of ``world.ADVICE_DIM`` floats
@@ -217,12 +222,15 @@ class SearchParallelEnv(ParallelEnv):
     def _infos(self, collisions, overrides: int) -> dict:
         g = self.game
         coll = collisions if isinstance(collisions, list) else [collisions] * self.model.n_units
+        # Event times are NaN until the event, None in infos: NaN would break equality checks on infos (PettingZoo's
+        # seed test, Gymnasium's check_env), since NaN != NaN
+        done, first = g.completion_min, g.first_detection_min
         base = {"detected": g.detected, "localized": g.localized, "neutralized": g.neutralized,
                 "success": (g.neutralized if self.scenario.mode == "countermeasures" else g.localized),
-                "failed": g.failed, "completion_min": _or_none(g.completion_min),
-                "first_detection_min": _or_none(g.first_detection_min),
+                "failed": g.failed, "completion_min": None if done != done else done,
+                "first_detection_min": None if first != first else first,
                 "elapsed_min": g.t * self.scenario.step_min, "avoidance_overrides": overrides}
-        return {a: dict(base, collisions=coll[k]) for k, a in enumerate(self.possible_agents)}
+        return {a: {**base, "collisions": c} for a, c in zip(self.possible_agents, coll)}
 
     def _snapshot(self):
         g = self.game

@@ -12,6 +12,7 @@ neighbourhood-only normalization cannot do (it leaves the searched cells' total 
 from __future__ import annotations
 
 import functools
+from typing import NamedTuple
 
 import numpy as np
 
@@ -95,39 +96,61 @@ def prediction_substeps(speed_kmh: float, step_min: float, cell_km: float, cours
     return _stencil(mu_x / repeats, mu_y / repeats, var / repeats), repeats
 
 
+class PredictViews(NamedTuple):
+    """Views of one (source, output, scratch) triple of padded buffers that :func:`predict` works on; building
+    them costs about as much as the step's arithmetic, so a game keeps one per direction of its buffer swap."""
+
+    src: np.ndarray  # the source's sea-area rows, flat
+    res: np.ndarray  # the output's sea-area rows, flat
+    src_wide: np.ndarray  # the source's sea-area rows and one more row either side, flat
+    tmp_wide: np.ndarray  # the same rows of the scratch buffer
+    neighbours: tuple  # 4 views of the scratch: at each output cell, its east, west, north and south neighbour
+    edge: np.ndarray  # (sea rows, 2) the output's two ring columns beside the sea area
+
+
+def predict_views(padded: np.ndarray, out: np.ndarray, pad: int, scratch: np.ndarray) -> PredictViews:
+    """The views :func:`predict` needs, for C-contiguous buffers of one shape (nx + 2 pad, ny + 2 pad)."""
+    rows, row = padded.shape  # +1 in x is +row in the flat index
+    lo, hi = pad * row, (rows - pad) * row  # the sea area's rows, flat
+    flat, tmp, item = padded.reshape(-1), scratch.reshape(-1), out.itemsize
+    # mass moving east from flat cell k lands at k + row; west at k - row; north at k + 1; south at k - 1
+    neighbours = tuple(tmp[lo - shift:hi - shift] for shift in (row, -row, 1, -1))
+    # the ring's two columns beside the sea area are ny + 1 apart: one strided view
+    edge = np.ndarray((rows - 2 * pad, 2), out.dtype, out, (lo + pad - 1) * item, (row * item, (row - 2 * pad + 1) * item))
+    return PredictViews(flat[lo:hi], out.reshape(-1)[lo:hi], flat[lo - row:hi + row], tmp[lo - row:hi + row],
+                        neighbours, edge)
+
+
 def predict(padded: np.ndarray, stencil: tuple[float, ...], out: np.ndarray, pad: int,
-            scratch: np.ndarray | None = None) -> None:
+            scratch: np.ndarray | None = None, views: PredictViews | None = None) -> None:
     """Prediction step on a zero-padded belief buffer of shape (nx + 2 pad, ny + 2 pad), written into ``out``
     (same shape, not ``padded``). Mass pushed across the sea area's edge is dropped here and returned to the map by
-    the normalization that follows the sensor update. ``scratch`` (same shape) saves an allocation; equal weights
-    share one scaled copy (without a course all four are equal).
+    the normalization that follows the sensor update. ``scratch`` (same shape) saves an allocation; ``views``,
+    ``predict_views(padded, out, pad, scratch)`` kept from an earlier call, save building them. Equal weights share
+    one scaled copy (without a course all four are equal).
 
     Both buffers hold zeros outside the sea area (as every output of this function and the sensor updates keep
     them), so only the sea area's rows are computed, flat (their side padding included: long contiguous loops),
     and then only the two columns of the ring beside the sea area need zeroing; the rows above and below it are
     never written."""
-    stay = stencil[0]
-    row = padded.shape[1]  # +1 in x is +row in the flat index
-    lo, hi = pad * row, (padded.shape[0] - pad) * row  # the sea area's rows, flat
-    flat, res = padded.reshape(-1), out.reshape(-1)[lo:hi]
-    tmp = np.empty_like(flat) if scratch is None else scratch.reshape(-1)
-    np.multiply(flat[lo:hi], stay, out=res)
+    if views is None:
+        views = predict_views(padded, out, pad, np.empty_like(padded) if scratch is None else scratch)
+    res = views.res
+    np.multiply(views.src, stencil[0], out=res)
     scaled_by = None
-    # mass moving east from flat cell k lands at k + row; west at k - row; north at k + 1; south at k - 1
-    for weight, shift in zip(stencil[1:], (row, -row, 1, -1)):
+    for weight, neighbour in zip(stencil[1:], views.neighbours):
         if weight == 0.0:
             continue
-        if weight != scaled_by:
-            np.multiply(flat, weight, out=tmp)
+        if weight != scaled_by:  # only the rows next to the sea area's are read
+            np.multiply(views.src_wide, weight, out=views.tmp_wide)
             scaled_by = weight
-        res += tmp[lo - shift:hi - shift]
-    out[pad:-pad, pad - 1] = 0.0
-    out[pad:-pad, -pad] = 0.0
+        np.add(res, neighbour, out=res)
+    views.edge.fill(0.0)
 
 
 def evidence(belief: np.ndarray) -> float:
     """The total mass of an unnormalized belief (the evidence of the step's observations); an error if none is left."""
-    total = float(belief.sum())
+    total = float(np.add.reduce(belief, axis=None))  # belief.sum() without its Python-level wrapper
     if not total > 0.0:
         raise FloatingPointError("belief has no mass left: every cell is ruled out (check pd/pfa of the sensors)")
     return total
@@ -168,36 +191,47 @@ def pooled(belief: np.ndarray, pool: int) -> np.ndarray:
     return buf.reshape(px, pool, py, pool).sum(axis=(1, 3))
 
 
-def block_sums(a: np.ndarray, top: int, left: int, tiles: tuple[int, int], block: int) -> np.ndarray:
-    """Sums of the C-contiguous 2-D array ``a`` over the block x block tiles of
+def block_sums(a: np.ndarray, top: int, left: int, tiles: tuple[int, int], block: int,
+               out: np.ndarray | None = None, work: np.ndarray | None = None) -> np.ndarray:
+    """Sums of the 2-D array ``a`` (best C-contiguous: else it is copied) over the block x block tiles of
     ``a[top:top + tiles[0] block, left:left + tiles[1] block]`` (which must lie inside ``a``), shape ``tiles``, in
-    ``a``'s dtype.
+    ``a``'s dtype; written into ``out`` (shape ``tiles``, ``a``'s dtype, any strides) when given, and returned.
+    ``work`` (flat, ``a``'s dtype, at least about ``a.size`` long, not ``a``'s memory) saves allocating the
+    in-row sums.
 
     Bit-identical to ``region.reshape(r, block, c, block).sum(axis=(1, 3))``, which adds the ``block`` cells of each
-    tile row in order, then the tile's row sums in order. Done as 2 (block - 1) shifted adds over the flat buffer (a
-    sum at every position, then picking the tiles' first cells): long contiguous loops cost far fewer instructions
-    than numpy's buffered 4-D reduction or strided adds over small tiles."""
+    tile row in order, then the tile's row sums in order. Two reductions over the first axis of stacked views, which
+    numpy runs as ``out = v[0]; out += v[1]; ...`` (the same order) with the long second axis inside: first the
+    in-row sum at every flat position of the region (``block`` overlapping views of the flat buffer, one long
+    contiguous loop each), then, at the tiles' first cells only, the sum of ``block`` in-row sums down the tile
+    (gathered by one ``take``). Long contiguous loops and few calls cost far fewer instructions than numpy's buffered
+    4-D reduction or strided adds over small tiles."""
     nr, nc = tiles
     if block == 1:
-        return a[top:top + nr, left:left + nc].copy()
-    row = a.shape[1]
-    flat = a.reshape(-1)[top * row + left:]
-    n_tile = (nr - 1) * block * row + (nc - 1) * block + 1  # positions up to the last tile's first cell
-    n_row = n_tile + (block - 1) * row  # those whose in-row sums the tile sums there need
-    # along a row: s[p] = f[p] + f[p + 1] + ... + f[p + block - 1], added in that order
-    s = flat[:n_row] + flat[1:1 + n_row]
-    for k in range(2, block):
-        s += flat[k:k + n_row]
-    # down the tile: t[p] = s[p] + s[p + row] + ... + s[p + (block - 1) row], in that order
-    t = s[:n_tile] + s[row:row + n_tile]
-    for k in range(2, block):
-        t += s[k * row:k * row + n_tile]
-    return t[_tile_corners(row, nr, nc, block)]
+        region = a[top:top + nr, left:left + nc]
+        if out is None:
+            return region.copy()
+        out[...] = region
+        return out
+    row, item = a.shape[1], a.itemsize
+    # positions whose in-row sums the tiles need: up to the last tile row's first cell of the last tile
+    n_row = (nr * block - 1) * row + (nc - 1) * block + 1
+    try:  # [k, p] = flat[p + k]: a view needs a C-contiguous buffer
+        shifted = np.ndarray((block, n_row), a.dtype, a, (top * row + left) * item, (item, item))
+    except (TypeError, ValueError, BufferError):
+        a = np.ascontiguousarray(a)
+        shifted = np.ndarray((block, n_row), a.dtype, a, (top * row + left) * item, (item, item))
+    # s[p] = f[p] + f[p + 1] + ... + f[p + block - 1], in that order
+    s = np.add.reduce(shifted, axis=0, out=None if work is None else work[:n_row])
+    down = s.take(_tile_rows(row, nr, nc, block))  # [k, tile] = s[tile's first cell + k row]
+    return np.add.reduce(down, axis=0, out=out)
 
 
 @functools.lru_cache(maxsize=64)
-def _tile_corners(row: int, nr: int, nc: int, block: int) -> np.ndarray:
-    """Flat offsets (nr, nc) of the tiles' first cells from the region's first cell, in a buffer of rows ``row``."""
-    out = np.arange(nr)[:, None] * (block * row) + np.arange(nc)[None, :] * block
+def _tile_rows(row: int, nr: int, nc: int, block: int) -> np.ndarray:
+    """Flat offsets (block, nr, nc) of the k-th row's first cell of each tile from the region's first cell, in a
+    buffer of rows ``row``."""
+    k = np.arange(block)[:, None, None] * row
+    out = k + np.arange(nr)[None, :, None] * (block * row) + np.arange(nc)[None, None, :] * block
     out.flags.writeable = False
     return out

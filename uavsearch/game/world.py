@@ -53,10 +53,15 @@ class Model:
     ctx_block: int = 1
     ctx_shape: tuple = (0, 0)  # (blocks along x, blocks along y)
     ctx_index: np.ndarray | None = None  # flat offsets of an m_c x m_c patch in the padded pooled buffer
+    ctx_table: np.ndarray | None = None  # (blocks, m_c^2) those offsets from each block's patch corner (if small)
     peak_half: int = 0  # half-width in cells of the box counted as the peak's mass
     n_steps: int = 0  # Scenario.n_steps, cached (a property computed on every access)
     row: int = 0  # length of a row of the padded buffers (ny + 2 pad): +1 in x is +row in the flat index
     patch_offset: int = 0  # flat offset of the m x m patch's corner from its unit's cell (i, j) at i row + j
+    patch_table: np.ndarray | None = None  # (nx ny, m^2) int32: the patch's flat offsets for cell i ny + j (if small)
+    uuv_params: tuple = ()  # uuv_step's scenario arguments after t_min, in order
+    prior_buf: np.ndarray | None = None  # the prior in a zero-padded float32 buffer, copied by new_game
+    first_rows: dict = field(default_factory=dict)  # shared -> observe() of a fresh game (see observe_new)
 
     def __post_init__(self):
         self.vectors_list = self.vectors.tolist()
@@ -71,10 +76,20 @@ class Model:
         mc = self.ctx_cells
         crow = self.ctx_shape[1] + 2 * (mc // 2)
         self.ctx_index = (np.arange(mc)[:, None] * crow + np.arange(mc)[None, :]).reshape(-1)
+        cx, cy = self.ctx_shape
+        if mc and cx * cy * mc * mc <= 1 << 20:  # one row per block: a lookup is cheaper than the index arithmetic
+            corner = (np.arange(cx)[:, None] * crow + np.arange(cy)[None, :]).reshape(-1, 1)
+            self.ctx_table = corner + self.ctx_index
         self.peak_half = int(self.sc.peak_radius_km / self.sc.cell_km)
         self.n_steps = self.sc.n_steps
         shift = self.pad - mm // 2
         self.row, self.patch_offset = row, shift * row + shift
+        if self.nx * self.ny * mm * mm <= 1 << 20:  # one row per cell: a lookup is cheaper than the index arithmetic
+            corner = (np.arange(self.nx)[:, None] * row + np.arange(self.ny)[None, :]).reshape(-1, 1)
+            self.patch_table = (corner + self.patch_offset + self.patch_index).astype(np.int32)
+        sc, uv = self.sc, self.sc.uuv
+        self.uuv_params = (sc.step_min, uv.speed_kmh, uv.evasion_speed_kmh, uv.evasion, uv.detect_radius_km,
+                           uv.evasion_radius_km, uv.evasion_duration_min, sc.width_km, sc.height_km)
 
     @property
     def ctx_dim(self) -> int:
@@ -170,6 +185,9 @@ class Game:
     red_cells: list = field(default_factory=list)  # grid cell (i, j) of each unit
     pooled_buf: np.ndarray | None = None  # working space of the knowledge context: the pooled belief, zero border
     route_list: list = field(default_factory=list)  # ``route`` as [x, y] km lists (Python floats index cheaply)
+    # bf.predict's views for belief_buf -> spare_buf, then for the way back (swapped with the buffers; built by the
+    # first prediction step)
+    predict_views: tuple = ()
 
     @property
     def red_pos(self) -> np.ndarray:
@@ -206,41 +224,52 @@ class Game:
         return pheromone.level(self.pheromone_stored[p:p + m.nx, p:p + m.ny], self.pheromone_g)
 
 
+def _clip(v: float, lo: float, hi: float) -> float:
+    """``float(np.clip(v, lo, hi))`` for a Python float, without numpy's per-call cost (the same value, -0.0 and NaN
+    included)."""
+    if v != v:
+        return v
+    v = v if v > lo else lo
+    return v if v < hi else hi
+
+
 def new_game(m: Model, rng: np.random.Generator) -> Game:
     sc = m.sc
     n, pad = m.n_units, m.pad
     shape = (m.nx + 2 * pad, m.ny + 2 * pad)
-    buf = np.zeros(shape, dtype=np.float32)
-    buf[pad:pad + m.nx, pad:pad + m.ny] = m.prior
+    if m.prior_buf is None:  # the padded float32 prior, built once
+        m.prior_buf = np.zeros(shape, dtype=np.float32)
+        m.prior_buf[pad:pad + m.nx, pad:pad + m.ny] = m.prior
+    buf = m.prior_buf.copy()
+    w, h = sc.width_km, sc.height_km
     # The true start is the datum plus the intelligence error; the route is one of the mission routes.
-    x0 = float(np.clip(sc.datum_km[0] + sc.intel_error_km * rng.standard_normal(), 0.0, sc.width_km))
-    y0 = float(np.clip(sc.datum_km[1] + sc.intel_error_km * rng.standard_normal(), 0.0, sc.height_km))
-    offsets = np.asarray(sc.uuv.routes[int(rng.integers(len(sc.uuv.routes)))], dtype=np.float64)
-    route = offsets + (x0, y0)
+    x0 = _clip(sc.datum_km[0] + sc.intel_error_km * rng.standard_normal(), 0.0, w)
+    y0 = _clip(sc.datum_km[1] + sc.intel_error_km * rng.standard_normal(), 0.0, h)
+    legs = [[dx + x0, dy + y0] for dx, dy in sc.uuv.routes[int(rng.integers(len(sc.uuv.routes)))]]
     if sc.protected_point_km is not None:
-        route = np.vstack([route, sc.protected_point_km])
-    route[:, 0] = np.clip(route[:, 0], 0.0, sc.width_km)
-    route[:, 1] = np.clip(route[:, 1], 0.0, sc.height_km)
-    uuv = UUVState(x0, y0, math.atan2(route[0, 1] - y0, route[0, 0] - x0), 0, -math.inf, 0.0, 0.0, 0)
+        legs.append([float(v) for v in sc.protected_point_km])
+    route_list = [[_clip(x, 0.0, w), _clip(y, 0.0, h)] for x, y in legs]
+    route = np.array(route_list, dtype=np.float64).reshape(-1, 2)
+    uuv = UUVState(x0, y0, math.atan2(route_list[0][1] - y0, route_list[0][0] - x0), 0, -math.inf, 0.0, 0.0, 0)
     # The cue is cue_age old: the UUV has been on its way that long before the team arrives.
-    no_red = np.zeros((0, 2))
     for k in range(int(round(sc.cue_age_min / sc.step_min))):
-        uuv = uuv_step(uuv, route, no_red, k * sc.step_min, sc.step_min, sc.uuv.speed_kmh, sc.uuv.evasion_speed_kmh,
-                       False, 0.0, sc.uuv.evasion_radius_km, 0.0, sc.width_km, sc.height_km)
-    offs = (np.arange(n) - (n - 1) / 2.0) * sc.formation_spacing_km
-    red = np.stack([np.full(n, sc.red_start_km[0]), sc.red_start_km[1] + offs], axis=1)
-    red[:, 1] = np.clip(red[:, 1], 0.0, sc.height_km)
+        uuv = uuv_step(uuv, route_list, [], k * sc.step_min, sc.step_min, sc.uuv.speed_kmh, sc.uuv.evasion_speed_kmh,
+                       False, 0.0, sc.uuv.evasion_radius_km, 0.0, w, h)
+    sx, sy = float(sc.red_start_km[0]), float(sc.red_start_km[1])
+    red = [[sx, _clip(sy + (k - (n - 1) / 2.0) * sc.formation_spacing_km, 0.0, h)] for k in range(n)]
     heading = motion.heading_towards(sc.datum_km[0] - sc.red_start_km[0], sc.datum_km[1] - sc.red_start_km[1],
                                      sc.n_headings)
     nh = sc.n_helicopters
     return Game(
-        t=0, red_xy=red.tolist(), red_headings=[int(heading)] * n, fuel=[1.0] * n,
+        t=0, red_xy=red, red_headings=[int(heading)] * n, fuel=[1.0] * n,
         buoys_count=[int(sc.helicopter.sonar_buoys)] * nh, torpedoes_count=[int(sc.helicopter.torpedoes)] * nh, buoys=[], uuv=uuv, route=route,
-        belief_buf=buf, spare_buf=np.zeros_like(buf), scratch_buf=np.zeros_like(buf), buoy_miss_field=np.ones_like(buf),
+        belief_buf=buf, spare_buf=np.zeros(shape, dtype=np.float32), scratch_buf=np.zeros(shape, dtype=np.float32),
+        buoy_miss_field=np.ones(shape, dtype=np.float32),
         pheromone_stored=np.zeros(shape, dtype=np.float64),
-        red_cells=[sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in red.tolist()],
-        pooled_buf=np.zeros((m.ctx_shape[0] + 2 * (m.ctx_cells // 2), m.ctx_shape[1] + 2 * (m.ctx_cells // 2))),
-        route_list=route.tolist(),
+        red_cells=[sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in red],
+        pooled_buf=np.zeros((m.ctx_shape[0] + 2 * (m.ctx_cells // 2), m.ctx_shape[1] + 2 * (m.ctx_cells // 2)),
+                            dtype=np.float32),
+        route_list=route_list,
     )
 
 
@@ -266,7 +295,7 @@ def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[
     avoidance overrides, MAD really on per UAV, fuel burnt per unit, fuel left per unit)."""
     sc, n, nu = m.sc, m.n_units, m.n_uavs
     pos = g.red_xy
-    step_km = [d if a else 0.0 for d, a in zip(m.step_km_list, alive)]
+    step_km = m.step_km_list if all(alive) else [d if a else 0.0 for d, a in zip(m.step_km_list, alive)]
     overrides = 0
     new_pos = motion.move(pos, headings, step_km, m.vectors_list, sc.width_km, sc.height_km)
     close = n > 1 and motion.any_too_close(new_pos, sc.d_col_km)
@@ -276,8 +305,9 @@ def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[
         new_pos = motion.move(pos, headings, step_km, m.vectors_list, sc.width_km, sc.height_km)
         close = motion.any_too_close(new_pos, sc.d_col_km)
     g.red_xy = new_pos
-    g.red_cells = [sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in new_pos]
-    g.red_headings = [int(h) for h in headings]
+    c, nx, ny = sc.cell_km, m.nx, m.ny
+    g.red_cells = [sensors.cell_of(x, y, c, nx, ny) for x, y in new_pos]
+    g.red_headings = list(map(int, headings))
     mad_active = [bool(mad_on[k]) and alive[k] for k in range(nu)]
     energy = list(g.fuel)
     burn = []
@@ -329,49 +359,60 @@ def _predict(m: Model, g: Game) -> None:
     """The belief's prediction step (in sub-steps); the last step's normalization rides on the first sub-step's
     weights, which saves a pass over the map."""
     stencil, repeats = m.stencils[min(g.t, len(m.stencils) - 1)]
+    scale = g.belief_scale
     for r in range(repeats):
-        weights = tuple(w * g.belief_scale for w in stencil) if r == 0 else stencil
-        bf.predict(g.belief_buf, weights, g.spare_buf, m.pad, g.scratch_buf)
+        weights = [w * scale for w in stencil] if r == 0 else stencil
+        views = g.predict_views
+        # views of these very buffers? (a pickled or deep-copied game holds copies instead: build them again)
+        if not views or not (views[0].src.base is g.belief_buf and views[0].res.base is g.spare_buf
+                             and views[0].tmp_wide.base is g.scratch_buf):
+            views = g.predict_views = (bf.predict_views(g.belief_buf, g.spare_buf, m.pad, g.scratch_buf),
+                                       bf.predict_views(g.spare_buf, g.belief_buf, m.pad, g.scratch_buf))
+        bf.predict(g.belief_buf, weights, g.spare_buf, m.pad, g.scratch_buf, views[0])
         g.belief_buf, g.spare_buf = g.spare_buf, g.belief_buf
+        g.predict_views = views[::-1]
 
 
 def _sense_uavs(m: Model, g: Game, pos: list, alive: list, mad_active: list, uuv_cell: tuple, draws: list,
                 cover: list, explore: list, reports: list) -> bool:
     """Every UAV's camera (and MAD) looks; Bayes update for misses and reports; pheromone. Fills ``cover`` (P_i),
     ``explore`` (novelty) and ``reports``; returns whether any look was a true detection."""
-    buf, pad = g.belief_buf, m.pad
+    buf, pher, pad = g.belief_buf, g.pheromone_stored, m.pad
     cam, mad = m.camera, m.mad
-    gph = g.pheromone_g
+    gph, amount = g.pheromone_g, m.sc.reward.pheromone_deposit
+    ui, uj = uuv_cell
     true_detection = False
     for k in range(m.n_uavs):
         if not alive[k]:
             continue
-        x, y = pos[k]
         cell = g.red_cells[k]
-        fp = m.camera_mad if mad_active[k] else cam
-        sl = _slices(cell, pad, fp.half)
+        mad_k = mad_active[k]
+        fp = m.camera_mad if mad_k else cam
+        i, j, hf = cell[0] + pad, cell[1] + pad, fp.half
+        sl = slice(i - hf, i + hf + 1), slice(j - hf, j + hf + 1)
         box = buf[sl]
         cover[k] = bf.covered_mass(box, fp.detect)
+        di, dj = ui - cell[0], uj - cell[1]
+        d2 = di * di + dj * dj  # the UUV's squared distance in cells (sensors.in_footprint)
         d = 4 * k
-        rep_cam, det_cam = sensors.look(sensors.in_footprint(cell, uuv_cell, cam.r2_cells), cam.pd, cam.pfa,
-                                        draws[d], draws[d + 1])
+        rep_cam, det_cam = sensors.look(d2 <= cam.r2_cells, cam.pd, cam.pfa, draws[d], draws[d + 1])
         rep_mad = det_mad = False
-        if mad_active[k]:
-            rep_mad, det_mad = sensors.look(sensors.in_footprint(cell, uuv_cell, mad.r2_cells), mad.pd, mad.pfa,
-                                            draws[d + 2], draws[d + 3])
+        if mad_k:
+            rep_mad, det_mad = sensors.look(d2 <= mad.r2_cells, mad.pd, mad.pfa, draws[d + 2], draws[d + 3])
         true_detection = true_detection or det_cam or det_mad
         if not (rep_cam or rep_mad):
             bf.apply_miss(box, fp.miss)
         else:
-            for used, rep, sfp, kind in ((True, rep_cam, cam, "camera"), (mad_active[k], rep_mad, mad, "mad")):
+            x, y = pos[k]
+            for used, rep, sfp, kind in ((True, rep_cam, cam, "camera"), (mad_k, rep_mad, mad, "mad")):
                 if used and rep:
                     bf.apply_hit(buf, _slices(cell, pad, sfp.half), sfp.mask, sfp.pd, sfp.pfa)
                     reports.append((kind, k, x, y))
                 elif used:
                     bf.apply_miss(buf[_slices(cell, pad, sfp.half)], sfp.miss)
-        pbox = g.pheromone_stored[sl]
+        pbox = pher[sl]
         explore[k] = pheromone.novelty(pbox, fp.mask_f, fp.n_cells, gph)
-        pheromone.deposit(pbox, fp.mask_f, gph, m.sc.reward.pheromone_deposit, fp.mask)
+        pheromone.deposit(pbox, fp.mask_f, gph, amount, fp.mask, fp.full)
     return true_detection
 
 
@@ -386,14 +427,18 @@ def _sense_buoys(m: Model, g: Game, uuv_cell: tuple, draws: list, cover: list, r
         cover[nu] += float(np.vdot(buf, g.buoy_detect_field))  # P(some buoy detects), credited to helicopter 0
     bfp = m.buoy
     ui, uj = uuv_cell
+    r2, pd, pfa = bfp.r2_cells, bfp.pd, bfp.pfa
     looks = []
-    buoy_true = False
+    buoy_true = any_report = False
     for b, u1, u2 in zip(g.buoys, draws[4 * nu::2], draws[4 * nu + 1::2]):
-        di, dj = b.cell[0] - ui, b.cell[1] - uj
-        det = di * di + dj * dj <= bfp.r2_cells and u1 < bfp.pd
-        looks.append(det or u2 < bfp.pfa)
+        bi, bj = b.cell
+        di, dj = bi - ui, bj - uj
+        det = di * di + dj * dj <= r2 and u1 < pd
+        rep = det or u2 < pfa
+        looks.append(rep)
         buoy_true = buoy_true or det
-    if not any(looks):
+        any_report = any_report or rep
+    if not any_report:
         lo, hi = g.buoy_rows  # the field is 1.0 outside these rows, so the rest of the map is unchanged
         buf[lo:hi] *= g.buoy_miss_field[lo:hi]
     else:
@@ -420,9 +465,7 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
     t_min = g.t * sc.step_min
     alive = [e > 0.0 for e in g.fuel]
     pos, close, overrides, mad_active, burn, energy = _fly(m, g, headings, mad_on, alive)
-    u = g.uuv = uuv_step(g.uuv, g.route_list, pos, t_min, sc.step_min, sc.uuv.speed_kmh, sc.uuv.evasion_speed_kmh,
-                         sc.uuv.evasion, sc.uuv.detect_radius_km, sc.uuv.evasion_radius_km,
-                         sc.uuv.evasion_duration_min, sc.width_km, sc.height_km)
+    u = g.uuv = uuv_step(g.uuv, g.route_list, pos, t_min, *m.uuv_params)
     uuv_cell = sensors.cell_of(u.x, u.y, sc.cell_km, m.nx, m.ny)
     was_neutralized, was_localized, was_detected = g.neutralized, g.localized, g.detected
     spent = _helicopter_stores(m, g, pos, alive, release, deploy, t_min, rng)
@@ -452,7 +495,7 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
     if success and math.isnan(g.completion_min):
         g.completion_min = now
     g.t += 1
-    cannot_act = not any(e > 0.0 for e in energy) or (
+    cannot_act = max(energy) <= 0.0 or (  # no fuel left anywhere (energies are never NaN)
         sc.mode == "countermeasures" and not g.neutralized and sum(g.torpedoes_count) == 0)
     terminated = bool(success or g.failed or cannot_act)
     truncated = (not terminated) and g.t >= m.n_steps
@@ -487,7 +530,7 @@ def observe(m: Model, g: Game, shared: bool, advice: list | None = None) -> np.n
     pooled over blocks of ``obs_context_block_cells`` cells around the unit's block, divided by the pooled map's
     maximum, the belief peak's offset from the unit ((px - x) / W, (py - y) / H), the belief mass within
     ``peak_radius_km`` of the peak, and elapsed / T_max; then, when ``obs_advice``, the unit's ``advice`` (n lists
-    of ``ADVICE_DIM`` floats, required then); then for each other unit in index order
+    of ``ADVICE_DIM`` floats, required then, else None); then for each other unit in index order
     (dx / d_comm, dy / d_comm, 1) if within d_comm else (0, 0, 0); helicopter rows add every UAV's (x / W, y / H)
     and B / B0, T / T0. UAV rows are ``m.obs_dim_uav`` long (padded with zeros to the helicopter's length when
     ``shared``).
@@ -504,45 +547,58 @@ def observe(m: Model, g: Game, shared: bool, advice: list | None = None) -> np.n
     pos = g.red_xy
     flat = g.belief_buf.reshape(-1)
     peak = int(flat.argmax())
-    row, shift = m.row, m.patch_offset
-    index = np.add.outer([i * row + j + shift for i, j in g.red_cells], m.patch_index)
+    if m.patch_table is not None:
+        ny = m.ny
+        index = m.patch_table.take([i * ny + j for i, j in g.red_cells], axis=0)
+    else:
+        row, shift = m.row, m.patch_offset
+        index = np.array([i * row + j + shift for i, j in g.red_cells]).reshape(-1, 1) + m.patch_index
     np.multiply(flat.take(index), 1.0 / float(flat[peak]), out=obs[:, a:b])
     if mc:
         _pooled_patches(m, g, obs[:, b:c])
-    # The scalar parts, built as Python lists and converted at once (numpy's per-call and per-element costs dominate)
+        px, py, mass, elapsed = _peak_scalars(m, g, peak)
+    # The scalar parts, built as one Python list and converted at once (numpy's per-call and per-element costs
+    # dominate); list extends run in C
     energy = g.fuel
     w, h, dc = sc.width_km, sc.height_km, sc.d_comm_km
-    heads = [[x / w, y / h, e] for (x, y), e in zip(pos, energy)]
-    if shared:
-        heads = [([1.0, 0.0] if k < nu else [0.0, 1.0]) + hd for k, hd in enumerate(heads)]
-    tails = _context_scalars(m, g, pos, peak) if mc else [[] for _ in range(n)]
-    if sc.obs_advice:
-        for k in range(n):
-            tails[k] += advice[k]
+    nh = sc.n_helicopters
+    if nh:
+        b0, t0 = max(sc.helicopter.sonar_buoys, 1), max(sc.helicopter.torpedoes, 1)
+        uav_xy = [v for x, y in pos[:nu] for v in (x / w, y / h)]
+        no_extras = (0.0,) * (2 * nu + 2)
+    vals = []
     for k, (x, y) in enumerate(pos):
-        nb = tails[k]
+        if shared:
+            vals += (1.0, 0.0) if k < nu else (0.0, 1.0)
+        vals += (x / w, y / h, energy[k])
+        if mc:
+            vals += ((px - x) / w, (py - y) / h, mass, elapsed)
+        if advice is not None:
+            vals += advice[k]
         for j, (xj, yj) in enumerate(pos):
             if j != k:
                 dx, dy = (xj - x) / dc, (yj - y) / dc
-                nb += [dx, dy, 1.0] if dx * dx + dy * dy <= 1.0 else [0.0, 0.0, 0.0]
-    if sc.n_helicopters:
-        b0, t0 = max(sc.helicopter.sonar_buoys, 1), max(sc.helicopter.torpedoes, 1)
-        uav_xy = [v for xy in heads[:nu] for v in xy[off:off + 2]]
-        no_extras = [0.0] * (2 * nu + 2)
-        buoys_left, torpedoes_left = g.buoys_count, g.torpedoes_count
-        for k in range(n):
+                vals += (dx, dy, 1.0) if dx * dx + dy * dy <= 1.0 else (0.0, 0.0, 0.0)
+        if nh:
             if k >= nu:
-                tails[k] += uav_xy + [buoys_left[k - nu] / b0, torpedoes_left[k - nu] / t0]
+                vals += uav_xy
+                vals += (g.buoys_count[k - nu] / b0, g.torpedoes_count[k - nu] / t0)
             else:
-                tails[k] += no_extras
-    vals = []
-    for hd, tl in zip(heads, tails):  # list extends run in C, a comprehension's loop in bytecode
-        vals += hd
-        vals += tl
+                vals += no_extras
     rows = np.fromiter(vals, dtype=np.float64, count=len(vals)).reshape(n, -1)  # the same float32 rounding
     obs[:, :a] = rows[:, :a]
     obs[:, c:] = rows[:, a:]
     return obs
+
+
+def observe_new(m: Model, g: Game, shared: bool) -> np.ndarray:
+    """:func:`observe` of a fresh game from :func:`new_game` (a new array). Every game starts from the same Red
+    picture (the prior, the start formation, full tanks and stores; the UUV's random start is not in it), so it is
+    computed once per model and copied."""
+    rows = m.first_rows.get(bool(shared))
+    if rows is None:
+        rows = m.first_rows[bool(shared)] = observe(m, g, shared)
+    return rows.copy()
 
 
 def _pooled_patches(m: Model, g: Game, out: np.ndarray) -> None:
@@ -556,24 +612,31 @@ def _pooled_patches(m: Model, g: Game, out: np.ndarray) -> None:
     if pad + cx * bl > buf.shape[0] or pad + cy * bl > buf.shape[1]:
         buf, top = np.zeros((cx * bl, cy * bl), dtype=buf.dtype), 0
         buf[:m.nx, :m.ny] = g.belief_buf[pad:pad + m.nx, pad:pad + m.ny]
-    sums = bf.block_sums(buf, top, top, (cx, cy), bl)  # float32 (cx, cy), non-negative: its maximum is the padded map's
-    pooled = g.pooled_buf  # float64, zero border of hc blocks
-    pooled[hc:hc + cx, hc:hc + cy] = sums
-    crow = cy + 2 * hc
-    index = np.add.outer([(i // bl) * crow + j // bl for i, j in g.red_cells], m.ctx_index)
-    np.multiply(pooled.reshape(-1).take(index), 1.0 / float(sums.max()), out=out)
+    pooled = g.pooled_buf  # float32 like the sums, zero border of hc blocks
+    # the prediction step's scratch buffer (free between steps, and warm) holds the in-row sums
+    work = g.scratch_buf.reshape(-1) if g.scratch_buf.size >= buf.size else None
+    bf.block_sums(buf, top, top, (cx, cy), bl, out=pooled[hc:hc + cx, hc:hc + cy], work=work)
+    # the sums are non-negative: the padded map's maximum is theirs (pooled.max() without its Python-level wrapper)
+    scale = 1.0 / float(np.maximum.reduce(pooled, axis=None))
+    if m.ctx_table is not None:
+        index = m.ctx_table.take([(i // bl) * cy + j // bl for i, j in g.red_cells], axis=0)
+    else:
+        crow = cy + 2 * hc
+        index = np.array([(i // bl) * crow + j // bl for i, j in g.red_cells]).reshape(-1, 1) + m.ctx_index
+    # in float64 (the sums converted exactly), rounded once to float32
+    np.multiply(pooled.reshape(-1).take(index), scale, out=out, dtype=np.float64)
 
 
-def _context_scalars(m: Model, g: Game, pos: list, peak: int) -> list:
-    """The knowledge context's scalars per unit, [(px - x) / W, (py - y) / H, peak mass, elapsed / T_max], as n
-    fresh lists; ``peak`` is the flat index of the belief's highest cell in the padded buffer."""
+def _peak_scalars(m: Model, g: Game, peak: int) -> tuple[float, float, float, float]:
+    """The knowledge context's shared scalars: the belief peak's cell centre (px, py) km, the belief mass within
+    ``peak_radius_km`` of it and elapsed / T_max; ``peak`` is the flat index of the belief's highest cell in the
+    padded buffer."""
     sc, pad, r = m.sc, m.pad, m.peak_half
     pi, pj = divmod(peak, m.row)
-    mass = min(float(g.belief_buf[pi - r:pi + r + 1, pj - r:pj + r + 1].sum()) * g.belief_scale, 1.0)
+    mass = min(float(np.add.reduce(g.belief_buf[pi - r:pi + r + 1, pj - r:pj + r + 1], axis=None)) * g.belief_scale,
+               1.0)  # .sum() without its Python-level wrapper
     px, py = (pi - pad + 0.5) * sc.cell_km, (pj - pad + 0.5) * sc.cell_km
-    w, h = sc.width_km, sc.height_km
-    elapsed = min(g.t / m.n_steps, 1.0)
-    return [[(px - x) / w, (py - y) / h, mass, elapsed] for x, y in pos]
+    return px, py, mass, min(g.t / m.n_steps, 1.0)
 
 
 def global_state(m: Model, g: Game) -> np.ndarray:
