@@ -20,9 +20,13 @@ default:
   policy_gradient: own      # actor loss with agent i's action from the actor, the others' from the buffer
                             # (MADDPG's form; 'joint', all from the actor, let the critic be exploited)
   critic_observes: joint    # the twin critic sees every agent's observation (own: only the agent's; actions joint)
+  n_steps: 1                # n-step returns (3 was tried: no gain, README Results)
+  actor_starts: 0           # gradient steps of the critic alone before the actor's first update
+  advice_weight: 0.0        # the advised actor's price for leaving the advice (needs policy.advice_gain > 0)
   policy:
     net_arch: [256, 256]
     activation: relu
+    advice_gain: 0.0        # > 0 with env_kwargs.obs_advice: true: the advised actor (README, Training)
 surveillance: {}
 interception: {}
 countermeasures: {}
