@@ -91,3 +91,33 @@ def test_bad_advice_settings_are_clear_errors(tmp_path, capsys, argv, message):
     rc = train_main(["--timesteps", "10", "--log-dir", str(tmp_path), "--no-progress", *argv])
     assert rc == 2
     assert message in capsys.readouterr().err
+
+
+def test_per_agent_advice_weights_hold_only_their_agents_to_the_advice():
+    """advice_weight per agent slot: the slots at 0 learn freely, the others pay for departing. With a large price
+    on the UAVs (slots 0, 1) and none on the helicopter (slot 2), the helicopter's correction grows more."""
+    env = uavsearch.parallel_env("surveillance", 1, shared_spaces=True, **ADVISED)
+    model = MADSAC("MlpPolicy", make_vec_env(n_envs=2, seed=0, **ADVISED), seed=0, advice_weight=[100.0, 100.0, 0.0],
+                   policy_kwargs=_policy_kwargs(env.scenario), **SMALL)
+    assert model.advice_weights == [100.0, 100.0, 0.0]
+    model.learn(600)
+    obs = th.as_tensor(np.stack([env.reset(seed=2)[0][a] for a in env.possible_agents]))
+    with th.no_grad():
+        model.policy.actor.get_action_dist_params(obs)
+    correction = model.policy.actor.last_correction.abs().mean(dim=1)
+    assert correction[2] > correction[:2].max()
+    with pytest.raises(ValueError, match="one per agent"):
+        MADSAC("MlpPolicy", make_vec_env(n_envs=1, seed=0, **ADVISED), advice_weight=[0.1, 0.1],
+               policy_kwargs=_policy_kwargs(env.scenario), **SMALL)
+
+
+def test_a_model_saved_with_one_advice_weight_keeps_paying_it_after_load(tmp_path):
+    env = uavsearch.parallel_env("surveillance", 1, shared_spaces=True, **ADVISED)
+    model = MADSAC("MlpPolicy", make_vec_env(n_envs=1, seed=0, **ADVISED), seed=0, advice_weight=0.5,
+                   policy_kwargs=_policy_kwargs(env.scenario), **SMALL)
+    model.save(tmp_path / "m")
+    loaded = MADSAC.load(tmp_path / "m", env=make_vec_env(n_envs=1, seed=0, **ADVISED))
+    assert loaded.advice_weights == [0.5, 0.5, 0.5]
+    del loaded.advice_weights  # as a model saved before per-agent weights existed
+    loaded.learn(120)
+    assert loaded.advice_weights == [0.5, 0.5, 0.5]

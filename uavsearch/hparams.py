@@ -84,12 +84,14 @@ class MADSACConfig(SACConfig):
     critic_observes: Literal["joint", "own"] = "joint"  # the critic's observations: all agents', or the agent's own
     actor_starts: int = field(default=0, metadata={"range": (0, None)})  # gradient steps of the critic alone first
     advice_weight: float = field(default=0.0, metadata={"range": (0.0, None)})  # penalty on leaving the advice
+    advice_weight_per_agent: tuple[float, ...] = ()  # one per agent of a copy (e.g. [0.1, 0.1, 0]); overrides it
 
     def sb3_kwargs(self) -> dict:
         kw = super().sb3_kwargs()
         kw["policy_kwargs"] = {**kw["policy_kwargs"], "critic_observes": self.critic_observes}
         return {**kw, "policy_delay": self.policy_delay, "policy_gradient": self.policy_gradient,
-                "actor_starts": self.actor_starts, "advice_weight": self.advice_weight}
+                "actor_starts": self.actor_starts,
+                "advice_weight": list(self.advice_weight_per_agent) or self.advice_weight}
 
 
 @dataclass(frozen=True)

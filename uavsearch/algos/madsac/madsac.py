@@ -20,6 +20,7 @@ same VecEnv, and ``batch_size`` counts joint transitions (each holds n_agents ro
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import ClassVar
 
 import numpy as np
@@ -49,14 +50,16 @@ class MADSAC(JointTransitions, SAC):
     :param actor_starts: gradient steps of the critic alone before the actor and the temperature first update
         (0: from the first); a policy that starts from good advice is not then moved by an untrained critic
     :param advice_weight: weight of the penalty on the advised actor's departure from the advice (0: none; needs
-        an AdvisedActor when > 0)
+        an AdvisedActor when > 0); a sequence gives one weight per agent slot of a copy (e.g. the UAVs held to the
+        advice, the helicopter free)
     """
 
     policy_aliases: ClassVar[dict[str, type[BasePolicy]]] = {"MlpPolicy": MADSACPolicy, "MADSACPolicy": MADSACPolicy}
     policy: MADSACPolicy
 
     def __init__(self, policy, env, *args, n_agents: int | None = None, policy_delay: int = 1,
-                 policy_gradient: str = "own", actor_starts: int = 0, advice_weight: float = 0.0, **kwargs):
+                 policy_gradient: str = "own", actor_starts: int = 0, advice_weight: float | Sequence[float] = 0.0,
+                 **kwargs):
         if policy_gradient not in ("joint", "own"):
             raise ValueError(f"policy_gradient {policy_gradient!r} is not allowed; allowed: 'joint', 'own'")
         self.policy_gradient = policy_gradient
@@ -65,9 +68,14 @@ class MADSAC(JointTransitions, SAC):
         super().__init__(policy, env, *args, _init_setup_model=False, **kwargs)
         self.policy_delay = policy_delay
         self._init_joint(n_agents, init_setup_model)
-        if init_setup_model and advice_weight and not isinstance(self.actor, AdvisedActor):
+        weights = [float(advice_weight)] * (self.n_agents or 1) if np.isscalar(advice_weight) else list(advice_weight)
+        if self.n_agents is not None and len(weights) != self.n_agents or any(not w >= 0.0 for w in weights):
+            raise ValueError(f"advice_weight = {advice_weight}; allowed: a number >= 0, or one per agent of a copy "
+                             f"({self.n_agents})")
+        if init_setup_model and any(weights) and not isinstance(self.actor, AdvisedActor):
             raise ValueError(f"advice_weight = {advice_weight} needs an advised actor (policy_kwargs advice_columns, "
                              "or train.py's policy.advice_gain > 0); allowed without one: 0")
+        self.advice_weights = weights if any(weights) else None
 
     def _actor_action_log_prob(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
         """a_i ~ pi(.|o_i) for every agent of every sample: obs (B, n, *obs_shape) -> (B, n, A), log_prob (B, n)."""
@@ -136,8 +144,12 @@ class MADSAC(JointTransitions, SAC):
                 else:  # only agent i's action from pi, the others' from the buffer (as MADDPG)
                     min_qf_pi = self._q_own_action_replaced(replay_data.observations, replay_data.actions, actions_pi)
                 actor_loss = (ent_coef * log_prob - min_qf_pi).mean()
-                if self.advice_weight:
-                    actor_loss = actor_loss + self.advice_weight * self.actor.last_correction.pow(2).mean()
+                weights = getattr(self, "advice_weights", None)
+                if weights is None and np.isscalar(self.advice_weight) and self.advice_weight:
+                    weights = self.advice_weights = [float(self.advice_weight)] * self.n_agents  # saved before it
+                if weights:
+                    departure = self.actor.last_correction.reshape(*actions_pi.shape).pow(2).mean(dim=2)  # (B, n)
+                    actor_loss = actor_loss + (departure * departure.new_tensor(weights)).mean()
                 actor_losses.append(actor_loss.item())
                 self.actor.optimizer.zero_grad()
                 actor_loss.backward()
