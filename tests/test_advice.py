@@ -117,7 +117,6 @@ def test_a_model_saved_with_one_advice_weight_keeps_paying_it_after_load(tmp_pat
                    policy_kwargs=_policy_kwargs(env.scenario), **SMALL)
     model.save(tmp_path / "m")
     loaded = MADSAC.load(tmp_path / "m", env=make_vec_env(n_envs=1, seed=0, **ADVISED))
-    assert loaded.advice_weights == [0.5, 0.5, 0.5]
-    del loaded.advice_weights  # as a model saved before per-agent weights existed
+    assert loaded.advice_weights == [0.5, 0.5, 0.5]  # derived from the saved advice_weight, as for older models
     loaded.learn(120)
     assert loaded.advice_weights == [0.5, 0.5, 0.5]

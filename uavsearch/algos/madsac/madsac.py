@@ -68,14 +68,21 @@ class MADSAC(JointTransitions, SAC):
         super().__init__(policy, env, *args, _init_setup_model=False, **kwargs)
         self.policy_delay = policy_delay
         self._init_joint(n_agents, init_setup_model)
-        weights = [float(advice_weight)] * (self.n_agents or 1) if np.isscalar(advice_weight) else list(advice_weight)
-        if self.n_agents is not None and len(weights) != self.n_agents or any(not w >= 0.0 for w in weights):
-            raise ValueError(f"advice_weight = {advice_weight}; allowed: a number >= 0, or one per agent of a copy "
-                             f"({self.n_agents})")
-        if init_setup_model and any(weights) and not isinstance(self.actor, AdvisedActor):
-            raise ValueError(f"advice_weight = {advice_weight} needs an advised actor (policy_kwargs advice_columns, "
-                             "or train.py's policy.advice_gain > 0); allowed without one: 0")
-        self.advice_weights = weights if any(weights) else None
+        if self.n_agents is not None:
+            weights = self.advice_weights or []
+            if not np.isscalar(advice_weight) and len(advice_weight) != self.n_agents or any(w < 0 for w in weights):
+                raise ValueError(f"advice_weight = {advice_weight}; allowed: a number >= 0, or one per agent of a "
+                                 f"copy ({self.n_agents})")
+            if init_setup_model and weights and not isinstance(self.actor, AdvisedActor):
+                raise ValueError(f"advice_weight = {advice_weight} needs an advised actor (policy_kwargs "
+                                 "advice_columns, or train.py's policy.advice_gain > 0); allowed without one: 0")
+
+    @property
+    def advice_weights(self) -> list[float] | None:
+        """``advice_weight`` as one weight per agent slot, or None when every weight is 0."""
+        w = self.advice_weight
+        weights = [float(w)] * self.n_agents if np.isscalar(w) else [float(v) for v in w]
+        return weights if any(weights) else None
 
     def _actor_action_log_prob(self, obs: th.Tensor) -> tuple[th.Tensor, th.Tensor]:
         """a_i ~ pi(.|o_i) for every agent of every sample: obs (B, n, *obs_shape) -> (B, n, A), log_prob (B, n)."""
@@ -144,9 +151,7 @@ class MADSAC(JointTransitions, SAC):
                 else:  # only agent i's action from pi, the others' from the buffer (as MADDPG)
                     min_qf_pi = self._q_own_action_replaced(replay_data.observations, replay_data.actions, actions_pi)
                 actor_loss = (ent_coef * log_prob - min_qf_pi).mean()
-                weights = getattr(self, "advice_weights", None)
-                if weights is None and np.isscalar(self.advice_weight) and self.advice_weight:
-                    weights = self.advice_weights = [float(self.advice_weight)] * self.n_agents  # saved before it
+                weights = self.advice_weights
                 if weights:
                     departure = self.actor.last_correction.reshape(*actions_pi.shape).pow(2).mean(dim=2)  # (B, n)
                     actor_loss = actor_loss + (departure * departure.new_tensor(weights)).mean()
