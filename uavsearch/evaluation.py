@@ -102,6 +102,19 @@ def observation_overrides(run_dir: Path) -> dict:
     return {k: trained[k] for k in OBSERVATION_FIELDS if k in trained}
 
 
+def trained_scenario(run_dir: Path):
+    """The run's own scenario as it trained on it (every field of its ``config.yml``, reward weights included)."""
+    import yaml
+
+    from uavsearch.scenario import load_scenario
+
+    with open(run_dir / "config.yml") as fh:
+        trained = dict((yaml.safe_load(fh) or {})["scenario"])
+    name, level = trained.pop("name"), int(trained.pop("level"))
+    trained.pop("mode", None)  # the shipped scenario's name fixes it
+    return load_scenario(name, level, **trained)
+
+
 def run_episode(env: SearchParallelEnv, policy, seed: int) -> Episode:
     """One episode with ``policy.predict(obs, episode_start=...) -> (actions, state)``; the env is reset with
     ``seed``."""

@@ -1,0 +1,279 @@
+"""Does a trained critic know which actions are better? Its Q-values against Monte Carlo returns of the true game.
+
+    python -m uavsearch.critic_probe RUN [--episodes 20] [--every 6] [--rollouts 6] [--seed 20000] [--out DIR]
+
+A policy-gradient learner improves on its policy only where its critic ranks actions the way the game does. This
+probe measures that ranking directly. It plays the run's deterministic policy on evaluation episodes; every
+``every`` steps it picks one agent (in turn) and tries, from a copy of the game, each of the N_h headings for that
+agent (the agent's switches and the other agents' actions as the policy chose them) and the policy's own action.
+Each candidate's return for that agent, sum_k gamma^k r_{t+k} to the episode's end with the policy acting after the
+first step, is estimated over ``rollouts`` copies. Copy r of every candidate draws from the same generator seed, so
+the candidates' differences are not swamped by the sensors' own noise (common random numbers).
+
+Per probed state it compares the critic's min_j Q_j(s, a) (MADSAC: the centralized critic with the other agents'
+actions fixed; SAC: the agent's own critic) with those returns:
+
+- ``rank_corr``: Spearman correlation of Q and the return over the candidates;
+- ``gain_critic``: return of the critic's favourite candidate minus the policy's own (what following the critic's
+  gradient to its end is worth; negative: the critic points to worse play);
+- ``gain_best``: return of the best candidate minus the policy's own (room for improvement; biased up by the max
+  over noisy estimates); ``gain_best_holdout`` picks the best on half the rollouts and values it on the other half
+  (no such bias; a lower estimate of the room);
+- ``se_diff``: standard error of a candidate's return difference to the policy's own (the noise that the critic's
+  ranking must see through).
+
+Across states, ``q_own`` against ``return_own`` shows how well Q tracks the value at all (SAC's Q is a soft value:
+it also counts the entropy bonus, a near-constant offset across the candidates of one state). Writes
+``probe.csv`` (one row per state) and ``summary.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from uavsearch.evaluation import TrainedTeam, load_run, observation_overrides, trained_scenario
+from uavsearch.parallel import SearchParallelEnv
+from uavsearch.scenario import load_scenario
+from uavsearch.stats import t_halfwidth
+
+
+@dataclass
+class ProbedState:
+    """One probed (episode, step, agent): the candidates' critic values ``q`` (C,) and Monte Carlo returns
+    ``rollouts`` (R, C), C = N_h + 1 candidates, the policy's own action last."""
+
+    seed: int
+    step: int
+    agent: int
+    q: np.ndarray
+    rollouts: np.ndarray
+
+    @property
+    def returns(self) -> np.ndarray:
+        """(C,) mean return per candidate."""
+        return self.rollouts.mean(axis=0)
+
+    @property
+    def se_diff(self) -> float:
+        """Mean standard error of a candidate's return minus the own action's (NaN with one rollout)."""
+        r = len(self.rollouts)
+        if r < 2:
+            return math.nan
+        diff = self.rollouts[:, :-1] - self.rollouts[:, -1:]
+        return float(np.mean(diff.std(axis=0, ddof=1)) / math.sqrt(r))
+
+    @property
+    def rank_corr(self) -> float:
+        return spearman(self.q, self.returns)
+
+    @property
+    def gain_critic(self) -> float:
+        return float(self.returns[int(np.argmax(self.q))] - self.returns[-1])
+
+    @property
+    def gain_best(self) -> float:
+        return float(self.returns.max() - self.returns[-1])
+
+    @property
+    def gain_best_holdout(self) -> float:
+        """As ``gain_best``, with the best candidate picked on the even rollouts and valued on the odd ones, and the
+        other way round (mean of both): no upward bias from the max over noise. NaN with one rollout."""
+        even, odd = self.rollouts[0::2], self.rollouts[1::2]
+        if not len(odd):
+            return math.nan
+        gains = []
+        for pick, value in ((even, odd), (odd, even)):
+            best = int(np.argmax(pick.mean(axis=0)))
+            gains.append(value[:, best].mean() - value[:, -1].mean())
+        return float(np.mean(gains))
+
+
+def spearman(a: np.ndarray, b: np.ndarray) -> float:
+    """Spearman rank correlation (average ranks for ties); NaN when either side is constant."""
+    ra, rb = _ranks(a), _ranks(b)
+    if ra.std() == 0.0 or rb.std() == 0.0:
+        return math.nan
+    return float(np.corrcoef(ra, rb)[0, 1])
+
+
+def _ranks(x: np.ndarray) -> np.ndarray:
+    order = np.argsort(x, kind="stable")
+    ranks = np.empty(len(x))
+    ranks[order] = np.arange(len(x), dtype=float)
+    for v in np.unique(x):  # ties share their mean rank
+        tie = x == v
+        ranks[tie] = ranks[tie].mean()
+    return ranks
+
+
+def candidate_actions(own: np.ndarray, n_headings: int) -> np.ndarray:
+    """(N_h + 1, A): the agent's own continuous action with its direction turned to each heading (the direction's
+    length kept, at least 0.5 so that the heading decodes), then the own action itself."""
+    radius = max(float(np.hypot(own[0], own[1])), 0.5)
+    out = np.repeat(own[None, :], n_headings + 1, axis=0).astype(np.float32)
+    angles = 2.0 * math.pi * np.arange(n_headings) / n_headings
+    out[:n_headings, 0] = np.clip(radius * np.cos(angles), -1.0, 1.0)
+    out[:n_headings, 1] = np.clip(radius * np.sin(angles), -1.0, 1.0)
+    return out
+
+
+def critic_values(model, rows: np.ndarray, actions: np.ndarray, agent: int, candidates: np.ndarray) -> np.ndarray:
+    """min_j Q_j for agent ``agent`` taking each candidate, the others' actions fixed: rows (n, obs_dim), actions
+    (n, A), candidates (C, A) -> (C,)."""
+    import torch as th
+
+    from uavsearch.algos.madsac.policies import CentralizedCritic
+
+    critic = model.critic
+    with th.no_grad():
+        if isinstance(critic, CentralizedCritic):
+            joint = np.repeat(actions[None], len(candidates), axis=0)
+            joint[:, agent] = candidates
+            obs = th.as_tensor(np.repeat(rows[None], len(candidates), axis=0), device=model.device)
+            qs = critic(obs, th.as_tensor(joint, device=model.device))
+            return th.stack(qs).min(dim=0).values[:, agent].cpu().numpy()
+        obs = th.as_tensor(np.repeat(rows[agent][None], len(candidates), axis=0), device=model.device)
+        qs = critic(obs, th.as_tensor(candidates, device=model.device))
+        return th.cat(qs, dim=1).min(dim=1).values.cpu().numpy()
+
+
+def rollout_return(env: SearchParallelEnv, team: TrainedTeam, first: dict, agent: str, gamma: float) -> float:
+    """Step ``first`` (a joint action dict), then let ``team`` act to the episode's end; ``agent``'s discounted
+    return from this step on."""
+    total, discount = 0.0, 1.0
+    actions = first
+    while True:
+        obs, rewards, _, _, _ = env.step(actions)
+        total += discount * float(rewards[agent])
+        discount *= gamma
+        if not env.agents:
+            return total
+        actions, _ = team.predict(obs)
+
+
+def probe_episode(env: SearchParallelEnv, model, seed: int, every: int, rollouts: int, gamma: float,
+                  first_agent: int = 0) -> list[ProbedState]:
+    """Play ``model`` deterministically on the episode ``seed`` and probe every ``every``-th step (agents in turn
+    from ``first_agent``). The episode itself is not changed by the probes (they act on copies)."""
+    team = TrainedTeam(model, env)
+    agents = env.possible_agents
+    nh = env.scenario.n_headings
+    obs, _ = env.reset(seed=seed)
+    out, step, k = [], 0, first_agent
+    while env.agents:
+        rows = np.stack([obs[a] for a in agents])
+        act_dict, _ = team.predict(obs)
+        if step % every == 0:
+            i = k % len(agents)
+            k += 1
+            actions = np.stack([act_dict[a] for a in agents]).astype(np.float32)
+            cands = candidate_actions(actions[i], nh)
+            q = critic_values(model, rows, actions, i, cands)
+            returns = np.zeros((rollouts, len(cands)))
+            for r in range(rollouts):
+                for c, cand in enumerate(cands):
+                    clone = copy.deepcopy(env, memo={id(env.model): env.model})  # the model's tables are constant
+                    clone.np_random = np.random.default_rng([seed, step, r])  # common to the candidates
+                    returns[r, c] = rollout_return(clone, TrainedTeam(model, clone), {**act_dict, agents[i]: cand},
+                                                   agents[i], gamma)
+            out.append(ProbedState(seed, step, i, q, returns))
+        obs, _, _, _, _ = env.step(act_dict)
+        step += 1
+    return out
+
+
+def summarize(states: list[ProbedState]) -> dict:
+    """Means over the probed states with Student t 95% half-widths, and the state-level fit of Q(own) to the
+    return."""
+    def mean_ci(values):
+        v = [x for x in values if not math.isnan(x)]
+        return (float(np.mean(v)) if v else math.nan), t_halfwidth(v)
+
+    q_own = np.array([s.q[-1] for s in states])
+    ret_own = np.array([s.returns[-1] for s in states])
+    fit = float(np.corrcoef(q_own, ret_own)[0, 1]) if len(states) > 2 and q_own.std() > 0 else math.nan
+    return {
+        "states": len(states),
+        "rank_corr": mean_ci([s.rank_corr for s in states]),
+        "gain_critic": mean_ci([s.gain_critic for s in states]),
+        "gain_best": mean_ci([s.gain_best for s in states]),
+        "gain_best_holdout": mean_ci([s.gain_best_holdout for s in states]),
+        "se_diff": mean_ci([s.se_diff for s in states]),
+        "critic_prefers_own": float(np.mean([int(np.argmax(s.q)) == len(s.q) - 1 for s in states])),
+        "q_own_mean": float(q_own.mean()), "return_own_mean": float(ret_own.mean()), "q_return_corr": fit,
+    }
+
+
+def write(states: list[ProbedState], summary: dict, out: Path, header: str) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "probe.csv", "w") as fh:
+        n = len(states[0].q) if states else 0
+        fh.write("seed,step,agent,rank_corr,gain_critic,gain_best,gain_best_holdout,se_diff,"
+                 + ",".join([f"q_{c}" for c in range(n)] + [f"return_{c}" for c in range(n)]) + "\n")
+        for s in states:
+            vals = [s.seed, s.step, s.agent, s.rank_corr, s.gain_critic, s.gain_best, s.gain_best_holdout, s.se_diff,
+                    *s.q, *s.returns]
+            fh.write(",".join(f"{v:.6g}" if isinstance(v, float) else str(v) for v in vals) + "\n")
+    lines = [header, "", "| measure | mean | 95% half-width |", "|---|---|---|"]
+    for key in ("rank_corr", "gain_critic", "gain_best", "gain_best_holdout", "se_diff"):
+        m, h = summary[key]
+        lines.append(f"| {key} | {m:.4f} | {h:.4f} |")
+    lines += ["", f"states: {summary['states']}; critic prefers the policy's own action in "
+                  f"{100 * summary['critic_prefers_own']:.1f}% of them",
+              f"Q(own) mean {summary['q_own_mean']:.4f}, return mean {summary['return_own_mean']:.4f}, "
+              f"correlation across states {summary['q_return_corr']:.3f}"]
+    (out / "summary.md").write_text("\n".join(lines) + "\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m uavsearch.critic_probe", description=__doc__.splitlines()[0])
+    p.add_argument("run", help="a run folder written by train.py (madsac or sac)")
+    p.add_argument("--scenario", default=None, help="a scenario name or YAML (default: the run's own, as trained)")
+    p.add_argument("--level", type=int, default=None, help="with --scenario (default 1)")
+    p.add_argument("--episodes", type=int, default=20)
+    p.add_argument("--seed", type=int, default=20000, help="first episode seed (away from evaluation's 0..)")
+    p.add_argument("--every", type=int, default=6, help="probe every this many steps")
+    p.add_argument("--rollouts", type=int, default=6, help="Monte Carlo copies per candidate")
+    p.add_argument("--gamma", type=float, default=None, help="default: the run's discount")
+    p.add_argument("--out", default=None, help="default: RUN/critic_probe")
+    p.add_argument("--no-progress", action="store_true")
+    a = p.parse_args(argv)
+    import torch
+    from tqdm import tqdm
+
+    torch.set_num_threads(1)
+    run = Path(a.run)
+    algo, run_seed, model = load_run(run)
+    if algo not in ("madsac", "sac"):
+        print(f"critic_probe: error: {run}: algorithm {algo!r}; allowed: madsac, sac (twin soft critics)",
+              file=sys.stderr)
+        return 2
+    if a.scenario is None:  # the run's own game, reward weights included (the units its critic learned)
+        sc = trained_scenario(run)
+        level = sc.level
+    else:
+        level = a.level if a.level is not None else 1
+        sc = load_scenario(a.scenario, level, **observation_overrides(run))
+    gamma = a.gamma if a.gamma is not None else float(model.gamma)
+    env = SearchParallelEnv(sc, level, "continuous", shared_spaces=True)
+    states = []
+    for e in tqdm(range(a.episodes), desc="critic probe", unit="ep", disable=a.no_progress):
+        states += probe_episode(env, model, a.seed + e, a.every, a.rollouts, gamma, first_agent=e)
+    summary = summarize(states)
+    out = Path(a.out) if a.out else run / "critic_probe"
+    header = (f"# critic probe: {run} ({algo}, seed {run_seed}), {sc.name} level {level}, episodes {a.seed}.."
+              f"{a.seed + a.episodes - 1}, every {a.every} steps, {a.rollouts} rollouts, gamma {gamma}")
+    write(states, summary, out, header)
+    print((out / "summary.md").read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
