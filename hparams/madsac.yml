@@ -19,7 +19,8 @@ default:
   policy_delay: 2           # delayed actor updates (section 3.7.1)
   policy_gradient: own      # actor loss with agent i's action from the actor, the others' from the buffer
                             # (MADDPG's form; 'joint', all from the actor, let the critic be exploited)
-  critic_observes: joint    # the twin critic sees every agent's observation (own: only the agent's; actions joint)
+  critic_observes: joint    # the twin critic sees every agent's observation (own: only the agent's; state: the
+                            # agent's own and the env's state(); the actions are joint in all three)
   n_steps: 1                # n-step returns (3 was tried: no gain, README Results)
   actor_starts: 0           # gradient steps of the critic alone before the actor's first update
   advice_weight: 0.0        # the advised actor's price for leaving the advice (needs policy.advice_gain > 0)

@@ -92,3 +92,32 @@ def test_a_buffer_pickled_without_n_steps_loads_as_one_step(tmp_path):
     path.write_bytes(pickle.dumps(rb))
     old = pickle.loads(path.read_bytes())
     assert old.n_steps == 1 and old.sample(4).discounts is None
+
+
+@pytest.mark.parametrize("n_steps", [1, 3])
+def test_states_belong_to_the_sampled_copy_and_time(n_steps):
+    """A critic on state() gets the state of the very transition: the state's unit positions (its first 2n
+    entries, x / W and y / H per unit) equal the observations' own positions (columns 2, 3 after the agent-type
+    indicator) of that sample's rows, before and after the step (after the last step of a multi-step return)."""
+    m = MADSAC("MlpPolicy", make_vec_env(n_envs=2, seed=0, with_state=True, **TINY_LEARNING), seed=0, n_steps=n_steps,
+               learning_starts=50, batch_size=16, buffer_size=3000, policy_kwargs={"net_arch": [16, 16],
+                                                                                  "critic_observes": "state"})
+    m.learn(240)
+    rb = m.replay_buffer
+    assert rb.state_dim == m.policy.critic.state_dim > 0 and rb.states.shape[1:] == (2, rb.state_dim)
+    np.random.seed(1)
+    data = rb.sample(64)
+    n = 3
+    for states, obs in ((data.states, data.observations), (data.next_states, data.next_observations)):
+        assert states.shape == (64, rb.state_dim)
+        np.testing.assert_allclose(states[:, :2 * n].reshape(64, n, 2).numpy(), obs[:, :, 2:4].numpy(), atol=1e-6)
+    with th.no_grad():  # and the critic takes them in
+        q = m.critic(data.observations, data.actions, states=data.states)[0]
+        other = m.critic(data.observations, data.actions, states=data.states.flip(0))[0]
+    assert q.shape == (64, n) and not th.allclose(q, other)
+
+
+def test_a_state_buffer_needs_the_states_in_the_infos():
+    with pytest.raises(KeyError, match="with_state=True"):
+        MADSAC("MlpPolicy", make_vec_env(n_envs=1, seed=0, **TINY_LEARNING), learning_starts=10, batch_size=8,
+               buffer_size=500, policy_kwargs={"net_arch": [8], "critic_observes": "state"}).learn(30)

@@ -284,3 +284,25 @@ def test_policy_gradient_form_picks_the_actor_loss(model, monkeypatch, form):
     assert len(calls) == (3 if form == "own" else 0)
     with pytest.raises(ValueError, match="policy_gradient"):
         MADSAC("MlpPolicy", make_vec_env(n_envs=1, seed=0, **TINY), policy_gradient="both", **SMALL)
+
+
+def test_critic_on_state_sees_its_own_observation_and_the_state(tmp_path):
+    m = MADSAC("MlpPolicy", make_vec_env(n_envs=1, seed=0, with_state=True, **TINY), seed=0,
+               **{**SMALL, "policy_kwargs": {"net_arch": [16, 16], "critic_observes": "state"}})
+    dim = m.env.get_attr("state_space", [0])[0].shape[0]
+    assert m.policy.critic.state_dim == dim and m.replay_buffer.state_dim == dim
+    obs = th.rand(5, N_AGENTS, *m.observation_space.shape)
+    act = th.rand(5, N_AGENTS, m.action_space.shape[0]) * 2 - 1
+    states = th.rand(5, dim)
+    q = m.critic(obs, act, states=states)[0]
+    other_obs = obs.clone()
+    other_obs[:, 1] *= 0.5
+    assert th.equal(m.critic(other_obs, act, states=states)[0][:, 0], q[:, 0])  # not agent 1's observation
+    assert not th.allclose(m.critic(obs, act, states=states * 0.5)[0][:, 0], q[:, 0])  # the state, yes
+    with pytest.raises(ValueError, match="needs states of shape"):
+        m.critic(obs, act)
+    m.learn(150)
+    m.save(tmp_path / "m.zip")
+    loaded = MADSAC.load(tmp_path / "m.zip")  # no env: the state's length comes with the policy
+    with th.no_grad():
+        th.testing.assert_close(loaded.critic(obs, act, states=states)[0], m.critic(obs, act, states=states)[0])

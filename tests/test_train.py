@@ -159,3 +159,15 @@ def test_evaluate_runs_uses_the_observation_the_run_was_trained_on(tmp_path):
     assert rc == 0
     rows = list(csv.DictReader(open(out / "table.csv")))
     assert [(r["algorithm"], r["episodes"]) for r in rows] == [("sac", "2")]
+
+
+def test_train_madsac_with_a_critic_on_state(tmp_path):
+    run = _train(tmp_path, "madsac", 240, 0, "--set", "critic_observes=state")
+    from uavsearch.algos import MADSAC
+
+    model = MADSAC.load(run / "model.zip")
+    assert model.policy.critic.observe == "state" and model.policy.critic.state_dim > 0
+    assert yaml.safe_load(open(run / "config.yml"))["hparams"]["critic_observes"] == "state"
+    rc = train_main(["--algo", "madsac", "--timesteps", "10", "--log-dir", str(tmp_path / "bad"), "--no-progress",
+                     "--set", "critic_observes=global"])
+    assert rc == 2

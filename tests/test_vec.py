@@ -199,3 +199,30 @@ def test_sac_logs_team_episodes():
     episodes = model.env.episode_count
     assert episodes >= 4 and len(model.ep_info_buffer) == episodes  # team episodes, not n_agents times as many
     assert model._episode_num == N_AGENTS * episodes  # SB3's own counter (time/episodes) counts rows
+
+
+def test_with_state_puts_each_steps_states_in_the_first_rows_info():
+    """prev_state is the state the step started from (the reset's or the last step's), state the one it reached;
+    on an episode's last step final_info keeps them through SuperSuit's auto-reset."""
+    venv = make_vec_env(n_envs=2, seed=0, with_state=True, **TINY)
+    venv.reset()
+    before = venv.venv.copy_states()  # TeamMonitor -> TeamVecEnv
+    ends = 0
+    for _ in range(N_STEPS + 5):
+        obs, _, dones, infos = venv.step(np.zeros((venv.num_envs, 4), np.float32))
+        after = venv.venv.copy_states()
+        for c in range(2):
+            info = infos[c * N_AGENTS]
+            own = info.get("final_info", info) if dones[c * N_AGENTS] else info
+            np.testing.assert_array_equal(own["prev_state"], before[c])
+            if dones[c * N_AGENTS]:
+                ends += 1
+                assert not np.array_equal(own["state"], after[c])  # after[c] is the next episode's first state
+            else:
+                np.testing.assert_array_equal(own["state"], after[c])
+            assert "state" not in infos[c * N_AGENTS + 1]  # the first row only
+        before = after
+    assert ends > 0
+    plain = make_vec_env(n_envs=1, seed=0, **TINY)
+    plain.reset()
+    assert "state" not in plain.step(np.zeros((3, 4), np.float32))[3][0]  # off by default

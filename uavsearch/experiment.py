@@ -122,7 +122,9 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
         model, start = None, 0
     # SB3's ResultsWriter appends ".monitor.csv" unless the name ends so; a resumed run keeps the first log
     monitor = run_dir / ("monitor.csv" if start == 0 else f"resumed-{start}.monitor.csv")
-    env = make_vec_env(scenario, args.level, n_envs=cfg.n_envs, seed=args.seed, monitor_file=str(monitor))
+    with_state = getattr(cfg, "critic_observes", None) == "state"  # MADSAC's critic on state(): states in the infos
+    env = make_vec_env(scenario, args.level, n_envs=cfg.n_envs, seed=args.seed, monitor_file=str(monitor),
+                       with_state=with_state)
     kwargs = cfg.sb3_kwargs()
     if args.algo == "maddpg":
         kwargs.update(_maddpg_noise(cfg, env))

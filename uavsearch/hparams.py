@@ -81,7 +81,8 @@ class SACConfig(OffPolicyConfig):
 class MADSACConfig(SACConfig):
     policy_delay: int = field(default=2, metadata={"range": (1, None)})  # actor and alpha update every k steps
     policy_gradient: Literal["joint", "own"] = "own"  # see uavsearch.algos.madsac.MADSAC
-    critic_observes: Literal["joint", "own"] = "joint"  # the critic's observations: all agents', or the agent's own
+    # the critic's inputs besides the joint action: all agents' observations, the agent's own, or its own and state()
+    critic_observes: Literal["joint", "own", "state"] = "joint"
     actor_starts: int = field(default=0, metadata={"range": (0, None)})  # gradient steps of the critic alone first
     advice_weight: float = field(default=0.0, metadata={"range": (0.0, None)})  # penalty on leaving the advice
     advice_weight_per_agent: tuple[float, ...] = ()  # one per agent of a copy (e.g. [0.1, 0.1, 0]); overrides it

@@ -21,7 +21,8 @@ It closes four traps of SuperSuit 3.11 with SB3 2.x (each has a regression test 
    ``info["final_info"]``, which :class:`TeamMonitor` logs.
 
 Critic input: MADSAC builds it from the joint observations of one copy (all rows of that copy), so it needs nothing
-beyond the rows; :meth:`TeamVecEnv.copy_states` exposes each copy's ``state()`` should a state-based critic want it.
+beyond the rows; with ``with_state=True`` each step's ``state()`` also travels in the infos, for MADSAC's critic on
+``state()`` (``critic_observes="state"``), and :meth:`TeamVecEnv.copy_states` gives each copy's current one.
 """
 
 from __future__ import annotations
@@ -49,10 +50,29 @@ class EpisodeEndInfo(BaseParallelWrapper):
       bootstraps from the terminal observation instead of treating T_max as terminal);
     - ``final_info``: a copy of the step's own info (SuperSuit's auto-reset overwrites its keys with the reset infos
       of the next episode).
+
+    With ``with_state``, every step also puts the env's global ``state()`` before the step (``prev_state``) and after
+    it (``state``) in the first agent's info, for a critic on ``state()`` (a transition's own states, so that no
+    reset or auto-reset has to be tracked). The env must implement ``state()``.
     """
+
+    def __init__(self, env: ParallelEnv, with_state: bool = False):
+        super().__init__(env)
+        self.with_state = with_state
+        self._state = None
+
+    def reset(self, seed=None, options=None):
+        obs, infos = self.env.reset(seed=seed, options=options)
+        if self.with_state:
+            self._state = self.env.state()
+        return obs, infos
 
     def step(self, actions):
         obs, rewards, terms, truncs, infos = self.env.step(actions)
+        if self.with_state:
+            first = self.possible_agents[0]
+            prev, self._state = self._state, self.env.state()
+            infos[first] = {**infos.get(first, {}), "prev_state": prev, "state": self._state}
         if all(terms[a] or truncs[a] for a in terms):
             for a in terms:
                 info = infos.get(a, {})
@@ -178,7 +198,7 @@ class TeamMonitor(VecEnvWrapper):
 
 
 def vectorize(par_env: ParallelEnv, n_envs: int = 4, seed: int | None = 0, monitor_file: str | None = None,
-              info_keywords: tuple[str, ...] = ()) -> TeamMonitor:
+              info_keywords: tuple[str, ...] = (), with_state: bool = False) -> TeamMonitor:
     """Any ParallelEnv with the same Box spaces for every agent (and no agent death) as an SB3 VecEnv of rows.
 
     :param par_env: the env to copy ``n_envs`` times (not reset yet, or reset: each copy is reseeded)
@@ -186,15 +206,17 @@ def vectorize(par_env: ParallelEnv, n_envs: int = 4, seed: int | None = 0, monit
     :param seed: seed of the first reset, copy ``c`` gets ``seed + c`` (an algorithm's ``seed`` replaces it)
     :param monitor_file: path of a team-episode monitor CSV, or None
     :param info_keywords: outcome keys for :class:`TeamMonitor`
+    :param with_state: put each step's ``state()`` before and after it in the infos (:class:`EpisodeEndInfo`), for
+        a replay buffer that keeps it (MADSAC's ``critic_observes="state"``)
     """
     n_agents = len(par_env.possible_agents)
-    markov = ss.pettingzoo_env_to_vec_env_v1(EpisodeEndInfo(par_env))
+    markov = ss.pettingzoo_env_to_vec_env_v1(EpisodeEndInfo(par_env, with_state))
     rows = ss.concat_vec_envs_v1(markov, n_envs, num_cpus=0, base_class="stable_baselines3")
     return TeamMonitor(TeamVecEnv(rows, n_agents, seed), filename=monitor_file, info_keywords=info_keywords)
 
 
 def make_vec_env(scenario="surveillance", level: int = 1, n_envs: int = 4, seed: int | None = 0, *,
-                 monitor_file: str | None = None, **overrides) -> TeamMonitor:
+                 monitor_file: str | None = None, with_state: bool = False, **overrides) -> TeamMonitor:
     """``n_envs`` copies of the game (continuous actions, shared spaces) as an SB3 VecEnv of agent rows.
 
     :param scenario: a shipped scenario name, a YAML path or a Scenario
@@ -202,7 +224,8 @@ def make_vec_env(scenario="surveillance", level: int = 1, n_envs: int = 4, seed:
     :param n_envs: number of game copies; rows = ``n_envs * n_agents``, copy ``c`` in rows ``c*n .. c*n + n - 1``
     :param seed: seed of the first reset, copy ``c`` gets ``seed + c``
     :param monitor_file: path of a team-episode monitor CSV (logs :data:`TEAM_INFO_KEYS`), or None
+    :param with_state: each step's ``state()`` in the infos (see :func:`vectorize`)
     :param overrides: Scenario fields, e.g. ``width_km=20, t_max_min=10``
     """
     par_env = uavsearch.parallel_env(scenario, level, action_mode="continuous", shared_spaces=True, **overrides)
-    return vectorize(par_env, n_envs, seed, monitor_file, TEAM_INFO_KEYS)
+    return vectorize(par_env, n_envs, seed, monitor_file, TEAM_INFO_KEYS, with_state)

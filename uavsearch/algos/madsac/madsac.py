@@ -11,6 +11,8 @@ Differences from SB3's SAC, and nothing else:
   others' from the buffer (``"own"``, MADDPG's form); alpha is tuned against
   ``target_entropy`` (default -dim(A), one agent's action); the actor and alpha update every ``policy_delay``
   gradient steps, from gradient step ``actor_starts`` on (the critic learns first);
+- with ``policy_kwargs["critic_observes"] = "state"`` the critic sees the env's global ``state()`` (the buffer keeps
+  it per copy; the VecEnv must put it in the infos: ``make_vec_env(..., with_state=True)``);
 - with an :class:`~uavsearch.algos.advice.AdvisedActor`, ``advice_weight`` adds advice_weight * mean(mu(o)^2), the
   squared departure from the advice before the squash, to the actor loss.
 
@@ -77,6 +79,21 @@ class MADSAC(JointTransitions, SAC):
                 raise ValueError(f"advice_weight = {advice_weight} needs an advised actor (policy_kwargs "
                                  "advice_columns, or train.py's policy.advice_gain > 0); allowed without one: 0")
 
+    def _setup_model(self) -> None:
+        if self.policy_kwargs.get("critic_observes") == "state":  # the state's length, for the critic and buffer
+            dim = self.policy_kwargs.get("state_dim") or self._env_state_dim()
+            self.policy_kwargs = {**self.policy_kwargs, "state_dim": dim}
+            self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "state_dim": dim}
+        super()._setup_model()
+
+    def _env_state_dim(self) -> int:
+        try:
+            space = self.env.get_attr("state_space", [0])[0]
+        except AttributeError:
+            raise ValueError("critic_observes='state' needs an env with a state_space (a PettingZoo env with state(), "
+                             "vectorized by uavsearch.vec.make_vec_env / vectorize with with_state=True)") from None
+        return int(np.prod(space.shape))
+
     @property
     def advice_weights(self) -> list[float] | None:
         """``advice_weight`` as one weight per agent slot, or None when every weight is 0."""
@@ -90,10 +107,11 @@ class MADSAC(JointTransitions, SAC):
         actions, log_prob = self.actor.action_log_prob(obs.flatten(0, 1))
         return actions.reshape(batch, n, -1), log_prob.reshape(batch, n)
 
-    def _q_own_action_replaced(self, obs: th.Tensor, actions: th.Tensor, actions_pi: th.Tensor) -> th.Tensor:
+    def _q_own_action_replaced(self, obs: th.Tensor, actions: th.Tensor, actions_pi: th.Tensor,
+                               states: th.Tensor | None = None) -> th.Tensor:
         """min_j Q_j^i(s, a_1 .. a~_i .. a_n) for every agent i: (B, n, *obs_shape), (B, n, A), (B, n, A) -> (B, n).
         One critic pass: agent i's row takes its own action from ``actions_pi``, the others' from the buffer."""
-        return th.stack(self.critic(obs, actions, own_actions=actions_pi)).min(dim=0).values
+        return th.stack(self.critic(obs, actions, own_actions=actions_pi, states=states)).min(dim=0).values
 
     def train(self, gradient_steps: int, batch_size: int = 64) -> None:
         # Switch to train mode (this affects batch norm / dropout)
@@ -110,6 +128,8 @@ class MADSAC(JointTransitions, SAC):
             self._n_updates += 1
             # Joint transitions: observations (B, n, *obs_shape), actions (B, n, A), rewards and dones (B, n)
             replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            states = getattr(replay_data, "states", None)  # (B, state_dim) for a critic on state(), else None
+            next_states = getattr(replay_data, "next_states", None)
             if self.use_sde:
                 self.actor.reset_noise()
 
@@ -122,12 +142,13 @@ class MADSAC(JointTransitions, SAC):
             with th.no_grad():
                 # a'_k ~ pi(.|o'_k) for every agent, each from its own observation only
                 next_actions, next_log_prob = self._actor_action_log_prob(replay_data.next_observations)
-                next_q_values = th.stack(self.critic_target(replay_data.next_observations, next_actions))
+                next_q_values = th.stack(self.critic_target(replay_data.next_observations, next_actions,
+                                                            states=next_states))
                 next_q_values = next_q_values.min(dim=0).values - ent_coef * next_log_prob  # (B, n)
                 discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma  # n-step
                 target_q_values = replay_data.rewards + (1 - replay_data.dones) * discounts * next_q_values
 
-            current_q_values = self.critic(replay_data.observations, replay_data.actions)
+            current_q_values = self.critic(replay_data.observations, replay_data.actions, states=states)
             critic_loss = 0.5 * sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
             assert isinstance(critic_loss, th.Tensor)  # for type checker
             critic_losses.append(critic_loss.item())
@@ -147,9 +168,11 @@ class MADSAC(JointTransitions, SAC):
                     self.ent_coef_optimizer.step()
 
                 if self.policy_gradient == "joint":  # every agent acts from pi: one critic pass (as FACMAC)
-                    min_qf_pi = th.stack(self.critic(replay_data.observations, actions_pi)).min(dim=0).values
+                    min_qf_pi = th.stack(self.critic(replay_data.observations, actions_pi, states=states))
+                    min_qf_pi = min_qf_pi.min(dim=0).values
                 else:  # only agent i's action from pi, the others' from the buffer (as MADDPG)
-                    min_qf_pi = self._q_own_action_replaced(replay_data.observations, replay_data.actions, actions_pi)
+                    min_qf_pi = self._q_own_action_replaced(replay_data.observations, replay_data.actions, actions_pi,
+                                                            states)
                 actor_loss = (ent_coef * log_prob - min_qf_pi).mean()
                 weights = self.advice_weights
                 if weights:
