@@ -22,11 +22,13 @@ TINY = ["--set", "learning_starts=60", "--set", "batch_size=16", "--set", "polic
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
-@pytest.fixture(scope="module", params=["madsac", "sac"])
+@pytest.fixture(scope="module", params=["madsac", "sac", "madsac-state"])
 def run(request, tmp_path_factory):
     tmp = tmp_path_factory.mktemp(request.param)
-    assert train_main(["--algo", request.param, "--timesteps", "240", "--seed", "0", "--log-dir", str(tmp), *TINY]) == 0
-    return tmp / request.param / "surveillance-1_s0"
+    algo, *state = request.param.split("-")
+    extra = ["--set", "critic_observes=state"] if state else []
+    assert train_main(["--algo", algo, "--timesteps", "240", "--seed", "0", "--log-dir", str(tmp), *TINY, *extra]) == 0
+    return tmp / algo / "surveillance-1_s0"
 
 
 def test_spearman_matches_hand_ranks():
@@ -60,11 +62,13 @@ def test_critic_values_are_the_critics_min_for_that_agent(run):
     rows = np.stack([obs[a] for a in env.possible_agents])
     actions = np.stack([model.predict(rows, deterministic=True)[0]]).reshape(len(rows), -1).astype(np.float32)
     cands = cp.candidate_actions(actions[1], env.scenario.n_headings)
-    q = cp.critic_values(model, rows, actions, 1, cands)
+    q = cp.critic_values(model, rows, actions, 1, cands, env.state())
     assert q.shape == (len(cands),) and np.all(np.isfinite(q))
     with th.no_grad():
         if algo == "madsac":  # the own action as candidate: the critic on the joint action as it is
-            direct = th.stack(model.critic(th.as_tensor(rows[None]), th.as_tensor(actions[None]))).min(0).values[0, 1]
+            states = th.as_tensor(env.state()[None]) if model.critic.observe == "state" else None
+            direct = th.stack(model.critic(th.as_tensor(rows[None]), th.as_tensor(actions[None]),
+                                           states=states)).min(0).values[0, 1]
         else:
             direct = th.cat(model.critic(th.as_tensor(rows[1:2]), th.as_tensor(actions[1:2])), dim=1).min()
     assert q[-1] == pytest.approx(float(direct), rel=1e-5, abs=1e-6)

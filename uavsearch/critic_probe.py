@@ -124,9 +124,10 @@ def candidate_actions(own: np.ndarray, n_headings: int) -> np.ndarray:
     return out
 
 
-def critic_values(model, rows: np.ndarray, actions: np.ndarray, agent: int, candidates: np.ndarray) -> np.ndarray:
+def critic_values(model, rows: np.ndarray, actions: np.ndarray, agent: int, candidates: np.ndarray,
+                  state: np.ndarray | None = None) -> np.ndarray:
     """min_j Q_j for agent ``agent`` taking each candidate, the others' actions fixed: rows (n, obs_dim), actions
-    (n, A), candidates (C, A) -> (C,)."""
+    (n, A), candidates (C, A) -> (C,). ``state`` (state_dim,), the env's ``state()``, for a critic on it."""
     import torch as th
 
     from uavsearch.algos.madsac.policies import CentralizedCritic
@@ -137,7 +138,13 @@ def critic_values(model, rows: np.ndarray, actions: np.ndarray, agent: int, cand
             joint = np.repeat(actions[None], len(candidates), axis=0)
             joint[:, agent] = candidates
             obs = th.as_tensor(np.repeat(rows[None], len(candidates), axis=0), device=model.device)
-            qs = critic(obs, th.as_tensor(joint, device=model.device))
+            states = None
+            if critic.observe == "state":
+                if state is None:
+                    raise ValueError("this critic observes state(): pass the env's state")
+                states = th.as_tensor(np.repeat(np.asarray(state, np.float32)[None], len(candidates), axis=0),
+                                      device=model.device)
+            qs = critic(obs, th.as_tensor(joint, device=model.device), states=states)
             return th.stack(qs).min(dim=0).values[:, agent].cpu().numpy()
         obs = th.as_tensor(np.repeat(rows[agent][None], len(candidates), axis=0), device=model.device)
         qs = critic(obs, th.as_tensor(candidates, device=model.device))
@@ -175,7 +182,7 @@ def probe_episode(env: SearchParallelEnv, model, seed: int, every: int, rollouts
             k += 1
             actions = np.stack([act_dict[a] for a in agents]).astype(np.float32)
             cands = candidate_actions(actions[i], nh)
-            q = critic_values(model, rows, actions, i, cands)
+            q = critic_values(model, rows, actions, i, cands, env.state())
             returns = np.zeros((rollouts, len(cands)))
             for r in range(rollouts):
                 for c, cand in enumerate(cands):
