@@ -73,6 +73,8 @@ def test_resume_continues_the_step_count(tmp_path):
     (["--scenario", "harbour"], "unknown scenario 'harbour'"),
     (["--device", "tpu"], "--device 'tpu' is not allowed"),
     (["--resume", "/nonexistent/run"], "no model there"),
+    (["--eval-episodes", "0"], "--eval-episodes must be at least 1"),
+    (["--eval-freq", "-5"], "--eval-freq must be at least 0"),
 ])
 def test_bad_input_is_a_clear_error(tmp_path, capsys, argv, message):
     rc = train_main(["--timesteps", "10", "--log-dir", str(tmp_path), "--no-progress", *argv])
@@ -171,3 +173,16 @@ def test_train_madsac_with_a_critic_on_state(tmp_path):
     rc = train_main(["--algo", "madsac", "--timesteps", "10", "--log-dir", str(tmp_path / "bad"), "--no-progress",
                      "--set", "critic_observes=global"])
     assert rc == 2
+
+
+def test_eval_freq_writes_sb3_evaluations_per_team_episode(tmp_path):
+    """SB3's EvalCallback on a separate copy: one success per team episode, one return per agent, best_model.zip,
+    and the evaluation leaves training's own episodes alone (same monitor log as without it)."""
+    run = _train(tmp_path / "a", "madsac", 360, 0, "--eval-freq", "120", "--eval-episodes", "3")
+    data = np.load(run / "evaluations.npz")
+    assert list(data["timesteps"]) == [120, 240, 360]
+    assert data["successes"].shape == (3, 3) and data["results"].shape == (3, 9)  # 3 team episodes x 3 agents
+    assert (run / "best_model.zip").exists()
+    plain = _train(tmp_path / "b", "madsac", 360, 0)
+    rows = lambda r: [row[:2] + row[3:] for row in csv.reader(open(r / "monitor.csv"))][2:]  # without the clock
+    assert rows(run) == rows(plain)

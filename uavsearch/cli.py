@@ -141,6 +141,10 @@ def train_parser() -> argparse.ArgumentParser:
                         "--set env_kwargs.reward.target=2 (repeatable)")
     p.add_argument("--n-envs", type=int, default=None, help="game copies (overrides the hparams' n_envs)")
     p.add_argument("--save-freq", type=int, default=0, help="checkpoint every this many agent-steps (0: never)")
+    p.add_argument("--eval-freq", type=int, default=0,
+                   help="evaluate deterministically every this many agent-steps (SB3's EvalCallback: "
+                        "evaluations.npz, best_model.zip, TensorBoard eval/; 0: never)")
+    p.add_argument("--eval-episodes", type=int, default=20, help="team episodes per evaluation (default 20)")
     p.add_argument("--resume", default=None, help="a run folder or checkpoint .zip: continue it (model, replay "
                    "buffer and step count)")
     p.add_argument("--device", default="cpu", help="cpu (default), cuda, cuda:N or auto")
@@ -154,8 +158,12 @@ def train_main(argv: list[str]) -> int:
     from uavsearch.experiment import TrainArgs, train
 
     a = train_parser().parse_args(argv)
-    if a.threads < 1:
-        print("train.py: error: --threads must be at least 1", file=sys.stderr)
+    for name in ("threads", "eval_episodes"):
+        if getattr(a, name) < 1:
+            print(f"train.py: error: --{name.replace('_', '-')} must be at least 1", file=sys.stderr)
+            return 2
+    if a.eval_freq < 0:
+        print("train.py: error: --eval-freq must be at least 0 (0: no evaluation)", file=sys.stderr)
         return 2
     import torch
 
@@ -163,7 +171,7 @@ def train_main(argv: list[str]) -> int:
     args = TrainArgs(algo=a.algo, scenario=a.scenario, level=a.level, timesteps=a.timesteps, episodes=a.episodes,
                      seed=a.seed, log_dir=a.log_dir, hparams=a.hparams, set=tuple(a.set), n_envs=a.n_envs,
                      save_freq=a.save_freq, resume=a.resume, device=a.device, progress=not a.no_progress,
-                     run_dir=a.run_dir)
+                     run_dir=a.run_dir, eval_freq=a.eval_freq, eval_episodes=a.eval_episodes)
     try:
         run_dir = train(args, argv)
     except ConfigError as err:

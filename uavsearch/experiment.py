@@ -6,7 +6,9 @@ The run folder (``<log_dir>/<algo>/<scenario>-<level>_s<seed>/``) holds:
 - ``config.yml``: the command line, the arguments, the resolved hyperparameters and the resolved scenario;
 - ``monitor.csv``: one row per team episode (team return r, length l, time t, detected, localized, neutralized,
   success, completion_min), SB3's monitor format (``resumed-<steps>.monitor.csv`` for a resumed part);
-- ``tb/``: TensorBoard logs; ``checkpoints/``: model and replay buffer every ``save_freq`` agent-steps.
+- ``tb/``: TensorBoard logs; ``checkpoints/``: model and replay buffer every ``save_freq`` agent-steps;
+- with ``eval_freq``: SB3's EvalCallback output, ``evaluations.npz`` (timesteps; results and ep_lengths, one per
+  agent per team episode; successes, one per team episode) and ``best_model.zip`` (the best mean agent return).
 """
 
 from __future__ import annotations
@@ -46,6 +48,12 @@ class TrainArgs:
     device: str = "cpu"
     progress: bool = True
     run_dir: str | None = None  # explicit run folder (else derived from algo, scenario, level, seed)
+    eval_freq: int = 0  # agent-steps between deterministic evaluations (SB3's EvalCallback); 0 for none
+    eval_episodes: int = 20  # team episodes per evaluation
+
+
+EVAL_SEED_OFFSET = 1_000_000  # the evaluation copy's seed is the run's plus this: episodes unlike training's and
+# unlike evaluate.py's (0, 1, ...)
 
 
 def algorithms() -> dict:
@@ -156,6 +164,17 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
         # CheckpointCallback counts calls (vec steps): one call is n_envs * n_agents agent-steps
         callbacks.append(CheckpointCallback(max(1, args.save_freq // env.num_envs), str(run_dir / "checkpoints"),
                                             save_replay_buffer=True, verbose=0))
+    eval_env = None
+    if args.eval_freq > 0:
+        from stable_baselines3.common.callbacks import EvalCallback
+
+        # one copy; SB3 counts an episode per finished row, and TeamMonitor's is_success sits on the copy's first row,
+        # so success rates are per team episode and returns per agent. Not SB3's VecMonitor (its per-row episode
+        # count would never finish): hence warn=False
+        eval_env = make_vec_env(scenario, args.level, n_envs=1, seed=args.seed + EVAL_SEED_OFFSET)
+        callbacks.append(EvalCallback(eval_env, n_eval_episodes=args.eval_episodes * n_agents,
+                                      eval_freq=max(1, args.eval_freq // env.num_envs), log_path=str(run_dir),
+                                      best_model_save_path=str(run_dir), deterministic=True, warn=False, verbose=0))
     if args.episodes:
         # SB3 counts one episode per finished row; a team episode finishes n_agents rows of one of n_envs copies
         callbacks.append(StopTrainingOnMaxEpisodes(math.ceil(args.episodes / cfg.n_envs), verbose=0))
@@ -174,6 +193,8 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
     model.save(run_dir / "model.zip")
     model.save_replay_buffer(run_dir / "replay_buffer.pkl")
     env.close()
+    if eval_env is not None:
+        eval_env.close()
     return run_dir
 
 
