@@ -119,3 +119,15 @@ def test_gains_from_hand_made_rollouts():
     # differences to the own action: candidate 0 (2, 0, 2, 0) sd 1.155, candidate 1 constant -> mean se 0.577 / 2
     assert s.se_diff == pytest.approx(np.std([2, 0, 2, 0], ddof=1) / 2 / 2)
     assert math.isnan(cp.ProbedState(0, 0, 0, q=np.zeros(3), rollouts=rollouts[:1]).gain_best_holdout)
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["/nonexistent/run"], "is not a run folder"),
+    (["RUN", "--episodes", "0"], "--episodes must be at least 1"),
+    (["RUN", "--rollouts", "0"], "--rollouts must be at least 1"),
+    (["RUN", "--scenario", "harbour"], "unknown scenario 'harbour'"),
+])
+def test_bad_input_is_a_clear_error(run, capsys, argv, message):
+    argv = [str(run) if v == "RUN" else v for v in argv]
+    assert cp.main([*argv, "--no-progress"]) == 2
+    assert message in capsys.readouterr().err

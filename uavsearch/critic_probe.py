@@ -255,21 +255,40 @@ def main(argv: list[str] | None = None) -> int:
     import torch
     from tqdm import tqdm
 
+    from uavsearch.config import ConfigError
+
+    for name in ("episodes", "every", "rollouts"):
+        if getattr(a, name) < 1:
+            print(f"critic_probe: error: --{name} must be at least 1", file=sys.stderr)
+            return 2
     torch.set_num_threads(1)
     run = Path(a.run)
+    if not (run / "model.zip").exists() or not (run / "config.yml").exists():
+        print(f"critic_probe: error: {str(run)!r} is not a run folder (model.zip and config.yml, as train.py writes)",
+              file=sys.stderr)
+        return 2
     algo, run_seed, model = load_run(run)
     if algo not in ("madsac", "sac"):
         print(f"critic_probe: error: {run}: algorithm {algo!r}; allowed: madsac, sac (twin soft critics)",
               file=sys.stderr)
         return 2
-    if a.scenario is None:  # the run's own game, reward weights included (the units its critic learned)
-        sc = trained_scenario(run)
-        level = sc.level
-    else:
-        level = a.level if a.level is not None else 1
-        sc = load_scenario(a.scenario, level, **observation_overrides(run))
+    try:
+        if a.scenario is None:  # the run's own game, reward weights included (the units its critic learned)
+            sc = trained_scenario(run)
+            level = sc.level
+        else:
+            level = a.level if a.level is not None else 1
+            sc = load_scenario(a.scenario, level, **observation_overrides(run))
+    except ConfigError as err:
+        print(f"critic_probe: error: {err}", file=sys.stderr)
+        return 2
     gamma = a.gamma if a.gamma is not None else float(model.gamma)
     env = SearchParallelEnv(sc, level, "continuous", shared_spaces=True)
+    try:
+        TrainedTeam(model, env)  # the observation must be the one the run trained on
+    except ValueError as err:
+        print(f"critic_probe: error: {run}: {err}", file=sys.stderr)
+        return 2
     states = []
     for e in tqdm(range(a.episodes), desc="critic probe", unit="ep", disable=a.no_progress):
         states += probe_episode(env, model, a.seed + e, a.every, a.rollouts, gamma, first_agent=e)
