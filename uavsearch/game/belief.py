@@ -16,6 +16,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+# np.vdot's C function without its __array_function__ dispatch, which costs about as much as the product of a sensor
+# box (nothing here is an array-like that overrides it); the same function, so the same result
+vdot = getattr(np.vdot, "_implementation", np.vdot)
+
 
 def cell_centres(nx: int, ny: int, cell_km: float) -> tuple[np.ndarray, np.ndarray]:
     """Cell-centre coordinates in km: x of shape (nx, 1), y of shape (1, ny)."""
@@ -179,7 +183,7 @@ def apply_hit(belief: np.ndarray, box: tuple[slice, slice], mask: np.ndarray, pd
 
 def covered_mass(belief_box: np.ndarray, detect_kernel: np.ndarray) -> float:
     """Probability that a look detects the UUV: sum of belief x P(detect) over the footprint box."""
-    return float(np.vdot(belief_box, detect_kernel))
+    return float(vdot(belief_box, detect_kernel))
 
 
 def pooled(belief: np.ndarray, pool: int) -> np.ndarray:

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from uavsearch.game.belief import vdot
+
 
 def decay_factor(rho_per_min: float, dt_min: float) -> float:
     return (1.0 - rho_per_min) ** dt_min
@@ -17,7 +19,7 @@ def decay_factor(rho_per_min: float, dt_min: float) -> float:
 def novelty(stored_box: np.ndarray, mask_f: np.ndarray, n_cells: int, g: float) -> float:
     """Mean of (1 - pheromone) over the footprint cells (``mask_f`` 0/1 over the box, ``n_cells`` its sum):
     1 for unvisited ground, 0 for just-searched ground."""
-    return 1.0 - float(np.vdot(stored_box, mask_f)) * g / n_cells
+    return 1.0 - float(vdot(stored_box, mask_f)) * g / n_cells
 
 
 def deposit(stored_box: np.ndarray, mask_f: np.ndarray, g: float, amount: float, mask: np.ndarray | None = None,

@@ -8,7 +8,9 @@ observation patches near the edge are plain slices; ``pad`` is the largest half-
 
 from __future__ import annotations
 
+import functools
 import math
+import struct
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -424,7 +426,7 @@ def _sense_buoys(m: Model, g: Game, uuv_cell: tuple, draws: list, cover: list, r
     if m.sc.n_helicopters:
         if g.buoy_detect_field is None:
             g.buoy_detect_field = 1.0 - g.buoy_miss_field
-        cover[nu] += float(np.vdot(buf, g.buoy_detect_field))  # P(some buoy detects), credited to helicopter 0
+        cover[nu] += float(bf.vdot(buf, g.buoy_detect_field))  # P(some buoy detects), credited to helicopter 0
     bfp = m.buoy
     ui, uj = uuv_cell
     r2, pd, pfa = bfp.r2_cells, bfp.pd, bfp.pfa
@@ -585,10 +587,17 @@ def observe(m: Model, g: Game, shared: bool, advice: list | None = None) -> np.n
                 vals += (g.buoys_count[k - nu] / b0, g.torpedoes_count[k - nu] / t0)
             else:
                 vals += no_extras
-    rows = np.fromiter(vals, dtype=np.float64, count=len(vals)).reshape(n, -1)  # the same float32 rounding
+    rows = np.frombuffer(_packer(len(vals)).pack(*vals)).reshape(n, -1)  # float64, so the same float32 rounding
     obs[:, :a] = rows[:, :a]
     obs[:, c:] = rows[:, a:]
     return obs
+
+
+@functools.lru_cache(maxsize=None)
+def _packer(count: int) -> struct.Struct:
+    """Packs ``count`` Python floats as native float64 bytes: with ``np.frombuffer`` about a third of the
+    instructions of ``np.fromiter``, which converts element by element through numpy's scalar machinery."""
+    return struct.Struct(f"{count}d")
 
 
 def observe_new(m: Model, g: Game, shared: bool) -> np.ndarray:
