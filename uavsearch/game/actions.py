@@ -22,6 +22,7 @@ ACTION_MODES = ("continuous", "discrete")
 _TOL = 1e-6
 _LO, _HI = -1.0 - _TOL, 1.0 + _TOL  # the allowed range of a continuous component
 _POSITIVE = (0.0).__lt__  # x > 0.0 as a C-level callable (a map over it beats a comprehension's frame)
+_TWO_PI = 2.0 * math.pi
 
 
 def n_switches(is_uav: bool) -> int:
@@ -53,10 +54,11 @@ def decode(agent: str, action, mode: str, n_headings: int, size: int) -> tuple[i
         if not _LO <= x <= _HI:  # also true for NaN
             bad = "NaN" if x != x else "out of range"
             raise ValueError(f"action for {agent!r} = {v} is {bad}; allowed: finite values in [-1, 1]")
-    if v[0] == 0.0 and v[1] == 0.0:
+    a0, a1 = v[0], v[1]
+    if a0 == 0.0 and a1 == 0.0:
         heading = 0
-    else:
-        heading = int(round(math.atan2(v[1], v[0]) / (2.0 * math.pi / n_headings))) % n_headings
+    else:  # round() of a float is an int already
+        heading = round(math.atan2(a1, a0) / (_TWO_PI / n_headings)) % n_headings
     return heading, list(map(_POSITIVE, v[2:]))
 
 

@@ -62,10 +62,13 @@ def nearest_threat(x: float, y: float, red_pos: list, radius_km: float) -> int:
     best, best_d2 = -1, radius_km * radius_km
     if radius_km <= 0.0:
         return -1
+    far = 2.0 * radius_km  # a unit this far away along an axis is out of range (cheap: skips the squares)
     for k, (rx, ry) in enumerate(red_pos):
-        d2 = (rx - x) ** 2 + (ry - y) ** 2
-        if d2 <= best_d2:
-            best, best_d2 = k, d2
+        dx, dy = rx - x, ry - y
+        if -far < dx < far and -far < dy < far:
+            d2 = dx ** 2 + dy ** 2
+            if d2 <= best_d2:
+                best, best_d2 = k, d2
     return best
 
 

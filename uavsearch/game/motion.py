@@ -37,11 +37,14 @@ def move(pos: list, headings: list, step_km: list, vectors: list, width: float, 
 def any_too_close(new: list, d_col_km: float) -> bool:
     """Whether any two of the positions lie within ``d_col_km``."""
     d2_min = d_col_km * d_col_km
+    far = 2.0 * d_col_km  # a pair this far apart along an axis is not close (cheap: skips the squares)
     n = len(new)
     for i in range(n):
         xi, yi = new[i]
         for j in range(i + 1, n):
-            if (xi - new[j][0]) ** 2 + (yi - new[j][1]) ** 2 < d2_min:
+            xj, yj = new[j]
+            dx, dy = xi - xj, yi - yj
+            if -far < dx < far and -far < dy < far and dx ** 2 + dy ** 2 < d2_min:
                 return True
     return False
 
@@ -79,11 +82,14 @@ def avoid_collisions(pos: list, headings: list, step_km: list, vectors: list, wi
 def collisions(pos: list, d_col_km: float) -> list:
     """How many other units lie within ``d_col_km`` of each unit."""
     d2 = d_col_km * d_col_km
+    far = 2.0 * d_col_km  # a pair this far apart along an axis is not close (cheap: skips the squares)
     n = len(pos)
     out = [0] * n
     for i in range(n):
+        xi, yi = pos[i]
         for j in range(i + 1, n):
-            if (pos[i][0] - pos[j][0]) ** 2 + (pos[i][1] - pos[j][1]) ** 2 < d2:
+            dx, dy = xi - pos[j][0], yi - pos[j][1]
+            if -far < dx < far and -far < dy < far and dx ** 2 + dy ** 2 < d2:
                 out[i] += 1
                 out[j] += 1
     return out

@@ -60,7 +60,9 @@ class Model:
     n_steps: int = 0  # Scenario.n_steps, cached (a property computed on every access)
     row: int = 0  # length of a row of the padded buffers (ny + 2 pad): +1 in x is +row in the flat index
     patch_offset: int = 0  # flat offset of the m x m patch's corner from its unit's cell (i, j) at i row + j
-    patch_table: np.ndarray | None = None  # (nx ny, m^2) int32: the patch's flat offsets for cell i ny + j (if small)
+    # (nx ny, m^2) the patch's flat offsets for cell i ny + j (if small); intp, take's index type (int32 indices are
+    # converted on every call)
+    patch_table: np.ndarray | None = None
     uuv_params: tuple = ()  # uuv_step's scenario arguments after t_min, in order
     prior_buf: np.ndarray | None = None  # the prior in a zero-padded float32 buffer, copied by new_game
     first_rows: dict = field(default_factory=dict)  # shared -> observe() of a fresh game (see observe_new)
@@ -88,7 +90,7 @@ class Model:
         self.row, self.patch_offset = row, shift * row + shift
         if self.nx * self.ny * mm * mm <= 1 << 20:  # one row per cell: a lookup is cheaper than the index arithmetic
             corner = (np.arange(self.nx)[:, None] * row + np.arange(self.ny)[None, :]).reshape(-1, 1)
-            self.patch_table = (corner + self.patch_offset + self.patch_index).astype(np.int32)
+            self.patch_table = (corner + self.patch_offset + self.patch_index).astype(np.intp)
         sc, uv = self.sc, self.sc.uuv
         self.uuv_params = (sc.step_min, uv.speed_kmh, uv.evasion_speed_kmh, uv.evasion, uv.detect_radius_km,
                            uv.evasion_radius_km, uv.evasion_duration_min, sc.width_km, sc.height_km)
@@ -308,7 +310,7 @@ def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[
         close = motion.any_too_close(new_pos, sc.d_col_km)
     g.red_xy = new_pos
     c, nx, ny = sc.cell_km, m.nx, m.ny
-    g.red_cells = [sensors.cell_of(x, y, c, nx, ny) for x, y in new_pos]
+    g.red_cells = sensors.cells_of(new_pos, c, nx, ny)
     g.red_headings = list(map(int, headings))
     mad_active = [bool(mad_on[k]) and alive[k] for k in range(nu)]
     energy = list(g.fuel)
