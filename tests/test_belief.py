@@ -331,3 +331,20 @@ def test_block_sums_is_bit_identical_to_numpys_reduction(block):
         strided = np.repeat(a, 2, axis=1)[:, ::2]  # the same values, not C-contiguous
         got = bf.block_sums(strided, top, left, (4, 3), block)
         assert np.array_equal(got.view(np.uint32), ref.view(np.uint32))
+
+
+@pytest.mark.parametrize("half", [0, 1, 2, 3])
+def test_miss_band_update_is_the_box_update_bit_for_bit(half):
+    rng = np.random.default_rng(half)
+    k = 2 * half + 1
+    kernel = rng.uniform(0.1, 1.0, (k, k)).astype(np.float32)
+    for _ in range(30):
+        a = rng.random((k + 6, k + 9)).astype(np.float32)
+        rows, row = a.shape
+        top, left = rng.integers(0, rows - k + 1), rng.integers(0, row - k + 1)
+        want = a.copy()
+        bf.apply_miss(want[top:top + k, left:left + k], kernel)
+        band = bf.miss_band(kernel, row)
+        flat = a.reshape(-1)
+        bf.apply_miss(flat[top * row:(top + k) * row], band[row - left:row - left + k * row])
+        assert np.array_equal(a.view(np.uint32), want.view(np.uint32))

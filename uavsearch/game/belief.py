@@ -172,6 +172,19 @@ def apply_miss(belief_box: np.ndarray, kernel: np.ndarray) -> None:
     belief_box *= kernel
 
 
+def miss_band(kernel: np.ndarray, row: int) -> np.ndarray:
+    """A footprint's miss kernel (k x k, k = 2 half + 1) laid out for whole rows of a flat buffer whose rows are
+    ``row`` cells long: ``band[row - left:row - left + k row]`` matches the k whole rows from the box's top row for a
+    box whose left column is ``left`` (the box inside its rows), the kernel on the box's cells and 1.0 on every other
+    cell. ``apply_miss`` of those rows with it is the box's update, bit for bit (x * 1.0 is x), in one contiguous
+    loop instead of a strided 2-D one. Shape ((k + 1) row,), the kernel's dtype."""
+    k = kernel.shape[0]
+    band = np.ones((k + 1) * row, dtype=kernel.dtype)
+    for r in range(k):
+        band[(r + 1) * row:(r + 1) * row + k] = kernel[r]
+    return band
+
+
 def apply_hit(belief: np.ndarray, box: tuple[slice, slice], mask: np.ndarray, pd: float, pfa: float) -> None:
     """Bayes update for a report: cells inside the footprint get likelihood 1 - (1 - pd)(1 - pfa), every other cell
     pfa (the report is a false alarm there). In place on the whole map; normalize afterwards."""

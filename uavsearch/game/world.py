@@ -66,6 +66,9 @@ class Model:
     uuv_params: tuple = ()  # uuv_step's scenario arguments after t_min, in order
     prior_buf: np.ndarray | None = None  # the prior in a zero-padded float32 buffer, copied by new_game
     first_rows: dict = field(default_factory=dict)  # shared -> observe() of a fresh game (see observe_new)
+    # bf.miss_band of the camera's and the camera + MAD's miss kernels for rows of the padded buffers
+    camera_band: np.ndarray | None = None
+    camera_mad_band: np.ndarray | None = None
 
     def __post_init__(self):
         self.vectors_list = self.vectors.tolist()
@@ -91,6 +94,8 @@ class Model:
         if self.nx * self.ny * mm * mm <= 1 << 20:  # one row per cell: a lookup is cheaper than the index arithmetic
             corner = (np.arange(self.nx)[:, None] * row + np.arange(self.ny)[None, :]).reshape(-1, 1)
             self.patch_table = (corner + self.patch_offset + self.patch_index).astype(np.intp)
+        self.camera_band = bf.miss_band(self.camera.miss, row)
+        self.camera_mad_band = bf.miss_band(self.camera_mad.miss, row)
         sc, uv = self.sc, self.sc.uuv
         self.uuv_params = (sc.step_min, uv.speed_kmh, uv.evasion_speed_kmh, uv.evasion, uv.detect_radius_km,
                            uv.evasion_radius_km, uv.evasion_duration_min, sc.width_km, sc.height_km)
@@ -382,6 +387,7 @@ def _sense_uavs(m: Model, g: Game, pos: list, alive: list, mad_active: list, uuv
     """Every UAV's camera (and MAD) looks; Bayes update for misses and reports; pheromone. Fills ``cover`` (P_i),
     ``explore`` (novelty) and ``reports``; returns whether any look was a true detection."""
     buf, pher, pad = g.belief_buf, g.pheromone_stored, m.pad
+    flat, row = buf.reshape(-1), m.row
     cam, mad = m.camera, m.mad
     gph, amount = g.pheromone_g, m.sc.reward.pheromone_deposit
     ui, uj = uuv_cell
@@ -404,8 +410,10 @@ def _sense_uavs(m: Model, g: Game, pos: list, alive: list, mad_active: list, uuv
         if mad_k:
             rep_mad, det_mad = sensors.look(d2 <= mad.r2_cells, mad.pd, mad.pfa, draws[d + 2], draws[d + 3])
         true_detection = true_detection or det_cam or det_mad
-        if not (rep_cam or rep_mad):
-            bf.apply_miss(box, fp.miss)
+        if not (rep_cam or rep_mad):  # the box's whole rows with the kernel laid out along them (bf.miss_band)
+            top, left = (i - hf) * row, row - (j - hf)
+            bf.apply_miss(flat[top:top + (2 * hf + 1) * row],
+                          (m.camera_mad_band if mad_k else m.camera_band)[left:left + (2 * hf + 1) * row])
         else:
             x, y = pos[k]
             for used, rep, sfp, kind in ((True, rep_cam, cam, "camera"), (mad_k, rep_mad, mad, "mad")):
