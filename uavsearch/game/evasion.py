@@ -92,6 +92,8 @@ def uuv_step(s: UUVState, route, red_pos: list, t_min: float, dt_min: float, spe
         step_km = speed_kmh * dt_min / 60.0
         heading, waypoint = route_heading(s.x, s.y, s.heading, route, waypoint, step_km)
         direction = 0
-    x = min(max(s.x + step_km * math.cos(heading), 0.0), width_km)
-    y = min(max(s.y + step_km * math.sin(heading), 0.0), height_km)
+    x, y = s.x + step_km * math.cos(heading), s.y + step_km * math.sin(heading)
+    # min(max(v, 0), w) without the builtins' call cost (the same value for every non-NaN v, -0.0 included)
+    x = x if 0.0 <= x <= width_km else (0.0 if x < 0.0 else width_km)
+    y = y if 0.0 <= y <= height_km else (0.0 if y < 0.0 else height_km)
     return UUVState(x, y, heading, waypoint, until, cx, cy, direction)

@@ -367,7 +367,8 @@ def _helicopter_stores(m: Model, g: Game, pos: list, alive: list, release: list,
 def _predict(m: Model, g: Game) -> None:
     """The belief's prediction step (in sub-steps); the last step's normalization rides on the first sub-step's
     weights, which saves a pass over the map."""
-    stencil, repeats = m.stencils[min(g.t, len(m.stencils) - 1)]
+    last = len(m.stencils) - 1
+    stencil, repeats = m.stencils[g.t if g.t < last else last]  # min() without the builtin's call cost
     scale = g.belief_scale
     for r in range(repeats):
         weights = [w * scale for w in stencil] if r == 0 else stencil
@@ -575,7 +576,8 @@ def observe(m: Model, g: Game, shared: bool, advice: list | None = None) -> np.n
     w, h, dc = sc.width_km, sc.height_km, sc.d_comm_km
     nh = sc.n_helicopters
     if nh:
-        b0, t0 = max(sc.helicopter.sonar_buoys, 1), max(sc.helicopter.torpedoes, 1)
+        b0, t0 = sc.helicopter.sonar_buoys, sc.helicopter.torpedoes
+        b0, t0 = (b0 if b0 > 1 else 1), (t0 if t0 > 1 else 1)  # max(., 1) without the builtin's call cost
         uav_xy = [v for x, y in pos[:nu] for v in (x / w, y / h)]
         no_extras = (0.0,) * (2 * nu + 2)
     vals = []
@@ -652,10 +654,12 @@ def _peak_scalars(m: Model, g: Game, peak: int) -> tuple[float, float, float, fl
     padded buffer."""
     sc, pad, r = m.sc, m.pad, m.peak_half
     pi, pj = divmod(peak, m.row)
-    mass = min(float(np.add.reduce(g.belief_buf[pi - r:pi + r + 1, pj - r:pj + r + 1], axis=None)) * g.belief_scale,
-               1.0)  # .sum() without its Python-level wrapper
+    # .sum() without its Python-level wrapper
+    mass = float(np.add.reduce(g.belief_buf[pi - r:pi + r + 1, pj - r:pj + r + 1], axis=None)) * g.belief_scale
+    elapsed = g.t / m.n_steps
     px, py = (pi - pad + 0.5) * sc.cell_km, (pj - pad + 0.5) * sc.cell_km
-    return px, py, mass, min(g.t / m.n_steps, 1.0)
+    # min(v, 1.0) without the builtin's call cost (the same value, NaN included)
+    return px, py, (1.0 if 1.0 < mass else mass), (1.0 if 1.0 < elapsed else elapsed)
 
 
 def global_state(m: Model, g: Game) -> np.ndarray:
