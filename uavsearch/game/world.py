@@ -400,8 +400,8 @@ def _sense_uavs(m: Model, g: Game, pos: list, alive: list, mad_active: list, uuv
         mad_k = mad_active[k]
         fp = m.camera_mad if mad_k else cam
         i, j, hf = cell[0] + pad, cell[1] + pad, fp.half
-        sl = slice(i - hf, i + hf + 1), slice(j - hf, j + hf + 1)
-        box = buf[sl]
+        r0, r1, c0, c1 = i - hf, i + hf + 1, j - hf, j + hf + 1  # the footprint's box (slice syntax: no calls)
+        box = buf[r0:r1, c0:c1]
         cover[k] = bf.covered_mass(box, fp.detect)
         di, dj = ui - cell[0], uj - cell[1]
         d2 = di * di + dj * dj  # the UUV's squared distance in cells (sensors.in_footprint)
@@ -412,9 +412,8 @@ def _sense_uavs(m: Model, g: Game, pos: list, alive: list, mad_active: list, uuv
             rep_mad, det_mad = sensors.look(d2 <= mad.r2_cells, mad.pd, mad.pfa, draws[d + 2], draws[d + 3])
         true_detection = true_detection or det_cam or det_mad
         if not (rep_cam or rep_mad):  # the box's whole rows with the kernel laid out along them (bf.miss_band)
-            top, left = (i - hf) * row, row - (j - hf)
-            bf.apply_miss(flat[top:top + (2 * hf + 1) * row],
-                          (m.camera_mad_band if mad_k else m.camera_band)[left:left + (2 * hf + 1) * row])
+            top, left, size = r0 * row, row - c0, (r1 - r0) * row
+            bf.apply_miss(flat[top:top + size], (m.camera_mad_band if mad_k else m.camera_band)[left:left + size])
         else:
             x, y = pos[k]
             for used, rep, sfp, kind in ((True, rep_cam, cam, "camera"), (mad_k, rep_mad, mad, "mad")):
@@ -423,7 +422,7 @@ def _sense_uavs(m: Model, g: Game, pos: list, alive: list, mad_active: list, uuv
                     reports.append((kind, k, x, y))
                 elif used:
                     bf.apply_miss(buf[_slices(cell, pad, sfp.half)], sfp.miss)
-        pbox = pher[sl]
+        pbox = pher[r0:r1, c0:c1]
         explore[k] = pheromone.novelty(pbox, fp.mask_f, fp.n_cells, gph)
         pheromone.deposit(pbox, fp.mask_f, gph, amount, fp.mask, fp.full)
     return true_detection
