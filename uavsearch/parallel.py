@@ -208,9 +208,11 @@ class SearchParallelEnv(ParallelEnv):
         else:
             rows = (world.observe_new if fresh else world.observe)(self.model, self.game, self.shared_spaces)
         nu, agents = self.scenario.n_uavs, self.possible_agents
-        if rows.shape[1] == self._obs_len[agents[0]]:  # every row whole (shared spaces, or no helicopter)
+        cut = self._obs_len[agents[0]]
+        if rows.shape[1] == cut:  # every row whole (shared spaces, or no helicopter)
             return dict(zip(agents, rows))
-        return dict(zip(agents, [*rows[:nu, :self._obs_len[agents[0]]], *rows[nu:]]))  # UAV rows cut to their length
+        # UAV rows cut to their length (one index per row: cheaper than slicing the block, then iterating it)
+        return dict(zip(agents, [rows[k, :cut] if k < nu else rows[k] for k in range(len(agents))]))
 
     def _advice(self) -> list:
         """Per unit, the greedy team's order for this step as a continuous action of ``world.ADVICE_DIM`` floats
@@ -230,7 +232,7 @@ class SearchParallelEnv(ParallelEnv):
                 "failed": g.failed, "completion_min": None if done != done else done,
                 "first_detection_min": None if first != first else first,
                 "elapsed_min": g.t * self.scenario.step_min, "avoidance_overrides": overrides}
-        return {a: {**base, "collisions": c} for a, c in zip(self.possible_agents, coll)}
+        return {a: dict(base, collisions=c) for a, c in zip(self.possible_agents, coll)}
 
     def _snapshot(self):
         g = self.game

@@ -109,7 +109,7 @@ class PredictViews(NamedTuple):
     src_wide: np.ndarray  # the source's sea-area rows and one more row either side, flat
     tmp_wide: np.ndarray  # the same rows of the scratch buffer
     neighbours: tuple  # 4 views of the scratch: at each output cell, its east, west, north and south neighbour
-    edge: np.ndarray  # (sea rows, 2) the output's two ring columns beside the sea area
+    edges: tuple  # the output's two ring columns beside the sea area, (sea rows,) each (1-D: cheaper to fill)
 
 
 def predict_views(padded: np.ndarray, out: np.ndarray, pad: int, scratch: np.ndarray) -> PredictViews:
@@ -119,10 +119,11 @@ def predict_views(padded: np.ndarray, out: np.ndarray, pad: int, scratch: np.nda
     flat, tmp, item = padded.reshape(-1), scratch.reshape(-1), out.itemsize
     # mass moving east from flat cell k lands at k + row; west at k - row; north at k + 1; south at k - 1
     neighbours = tuple(tmp[lo - shift:hi - shift] for shift in (row, -row, 1, -1))
-    # the ring's two columns beside the sea area are ny + 1 apart: one strided view
-    edge = np.ndarray((rows - 2 * pad, 2), out.dtype, out, (lo + pad - 1) * item, (row * item, (row - 2 * pad + 1) * item))
+    # the ring's two columns beside the sea area, one strided view each
+    edges = tuple(np.ndarray((rows - 2 * pad,), out.dtype, out, (lo + col) * item, (row * item,))
+                  for col in (pad - 1, row - pad))
     return PredictViews(flat[lo:hi], out.reshape(-1)[lo:hi], flat[lo - row:hi + row], tmp[lo - row:hi + row],
-                        neighbours, edge)
+                        neighbours, edges)
 
 
 def predict(padded: np.ndarray, stencil: tuple[float, ...], out: np.ndarray, pad: int,
@@ -149,7 +150,8 @@ def predict(padded: np.ndarray, stencil: tuple[float, ...], out: np.ndarray, pad
             np.multiply(views.src_wide, weight, out=views.tmp_wide)
             scaled_by = weight
         np.add(res, neighbour, out=res)
-    views.edge.fill(0.0)
+    for edge in views.edges:
+        edge.fill(0.0)
 
 
 def evidence(belief: np.ndarray) -> float:
