@@ -565,7 +565,9 @@ def observe(m: Model, g: Game, shared: bool, advice: list | None = None) -> np.n
     else:
         row, shift = m.row, m.patch_offset
         index = np.array([i * row + j + shift for i, j in g.red_cells]).reshape(-1, 1) + m.patch_index
-    np.multiply(flat.take(index), 1.0 / float(flat[peak]), out=obs[:, a:b])
+    patches = flat.take(index)
+    patches *= 1.0 / float(flat[peak])  # contiguous, then one copy: cheaper than a ufunc writing strided rows
+    obs[:, a:b] = patches
     if mc:
         _pooled_patches(m, g, obs[:, b:c])
         px, py, mass, elapsed = _peak_scalars(m, g, peak)
