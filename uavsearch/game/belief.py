@@ -16,6 +16,10 @@ from typing import NamedTuple
 
 import numpy as np
 
+# np.vdot's C function without its __array_function__ dispatch, which costs about as much as the product of a sensor
+# box (nothing here is an array-like that overrides it); the same function, so the same result
+vdot = getattr(np.vdot, "_implementation", np.vdot)
+
 
 def cell_centres(nx: int, ny: int, cell_km: float) -> tuple[np.ndarray, np.ndarray]:
     """Cell-centre coordinates in km: x of shape (nx, 1), y of shape (1, ny)."""
@@ -105,7 +109,7 @@ class PredictViews(NamedTuple):
     src_wide: np.ndarray  # the source's sea-area rows and one more row either side, flat
     tmp_wide: np.ndarray  # the same rows of the scratch buffer
     neighbours: tuple  # 4 views of the scratch: at each output cell, its east, west, north and south neighbour
-    edge: np.ndarray  # (sea rows, 2) the output's two ring columns beside the sea area
+    edges: tuple  # the output's two ring columns beside the sea area, (sea rows,) each (1-D: cheaper to fill)
 
 
 def predict_views(padded: np.ndarray, out: np.ndarray, pad: int, scratch: np.ndarray) -> PredictViews:
@@ -115,10 +119,11 @@ def predict_views(padded: np.ndarray, out: np.ndarray, pad: int, scratch: np.nda
     flat, tmp, item = padded.reshape(-1), scratch.reshape(-1), out.itemsize
     # mass moving east from flat cell k lands at k + row; west at k - row; north at k + 1; south at k - 1
     neighbours = tuple(tmp[lo - shift:hi - shift] for shift in (row, -row, 1, -1))
-    # the ring's two columns beside the sea area are ny + 1 apart: one strided view
-    edge = np.ndarray((rows - 2 * pad, 2), out.dtype, out, (lo + pad - 1) * item, (row * item, (row - 2 * pad + 1) * item))
+    # the ring's two columns beside the sea area, one strided view each
+    edges = tuple(np.ndarray((rows - 2 * pad,), out.dtype, out, (lo + col) * item, (row * item,))
+                  for col in (pad - 1, row - pad))
     return PredictViews(flat[lo:hi], out.reshape(-1)[lo:hi], flat[lo - row:hi + row], tmp[lo - row:hi + row],
-                        neighbours, edge)
+                        neighbours, edges)
 
 
 def predict(padded: np.ndarray, stencil: tuple[float, ...], out: np.ndarray, pad: int,
@@ -145,7 +150,8 @@ def predict(padded: np.ndarray, stencil: tuple[float, ...], out: np.ndarray, pad
             np.multiply(views.src_wide, weight, out=views.tmp_wide)
             scaled_by = weight
         np.add(res, neighbour, out=res)
-    views.edge.fill(0.0)
+    for edge in views.edges:
+        edge.fill(0.0)
 
 
 def evidence(belief: np.ndarray) -> float:
@@ -168,6 +174,19 @@ def apply_miss(belief_box: np.ndarray, kernel: np.ndarray) -> None:
     belief_box *= kernel
 
 
+def miss_band(kernel: np.ndarray, row: int) -> np.ndarray:
+    """A footprint's miss kernel (k x k, k = 2 half + 1) laid out for whole rows of a flat buffer whose rows are
+    ``row`` cells long: ``band[row - left:row - left + k row]`` matches the k whole rows from the box's top row for a
+    box whose left column is ``left`` (the box inside its rows), the kernel on the box's cells and 1.0 on every other
+    cell. ``apply_miss`` of those rows with it is the box's update, bit for bit (x * 1.0 is x), in one contiguous
+    loop instead of a strided 2-D one. Shape ((k + 1) row,), the kernel's dtype."""
+    k = kernel.shape[0]
+    band = np.ones((k + 1) * row, dtype=kernel.dtype)
+    for r in range(k):
+        band[(r + 1) * row:(r + 1) * row + k] = kernel[r]
+    return band
+
+
 def apply_hit(belief: np.ndarray, box: tuple[slice, slice], mask: np.ndarray, pd: float, pfa: float) -> None:
     """Bayes update for a report: cells inside the footprint get likelihood 1 - (1 - pd)(1 - pfa), every other cell
     pfa (the report is a false alarm there). In place on the whole map; normalize afterwards."""
@@ -179,7 +198,7 @@ def apply_hit(belief: np.ndarray, box: tuple[slice, slice], mask: np.ndarray, pd
 
 def covered_mass(belief_box: np.ndarray, detect_kernel: np.ndarray) -> float:
     """Probability that a look detects the UUV: sum of belief x P(detect) over the footprint box."""
-    return float(np.vdot(belief_box, detect_kernel))
+    return float(vdot(belief_box, detect_kernel))
 
 
 def pooled(belief: np.ndarray, pool: int) -> np.ndarray:

@@ -8,7 +8,9 @@ observation patches near the edge are plain slices; ``pad`` is the largest half-
 
 from __future__ import annotations
 
+import functools
 import math
+import struct
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -58,10 +60,15 @@ class Model:
     n_steps: int = 0  # Scenario.n_steps, cached (a property computed on every access)
     row: int = 0  # length of a row of the padded buffers (ny + 2 pad): +1 in x is +row in the flat index
     patch_offset: int = 0  # flat offset of the m x m patch's corner from its unit's cell (i, j) at i row + j
-    patch_table: np.ndarray | None = None  # (nx ny, m^2) int32: the patch's flat offsets for cell i ny + j (if small)
+    # (nx ny, m^2) the patch's flat offsets for cell i ny + j (if small); intp, take's index type (int32 indices are
+    # converted on every call)
+    patch_table: np.ndarray | None = None
     uuv_params: tuple = ()  # uuv_step's scenario arguments after t_min, in order
     prior_buf: np.ndarray | None = None  # the prior in a zero-padded float32 buffer, copied by new_game
     first_rows: dict = field(default_factory=dict)  # shared -> observe() of a fresh game (see observe_new)
+    # bf.miss_band of the camera's and the camera + MAD's miss kernels for rows of the padded buffers
+    camera_band: np.ndarray | None = None
+    camera_mad_band: np.ndarray | None = None
 
     def __post_init__(self):
         self.vectors_list = self.vectors.tolist()
@@ -86,7 +93,9 @@ class Model:
         self.row, self.patch_offset = row, shift * row + shift
         if self.nx * self.ny * mm * mm <= 1 << 20:  # one row per cell: a lookup is cheaper than the index arithmetic
             corner = (np.arange(self.nx)[:, None] * row + np.arange(self.ny)[None, :]).reshape(-1, 1)
-            self.patch_table = (corner + self.patch_offset + self.patch_index).astype(np.int32)
+            self.patch_table = (corner + self.patch_offset + self.patch_index).astype(np.intp)
+        self.camera_band = bf.miss_band(self.camera.miss, row)
+        self.camera_mad_band = bf.miss_band(self.camera_mad.miss, row)
         sc, uv = self.sc, self.sc.uuv
         self.uuv_params = (sc.step_min, uv.speed_kmh, uv.evasion_speed_kmh, uv.evasion, uv.detect_radius_km,
                            uv.evasion_radius_km, uv.evasion_duration_min, sc.width_km, sc.height_km)
@@ -306,7 +315,7 @@ def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[
         close = motion.any_too_close(new_pos, sc.d_col_km)
     g.red_xy = new_pos
     c, nx, ny = sc.cell_km, m.nx, m.ny
-    g.red_cells = [sensors.cell_of(x, y, c, nx, ny) for x, y in new_pos]
+    g.red_cells = sensors.cells_of(new_pos, c, nx, ny)
     g.red_headings = list(map(int, headings))
     mad_active = [bool(mad_on[k]) and alive[k] for k in range(nu)]
     energy = list(g.fuel)
@@ -358,7 +367,8 @@ def _helicopter_stores(m: Model, g: Game, pos: list, alive: list, release: list,
 def _predict(m: Model, g: Game) -> None:
     """The belief's prediction step (in sub-steps); the last step's normalization rides on the first sub-step's
     weights, which saves a pass over the map."""
-    stencil, repeats = m.stencils[min(g.t, len(m.stencils) - 1)]
+    last = len(m.stencils) - 1
+    stencil, repeats = m.stencils[g.t if g.t < last else last]  # min() without the builtin's call cost
     scale = g.belief_scale
     for r in range(repeats):
         weights = [w * scale for w in stencil] if r == 0 else stencil
@@ -378,6 +388,7 @@ def _sense_uavs(m: Model, g: Game, pos: list, alive: list, mad_active: list, uuv
     """Every UAV's camera (and MAD) looks; Bayes update for misses and reports; pheromone. Fills ``cover`` (P_i),
     ``explore`` (novelty) and ``reports``; returns whether any look was a true detection."""
     buf, pher, pad = g.belief_buf, g.pheromone_stored, m.pad
+    flat, row = buf.reshape(-1), m.row
     cam, mad = m.camera, m.mad
     gph, amount = g.pheromone_g, m.sc.reward.pheromone_deposit
     ui, uj = uuv_cell
@@ -389,8 +400,8 @@ def _sense_uavs(m: Model, g: Game, pos: list, alive: list, mad_active: list, uuv
         mad_k = mad_active[k]
         fp = m.camera_mad if mad_k else cam
         i, j, hf = cell[0] + pad, cell[1] + pad, fp.half
-        sl = slice(i - hf, i + hf + 1), slice(j - hf, j + hf + 1)
-        box = buf[sl]
+        r0, r1, c0, c1 = i - hf, i + hf + 1, j - hf, j + hf + 1  # the footprint's box (slice syntax: no calls)
+        box = buf[r0:r1, c0:c1]
         cover[k] = bf.covered_mass(box, fp.detect)
         di, dj = ui - cell[0], uj - cell[1]
         d2 = di * di + dj * dj  # the UUV's squared distance in cells (sensors.in_footprint)
@@ -400,8 +411,9 @@ def _sense_uavs(m: Model, g: Game, pos: list, alive: list, mad_active: list, uuv
         if mad_k:
             rep_mad, det_mad = sensors.look(d2 <= mad.r2_cells, mad.pd, mad.pfa, draws[d + 2], draws[d + 3])
         true_detection = true_detection or det_cam or det_mad
-        if not (rep_cam or rep_mad):
-            bf.apply_miss(box, fp.miss)
+        if not (rep_cam or rep_mad):  # the box's whole rows with the kernel laid out along them (bf.miss_band)
+            top, left, size = r0 * row, row - c0, (r1 - r0) * row
+            bf.apply_miss(flat[top:top + size], (m.camera_mad_band if mad_k else m.camera_band)[left:left + size])
         else:
             x, y = pos[k]
             for used, rep, sfp, kind in ((True, rep_cam, cam, "camera"), (mad_k, rep_mad, mad, "mad")):
@@ -410,7 +422,7 @@ def _sense_uavs(m: Model, g: Game, pos: list, alive: list, mad_active: list, uuv
                     reports.append((kind, k, x, y))
                 elif used:
                     bf.apply_miss(buf[_slices(cell, pad, sfp.half)], sfp.miss)
-        pbox = pher[sl]
+        pbox = pher[r0:r1, c0:c1]
         explore[k] = pheromone.novelty(pbox, fp.mask_f, fp.n_cells, gph)
         pheromone.deposit(pbox, fp.mask_f, gph, amount, fp.mask, fp.full)
     return true_detection
@@ -424,7 +436,7 @@ def _sense_buoys(m: Model, g: Game, uuv_cell: tuple, draws: list, cover: list, r
     if m.sc.n_helicopters:
         if g.buoy_detect_field is None:
             g.buoy_detect_field = 1.0 - g.buoy_miss_field
-        cover[nu] += float(np.vdot(buf, g.buoy_detect_field))  # P(some buoy detects), credited to helicopter 0
+        cover[nu] += float(bf.vdot(buf, g.buoy_detect_field))  # P(some buoy detects), credited to helicopter 0
     bfp = m.buoy
     ui, uj = uuv_cell
     r2, pd, pfa = bfp.r2_cells, bfp.pd, bfp.pfa
@@ -553,7 +565,9 @@ def observe(m: Model, g: Game, shared: bool, advice: list | None = None) -> np.n
     else:
         row, shift = m.row, m.patch_offset
         index = np.array([i * row + j + shift for i, j in g.red_cells]).reshape(-1, 1) + m.patch_index
-    np.multiply(flat.take(index), 1.0 / float(flat[peak]), out=obs[:, a:b])
+    patches = flat.take(index)
+    patches *= 1.0 / float(flat[peak])  # contiguous, then one copy: cheaper than a ufunc writing strided rows
+    obs[:, a:b] = patches
     if mc:
         _pooled_patches(m, g, obs[:, b:c])
         px, py, mass, elapsed = _peak_scalars(m, g, peak)
@@ -563,7 +577,8 @@ def observe(m: Model, g: Game, shared: bool, advice: list | None = None) -> np.n
     w, h, dc = sc.width_km, sc.height_km, sc.d_comm_km
     nh = sc.n_helicopters
     if nh:
-        b0, t0 = max(sc.helicopter.sonar_buoys, 1), max(sc.helicopter.torpedoes, 1)
+        b0, t0 = sc.helicopter.sonar_buoys, sc.helicopter.torpedoes
+        b0, t0 = (b0 if b0 > 1 else 1), (t0 if t0 > 1 else 1)  # max(., 1) without the builtin's call cost
         uav_xy = [v for x, y in pos[:nu] for v in (x / w, y / h)]
         no_extras = (0.0,) * (2 * nu + 2)
     vals = []
@@ -585,10 +600,17 @@ def observe(m: Model, g: Game, shared: bool, advice: list | None = None) -> np.n
                 vals += (g.buoys_count[k - nu] / b0, g.torpedoes_count[k - nu] / t0)
             else:
                 vals += no_extras
-    rows = np.fromiter(vals, dtype=np.float64, count=len(vals)).reshape(n, -1)  # the same float32 rounding
+    rows = np.frombuffer(_packer(len(vals)).pack(*vals)).reshape(n, -1)  # float64, so the same float32 rounding
     obs[:, :a] = rows[:, :a]
     obs[:, c:] = rows[:, a:]
     return obs
+
+
+@functools.lru_cache(maxsize=None)
+def _packer(count: int) -> struct.Struct:
+    """Packs ``count`` Python floats as native float64 bytes: with ``np.frombuffer`` about a third of the
+    instructions of ``np.fromiter``, which converts element by element through numpy's scalar machinery."""
+    return struct.Struct(f"{count}d")
 
 
 def observe_new(m: Model, g: Game, shared: bool) -> np.ndarray:
@@ -633,10 +655,12 @@ def _peak_scalars(m: Model, g: Game, peak: int) -> tuple[float, float, float, fl
     padded buffer."""
     sc, pad, r = m.sc, m.pad, m.peak_half
     pi, pj = divmod(peak, m.row)
-    mass = min(float(np.add.reduce(g.belief_buf[pi - r:pi + r + 1, pj - r:pj + r + 1], axis=None)) * g.belief_scale,
-               1.0)  # .sum() without its Python-level wrapper
+    # .sum() without its Python-level wrapper
+    mass = float(np.add.reduce(g.belief_buf[pi - r:pi + r + 1, pj - r:pj + r + 1], axis=None)) * g.belief_scale
+    elapsed = g.t / m.n_steps
     px, py = (pi - pad + 0.5) * sc.cell_km, (pj - pad + 0.5) * sc.cell_km
-    return px, py, mass, min(g.t / m.n_steps, 1.0)
+    # min(v, 1.0) without the builtin's call cost (the same value, NaN included)
+    return px, py, (1.0 if 1.0 < mass else mass), (1.0 if 1.0 < elapsed else elapsed)
 
 
 def global_state(m: Model, g: Game) -> np.ndarray:
