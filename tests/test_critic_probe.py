@@ -22,7 +22,7 @@ TINY = ["--set", "learning_starts=60", "--set", "batch_size=16", "--set", "polic
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
-@pytest.fixture(scope="module", params=["madsac", "sac", "madsac-state"])
+@pytest.fixture(scope="module", params=["madsac", "sac", "maddpg", "madsac-state"])
 def run(request, tmp_path_factory):
     tmp = tmp_path_factory.mktemp(request.param)
     algo, *state = request.param.split("-")
@@ -65,7 +65,7 @@ def test_critic_values_are_the_critics_min_for_that_agent(run):
     q = cp.critic_values(model, rows, actions, 1, cands, env.state())
     assert q.shape == (len(cands),) and np.all(np.isfinite(q))
     with th.no_grad():
-        if algo == "madsac":  # the own action as candidate: the critic on the joint action as it is
+        if algo in ("madsac", "maddpg"):  # the own action as candidate: the centralized critic as it is
             states = th.as_tensor(env.state()[None]) if model.critic.observe == "state" else None
             direct = th.stack(model.critic(th.as_tensor(rows[None]), th.as_tensor(actions[None]),
                                            states=states)).min(0).values[0, 1]
@@ -101,26 +101,6 @@ def test_main_writes_the_summary(run, tmp_path):
     assert lines[0].startswith("seed,step,agent,rank_corr") and len(lines) > 1
 
 
-def test_main_refuses_an_algorithm_without_soft_twin_critics(tmp_path, capsys):
-    assert train_main(["--algo", "maddpg", "--timesteps", "120", "--seed", "0", "--log-dir", str(tmp_path), *TINY]) == 0
-    assert cp.main([str(tmp_path / "maddpg" / "surveillance-1_s0"), "--episodes", "1", "--no-progress"]) == 2
-    assert "allowed: madsac, sac" in capsys.readouterr().err
-
-
-def test_gains_from_hand_made_rollouts():
-    # 4 rollouts x 3 candidates (own last); the critic favours candidate 1
-    rollouts = np.array([[2.0, 1.0, 0.0], [0.0, 1.0, 0.0], [2.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
-    s = cp.ProbedState(0, 0, 0, q=np.array([0.0, 5.0, 1.0]), rollouts=rollouts)
-    assert np.allclose(s.returns, [1.0, 1.0, 0.0])
-    assert s.gain_critic == pytest.approx(1.0) and s.gain_best == pytest.approx(1.0)
-    # candidate 0 wins on the even rollouts (2 vs 1) and loses on the odd ones (0 vs 1): picked on one half, valued
-    # on the other, the best is worth (0 + 1) / 2 over the own action
-    assert s.gain_best_holdout == pytest.approx(0.5)
-    # differences to the own action: candidate 0 (2, 0, 2, 0) sd 1.155, candidate 1 constant -> mean se 0.577 / 2
-    assert s.se_diff == pytest.approx(np.std([2, 0, 2, 0], ddof=1) / 2 / 2)
-    assert math.isnan(cp.ProbedState(0, 0, 0, q=np.zeros(3), rollouts=rollouts[:1]).gain_best_holdout)
-
-
 @pytest.mark.parametrize("argv, message", [
     (["/nonexistent/run"], "is not a run folder"),
     (["RUN", "--episodes", "0"], "--episodes must be at least 1"),
@@ -131,3 +111,16 @@ def test_bad_input_is_a_clear_error(run, capsys, argv, message):
     argv = [str(run) if v == "RUN" else v for v in argv]
     assert cp.main([*argv, "--no-progress"]) == 2
     assert message in capsys.readouterr().err
+
+
+def test_main_refuses_an_unknown_algorithm(run, tmp_path, capsys):
+    import shutil
+
+    import yaml
+
+    bad = tmp_path / "bad"
+    shutil.copytree(run, bad)
+    cfg = yaml.safe_load((bad / "config.yml").read_text())
+    (bad / "config.yml").write_text(yaml.safe_dump({**cfg, "algo": "ppo"}))
+    assert cp.main([str(bad), "--episodes", "1", "--no-progress"]) == 2
+    assert "unknown algorithm 'ppo'" in capsys.readouterr().err

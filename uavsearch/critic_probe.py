@@ -10,8 +10,8 @@ Each candidate's return for that agent, sum_k gamma^k r_{t+k} to the episode's e
 first step, is estimated over ``rollouts`` copies. Copy r of every candidate draws from the same generator seed, so
 the candidates' differences are not swamped by the sensors' own noise (common random numbers).
 
-Per probed state it compares the critic's min_j Q_j(s, a) (MADSAC: the centralized critic with the other agents'
-actions fixed; SAC: the agent's own critic) with those returns:
+Per probed state it compares the critic's min_j Q_j(s, a) (MADSAC and MADDPG: the centralized critic with the other
+agents' actions fixed, MADDPG's single Q as it is; SAC: the agent's own critic) with those returns:
 
 - ``rank_corr``: Spearman correlation of Q and the return over the candidates;
 - ``gain_critic``: return of the critic's favourite candidate minus the policy's own (what following the critic's
@@ -241,7 +241,7 @@ def write(states: list[ProbedState], summary: dict, out: Path, header: str) -> N
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m uavsearch.critic_probe", description=__doc__.splitlines()[0])
-    p.add_argument("run", help="a run folder written by train.py (madsac or sac)")
+    p.add_argument("run", help="a run folder written by train.py (madsac, sac or maddpg)")
     p.add_argument("--scenario", default=None, help="a scenario name or YAML (default: the run's own, as trained)")
     p.add_argument("--level", type=int, default=None, help="with --scenario (default 1)")
     p.add_argument("--episodes", type=int, default=20)
@@ -267,10 +267,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"critic_probe: error: {str(run)!r} is not a run folder (model.zip and config.yml, as train.py writes)",
               file=sys.stderr)
         return 2
-    algo, run_seed, model = load_run(run)
-    if algo not in ("madsac", "sac"):
-        print(f"critic_probe: error: {run}: algorithm {algo!r}; allowed: madsac, sac (twin soft critics)",
-              file=sys.stderr)
+    try:
+        algo, run_seed, model = load_run(run)  # any of train.py's algorithms: each has a Q critic
+    except ValueError as err:
+        print(f"critic_probe: error: {err}", file=sys.stderr)
         return 2
     try:
         if a.scenario is None:  # the run's own game, reward weights included (the units its critic learned)
