@@ -94,7 +94,7 @@ def evaluate_main(argv: list[str]) -> int:
             algo = label or algo
             bar.set_postfix_str(f"{algo} s{seed}")
             try:
-                run_sc = load_scenario(sc, sc.level, **evaluation.observation_overrides(run))  # as the policy saw it
+                run_sc = evaluation.scenario_for_run(run, sc, sc.level)  # the observation as the policy saw it
                 eps = evaluation.evaluate(lambda run_sc=run_sc: make_env(shared=True, scenario=run_sc),
                                           lambda env, _seed, model=model: evaluation.TrainedTeam(model, env),
                                           args.episodes, args.seed, progress=bar)

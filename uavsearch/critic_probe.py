@@ -38,9 +38,8 @@ from pathlib import Path
 
 import numpy as np
 
-from uavsearch.evaluation import TrainedTeam, load_run, observation_overrides, trained_scenario
+from uavsearch.evaluation import TrainedTeam, load_run, scenario_for_run, trained_scenario
 from uavsearch.parallel import SearchParallelEnv
-from uavsearch.scenario import load_scenario
 from uavsearch.stats import t_halfwidth
 
 
@@ -170,6 +169,7 @@ def probe_episode(env: SearchParallelEnv, model, seed: int, every: int, rollouts
     """Play ``model`` deterministically on the episode ``seed`` and probe every ``every``-th step (agents in turn
     from ``first_agent``). The episode itself is not changed by the probes (they act on copies)."""
     team = TrainedTeam(model, env)
+    observes_state = getattr(model.critic, "observe", None) == "state"
     agents = env.possible_agents
     nh = env.scenario.n_headings
     obs, _ = env.reset(seed=seed)
@@ -182,7 +182,7 @@ def probe_episode(env: SearchParallelEnv, model, seed: int, every: int, rollouts
             k += 1
             actions = np.stack([act_dict[a] for a in agents]).astype(np.float32)
             cands = candidate_actions(actions[i], nh)
-            q = critic_values(model, rows, actions, i, cands, env.state())
+            q = critic_values(model, rows, actions, i, cands, env.state() if observes_state else None)
             returns = np.zeros((rollouts, len(cands)))
             for r in range(rollouts):
                 for c, cand in enumerate(cands):
@@ -278,7 +278,7 @@ def main(argv: list[str] | None = None) -> int:
             level = sc.level
         else:
             level = a.level if a.level is not None else 1
-            sc = load_scenario(a.scenario, level, **observation_overrides(run))
+            sc = scenario_for_run(run, a.scenario, level)
     except ConfigError as err:
         print(f"critic_probe: error: {err}", file=sys.stderr)
         return 2

@@ -102,6 +102,14 @@ def observation_overrides(run_dir: Path) -> dict:
     return {k: trained[k] for k in OBSERVATION_FIELDS if k in trained}
 
 
+def scenario_for_run(run_dir: Path, scenario, level: int):
+    """``scenario`` (a name, YAML path or Scenario) at ``level``, with the observation fields the run trained on
+    (:func:`observation_overrides`): the game a trained policy is evaluated on."""
+    from uavsearch.scenario import load_scenario
+
+    return load_scenario(scenario, level, **observation_overrides(run_dir))
+
+
 def trained_scenario(run_dir: Path):
     """The run's own scenario as it trained on it (every field of its ``config.yml``, reward weights included)."""
     import yaml

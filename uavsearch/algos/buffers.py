@@ -117,14 +117,14 @@ class JointReplayBuffer(ReplayBuffer):
         return self._samples(data, t[:, 0], rows, t[:, 0])
 
     def _samples(self, data: tuple, t: np.ndarray, rows: np.ndarray, t_next: np.ndarray):
-        """The samples as tensors; with states, the copies' states at ``t`` and next states at ``t_next`` (B,)."""
+        """The samples as tensors (``data``: SB3's five fields, then n-step discounts if any); with states, the
+        copies' states at ``t`` and next states at ``t_next`` (B,)."""
         tensors = tuple(map(self.to_torch, data))
         if not self.state_dim:
             return ReplayBufferSamples(*tensors)
         copies = rows[:, 0] // self.n_agents
-        extra = (None,) if len(tensors) == 5 else ()  # no discounts (one-step samples)
-        return JointReplayBufferSamples(*tensors, *extra, self.to_torch(self.states[t, copies]),
-                                        self.to_torch(self.next_states[t_next, copies]))
+        return JointReplayBufferSamples(*tensors, states=self.to_torch(self.states[t, copies]),
+                                        next_states=self.to_torch(self.next_states[t_next, copies]))
 
     def _n_step_samples(self, t: np.ndarray, rows: np.ndarray, env: VecNormalize | None) -> ReplayBufferSamples:
         """As SB3's NStepReplayBuffer._get_samples, on (time (B, 1), rows (B, n)) pairs."""

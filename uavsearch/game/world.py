@@ -106,15 +106,20 @@ class Model:
         return context_dim(self.sc)
 
 
+def _pooled_context_dim(sc: Scenario) -> int:
+    """The pooled patch and its 4 scalars (none when ``obs_context_cells`` is 0)."""
+    return sc.obs_context_cells**2 + 4 if sc.obs_context_cells else 0
+
+
 def context_dim(sc: Scenario) -> int:
     """Length of the knowledge context in an observation row: the pooled patch and its 4 scalars (none when
     ``obs_context_cells`` is 0), plus the 4 advice columns when ``obs_advice``."""
-    return (sc.obs_context_cells**2 + 4 if sc.obs_context_cells else 0) + (ADVICE_DIM if sc.obs_advice else 0)
+    return _pooled_context_dim(sc) + (ADVICE_DIM if sc.obs_advice else 0)
 
 
 def advice_columns(sc: Scenario, shared: bool) -> tuple[int, int]:
     """[start, stop) of the advice in an observation row (``obs_advice``), after the knowledge context."""
-    start = (2 if shared else 0) + 3 + sc.obs_patch_cells**2 + (sc.obs_context_cells**2 + 4 if sc.obs_context_cells else 0)
+    start = (2 if shared else 0) + 3 + sc.obs_patch_cells**2 + _pooled_context_dim(sc)
     return start, start + ADVICE_DIM
 
 
