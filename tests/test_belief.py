@@ -98,8 +98,7 @@ def test_miss_update_matches_hand_computation(prior5, radius, corner):
     mask = sensors.disk_mask(radius, 1.0)
     assert mask.shape == (3, 3)
     b = prior5.copy()
-    box = b[corner[0]:corner[0] + 3, corner[1]:corner[1] + 3]
-    bf.apply_miss(box, np.where(mask, 1.0 - pd, 1.0))  # the relative likelihood of no report
+    bf.apply_miss(b, corner[0], corner[1], np.where(mask, 1.0 - pd, 1.0))  # the relative likelihood of no report
     evidence = bf.normalize(b)
     expected = _hand_posterior(prior5.tolist(), mask.tolist(), corner, pd, pfa, report=False)
     np.testing.assert_allclose(b, expected, rtol=1e-6)
@@ -120,7 +119,7 @@ def test_hit_update_matches_hand_computation(prior5, radius, corner):
     mask = sensors.disk_mask(radius, 1.0)
     b = prior5.copy()
     box = (slice(corner[0], corner[0] + 3), slice(corner[1], corner[1] + 3))
-    bf.apply_hit(b, box, mask, pd, pfa)
+    bf.apply_hit(b, corner[0], corner[1], mask, pd, pfa)
     bf.normalize(b)
     expected = _hand_posterior(prior5.tolist(), mask.tolist(), corner, pd, pfa, report=True)
     np.testing.assert_allclose(b, expected, rtol=1e-6)
@@ -140,7 +139,7 @@ def test_covered_mass_is_belief_times_pd_over_the_footprint(prior5):
     fp = sensors.make_footprint(1.0, 1.0, 0.5, 0.0)
     box = prior5[1:4, 1:4]
     expected = 0.5 * sum(box[i, j] for i in range(3) for j in range(3) if abs(i - 1) + abs(j - 1) <= 1)
-    assert bf.covered_mass(box, fp.detect) == pytest.approx(expected, rel=1e-6)
+    assert bf.covered_mass(prior5, 1, 1, fp.detect) == pytest.approx(expected, rel=1e-12)
 
 
 def test_belief_stays_a_distribution_after_many_random_updates():
@@ -158,9 +157,9 @@ def test_belief_stays_a_distribution_after_many_random_updates():
         i, j = int(rng.integers(nx)) + pad, int(rng.integers(ny)) + pad
         sl = (slice(i - fp.half, i + fp.half + 1), slice(j - fp.half, j + fp.half + 1))
         if rng.random() < 0.3:
-            bf.apply_hit(buf, sl, fp.mask, fp.pd, fp.pfa)
+            bf.apply_hit(buf, sl[0].start, sl[1].start, fp.mask, fp.pd, fp.pfa)
         else:
-            bf.apply_miss(buf[sl], fp.miss)
+            bf.apply_miss(buf, sl[0].start, sl[1].start, fp.miss)
         bf.normalize(buf)
         assert np.isfinite(buf).all()
         assert (buf >= 0).all()
@@ -319,32 +318,44 @@ def test_block_sums_is_bit_identical_to_numpys_reduction(block):
         top, left = rng.integers(0, 6), rng.integers(0, 5)
         region = a[top:top + 4 * block, left:left + 3 * block]
         ref = region.reshape(4, block, 3, block).sum(axis=(1, 3))
-        got = bf.block_sums(a, top, left, (4, 3), block)
-        assert got.dtype == ref.dtype and got.shape == ref.shape
-        assert np.array_equal(got.view(np.uint32), ref.view(np.uint32))
         into = np.full((6, 5), -1.0, dtype=np.float32)  # a strided ``out`` inside a larger buffer
-        assert bf.block_sums(a, top, left, (4, 3), block, out=into[1:5, 1:4]) is not None
+        bf.block_sums(a, top, left, 4, 3, block, into[1:5, 1:4])
         assert np.array_equal(into[1:5, 1:4].view(np.uint32), ref.view(np.uint32))
         assert (into[0] == -1.0).all() and (into[:, 0] == -1.0).all()
-        got = bf.block_sums(a, top, left, (4, 3), block, work=np.full(a.size, np.nan, dtype=np.float32))
-        assert np.array_equal(got.view(np.uint32), ref.view(np.uint32))
-        strided = np.repeat(a, 2, axis=1)[:, ::2]  # the same values, not C-contiguous
-        got = bf.block_sums(strided, top, left, (4, 3), block)
-        assert np.array_equal(got.view(np.uint32), ref.view(np.uint32))
 
 
-@pytest.mark.parametrize("half", [0, 1, 2, 3])
-def test_miss_band_update_is_the_box_update_bit_for_bit(half):
-    rng = np.random.default_rng(half)
-    k = 2 * half + 1
-    kernel = rng.uniform(0.1, 1.0, (k, k)).astype(np.float32)
-    for _ in range(30):
-        a = rng.random((k + 6, k + 9)).astype(np.float32)
-        rows, row = a.shape
-        top, left = rng.integers(0, rows - k + 1), rng.integers(0, row - k + 1)
-        want = a.copy()
-        bf.apply_miss(want[top:top + k, left:left + k], kernel)
-        band = bf.miss_band(kernel, row)
-        flat = a.reshape(-1)
-        bf.apply_miss(flat[top * row:(top + k) * row], band[row - left:row - left + k * row])
-        assert np.array_equal(a.view(np.uint32), want.view(np.uint32))
+@pytest.mark.parametrize("shape", [(3, 2), (7, 9), (40, 31), (112, 62), (300, 200)])
+def test_sums_are_bit_identical_to_numpys_pairwise_reduction(shape):
+    """The kernels add in numpy's order, so the game is the same as the numpy code it replaced: the evidence is
+    ``np.add.reduce`` of the whole buffer, a box's mass that of the (copied) box."""
+    rng = np.random.default_rng(shape[0])
+    for _ in range(20):
+        a = (rng.random(shape) ** rng.uniform(1, 30)).astype(np.float32)
+        want = np.add.reduce(a, axis=None)
+        assert np.float32(bf.evidence(a)) == want
+        assert bf.pairwise_sum(a.reshape(-1), 0, a.size) == want
+        k = int(rng.integers(1, min(shape + (90,)) + 1))  # up to numpy's buffer, 8192 cells
+        top, left = int(rng.integers(0, shape[0] - k + 1)), int(rng.integers(0, shape[1] - k + 1))
+        assert bf.box_sum(a, top, left, k) == np.add.reduce(a[top:top + k, left:left + k], axis=None)
+
+
+def test_predict_is_bit_identical_to_the_stencil_in_float32():
+    """Each cell is (((p w_stay + east) + west) + north) + south, every product and sum rounded to float32."""
+    rng = np.random.default_rng(5)
+    nx, ny, pad = 17, 11, 3
+    for stencil in (bf.motion_stencil(18.5, 0.5, 1.0, None, 40), bf.motion_stencil(18.5, 0.5, 1.0, 30.0, 3),
+                    (0.5, 0.5, 0.0, 0.0, 0.0)):
+        buf = np.zeros((nx + 2 * pad, ny + 2 * pad), dtype=np.float32)
+        buf[pad:pad + nx, pad:pad + ny] = rng.random((nx, ny))
+        out = np.full_like(buf, np.nan)
+        out[:pad], out[-pad:] = 0.0, 0.0  # rows the step never writes
+        bf.predict(buf, stencil, out, pad)
+        w = [np.float32(v) for v in stencil]
+        p = buf
+        want = p[1:-1, 1:-1] * w[0]
+        for weight, nb in zip(w[1:], (p[:-2, 1:-1], p[2:, 1:-1], p[1:-1, :-2], p[1:-1, 2:])):
+            if weight != 0.0:
+                want = want + nb * weight
+        inner = np.zeros_like(buf)
+        inner[pad:pad + nx, pad:pad + ny] = want[pad - 1:pad - 1 + nx, pad - 1:pad - 1 + ny]
+        assert np.array_equal(out.view(np.uint32), inner.view(np.uint32))

@@ -137,14 +137,14 @@ def test_event_gain_sums_to_the_events_probability():
     from uavsearch.game import belief as bf
 
     pd, steps = 0.5, 6
-    b = np.full(10, 0.1)
-    kernel = np.full(3, 1 - pd)
+    b = np.full((1, 10), 0.1)
+    kernel = np.full((1, 3), 1 - pd)
     expected_paid, survive = 0.0, 1.0
     for _ in range(steps):
-        p = reward.event_gain([pd * float(b[:3].sum())], 1, detected=False, localized=False)[0]
+        p = reward.event_gain([pd * float(b[0, :3].sum())], 1, detected=False, localized=False)[0]
         expected_paid += survive * p  # paid on this step only on paths where it has not happened yet
         survive *= 1 - p
-        bf.apply_miss(b[:3], kernel)
+        bf.apply_miss(b, 0, 0, kernel)
         bf.normalize(b)
     assert expected_paid == pytest.approx(0.3 * (1 - (1 - pd) ** steps))
 

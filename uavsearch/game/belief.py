@@ -11,15 +11,8 @@ neighbourhood-only normalization cannot do (it leaves the searched cells' total 
 
 from __future__ import annotations
 
-import functools
-from typing import NamedTuple
-
 import numpy as np
-
-# np.vdot's C function without its __array_function__ dispatch, which costs about as much as the product of a sensor
-# box (nothing here is an array-like that overrides it); the same function, so the same result
-vdot = getattr(np.vdot, "_implementation", np.vdot)
-
+from numba import njit
 
 def cell_centres(nx: int, ny: int, cell_km: float) -> tuple[np.ndarray, np.ndarray]:
     """Cell-centre coordinates in km: x of shape (nx, 1), y of shape (1, ny)."""
@@ -100,105 +93,184 @@ def prediction_substeps(speed_kmh: float, step_min: float, cell_km: float, cours
     return _stencil(mu_x / repeats, mu_y / repeats, var / repeats), repeats
 
 
-class PredictViews(NamedTuple):
-    """Views of one (source, output, scratch) triple of padded buffers that :func:`predict` works on; building
-    them costs about as much as the step's arithmetic, so a game keeps one per direction of its buffer swap."""
-
-    src: np.ndarray  # the source's sea-area rows, flat
-    res: np.ndarray  # the output's sea-area rows, flat
-    src_wide: np.ndarray  # the source's sea-area rows and one more row either side, flat
-    tmp_wide: np.ndarray  # the same rows of the scratch buffer
-    neighbours: tuple  # 4 views of the scratch: at each output cell, its east, west, north and south neighbour
-    edges: tuple  # the output's two ring columns beside the sea area, (sea rows,) each (1-D: cheaper to fill)
+# -- compiled kernels -------------------------------------------------------------------------------------------
+# They take arrays and scalars only. Each reproduces numpy's own order of float operations on these arrays (the
+# order of the numpy code they replaced), so a game is bit for bit the same with and without them, and with
+# NUMBA_DISABLE_JIT=1 (which runs them as plain Python). A scalar is first cast to the array's dtype, as numpy does
+# with a Python float (NEP 50); numba would otherwise compute float32 x float64 in float64.
 
 
-def predict_views(padded: np.ndarray, out: np.ndarray, pad: int, scratch: np.ndarray) -> PredictViews:
-    """The views :func:`predict` needs, for C-contiguous buffers of one shape (nx + 2 pad, ny + 2 pad)."""
-    rows, row = padded.shape  # +1 in x is +row in the flat index
-    lo, hi = pad * row, (rows - pad) * row  # the sea area's rows, flat
-    flat, tmp, item = padded.reshape(-1), scratch.reshape(-1), out.itemsize
-    # mass moving east from flat cell k lands at k + row; west at k - row; north at k + 1; south at k - 1
-    neighbours = tuple(tmp[lo - shift:hi - shift] for shift in (row, -row, 1, -1))
-    # the ring's two columns beside the sea area, one strided view each
-    edges = tuple(np.ndarray((rows - 2 * pad,), out.dtype, out, (lo + col) * item, (row * item,))
-                  for col in (pad - 1, row - pad))
-    return PredictViews(flat[lo:hi], out.reshape(-1)[lo:hi], flat[lo - row:hi + row], tmp[lo - row:hi + row],
-                        neighbours, edges)
+@njit(cache=True)
+def _block_sum(a, start: int, n: int):
+    """numpy's pairwise sum of a run of at most 128 items: 8 running sums, then the rest in order."""
+    if n < 8:
+        res = a.dtype.type(0.0)
+        for i in range(start, start + n):
+            res += a[i]
+        return res
+    r0, r1, r2, r3 = a[start], a[start + 1], a[start + 2], a[start + 3]
+    r4, r5, r6, r7 = a[start + 4], a[start + 5], a[start + 6], a[start + 7]
+    i = start + 8
+    stop = start + n - n % 8
+    while i < stop:
+        r0 += a[i]
+        r1 += a[i + 1]
+        r2 += a[i + 2]
+        r3 += a[i + 3]
+        r4 += a[i + 4]
+        r5 += a[i + 5]
+        r6 += a[i + 6]
+        r7 += a[i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < start + n:
+        res += a[i]
+        i += 1
+    return res
 
 
-def predict(padded: np.ndarray, stencil: tuple[float, ...], out: np.ndarray, pad: int,
-            scratch: np.ndarray | None = None, views: PredictViews | None = None) -> None:
-    """Prediction step on a zero-padded belief buffer of shape (nx + 2 pad, ny + 2 pad), written into ``out``
-    (same shape, not ``padded``). Mass pushed across the sea area's edge is dropped here and returned to the map by
-    the normalization that follows the sensor update. ``scratch`` (same shape) saves an allocation; ``views``,
-    ``predict_views(padded, out, pad, scratch)`` kept from an earlier call, save building them. Equal weights share
-    one scaled copy (without a course all four are equal).
+@njit(cache=True)
+def pairwise_sum(a, start: int, n: int):
+    """Sum of ``a[start:start + n]`` (flat, contiguous) in ``a``'s dtype, in numpy's pairwise order: what
+    ``np.add.reduce`` gives for a contiguous run (runs of at most 128 by :func:`_block_sum`; a longer run is split
+    into halves, the first a multiple of 8 long, and the halves' sums added). Written with an explicit stack, as
+    numba cannot cache a recursive function."""
+    if n <= 128:
+        return _block_sum(a, start, n)
+    # post-order walk of the halving tree: (start, length, halves done?) nodes, finished sums on their own stack
+    node_s, node_n, node_done = np.empty(128, np.int64), np.empty(128, np.int64), np.empty(128, np.bool_)
+    sums = np.empty(128, a.dtype)
+    top, filled = 0, 0
+    node_s[0], node_n[0], node_done[0] = start, n, False
+    top = 1
+    while top:
+        top -= 1
+        s0, n0, done = node_s[top], node_n[top], node_done[top]
+        if n0 <= 128:
+            sums[filled] = _block_sum(a, s0, n0)
+            filled += 1
+        elif done:
+            filled -= 1
+            sums[filled - 1] = sums[filled - 1] + sums[filled]
+        else:
+            n2 = n0 // 2
+            n2 -= n2 % 8
+            node_s[top], node_n[top], node_done[top] = s0, n0, True  # combine after both halves
+            node_s[top + 1], node_n[top + 1], node_done[top + 1] = s0 + n2, n0 - n2, False
+            node_s[top + 2], node_n[top + 2], node_done[top + 2] = s0, n2, False  # the first half first
+            top += 3
+    return sums[0]
+
+
+@njit(cache=True)
+def box_sum(a, top: int, left: int, k: int):
+    """Sum of the k x k box of the 2-D array ``a`` at (top, left), in ``a``'s dtype, in the order of
+    ``np.add.reduce(box, axis=None)`` for a box narrower than its rows and of at most 8192 cells (numpy's buffer):
+    numpy copies the box into its buffer and sums it pairwise. (Larger boxes are summed a buffer at a time, which
+    may round differently from numpy.)"""
+    flat = np.empty(k * k, a.dtype)
+    for i in range(k):
+        for j in range(k):
+            flat[i * k + j] = a[top + i, left + j]
+    total = a.dtype.type(0.0)
+    for s in range(0, k * k, 8192):
+        total += pairwise_sum(flat, s, min(8192, k * k - s))
+    return total
+
+
+@njit(cache=True)
+def predict(padded, stencil, out, pad: int) -> None:
+    """Prediction step on a zero-padded, C-contiguous belief buffer of shape (nx + 2 pad, ny + 2 pad), written into
+    ``out`` (same shape, not ``padded``); ``stencil`` = (stay, east, west, north, south) weights. Mass pushed across
+    the sea area's edge is dropped here and returned to the map by the normalization that follows the sensor update.
 
     Both buffers hold zeros outside the sea area (as every output of this function and the sensor updates keep
-    them), so only the sea area's rows are computed, flat (their side padding included: long contiguous loops),
-    and then only the two columns of the ring beside the sea area need zeroing; the rows above and below it are
-    never written."""
-    if views is None:
-        views = predict_views(padded, out, pad, np.empty_like(padded) if scratch is None else scratch)
-    res = views.res
-    np.multiply(views.src, stencil[0], out=res)
-    scaled_by = None
-    for weight, neighbour in zip(stencil[1:], views.neighbours):
-        if weight == 0.0:
-            continue
-        if weight != scaled_by:  # only the rows next to the sea area's are read
-            np.multiply(views.src_wide, weight, out=views.tmp_wide)
-            scaled_by = weight
-        np.add(res, neighbour, out=res)
-    for edge in views.edges:
-        edge.fill(0.0)
+    them), so only the sea area's rows are computed, flat (their side padding included), and then the two ring
+    columns beside the sea area are zeroed; the rows above and below it are never written. Per cell:
+    ((((p w_stay + p_w w_e) + p_e w_w) + p_s w_n) + p_n w_s), in the buffer's dtype, a zero weight's term left out."""
+    rows, row = padded.shape
+    src, res = padded.reshape(-1), out.reshape(-1)
+    w0, we, ww = padded.dtype.type(stencil[0]), padded.dtype.type(stencil[1]), padded.dtype.type(stencil[2])
+    wn, ws = padded.dtype.type(stencil[3]), padded.dtype.type(stencil[4])
+    zero = padded.dtype.type(0.0)
+    for k in range(pad * row, (rows - pad) * row):
+        # mass moving east from flat cell k lands at k + row; west at k - row; north at k + 1; south at k - 1
+        v = src[k] * w0
+        if we != zero:
+            v += src[k - row] * we
+        if ww != zero:
+            v += src[k + row] * ww
+        if wn != zero:
+            v += src[k - 1] * wn
+        if ws != zero:
+            v += src[k + 1] * ws
+        res[k] = v
+    for i in range(pad, rows - pad):
+        out[i, pad - 1] = zero
+        out[i, row - pad] = zero
 
 
-def evidence(belief: np.ndarray) -> float:
-    """The total mass of an unnormalized belief (the evidence of the step's observations); an error if none is left."""
-    total = float(np.add.reduce(belief, axis=None))  # belief.sum() without its Python-level wrapper
+@njit(cache=True)
+def evidence(belief) -> float:
+    """The total mass of an unnormalized, C-contiguous belief (the evidence of the step's observations), summed in
+    its dtype in numpy's pairwise order; an error if none is left."""
+    total = float(pairwise_sum(belief.reshape(-1), 0, belief.size))
     if not total > 0.0:
         raise FloatingPointError("belief has no mass left: every cell is ruled out (check pd/pfa of the sensors)")
     return total
 
 
-def normalize(belief: np.ndarray) -> float:
-    """Scale ``belief`` in place to sum to 1; returns the total before scaling (the evidence of the step)."""
+@njit(cache=True)
+def normalize(belief) -> float:
+    """Scale a C-contiguous ``belief`` in place to sum to 1; returns the total before scaling (the evidence)."""
     total = evidence(belief)
-    belief *= 1.0 / total
+    flat = belief.reshape(-1)
+    f = belief.dtype.type(1.0 / total)
+    for k in range(flat.size):
+        flat[k] *= f
     return total
 
 
-def apply_miss(belief_box: np.ndarray, kernel: np.ndarray) -> None:
-    """Bayes update for a miss, in place on the footprint box (normalize the whole map afterwards)."""
-    belief_box *= kernel
+@njit(cache=True)
+def apply_miss(belief, top: int, left: int, kernel) -> None:
+    """Bayes update for a miss, in place on the footprint box at (top, left): times the miss kernel (a box, 1 - pd
+    inside, 1.0 outside; 1.0 leaves a cell bit for bit). Normalize the whole map afterwards."""
+    for i in range(kernel.shape[0]):
+        for j in range(kernel.shape[1]):
+            belief[top + i, left + j] *= kernel[i, j]
 
 
-def miss_band(kernel: np.ndarray, row: int) -> np.ndarray:
-    """A footprint's miss kernel (k x k, k = 2 half + 1) laid out for whole rows of a flat buffer whose rows are
-    ``row`` cells long: ``band[row - left:row - left + k row]`` matches the k whole rows from the box's top row for a
-    box whose left column is ``left`` (the box inside its rows), the kernel on the box's cells and 1.0 on every other
-    cell. ``apply_miss`` of those rows with it is the box's update, bit for bit (x * 1.0 is x), in one contiguous
-    loop instead of a strided 2-D one. Shape ((k + 1) row,), the kernel's dtype."""
-    k = kernel.shape[0]
-    band = np.ones((k + 1) * row, dtype=kernel.dtype)
-    for r in range(k):
-        band[(r + 1) * row:(r + 1) * row + k] = kernel[r]
-    return band
-
-
-def apply_hit(belief: np.ndarray, box: tuple[slice, slice], mask: np.ndarray, pd: float, pfa: float) -> None:
-    """Bayes update for a report: cells inside the footprint get likelihood 1 - (1 - pd)(1 - pfa), every other cell
-    pfa (the report is a false alarm there). In place on the whole map; normalize afterwards."""
+@njit(cache=True)
+def apply_hit(belief, top: int, left: int, mask, pd: float, pfa: float) -> None:
+    """Bayes update for a report from the footprint box at (top, left): cells inside the footprint (``mask``, k x k
+    bool) get likelihood 1 - (1 - pd)(1 - pfa), every other cell pfa (the report is a false alarm there). In place
+    on the whole map; normalize afterwards. The box's products are taken in float64 and rounded once."""
     inside = 1.0 - (1.0 - pd) * (1.0 - pfa)
-    saved = belief[box] * np.where(mask, inside, pfa)
-    belief *= pfa
-    belief[box] = saved
+    k = mask.shape[0]
+    saved = np.empty((k, k), np.float64)
+    for i in range(k):
+        for j in range(k):
+            saved[i, j] = float(belief[top + i, left + j]) * (inside if mask[i, j] else pfa)
+    f = belief.dtype.type(pfa)
+    rows, cols = belief.shape
+    for i in range(rows):
+        for j in range(cols):
+            belief[i, j] *= f
+    for i in range(k):
+        for j in range(k):
+            belief[top + i, left + j] = saved[i, j]
 
 
-def covered_mass(belief_box: np.ndarray, detect_kernel: np.ndarray) -> float:
-    """Probability that a look detects the UUV: sum of belief x P(detect) over the footprint box."""
-    return float(vdot(belief_box, detect_kernel))
+@njit(cache=True)
+def covered_mass(belief, top: int, left: int, detect) -> float:
+    """Probability that a look detects the UUV: the sum of belief x P(detect) over the footprint box at (top, left)
+    (``detect`` k x k), in float64 in row order (reproducible on every machine, unlike a BLAS dot)."""
+    k = detect.shape[0]
+    total = 0.0
+    for i in range(k):
+        for j in range(k):
+            total += float(belief[top + i, left + j]) * float(detect[i, j])
+    return total
 
 
 def pooled(belief: np.ndarray, pool: int) -> np.ndarray:
@@ -210,47 +282,20 @@ def pooled(belief: np.ndarray, pool: int) -> np.ndarray:
     return buf.reshape(px, pool, py, pool).sum(axis=(1, 3))
 
 
-def block_sums(a: np.ndarray, top: int, left: int, tiles: tuple[int, int], block: int,
-               out: np.ndarray | None = None, work: np.ndarray | None = None) -> np.ndarray:
-    """Sums of the 2-D array ``a`` (best C-contiguous: else it is copied) over the block x block tiles of
-    ``a[top:top + tiles[0] block, left:left + tiles[1] block]`` (which must lie inside ``a``), shape ``tiles``, in
-    ``a``'s dtype; written into ``out`` (shape ``tiles``, ``a``'s dtype, any strides) when given, and returned.
-    ``work`` (flat, ``a``'s dtype, at least about ``a.size`` long, not ``a``'s memory) saves allocating the
-    in-row sums.
+@njit(cache=True)
+def block_sums(a, top: int, left: int, nr: int, nc: int, block: int, out) -> None:
+    """Sums of the 2-D array ``a`` over the block x block tiles of ``a[top:top + nr block, left:left + nc block]``
+    (which must lie inside ``a``), written into ``out`` (nr, nc), in ``a``'s dtype.
 
-    Bit-identical to ``region.reshape(r, block, c, block).sum(axis=(1, 3))``, which adds the ``block`` cells of each
-    tile row in order, then the tile's row sums in order. Two reductions over the first axis of stacked views, which
-    numpy runs as ``out = v[0]; out += v[1]; ...`` (the same order) with the long second axis inside: first the
-    in-row sum at every flat position of the region (``block`` overlapping views of the flat buffer, one long
-    contiguous loop each), then, at the tiles' first cells only, the sum of ``block`` in-row sums down the tile
-    (gathered by one ``take``). Long contiguous loops and few calls cost far fewer instructions than numpy's buffered
-    4-D reduction or strided adds over small tiles."""
-    nr, nc = tiles
-    if block == 1:
-        region = a[top:top + nr, left:left + nc]
-        if out is None:
-            return region.copy()
-        out[...] = region
-        return out
-    row, item = a.shape[1], a.itemsize
-    # positions whose in-row sums the tiles need: up to the last tile row's first cell of the last tile
-    n_row = (nr * block - 1) * row + (nc - 1) * block + 1
-    try:  # [k, p] = flat[p + k]: a view needs a C-contiguous buffer
-        shifted = np.ndarray((block, n_row), a.dtype, a, (top * row + left) * item, (item, item))
-    except (TypeError, ValueError, BufferError):
-        a = np.ascontiguousarray(a)
-        shifted = np.ndarray((block, n_row), a.dtype, a, (top * row + left) * item, (item, item))
-    # s[p] = f[p] + f[p + 1] + ... + f[p + block - 1], in that order
-    s = np.add.reduce(shifted, axis=0, out=None if work is None else work[:n_row])
-    down = s.take(_tile_rows(row, nr, nc, block))  # [k, tile] = s[tile's first cell + k row]
-    return np.add.reduce(down, axis=0, out=out)
-
-
-@functools.lru_cache(maxsize=64)
-def _tile_rows(row: int, nr: int, nc: int, block: int) -> np.ndarray:
-    """Flat offsets (block, nr, nc) of the k-th row's first cell of each tile from the region's first cell, in a
-    buffer of rows ``row``."""
-    k = np.arange(block)[:, None, None] * row
-    out = k + np.arange(nr)[None, :, None] * (block * row) + np.arange(nc)[None, None, :] * block
-    out.flags.writeable = False
-    return out
+    Bit-identical to ``region.reshape(nr, block, nc, block).sum(axis=(1, 3))``, which adds the ``block`` cells of
+    each tile row in order, then the tile's row sums in order."""
+    for ti in range(nr):
+        for tj in range(nc):
+            r0, c0 = top + ti * block, left + tj * block
+            acc = a.dtype.type(0.0)
+            for r in range(r0, r0 + block):
+                s = a[r, c0]
+                for c in range(c0 + 1, c0 + block):
+                    s += a[r, c]
+                acc = s if r == r0 else acc + s
+            out[ti, tj] = acc

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
+from numba import njit
 
 
 @dataclass(frozen=True)
@@ -37,14 +38,15 @@ class Footprint:
         return int(self.mask.sum())
 
     @cached_property
+    def stack(self) -> np.ndarray:
+        """float32 (3, k, k): ``miss``, ``detect`` and ``mask`` as 0/1, the form the compiled kernels take."""
+        return np.ascontiguousarray(np.stack([self.miss, self.detect, self.mask]).astype(np.float32))
+
+    @cached_property
     def full(self) -> bool:
         """Whether the footprint covers its whole box."""
         return bool(self.mask.all())
 
-    @cached_property
-    def mask_f(self) -> np.ndarray:
-        """The mask as float64 0/1, for dot products with the pheromone map."""
-        return self.mask.astype(np.float64)
 
 
 def disk_mask(radius_km: float, cell_km: float) -> np.ndarray:
@@ -103,6 +105,7 @@ def in_footprint(sensor_cell: tuple[int, int], target_cell: tuple[int, int], r2_
     return di * di + dj * dj <= r2_cells
 
 
+@njit(cache=True)
 def look(in_fp: bool, pd: float, pfa: float, u_detect: float, u_false: float) -> tuple[bool, bool]:
     """One look: returns (report, true_detection) from two uniform draws.
     A report is a true detection (UUV in footprint, with pd) or a false alarm (pfa), independently."""

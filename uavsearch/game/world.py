@@ -8,12 +8,11 @@ observation patches near the edge are plain slices; ``pad`` is the largest half-
 
 from __future__ import annotations
 
-import functools
 import math
-import struct
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from uavsearch.game import belief as bf
 from uavsearch.game import motion, pheromone, reward, sensors
@@ -49,53 +48,33 @@ class Model:
     step_km_list: list = field(default_factory=list)
     burn_list: list = field(default_factory=list)  # fuel fraction per step at cruise, per unit
     burn_mad: float = 0.0  # a UAV's fuel fraction per step with the MAD on
-    patch_index: np.ndarray | None = None  # flat offsets of an m x m patch in the padded buffer, from its corner
     # knowledge context (Scenario.obs_context_cells > 0): the belief pooled into blocks, in a zero-padded buffer
     ctx_cells: int = 0
     ctx_block: int = 1
     ctx_shape: tuple = (0, 0)  # (blocks along x, blocks along y)
-    ctx_index: np.ndarray | None = None  # flat offsets of an m_c x m_c patch in the padded pooled buffer
-    ctx_table: np.ndarray | None = None  # (blocks, m_c^2) those offsets from each block's patch corner (if small)
     peak_half: int = 0  # half-width in cells of the box counted as the peak's mass
     n_steps: int = 0  # Scenario.n_steps, cached (a property computed on every access)
     row: int = 0  # length of a row of the padded buffers (ny + 2 pad): +1 in x is +row in the flat index
-    patch_offset: int = 0  # flat offset of the m x m patch's corner from its unit's cell (i, j) at i row + j
-    # (nx ny, m^2) the patch's flat offsets for cell i ny + j (if small); intp, take's index type (int32 indices are
-    # converted on every call)
-    patch_table: np.ndarray | None = None
     uuv_params: tuple = ()  # uuv_step's scenario arguments after t_min, in order
     prior_buf: np.ndarray | None = None  # the prior in a zero-padded float32 buffer, copied by new_game
     first_rows: dict = field(default_factory=dict)  # shared -> observe() of a fresh game (see observe_new)
-    # bf.miss_band of the camera's and the camera + MAD's miss kernels for rows of the padded buffers
-    camera_band: np.ndarray | None = None
-    camera_mad_band: np.ndarray | None = None
+    stencil_table: np.ndarray | None = None  # (n_steps + 1, 5) float64: ``stencils``' weights, for the kernels
+    stencil_repeats: list = field(default_factory=list)  # ``stencils``' repeats
+    max_buoys: int = 0  # buoys the helicopters carry in all
 
     def __post_init__(self):
         self.vectors_list = self.vectors.tolist()
         self.step_km_list = self.step_km.tolist()
         self.burn_list = motion.fuel_burn(self.sc.step_min, self.endurance_min, np.zeros(self.n_units)).tolist()
         self.burn_mad = float(self.sc.step_min / self.sc.uav.endurance_min * (1.0 + self.sc.uav.mad_extra_burn))
-        mm = self.sc.obs_patch_cells
-        row = self.ny + 2 * self.pad
-        self.patch_index = (np.arange(mm)[:, None] * row + np.arange(mm)[None, :]).reshape(-1)
         self.ctx_cells, self.ctx_block = self.sc.obs_context_cells, self.sc.obs_context_block_cells
         self.ctx_shape = (-(-self.nx // self.ctx_block), -(-self.ny // self.ctx_block))
-        mc = self.ctx_cells
-        crow = self.ctx_shape[1] + 2 * (mc // 2)
-        self.ctx_index = (np.arange(mc)[:, None] * crow + np.arange(mc)[None, :]).reshape(-1)
-        cx, cy = self.ctx_shape
-        if mc and cx * cy * mc * mc <= 1 << 20:  # one row per block: a lookup is cheaper than the index arithmetic
-            corner = (np.arange(cx)[:, None] * crow + np.arange(cy)[None, :]).reshape(-1, 1)
-            self.ctx_table = corner + self.ctx_index
         self.peak_half = int(self.sc.peak_radius_km / self.sc.cell_km)
         self.n_steps = self.sc.n_steps
-        shift = self.pad - mm // 2
-        self.row, self.patch_offset = row, shift * row + shift
-        if self.nx * self.ny * mm * mm <= 1 << 20:  # one row per cell: a lookup is cheaper than the index arithmetic
-            corner = (np.arange(self.nx)[:, None] * row + np.arange(self.ny)[None, :]).reshape(-1, 1)
-            self.patch_table = (corner + self.patch_offset + self.patch_index).astype(np.intp)
-        self.camera_band = bf.miss_band(self.camera.miss, row)
-        self.camera_mad_band = bf.miss_band(self.camera_mad.miss, row)
+        self.row = self.ny + 2 * self.pad
+        self.stencil_table = np.array([st for st, _ in self.stencils], dtype=np.float64).reshape(-1, 5)
+        self.stencil_repeats = [int(rep) for _, rep in self.stencils]
+        self.max_buoys = self.sc.n_helicopters * int(self.sc.helicopter.sonar_buoys)
         sc, uv = self.sc, self.sc.uuv
         self.uuv_params = (sc.step_min, uv.speed_kmh, uv.evasion_speed_kmh, uv.evasion, uv.detect_radius_km,
                            uv.evasion_radius_km, uv.evasion_duration_min, sc.width_km, sc.height_km)
@@ -188,7 +167,6 @@ class Game:
     undetected: float = 1.0  # P(no detection yet) under the team's own model: the product of (1 - P_team) so far
     buoy_detect_field: np.ndarray | None = None  # 1 - buoy_miss_field, cached
     buoy_rows: tuple = (0, 0)  # [first, last + 1) rows of the padded buffers that buoy_miss_field is not 1.0 on
-    scratch_buf: np.ndarray | None = None  # working space of the prediction step
     detected: bool = False
     localized: bool = False
     neutralized: bool = False
@@ -199,9 +177,12 @@ class Game:
     red_cells: list = field(default_factory=list)  # grid cell (i, j) of each unit
     pooled_buf: np.ndarray | None = None  # working space of the knowledge context: the pooled belief, zero border
     route_list: list = field(default_factory=list)  # ``route`` as [x, y] km lists (Python floats index cheaply)
-    # bf.predict's views for belief_buf -> spare_buf, then for the way back (swapped with the buffers; built by the
-    # first prediction step)
-    predict_views: tuple = ()
+    # the same facts as arrays for the compiled kernels, and their outputs
+    cells: np.ndarray | None = None  # (n, 2) int64, red_cells
+    buoy_cells: np.ndarray | None = None  # (max_buoys, 2) int64, the first len(buoys) rows the buoys' cells
+    work_cover: np.ndarray | None = None  # (n,) float64, P_i of the last step
+    work_explore: np.ndarray | None = None  # (n,) float64, novelty of the last step
+    work_looks: np.ndarray | None = None  # (n_uavs + max_buoys, 2) bool, the last step's reports
 
     @property
     def red_pos(self) -> np.ndarray:
@@ -277,13 +258,16 @@ def new_game(m: Model, rng: np.random.Generator) -> Game:
     return Game(
         t=0, red_xy=red, red_headings=[int(heading)] * n, fuel=[1.0] * n,
         buoys_count=[int(sc.helicopter.sonar_buoys)] * nh, torpedoes_count=[int(sc.helicopter.torpedoes)] * nh, buoys=[], uuv=uuv, route=route,
-        belief_buf=buf, spare_buf=np.zeros(shape, dtype=np.float32), scratch_buf=np.zeros(shape, dtype=np.float32),
+        belief_buf=buf, spare_buf=np.zeros(shape, dtype=np.float32),
         buoy_miss_field=np.ones(shape, dtype=np.float32),
         pheromone_stored=np.zeros(shape, dtype=np.float64),
         red_cells=[sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in red],
         pooled_buf=np.zeros((m.ctx_shape[0] + 2 * (m.ctx_cells // 2), m.ctx_shape[1] + 2 * (m.ctx_cells // 2)),
                             dtype=np.float32),
         route_list=route_list,
+        cells=np.array([sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in red], dtype=np.int64).reshape(n, 2),
+        buoy_cells=np.zeros((m.max_buoys, 2), dtype=np.int64), work_cover=np.zeros(n), work_explore=np.zeros(n),
+        work_looks=np.zeros((m.n_uavs + m.max_buoys, 2), dtype=bool),
     )
 
 
@@ -320,7 +304,10 @@ def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[
         close = motion.any_too_close(new_pos, sc.d_col_km)
     g.red_xy = new_pos
     c, nx, ny = sc.cell_km, m.nx, m.ny
-    g.red_cells = sensors.cells_of(new_pos, c, nx, ny)
+    g.red_cells = cells = sensors.cells_of(new_pos, c, nx, ny)
+    arr = g.cells
+    for k in range(n):
+        arr[k, 0], arr[k, 1] = cells[k]
     g.red_headings = list(map(int, headings))
     mad_active = [bool(mad_on[k]) and alive[k] for k in range(nu)]
     energy = list(g.fuel)
@@ -352,6 +339,7 @@ def _helicopter_stores(m: Model, g: Game, pos: list, alive: list, release: list,
         if deploy[h] and g.buoys_count[h] > 0:
             g.buoys_count[h] -= 1
             cell = g.red_cells[k]
+            g.buoy_cells[len(g.buoys)] = cell
             g.buoys.append(Buoy(x, y, cell, t_min))
             rows, cols = _slices(cell, m.pad, m.buoy.half)
             g.buoy_miss_field[rows, cols] *= m.buoy.miss
@@ -369,103 +357,146 @@ def _helicopter_stores(m: Model, g: Game, pos: list, alive: list, release: list,
     return spent
 
 
-def _predict(m: Model, g: Game) -> None:
-    """The belief's prediction step (in sub-steps); the last step's normalization rides on the first sub-step's
-    weights, which saves a pass over the map."""
-    last = len(m.stencils) - 1
-    stencil, repeats = m.stencils[g.t if g.t < last else last]  # min() without the builtin's call cost
-    scale = g.belief_scale
+@njit(cache=True)
+def _update_belief(buf, spare, stencil, repeats: int, scale: float, pad: int, cells, alive_bits: int, mad_bits: int,
+                   n_uavs: int, ui: int, uj: int, draws, cam, cam_r2: float, cam_pd: float, cam_pfa: float, mad,
+                   mad_r2: float, mad_pd: float, mad_pfa: float, both, both_cells: int, cam_cells: int, pher,
+                   gph: float, amount: float, buoy_cells, n_buoys: int, buoy, buoy_r2: float, buoy_pd: float,
+                   buoy_pfa: float, buoy_miss_field, buoy_detect_field, lo: int, hi: int, credit_buoys: bool, cover,
+                   explore, looks):
+    """The belief's step after the units have moved: prediction (``repeats`` sub-steps from ``buf`` into
+    ``spare`` and back; the first one's weights carry the last step's normalization ``scale``), every UAV's camera
+    (and MAD) look and Bayes update and its pheromone, every buoy's look and update, and the evidence.
+
+    Footprints come as float32 stacks (3, k, k): miss kernel, P(detect) kernel, mask (0/1); ``both`` is the camera
+    and MAD together. Units and buoys are given by their cells ((n, 2) int64); ``alive_bits`` / ``mad_bits`` hold
+    bit k for unit k alive / UAV k's MAD on; ``draws`` the step's uniforms, 4 per UAV then 2 per buoy. Fills
+    ``cover`` (P_i, the helicopter's from its buoys), ``explore`` (novelty) and ``looks``: per UAV (camera report,
+    MAD report), then per buoy (report, 0). Returns (whether the belief ended in ``spare``, any true detection by a
+    UAV, by a buoy, any report, the evidence)."""
+    cover[:] = 0.0
+    explore[:] = 0.0
+    looks[:] = False
     for r in range(repeats):
-        weights = [w * scale for w in stencil] if r == 0 else stencil
-        views = g.predict_views
-        # views of these very buffers? (a pickled or deep-copied game holds copies instead: build them again)
-        if not views or not (views[0].src.base is g.belief_buf and views[0].res.base is g.spare_buf
-                             and views[0].tmp_wide.base is g.scratch_buf):
-            views = g.predict_views = (bf.predict_views(g.belief_buf, g.spare_buf, m.pad, g.scratch_buf),
-                                       bf.predict_views(g.spare_buf, g.belief_buf, m.pad, g.scratch_buf))
-        bf.predict(g.belief_buf, weights, g.spare_buf, m.pad, g.scratch_buf, views[0])
-        g.belief_buf, g.spare_buf = g.spare_buf, g.belief_buf
-        g.predict_views = views[::-1]
-
-
-def _sense_uavs(m: Model, g: Game, pos: list, alive: list, mad_active: list, uuv_cell: tuple, draws: list,
-                cover: list, explore: list, reports: list) -> bool:
-    """Every UAV's camera (and MAD) looks; Bayes update for misses and reports; pheromone. Fills ``cover`` (P_i),
-    ``explore`` (novelty) and ``reports``; returns whether any look was a true detection."""
-    buf, pher, pad = g.belief_buf, g.pheromone_stored, m.pad
-    flat, row = buf.reshape(-1), m.row
-    cam, mad = m.camera, m.mad
-    gph, amount = g.pheromone_g, m.sc.reward.pheromone_deposit
-    ui, uj = uuv_cell
-    true_detection = False
-    for k in range(m.n_uavs):
-        if not alive[k]:
+        src, dst = (buf, spare) if r % 2 == 0 else (spare, buf)
+        if r == 0:
+            w = np.empty(5)
+            for q in range(5):
+                w[q] = stencil[q] * scale
+            bf.predict(src, w, dst, pad)
+        else:
+            bf.predict(src, stencil, dst, pad)
+    b = spare if repeats % 2 == 1 else buf
+    uav_true = reported = False
+    for k in range(n_uavs):
+        if not (alive_bits >> k) & 1:
             continue
-        cell = g.red_cells[k]
-        mad_k = mad_active[k]
-        fp = m.camera_mad if mad_k else cam
-        i, j, hf = cell[0] + pad, cell[1] + pad, fp.half
-        r0, r1, c0, c1 = i - hf, i + hf + 1, j - hf, j + hf + 1  # the footprint's box (slice syntax: no calls)
-        box = buf[r0:r1, c0:c1]
-        cover[k] = bf.covered_mass(box, fp.detect)
-        di, dj = ui - cell[0], uj - cell[1]
+        mad_k = (mad_bits >> k) & 1 == 1
+        fp = both if mad_k else cam
+        hf = fp.shape[1] // 2
+        ci, cj = cells[k, 0], cells[k, 1]
+        r0, c0 = ci + pad - hf, cj + pad - hf
+        cover[k] = bf.covered_mass(b, r0, c0, fp[1])
+        di, dj = ui - ci, uj - cj
         d2 = di * di + dj * dj  # the UUV's squared distance in cells (sensors.in_footprint)
-        d = 4 * k
-        rep_cam, det_cam = sensors.look(d2 <= cam.r2_cells, cam.pd, cam.pfa, draws[d], draws[d + 1])
+        rep_cam, det_cam = sensors.look(d2 <= cam_r2, cam_pd, cam_pfa, draws[4 * k], draws[4 * k + 1])
         rep_mad = det_mad = False
         if mad_k:
-            rep_mad, det_mad = sensors.look(d2 <= mad.r2_cells, mad.pd, mad.pfa, draws[d + 2], draws[d + 3])
-        true_detection = true_detection or det_cam or det_mad
-        if not (rep_cam or rep_mad):  # the box's whole rows with the kernel laid out along them (bf.miss_band)
-            top, left, size = r0 * row, row - c0, (r1 - r0) * row
-            bf.apply_miss(flat[top:top + size], (m.camera_mad_band if mad_k else m.camera_band)[left:left + size])
+            rep_mad, det_mad = sensors.look(d2 <= mad_r2, mad_pd, mad_pfa, draws[4 * k + 2], draws[4 * k + 3])
+        uav_true = uav_true or det_cam or det_mad
+        looks[k, 0], looks[k, 1] = rep_cam, rep_mad
+        reported = reported or rep_cam or rep_mad
+        if not (rep_cam or rep_mad):  # one update with the sensors' joint miss kernel
+            bf.apply_miss(b, r0, c0, fp[0])
+        else:  # each sensor's own update, camera first
+            _look_update(b, cam, ci + pad, cj + pad, rep_cam, cam_pd, cam_pfa)
+            if mad_k:
+                _look_update(b, mad, ci + pad, cj + pad, rep_mad, mad_pd, mad_pfa)
+        explore[k] = pheromone.novelty(pher, r0, c0, fp[2], both_cells if mad_k else cam_cells, gph)
+        pheromone.deposit(pher, r0, c0, fp[2], gph, amount)
+    buoy_true = False
+    if n_buoys:
+        if credit_buoys:  # P(some buoy detects), credited to helicopter 0; the field is 0 outside rows [lo, hi)
+            total = 0.0
+            for i in range(lo, hi):
+                for j in range(b.shape[1]):
+                    total += float(b[i, j]) * float(buoy_detect_field[i, j])
+            cover[n_uavs] += total
+        any_report = False
+        for q in range(n_buoys):
+            di, dj = buoy_cells[q, 0] - ui, buoy_cells[q, 1] - uj
+            u1, u2 = draws[4 * n_uavs + 2 * q], draws[4 * n_uavs + 2 * q + 1]
+            det = di * di + dj * dj <= buoy_r2 and u1 < buoy_pd
+            rep = det or u2 < buoy_pfa
+            looks[n_uavs + q, 0] = rep
+            buoy_true = buoy_true or det
+            any_report = any_report or rep
+        reported = reported or any_report
+        hb = buoy.shape[1] // 2
+        if not any_report:  # every buoy's miss at once: the product of their kernels, 1.0 outside rows [lo, hi)
+            for i in range(lo, hi):
+                for j in range(b.shape[1]):
+                    b[i, j] *= buoy_miss_field[i, j]
         else:
-            x, y = pos[k]
-            for used, rep, sfp, kind in ((True, rep_cam, cam, "camera"), (mad_k, rep_mad, mad, "mad")):
-                if used and rep:
-                    bf.apply_hit(buf, _slices(cell, pad, sfp.half), sfp.mask, sfp.pd, sfp.pfa)
-                    reports.append((kind, k, x, y))
-                elif used:
-                    bf.apply_miss(buf[_slices(cell, pad, sfp.half)], sfp.miss)
-        pbox = pher[r0:r1, c0:c1]
-        explore[k] = pheromone.novelty(pbox, fp.mask_f, fp.n_cells, gph)
-        pheromone.deposit(pbox, fp.mask_f, gph, amount, fp.mask, fp.full)
-    return true_detection
+            for q in range(n_buoys):
+                if looks[n_uavs + q, 0]:
+                    bf.apply_hit(b, buoy_cells[q, 0] + pad - hb, buoy_cells[q, 1] + pad - hb, buoy[2], buoy_pd, buoy_pfa)
+                else:
+                    bf.apply_miss(b, buoy_cells[q, 0] + pad - hb, buoy_cells[q, 1] + pad - hb, buoy[0])
+    return repeats % 2 == 1, uav_true, buoy_true, reported, bf.evidence(b)
 
 
-def _sense_buoys(m: Model, g: Game, uuv_cell: tuple, draws: list, cover: list, reports: list) -> bool:
-    """Every deployed buoy looks; Bayes update; the helicopter's P_i. Returns whether a buoy truly detected."""
-    if not g.buoys:
-        return False
-    buf, pad, nu = g.belief_buf, m.pad, m.n_uavs
-    if m.sc.n_helicopters:
-        if g.buoy_detect_field is None:
-            g.buoy_detect_field = 1.0 - g.buoy_miss_field
-        cover[nu] += float(bf.vdot(buf, g.buoy_detect_field))  # P(some buoy detects), credited to helicopter 0
-    bfp = m.buoy
-    ui, uj = uuv_cell
-    r2, pd, pfa = bfp.r2_cells, bfp.pd, bfp.pfa
-    looks = []
-    buoy_true = any_report = False
-    for b, u1, u2 in zip(g.buoys, draws[4 * nu::2], draws[4 * nu + 1::2]):
-        bi, bj = b.cell
-        di, dj = bi - ui, bj - uj
-        det = di * di + dj * dj <= r2 and u1 < pd
-        rep = det or u2 < pfa
-        looks.append(rep)
-        buoy_true = buoy_true or det
-        any_report = any_report or rep
-    if not any_report:
-        lo, hi = g.buoy_rows  # the field is 1.0 outside these rows, so the rest of the map is unchanged
-        buf[lo:hi] *= g.buoy_miss_field[lo:hi]
+@njit(cache=True)
+def _look_update(b, fp, i: int, j: int, report: bool, pd: float, pfa: float) -> None:
+    """One sensor's Bayes update of ``b`` for its footprint stack ``fp`` centred on padded cell (i, j)."""
+    h = fp.shape[1] // 2
+    if report:
+        bf.apply_hit(b, i - h, j - h, fp[2], pd, pfa)
     else:
-        for b, rep in zip(g.buoys, looks):
-            if rep:
-                bf.apply_hit(buf, _slices(b.cell, pad, bfp.half), bfp.mask, bfp.pd, bfp.pfa)
+        bf.apply_miss(b, i - h, j - h, fp[0])
+
+
+def _sense(m: Model, g: Game, alive: list, mad_active: list, uuv_cell: tuple,
+           draws: np.ndarray) -> tuple[bool, bool, list, list, list]:
+    """The belief's prediction, every sensor's look and the Bayes updates, the pheromone (one compiled call).
+    Returns (whether a UAV's look and whether a buoy's look was a true detection, P_i per unit, novelty per unit,
+    this step's reports)."""
+    last = len(m.stencils) - 1
+    t = g.t if g.t < last else last  # min() without the builtin's call cost
+    alive_bits = mad_bits = 0
+    for k in range(m.n_units):
+        if alive[k]:
+            alive_bits |= 1 << k
+        if k < m.n_uavs and mad_active[k]:
+            mad_bits |= 1 << k
+    if g.buoys and g.buoy_detect_field is None:
+        g.buoy_detect_field = 1.0 - g.buoy_miss_field
+    cam, mad, both, buoy = m.camera, m.mad, m.camera_mad, m.buoy
+    out_cover, out_explore, looks = g.work_cover, g.work_explore, g.work_looks
+    lo, hi = g.buoy_rows
+    swapped, uav_true, buoy_true, reported, total = _update_belief(
+        g.belief_buf, g.spare_buf, m.stencil_table[t], m.stencil_repeats[t], g.belief_scale, m.pad, g.cells,
+        alive_bits, mad_bits, m.n_uavs, uuv_cell[0], uuv_cell[1], draws, cam.stack, cam.r2_cells, cam.pd, cam.pfa,
+        mad.stack, mad.r2_cells, mad.pd, mad.pfa, both.stack, both.n_cells, cam.n_cells, g.pheromone_stored,
+        g.pheromone_g, m.sc.reward.pheromone_deposit, g.buoy_cells, len(g.buoys), buoy.stack, buoy.r2_cells, buoy.pd,
+        buoy.pfa, g.buoy_miss_field, g.buoy_miss_field if g.buoy_detect_field is None else g.buoy_detect_field,
+        lo, hi, m.sc.n_helicopters > 0, out_cover, out_explore, looks)
+    if swapped:
+        g.belief_buf, g.spare_buf = g.spare_buf, g.belief_buf
+    g.belief_scale = 1.0 / total  # normalized lazily, by the next prediction step
+    nu = m.n_uavs
+    reports = []
+    if reported:
+        pos = g.red_xy
+        for k in range(nu):
+            if looks[k, 0]:
+                reports.append(("camera", k, pos[k][0], pos[k][1]))
+            if looks[k, 1]:
+                reports.append(("mad", k, pos[k][0], pos[k][1]))
+        for q, b in enumerate(g.buoys):
+            if looks[nu + q, 0]:
                 reports.append(("buoy", -1, b.x, b.y))
-            else:
-                bf.apply_miss(buf[_slices(b.cell, pad, bfp.half)], bfp.miss)
-    return buoy_true
+    return uav_true, buoy_true, out_cover.tolist(), out_explore.tolist(), reports
 
 
 def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, deploy: list,
@@ -486,17 +517,12 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
     uuv_cell = sensors.cell_of(u.x, u.y, sc.cell_km, m.nx, m.ny)
     was_neutralized, was_localized, was_detected = g.neutralized, g.localized, g.detected
     spent = _helicopter_stores(m, g, pos, alive, release, deploy, t_min, rng)
-    _predict(m, g)
-    draws = rng.random(4 * m.n_uavs + 2 * len(g.buoys)).tolist()
+    draws = rng.random(4 * m.n_uavs + 2 * len(g.buoys))
     g.pheromone_g *= m.pheromone_decay
     if g.pheromone_g < 1e-6:  # fold the global decay back into the map before it underflows
         g.pheromone_stored *= g.pheromone_g
         g.pheromone_g = 1.0
-    cover, explore, reports = [0.0] * n, [0.0] * n, []
-    true_detection = _sense_uavs(m, g, pos, alive, mad_active, uuv_cell, draws, cover, explore, reports)
-    buoy_true = _sense_buoys(m, g, uuv_cell, draws, cover, reports)
-    g.belief_scale = 1.0 / bf.evidence(g.belief_buf)  # normalized lazily, by the next prediction step
-    g.reports = reports
+    true_detection, buoy_true, cover, explore, g.reports = _sense(m, g, alive, mad_active, uuv_cell, draws)
     # Mission events
     now = t_min + sc.step_min
     if (true_detection or buoy_true) and not g.detected:
@@ -553,69 +579,107 @@ def observe(m: Model, g: Game, shared: bool, advice: list | None = None) -> np.n
     ``shared``).
     """
     sc = m.sc
-    n, nu = m.n_units, m.n_uavs
-    off = 2 if shared else 0
-    mm, mc = sc.obs_patch_cells, m.ctx_cells
-    a = off + 3  # the belief patch starts here
-    b = a + mm * mm  # the pooled patch (knowledge context) starts here
-    c = b + mc * mc  # the scalars after it: context scalars, neighbours, helicopter extras
-    # every column is written below (UAV rows' helicopter extras as zeros), so no zero fill
-    obs = np.empty((n, off + (m.obs_dim_heli if sc.n_helicopters else m.obs_dim_uav)), dtype=np.float32)
-    pos = g.red_xy
-    flat = g.belief_buf.reshape(-1)
-    peak = int(flat.argmax())
-    if m.patch_table is not None:
-        ny = m.ny
-        index = m.patch_table.take([i * ny + j for i, j in g.red_cells], axis=0)
-    else:
-        row, shift = m.row, m.patch_offset
-        index = np.array([i * row + j + shift for i, j in g.red_cells]).reshape(-1, 1) + m.patch_index
-    patches = flat.take(index)
-    patches *= 1.0 / float(flat[peak])  # contiguous, then one copy: cheaper than a ufunc writing strided rows
-    obs[:, a:b] = patches
-    if mc:
-        _pooled_patches(m, g, obs[:, b:c])
-        px, py, mass, elapsed = _peak_scalars(m, g, peak)
-    # The scalar parts, built as one Python list and converted at once (numpy's per-call and per-element costs
-    # dominate); list extends run in C
-    energy = g.fuel
-    w, h, dc = sc.width_km, sc.height_km, sc.d_comm_km
-    nh = sc.n_helicopters
-    if nh:
-        b0, t0 = sc.helicopter.sonar_buoys, sc.helicopter.torpedoes
-        b0, t0 = (b0 if b0 > 1 else 1), (t0 if t0 > 1 else 1)  # max(., 1) without the builtin's call cost
-        uav_xy = [v for x, y in pos[:nu] for v in (x / w, y / h)]
-        no_extras = (0.0,) * (2 * nu + 2)
-    vals = []
-    for k, (x, y) in enumerate(pos):
-        if shared:
-            vals += (1.0, 0.0) if k < nu else (0.0, 1.0)
-        vals += (x / w, y / h, energy[k])
-        if mc:
-            vals += ((px - x) / w, (py - y) / h, mass, elapsed)
-        if advice is not None:
-            vals += advice[k]
-        for j, (xj, yj) in enumerate(pos):
-            if j != k:
-                dx, dy = (xj - x) / dc, (yj - y) / dc
-                vals += (dx, dy, 1.0) if dx * dx + dy * dy <= 1.0 else (0.0, 0.0, 0.0)
-        if nh:
-            if k >= nu:
-                vals += uav_xy
-                vals += (g.buoys_count[k - nu] / b0, g.torpedoes_count[k - nu] / t0)
-            else:
-                vals += no_extras
-    rows = np.frombuffer(_packer(len(vals)).pack(*vals)).reshape(n, -1)  # float64, so the same float32 rounding
-    obs[:, :a] = rows[:, :a]
-    obs[:, c:] = rows[:, a:]
+    n, nu, nh = m.n_units, m.n_uavs, sc.n_helicopters
+    obs = np.empty((n, (2 if shared else 0) + (m.obs_dim_heli if nh else m.obs_dim_uav)), dtype=np.float32)
+    b0, t0 = sc.helicopter.sonar_buoys, sc.helicopter.torpedoes
+    stores = np.array([c / (b0 if b0 > 1 else 1) for c in g.buoys_count]  # max(., 1) without the builtin's call
+                      + [c / (t0 if t0 > 1 else 1) for c in g.torpedoes_count], dtype=np.float64)
+    _observe_rows(obs, g.belief_buf, g.belief_scale, m.pad, g.cells, np.array(g.red_xy, dtype=np.float64),
+                  np.array(g.fuel, dtype=np.float64), stores,
+                  _NO_ADVICE if advice is None else np.array(advice, dtype=np.float64).reshape(n, ADVICE_DIM),
+                  shared, nu, sc.obs_patch_cells, m.ctx_cells, m.ctx_block, m.ctx_shape[0], m.ctx_shape[1],
+                  g.pooled_buf, m.peak_half, sc.cell_km, g.t / m.n_steps, sc.width_km, sc.height_km, sc.d_comm_km)
     return obs
 
 
-@functools.lru_cache(maxsize=None)
-def _packer(count: int) -> struct.Struct:
-    """Packs ``count`` Python floats as native float64 bytes: with ``np.frombuffer`` about a third of the
-    instructions of ``np.fromiter``, which converts element by element through numpy's scalar machinery."""
-    return struct.Struct(f"{count}d")
+_NO_ADVICE = np.zeros((0, ADVICE_DIM))
+
+
+@njit(cache=True)
+def _observe_rows(obs, buf, scale: float, pad: int, cells, xy, fuel, stores, advice, shared: bool, n_uavs: int,
+                  mm: int, mc: int, bl: int, cx: int, cy: int, pooled, peak_half: int, cell_km: float, elapsed: float,
+                  w: float, h: float, dc: float) -> None:
+    """Fill ``obs`` (n, row length) as :func:`observe` describes, from the padded belief ``buf`` (the belief is
+    ``buf`` x ``scale``), the units' cells (n, 2) and positions (n, 2) km, fuel (n,), ``stores`` (B / B0 per
+    helicopter, then T / T0) and ``advice`` ((n, ADVICE_DIM), or no rows). ``pooled`` is the zero-bordered working
+    buffer of the knowledge context, (cx + 2 (mc // 2), cy + 2 (mc // 2)) blocks. The scalars are computed in
+    float64 and rounded once to float32; patches are in the belief's float32."""
+    n = xy.shape[0]
+    nh = n - n_uavs
+    off = 2 if shared else 0
+    a = off + 3  # the belief patch starts here
+    b = a + mm * mm  # the pooled patch (knowledge context) starts here
+    c = b + mc * mc  # the scalars after it: context scalars, advice, neighbours, helicopter extras
+    rows, row = buf.shape
+    flat = buf.reshape(-1)
+    peak = 0  # the first highest cell, as argmax
+    for k in range(flat.size):
+        if flat[k] > flat[peak]:
+            peak = k
+    inv = buf.dtype.type(1.0 / float(flat[peak]))
+    hm = mm // 2
+    for k in range(n):
+        i0, j0 = cells[k, 0] + pad - hm, cells[k, 1] + pad - hm
+        for di in range(mm):
+            for dj in range(mm):
+                obs[k, a + di * mm + dj] = buf[i0 + di, j0 + dj] * inv
+    px = py = mass = 0.0
+    if mc:
+        # block sums of the belief; the buffer's zero border pads partial edge blocks, or a zero-padded copy if it
+        # is too narrow for them
+        src, top = buf, pad
+        nx, ny = rows - 2 * pad, row - 2 * pad
+        if pad + cx * bl > rows or pad + cy * bl > row:
+            src, top = np.zeros((cx * bl, cy * bl), dtype=buf.dtype), 0
+            src[:nx, :ny] = buf[pad:pad + nx, pad:pad + ny]
+        hc = mc // 2
+        bf.block_sums(src, top, top, cx, cy, bl, pooled[hc:hc + cx, hc:hc + cy])
+        top_block = pooled[hc, hc]  # the sums are non-negative: the padded map's maximum is theirs
+        for i in range(hc, hc + cx):
+            for j in range(hc, hc + cy):
+                if pooled[i, j] > top_block:
+                    top_block = pooled[i, j]
+        pscale = 1.0 / float(top_block)
+        for k in range(n):
+            bi, bj = cells[k, 0] // bl, cells[k, 1] // bl
+            for di in range(mc):
+                for dj in range(mc):  # in float64 (the sums converted exactly), rounded once to float32
+                    obs[k, b + di * mc + dj] = float(pooled[bi + di, bj + dj]) * pscale
+        pi, pj = peak // row, peak % row
+        r = peak_half
+        mass = float(bf.box_sum(buf, pi - r, pj - r, 2 * r + 1)) * scale
+        mass = 1.0 if 1.0 < mass else mass
+        px, py = (pi - pad + 0.5) * cell_km, (pj - pad + 0.5) * cell_km
+    elapsed = 1.0 if 1.0 < elapsed else elapsed
+    for k in range(n):
+        x, y = xy[k, 0], xy[k, 1]
+        if shared:
+            obs[k, 0], obs[k, 1] = (1.0, 0.0) if k < n_uavs else (0.0, 1.0)
+        obs[k, off], obs[k, off + 1], obs[k, off + 2] = x / w, y / h, fuel[k]
+        q = c
+        if mc:
+            obs[k, q], obs[k, q + 1], obs[k, q + 2], obs[k, q + 3] = (px - x) / w, (py - y) / h, mass, elapsed
+            q += 4
+        for v in range(advice.shape[1] if advice.shape[0] else 0):
+            obs[k, q] = advice[k, v]
+            q += 1
+        for j in range(n):
+            if j != k:
+                dx, dy = (xy[j, 0] - x) / dc, (xy[j, 1] - y) / dc
+                if dx * dx + dy * dy <= 1.0:
+                    obs[k, q], obs[k, q + 1], obs[k, q + 2] = dx, dy, 1.0
+                else:
+                    obs[k, q], obs[k, q + 1], obs[k, q + 2] = 0.0, 0.0, 0.0
+                q += 3
+        if nh:
+            if k >= n_uavs:
+                for u in range(n_uavs):
+                    obs[k, q], obs[k, q + 1] = xy[u, 0] / w, xy[u, 1] / h
+                    q += 2
+                obs[k, q], obs[k, q + 1] = stores[k - n_uavs], stores[nh + k - n_uavs]
+            else:
+                for v in range(q, q + 2 * n_uavs + 2):
+                    obs[k, v] = 0.0
 
 
 def observe_new(m: Model, g: Game, shared: bool) -> np.ndarray:
@@ -626,46 +690,6 @@ def observe_new(m: Model, g: Game, shared: bool) -> np.ndarray:
     if rows is None:
         rows = m.first_rows[bool(shared)] = observe(m, g, shared)
     return rows.copy()
-
-
-def _pooled_patches(m: Model, g: Game, out: np.ndarray) -> None:
-    """Fill ``out`` (n, m_c^2) with the m_c x m_c patch of the block-pooled belief around each unit's block, divided
-    by the pooled map's maximum (the first part of the knowledge context)."""
-    pad, bl, hc = m.pad, m.ctx_block, m.ctx_cells // 2
-    cx, cy = m.ctx_shape
-    # Block sums of the belief; the buffer's zero border pads partial edge blocks, or a zero-padded copy if it is
-    # too narrow for them
-    buf, top = g.belief_buf, pad
-    if pad + cx * bl > buf.shape[0] or pad + cy * bl > buf.shape[1]:
-        buf, top = np.zeros((cx * bl, cy * bl), dtype=buf.dtype), 0
-        buf[:m.nx, :m.ny] = g.belief_buf[pad:pad + m.nx, pad:pad + m.ny]
-    pooled = g.pooled_buf  # float32 like the sums, zero border of hc blocks
-    # the prediction step's scratch buffer (free between steps, and warm) holds the in-row sums
-    work = g.scratch_buf.reshape(-1) if g.scratch_buf.size >= buf.size else None
-    bf.block_sums(buf, top, top, (cx, cy), bl, out=pooled[hc:hc + cx, hc:hc + cy], work=work)
-    # the sums are non-negative: the padded map's maximum is theirs (pooled.max() without its Python-level wrapper)
-    scale = 1.0 / float(np.maximum.reduce(pooled, axis=None))
-    if m.ctx_table is not None:
-        index = m.ctx_table.take([(i // bl) * cy + j // bl for i, j in g.red_cells], axis=0)
-    else:
-        crow = cy + 2 * hc
-        index = np.array([(i // bl) * crow + j // bl for i, j in g.red_cells]).reshape(-1, 1) + m.ctx_index
-    # in float64 (the sums converted exactly), rounded once to float32
-    np.multiply(pooled.reshape(-1).take(index), scale, out=out, dtype=np.float64)
-
-
-def _peak_scalars(m: Model, g: Game, peak: int) -> tuple[float, float, float, float]:
-    """The knowledge context's shared scalars: the belief peak's cell centre (px, py) km, the belief mass within
-    ``peak_radius_km`` of it and elapsed / T_max; ``peak`` is the flat index of the belief's highest cell in the
-    padded buffer."""
-    sc, pad, r = m.sc, m.pad, m.peak_half
-    pi, pj = divmod(peak, m.row)
-    # .sum() without its Python-level wrapper
-    mass = float(np.add.reduce(g.belief_buf[pi - r:pi + r + 1, pj - r:pj + r + 1], axis=None)) * g.belief_scale
-    elapsed = g.t / m.n_steps
-    px, py = (pi - pad + 0.5) * sc.cell_km, (pj - pad + 0.5) * sc.cell_km
-    # min(v, 1.0) without the builtin's call cost (the same value, NaN included)
-    return px, py, (1.0 if 1.0 < mass else mass), (1.0 if 1.0 < elapsed else elapsed)
 
 
 def global_state(m: Model, g: Game) -> np.ndarray:
