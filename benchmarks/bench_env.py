@@ -1,17 +1,27 @@
-"""Env speed: team-steps per second and microseconds per team step, random actions, one core.
+"""Env speed: team-steps per second and microseconds per team step, random actions, one core, beside DSSE.
 
-    python benchmarks/bench_env.py [--steps 20000] [--modes surveillance,interception,countermeasures]
+    python benchmarks/bench_env.py [--steps 20000] [--chunk 1000] [--modes surveillance,interception,countermeasures]
+                                   [--no-dsse]
 
 For each mode (level 1) it times (a) the raw ParallelEnv (natural per-agent spaces, dict actions) and (b) the path
 the learners use: the env with ``shared_spaces=True`` through SuperSuit's ``pettingzoo_env_to_vec_env_v1`` and
 ``concat_vec_envs_v1(..., base_class="stable_baselines3")`` (one copy), stepping with an (n_agents, 4) action array.
+Beside them, in the same run, the peer drone-search env DSSE (PyPI ``dsse``, where installed: ``pip install
+dsse==1.1.9``; it is not a dependency of this project) on its 40 x 40 grid with 4 drones, random actions: the
+ratio column is our raw team-steps/s over DSSE's.
+
 Actions are drawn before the clock starts so that sampling is not timed; resets are timed (they are part of the
-work). Prints a Markdown table.
+work). The steps are timed in chunks of ``--chunk`` and a cell's figure is its fastest chunk: on a shared machine
+another process's burst slows some chunks, never speeds one up. The first call of each compiled kernel (numba's
+compile, or its load from the disk cache) happens before the clock starts and is printed on its own line. Prints a
+Markdown table.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import os
 import time
 
@@ -26,7 +36,31 @@ def pin_one_core() -> str:
         return "not pinned"
 
 
-def bench_raw(mode: str, steps: int, seed: int = 0) -> float:
+def best_chunk(step, steps: int, chunk: int) -> float:
+    """Seconds per call of ``step(k)`` for k in range(steps), the fastest ``chunk``-long stretch."""
+    best = float("inf")
+    for start in range(0, steps, chunk):
+        n = min(chunk, steps - start)
+        t0 = time.perf_counter()
+        for k in range(start, start + n):
+            step(k)
+        best = min(best, (time.perf_counter() - t0) / n)
+    return best
+
+
+def first_call_s(mode: str) -> float:
+    """Seconds to build an env and play its first step: the kernels' compile (or disk-cache load) is in it."""
+    import uavsearch
+
+    t0 = time.perf_counter()
+    env = uavsearch.parallel_env(mode, 1)
+    env.reset(seed=0)
+    env.step({a: env.action_space(a).sample() for a in env.agents})
+    env.observation_space(env.possible_agents[0])
+    return time.perf_counter() - t0
+
+
+def bench_raw(mode: str, steps: int, chunk: int, seed: int = 0) -> float:
     import uavsearch
 
     env = uavsearch.parallel_env(mode, 1)
@@ -34,15 +68,16 @@ def bench_raw(mode: str, steps: int, seed: int = 0) -> float:
     pool = [{a: rng.uniform(-1, 1, env.action_space(a).shape).astype(np.float32) for a in env.possible_agents}
             for _ in range(1024)]
     env.reset(seed=seed)
-    t0 = time.perf_counter()
-    for k in range(steps):
+
+    def step(k: int) -> None:
         if not env.agents:
             env.reset()
         env.step(pool[k & 1023])
-    return (time.perf_counter() - t0) / steps
+
+    return best_chunk(step, steps, chunk)
 
 
-def bench_vec(mode: str, steps: int, seed: int = 0) -> float:
+def bench_vec(mode: str, steps: int, chunk: int, seed: int = 0) -> float:
     import supersuit as ss
 
     import uavsearch
@@ -53,27 +88,60 @@ def bench_vec(mode: str, steps: int, seed: int = 0) -> float:
     rng = np.random.default_rng(seed)
     pool = rng.uniform(-1, 1, (1024, n, vec.action_space.shape[0])).astype(np.float32)
     vec.reset()
-    t0 = time.perf_counter()
-    for k in range(steps):
-        vec.step(pool[k & 1023])  # auto-resets at episode end
-    dt = (time.perf_counter() - t0) / steps
+    dt = best_chunk(lambda k: vec.step(pool[k & 1023]), steps, chunk)  # auto-resets at episode end
     vec.close()
     return dt
+
+
+def bench_dsse(steps: int, chunk: int, seed: int = 0) -> float | None:
+    """DSSE's DroneSwarmSearch, 40 x 40 grid, 4 drones, one person, random moves and searches; None without DSSE."""
+    try:
+        from DSSE import DroneSwarmSearch
+    except ImportError:
+        return None
+    with contextlib.redirect_stdout(io.StringIO()):  # it prints its pre-render settings
+        env = DroneSwarmSearch(grid_size=40, render_mode="ansi", render_grid=False, render_gradient=False,
+                               vector=(1, 1), timestep_limit=200, person_amount=1, dispersion_inc=0.05,
+                               person_initial_position=(20, 20), drone_amount=4, drone_speed=10,
+                               probability_of_detection=0.9, pre_render_time=0)
+    rng = np.random.default_rng(seed)
+    pool = rng.integers(0, 9, (1024, 4)).tolist()
+    positions = [(0, 0), (0, 39), (39, 0), (39, 39)]
+    env.reset(seed=seed, options={"drones_positions": positions})
+
+    def step(k: int) -> None:
+        if not env.agents:
+            env.reset(options={"drones_positions": positions})
+        acts = pool[k & 1023]
+        env.step({a: acts[i] for i, a in enumerate(env.agents)})
+
+    return best_chunk(step, steps, chunk)
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=20000)
+    p.add_argument("--chunk", type=int, default=1000, help="steps per timed chunk; a cell is its fastest chunk")
     p.add_argument("--modes", default="surveillance,interception,countermeasures")
+    p.add_argument("--no-dsse", action="store_true", help="skip DSSE even where it is installed")
     args = p.parse_args()
     pinned = pin_one_core()
-    print(f"# bench_env: {args.steps} team steps per cell, random actions, {pinned}\n")
-    print("| mode | raw team-steps/s | raw us/step | vec team-steps/s | vec us/step | vec / raw |")
-    print("|---|---|---|---|---|---|")
+    first = first_call_s(args.modes.split(",")[0])
+    print(f"# bench_env: {args.steps} team steps per cell, fastest chunk of {args.chunk}, random actions, {pinned}")
+    print(f"# first env built and stepped in {first:.2f} s (numba's compile, or its disk cache, included)\n")
+    if args.no_dsse or bench_dsse(10, 10) is None:  # DSSE's own numba kernels compile here, before any clock
+        print("(DSSE not measured: `pip install dsse==1.1.9` to add its column)\n")
+        args.no_dsse = True
+    print("| mode | raw team-steps/s | raw us/step | vec team-steps/s | vec us/step | vec / raw | DSSE team-steps/s "
+          "| raw / DSSE |")
+    print("|---|---|---|---|---|---|---|---|")
     for mode in args.modes.split(","):
-        raw = bench_raw(mode, args.steps)
-        vec = bench_vec(mode, args.steps)
-        print(f"| {mode} | {1 / raw:,.0f} | {raw * 1e6:.1f} | {1 / vec:,.0f} | {vec * 1e6:.1f} | {vec / raw:.2f} |")
+        dsse = None if args.no_dsse else bench_dsse(args.steps, args.chunk)  # beside each row: the same load
+        raw = bench_raw(mode, args.steps, args.chunk)
+        vec = bench_vec(mode, args.steps, args.chunk)
+        peer = ("", "") if dsse is None else (f"{1 / dsse:,.0f}", f"{dsse / raw:.2f}")
+        print(f"| {mode} | {1 / raw:,.0f} | {raw * 1e6:.1f} | {1 / vec:,.0f} | {vec * 1e6:.1f} | {vec / raw:.2f} "
+              f"| {peer[0]} | {peer[1]} |")
 
 
 if __name__ == "__main__":

@@ -334,9 +334,9 @@ def test_sums_are_bit_identical_to_numpys_pairwise_reduction(shape):
         want = np.add.reduce(a, axis=None)
         assert np.float32(bf.evidence(a)) == want
         assert bf.pairwise_sum(a.reshape(-1), 0, a.size) == want
-        k = int(rng.integers(1, min(shape + (90,)) + 1))  # up to numpy's buffer, 8192 cells
-        top, left = int(rng.integers(0, shape[0] - k + 1)), int(rng.integers(0, shape[1] - k + 1))
-        assert bf.box_sum(a, top, left, k) == np.add.reduce(a[top:top + k, left:left + k], axis=None)
+        kr, kc = int(rng.integers(1, min(shape[0], 90) + 1)), int(rng.integers(1, min(shape[1], 90) + 1))  # up to
+        top, left = int(rng.integers(0, shape[0] - kr + 1)), int(rng.integers(0, shape[1] - kc + 1))  # 8192 cells
+        assert bf.box_sum(a, top, left, kr, kc) == np.add.reduce(a[top:top + kr, left:left + kc], axis=None)
 
 
 def test_predict_is_bit_identical_to_the_stencil_in_float32():

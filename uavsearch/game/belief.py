@@ -103,28 +103,29 @@ def prediction_substeps(speed_kmh: float, step_min: float, cell_km: float, cours
 @njit(cache=True)
 def _block_sum(a, start: int, n: int):
     """numpy's pairwise sum of a run of at most 128 items: 8 running sums, then the rest in order."""
+    b = a[start:start + n]  # a view from 0: non-negative indices need no wraparound test
     if n < 8:
         res = a.dtype.type(0.0)
-        for i in range(start, start + n):
-            res += a[i]
+        for i in range(n):
+            res += b[i]
         return res
-    r0, r1, r2, r3 = a[start], a[start + 1], a[start + 2], a[start + 3]
-    r4, r5, r6, r7 = a[start + 4], a[start + 5], a[start + 6], a[start + 7]
-    i = start + 8
-    stop = start + n - n % 8
+    r0, r1, r2, r3 = b[0], b[1], b[2], b[3]
+    r4, r5, r6, r7 = b[4], b[5], b[6], b[7]
+    i = 8
+    stop = n - n % 8
     while i < stop:
-        r0 += a[i]
-        r1 += a[i + 1]
-        r2 += a[i + 2]
-        r3 += a[i + 3]
-        r4 += a[i + 4]
-        r5 += a[i + 5]
-        r6 += a[i + 6]
-        r7 += a[i + 7]
+        r0 += b[i]
+        r1 += b[i + 1]
+        r2 += b[i + 2]
+        r3 += b[i + 3]
+        r4 += b[i + 4]
+        r5 += b[i + 5]
+        r6 += b[i + 6]
+        r7 += b[i + 7]
         i += 8
     res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
-    while i < start + n:
-        res += a[i]
+    while i < n:
+        res += b[i]
         i += 1
     return res
 
@@ -163,18 +164,18 @@ def pairwise_sum(a, start: int, n: int):
 
 
 @njit(cache=True)
-def box_sum(a, top: int, left: int, k: int):
-    """Sum of the k x k box of the 2-D array ``a`` at (top, left), in ``a``'s dtype, in the order of
+def box_sum(a, top: int, left: int, rows: int, cols: int):
+    """Sum of the rows x cols box of the 2-D array ``a`` at (top, left), in ``a``'s dtype, in the order of
     ``np.add.reduce(box, axis=None)`` for a box narrower than its rows and of at most 8192 cells (numpy's buffer):
     numpy copies the box into its buffer and sums it pairwise. (Larger boxes are summed a buffer at a time, which
     may round differently from numpy.)"""
-    flat = np.empty(k * k, a.dtype)
-    for i in range(k):
-        for j in range(k):
-            flat[i * k + j] = a[top + i, left + j]
+    flat = np.empty(rows * cols, a.dtype)
+    for i in range(rows):
+        for j in range(cols):
+            flat[i * cols + j] = a[top + i, left + j]
     total = a.dtype.type(0.0)
-    for s in range(0, k * k, 8192):
-        total += pairwise_sum(flat, s, min(8192, k * k - s))
+    for s in range(0, rows * cols, 8192):
+        total += pairwise_sum(flat, s, min(8192, rows * cols - s))
     return total
 
 
@@ -193,18 +194,25 @@ def predict(padded, stencil, out, pad: int) -> None:
     w0, we, ww = padded.dtype.type(stencil[0]), padded.dtype.type(stencil[1]), padded.dtype.type(stencil[2])
     wn, ws = padded.dtype.type(stencil[3]), padded.dtype.type(stencil[4])
     zero = padded.dtype.type(0.0)
-    for k in range(pad * row, (rows - pad) * row):
-        # mass moving east from flat cell k lands at k + row; west at k - row; north at k + 1; south at k - 1
-        v = src[k] * w0
-        if we != zero:
-            v += src[k - row] * we
-        if ww != zero:
-            v += src[k + row] * ww
-        if wn != zero:
-            v += src[k - 1] * wn
-        if ws != zero:
-            v += src[k + 1] * ws
-        res[k] = v
+    lo, hi = pad * row, (rows - pad) * row
+    # views from 0 (non-negative indices need no wraparound test, so the loops vectorize): at output cell k its
+    # stay, and the cells whose mass moves east (k - row), west (k + row), north (k - 1) and south (k + 1) into it
+    r, s0 = res[lo:hi], src[lo:hi]
+    se, sw, sn, ss = src[lo - row:hi - row], src[lo + row:hi + row], src[lo - 1:hi - 1], src[lo + 1:hi + 1]
+    for k in range(hi - lo):
+        r[k] = s0[k] * w0
+    if we != zero:
+        for k in range(hi - lo):
+            r[k] += se[k] * we
+    if ww != zero:
+        for k in range(hi - lo):
+            r[k] += sw[k] * ww
+    if wn != zero:
+        for k in range(hi - lo):
+            r[k] += sn[k] * wn
+    if ws != zero:
+        for k in range(hi - lo):
+            r[k] += ss[k] * ws
     for i in range(pad, rows - pad):
         out[i, pad - 1] = zero
         out[i, row - pad] = zero
@@ -290,12 +298,13 @@ def block_sums(a, top: int, left: int, nr: int, nc: int, block: int, out) -> Non
     Bit-identical to ``region.reshape(nr, block, nc, block).sum(axis=(1, 3))``, which adds the ``block`` cells of
     each tile row in order, then the tile's row sums in order."""
     for ti in range(nr):
-        for tj in range(nc):
-            r0, c0 = top + ti * block, left + tj * block
-            acc = a.dtype.type(0.0)
-            for r in range(r0, r0 + block):
-                s = a[r, c0]
-                for c in range(c0 + 1, c0 + block):
-                    s += a[r, c]
-                acc = s if r == r0 else acc + s
-            out[ti, tj] = acc
+        for r in range(block):
+            cells = a[top + ti * block + r, left:left + nc * block]  # a view from 0: no wraparound tests
+            for tj in range(nc):
+                s = cells[tj * block]
+                for c in range(tj * block + 1, (tj + 1) * block):
+                    s += cells[c]
+                if r == 0:
+                    out[ti, tj] = s
+                else:
+                    out[ti, tj] += s

@@ -179,6 +179,8 @@ class Game:
     route_list: list = field(default_factory=list)  # ``route`` as [x, y] km lists (Python floats index cheaply)
     # the same facts as arrays for the compiled kernels, and their outputs
     cells: np.ndarray | None = None  # (n, 2) int64, red_cells
+    units: np.ndarray | None = None  # (n, 3) float64, red_xy and fuel: x km, y km, fraction of a tank
+    stores: np.ndarray | None = None  # (2 n_helicopters,) float64, B / B0 per helicopter, then T / T0
     buoy_cells: np.ndarray | None = None  # (max_buoys, 2) int64, the first len(buoys) rows the buoys' cells
     work_cover: np.ndarray | None = None  # (n,) float64, P_i of the last step
     work_explore: np.ndarray | None = None  # (n,) float64, novelty of the last step
@@ -255,6 +257,7 @@ def new_game(m: Model, rng: np.random.Generator) -> Game:
     heading = motion.heading_towards(sc.datum_km[0] - sc.red_start_km[0], sc.datum_km[1] - sc.red_start_km[1],
                                      sc.n_headings)
     nh = sc.n_helicopters
+    b0, t0 = int(sc.helicopter.sonar_buoys), int(sc.helicopter.torpedoes)
     return Game(
         t=0, red_xy=red, red_headings=[int(heading)] * n, fuel=[1.0] * n,
         buoys_count=[int(sc.helicopter.sonar_buoys)] * nh, torpedoes_count=[int(sc.helicopter.torpedoes)] * nh, buoys=[], uuv=uuv, route=route,
@@ -266,6 +269,8 @@ def new_game(m: Model, rng: np.random.Generator) -> Game:
                             dtype=np.float32),
         route_list=route_list,
         cells=np.array([sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in red], dtype=np.int64).reshape(n, 2),
+        units=np.array([[x, y, 1.0] for x, y in red], dtype=np.float64).reshape(n, 3),
+        stores=np.array([b0 / max(b0, 1)] * nh + [t0 / max(t0, 1)] * nh, dtype=np.float64),
         buoy_cells=np.zeros((m.max_buoys, 2), dtype=np.int64), work_cover=np.zeros(n), work_explore=np.zeros(n),
         work_looks=np.zeros((m.n_uavs + m.max_buoys, 2), dtype=bool),
     )
@@ -305,13 +310,11 @@ def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[
     g.red_xy = new_pos
     c, nx, ny = sc.cell_km, m.nx, m.ny
     g.red_cells = cells = sensors.cells_of(new_pos, c, nx, ny)
-    arr = g.cells
-    for k in range(n):
-        arr[k, 0], arr[k, 1] = cells[k]
     g.red_headings = list(map(int, headings))
     mad_active = [bool(mad_on[k]) and alive[k] for k in range(nu)]
     energy = list(g.fuel)
     burn = []
+    units, arr = g.units, g.cells
     for k in range(n):
         if alive[k]:
             rate, e = (m.burn_mad if k < nu and mad_active[k] else m.burn_list[k]), energy[k]
@@ -320,6 +323,10 @@ def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[
             b = 0.0
         energy[k] -= b
         burn.append(b)
+        # the kernels' copies (item by item: cheaper than building arrays from the lists)
+        units[k, 0], units[k, 1] = new_pos[k]
+        units[k, 2] = energy[k]
+        arr[k, 0], arr[k, 1] = cells[k]
     g.fuel = energy
     return new_pos, close, overrides, mad_active, burn, energy
 
@@ -338,6 +345,7 @@ def _helicopter_stores(m: Model, g: Game, pos: list, alive: list, release: list,
         x, y = pos[k]
         if deploy[h] and g.buoys_count[h] > 0:
             g.buoys_count[h] -= 1
+            g.stores[h] = g.buoys_count[h] / max(sc.helicopter.sonar_buoys, 1)
             cell = g.red_cells[k]
             g.buoy_cells[len(g.buoys)] = cell
             g.buoys.append(Buoy(x, y, cell, t_min))
@@ -349,6 +357,7 @@ def _helicopter_stores(m: Model, g: Game, pos: list, alive: list, release: list,
             spent[h] += 1.0 / sc.helicopter.sonar_buoys
         if release[h] and g.torpedoes_count[h] > 0:
             g.torpedoes_count[h] -= 1
+            g.stores[sc.n_helicopters + h] = g.torpedoes_count[h] / max(sc.helicopter.torpedoes, 1)
             spent[h] += 1.0 / sc.helicopter.torpedoes
             pk = sensors.kill_probability(math.hypot(x - u.x, y - u.y), sc.helicopter.weapon_pk_max,
                                           sc.helicopter.weapon_sigma_km)
@@ -581,11 +590,8 @@ def observe(m: Model, g: Game, shared: bool, advice: list | None = None) -> np.n
     sc = m.sc
     n, nu, nh = m.n_units, m.n_uavs, sc.n_helicopters
     obs = np.empty((n, (2 if shared else 0) + (m.obs_dim_heli if nh else m.obs_dim_uav)), dtype=np.float32)
-    b0, t0 = sc.helicopter.sonar_buoys, sc.helicopter.torpedoes
-    stores = np.array([c / (b0 if b0 > 1 else 1) for c in g.buoys_count]  # max(., 1) without the builtin's call
-                      + [c / (t0 if t0 > 1 else 1) for c in g.torpedoes_count], dtype=np.float64)
-    _observe_rows(obs, g.belief_buf, g.belief_scale, m.pad, g.cells, np.array(g.red_xy, dtype=np.float64),
-                  np.array(g.fuel, dtype=np.float64), stores,
+    # the peak: numpy's argmax (SIMD, first of equals) beats a compiled loop, which cannot vectorize the search
+    _observe_rows(obs, g.belief_buf, int(g.belief_buf.argmax()), g.belief_scale, m.pad, g.cells, g.units, g.stores,
                   _NO_ADVICE if advice is None else np.array(advice, dtype=np.float64).reshape(n, ADVICE_DIM),
                   shared, nu, sc.obs_patch_cells, m.ctx_cells, m.ctx_block, m.ctx_shape[0], m.ctx_shape[1],
                   g.pooled_buf, m.peak_half, sc.cell_km, g.t / m.n_steps, sc.width_km, sc.height_km, sc.d_comm_km)
@@ -596,15 +602,16 @@ _NO_ADVICE = np.zeros((0, ADVICE_DIM))
 
 
 @njit(cache=True)
-def _observe_rows(obs, buf, scale: float, pad: int, cells, xy, fuel, stores, advice, shared: bool, n_uavs: int,
+def _observe_rows(obs, buf, peak: int, scale: float, pad: int, cells, units, stores, advice, shared: bool, n_uavs: int,
                   mm: int, mc: int, bl: int, cx: int, cy: int, pooled, peak_half: int, cell_km: float, elapsed: float,
                   w: float, h: float, dc: float) -> None:
     """Fill ``obs`` (n, row length) as :func:`observe` describes, from the padded belief ``buf`` (the belief is
-    ``buf`` x ``scale``), the units' cells (n, 2) and positions (n, 2) km, fuel (n,), ``stores`` (B / B0 per
-    helicopter, then T / T0) and ``advice`` ((n, ADVICE_DIM), or no rows). ``pooled`` is the zero-bordered working
+    ``buf`` x ``scale``; ``peak`` the flat index of its first highest cell), the units' cells (n, 2) and ``units``
+    (n, 3: x km, y km, fuel), ``stores`` (B / B0 per helicopter, then T / T0) and ``advice`` ((n, ADVICE_DIM), or no rows). ``pooled`` is the zero-bordered working
     buffer of the knowledge context, (cx + 2 (mc // 2), cy + 2 (mc // 2)) blocks. The scalars are computed in
     float64 and rounded once to float32; patches are in the belief's float32."""
-    n = xy.shape[0]
+    n = units.shape[0]
+    xy = units
     nh = n - n_uavs
     off = 2 if shared else 0
     a = off + 3  # the belief patch starts here
@@ -612,10 +619,6 @@ def _observe_rows(obs, buf, scale: float, pad: int, cells, xy, fuel, stores, adv
     c = b + mc * mc  # the scalars after it: context scalars, advice, neighbours, helicopter extras
     rows, row = buf.shape
     flat = buf.reshape(-1)
-    peak = 0  # the first highest cell, as argmax
-    for k in range(flat.size):
-        if flat[k] > flat[peak]:
-            peak = k
     inv = buf.dtype.type(1.0 / float(flat[peak]))
     hm = mm // 2
     for k in range(n):
@@ -647,7 +650,7 @@ def _observe_rows(obs, buf, scale: float, pad: int, cells, xy, fuel, stores, adv
                     obs[k, b + di * mc + dj] = float(pooled[bi + di, bj + dj]) * pscale
         pi, pj = peak // row, peak % row
         r = peak_half
-        mass = float(bf.box_sum(buf, pi - r, pj - r, 2 * r + 1)) * scale
+        mass = float(bf.box_sum(buf, pi - r, pj - r, 2 * r + 1, 2 * r + 1)) * scale
         mass = 1.0 if 1.0 < mass else mass
         px, py = (pi - pad + 0.5) * cell_km, (pj - pad + 0.5) * cell_km
     elapsed = 1.0 if 1.0 < elapsed else elapsed
@@ -655,7 +658,7 @@ def _observe_rows(obs, buf, scale: float, pad: int, cells, xy, fuel, stores, adv
         x, y = xy[k, 0], xy[k, 1]
         if shared:
             obs[k, 0], obs[k, 1] = (1.0, 0.0) if k < n_uavs else (0.0, 1.0)
-        obs[k, off], obs[k, off + 1], obs[k, off + 2] = x / w, y / h, fuel[k]
+        obs[k, off], obs[k, off + 1], obs[k, off + 2] = x / w, y / h, units[k, 2]
         q = c
         if mc:
             obs[k, q], obs[k, q + 1], obs[k, q + 2], obs[k, q + 3] = (px - x) / w, (py - y) / h, mass, elapsed

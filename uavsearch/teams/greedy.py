@@ -6,27 +6,141 @@ one step (so a UAV already over good ground stays on it). UAVs choose in turn; g
 ``claim_radius_km`` of a teammate's chosen cell is left to that teammate. The MAD is on while the ground under the
 UAV holds more than ``mad_mass`` of the belief. The helicopter follows :class:`HelicopterRules` and otherwise waits at
 the belief's centre of mass.
+
+The map work is one compiled kernel (:func:`uav_targets`); its arithmetic is numpy's (the same sums in the same
+order, numpy's ``hypot``), so the orders are those of the numpy code it replaced.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
+from uavsearch.game import belief as bf
 from uavsearch.game.motion import heading_towards
 from uavsearch.game.sensors import disk_mask
 from uavsearch.teams.base import HelicopterRules, Team
 
+# Relative margin on a squared distance within which the exact hypot decides (hypot and a square root differ by a
+# few ulps, 1e-16 relative): outside it the cheap bound gives the same answer.
+_MARGIN = 1e-9
 
-def footprint_sum(belief: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """Belief mass under the footprint ``mask`` centred on every cell, shape like ``belief`` (zero padding)."""
-    half = mask.shape[0] // 2
+
+@njit(cache=True)
+def footprint_sum(belief, mask):
+    """Belief mass under the footprint ``mask`` (k x k bool) centred on every cell, shape like ``belief``, float64;
+    cells off the map count zero. Each cell adds the mask's cells in row order."""
     nx, ny = belief.shape
-    padded = np.zeros((nx + 2 * half, ny + 2 * half))
-    padded[half:half + nx, half:half + ny] = belief
+    half = mask.shape[0] // 2
     out = np.zeros((nx, ny))
-    for di, dj in zip(*np.nonzero(mask)):
-        out += padded[di:di + nx, dj:dj + ny]
+    for di in range(mask.shape[0]):
+        for dj in range(mask.shape[1]):
+            if not mask[di, dj]:
+                continue
+            j0, j1 = max(0, half - dj), min(ny, ny + half - dj)
+            for i in range(max(0, half - di), min(nx, nx + half - di)):
+                # views from 0: non-negative indices need no wraparound test, so the loop vectorizes
+                src, dst = belief[i + di - half, j0 + dj - half:j1 + dj - half], out[i, j0:j1]
+                for j in range(j1 - j0):
+                    dst[j] += src[j]
     return out
+
+
+@njit(cache=True)
+def _max(a) -> float:
+    top = a[0]
+    for v in a:
+        top = v if v > top else top
+    return top
+
+
+@njit(cache=True)
+def uav_targets(belief, mask, pd: float, cx, cy, red_pos, n_uavs: int, speed_km_min: float, step_min: float,
+                claim_km: float, cell_km: float, targets, here) -> tuple:
+    """The UAVs' chosen cells and the helicopter's waiting point.
+
+    :param belief: (nx, ny) float32, the team's belief; ``mask`` the camera's footprint; ``pd`` the camera and MAD's
+        joint detection probability
+    :param cx, cy: (nx,), (ny,) cell-centre coordinates, km; ``red_pos`` (n, 2) km, UAVs first
+    :param targets: (n_uavs, 2) float64, filled with each UAV's target cell centre, km
+    :param here: (n_uavs,) float64, filled with the belief mass of the 3 x 3 cells under each UAV
+    :return: the belief's centre of mass (x, y) km
+    """
+    nx, ny = belief.shape
+    value = footprint_sum(belief, mask)
+    for i in range(nx):
+        for j in range(ny):
+            value[i, j] = pd * value[i, j]
+    claim2 = claim_km * claim_km
+    cheap = np.empty((nx, ny))
+    row_max, bound, visited = np.empty(nx), np.empty(nx), np.zeros(nx, dtype=np.bool_)
+    for i in range(nx):
+        row_max[i] = _max(value[i])
+    for k in range(n_uavs):
+        x, y = red_pos[k, 0], red_pos[k, 1]
+        # argmax of value / (distance / speed + dt), the first of equals. A cheap rate, with a square root for the
+        # distance, is within a few ulps of the exact one (numpy's hypot), and a row's rates are at most its
+        # largest value over the time to fly its x distance. Rows are visited from the highest such bound down,
+        # until a bound falls below the best cheap rate (less the margin); the exact rate is needed only on the
+        # visited cells whose cheap rate comes within the margin of the cheap maximum.
+        for i in range(nx):
+            bound[i] = row_max[i] / (abs(cx[i] - x) * (1.0 - _MARGIN) / speed_km_min + step_min)
+        order = np.argsort(-bound, kind="mergesort")
+        top = -np.inf
+        visited[:] = False
+        for i in order:
+            if bound[i] < top * (1.0 - _MARGIN):
+                break
+            visited[i] = True
+            dx = cx[i] - x
+            row = cheap[i]
+            for j in range(ny):
+                dy = cy[j] - y
+                row[j] = value[i, j] / (np.sqrt(dx * dx + dy * dy) / speed_km_min + step_min)
+            for j in range(ny):
+                top = row[j] if row[j] > top else top
+        floor = top * (1.0 - _MARGIN)
+        best, bi, bj = -np.inf, 0, 0
+        for i in range(nx):
+            if not visited[i]:
+                continue
+            for j in range(ny):
+                if cheap[i, j] >= floor:
+                    r = value[i, j] / (np.hypot(cx[i] - x, cy[j] - y) / speed_km_min + step_min)
+                    if r > best:
+                        best, bi, bj = r, i, j
+        tx, ty = cx[bi], cy[bj]
+        targets[k, 0], targets[k, 1] = tx, ty
+        # ground within the claim radius of the chosen cell is left to this UAV: only the cells of the circle's box
+        # (plus a cell) can be inside it
+        reach = claim_km + cell_km
+        i_lo, i_hi = max(0, int((tx - reach) / cell_km)), min(nx, int((tx + reach) / cell_km) + 1)
+        j_lo, j_hi = max(0, int((ty - reach) / cell_km)), min(ny, int((ty + reach) / cell_km) + 1)
+        for i in range(i_lo, i_hi):
+            dx = cx[i] - tx
+            for j in range(j_lo, j_hi):
+                dy = cy[j] - ty
+                d2 = dx * dx + dy * dy
+                if d2 < claim2 * (1.0 - _MARGIN):
+                    inside = True
+                elif d2 > claim2 * (1.0 + _MARGIN):
+                    inside = False
+                else:
+                    inside = np.hypot(dx, dy) <= claim_km
+                if inside:
+                    value[i, j] = 0.0
+            row_max[i] = _max(value[i])
+        ci, cj = min(int(x / cell_km), nx - 1), min(int(y / cell_km), ny - 1)
+        i0, j0 = max(0, ci - 1), max(0, cj - 1)
+        here[k] = bf.box_sum(belief, i0, j0, min(nx, ci + 2) - i0, min(ny, cj + 2) - j0)
+    flat = belief.reshape(-1)
+    total = float(bf.pairwise_sum(flat, 0, flat.size))
+    wx, wy = np.empty(nx * ny), np.empty(nx * ny)  # belief x coordinate in float64, summed pairwise as numpy does
+    for i in range(nx):
+        for j in range(ny):
+            wx[i * ny + j] = float(belief[i, j]) * cx[i]
+            wy[i * ny + j] = float(belief[i, j]) * cy[j]
+    return bf.pairwise_sum(wx, 0, wx.size) / total, bf.pairwise_sum(wy, 0, wy.size) / total
 
 
 class GreedyTeam(Team):
@@ -39,9 +153,9 @@ class GreedyTeam(Team):
         self.mask = disk_mask(sc.uav.camera.radius_km, sc.cell_km)
         # expected detection uses the camera and the MAD together (the MAD is switched on over good ground)
         self.pd = 1.0 - (1.0 - sc.uav.camera.pd) * (1.0 - sc.uav.mad.pd)
-        x = (np.arange(sc.nx) + 0.5) * sc.cell_km
-        y = (np.arange(sc.ny) + 0.5) * sc.cell_km
-        self.cx, self.cy = x[:, None], y[None, :]
+        self.cx = (np.arange(sc.nx) + 0.5) * sc.cell_km
+        self.cy = (np.arange(sc.ny) + 0.5) * sc.cell_km
+        self._targets, self._here = np.zeros((sc.n_uavs, 2)), np.zeros(sc.n_uavs)
         super().__init__(env, seed)
 
     def reset(self) -> None:
@@ -49,21 +163,16 @@ class GreedyTeam(Team):
 
     def plan(self, pic):
         sc = self.env.scenario
-        value = self.pd * footprint_sum(pic.belief, self.mask)
-        speed = sc.uav.speed_kmh / 60.0  # km per minute
+        belief = np.ascontiguousarray(pic.belief)
+        centre = uav_targets(belief, self.mask, self.pd, self.cx, self.cy, np.ascontiguousarray(pic.red_pos, float),
+                             sc.n_uavs, sc.uav.speed_kmh / 60.0, sc.step_min, self.claim_radius_km, sc.cell_km,
+                             self._targets, self._here)
         orders = []
         for k in range(sc.n_uavs):
             x, y = pic.red_pos[k]
-            dist = np.hypot(self.cx - x, self.cy - y)
-            rate = value / (dist / speed + sc.step_min)
-            i, j = np.unravel_index(int(np.argmax(rate)), rate.shape)
-            tx, ty = float(self.cx[i, 0]), float(self.cy[0, j])
-            value = np.where(np.hypot(self.cx - tx, self.cy - ty) <= self.claim_radius_km, 0.0, value)
-            ci, cj = min(int(x / sc.cell_km), sc.nx - 1), min(int(y / sc.cell_km), sc.ny - 1)
-            here = float(pic.belief[max(0, ci - 1):ci + 2, max(0, cj - 1):cj + 2].sum())
-            orders.append((heading_towards(tx - x, ty - y, sc.n_headings), [here > self.mad_mass]))
-        total = pic.belief.sum()
-        centre = (float((pic.belief * self.cx).sum() / total), float((pic.belief * self.cy).sum() / total))
+            tx, ty = self._targets[k]
+            orders.append((heading_towards(float(tx - x), float(ty - y), sc.n_headings),
+                           [float(self._here[k]) > self.mad_mass]))
         for k in range(sc.n_uavs, sc.n_uavs + sc.n_helicopters):
-            orders.append(self.heli.order(pic, k, centre))
+            orders.append(self.heli.order(pic, k, (float(centre[0]), float(centre[1]))))
         return orders
