@@ -241,11 +241,10 @@ class SearchParallelEnv(ParallelEnv):
     def picture(self) -> TeamPicture:
         """The Red team's common picture, for the non-learned teams (no ground truth in it)."""
         g, m = self.game, self.model
-        return TeamPicture(
-            t_min=g.t * self.scenario.step_min, belief=g.belief(m), red_pos=g.red_pos.copy(),
-            red_heading=g.red_heading.copy(), energy=g.energy.copy(),
-            buoys=np.array([(b.x, b.y) for b in g.buoys]).reshape(-1, 2), buoys_left=g.buoys_left.copy(),
-            torpedoes_left=g.torpedoes_left.copy(), reports=tuple(g.reports))
+        return TeamPicture(  # the game's array properties are new arrays already
+            t_min=g.t * self.scenario.step_min, belief=g.belief(m), red_pos=g.red_pos, red_heading=g.red_heading,
+            energy=g.energy, buoys=np.array([(b.x, b.y) for b in g.buoys]).reshape(-1, 2), buoys_left=g.buoys_left,
+            torpedoes_left=g.torpedoes_left, reports=tuple(g.reports))
 
     def encode_action(self, agent: str, heading: int, switches) -> np.ndarray:
         """An action of this env's mode for ``agent`` that decodes to (heading, switches)."""

@@ -297,14 +297,20 @@ def block_sums(a, top: int, left: int, nr: int, nc: int, block: int, out) -> Non
 
     Bit-identical to ``region.reshape(nr, block, nc, block).sum(axis=(1, 3))``, which adds the ``block`` cells of
     each tile row in order, then the tile's row sums in order."""
+    s = np.empty(nc, a.dtype)  # the in-row sums of one row of tiles
     for ti in range(nr):
+        o = out[ti]
         for r in range(block):
             cells = a[top + ti * block + r, left:left + nc * block]  # a view from 0: no wraparound tests
+            # cell q of every tile at once (the loops over tiles vectorize), each tile's cells in order
             for tj in range(nc):
-                s = cells[tj * block]
-                for c in range(tj * block + 1, (tj + 1) * block):
-                    s += cells[c]
-                if r == 0:
-                    out[ti, tj] = s
-                else:
-                    out[ti, tj] += s
+                s[tj] = cells[tj * block]
+            for q in range(1, block):
+                for tj in range(nc):
+                    s[tj] += cells[tj * block + q]
+            if r == 0:
+                for tj in range(nc):
+                    o[tj] = s[tj]
+            else:
+                for tj in range(nc):
+                    o[tj] += s[tj]

@@ -602,9 +602,9 @@ _NO_ADVICE = np.zeros((0, ADVICE_DIM))
 
 
 @njit(cache=True)
-def _observe_rows(obs, buf, peak: int, scale: float, pad: int, cells, units, stores, advice, shared: bool, n_uavs: int,
-                  mm: int, mc: int, bl: int, cx: int, cy: int, pooled, peak_half: int, cell_km: float, elapsed: float,
-                  w: float, h: float, dc: float) -> None:
+def _observe_rows(obs, buf, peak: int, scale: float, pad: int, cells, units, stores, advice, shared: bool,
+                  n_uavs: int, mm: int, mc: int, bl: int, cx: int, cy: int, pooled, peak_half: int, cell_km: float,
+                  elapsed: float, w: float, h: float, dc: float) -> None:
     """Fill ``obs`` (n, row length) as :func:`observe` describes, from the padded belief ``buf`` (the belief is
     ``buf`` x ``scale``; ``peak`` the flat index of its first highest cell), the units' cells (n, 2) and ``units``
     (n, 3: x km, y km, fuel), ``stores`` (B / B0 per helicopter, then T / T0) and ``advice`` ((n, ADVICE_DIM), or no rows). ``pooled`` is the zero-bordered working

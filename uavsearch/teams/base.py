@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from uavsearch.game.belief import box_sum
 from uavsearch.game.motion import heading_towards
 from uavsearch.parallel import SearchParallelEnv, TeamPicture
 
@@ -64,10 +65,15 @@ class HelicopterRules:
     def peak(self, belief: np.ndarray, radius_km: float) -> tuple[float, float, float]:
         """(x km, y km, mass within radius) of the belief's highest cell."""
         sc = self.env.scenario
-        i, j = np.unravel_index(int(np.argmax(belief)), belief.shape)
-        r = max(0, int(radius_km / sc.cell_km))
-        mass = float(belief[max(0, i - r):i + r + 1, max(0, j - r):j + r + 1].sum())
-        return (i + 0.5) * sc.cell_km, (j + 0.5) * sc.cell_km, mass
+        i, j = divmod(int(belief.argmax()), belief.shape[1])
+        return (i + 0.5) * sc.cell_km, (j + 0.5) * sc.cell_km, self._mass(belief, i, j, radius_km)
+
+    def _mass(self, belief: np.ndarray, i: int, j: int, radius_km: float) -> float:
+        """The belief's mass in the box of half-width ``radius_km`` around cell (i, j), clipped to the map (summed
+        as numpy sums the box)."""
+        r = max(0, int(radius_km / self.env.scenario.cell_km))
+        i0, j0 = max(0, i - r), max(0, j - r)
+        return float(box_sum(belief, i0, j0, min(belief.shape[0], i + r + 1) - i0, min(belief.shape[1], j + r + 1) - j0))
 
     def order(self, pic: TeamPicture, unit: int, loiter_xy: tuple[float, float]) -> tuple[int, list[bool]]:
         sc = self.env.scenario
@@ -75,7 +81,9 @@ class HelicopterRules:
         x, y = pic.red_pos[unit]
         if any(kind == "buoy" for kind, *_ in pic.reports):
             self.last_contact_min = pic.t_min
-        px, py, mass = self.peak(pic.belief, self.confirm_radius_km)
+        belief = pic.belief
+        pi, pj = divmod(int(belief.argmax()), belief.shape[1])  # the peak, found once for both of its masses
+        px, py, mass = (pi + 0.5) * sc.cell_km, (pj + 0.5) * sc.cell_km, self._mass(belief, pi, pj, self.confirm_radius_km)
         release = deploy = False
         if mass >= self.theta_deploy:
             target = (px, py)
@@ -85,7 +93,7 @@ class HelicopterRules:
             step_km = sc.helicopter.speed_kmh * sc.step_min / 60.0
             if not covered and pic.buoys_left[h] > 0 and d <= max(step_km, sc.cell_km):
                 deploy = True
-            _, _, fire_mass = self.peak(pic.belief, max(sc.helicopter.weapon_sigma_km, sc.cell_km))
+            fire_mass = self._mass(belief, pi, pj, max(sc.helicopter.weapon_sigma_km, sc.cell_km))
             # fire on a fresh contact only: after a miss, wait for a buoy to report again before the next release
             contact = (pic.t_min - self.last_contact_min <= self.contact_memory_min
                        and self.last_contact_min > self.last_release_min)

@@ -33,14 +33,18 @@ def footprint_sum(belief, mask):
     nx, ny = belief.shape
     half = mask.shape[0] // 2
     out = np.zeros((nx, ny))
-    for di in range(mask.shape[0]):
-        for dj in range(mask.shape[1]):
-            if not mask[di, dj]:
+    for i in range(nx):  # row by row (the output row stays in cache), each cell adding the mask's cells in order
+        dst_row = out[i]
+        for di in range(mask.shape[0]):
+            src_i = i + di - half
+            if src_i < 0 or src_i >= nx:
                 continue
-            j0, j1 = max(0, half - dj), min(ny, ny + half - dj)
-            for i in range(max(0, half - di), min(nx, nx + half - di)):
+            for dj in range(mask.shape[1]):
+                if not mask[di, dj]:
+                    continue
+                j0, j1 = max(0, half - dj), min(ny, ny + half - dj)
                 # views from 0: non-negative indices need no wraparound test, so the loop vectorizes
-                src, dst = belief[i + di - half, j0 + dj - half:j1 + dj - half], out[i, j0:j1]
+                src, dst = belief[src_i, j0 + dj - half:j1 + dj - half], dst_row[j0:j1]
                 for j in range(j1 - j0):
                     dst[j] += src[j]
     return out
