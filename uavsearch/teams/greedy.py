@@ -27,35 +27,59 @@ _MARGIN = 1e-9
 
 
 @njit(cache=True)
-def footprint_sum(belief, mask):
-    """Belief mass under the footprint ``mask`` (k x k bool) centred on every cell, shape like ``belief``, float64;
-    cells off the map count zero. Each cell adds the mask's cells in row order."""
+def footprint_row(belief, mask, i: int, out_row) -> None:
+    """Row ``i`` of :func:`footprint_sum` into ``out_row`` (ny,) float64: each cell adds the mask's cells in row
+    order to 0.0."""
     nx, ny = belief.shape
     half = mask.shape[0] // 2
-    out = np.zeros((nx, ny))
-    for i in range(nx):  # row by row (the output row stays in cache), each cell adding the mask's cells in order
-        dst_row = out[i]
-        for di in range(mask.shape[0]):
-            src_i = i + di - half
-            if src_i < 0 or src_i >= nx:
+    out_row[:] = 0.0
+    for di in range(mask.shape[0]):
+        src_i = i + di - half
+        if src_i < 0 or src_i >= nx:
+            continue
+        for dj in range(mask.shape[1]):
+            if not mask[di, dj]:
                 continue
-            for dj in range(mask.shape[1]):
-                if not mask[di, dj]:
-                    continue
-                j0, j1 = max(0, half - dj), min(ny, ny + half - dj)
-                # views from 0: non-negative indices need no wraparound test, so the loop vectorizes
-                src, dst = belief[src_i, j0 + dj - half:j1 + dj - half], dst_row[j0:j1]
-                for j in range(j1 - j0):
-                    dst[j] += src[j]
-    return out
+            j0, j1 = max(0, half - dj), min(ny, ny + half - dj)
+            # views from 0: non-negative indices need no wraparound test, so the loop vectorizes
+            src, dst = belief[src_i, j0 + dj - half:j1 + dj - half], out_row[j0:j1]
+            for j in range(j1 - j0):
+                dst[j] += src[j]
 
 
 @njit(cache=True)
+def footprint_sum(belief, mask):
+    """Belief mass under the footprint ``mask`` (k x k bool) centred on every cell, shape like ``belief``, float64;
+    cells off the map count zero."""
+    nx, ny = belief.shape
+    out = np.empty((nx, ny))
+    for i in range(nx):
+        footprint_row(belief, mask, i, out[i])
+    return out
+
+
+@njit(cache=True, fastmath={"nnan", "nsz"})
 def _max(a) -> float:
+    """The largest item of ``a`` (finite, non-negative values: a maximum has no rounding, so the fast-math flags that
+    let it vectorize change nothing)."""
     top = a[0]
     for v in a:
         top = v if v > top else top
     return top
+
+
+@njit(cache=True)
+def _claim(value, i: int, cx, cy, tx: float, ty: float, claim_km: float) -> None:
+    """Zero the cells of row ``i`` of ``value`` within ``claim_km`` of (tx, ty) (numpy's hypot decides at the edge)."""
+    claim2 = claim_km * claim_km
+    dx = cx[i] - tx
+    for j in range(value.shape[1]):
+        dy = cy[j] - ty
+        d2 = dx * dx + dy * dy
+        if d2 < claim2 * (1.0 - _MARGIN):
+            value[i, j] = 0.0
+        elif d2 <= claim2 * (1.0 + _MARGIN) and np.hypot(dx, dy) <= claim_km:
+            value[i, j] = 0.0
 
 
 @njit(cache=True)
@@ -69,26 +93,38 @@ def uav_targets(belief, mask, pd: float, cx, cy, red_pos, n_uavs: int, speed_km_
     :param targets: (n_uavs, 2) float64, filled with each UAV's target cell centre, km
     :param here: (n_uavs,) float64, filled with the belief mass of the 3 x 3 cells under each UAV
     :return: the belief's centre of mass (x, y) km
+
+    The value map pd x footprint mass is computed row by row, only where it is needed: a row's values are at most
+    pd times the sum over the mask's rows of their cell counts times the belief's largest cell in that row, and its
+    rates at most its largest value over the time to fly its x distance. For each UAV the rows are visited from the
+    highest such bound down, until a bound falls below the best rate so far (less a margin); a cheap rate, with a
+    square root for the distance, is within a few ulps of the exact one (numpy's hypot), which is taken only on the
+    visited cells whose cheap rate comes within the margin of the cheap maximum. The first of equal rates wins, as
+    with argmax over the whole map.
     """
     nx, ny = belief.shape
-    value = footprint_sum(belief, mask)
+    half = mask.shape[0] // 2
+    value, cheap = np.empty((nx, ny)), np.empty((nx, ny))
+    row_top, bound = np.empty(nx), np.empty(nx)
+    done, visited = np.zeros(nx, dtype=np.bool_), np.zeros(nx, dtype=np.bool_)
+    counts = np.zeros(mask.shape[0])
+    for di in range(mask.shape[0]):
+        for dj in range(mask.shape[1]):
+            counts[di] += 1.0 if mask[di, dj] else 0.0
+    b_top = np.empty(nx)
     for i in range(nx):
-        for j in range(ny):
-            value[i, j] = pd * value[i, j]
-    claim2 = claim_km * claim_km
-    cheap = np.empty((nx, ny))
-    row_max, bound, visited = np.empty(nx), np.empty(nx), np.zeros(nx, dtype=np.bool_)
-    for i in range(nx):
-        row_max[i] = _max(value[i])
+        b_top[i] = _max(belief[i])
+    for i in range(nx):  # a bound on each row's values until the row is computed
+        ub = 0.0
+        for di in range(mask.shape[0]):
+            r = i + di - half
+            if 0 <= r < nx:
+                ub += counts[di] * b_top[r]
+        row_top[i] = pd * ub * (1.0 + _MARGIN)
     for k in range(n_uavs):
         x, y = red_pos[k, 0], red_pos[k, 1]
-        # argmax of value / (distance / speed + dt), the first of equals. A cheap rate, with a square root for the
-        # distance, is within a few ulps of the exact one (numpy's hypot), and a row's rates are at most its
-        # largest value over the time to fly its x distance. Rows are visited from the highest such bound down,
-        # until a bound falls below the best cheap rate (less the margin); the exact rate is needed only on the
-        # visited cells whose cheap rate comes within the margin of the cheap maximum.
         for i in range(nx):
-            bound[i] = row_max[i] / (abs(cx[i] - x) * (1.0 - _MARGIN) / speed_km_min + step_min)
+            bound[i] = row_top[i] / (abs(cx[i] - x) * (1.0 - _MARGIN) / speed_km_min + step_min)
         order = np.argsort(-bound, kind="mergesort")
         top = -np.inf
         visited[:] = False
@@ -96,6 +132,15 @@ def uav_targets(belief, mask, pd: float, cx, cy, red_pos, n_uavs: int, speed_km_
             if bound[i] < top * (1.0 - _MARGIN):
                 break
             visited[i] = True
+            if not done[i]:  # its values, less the ground the UAVs before this one have claimed
+                row = value[i]
+                footprint_row(belief, mask, i, row)
+                for j in range(ny):
+                    row[j] = pd * row[j]
+                for q in range(k):
+                    _claim(value, i, cx, cy, targets[q, 0], targets[q, 1], claim_km)
+                row_top[i] = _max(row)
+                done[i] = True
             dx = cx[i] - x
             row = cheap[i]
             for j in range(ny):
@@ -115,35 +160,24 @@ def uav_targets(belief, mask, pd: float, cx, cy, red_pos, n_uavs: int, speed_km_
                         best, bi, bj = r, i, j
         tx, ty = cx[bi], cy[bj]
         targets[k, 0], targets[k, 1] = tx, ty
-        # ground within the claim radius of the chosen cell is left to this UAV: only the cells of the circle's box
-        # (plus a cell) can be inside it
+        # ground within the claim radius of the chosen cell is left to this UAV: only the rows of the circle's box
+        # (plus a cell) can hold any; rows not computed yet get it when they are
         reach = claim_km + cell_km
-        i_lo, i_hi = max(0, int((tx - reach) / cell_km)), min(nx, int((tx + reach) / cell_km) + 1)
-        j_lo, j_hi = max(0, int((ty - reach) / cell_km)), min(ny, int((ty + reach) / cell_km) + 1)
-        for i in range(i_lo, i_hi):
-            dx = cx[i] - tx
-            for j in range(j_lo, j_hi):
-                dy = cy[j] - ty
-                d2 = dx * dx + dy * dy
-                if d2 < claim2 * (1.0 - _MARGIN):
-                    inside = True
-                elif d2 > claim2 * (1.0 + _MARGIN):
-                    inside = False
-                else:
-                    inside = np.hypot(dx, dy) <= claim_km
-                if inside:
-                    value[i, j] = 0.0
-            row_max[i] = _max(value[i])
+        for i in range(max(0, int((tx - reach) / cell_km)), min(nx, int((tx + reach) / cell_km) + 1)):
+            if done[i]:
+                _claim(value, i, cx, cy, tx, ty, claim_km)
+                row_top[i] = _max(value[i])
         ci, cj = min(int(x / cell_km), nx - 1), min(int(y / cell_km), ny - 1)
         i0, j0 = max(0, ci - 1), max(0, cj - 1)
         here[k] = bf.box_sum(belief, i0, j0, min(nx, ci + 2) - i0, min(ny, cj + 2) - j0)
-    flat = belief.reshape(-1)
-    total = float(bf.pairwise_sum(flat, 0, flat.size))
     wx, wy = np.empty(nx * ny), np.empty(nx * ny)  # belief x coordinate in float64, summed pairwise as numpy does
     for i in range(nx):
+        b_row, ox, oy = belief[i], wx[i * ny:(i + 1) * ny], wy[i * ny:(i + 1) * ny]
         for j in range(ny):
-            wx[i * ny + j] = float(belief[i, j]) * cx[i]
-            wy[i * ny + j] = float(belief[i, j]) * cy[j]
+            ox[j] = float(b_row[j]) * cx[i]
+            oy[j] = float(b_row[j]) * cy[j]
+    flat = belief.reshape(-1)
+    total = float(bf.pairwise_sum(flat, 0, flat.size))
     return bf.pairwise_sum(wx, 0, wx.size) / total, bf.pairwise_sum(wy, 0, wy.size) / total
 
 
