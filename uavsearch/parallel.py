@@ -114,6 +114,7 @@ class SearchParallelEnv(ParallelEnv):
         self.np_random, self.np_random_seed = seeding.np_random(None)
         self.game: world.Game | None = None
         self._advisor = None  # the greedy team whose orders are the observation's advice (obs_advice)
+        self._encoded: dict = {}  # (agent, heading, switches) -> encode_action's array
         self.trails: list = []
         self._renderer = None
 
@@ -247,8 +248,13 @@ class SearchParallelEnv(ParallelEnv):
             torpedoes_left=g.torpedoes_left, reports=tuple(g.reports))
 
     def encode_action(self, agent: str, heading: int, switches) -> np.ndarray:
-        """An action of this env's mode for ``agent`` that decodes to (heading, switches)."""
-        return act.encode(heading, list(switches), self.action_mode, self.scenario.n_headings, self._act_size[agent])
+        """An action of this env's mode for ``agent`` that decodes to (heading, switches) (a new array)."""
+        key = (agent, heading, tuple(switches))
+        action = self._encoded.get(key)
+        if action is None:  # a team gives the same few orders over and over: each is built once
+            action = self._encoded[key] = act.encode(heading, list(switches), self.action_mode,
+                                                     self.scenario.n_headings, self._act_size[agent])
+        return action.copy()
 
     def __repr__(self) -> str:
         sc = self.scenario

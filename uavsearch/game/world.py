@@ -61,6 +61,8 @@ class Model:
     stencil_table: np.ndarray | None = None  # (n_steps + 1, 5) float64: ``stencils``' weights, for the kernels
     stencil_repeats: list = field(default_factory=list)  # ``stencils``' repeats
     max_buoys: int = 0  # buoys the helicopters carry in all
+    n_stencils: int = 0  # len(stencils)
+    sense_args: tuple = ()  # _update_belief's arguments from the scenario, in order (the footprints, their figures)
 
     def __post_init__(self):
         self.vectors_list = self.vectors.tolist()
@@ -75,6 +77,11 @@ class Model:
         self.stencil_table = np.array([st for st, _ in self.stencils], dtype=np.float64).reshape(-1, 5)
         self.stencil_repeats = [int(rep) for _, rep in self.stencils]
         self.max_buoys = self.sc.n_helicopters * int(self.sc.helicopter.sonar_buoys)
+        self.n_stencils = len(self.stencils)
+        cam, mad, both, buoy = self.camera, self.mad, self.camera_mad, self.buoy
+        self.sense_args = (self.pad, self.n_uavs, cam.stack, cam.r2_cells, cam.pd, cam.pfa, mad.stack, mad.r2_cells,
+                           mad.pd, mad.pfa, both.stack, both.n_cells, cam.n_cells, self.sc.reward.pheromone_deposit,
+                           buoy.stack, buoy.r2_cells, buoy.pd, buoy.pfa, self.sc.n_helicopters > 0)
         sc, uv = self.sc, self.sc.uuv
         self.uuv_params = (sc.step_min, uv.speed_kmh, uv.evasion_speed_kmh, uv.evasion, uv.detect_radius_km,
                            uv.evasion_radius_km, uv.evasion_duration_min, sc.width_km, sc.height_km)
@@ -189,7 +196,7 @@ class Game:
     @property
     def red_pos(self) -> np.ndarray:
         """(n, 2) float64 km, a new array."""
-        return np.array(self.red_xy, dtype=np.float64).reshape(-1, 2)
+        return self.units[:, :2].copy()
 
     @property
     def red_heading(self) -> np.ndarray:
@@ -199,7 +206,7 @@ class Game:
     @property
     def energy(self) -> np.ndarray:
         """(n,) float64 fractions of a full tank, a new array."""
-        return np.array(self.fuel, dtype=np.float64)
+        return self.units[:, 2].copy()
 
     @property
     def buoys_left(self) -> np.ndarray:
@@ -293,9 +300,10 @@ def _slices(cell: tuple[int, int], pad: int, half: int) -> tuple[slice, slice]:
     return slice(i - half, i + half + 1), slice(j - half, j + half + 1)
 
 
-def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[list, bool, int, list, list, list]:
+def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[list, bool, int, int, int, list, list]:
     """Red moves (Algorithm 2's avoidance first) and burns fuel. Returns (positions, any pair still within d_col,
-    avoidance overrides, MAD really on per UAV, fuel burnt per unit, fuel left per unit)."""
+    avoidance overrides, bit k set for each unit alive, bit k set for each UAV whose MAD is really on, fuel burnt
+    per unit, fuel left per unit)."""
     sc, n, nu = m.sc, m.n_units, m.n_uavs
     pos = g.red_xy
     step_km = m.step_km_list if all(alive) else [d if a else 0.0 for d, a in zip(m.step_km_list, alive)]
@@ -312,6 +320,7 @@ def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[
     g.red_cells = cells = sensors.cells_of(new_pos, c, nx, ny)
     g.red_headings = list(map(int, headings))
     mad_active = [bool(mad_on[k]) and alive[k] for k in range(nu)]
+    alive_bits = mad_bits = 0  # bit k: unit k alive, UAV k's MAD on (for the kernels)
     energy = list(g.fuel)
     burn = []
     units, arr = g.units, g.cells
@@ -323,12 +332,16 @@ def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[
             b = 0.0
         energy[k] -= b
         burn.append(b)
+        if alive[k]:
+            alive_bits |= 1 << k
+            if k < nu and mad_active[k]:
+                mad_bits |= 1 << k
         # the kernels' copies (item by item: cheaper than building arrays from the lists)
         units[k, 0], units[k, 1] = new_pos[k]
         units[k, 2] = energy[k]
         arr[k, 0], arr[k, 1] = cells[k]
     g.fuel = energy
-    return new_pos, close, overrides, mad_active, burn, energy
+    return new_pos, close, overrides, alive_bits, mad_bits, burn, energy
 
 
 def _helicopter_stores(m: Model, g: Game, pos: list, alive: list, release: list, deploy: list, t_min: float,
@@ -367,12 +380,12 @@ def _helicopter_stores(m: Model, g: Game, pos: list, alive: list, release: list,
 
 
 @njit(cache=True)
-def _update_belief(buf, spare, stencil, repeats: int, scale: float, pad: int, cells, alive_bits: int, mad_bits: int,
-                   n_uavs: int, ui: int, uj: int, draws, cam, cam_r2: float, cam_pd: float, cam_pfa: float, mad,
-                   mad_r2: float, mad_pd: float, mad_pfa: float, both, both_cells: int, cam_cells: int, pher,
-                   gph: float, amount: float, buoy_cells, n_buoys: int, buoy, buoy_r2: float, buoy_pd: float,
-                   buoy_pfa: float, buoy_miss_field, buoy_detect_field, lo: int, hi: int, credit_buoys: bool, cover,
-                   explore, looks):
+def _update_belief(buf, spare, stencil, repeats: int, scale: float, alive_bits: int, mad_bits: int, ui: int, uj: int,
+                   draws, gph: float, n_buoys: int, lo: int, hi: int, buoy_detect_field, cells, pher, buoy_cells,
+                   buoy_miss_field, cover, explore, looks, pad: int, n_uavs: int, cam, cam_r2: float, cam_pd: float,
+                   cam_pfa: float, mad, mad_r2: float, mad_pd: float, mad_pfa: float, both, both_cells: int,
+                   cam_cells: int, amount: float, buoy, buoy_r2: float, buoy_pd: float, buoy_pfa: float,
+                   credit_buoys: bool):
     """The belief's step after the units have moved: prediction (``repeats`` sub-steps from ``buf`` into
     ``spare`` and back; the first one's weights carry the last step's normalization ``scale``), every UAV's camera
     (and MAD) look and Bayes update and its pheromone, every buoy's look and update, and the evidence.
@@ -465,31 +478,21 @@ def _look_update(b, fp, i: int, j: int, report: bool, pd: float, pfa: float) -> 
         bf.apply_miss(b, i - h, j - h, fp[0])
 
 
-def _sense(m: Model, g: Game, alive: list, mad_active: list, uuv_cell: tuple,
+def _sense(m: Model, g: Game, alive_bits: int, mad_bits: int, uuv_cell: tuple,
            draws: np.ndarray) -> tuple[bool, bool, list, list, list]:
     """The belief's prediction, every sensor's look and the Bayes updates, the pheromone (one compiled call).
-    Returns (whether a UAV's look and whether a buoy's look was a true detection, P_i per unit, novelty per unit,
-    this step's reports)."""
-    last = len(m.stencils) - 1
-    t = g.t if g.t < last else last  # min() without the builtin's call cost
-    alive_bits = mad_bits = 0
-    for k in range(m.n_units):
-        if alive[k]:
-            alive_bits |= 1 << k
-        if k < m.n_uavs and mad_active[k]:
-            mad_bits |= 1 << k
+    ``alive_bits`` / ``mad_bits`` hold bit k for unit k alive / UAV k's MAD on. Returns (whether a UAV's look and
+    whether a buoy's look was a true detection, P_i per unit, novelty per unit, this step's reports)."""
+    t = g.t if g.t < m.n_stencils - 1 else m.n_stencils - 1  # min() without the builtin's call cost
     if g.buoys and g.buoy_detect_field is None:
         g.buoy_detect_field = 1.0 - g.buoy_miss_field
-    cam, mad, both, buoy = m.camera, m.mad, m.camera_mad, m.buoy
-    out_cover, out_explore, looks = g.work_cover, g.work_explore, g.work_looks
+    looks = g.work_looks
     lo, hi = g.buoy_rows
     swapped, uav_true, buoy_true, reported, total = _update_belief(
-        g.belief_buf, g.spare_buf, m.stencil_table[t], m.stencil_repeats[t], g.belief_scale, m.pad, g.cells,
-        alive_bits, mad_bits, m.n_uavs, uuv_cell[0], uuv_cell[1], draws, cam.stack, cam.r2_cells, cam.pd, cam.pfa,
-        mad.stack, mad.r2_cells, mad.pd, mad.pfa, both.stack, both.n_cells, cam.n_cells, g.pheromone_stored,
-        g.pheromone_g, m.sc.reward.pheromone_deposit, g.buoy_cells, len(g.buoys), buoy.stack, buoy.r2_cells, buoy.pd,
-        buoy.pfa, g.buoy_miss_field, g.buoy_miss_field if g.buoy_detect_field is None else g.buoy_detect_field,
-        lo, hi, m.sc.n_helicopters > 0, out_cover, out_explore, looks)
+        g.belief_buf, g.spare_buf, m.stencil_table[t], m.stencil_repeats[t], g.belief_scale, alive_bits, mad_bits,
+        uuv_cell[0], uuv_cell[1], draws, g.pheromone_g, len(g.buoys), lo, hi,
+        g.buoy_miss_field if g.buoy_detect_field is None else g.buoy_detect_field, g.cells, g.pheromone_stored,
+        g.buoy_cells, g.buoy_miss_field, g.work_cover, g.work_explore, looks, *m.sense_args)
     if swapped:
         g.belief_buf, g.spare_buf = g.spare_buf, g.belief_buf
     g.belief_scale = 1.0 / total  # normalized lazily, by the next prediction step
@@ -505,7 +508,7 @@ def _sense(m: Model, g: Game, alive: list, mad_active: list, uuv_cell: tuple,
         for q, b in enumerate(g.buoys):
             if looks[nu + q, 0]:
                 reports.append(("buoy", -1, b.x, b.y))
-    return uav_true, buoy_true, out_cover.tolist(), out_explore.tolist(), reports
+    return uav_true, buoy_true, g.work_cover.tolist(), g.work_explore.tolist(), reports
 
 
 def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, deploy: list,
@@ -521,7 +524,7 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
     sc, n = m.sc, m.n_units
     t_min = g.t * sc.step_min
     alive = [e > 0.0 for e in g.fuel]
-    pos, close, overrides, mad_active, burn, energy = _fly(m, g, headings, mad_on, alive)
+    pos, close, overrides, alive_bits, mad_bits, burn, energy = _fly(m, g, headings, mad_on, alive)
     u = g.uuv = uuv_step(g.uuv, g.route_list, pos, t_min, *m.uuv_params)
     uuv_cell = sensors.cell_of(u.x, u.y, sc.cell_km, m.nx, m.ny)
     was_neutralized, was_localized, was_detected = g.neutralized, g.localized, g.detected
@@ -531,7 +534,7 @@ def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, depl
     if g.pheromone_g < 1e-6:  # fold the global decay back into the map before it underflows
         g.pheromone_stored *= g.pheromone_g
         g.pheromone_g = 1.0
-    true_detection, buoy_true, cover, explore, g.reports = _sense(m, g, alive, mad_active, uuv_cell, draws)
+    true_detection, buoy_true, cover, explore, g.reports = _sense(m, g, alive_bits, mad_bits, uuv_cell, draws)
     # Mission events
     now = t_min + sc.step_min
     if (true_detection or buoy_true) and not g.detected:
