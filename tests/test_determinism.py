@@ -51,18 +51,18 @@ def episode_digests(mode: str, seed: int, team: str | None = None) -> tuple[str,
 
 # (mode, seed, team) -> (digest without rewards, recorded with the numpy code; full digest, compiled game)
 RECORDED = {
-    ("surveillance", 0, None): ("5995806cfdbecddc", "94070d675be1e00f"),
-    ("surveillance", 1, None): ("8a85db4ebca54d9f", "7275c5f151fb410a"),
-    ("interception", 0, None): ("7609abba4bfe2c0a", "340fe51303c6c38c"),
-    ("interception", 1, None): ("667dba800b6e9dee", "e50d3daaf44eaa84"),
-    ("countermeasures", 0, None): ("bd8edf27d6819dfa", "1b45c35b59eb5220"),
-    ("countermeasures", 1, None): ("35f89dd596857625", "44db7951e1a04445"),
-    ("surveillance", 2, "greedy"): ("02f37a7afae0a04c", "42bce9a9860683a2"),
-    ("surveillance", 2, "rule"): ("d2e17c140ca6cfed", "dd67a3cc0553ad8c"),
-    ("interception", 2, "greedy"): ("688914144414ecd6", "63981a00f19e0758"),
-    ("interception", 2, "rule"): ("6877e93a5e0fae97", "881edec40f272af5"),
-    ("countermeasures", 2, "greedy"): ("fcb32811dd0f5355", "b748d1d543f75510"),
-    ("countermeasures", 2, "rule"): ("238393c69bec386f", "402642417f3cd661"),
+    ("surveillance", 0, None): ("5995806cfdbecddc", "21a67044cd43f29b"),
+    ("surveillance", 1, None): ("8a85db4ebca54d9f", "6bab1ae115efeed8"),
+    ("interception", 0, None): ("7609abba4bfe2c0a", "671a786422438b8f"),
+    ("interception", 1, None): ("667dba800b6e9dee", "95613802bd0b3d4f"),
+    ("countermeasures", 0, None): ("bd8edf27d6819dfa", "75ef18105daf8605"),
+    ("countermeasures", 1, None): ("35f89dd596857625", "50c944befa0582c2"),
+    ("surveillance", 2, "greedy"): ("02f37a7afae0a04c", "3d16bbf4aa14d4d2"),
+    ("surveillance", 2, "rule"): ("d2e17c140ca6cfed", "4bf2e71fbda27fed"),
+    ("interception", 2, "greedy"): ("688914144414ecd6", "a1c755b0f8911322"),
+    ("interception", 2, "rule"): ("6877e93a5e0fae97", "517fa0469fbf7451"),
+    ("countermeasures", 2, "greedy"): ("fcb32811dd0f5355", "c2e83f86ede8a980"),
+    ("countermeasures", 2, "rule"): ("238393c69bec386f", "dc409e544d6b43e1"),
 }
 
 
@@ -86,3 +86,40 @@ def test_rule_team_outcomes_are_those_of_the_numpy_code(mode):
     eps = evaluate(lambda: uavsearch.parallel_env(mode, 1), lambda env, s: make_team("rule", env, seed=s), 40, 10000)
     wins = [e for e in eps if e.success]
     assert (len(wins), round(math.fsum(e.completion_min for e in wins), 9)) == RULE_OUTCOMES[mode]
+
+
+def test_plain_python_kernels_play_the_same_episode():
+    """NUMBA_DISABLE_JIT=1 runs the kernels as plain Python: the same episode, bit for bit (a small sea, so that the
+    uncompiled loops stay quick)."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import sys; sys.path.insert(0, 'tests'); import test_determinism as t; "
+            "print(t.small_episode_digest())")
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True,
+                         cwd=os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    assert out.stdout.split()[-1] == small_episode_digest()
+
+
+def small_episode_digest() -> str:
+    """SHA-256 of an episode on a 20 x 10 km sea (surveillance, 8 min): the greedy team's orders with random switches,
+    and false alarms made common, so that every kind of look and update (misses, reports, buoys) comes into it."""
+    from conftest import small_overrides
+
+    noisy = small_overrides("surveillance", t_max_min=8.0, uav={"camera": {"pfa": 0.1}, "mad": {"pfa": 0.1}},
+                            helicopter={"buoy": {"pfa": 0.1}})
+    env = uavsearch.parallel_env("surveillance", 1, **noisy)
+    team = make_team("greedy", env)
+    rng = np.random.default_rng(5)
+    h = hashlib.sha256()
+    obs, _ = env.reset(seed=5)
+    while env.agents:
+        actions, _ = team.predict(obs)
+        for a in env.agents:
+            actions[a][2:] = rng.uniform(-1, 1, len(actions[a]) - 2)
+        obs, rewards, _, _, infos = env.step(actions)
+        h.update(b"".join(obs[a].tobytes() for a in env.possible_agents) + repr((rewards, infos)).encode())
+        h.update(env.state().tobytes())
+    return h.hexdigest()[:16]

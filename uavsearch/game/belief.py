@@ -97,7 +97,8 @@ def prediction_substeps(speed_kmh: float, step_min: float, cell_km: float, cours
 # They take arrays and scalars only. Each reproduces numpy's own order of float operations on these arrays (the
 # order of the numpy code they replaced), so a game is bit for bit the same with and without them, and with
 # NUMBA_DISABLE_JIT=1 (which runs them as plain Python). A scalar is first cast to the array's dtype, as numpy does
-# with a Python float (NEP 50); numba would otherwise compute float32 x float64 in float64.
+# with a Python float (NEP 50); numba would otherwise compute float32 x float64 in float64. A float32 item is
+# widened with np.float64(), never float(), which numba leaves a float32.
 
 
 @njit(cache=True)
@@ -222,7 +223,7 @@ def predict(padded, stencil, out, pad: int) -> None:
 def evidence(belief) -> float:
     """The total mass of an unnormalized, C-contiguous belief (the evidence of the step's observations), summed in
     its dtype in numpy's pairwise order; an error if none is left."""
-    total = float(pairwise_sum(belief.reshape(-1), 0, belief.size))
+    total = np.float64(pairwise_sum(belief.reshape(-1), 0, belief.size))
     if not total > 0.0:
         raise FloatingPointError("belief has no mass left: every cell is ruled out (check pd/pfa of the sensors)")
     return total
@@ -258,7 +259,7 @@ def apply_hit(belief, top: int, left: int, mask, pd: float, pfa: float) -> None:
     saved = np.empty((k, k), np.float64)
     for i in range(k):
         for j in range(k):
-            saved[i, j] = float(belief[top + i, left + j]) * (inside if mask[i, j] else pfa)
+            saved[i, j] = np.float64(belief[top + i, left + j]) * (inside if mask[i, j] else pfa)
     f = belief.dtype.type(pfa)
     rows, cols = belief.shape
     for i in range(rows):
@@ -277,7 +278,7 @@ def covered_mass(belief, top: int, left: int, detect) -> float:
     total = 0.0
     for i in range(k):
         for j in range(k):
-            total += float(belief[top + i, left + j]) * float(detect[i, j])
+            total += np.float64(belief[top + i, left + j]) * np.float64(detect[i, j])
     return total
 
 

@@ -442,7 +442,7 @@ def _update_belief(buf, spare, stencil, repeats: int, scale: float, alive_bits: 
             total = 0.0
             for i in range(lo, hi):
                 for j in range(b.shape[1]):
-                    total += float(b[i, j]) * float(buoy_detect_field[i, j])
+                    total += np.float64(b[i, j]) * np.float64(buoy_detect_field[i, j])
             cover[n_uavs] += total
         any_report = False
         for q in range(n_buoys):
@@ -495,7 +495,8 @@ def _sense(m: Model, g: Game, alive_bits: int, mad_bits: int, uuv_cell: tuple,
         g.buoy_cells, g.buoy_miss_field, g.work_cover, g.work_explore, looks, *m.sense_args)
     if swapped:
         g.belief_buf, g.spare_buf = g.spare_buf, g.belief_buf
-    g.belief_scale = 1.0 / total  # normalized lazily, by the next prediction step
+    g.belief_scale = 1.0 / float(total)  # normalized lazily, by the next prediction step (a Python float, as numpy
+    # keeps float32 maps float32 only under a Python scalar; NUMBA_DISABLE_JIT gives an np.float64 here)
     nu = m.n_uavs
     reports = []
     if reported:
@@ -622,7 +623,7 @@ def _observe_rows(obs, buf, peak: int, scale: float, pad: int, cells, units, sto
     c = b + mc * mc  # the scalars after it: context scalars, advice, neighbours, helicopter extras
     rows, row = buf.shape
     flat = buf.reshape(-1)
-    inv = buf.dtype.type(1.0 / float(flat[peak]))
+    inv = buf.dtype.type(1.0 / np.float64(flat[peak]))
     hm = mm // 2
     for k in range(n):
         i0, j0 = cells[k, 0] + pad - hm, cells[k, 1] + pad - hm
@@ -645,15 +646,15 @@ def _observe_rows(obs, buf, peak: int, scale: float, pad: int, cells, units, sto
             for j in range(hc, hc + cy):
                 if pooled[i, j] > top_block:
                     top_block = pooled[i, j]
-        pscale = 1.0 / float(top_block)
+        pscale = 1.0 / np.float64(top_block)
         for k in range(n):
             bi, bj = cells[k, 0] // bl, cells[k, 1] // bl
             for di in range(mc):
                 for dj in range(mc):  # in float64 (the sums converted exactly), rounded once to float32
-                    obs[k, b + di * mc + dj] = float(pooled[bi + di, bj + dj]) * pscale
+                    obs[k, b + di * mc + dj] = np.float64(pooled[bi + di, bj + dj]) * pscale
         pi, pj = peak // row, peak % row
         r = peak_half
-        mass = float(bf.box_sum(buf, pi - r, pj - r, 2 * r + 1, 2 * r + 1)) * scale
+        mass = np.float64(bf.box_sum(buf, pi - r, pj - r, 2 * r + 1, 2 * r + 1)) * scale
         mass = 1.0 if 1.0 < mass else mass
         px, py = (pi - pad + 0.5) * cell_km, (pj - pad + 0.5) * cell_km
     elapsed = 1.0 if 1.0 < elapsed else elapsed

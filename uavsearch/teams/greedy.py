@@ -174,10 +174,10 @@ def uav_targets(belief, mask, pd: float, cx, cy, red_pos, n_uavs: int, speed_km_
     for i in range(nx):
         b_row, ox, oy = belief[i], wx[i * ny:(i + 1) * ny], wy[i * ny:(i + 1) * ny]
         for j in range(ny):
-            ox[j] = float(b_row[j]) * cx[i]
-            oy[j] = float(b_row[j]) * cy[j]
+            ox[j] = np.float64(b_row[j]) * cx[i]
+            oy[j] = np.float64(b_row[j]) * cy[j]
     flat = belief.reshape(-1)
-    total = float(bf.pairwise_sum(flat, 0, flat.size))
+    total = np.float64(bf.pairwise_sum(flat, 0, flat.size))
     return bf.pairwise_sum(wx, 0, wx.size) / total, bf.pairwise_sum(wy, 0, wy.size) / total
 
 
