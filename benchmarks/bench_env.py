@@ -1,7 +1,7 @@
 """Env speed: team-steps per second and microseconds per team step, random actions, one core, beside DSSE.
 
-    python benchmarks/bench_env.py [--steps 20000] [--chunk 1000] [--modes surveillance,interception,countermeasures]
-                                   [--no-dsse]
+    python benchmarks/bench_env.py [--steps 20000] [--chunk 100] [--modes surveillance,interception,countermeasures]
+                                   [--no-dsse] [--teams rule,greedy]
 
 For each mode (level 1) it times (a) the raw ParallelEnv (natural per-agent spaces, dict actions) and (b) the path
 the learners use: the env with ``shared_spaces=True`` through SuperSuit's ``pettingzoo_env_to_vec_env_v1`` and
@@ -10,9 +10,14 @@ Beside them, in the same run, the peer drone-search env DSSE (PyPI ``dsse``, whe
 dsse==1.1.9``; it is not a dependency of this project) on its 40 x 40 grid with 4 drones, random actions: the
 ratio column is our raw team-steps/s over DSSE's.
 
+With ``--teams``, each team's decision (``team.predict``, the team's picture included) is timed beside the env step
+it plans for, on surveillance level 1 episodes 10000 on, chunk by chunk of 25 steps: the decision's fastest chunk
+over the step's fastest chunk.
+
 Actions are drawn before the clock starts so that sampling is not timed; resets are timed (they are part of the
 work). The steps are timed in chunks of ``--chunk`` and a cell's figure is its fastest chunk: on a shared machine
-another process's burst slows some chunks, never speeds one up. The first call of each compiled kernel (numba's
+another process's time slice slows some chunks, never speeds one up (keep a chunk shorter than a slice, a few
+milliseconds, where the machine is busy). The first call of each compiled kernel (numba's
 compile, or its load from the disk cache) happens before the clock starts and is printed on its own line. Prints a
 Markdown table.
 """
@@ -118,12 +123,40 @@ def bench_dsse(steps: int, chunk: int, seed: int = 0) -> float | None:
     return best_chunk(step, steps, chunk)
 
 
+def bench_team(name: str, steps: int, chunk: int = 25) -> tuple[float, float]:
+    """(decision, env step) seconds of team ``name`` on surveillance level 1, each its fastest ``chunk`` of steps."""
+    import uavsearch
+    from uavsearch.teams import make_team
+
+    env = uavsearch.parallel_env("surveillance", 1)
+    team = make_team(name, env)
+    episode = 10000
+    obs, _ = env.reset(seed=episode)
+    best_decision = best_step = float("inf")
+    for _ in range(max(1, steps // chunk)):
+        decision = step = 0.0
+        for _ in range(chunk):
+            if not env.agents:
+                episode += 1
+                obs, _ = env.reset(seed=episode)
+                team.reset()
+            t0 = time.perf_counter()
+            actions, _ = team.predict(obs)
+            t1 = time.perf_counter()
+            obs, *_ = env.step(actions)
+            step += time.perf_counter() - t1
+            decision += t1 - t0
+        best_decision, best_step = min(best_decision, decision / chunk), min(best_step, step / chunk)
+    return best_decision, best_step
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=20000)
-    p.add_argument("--chunk", type=int, default=1000, help="steps per timed chunk; a cell is its fastest chunk")
+    p.add_argument("--chunk", type=int, default=100, help="steps per timed chunk; a cell is its fastest chunk")
     p.add_argument("--modes", default="surveillance,interception,countermeasures")
     p.add_argument("--no-dsse", action="store_true", help="skip DSSE even where it is installed")
+    p.add_argument("--teams", default="", help="comma-separated teams whose decision to time beside the step")
     args = p.parse_args()
     pinned = pin_one_core()
     first = first_call_s(args.modes.split(",")[0])
@@ -142,6 +175,11 @@ def main() -> None:
         peer = ("", "") if dsse is None else (f"{1 / dsse:,.0f}", f"{dsse / raw:.2f}")
         print(f"| {mode} | {1 / raw:,.0f} | {raw * 1e6:.1f} | {1 / vec:,.0f} | {vec * 1e6:.1f} | {vec / raw:.2f} "
               f"| {peer[0]} | {peer[1]} |")
+    if args.teams:
+        print("\n| team | decision us | env step us | decision / step |\n|---|---|---|---|")
+        for name in args.teams.split(","):
+            decision, step = bench_team(name, args.steps)
+            print(f"| {name} | {decision * 1e6:.1f} | {step * 1e6:.1f} | {decision / step:.2f} |")
 
 
 if __name__ == "__main__":

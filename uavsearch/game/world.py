@@ -4,6 +4,22 @@
 Units are indexed UAVs first, then helicopters (the order of ``Scenario.agents``).
 The belief and pheromone maps live in zero-padded buffers of shape (nx + 2 pad, ny + 2 pad) so that sensor boxes and
 observation patches near the edge are plain slices; ``pad`` is the largest half-width needed, plus one cell.
+
+The array layout the compiled kernels (numba, ``@njit(cache=True)``) share, C-contiguous, indexed [i, j] = x cell,
+y cell (padded by ``pad``) unless said otherwise:
+
+- ``belief_buf``, ``spare_buf``: float32 (nx + 2 pad, ny + 2 pad), the unnormalized belief (it is ``belief_buf`` x
+  ``belief_scale``) and the prediction's output; they swap.
+- ``pheromone_stored``: float64, same shape, the pheromone divided by its global decay ``pheromone_g``.
+- ``buoy_miss_field`` (and ``buoy_detect_field`` = 1 - it): float32, same shape, the product of the deployed buoys'
+  miss kernels; 1.0 outside rows ``buoy_rows``.
+- ``pooled_buf``: float32 (blocks x + 2 (m_c // 2), blocks y + 2 (m_c // 2)), the block-pooled belief, zero border.
+- ``cells``: int64 (n, 2) the units' cells (unpadded); ``units``: float64 (n, 3) x km, y km, fuel (fraction of a
+  tank); ``stores``: float64 (2 n_helicopters,) B / B0 then T / T0; ``buoy_cells``: int64 (max buoys, 2), the first
+  ``len(buoys)`` rows used.
+- A footprint as ``Footprint.stack``: float32 (3, k, k), its miss kernel, P(detect) kernel and mask (0/1).
+The lists (``red_xy``, ``fuel``, ``red_cells``, ...) stay the state the Python code reads; ``_fly`` and the stores
+keep the arrays in step with them.
 """
 
 from __future__ import annotations
