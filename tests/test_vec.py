@@ -226,3 +226,26 @@ def test_with_state_puts_each_steps_states_in_the_first_rows_info():
     plain = make_vec_env(n_envs=1, seed=0, **TINY)
     plain.reset()
     assert "state" not in plain.step(np.zeros((3, 4), np.float32))[3][0]  # off by default
+
+
+def test_training_episodes_are_disjoint_from_evaluation_and_tuning(monkeypatch, tmp_path):
+    """train() seeds copy c of run seed s with TRAIN_SEED_BASE + s * TRAIN_SEED_STRIDE + c: never an evaluation
+    episode (0..), a tuning one (10,000..), or another run's."""
+    import uavsearch.vec as vec
+    from uavsearch.experiment import TrainArgs, train
+
+    seen = []
+
+    class Spy(vec.TeamVecEnv):
+        def reset(self):
+            seen.append([self._next_seed + c for c in range(self.n_copies)])
+            return super().reset()
+
+    monkeypatch.setattr(vec, "TeamVecEnv", Spy)
+    for seed in (0, 1):
+        train(TrainArgs(algo="ippo", seed=seed, timesteps=48, log_dir=str(tmp_path), progress=False,
+                        set=("n_steps=8", "batch_size=24", "n_envs=2", "env_kwargs.t_max_min=2")))
+    first = [s for run in seen for s in run]
+    assert first == [vec.TRAIN_SEED_BASE + c for c in (0, 1)] + [vec.TRAIN_SEED_BASE + vec.TRAIN_SEED_STRIDE + c
+                                                                   for c in (0, 1)]
+    assert min(first) > 10_000 + 1_000_000

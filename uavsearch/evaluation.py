@@ -48,7 +48,11 @@ class TrainedTeam:
 
     def __init__(self, model, env: SearchParallelEnv):
         self.model, self.env = model, env
+        # MAPPO's rows carry the state for its value function; its actor reads only the own observation in front
+        self._pad = getattr(model.policy, "pad", None)
         want, got = model.observation_space.shape, env.observation_space(env.possible_agents[0]).shape
+        if self._pad is not None:
+            want = (model.policy.actor_obs_dim,)
         if want != got:
             raise ValueError(f"the model was trained on observations of shape {want}, but this scenario gives {got}: "
                              f"evaluate it on the scenario it was trained on (same force and patch size)")
@@ -56,6 +60,8 @@ class TrainedTeam:
     def predict(self, observation: dict, state=None, episode_start=None, deterministic: bool = True):
         agents = self.env.possible_agents
         rows = np.stack([observation[a] for a in agents])
+        if self._pad is not None:
+            rows = self._pad(rows)
         actions, _ = self.model.predict(rows, deterministic=deterministic)
         return {a: actions[k] for k, a in enumerate(agents)}, None
 

@@ -100,6 +100,9 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
     from uavsearch.config import parse_assignments
     from uavsearch.vec import make_vec_env
 
+    from uavsearch.algos import ON_POLICY
+    from uavsearch.vec import TRAIN_SEED_BASE, TRAIN_SEED_STRIDE
+
     algos = algorithms()
     if args.algo not in algos:
         raise ConfigError(f"unknown algorithm {args.algo!r}; allowed: {', '.join(algos)}")
@@ -130,15 +133,23 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
         model, start = None, 0
     # SB3's ResultsWriter appends ".monitor.csv" unless the name ends so; a resumed run keeps the first log
     monitor = run_dir / ("monitor.csv" if start == 0 else f"resumed-{start}.monitor.csv")
-    with_state = getattr(cfg, "critic_observes", None) == "state"  # MADSAC's critic on state(): states in the infos
+    # a critic (or MAPPO's value) on state() or the privileged state: the states travel in the infos
+    observes = getattr(cfg, "critic_observes", None)
+    with_state = observes if observes in ("state", "privileged") else False
+    # the episodes of training are disjoint from evaluation's (0..) and tuning's (10,000..): TRAIN_SEED_BASE
     env = make_vec_env(scenario, args.level, n_envs=cfg.n_envs, seed=args.seed, monitor_file=str(monitor),
-                       with_state=with_state)
+                       with_state=with_state, seed_base=TRAIN_SEED_BASE, seed_stride=TRAIN_SEED_STRIDE)
     kwargs = cfg.sb3_kwargs()
     if args.algo == "maddpg":
         kwargs.update(_maddpg_noise(cfg, env))
     policy = "MlpPolicy"
-    if cfg.policy.advice_gain:
+    if args.algo in ON_POLICY:
+        env, policy = _on_policy(args.algo, cfg, scenario, env, kwargs)
+    elif cfg.policy.advice_gain:
         policy = _advised(args.algo, cfg, scenario, kwargs)
+    if observes == "privileged" and args.algo not in ON_POLICY:  # MADSAC's critic module reads a state; here the privileged one
+        kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], "critic_observes": "state",
+                                   "state_dim": int(env.get_attr("privileged_state_space", [0])[0].shape[0])}
     if model is None:
         model = algo_cls(policy, env, seed=args.seed, device=device, verbose=0,
                          tensorboard_log=str(run_dir / "tb"), **kwargs)
@@ -185,13 +196,15 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
         ckpt = run_dir / "checkpoints"
         ckpt.mkdir(exist_ok=True)
         model.save(ckpt / f"interrupted_{model.num_timesteps}_steps")
-        model.save_replay_buffer(ckpt / f"interrupted_replay_buffer_{model.num_timesteps}_steps")
+        if hasattr(model, "replay_buffer"):
+            model.save_replay_buffer(ckpt / f"interrupted_replay_buffer_{model.num_timesteps}_steps")
         print(f"\ninterrupted: saved {ckpt}/interrupted_{model.num_timesteps}_steps.zip (and its replay buffer); "
               f"continue with --resume {ckpt}/interrupted_{model.num_timesteps}_steps.zip", file=sys.stderr)
         env.close()
         raise
     model.save(run_dir / "model.zip")
-    model.save_replay_buffer(run_dir / "replay_buffer.pkl")
+    if hasattr(model, "replay_buffer"):
+        model.save_replay_buffer(run_dir / "replay_buffer.pkl")
     env.close()
     if eval_env is not None:
         eval_env.close()
@@ -212,6 +225,34 @@ def _advised(algo: str, cfg, scenario, kwargs: dict):
     kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], "advice_columns": list(advice_columns(scenario, True)),
                                "advice_gain": cfg.policy.advice_gain}
     return AdvisedSACPolicy if algo == "sac" else "MlpPolicy"
+
+
+def type_action_masks(action_dim: int) -> list[list[float]]:
+    """Per agent-type flag column of a shared-space observation ([is_uav, is_helicopter]): the continuous action
+    dimensions that type uses (heading's two, then its switches: a UAV's one, the helicopter's two)."""
+    from uavsearch.game.actions import n_switches
+
+    return [[1.0 if d < 2 + n_switches(is_uav) else 0.0 for d in range(action_dim)] for is_uav in (True, False)]
+
+
+def _on_policy(algo: str, cfg, scenario, env, kwargs: dict):
+    """IPPO / MAPPO: the (wrapped) VecEnv and the policy class; adds the policy's kwargs."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from uavsearch.algos.ppo import MAPPOPolicy, MaskedActorCriticPolicy
+    from uavsearch.vec import StateObservation
+
+    if scenario.obs_advice:
+        raise ConfigError(f"env_kwargs.obs_advice = true is for the advised SAC actor, not {algo!r}; allowed: false")
+    extra = {"action_masks": type_action_masks(env.action_space.shape[0])} if cfg.mask_unused_actions else {}
+    policy = MaskedActorCriticPolicy
+    if algo == "mappo":
+        extra["actor_obs_dim"] = int(env.observation_space.shape[0])
+        env, policy = StateObservation(env), MAPPOPolicy
+    if cfg.normalize_reward:  # the return's running scale; observations stay as the game gives them
+        env = VecNormalize(env, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
+    kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], **extra}
+    return env, policy
 
 
 def _maddpg_noise(cfg, env) -> dict:

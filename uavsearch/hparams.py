@@ -82,7 +82,8 @@ class MADSACConfig(SACConfig):
     policy_delay: int = field(default=2, metadata={"range": (1, None)})  # actor and alpha update every k steps
     policy_gradient: Literal["joint", "own"] = "own"  # see uavsearch.algos.madsac.MADSAC
     # the critic's inputs besides the joint action: all agents' observations, the agent's own, or its own and state()
-    critic_observes: Literal["joint", "own", "state"] = "joint"
+    # "privileged": its own observation and the privileged state (state() plus the UUV's truth; training only)
+    critic_observes: Literal["joint", "own", "state", "privileged"] = "joint"
     actor_starts: int = field(default=0, metadata={"range": (0, None)})  # gradient steps of the critic alone first
     advice_weight: float = field(default=0.0, metadata={"range": (0.0, None)})  # penalty on leaving the advice
     advice_weight_per_agent: tuple[float, ...] = ()  # one per agent of a copy (e.g. [0.1, 0.1, 0]); overrides it
@@ -104,7 +105,48 @@ class MADDPGConfig(OffPolicyConfig):
         return {**super().sb3_kwargs(), "policy_delay": self.policy_delay}
 
 
-CONFIGS: dict[str, type[OffPolicyConfig]] = {"sac": SACConfig, "madsac": MADSACConfig, "maddpg": MADDPGConfig}
+@dataclass(frozen=True)
+class PPOConfig:
+    """IPPO: SB3's PPO, parameter shared; defaults from MAPPO's paper (Yu et al. 2022) where this game is silent."""
+
+    n_timesteps: int = field(default=3_000_000, metadata={"range": (1, None)})  # agent-steps
+    n_envs: int = field(default=8, metadata={"range": (1, 256)})  # game copies
+    learning_rate: float = field(default=3e-4, metadata={"range": (0.0, 1.0), "open": (True, False)})
+    n_steps: int = field(default=256, metadata={"range": (1, None)})  # vec steps per rollout (x rows = samples)
+    batch_size: int = field(default=512, metadata={"range": (1, None)})  # agent samples per minibatch
+    n_epochs: int = field(default=5, metadata={"range": (1, None)})
+    gamma: float = field(default=0.99, metadata={"range": (0.0, 1.0)})
+    gae_lambda: float = field(default=0.95, metadata={"range": (0.0, 1.0)})
+    clip_range: float = field(default=0.2, metadata={"range": (0.0, None), "open": (True, False)})
+    ent_coef: float = field(default=0.005, metadata={"range": (0.0, None)})
+    vf_coef: float = field(default=0.5, metadata={"range": (0.0, None)})
+    max_grad_norm: float = field(default=0.5, metadata={"range": (0.0, None), "open": (True, False)})
+    target_kl: float | None = None
+    log_std_init: float = 0.0  # the Gaussian's initial log standard deviation
+    # mask the action dimensions an agent type does not use (a UAV's a3) out of log-probability and entropy
+    mask_unused_actions: bool = True
+    normalize_reward: bool = False  # SB3's VecNormalize on the rewards only (a running return scale)
+    policy: PolicyConfig = PolicyConfig()
+    env_kwargs: dict = field(default_factory=dict)
+
+    def sb3_kwargs(self) -> dict:
+        return {"learning_rate": self.learning_rate, "n_steps": self.n_steps, "batch_size": self.batch_size,
+                "n_epochs": self.n_epochs, "gamma": self.gamma, "gae_lambda": self.gae_lambda,
+                "clip_range": self.clip_range, "ent_coef": self.ent_coef, "vf_coef": self.vf_coef,
+                "max_grad_norm": self.max_grad_norm, "target_kl": self.target_kl,
+                "policy_kwargs": {**self.policy.to_kwargs(), "log_std_init": self.log_std_init}}
+
+
+@dataclass(frozen=True)
+class MAPPOConfig(PPOConfig):
+    """MAPPO: PPO with the value function on the agent's own observation plus the copy's ``state()``
+    (``critic_observes: state``) or the privileged state with the UUV's truth (``privileged``)."""
+
+    critic_observes: Literal["state", "privileged"] = "state"
+
+
+CONFIGS: dict[str, type] = {"sac": SACConfig, "madsac": MADSACConfig, "maddpg": MADDPGConfig,
+                            "ippo": PPOConfig, "mappo": MAPPOConfig}
 
 
 def hparams_path(algo: str) -> Path:

@@ -111,6 +111,8 @@ class SearchParallelEnv(ParallelEnv):
         self._decode_plan = [(a, self._act_size[a], i < nu) for i, a in enumerate(self.possible_agents)]
         n_state = len(world.global_state(m, world.new_game(m, np.random.default_rng(0))))
         self.state_space = spaces.Box(-1.0, 1.0, shape=(n_state,), dtype=np.float32)
+        n_priv = len(world.privileged_state(m, world.new_game(m, np.random.default_rng(0))))
+        self.privileged_state_space = spaces.Box(-1.0, 1.0, shape=(n_priv,), dtype=np.float32)
         self.np_random, self.np_random_seed = seeding.np_random(None)
         self.game: world.Game | None = None
         self._advisor = None  # the greedy team whose orders are the observation's advice (obs_advice)
@@ -182,6 +184,12 @@ class SearchParallelEnv(ParallelEnv):
         if self.game is None:
             raise RuntimeError("state() called before reset()")
         return world.global_state(self.model, self.game)
+
+    def privileged_state(self) -> np.ndarray:
+        """``state()`` plus the UUV's true state (``world.privileged_state``): for a critic in training only."""
+        if self.game is None:
+            raise RuntimeError("privileged_state() called before reset()")
+        return world.privileged_state(self.model, self.game)
 
     def render(self):
         if self.render_mode is None:

@@ -31,6 +31,7 @@ import time
 
 import numpy as np
 import supersuit as ss
+from gymnasium.spaces import Box as gym_box
 from pettingzoo import ParallelEnv
 from pettingzoo.utils.wrappers import BaseParallelWrapper
 from stable_baselines3.common.monitor import ResultsWriter
@@ -41,6 +42,8 @@ import uavsearch
 
 # The game's episode outcome, logged per team episode by make_vec_env's TeamMonitor.
 TEAM_INFO_KEYS = ("detected", "localized", "neutralized", "success", "completion_min")
+# what ``with_state`` may ask for: nothing, the env's ``state()`` (True or "state"), or ``privileged_state()``
+STATE_KINDS = (False, True, "state", "privileged")
 
 
 class EpisodeEndInfo(BaseParallelWrapper):
@@ -56,22 +59,27 @@ class EpisodeEndInfo(BaseParallelWrapper):
     reset or auto-reset has to be tracked). The env must implement ``state()``.
     """
 
-    def __init__(self, env: ParallelEnv, with_state: bool = False):
+    def __init__(self, env: ParallelEnv, with_state: bool | str = False):
         super().__init__(env)
+        if with_state not in STATE_KINDS:
+            raise ValueError(f"with_state {with_state!r} is not allowed; allowed: {', '.join(map(repr, STATE_KINDS))}")
         self.with_state = with_state
+        # ``True`` and ``"state"``: the env's state(); ``"privileged"``: its privileged_state() (the truth too)
+        self._state_fn = (getattr(env, "privileged_state") if with_state == "privileged" else env.state) \
+            if with_state else None
         self._state = None
 
     def reset(self, seed=None, options=None):
         obs, infos = self.env.reset(seed=seed, options=options)
         if self.with_state:
-            self._state = self.env.state()
+            self._state = self._state_fn()
         return obs, infos
 
     def step(self, actions):
         obs, rewards, terms, truncs, infos = self.env.step(actions)
         if self.with_state:
             first = self.possible_agents[0]
-            prev, self._state = self._state, self.env.state()
+            prev, self._state = self._state, self._state_fn()
             infos[first] = {**infos.get(first, {}), "prev_state": prev, "state": self._state}
         if all(terms[a] or truncs[a] for a in terms):
             for a in terms:
@@ -80,21 +88,33 @@ class EpisodeEndInfo(BaseParallelWrapper):
         return obs, rewards, terms, truncs, infos
 
 
+# training episodes: run seed s, copy c plays seed TRAIN_SEED_BASE + s * TRAIN_SEED_STRIDE + c first (evaluation
+# plays 0.., tuning 10,000..; the EvalCallback copy 1,000,000 + s), so up to 1,000 copies per run never overlap
+TRAIN_SEED_BASE = 100_000_000
+TRAIN_SEED_STRIDE = 1_000
+
+
 class TeamVecEnv(VecEnvWrapper):
     """SuperSuit's SB3 VecEnv of agent rows, with ``seed`` and per-copy seeding.
 
     :param venv: ``concat_vec_envs_v1(..., base_class="stable_baselines3")`` of a ``pettingzoo_env_to_vec_env_v1``
     :param n_agents: agents per copy (rows per copy)
-    :param seed: seed of the first reset (copy ``c`` gets ``seed + c``); None draws one, so copies still differ
+    :param seed: seed of the first reset (copy ``c`` gets ``seed_base + seed * seed_stride + c``); None draws one,
+        so copies still differ
+    :param seed_base, seed_stride: where a run's episode seeds lie; training passes :data:`TRAIN_SEED_BASE` and
+        :data:`TRAIN_SEED_STRIDE` so that its episodes are disjoint from evaluation's (0..) and tuning's (10,000..),
+        and the copies of runs with different seeds never share one
     """
 
-    def __init__(self, venv: VecEnv, n_agents: int, seed: int | None = None):
+    def __init__(self, venv: VecEnv, n_agents: int, seed: int | None = None, seed_base: int = 0,
+                 seed_stride: int = 1):
         if venv.num_envs % n_agents:
             raise ValueError(f"{venv.num_envs} rows do not split into copies of n_agents = {n_agents}")
         self.n_agents = n_agents  # before VecEnv.__init__, which calls get_attr("render_mode")
         self.n_copies = venv.num_envs // n_agents
         super().__init__(venv)
         self._next_seed: int | None = None
+        self.seed_base, self.seed_stride = int(seed_base), int(seed_stride)
         self.seed(seed)
 
     @property
@@ -112,10 +132,11 @@ class TeamVecEnv(VecEnvWrapper):
         return [getattr(envs[row // self.n_agents], attr_name) for row in self._get_indices(indices)]
 
     def seed(self, seed: int | None = None) -> list[int]:
-        """Seed the next reset: copy ``c`` gets ``seed + c``. Returns the seed of each row."""
+        """Seed the next reset: copy ``c`` gets ``seed_base + seed * seed_stride + c``. Returns each row's seed."""
         if seed is None:
-            seed = int(np.random.randint(0, np.iinfo(np.uint32).max - self.n_copies, dtype=np.uint32))
-        self._next_seed = int(seed)
+            self._next_seed = int(np.random.randint(0, np.iinfo(np.uint32).max - self.n_copies, dtype=np.uint32))
+        else:
+            self._next_seed = self.seed_base + int(seed) * self.seed_stride
         return [self._next_seed + c for c in range(self.n_copies) for _ in range(self.n_agents)]
 
     def reset(self) -> VecEnvObs:
@@ -198,7 +219,8 @@ class TeamMonitor(VecEnvWrapper):
 
 
 def vectorize(par_env: ParallelEnv, n_envs: int = 4, seed: int | None = 0, monitor_file: str | None = None,
-              info_keywords: tuple[str, ...] = (), with_state: bool = False) -> TeamMonitor:
+              info_keywords: tuple[str, ...] = (), with_state: bool | str = False, seed_base: int = 0,
+              seed_stride: int = 1) -> TeamMonitor:
     """Any ParallelEnv with the same Box spaces for every agent (and no agent death) as an SB3 VecEnv of rows.
 
     :param par_env: the env to copy ``n_envs`` times (not reset yet, or reset: each copy is reseeded)
@@ -207,16 +229,20 @@ def vectorize(par_env: ParallelEnv, n_envs: int = 4, seed: int | None = 0, monit
     :param monitor_file: path of a team-episode monitor CSV, or None
     :param info_keywords: outcome keys for :class:`TeamMonitor`
     :param with_state: put each step's ``state()`` before and after it in the infos (:class:`EpisodeEndInfo`), for
-        a replay buffer that keeps it (MADSAC's ``critic_observes="state"``)
+        a replay buffer that keeps it (MADSAC's ``critic_observes="state"``); ``"privileged"`` puts the env's
+        ``privileged_state()`` there instead (the hidden truth too, for a critic in training only)
+    :param seed_base, seed_stride: see :class:`TeamVecEnv`
     """
     n_agents = len(par_env.possible_agents)
     markov = ss.pettingzoo_env_to_vec_env_v1(EpisodeEndInfo(par_env, with_state))
     rows = ss.concat_vec_envs_v1(markov, n_envs, num_cpus=0, base_class="stable_baselines3")
-    return TeamMonitor(TeamVecEnv(rows, n_agents, seed), filename=monitor_file, info_keywords=info_keywords)
+    return TeamMonitor(TeamVecEnv(rows, n_agents, seed, seed_base, seed_stride), filename=monitor_file,
+                       info_keywords=info_keywords)
 
 
 def make_vec_env(scenario="surveillance", level: int = 1, n_envs: int = 4, seed: int | None = 0, *,
-                 monitor_file: str | None = None, with_state: bool = False, **overrides) -> TeamMonitor:
+                 monitor_file: str | None = None, with_state: bool | str = False, seed_base: int = 0,
+                 seed_stride: int = 1, **overrides) -> TeamMonitor:
     """``n_envs`` copies of the game (continuous actions, shared spaces) as an SB3 VecEnv of agent rows.
 
     :param scenario: a shipped scenario name, a YAML path or a Scenario
@@ -224,8 +250,59 @@ def make_vec_env(scenario="surveillance", level: int = 1, n_envs: int = 4, seed:
     :param n_envs: number of game copies; rows = ``n_envs * n_agents``, copy ``c`` in rows ``c*n .. c*n + n - 1``
     :param seed: seed of the first reset, copy ``c`` gets ``seed + c``
     :param monitor_file: path of a team-episode monitor CSV (logs :data:`TEAM_INFO_KEYS`), or None
-    :param with_state: each step's ``state()`` in the infos (see :func:`vectorize`)
+    :param with_state: each step's ``state()`` (or ``"privileged"``: ``privileged_state()``) in the infos (see
+        :func:`vectorize`)
+    :param seed_base, seed_stride: where the episode seeds lie (see :class:`TeamVecEnv`)
     :param overrides: Scenario fields, e.g. ``width_km=20, t_max_min=10``
     """
     par_env = uavsearch.parallel_env(scenario, level, action_mode="continuous", shared_spaces=True, **overrides)
-    return vectorize(par_env, n_envs, seed, monitor_file, TEAM_INFO_KEYS, with_state)
+    return vectorize(par_env, n_envs, seed, monitor_file, TEAM_INFO_KEYS, with_state, seed_base, seed_stride)
+
+
+class StateObservation(VecEnvWrapper):
+    """Each row's observation followed by its copy's global state: ``[o_i | s]``, for a value function on the state
+    (MAPPO; Yu et al. 2022) whose actor reads only the first ``actor_dim`` columns.
+
+    The state is the one ``EpisodeEndInfo`` puts in the infos (``with_state``: ``state()`` or
+    ``privileged_state()``); after an auto-reset the new episode's first state is read from the copy itself, and an
+    episode's ``terminal_observation`` gets its last state (``final_info``), so SB3's bootstrap on truncation sees a
+    consistent row.
+
+    :param venv: a :class:`TeamMonitor` over a :class:`TeamVecEnv` built with ``with_state`` set
+    """
+
+    def __init__(self, venv: VecEnv):
+        inner = venv
+        while not isinstance(inner, TeamVecEnv):
+            inner = inner.venv
+        self.rows = inner
+        envs = inner.copy_envs
+        kind = envs[0].with_state if isinstance(envs[0], EpisodeEndInfo) else None
+        self._fns = [e._state_fn for e in envs] if kind else None
+        if not self._fns:
+            raise ValueError("StateObservation needs a VecEnv built with with_state set (make_vec_env(..., "
+                             "with_state='state' or 'privileged'))")
+        self.n_agents = inner.n_agents
+        self.actor_dim = int(venv.observation_space.shape[0])
+        self.state_dim = int(len(self._fns[0]()) if envs[0].unwrapped.game is not None else
+                             (envs[0].unwrapped.privileged_state_space if kind == "privileged"
+                              else envs[0].unwrapped.state_space).shape[0])
+        low = np.full(self.actor_dim + self.state_dim, -1.0, dtype=np.float32)
+        super().__init__(venv, observation_space=gym_box(low, -low))
+
+    def _with_states(self, obs: np.ndarray, states: np.ndarray) -> np.ndarray:
+        return np.concatenate([obs, np.repeat(states, self.n_agents, axis=0)], axis=1).astype(np.float32)
+
+    def reset(self) -> VecEnvObs:
+        obs = self.venv.reset()
+        return self._with_states(obs, np.stack([f() for f in self._fns]))
+
+    def step_wait(self) -> VecEnvStepReturn:
+        obs, rewards, dones, infos = self.venv.step_wait()
+        states = np.stack([f() for f in self._fns])  # after an auto-reset: the new episode's first state
+        for row in np.flatnonzero(dones):
+            final = infos[row - row % self.n_agents].get("final_info", {})
+            if "terminal_observation" in infos[row] and "state" in final:
+                infos[row] = {**infos[row], "terminal_observation": np.concatenate(
+                    [infos[row]["terminal_observation"], final["state"]]).astype(np.float32)}
+        return self._with_states(obs, states), rewards, dones, infos

@@ -679,3 +679,20 @@ def global_state(m: Model, g: Game) -> np.ndarray:
     coarse /= max(coarse.max(), 1e-30)
     return np.concatenate([pos, g.energy, g.buoys_left / b0, g.torpedoes_left / t0, [min(g.t / sc.n_steps, 1.0)],
                            coarse]).astype(np.float32)
+
+
+def privileged_state(m: Model, g: Game) -> np.ndarray:
+    """``global_state`` plus the hidden truth, for a critic that only training sees (asymmetric actor-critic): the
+    UUV's (x / W, y / H), (cos, sin) of its heading, evading (1 / 0), the minutes of evasion left / 10, the
+    fraction of its route's waypoints passed, and its offset from every Red unit ((x_u - x_i) / W, (y_u - y_i) / H).
+    No actor may see this: it is ground truth."""
+    sc, u = m.sc, g.uuv
+    w, h = sc.width_km, sc.height_km
+    t_min = g.t * sc.step_min
+    left = u.evade_until_min - t_min
+    evading = 1.0 if left > 0 else 0.0
+    offsets = ((u.x, u.y) - g.red_pos) / (w, h)
+    truth = [u.x / w, u.y / h, math.cos(u.heading), math.sin(u.heading), evading,
+             (min(left, 10.0) / 10.0) if evading else 0.0, u.waypoint / max(len(g.route), 1)]
+    return np.concatenate([global_state(m, g), np.asarray(truth, dtype=np.float64),
+                           offsets.reshape(-1)]).astype(np.float32)
