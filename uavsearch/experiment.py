@@ -147,9 +147,15 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
         env, policy = _on_policy(args.algo, cfg, scenario, env, kwargs)
     elif cfg.policy.advice_gain:
         policy = _advised(args.algo, cfg, scenario, kwargs)
-    if observes == "privileged" and args.algo not in ON_POLICY:  # MADSAC's critic module reads a state; here the privileged one
+    if observes == "privileged" and args.algo not in ON_POLICY:  # the critic module reads a state; the privileged one
         kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], "critic_observes": "state",
                                    "state_dim": int(env.get_attr("privileged_state_space", [0])[0].shape[0])}
+    if args.algo not in ON_POLICY and cfg.mask_unused_actions:
+        _mask_off_policy(args.algo, scenario, env, kwargs)
+        if args.algo == "sac" and policy == "MlpPolicy":
+            from uavsearch.algos.advice import AdvisedSACPolicy
+
+            policy = AdvisedSACPolicy  # SB3's SACPolicy with the masked actor and critic
     if model is None:
         model = algo_cls(policy, env, seed=args.seed, device=device, verbose=0,
                          tensorboard_log=str(run_dir / "tb"), **kwargs)
@@ -159,6 +165,14 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
         if buffer is not None:
             model.load_replay_buffer(buffer)
     total = args.timesteps if args.timesteps is not None else cfg.n_timesteps
+    if resume_from is None and getattr(cfg, "distill", None) is not None and cfg.distill.teacher != "none":
+        from uavsearch.algos.distill import distill, warm_value
+
+        for row in distill(model, scenario, cfg.distill, args.seed, run_dir / "distill.csv"):
+            print(f"distill round {row['round']} ({row['played_by']} plays): {row['samples']} samples, loss "
+                  f"{row['loss']:.4f}, heading agreement {row['heading_agreement']:.3f}, success {row['success']:.2f}",
+                  file=sys.stderr)
+        warm_value(model, cfg.distill.value_timesteps)
 
     config = {
         "command": " ".join(shlex.quote(a) for a in ["python", "train.py", *(argv or [])]),
@@ -233,6 +247,19 @@ def type_action_masks(action_dim: int) -> list[list[float]]:
     from uavsearch.game.actions import n_switches
 
     return [[1.0 if d < 2 + n_switches(is_uav) else 0.0 for d in range(action_dim)] for is_uav in (True, False)]
+
+
+def _mask_off_policy(algo: str, scenario, env, kwargs: dict) -> None:
+    """The SAC family with the unused action dimensions masked: the policy's ``action_masks``, and (SAC, MADSAC) a
+    target entropy over the dimensions used, ``target_entropy x mean used dims / dim(A)`` over a copy's agents."""
+    dim = env.action_space.shape[0]
+    masks = type_action_masks(dim)
+    kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], "action_masks": masks}
+    if algo in ("sac", "madsac"):
+        target = kwargs.get("target_entropy", "auto")
+        target = -float(dim) if target == "auto" else float(target)
+        used = [sum(masks[0]) if i < scenario.n_uavs else sum(masks[1]) for i in range(len(scenario.agents))]
+        kwargs["target_entropy"] = target * (sum(used) / len(used)) / dim
 
 
 def _on_policy(algo: str, cfg, scenario, env, kwargs: dict):

@@ -51,6 +51,9 @@ class OffPolicyConfig:
     train_freq: int = field(default=1, metadata={"range": (1, None)})  # vec steps between updates
     gradient_steps: int = field(default=1, metadata={"range": (-1, None)})
     n_steps: int = field(default=1, metadata={"range": (1, None)})  # n-step returns (SB3's n_steps; 1 = one-step TD)
+    # mask the action dimensions an agent type does not use (a UAV's a3) out of the log-probability, the entropy
+    # target and the critic's input
+    mask_unused_actions: bool = True
     policy: PolicyConfig = PolicyConfig()
     env_kwargs: dict = field(default_factory=dict)  # scenario overrides (reward weights, sizes ...), validated there
 
@@ -100,9 +103,26 @@ class MADSACConfig(SACConfig):
 class MADDPGConfig(OffPolicyConfig):
     exploration_noise: float = field(default=0.1, metadata={"range": (0.0, None)})  # Gaussian std on actions
     policy_delay: int = field(default=1, metadata={"range": (1, None)})
+    # the critic's inputs besides the joint action, as MADSAC's (no "own": MADDPG's critic sees the joint view)
+    critic_observes: Literal["joint", "state", "privileged"] = "joint"
 
     def sb3_kwargs(self) -> dict:
-        return {**super().sb3_kwargs(), "policy_delay": self.policy_delay}
+        kw = super().sb3_kwargs()
+        kw["policy_kwargs"] = {**kw["policy_kwargs"], "critic_observes": self.critic_observes}
+        return {**kw, "policy_delay": self.policy_delay}
+
+
+@dataclass(frozen=True)
+class DistillConfig:
+    """``distill:`` in an IPPO / MAPPO hparams entry. ``teacher: none`` (the default) distills nothing."""
+
+    teacher: Literal["none", "greedy", "rule"] = "none"
+    rounds: int = field(default=4, metadata={"range": (1, None)})  # round 0 teacher plays, then DAgger rounds
+    episodes: int = field(default=60, metadata={"range": (1, None)})  # team episodes per round
+    epochs: int = field(default=30, metadata={"range": (1, None)})  # passes over all labelled data per round
+    batch_size: int = field(default=512, metadata={"range": (1, None)})
+    learning_rate: float = field(default=1e-3, metadata={"range": (0.0, 1.0), "open": (True, False)})
+    value_timesteps: int = field(default=0, metadata={"range": (0, None)})  # agent-steps of value-only PPO after
 
 
 @dataclass(frozen=True)
@@ -126,6 +146,7 @@ class PPOConfig:
     # mask the action dimensions an agent type does not use (a UAV's a3) out of log-probability and entropy
     mask_unused_actions: bool = True
     normalize_reward: bool = False  # SB3's VecNormalize on the rewards only (a running return scale)
+    distill: DistillConfig = DistillConfig()  # a planner team distilled into the actor before PPO (none by default)
     policy: PolicyConfig = PolicyConfig()
     env_kwargs: dict = field(default_factory=dict)
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import warnings
 
+import numpy as np
+
 from uavsearch.algos.buffers import JointReplayBuffer
 
 
@@ -37,6 +39,10 @@ class JointTransitions:
             self._setup_model()
 
     def _setup_model(self) -> None:
+        if self.policy_kwargs.get("critic_observes") == "state":  # the state's length, for the critic and buffer
+            dim = self.policy_kwargs.get("state_dim") or self._env_state_dim()
+            self.policy_kwargs = {**self.policy_kwargs, "state_dim": dim}
+            self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "state_dim": dim}
         if self.n_envs % self.n_agents:
             raise ValueError(f"the env's {self.n_envs} rows do not split into copies of n_agents = {self.n_agents}")
         # New dicts: SB3 keeps the caller's dicts, which may be passed on to another model (e.g. a SAC baseline)
@@ -47,3 +53,11 @@ class JointTransitions:
         with warnings.catch_warnings():  # SB3 warns that n_steps is ignored with a custom buffer: ours takes it
             warnings.filterwarnings("ignore", message=r"`n_steps=\d+` is ignored")
             super()._setup_model()
+
+    def _env_state_dim(self) -> int:
+        try:
+            space = self.env.get_attr("state_space", [0])[0]
+        except AttributeError:
+            raise ValueError("critic_observes='state' needs an env with a state_space (a PettingZoo env with state(), "
+                             "vectorized by uavsearch.vec.make_vec_env / vectorize with with_state=True)") from None
+        return int(np.prod(space.shape))

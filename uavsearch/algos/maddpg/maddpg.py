@@ -72,6 +72,8 @@ class MADDPG(JointTransitions, TD3):
             self._n_updates += 1
             # Joint transitions: observations (B, n, *obs_shape), actions (B, n, A), rewards and dones (B, n)
             replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            states = getattr(replay_data, "states", None)  # (B, state_dim) for a critic on a state, else None
+            next_states = getattr(replay_data, "next_states", None)
 
             with th.no_grad():
                 # a'_k = mu^targ(o'_k) for every agent, plus TD3's clipped smoothing noise only when asked for
@@ -82,13 +84,14 @@ class MADDPG(JointTransitions, TD3):
                     next_actions = (next_actions + noise).clamp(-1, 1)
 
                 # Min over the critics' targets (Q^targ itself with one critic): (B, n), one value per agent
-                next_q_values = th.stack(self.critic_target(replay_data.next_observations, next_actions))
+                next_q_values = th.stack(self.critic_target(replay_data.next_observations, next_actions,
+                                                                states=next_states))
                 next_q_values = next_q_values.min(dim=0).values
                 discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma  # n-step
                 target_q_values = replay_data.rewards + (1 - replay_data.dones) * discounts * next_q_values
 
             # Get current Q-values estimates for each critic network: each (B, n)
-            current_q_values = self.critic(replay_data.observations, replay_data.actions)
+            current_q_values = self.critic(replay_data.observations, replay_data.actions, states=states)
 
             # Compute critic loss
             critic_loss = sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
@@ -104,7 +107,8 @@ class MADDPG(JointTransitions, TD3):
             if self._n_updates % self.policy_delay == 0:
                 # Actor loss: -mean_i Q_1^i(s, a_1..mu(o_i)..a_n), the other agents' actions from the buffer
                 actions_pi = self._act(self.actor, replay_data.observations)
-                q_pi = self.critic.q1_forward(replay_data.observations, replay_data.actions, own_actions=actions_pi)
+                q_pi = self.critic.q1_forward(replay_data.observations, replay_data.actions, own_actions=actions_pi,
+                                              states=states)
                 actor_loss = -q_pi.mean()
                 actor_losses.append(actor_loss.item())
 

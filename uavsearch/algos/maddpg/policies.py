@@ -30,15 +30,19 @@ class MADDPGPolicy(TD3Policy):
     critic: CentralizedCritic
     critic_target: CentralizedCritic
 
-    def __init__(self, *args, n_agents: int = 1, n_critics: int = 1, **kwargs):
+    def __init__(self, *args, n_agents: int = 1, n_critics: int = 1, critic_observes: str = "joint",
+                 state_dim: int = 0, action_masks: list[list[float]] | None = None, **kwargs):
         self.n_agents = n_agents  # before TD3Policy.__init__, whose _build calls make_critic
+        self.critic_observes, self.state_dim, self.action_masks = critic_observes, state_dim, action_masks
         super().__init__(*args, n_critics=n_critics, **kwargs)
 
     def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> CentralizedCritic:
         critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)
-        return CentralizedCritic(n_agents=self.n_agents, **critic_kwargs).to(self.device)
+        return CentralizedCritic(n_agents=self.n_agents, observe=self.critic_observes, state_dim=self.state_dim,
+                                 action_masks=self.action_masks, **critic_kwargs).to(self.device)
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()  # TD3's already holds n_critics and share_features_extractor
-        data.update(n_agents=self.n_agents)
+        data.update(n_agents=self.n_agents, critic_observes=self.critic_observes, state_dim=self.state_dim,
+                    action_masks=self.action_masks)
         return data

@@ -79,21 +79,6 @@ class MADSAC(JointTransitions, SAC):
                 raise ValueError(f"advice_weight = {advice_weight} needs an advised actor (policy_kwargs "
                                  "advice_columns, or train.py's policy.advice_gain > 0); allowed without one: 0")
 
-    def _setup_model(self) -> None:
-        if self.policy_kwargs.get("critic_observes") == "state":  # the state's length, for the critic and buffer
-            dim = self.policy_kwargs.get("state_dim") or self._env_state_dim()
-            self.policy_kwargs = {**self.policy_kwargs, "state_dim": dim}
-            self.replay_buffer_kwargs = {**self.replay_buffer_kwargs, "state_dim": dim}
-        super()._setup_model()
-
-    def _env_state_dim(self) -> int:
-        try:
-            space = self.env.get_attr("state_space", [0])[0]
-        except AttributeError:
-            raise ValueError("critic_observes='state' needs an env with a state_space (a PettingZoo env with state(), "
-                             "vectorized by uavsearch.vec.make_vec_env / vectorize with with_state=True)") from None
-        return int(np.prod(space.shape))
-
     @property
     def advice_weights(self) -> list[float] | None:
         """``advice_weight`` as one weight per agent slot, or None when every weight is 0."""

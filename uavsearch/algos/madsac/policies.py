@@ -20,7 +20,7 @@ from stable_baselines3.common.preprocessing import get_action_dim
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, create_mlp
 from torch import nn
 
-from uavsearch.algos.advice import AdvisedSACPolicy
+from uavsearch.algos.advice import AdvisedSACPolicy, used_dims
 
 
 class CentralizedCritic(ContinuousCritic):
@@ -49,7 +49,8 @@ class CentralizedCritic(ContinuousCritic):
     def __init__(self, observation_space: spaces.Space, action_space: spaces.Box, net_arch: list[int],
                  features_extractor: BaseFeaturesExtractor, features_dim: int, activation_fn: type[nn.Module] = nn.ReLU,
                  normalize_images: bool = True, n_critics: int = 2, share_features_extractor: bool = True,
-                 n_agents: int = 1, observe: str = "joint", state_dim: int = 0):
+                 n_agents: int = 1, observe: str = "joint", state_dim: int = 0,
+                 action_masks: list[list[float]] | None = None):
         if observe not in ("joint", "own", "state"):
             raise ValueError(f"observe {observe!r} is not allowed; allowed: 'joint', 'own', 'state'")
         if (observe == "state") != (state_dim > 0):
@@ -61,6 +62,9 @@ class CentralizedCritic(ContinuousCritic):
         self.n_agents = n_agents
         self.n_critics = n_critics
         self.observe, self.state_dim = observe, state_dim
+        self.action_masks = action_masks  # each agent's ignored action dimensions enter as zeros (see used_dims)
+        if action_masks is not None:
+            self.register_buffer("_masks", th.as_tensor(action_masks, dtype=th.float32))
         action_dim = get_action_dim(action_space)
         seen = n_agents if observe == "joint" else 1
         in_dim = seen * features_dim + state_dim + n_agents * action_dim
@@ -89,6 +93,10 @@ class CentralizedCritic(ContinuousCritic):
             seen = th.cat([features, states.unsqueeze(1).expand(batch, n, -1)], dim=2)
         else:
             seen = features
+        if self.action_masks is not None:
+            used = used_dims(obs, self._masks)  # (B, n, A)
+            actions = actions * used
+            own_actions = None if own_actions is None else own_actions * used
         acts = actions[:, self.agent_order]  # (B, n rows, n agents, A); [:, i, 0] is agent i's own action
         if own_actions is not None:
             acts = th.cat([own_actions.unsqueeze(2), acts[:, :, 1:]], dim=2)
@@ -128,7 +136,7 @@ class MADSACPolicy(AdvisedSACPolicy):
     def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> CentralizedCritic:
         critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)
         return CentralizedCritic(n_agents=self.n_agents, observe=self.critic_observes, state_dim=self.state_dim,
-                                 **critic_kwargs).to(self.device)
+                                 action_masks=self.action_masks, **critic_kwargs).to(self.device)
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
         data = super()._get_constructor_parameters()

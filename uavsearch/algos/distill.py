@@ -1,0 +1,121 @@
+"""Knowledge in the actor: distill a planner team into a PPO actor (DAgger), before PPO improves on it.
+
+The paper's title promises knowledge-enhanced RL; the strongest knowledge this toolkit has is a planner team
+(greedy search theory today). :func:`distill` fits the shared actor's mean to the teacher's orders:
+
+- round 0: the teacher plays and labels its own states (behaviour cloning);
+- rounds 1..: the learner plays (its deterministic actions) and the teacher labels the states the learner visits
+  (DAgger, Ross et al. 2011), so the actor learns what to do where its own mistakes take it;
+- the loss is the squared error between the actor's mean action and the teacher's order written as a continuous
+  action ((cos, sin) of its heading, switches at +-0.5), over the dimensions the agent's type uses;
+- then (``value_timesteps``) PPO's value function alone learns on the distilled policy's own rollouts, so the first
+  policy updates start from advantages of a value that knows the policy, not from noise.
+
+The teacher reads the team's common picture only (``env.picture()``), as when it plays. Its episodes are seeded
+from :data:`DISTILL_SEED_BASE` on, apart from training's, tuning's and evaluation's.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import torch as th
+
+from uavsearch.hparams import DistillConfig
+
+DISTILL_SEED_BASE = 200_000_000  # + run seed x 100,000 + episode
+
+
+def _actor_mean(policy, obs: th.Tensor) -> th.Tensor:
+    return policy.get_distribution(obs).distribution.mean
+
+
+def _play(env, team, policy, episodes: int, seed: int, learner_plays: bool):
+    """States and the teacher's labels over ``episodes`` episodes; returns (obs rows, labels, teacher successes)."""
+    obs_rows, labels, successes = [], [], 0
+    agents = env.possible_agents
+    pad = getattr(policy, "pad", None)
+    for k in range(episodes):
+        obs, infos = env.reset(seed=seed + k)
+        team.reset()
+        while env.agents:
+            orders, _ = team.predict(obs)
+            rows = np.stack([obs[a] for a in agents])
+            obs_rows.append(rows)
+            labels.append(np.stack([orders[a] for a in agents]))
+            if learner_plays:
+                full = pad(rows) if pad is not None else rows
+                acts, _ = policy.predict(full, deterministic=True)
+                actions = {a: acts[i] for i, a in enumerate(agents)}
+            else:
+                actions = orders
+            obs, _, _, _, infos = env.step(actions)
+        successes += bool(infos[agents[0]].get("success"))
+    return np.concatenate(obs_rows), np.concatenate(labels), successes
+
+
+def distill(model, scenario, cfg: DistillConfig, seed: int = 0, log_path: str | Path | None = None) -> list[dict]:
+    """Fit ``model``'s actor (SB3 PPO with a policy of :mod:`uavsearch.algos.ppo`) to ``cfg.teacher``'s orders on
+    ``scenario``; returns one dict per round (samples, loss, agreement with the teacher's heading, success of the
+    episodes played), also written to ``log_path`` as CSV."""
+    from uavsearch.parallel import SearchParallelEnv
+    from uavsearch.teams import make_team
+
+    policy = model.policy
+    env = SearchParallelEnv(scenario, scenario.level, "continuous", shared_spaces=True)
+    team = make_team(cfg.teacher, env)
+    actor_params = [p for n, p in policy.named_parameters() if not n.startswith(("value_net", "mlp_extractor.value_net"))
+                    and n != "log_std"]
+    opt = th.optim.Adam(actor_params, lr=cfg.learning_rate)
+    rng = np.random.default_rng(seed)
+    pad = getattr(policy, "pad", None)
+    data_obs, data_lab, log = [], [], []
+    for r in range(cfg.rounds):
+        base = DISTILL_SEED_BASE + seed * 100_000 + r * cfg.episodes
+        obs, lab, succ = _play(env, team, policy, cfg.episodes, base, learner_plays=r > 0)
+        data_obs.append(obs)
+        data_lab.append(lab)
+        X = np.concatenate(data_obs)
+        Y = th.as_tensor(np.concatenate(data_lab), dtype=th.float32, device=policy.device)
+        Xt = th.as_tensor(pad(X) if pad is not None else X, dtype=th.float32, device=policy.device)
+        mask = policy.used_dims(Xt)
+        mask = th.ones_like(Y) if mask is None else mask
+        policy.set_training_mode(True)
+        for _ in range(cfg.epochs):
+            for idx in np.array_split(rng.permutation(len(X)), max(1, len(X) // cfg.batch_size)):
+                i = th.as_tensor(idx, device=policy.device)
+                loss = (((_actor_mean(policy, Xt[i]) - Y[i]) ** 2) * mask[i]).sum(1).mean()
+                opt.zero_grad()
+                loss.backward()
+                opt.step()
+        policy.set_training_mode(False)
+        with th.no_grad():
+            mean = _actor_mean(policy, Xt).clamp(-1, 1)
+            loss = float((((mean - Y) ** 2) * mask).sum(1).mean())
+            same = (th.atan2(mean[:, 1], mean[:, 0]) - th.atan2(Y[:, 1], Y[:, 0])).abs()
+            same = th.minimum(same, 2 * np.pi - same) < np.pi / scenario.n_headings
+        log.append({"round": r, "played_by": "learner" if r > 0 else cfg.teacher, "samples": len(X), "loss": loss,
+                    "heading_agreement": float(same.float().mean()), "success": succ / cfg.episodes})
+    env.close()
+    if log_path is not None:
+        with open(log_path, "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(log[0]))
+            w.writeheader()
+            w.writerows(log)
+    return log
+
+
+def warm_value(model, timesteps: int) -> None:
+    """PPO with the actor frozen for ``timesteps`` agent-steps: only the value function learns (on the distilled
+    policy's own rollouts). The step count is then reset, so the run's budget starts after it."""
+    if timesteps <= 0:
+        return
+    frozen = [p for n, p in model.policy.named_parameters()
+              if not n.startswith(("value_net", "mlp_extractor.value_net"))]
+    for p in frozen:
+        p.requires_grad_(False)
+    model.learn(timesteps, progress_bar=False, reset_num_timesteps=True, tb_log_name="value_warmup")
+    for p in frozen:
+        p.requires_grad_(True)
