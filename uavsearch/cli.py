@@ -35,6 +35,10 @@ def evaluate_parser() -> argparse.ArgumentParser:
     p.add_argument("--runs", nargs="+", default=[], metavar="[LABEL=]DIR",
                    help="trained run folders (or folders holding them); one row per algorithm, seeds pooled; "
                         "LABEL=DIR names the row (to tell variants of one algorithm apart)")
+    p.add_argument("--reference", default=None, metavar="NAME",
+                   help="a row of this call (a --baselines team, or a --runs label or algorithm) that every row is "
+                        "compared with on the same episodes: the difference in success, its 95%% paired bootstrap "
+                        "interval over episodes and seeds, and McNemar's exact p-value (default: none)")
     p.add_argument("--scenario", default="surveillance", help="a shipped scenario name or a YAML path")
     p.add_argument("--level", type=int, default=1)
     p.add_argument("--episodes", type=int, default=200, help="episodes per team (and per seed)")
@@ -45,6 +49,11 @@ def evaluate_parser() -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, default=1,
                    help="torch CPU threads for the trained runs (default 1: small nets run fastest single-threaded)")
     return p
+
+
+def _error(message: str) -> int:
+    print(f"evaluate.py: error: {message}", file=sys.stderr)
+    return 2
 
 
 def evaluate_main(argv: list[str]) -> int:
@@ -58,60 +67,64 @@ def evaluate_main(argv: list[str]) -> int:
     teams = _parse_list(args.baselines)
     bad = [t for t in teams if t not in TEAMS]
     if bad or not (teams or args.runs):
-        print(f"evaluate.py: error: --baselines: unknown team(s) {bad}; allowed: {', '.join(TEAMS)}", file=sys.stderr)
-        return 2
+        return _error(f"--baselines: unknown team(s) {bad}; allowed: {', '.join(TEAMS)}")
     if args.episodes < 1:
-        print("evaluate.py: error: --episodes must be at least 1", file=sys.stderr)
-        return 2
+        return _error("--episodes must be at least 1")
     if args.threads < 1:
-        print("evaluate.py: error: --threads must be at least 1", file=sys.stderr)
-        return 2
+        return _error("--threads must be at least 1")
+    try:
+        sc = load_scenario(args.scenario, args.level)
+        runs = [(label, run) for label, paths in _labelled(args.runs) for run in evaluation.find_runs(paths)]
+        # each run's row name, from its config.yml alone: --reference is checked before anything is evaluated
+        run_rows = [label or evaluation.run_algorithm(run)[0] for label, run in runs]
+    except (ConfigError, FileNotFoundError, ValueError) as err:
+        return _error(str(err))
+    if clash := sorted(set(teams) & set(run_rows)):
+        return _error(f"--runs: the row name(s) {clash} are also --baselines teams; give the runs another LABEL=")
+    row_names = list(dict.fromkeys(teams + run_rows))
+    if args.reference is not None and args.reference not in row_names:
+        return _error(f"--reference: unknown team {args.reference!r}; allowed (the rows of this call): "
+                      f"{', '.join(row_names)}")
     if args.runs:
         import torch
 
         torch.set_num_threads(args.threads)
-    try:
-        sc = load_scenario(args.scenario, args.level)
-        runs = [(label, run) for label, paths in _labelled(args.runs) for run in evaluation.find_runs(paths)]
-    except (ConfigError, FileNotFoundError) as err:
-        print(f"evaluate.py: error: {err}", file=sys.stderr)
-        return 2
 
     def make_env(shared: bool = False, scenario=sc):
         return SearchParallelEnv(scenario, sc.level, "continuous" if shared else args.action_mode, shared_spaces=shared)
 
     rows = []
+    episodes: dict[str, dict] = {}  # row name -> {seed key: episodes}, for the paired comparison
     total = args.episodes * (len(teams) + len(runs))
     with tqdm(total=total, desc="evaluate", unit="ep", disable=args.no_progress) as bar:
         for name in teams:
             bar.set_postfix_str(name)
-            eps = evaluation.evaluate(make_env, lambda env, seed, name=name: make_team(name, env, seed), args.episodes,
-                                      args.seed, progress=bar)
-            rows.append(evaluation.summarize(name, sc.name, sc.level, {args.seed: eps}))
-        by_algo: dict = {}
-        for label, run in runs:
-            algo, seed, model = evaluation.load_run(run)
-            algo = label or algo
-            bar.set_postfix_str(f"{algo} s{seed}")
+            episodes[name] = {args.seed: evaluation.evaluate(
+                make_env, lambda env, seed, name=name: make_team(name, env, seed), args.episodes, args.seed,
+                progress=bar)}
+        for (label, run), row in zip(runs, run_rows):
+            _, seed, model = evaluation.load_run(run)
+            bar.set_postfix_str(f"{row} s{seed}")
             try:
                 run_sc = evaluation.scenario_for_run(run, sc, sc.level)  # the observation as the policy saw it
                 eps = evaluation.evaluate(lambda run_sc=run_sc: make_env(shared=True, scenario=run_sc),
                                           lambda env, _seed, model=model: evaluation.TrainedTeam(model, env),
                                           args.episodes, args.seed, progress=bar)
             except (ValueError, ConfigError) as err:
-                print(f"evaluate.py: error: {run}: {err}", file=sys.stderr)
-                return 2
-            by_algo.setdefault(algo, {})[(seed, str(run))] = eps
-        per_seed = []
-        for algo, per_run in by_algo.items():
-            rows.append(evaluation.summarize(algo, sc.name, sc.level, per_run))
-            per_seed += evaluation.seed_rows(algo, per_run)
+                return _error(f"{run}: {err}")
+            episodes.setdefault(row, {})[(seed, str(run))] = eps
+    rows = [evaluation.summarize(name, sc.name, sc.level, per_seed) for name, per_seed in episodes.items()]
+    reference = episodes.get(args.reference)
+    if reference is not None:
+        evaluation.compare_to_reference(rows, episodes, args.reference)
+    per_seed = [r for name in dict.fromkeys(run_rows)
+                for r in evaluation.seed_rows(name, episodes[name], reference, args.reference or "")]
     csv_path, md_path = evaluation.write_table(rows, args.out)
     if per_seed:  # trained runs: each seed's rate, and the t interval over seeds
         evaluation.write_table(per_seed, args.out, evaluation.SEED_COLUMNS, "seeds")
-        print("\n".join(f"{r['algorithm']:>8} seed {r['seed']}: success {100 * r['detection_rate']:5.1f}% +- "
-                        f"{100 * r['detection_rate_ci95']:4.1f}" + (" (t over seeds)" if r["seed"] == "mean" else "")
-                        for r in per_seed))
+        print("\n".join(f"{r['algorithm']:>8} seed {r['seed']}: success {100 * r['detection_rate']:5.1f}% "
+                        f"[{100 * r['detection_rate_ci95_low']:.1f}, {100 * r['detection_rate_ci95_high']:.1f}]"
+                        + (" (t over seeds)" if r["seed"] == "mean" else " (Wilson)") for r in per_seed))
     out = Path(args.out)
     (out / "command.txt").write_text(" ".join(shlex.quote(a) for a in ["python", "evaluate.py", *argv]) + "\n")
     (out / "args.json").write_text(json.dumps(vars(args), indent=2) + "\n")
