@@ -1,16 +1,23 @@
-"""evaluate.py end to end: the table's columns, reproducibility, and errors that name the bad input."""
+"""evaluate.py end to end: the table's columns and intervals, the paired comparison to a reference team,
+reproducibility, and errors that name the bad input."""
 
 from __future__ import annotations
 
 import csv
+import math
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+import uavsearch
+from uavsearch import evaluation
 from uavsearch.cli import evaluate_main
-from uavsearch.evaluation import COLUMNS
+from uavsearch.evaluation import COLUMNS, REFERENCE_COLUMNS, Episode
+from uavsearch.stats import mcnemar_exact, t_interval, wilson_interval
+from uavsearch.teams import make_team
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -30,9 +37,19 @@ def test_writes_markdown_and_csv_with_the_columns(tmp_path):
     assert [r["algorithm"] for r in rows] == ["rule", "greedy", "random"]
     for r in rows:
         assert r["scenario"] == "surveillance" and r["level"] == "1" and r["episodes"] == "6" and r["seeds"] == "1"
-        assert 0.0 <= float(r["detection_rate"]) <= 1.0
+        # the rate is the share of these episodes the team wins, played again here; one seed: its Wilson interval
+        eps = evaluation.evaluate(lambda: uavsearch.parallel_env("surveillance", 1),
+                                  lambda env, seed, name=r["algorithm"]: make_team(name, env, seed), 6, 3)
+        wins = sum(e.success for e in eps)
+        assert float(r["detection_rate"]) == pytest.approx(wins / 6, abs=1e-4)
+        assert r["ci95_method"] == "wilson"
+        low, high = wilson_interval(wins, 6)
+        for col in ("detection_rate_ci95", "detection_rate_wilson"):
+            assert (float(r[f"{col}_low"]), float(r[f"{col}_high"])) == pytest.approx((low, high), abs=1e-4)
+        assert all(r[c] == "" for c in REFERENCE_COLUMNS)  # no --reference
     md = (out / "table.md").read_text().splitlines()
     assert md[0].startswith("| algorithm | scenario |") and len(md) == 5
+    assert md[0] == "| " + " | ".join(COLUMNS) + " |"
     assert "evaluate.py" in (out / "command.txt").read_text()
 
 
@@ -61,6 +78,113 @@ def test_bad_input_is_a_clear_error(tmp_path, capsys, args, message):
     rc = evaluate_main(["--episodes", "1", "--out", str(tmp_path), "--no-progress", *args])
     assert rc == 2
     assert message in capsys.readouterr().err
+
+
+TINY_YML = ("width_km: 20.0\nheight_km: 10.0\ndatum_km: [10.0, 5.0]\nred_start_km: [5.0, 5.0]\n"
+            "prior_sigma_km: 2.0\nintel_error_km: 2.0\nt_max_min: 10.0\n")
+
+
+def test_reference_columns_end_to_end(tmp_path):
+    """--reference greedy on 3 tiny episodes: greedy's own row reads 0, 0, 0, 1; random's holds its paired
+    difference to greedy on the same episodes, with McNemar's p from those episodes' outcomes."""
+    yml = tmp_path / "tiny.yml"
+    yml.write_text(TINY_YML)
+    out = tmp_path / "out"
+    rc = evaluate_main(["--baselines", "random,greedy", "--reference", "greedy", "--scenario", str(yml),
+                        "--episodes", "3", "--seed", "10003", "--out", str(out), "--no-progress"])
+    assert rc == 0
+    rows = {r["algorithm"]: r for r in csv.DictReader(open(out / "table.csv"))}
+    assert list(next(iter(rows.values()))) == COLUMNS
+    ref = rows["greedy"]
+    assert ref["reference"] == "greedy"
+    assert [float(ref[c]) for c in REFERENCE_COLUMNS[1:]] == [0.0, 0.0, 0.0, 1.0]
+
+    def outcomes(name):
+        eps = evaluation.evaluate(lambda: uavsearch.parallel_env(str(yml)),
+                                  lambda env, seed: make_team(name, env, seed), 3, 10003)
+        return np.array([float(e.success) for e in eps])
+
+    random, greedy = outcomes("random"), outcomes("greedy")
+    assert (random != greedy).any()  # a case where the difference and the test have something to show
+    row = rows["random"]
+    assert row["reference"] == "greedy"
+    diff = float(row["diff_vs_reference"])
+    assert diff == pytest.approx(random.mean() - greedy.mean(), abs=1e-4)
+    assert float(row["diff_ci95_low"]) <= diff <= float(row["diff_ci95_high"])
+    assert float(row["mcnemar_p"]) == pytest.approx(mcnemar_exact(random, greedy), rel=1e-3)
+    md = (out / "table.md").read_text()
+    assert "| reference | diff_vs_reference | diff_ci95_low | diff_ci95_high | mcnemar_p |" in md
+
+
+def test_unknown_reference_is_an_error_before_anything_runs(tmp_path, capsys, monkeypatch):
+    def no_evaluation(*args, **kwargs):
+        raise AssertionError("evaluated before --reference was checked")
+
+    monkeypatch.setattr(evaluation, "evaluate", no_evaluation)
+    out = tmp_path / "out"
+    rc = evaluate_main(["--baselines", "rule,greedy", "--reference", "madsac", "--episodes", "1", "--out", str(out),
+                        "--no-progress"])
+    assert rc == 2
+    assert "--reference: unknown team 'madsac'; allowed (the rows of this call): rule, greedy" in capsys.readouterr().err
+    assert not out.exists()
+
+
+def _episodes(outcomes, first_seed: int = 0, times=None) -> list[Episode]:
+    times = times if times is not None else [5.0] * len(outcomes)
+    return [Episode(first_seed + k, bool(s), bool(s), bool(s), False, t if s else math.nan, math.nan, 0.0, 10)
+            for k, (s, t) in enumerate(zip(outcomes, times))]
+
+
+def test_episodes_are_paired_by_their_seed_not_their_order():
+    team, ref = [1, 1, 0, 0, 1, 0], [1, 0, 0, 1, 0, 0]
+    in_order = evaluation.paired_difference({0: _episodes(team)}, {0: _episodes(ref)})
+    shuffled = evaluation.paired_difference({0: _episodes(team)[::-1]}, {0: _episodes(ref)})
+    assert shuffled == in_order
+    assert in_order["mcnemar_p"] == pytest.approx(mcnemar_exact(team, ref))  # b = 2, c = 1
+    with pytest.raises(ValueError, match="different episodes"):
+        evaluation.paired_difference({0: _episodes(team, first_seed=1)}, {0: _episodes(ref)})
+
+
+def test_trained_rows_take_the_t_interval_over_seeds_as_primary():
+    per_seed = [[1, 1, 1, 0, 1, 1, 1, 0], [0, 1, 0, 0, 1, 0, 1, 1], [1, 0, 1, 1, 0, 1, 0, 1]]
+    runs = {(s, f"run{s}"): _episodes(o, times=[float(s + 1)] * 8) for s, o in enumerate(per_seed)}
+    row = evaluation.summarize("madsac", "surveillance", 1, runs)
+    rates = [np.mean(o) for o in per_seed]
+    low, high = t_interval(rates)
+    assert row["ci95_method"] == "t_seeds" and row["seeds"] == 3 and row["episodes"] == 24
+    assert row["detection_rate"] == pytest.approx(np.mean(rates))
+    assert (row["detection_rate_ci95_low"], row["detection_rate_ci95_high"]) == pytest.approx((low, high))
+    # the pooled Wilson interval stays, as a secondary column: much narrower than the seeds' spread
+    wins = sum(map(sum, per_seed))
+    assert (row["detection_rate_wilson_low"], row["detection_rate_wilson_high"]) == pytest.approx(
+        wilson_interval(wins, 24))
+    assert row["detection_rate_wilson_high"] - row["detection_rate_wilson_low"] < high - low
+    # completion: the mean of the seeds' means (1, 2, 3 minutes), t over them
+    assert row["completion_min_mean"] == pytest.approx(2.0)
+    assert row["completion_min_ci95"] == pytest.approx(4.302653 * 1.0 / math.sqrt(3), rel=1e-5)
+    # seeds far apart: the t interval is clipped to [0, 1], where a rate lies
+    far = {(s, "run"): _episodes(o) for s, o in enumerate([[1] * 8, [0] * 8, [1] * 7 + [0]])}
+    far_row = evaluation.summarize("madsac", "surveillance", 1, far)
+    assert t_interval([1.0, 0.0, 7 / 8])[0] < 0.0
+    assert far_row["detection_rate_ci95_low"] == 0.0 and far_row["detection_rate_ci95_high"] == 1.0
+
+
+def test_reference_row_reads_zero_zero_zero_one_and_seed_rows_pair_each_seed():
+    ref_eps = {0: _episodes([1, 0, 1, 0, 1, 0])}
+    runs = {(s, f"run{s}"): _episodes(o) for s, o in enumerate([[1, 1, 1, 0, 1, 0], [1, 1, 1, 1, 1, 1]])}
+    episodes = {"greedy": ref_eps, "madsac": runs}
+    rows = [evaluation.summarize(name, "surveillance", 1, e) for name, e in episodes.items()]
+    evaluation.compare_to_reference(rows, episodes, "greedy")
+    assert [rows[0][c] for c in REFERENCE_COLUMNS] == ["greedy", 0.0, 0.0, 0.0, 1.0]
+    assert rows[1]["diff_vs_reference"] == pytest.approx((4 + 6) / 12 - 0.5)
+    assert rows[1]["mcnemar_p"] == pytest.approx(mcnemar_exact([[1, 1, 1, 0, 1, 0], [1] * 6], [1, 0, 1, 0, 1, 0]))
+    seeds = evaluation.seed_rows("madsac", runs, ref_eps, "greedy")
+    assert [r["seed"] for r in seeds] == [0, 1, "mean"]
+    diffs = [1 / 6, 0.5]
+    assert [r["diff_vs_reference"] for r in seeds[:2]] == pytest.approx(diffs)
+    assert (seeds[2]["diff_ci95_low"], seeds[2]["diff_ci95_high"]) == pytest.approx(t_interval(diffs))
+    with pytest.raises(ValueError, match="allowed: greedy, madsac"):
+        evaluation.compare_to_reference(rows, episodes, "rule")
 
 
 def test_script_runs(tmp_path):

@@ -102,25 +102,33 @@ def test_evaluate_runs_pools_seeds_into_one_row(tmp_path):
                     "t_max_min: 5.0\n")
     out = tmp_path / "eval"
     rc = evaluate_main(["--baselines", "rule", "--runs", str(tmp_path / "runs"), "--scenario", str(scen),
-                        "--episodes", "4", "--out", str(out), "--no-progress"])
+                        "--episodes", "4", "--reference", "rule", "--out", str(out), "--no-progress"])
     assert rc == 0
     rows = list(csv.DictReader(open(out / "table.csv")))
     assert [r["algorithm"] for r in rows] == ["rule", "madsac"]
     assert rows[1]["seeds"] == "2" and rows[1]["episodes"] == "8"
-    assert np.isfinite(float(rows[1]["detection_rate"]))
+    assert rows[1]["ci95_method"] == "t_seeds"  # two seeds: the primary interval is over the seeds' rates
+    assert [rows[0][c] for c in ("reference", "diff_vs_reference", "mcnemar_p")] == ["rule", "0.0000", "1"]
+    diff = float(rows[1]["diff_vs_reference"])
+    assert diff == pytest.approx(float(rows[1]["detection_rate"]) - float(rows[0]["detection_rate"]), abs=2e-4)
+    assert float(rows[1]["diff_ci95_low"]) <= diff <= float(rows[1]["diff_ci95_high"])
     # seeds.csv: each run's rate, then their mean (the pooled rate here, with equal episodes per seed)
     seeds = list(csv.DictReader(open(out / "seeds.csv")))
     assert [r["seed"] for r in seeds] == ["0", "1", "mean"]
     rates = [float(r["detection_rate"]) for r in seeds]
     assert rates[2] == pytest.approx((rates[0] + rates[1]) / 2, abs=1e-4)
     assert rates[2] == pytest.approx(float(rows[1]["detection_rate"]), abs=1e-4)
+    seed_diffs = [float(r["diff_vs_reference"]) for r in seeds]  # each seed paired with rule, then their mean
+    assert seed_diffs[2] == pytest.approx(diff, abs=2e-4) and seed_diffs[2] == pytest.approx(sum(seed_diffs[:2]) / 2,
+                                                                                              abs=2e-4)
     # LABEL=DIR names a row, to tell variants of one algorithm apart
     rc = evaluate_main(["--baselines", "", "--runs", f"variant={tmp_path / 'runs' / 'madsac' / 'surveillance-1_s0'}",
                         str(tmp_path / "runs" / "madsac" / "surveillance-1_s1"), "--scenario", str(scen),
-                        "--episodes", "2", "--out", str(out), "--no-progress"])
+                        "--episodes", "2", "--reference", "variant", "--out", str(out), "--no-progress"])
     assert rc == 0
     rows = list(csv.DictReader(open(out / "table.csv")))
     assert [(r["algorithm"], r["seeds"]) for r in rows] == [("variant", "1"), ("madsac", "1")]
+    assert [r["reference"] for r in rows] == ["variant", "variant"] and rows[0]["diff_ci95_high"] == "0.0000"
 
 
 def test_ctrl_c_saves_a_checkpoint(tmp_path):
