@@ -65,15 +65,37 @@ def test_rule_team_lanes_split_the_box_between_uavs():
     assert r0[:, 1].max() < r1[:, 1].min()  # UAV 0 sweeps the southern lane, UAV 1 the northern
 
 
-def test_greedy_uavs_pick_different_ground():
-    env = uavsearch.parallel_env("surveillance", 1)
+def _two_uavs_over_three_patches(env):
+    """A picture with both UAVs at (40, 25) km and the belief on three cells, each about 20.5 km off: A east (mass
+    0.5), C 3 km north of A (0.3: every cell whose camera footprint covers C lies inside the 6 km claim of a pick
+    on A; C is still east of the UAVs), B north of the UAVs (0.2)."""
+    import dataclasses
+
     env.reset(seed=0)
+    pic = env.picture()
+    belief = np.zeros_like(pic.belief)
+    belief[60, 25], belief[60, 28], belief[40, 45] = 0.5, 0.3, 0.2  # cell (i, j) has its centre at (i + .5, j + .5) km
+    pos = pic.red_pos.copy()
+    pos[:2] = (40.0, 25.0)
+    return dataclasses.replace(pic, belief=belief, red_pos=pos)
+
+
+def test_greedy_uavs_pick_different_ground():
+    """The second UAV leaves ground within the claim radius (6 km here) of the first's pick to the first: from the
+    same point, the first heads east for A, and the second, whose best ground (around A and C, C 3 km from A) lies
+    inside that claim, heads north for B, 28 km from A. With a 3 km claim, ground over C is free and both head east."""
+    env = uavsearch.parallel_env("surveillance", 1)
+    sc = env.scenario
+    assert sc.n_uavs == 2 and sc.n_headings == 8 and sc.cell_km == 1.0  # the geometry the picture is drawn for
+    pic = _two_uavs_over_three_patches(env)
+    east, north = 0, 2
     team = GreedyTeam(env)
-    orders = team.plan(env.picture())
-    # both UAVs start left of the datum; the second must not be sent onto the first's claim, so they spread out
-    assert len(orders) == 3
-    h0, h1 = orders[0][0], orders[1][0]
-    assert isinstance(h0, int) and isinstance(h1, int)
+    assert team.claim_radius_km == pytest.approx(6.0)
+    orders = team.plan(pic)
+    assert len(orders) == sc.n_uavs + sc.n_helicopters
+    assert (orders[0][0], orders[1][0]) == (east, north)
+    narrow = GreedyTeam(env, claim_radius_km=3.0).plan(pic)
+    assert (narrow[0][0], narrow[1][0]) == (east, east)  # ground over C is outside a 3 km claim
 
 
 @pytest.mark.parametrize("name", ["rule", "greedy"])

@@ -93,7 +93,6 @@ def evaluate_main(argv: list[str]) -> int:
     def make_env(shared: bool = False, scenario=sc):
         return SearchParallelEnv(scenario, sc.level, "continuous" if shared else args.action_mode, shared_spaces=shared)
 
-    rows = []
     episodes: dict[str, dict] = {}  # row name -> {seed key: episodes}, for the paired comparison
     total = args.episodes * (len(teams) + len(runs))
     with tqdm(total=total, desc="evaluate", unit="ep", disable=args.no_progress) as bar:
