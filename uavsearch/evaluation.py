@@ -4,7 +4,9 @@ Rates are fractions in [0, 1]; detection_rate is the fraction of episodes whose 
 (localized; neutralized in countermeasures); completion_min is over successful episodes. Every team plays the same
 evaluation episodes (seeds SEED .. SEED + K - 1) and a trained algorithm plays them once per training seed, so its
 K episodes x S seeds are not S x K independent episodes: the primary interval of a row with several seeds is the
-Student t interval over its seeds' values, and the pooled Wilson interval is kept as a secondary column.
+Student t interval over its seeds' values, and the pooled Wilson interval is kept as a secondary column. (The t
+interval does not count the shared episodes' own sampling error: when the seeds agree it is too narrow; see
+docs/evaluation_statistics.md.)
 
 Columns of ``table.csv`` / ``table.md`` (:data:`COLUMNS`):
 
