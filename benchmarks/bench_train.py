@@ -1,11 +1,12 @@
-"""Training throughput: agent-steps (and game steps) per second for sac, madsac and maddpg, same nets and batch.
+"""Training throughput: agent-steps (and game steps) per second for every learner, same nets (and batch, off-policy).
 
     python benchmarks/bench_train.py [--scenario surveillance] [--steps 2400] [--batch 256] [--net 256,256]
 
 Each algorithm trains on the same VecEnv (4 game copies x 3 agents = 12 rows) with the hparams file's settings,
 except the nets, the batch and learning_starts, which the flags set for all alike. It first fills the buffer past
 learning_starts, then times ``--steps`` agent-steps of collection plus updates (one gradient step per vec step).
-torch runs one thread. MADSAC's and MADDPG's batch counts joint transitions (each holds n_agents rows); ``--rows``
+torch runs one thread. IPPO and MAPPO run their hparams' rollout (8 copies x 256 steps) and minibatch (512
+agent samples), timed over whole rollouts and updates. MADSAC's and MADDPG's batch counts joint transitions (each holds n_agents rows); ``--rows``
 also times them with batch / n_agents joint transitions, the same number of agent rows per update as SAC.
 """
 
@@ -18,19 +19,29 @@ import time
 def bench(algo: str, scenario: str, steps: int, batch: int, net: list[int], n_envs: int = 4) -> float:
     import torch
 
-    from uavsearch.experiment import _maddpg_noise, algorithms
+    from uavsearch.algos import ON_POLICY
+    from uavsearch.experiment import _maddpg_noise, _on_policy, algorithms
+    from uavsearch.scenario import load_scenario
     from uavsearch.hparams import load_hparams
     from uavsearch.vec import make_vec_env
 
     torch.set_num_threads(1)
-    env = make_vec_env(scenario, 1, n_envs=n_envs, seed=0)
-    cfg = load_hparams(algo, scenario, overrides={"batch_size": batch, "policy": {"net_arch": net}})
-    kwargs = cfg.sb3_kwargs()
-    kwargs["learning_starts"] = 20 * env.num_envs
-    if algo == "maddpg":
-        kwargs.update(_maddpg_noise(cfg, env))
-    model = algorithms()[algo]("MlpPolicy", env, seed=0, **kwargs)
-    model.learn(kwargs["learning_starts"] + env.num_envs)
+    if algo in ON_POLICY:  # PPO: the hparams' own rollout and minibatch (its batch counts agent samples anyway)
+        cfg = load_hparams(algo, scenario, overrides={"policy": {"net_arch": net}})
+        env = make_vec_env(scenario, 1, n_envs=cfg.n_envs, seed=0, with_state=getattr(cfg, "critic_observes", False))
+        kwargs = cfg.sb3_kwargs()
+        env, policy = _on_policy(algo, cfg, load_scenario(scenario, 1), env, kwargs)
+        model = algorithms()[algo](policy, env, seed=0, **kwargs)
+        model.learn(env.num_envs * cfg.n_steps)  # one rollout and update first (compiles, allocates)
+    else:
+        env = make_vec_env(scenario, 1, n_envs=n_envs, seed=0)
+        cfg = load_hparams(algo, scenario, overrides={"batch_size": batch, "policy": {"net_arch": net}})
+        kwargs = cfg.sb3_kwargs()
+        kwargs["learning_starts"] = 20 * env.num_envs
+        if algo == "maddpg":
+            kwargs.update(_maddpg_noise(cfg, env))
+        model = algorithms()[algo]("MlpPolicy", env, seed=0, **kwargs)
+        model.learn(kwargs["learning_starts"] + env.num_envs)
     t0 = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False)
     dt = time.perf_counter() - t0
@@ -44,7 +55,7 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=2400)
     p.add_argument("--batch", type=int, default=256)
     p.add_argument("--net", default="256,256")
-    p.add_argument("--algos", default="sac,madsac,maddpg")
+    p.add_argument("--algos", default="sac,madsac,maddpg,ippo,mappo")
     p.add_argument("--rows", action="store_true", help="also time the multi-agent ones at batch / n_agents")
     args = p.parse_args()
     net = [int(x) for x in args.net.split(",")]
