@@ -54,16 +54,25 @@ def test_same_seed_same_model(tmp_path):
     assert all(torch.equal(pa[k], pb[k]) for k in pa)
 
 
-def test_resume_continues_the_step_count(tmp_path):
+def test_resume_continues_the_step_count(tmp_path, capsys):
     run = _train(tmp_path, "madsac", 240, 0, "--save-freq", "120")
-    rc = train_main(["--algo", "madsac", "--timesteps", "480", "--resume", str(run / "checkpoints" /
-                     "rl_model_240_steps.zip"), *TINY])
+    # the run's own arguments (algo, scenario overrides, n_envs, save_freq) come from its config.yml
+    rc = train_main(["--timesteps", "480", "--resume", str(run), "--no-progress"])
     assert rc == 0
+    assert f"from {run / 'model.zip'} (240 agent-steps" in capsys.readouterr().err
     from uavsearch.algos import MADSAC
 
     model = MADSAC.load(run / "model.zip")
     assert model.num_timesteps == 480
     assert (run / "resumed-240.monitor.csv").exists() and (run / "monitor.csv").exists()
+    cfg = yaml.safe_load(open(run / "config.yml"))
+    assert "--timesteps 240" in cfg["command"] and [r["start_timesteps"] for r in cfg["resumes"]] == [240]
+    # one replay buffer in the run: the final pair's
+    assert sorted(p.name for p in run.rglob("*.pkl")) == ["replay_buffer.pkl"]
+    # the budget is the run's: met, so nothing more is trained
+    rc = train_main(["--resume", str(run), "--no-progress"])
+    assert rc == 0 and "budget met (480 of 480 agent-steps" in capsys.readouterr().err
+    assert MADSAC.load(run / "model.zip").num_timesteps == 480
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -145,8 +145,11 @@ def train_parser() -> argparse.ArgumentParser:
                    help="evaluate deterministically every this many agent-steps (SB3's EvalCallback: "
                         "evaluations.npz, best_model.zip, TensorBoard eval/; 0: never)")
     p.add_argument("--eval-episodes", type=int, default=20, help="team episodes per evaluation (default 20)")
-    p.add_argument("--resume", default=None, help="a run folder or checkpoint .zip: continue it (model, replay "
-                   "buffer and step count)")
+    p.add_argument("--resume", default=None, metavar="RUN_FOLDER",
+                   help="continue a run: from its newest complete checkpoint (model.zip or checkpoints/, model and "
+                        "replay buffer as one pair), with the arguments in its config.yml unless given again, up to "
+                        "its budget: --timesteps and --episodes count the whole run. A checkpoint .zip resumes "
+                        "from that one. A run whose budget is met is left as it is (exit 0)")
     p.add_argument("--device", default="cpu", help="cpu (default), cuda, cuda:N or auto")
     p.add_argument("--threads", type=int, default=1,
                    help="torch CPU threads (default 1: small nets on a few cores run fastest single-threaded)")
@@ -157,7 +160,17 @@ def train_parser() -> argparse.ArgumentParser:
 def train_main(argv: list[str]) -> int:
     from uavsearch.experiment import TrainArgs, train
 
-    a = train_parser().parse_args(argv)
+    p = train_parser()
+    a = p.parse_args(argv)
+    if a.resume:  # the run's own arguments are the defaults: `train.py --resume RUN` is the same run, continued
+        from uavsearch.checkpoints import saved_train_args
+
+        try:
+            p.set_defaults(**saved_train_args(a.resume))
+        except ConfigError as err:
+            print(f"train.py: error: {err}", file=sys.stderr)
+            return 2
+        a = p.parse_args(argv)
     for name in ("threads", "eval_episodes"):
         if getattr(a, name) < 1:
             print(f"train.py: error: --{name.replace('_', '-')} must be at least 1", file=sys.stderr)

@@ -2,11 +2,13 @@
 
 The run folder (``<log_dir>/<algo>/<scenario>-<level>_s<seed>/``) holds:
 
-- ``model.zip`` (SB3's ``save``) and ``replay_buffer.pkl`` (for ``--resume``);
+- ``model.zip`` (SB3's ``save``) and ``replay_buffer.pkl`` (for ``--resume``), then ``model.json`` naming both
+  (``uavsearch.checkpoints``: every file written atomically, a model and its buffer a consistent pair);
 - ``config.yml``: the command line, the arguments, the resolved hyperparameters and the resolved scenario;
 - ``monitor.csv``: one row per team episode (team return r, length l, time t, detected, localized, neutralized,
   success, completion_min), SB3's monitor format (``resumed-<steps>.monitor.csv`` for a resumed part);
-- ``tb/``: TensorBoard logs; ``checkpoints/``: model and replay buffer every ``save_freq`` agent-steps;
+- ``tb/``: TensorBoard logs; ``checkpoints/``: a model and its manifest every ``save_freq`` agent-steps (and on
+  Ctrl-C), the replay buffer with the newest complete one only;
 - with ``eval_freq``: SB3's EvalCallback output, ``evaluations.npz`` (timesteps; results and ep_lengths, one per
   agent per team episode; successes, one per team episode) and ``best_model.zip`` (the best mean agent return).
 """
@@ -79,23 +81,15 @@ def run_name(args: TrainArgs, scenario_name: str) -> Path:
     return Path(args.log_dir) / args.algo / f"{scenario_name}-{args.level}_s{args.seed}"
 
 
-def _replay_buffer_for(model_path: Path) -> Path | None:
-    """The replay buffer saved next to a model: ``replay_buffer.pkl`` beside ``model.zip``, or SB3's checkpoint
-    name ``<prefix>_replay_buffer_<steps>_steps.pkl`` beside ``<prefix>_<steps>_steps.zip``."""
-    if model_path.name == "model.zip":
-        cand = model_path.with_name("replay_buffer.pkl")
-        return cand if cand.exists() else None
-    stem = model_path.stem  # e.g. rl_model_1200_steps
-    parts = stem.rsplit("_", 2)
-    if len(parts) == 3 and parts[2] == "steps":
-        cand = model_path.with_name(f"{parts[0]}_replay_buffer_{parts[1]}_steps.pkl")
-        return cand if cand.exists() else None
-    return None
-
-
 def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
-    """Train one run; returns its folder. Ctrl-C saves a checkpoint (model and replay buffer) and re-raises."""
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, StopTrainingOnMaxEpisodes
+    """Train one run; returns its folder. Ctrl-C saves a checkpoint (model and replay buffer) and re-raises.
+
+    With ``args.resume`` the run continues from its newest complete checkpoint up to its budget: ``timesteps``
+    agent-steps and ``episodes`` team episodes in all, counting what it had done; a run whose budget is met is left
+    as it is."""
+    from stable_baselines3.common.callbacks import CallbackList, StopTrainingOnMaxEpisodes
+
+    from uavsearch import checkpoints
 
     from uavsearch.config import parse_assignments
     from uavsearch.vec import make_vec_env
@@ -113,24 +107,28 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
     scenario = load_scenario(base, args.level, **cfg.env_kwargs) if cfg.env_kwargs else base
     device = resolve_device(args.device)
     run_dir = Path(args.run_dir) if args.run_dir else run_name(args, base.name)
-    resume_from = None
+    resume = None
     if args.resume:
-        resume_from = Path(args.resume)
-        if resume_from.is_dir():
-            resume_from = resume_from / "model.zip"
-        if not resume_from.exists():
-            raise ConfigError(f"--resume {args.resume!r}: no model there (a run folder with model.zip, or a .zip)")
-        if not args.run_dir:
-            run_dir = resume_from.parent.parent if resume_from.parent.name == "checkpoints" else resume_from.parent
+        resumed_dir, resume = checkpoints.checkpoint_to_resume(Path(args.resume))
+        run_dir = Path(args.run_dir) if args.run_dir else resumed_dir
     run_dir.mkdir(parents=True, exist_ok=True)
+    total = args.timesteps if args.timesteps is not None else cfg.n_timesteps
 
     algo_cls = algos[args.algo]
     n_agents = scenario.n_uavs + scenario.n_helicopters
-    if resume_from is not None:
-        model = algo_cls.load(resume_from, device=device)
+    model, start, done = None, 0, 0  # done: team episodes before this part
+    if resume is not None:
+        model = algo_cls.load(resume.model, device=device)
         start = model.num_timesteps
-    else:
-        model, start = None, 0
+        done = resume.episodes if resume.episodes is not None else checkpoints.episodes_logged(resumed_dir)
+        if start >= total or (args.episodes and done >= args.episodes):
+            print(f"{run_dir}: budget met ({start} of {total} agent-steps, {done} of {args.episodes or '-'} team "
+                  "episodes); nothing to train", file=sys.stderr)
+            return run_dir
+        print(f"resuming {run_dir} from {resume.model} ({start} agent-steps, {done} team episodes)", file=sys.stderr)
+        if run_dir == resumed_dir:
+            checkpoints.remove_partial_files(run_dir)
+            checkpoints.trim_monitor(resume)
     # SB3's ResultsWriter appends ".monitor.csv" unless the name ends so; a resumed run keeps the first log
     monitor = run_dir / ("monitor.csv" if start == 0 else f"resumed-{start}.monitor.csv")
     # a critic (or MAPPO's value) on state() or the privileged state: the states travel in the infos
@@ -154,27 +152,35 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
         model = algo_cls(policy, env, seed=args.seed, device=device, verbose=0,
                          tensorboard_log=str(run_dir / "tb"), **kwargs)
     else:
-        model.set_env(env)
-        buffer = _replay_buffer_for(resume_from)
-        if buffer is not None:
-            model.load_replay_buffer(buffer)
-    total = args.timesteps if args.timesteps is not None else cfg.n_timesteps
+        if resume.vecnormalize is not None:
+            from stable_baselines3.common.vec_env import VecNormalize
 
+            env = VecNormalize.load(str(resume.vecnormalize), env.venv)  # the run's running return scale
+        model.set_env(env)
+        if resume.replay_buffer is not None:
+            model.load_replay_buffer(resume.replay_buffer)
+
+    command = " ".join(shlex.quote(a) for a in ["python", "train.py", *(argv or [])])
+    previous = {}
+    if resume is not None and (run_dir / "config.yml").is_file():
+        previous = yaml.safe_load((run_dir / "config.yml").read_text()) or {}
     config = {
-        "command": " ".join(shlex.quote(a) for a in ["python", "train.py", *(argv or [])]),
+        "command": previous.get("command", command),  # the run's own command; its resumes are listed below
         "args": dataclasses.asdict(args), "algo": args.algo, "level": args.level, "seed": args.seed,
         "n_agents": n_agents, "hparams": to_dict(cfg), "scenario": to_dict(scenario),
-        "resumed_from": str(resume_from) if resume_from else None, "start_timesteps": start,
+        "resumed_from": str(resume.model) if resume else None, "start_timesteps": start,
+        "resumes": [*previous.get("resumes", []), {"command": command, "from": str(resume.model), "start_timesteps":
+                                                   start, "start_episodes": done}] if resume else [],
         "versions": _versions(), "device": device,
     }
-    with open(run_dir / "config.yml", "w") as fh:
-        yaml.safe_dump(json.loads(json.dumps(config)), fh, sort_keys=False)
+    checkpoints.atomic_write_text(run_dir / "config.yml",
+                                  yaml.safe_dump(json.loads(json.dumps(config)), sort_keys=False))
 
     callbacks = []
     if args.save_freq > 0:
         # CheckpointCallback counts calls (vec steps): one call is n_envs * n_agents agent-steps
-        callbacks.append(CheckpointCallback(max(1, args.save_freq // env.num_envs), str(run_dir / "checkpoints"),
-                                            save_replay_buffer=True, verbose=0))
+        callbacks.append(checkpoints.AtomicCheckpointCallback(max(1, args.save_freq // env.num_envs),
+                                                              str(run_dir / checkpoints.CHECKPOINTS), start_episodes=done))
     eval_env = None
     if args.eval_freq > 0:
         from stable_baselines3.common.callbacks import EvalCallback
@@ -188,23 +194,20 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
                                       best_model_save_path=str(run_dir), deterministic=True, warn=False, verbose=0))
     if args.episodes:
         # SB3 counts one episode per finished row; a team episode finishes n_agents rows of one of n_envs copies
-        callbacks.append(StopTrainingOnMaxEpisodes(math.ceil(args.episodes / cfg.n_envs), verbose=0))
+        # (the run's episodes in all: those before this part are already played)
+        callbacks.append(StopTrainingOnMaxEpisodes(math.ceil((args.episodes - done) / cfg.n_envs), verbose=0))
+    monitor_env = checkpoints.team_monitor(env)
     try:
-        model.learn(total_timesteps=max(total - start, 0) if resume_from else total, callback=CallbackList(callbacks),
-                    progress_bar=args.progress, reset_num_timesteps=resume_from is None, tb_log_name="run")
+        model.learn(total_timesteps=total - start, callback=CallbackList(callbacks), progress_bar=args.progress,
+                    reset_num_timesteps=resume is None, tb_log_name="run")
     except KeyboardInterrupt:
-        ckpt = run_dir / "checkpoints"
-        ckpt.mkdir(exist_ok=True)
-        model.save(ckpt / f"interrupted_{model.num_timesteps}_steps")
-        if hasattr(model, "replay_buffer"):
-            model.save_replay_buffer(ckpt / f"interrupted_replay_buffer_{model.num_timesteps}_steps")
-        print(f"\ninterrupted: saved {ckpt}/interrupted_{model.num_timesteps}_steps.zip (and its replay buffer); "
-              f"continue with --resume {ckpt}/interrupted_{model.num_timesteps}_steps.zip", file=sys.stderr)
+        ckpt = checkpoints.save_checkpoint(model, run_dir / checkpoints.CHECKPOINTS, "interrupted",
+                                           done + monitor_env.episode_count, monitor_env)
+        print(f"\ninterrupted: saved {ckpt.model} (and its replay buffer); continue with --resume {run_dir}",
+              file=sys.stderr)
         env.close()
         raise
-    model.save(run_dir / "model.zip")
-    if hasattr(model, "replay_buffer"):
-        model.save_replay_buffer(run_dir / "replay_buffer.pkl")
+    checkpoints.save_final(model, run_dir, done + monitor_env.episode_count, monitor_env)
     env.close()
     if eval_env is not None:
         eval_env.close()

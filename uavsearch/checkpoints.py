@@ -1,0 +1,342 @@
+"""Crash-safe checkpoints of a run folder, and which one ``train.py --resume`` continues from.
+
+A *checkpoint* is a model (``.zip``), its replay buffer (``.pkl``, off-policy learners only) and, where the env is
+wrapped in SB3's ``VecNormalize``, its running statistics (``.pkl``), followed by a *manifest*: a small JSON file
+written last that names those files with their sizes in bytes, the agent-steps and the team episodes done. Every file
+is written to a temporary file in the same folder, flushed to disk and renamed over its name (``os.replace``), so a
+killed process leaves either the old file or the new one, never a truncated one; at worst a ``.*.tmp`` file, which the
+next resume removes. A checkpoint is *complete* when its manifest parses and every file it names exists with the size
+it records. The layout, in a run folder:
+
+- ``checkpoints/<prefix>_<N>_steps.zip``, ``<prefix>_replay_buffer_<N>_steps.pkl`` (SB3's ``CheckpointCallback``
+  names), ``<prefix>_vecnormalize_<N>_steps.pkl``, then ``<prefix>_<N>_steps.json``; the prefix is ``rl_model`` every
+  ``--save-freq`` agent-steps, ``interrupted`` on Ctrl-C;
+- ``model.zip``, ``replay_buffer.pkl``, ``vecnormalize.pkl``, then ``model.json``: the run's latest final save. Before
+  they are rewritten ``model.json`` is made *pending* (it names no files), so a kill while saving them cannot pass an
+  old model off with a new buffer.
+
+Only the newest complete checkpoint keeps its replay buffer (~136 MB at 100k transitions): once a new one is complete,
+the older buffers in the run folder are deleted. Older models and manifests stay (they are small); their checkpoint is
+then incomplete, which is what it is: a model without the buffer it was trained with.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import re
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import BinaryIO
+
+from stable_baselines3.common.callbacks import CheckpointCallback
+
+from uavsearch.config import ConfigError
+
+MANIFEST_VERSION = 1
+FINAL_MANIFEST = "model.json"
+CHECKPOINTS = "checkpoints"
+TMP_SUFFIX = ".tmp"
+# Test hook: while writing a file whose name is this variable's value, sleep (UAVSEARCH_TEST_PAUSE_S seconds,
+# default 600) after the data is written and before the rename, so that a test can kill the process mid-write.
+PAUSE_ENV = "UAVSEARCH_TEST_PAUSE_WRITE"
+_MONITOR_HEADER_LINES = 2  # SB3's monitor CSV: a '#{json}' line, then the column names
+
+
+def _fsync_dir(folder: Path) -> None:
+    """Make a rename in ``folder`` durable (POSIX; a no-op where directories cannot be opened)."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def atomic_write(path: Path, write: Callable[[BinaryIO], None]) -> int:
+    """Write ``path`` through ``write(binary file)`` so that it appears whole or not at all; returns its size in bytes.
+
+    The data goes to a hidden temporary file in the same folder (a rename is atomic within one file system), which is
+    fsynced, then renamed over ``path``; on an exception the temporary file is removed.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=TMP_SUFFIX)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+            fh.flush()
+            if os.environ.get(PAUSE_ENV) == path.name:
+                time.sleep(float(os.environ.get("UAVSEARCH_TEST_PAUSE_S", "600")))
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:  # KeyboardInterrupt too: no stray temporary file from a clean exit
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    _fsync_dir(path.parent)
+    return path.stat().st_size
+
+
+def atomic_write_text(path: Path, text: str) -> int:
+    return atomic_write(path, lambda fh: fh.write(text.encode()))
+
+
+def remove_partial_files(run_dir: Path) -> list[Path]:
+    """Delete the temporary files that killed writes left in a run folder and its checkpoints; returns them."""
+    run_dir = Path(run_dir)
+    stale = [p for folder in (run_dir, run_dir / CHECKPOINTS) if folder.is_dir()
+             for p in folder.glob(f".*{TMP_SUFFIX}")]
+    for p in stale:
+        p.unlink(missing_ok=True)
+    return stale
+
+
+@dataclass(frozen=True)
+class Checkpoint:
+    """A complete checkpoint: its files (None where it has none), agent-steps and team episodes done.
+
+    ``monitor``/``monitor_rows``: the monitor CSV of the training part that wrote it and that part's episodes at the
+    time; ``episodes`` is None for a model without a manifest (written before this module), counted from the logs.
+    """
+
+    model: Path
+    replay_buffer: Path | None
+    vecnormalize: Path | None
+    num_timesteps: int | None
+    episodes: int | None
+    monitor: Path | None = None
+    monitor_rows: int | None = None
+    manifest: Path | None = None
+
+
+def _manifest_files(manifest: Path) -> dict | None:
+    """The manifest's content if it is complete (parses, names a model, every named file exists with its size)."""
+    try:
+        data = json.loads(manifest.read_text())
+    except (OSError, ValueError):
+        return None
+    files = data.get("files") if isinstance(data, dict) else None
+    if not isinstance(files, dict) or "model" not in files:
+        return None  # a pending final manifest, or not one of ours
+    for entry in files.values():
+        p = manifest.parent / entry["name"]
+        if not p.is_file() or p.stat().st_size != entry["bytes"]:
+            return None
+    return data
+
+
+def read_manifest(manifest: Path) -> Checkpoint | None:
+    """The checkpoint a manifest describes, or None when it is not complete."""
+    data = _manifest_files(Path(manifest))
+    if data is None:
+        return None
+    named = {k: Path(manifest).parent / v["name"] for k, v in data["files"].items()}
+    monitor = data.get("monitor")
+    return Checkpoint(named["model"], named.get("replay_buffer"), named.get("vecnormalize"),
+                      int(data["num_timesteps"]), int(data["episodes"]),
+                      _run_dir_of(Path(manifest)) / monitor if monitor else None, data.get("monitor_rows"),
+                      Path(manifest))
+
+
+def _run_dir_of(path: Path) -> Path:
+    """The run folder of a file in it or in its ``checkpoints/``."""
+    return path.parent.parent if path.parent.name == CHECKPOINTS else path.parent
+
+
+def manifest_for(model_path: Path) -> Path:
+    """The manifest beside a model: ``model.json`` for ``model.zip``, ``<stem>.json`` for a checkpoint."""
+    model_path = Path(model_path)
+    return model_path.with_name(FINAL_MANIFEST) if model_path.name == "model.zip" else model_path.with_suffix(".json")
+
+
+def newest_complete(run_dir: Path) -> Checkpoint | None:
+    """The run's newest complete checkpoint: the most agent-steps among ``model.json`` and ``checkpoints/*.json``,
+    the final save on a tie. A legacy ``model.zip`` (no ``model.json`` at all, written before manifests existed) is
+    taken as it is, with ``replay_buffer.pkl`` where there is one; a *pending* ``model.json`` is not."""
+    run_dir = Path(run_dir)
+    final = run_dir / FINAL_MANIFEST
+    found = [c for c in map(read_manifest, sorted((run_dir / CHECKPOINTS).glob("*.json"))) if c is not None]
+    if final.exists():
+        c = read_manifest(final)
+        found += [c] if c is not None else []
+    elif (run_dir / "model.zip").is_file():
+        buffer = run_dir / "replay_buffer.pkl"
+        norm = run_dir / "vecnormalize.pkl"
+        return Checkpoint(run_dir / "model.zip", buffer if buffer.is_file() else None, norm if norm.is_file() else None,
+                          None, None)
+    if not found:
+        return None
+    return max(found, key=lambda c: (c.num_timesteps, c.model.name == "model.zip"))
+
+
+def checkpoint_to_resume(path: Path) -> tuple[Path, Checkpoint]:
+    """(run folder, checkpoint) for ``--resume PATH``: a run folder (its newest complete checkpoint) or a model .zip
+    (its own manifest must then be complete; a .zip without one is taken with the buffer SB3 named beside it)."""
+    path = Path(path)
+    if path.is_dir():
+        ckpt = newest_complete(path)
+        if ckpt is None:
+            raise ConfigError(f"--resume {str(path)!r}: no model there: neither model.zip with a complete model.json "
+                              f"nor a complete checkpoint in {CHECKPOINTS}/ (a manifest naming files that exist)")
+        return path, ckpt
+    if path.suffix != ".zip" or not path.is_file():
+        raise ConfigError(f"--resume {str(path)!r}: no model there (a run folder, or a model .zip)")
+    run_dir = _run_dir_of(path)
+    manifest = manifest_for(path)
+    if manifest.exists():
+        ckpt = read_manifest(manifest)
+        if ckpt is None:
+            raise ConfigError(f"--resume {str(path)!r}: {manifest.name} is not complete (a file it names is missing or "
+                              "was cut short; only the newest checkpoint keeps its replay buffer): resume the run "
+                              f"folder {str(run_dir)!r} instead")
+        return run_dir, ckpt
+    buffer = _sb3_buffer_beside(path)
+    return run_dir, Checkpoint(path, buffer, None, None, None)
+
+
+def _sb3_buffer_beside(model_path: Path) -> Path | None:
+    """SB3's name for a model's replay buffer: ``replay_buffer.pkl`` beside ``model.zip``,
+    ``<prefix>_replay_buffer_<N>_steps.pkl`` beside ``<prefix>_<N>_steps.zip``."""
+    m = re.fullmatch(r"(.+)_(\d+)_steps", model_path.stem)
+    name = "replay_buffer.pkl" if model_path.name == "model.zip" else \
+        f"{m.group(1)}_replay_buffer_{m.group(2)}_steps.pkl" if m else None
+    return model_path.with_name(name) if name and model_path.with_name(name).is_file() else None
+
+
+# train.py's arguments that make the run what it is, restored from its config.yml by --resume
+RESUMED_ARGS = ("algo", "scenario", "level", "timesteps", "episodes", "seed", "hparams", "set", "n_envs", "save_freq",
+                "eval_freq", "eval_episodes", "device")
+
+
+def saved_train_args(path: str | Path) -> dict:
+    """The :data:`RESUMED_ARGS` of the run that ``--resume PATH`` names, from its ``config.yml`` (``{}`` without one)."""
+    import yaml
+
+    path = Path(path)
+    config = (path if path.is_dir() else _run_dir_of(path)) / "config.yml"
+    if not config.is_file():
+        return {}
+    try:
+        saved = (yaml.safe_load(config.read_text()) or {}).get("args") or {}
+    except yaml.YAMLError as err:
+        raise ConfigError(f"--resume {str(path)!r}: {config} does not parse: {err}") from err
+    out = {k: saved[k] for k in RESUMED_ARGS if k in saved}
+    if "set" in out:
+        out["set"] = list(out["set"])
+    return out
+
+
+def monitor_rows(path: Path) -> int:
+    """Episode rows of one SB3 monitor CSV."""
+    with open(path) as fh:
+        return max(0, sum(1 for _ in fh) - _MONITOR_HEADER_LINES)
+
+
+def episodes_logged(run_dir: Path) -> int:
+    """Team episodes in a run folder's monitor logs (``monitor.csv`` and every ``resumed-*.monitor.csv``)."""
+    return sum(monitor_rows(p) for p in sorted(Path(run_dir).glob("*monitor.csv")))
+
+
+def trim_monitor(ckpt: Checkpoint) -> None:
+    """Cut the monitor log of the part that wrote ``ckpt`` back to the episodes it had then: the episodes after it
+    were played by a policy the resume throws away, and would otherwise be counted twice."""
+    if ckpt.monitor is None or ckpt.monitor_rows is None or not ckpt.monitor.is_file():
+        return
+    lines = ckpt.monitor.read_text().splitlines(keepends=True)
+    keep = _MONITOR_HEADER_LINES + ckpt.monitor_rows
+    if len(lines) > keep:
+        atomic_write_text(ckpt.monitor, "".join(lines[:keep]))
+
+
+def save_pair(model, folder: Path, names: dict[str, str], manifest: Path, episodes: int, monitor=None) -> Checkpoint:
+    """Write a model with its replay buffer (and VecNormalize statistics) into ``folder``, then its manifest.
+
+    :param names: file names for ``model`` and, when the model has them, ``replay_buffer`` and ``vecnormalize``
+    :param manifest: the manifest's path, written last
+    :param episodes: team episodes of the run so far (all parts)
+    :param monitor: the TeamMonitor of the part being trained (its log file and episodes), or None
+    """
+    folder = Path(folder)
+    files = {}
+    # the large buffer first: a kill then leaves at most a buffer without a model or a manifest
+    if getattr(model, "replay_buffer", None) is not None:
+        size = atomic_write(folder / names["replay_buffer"],
+                            lambda fh: pickle.dump(model.replay_buffer, fh, protocol=pickle.HIGHEST_PROTOCOL))
+        files["replay_buffer"] = {"name": names["replay_buffer"], "bytes": size}
+    norm = model.get_vec_normalize_env()
+    if norm is not None:
+        size = atomic_write(folder / names["vecnormalize"], lambda fh: pickle.dump(norm, fh))
+        files["vecnormalize"] = {"name": names["vecnormalize"], "bytes": size}
+    files["model"] = {"name": names["model"], "bytes": atomic_write(folder / names["model"], model.save)}
+    log = getattr(getattr(monitor, "results_writer", None), "file_handler", None)
+    data = {"version": MANIFEST_VERSION, "num_timesteps": int(model.num_timesteps), "episodes": int(episodes),
+            "files": files, "monitor": Path(log.name).name if log else None,
+            "monitor_rows": int(monitor.episode_count) if monitor is not None else None}
+    atomic_write_text(manifest, json.dumps(data, indent=1) + "\n")
+    ckpt = read_manifest(manifest)
+    _delete_older_buffers(_run_dir_of(Path(manifest)), keep=ckpt.replay_buffer)
+    return ckpt
+
+
+def _delete_older_buffers(run_dir: Path, keep: Path | None) -> None:
+    if keep is None:
+        return
+    for p in [run_dir / "replay_buffer.pkl", *(run_dir / CHECKPOINTS).glob("*_replay_buffer_*_steps.pkl")]:
+        if p.is_file() and p.resolve() != keep.resolve():
+            p.unlink()
+
+
+def save_checkpoint(model, folder: Path, prefix: str, episodes: int, monitor=None) -> Checkpoint:
+    """A checkpoint in ``folder`` with SB3's ``CheckpointCallback`` names, ``<prefix>_<N>_steps.json`` last."""
+    n = int(model.num_timesteps)
+    names = {"model": f"{prefix}_{n}_steps.zip", "replay_buffer": f"{prefix}_replay_buffer_{n}_steps.pkl",
+             "vecnormalize": f"{prefix}_vecnormalize_{n}_steps.pkl"}
+    return save_pair(model, folder, names, Path(folder) / f"{prefix}_{n}_steps.json", episodes, monitor)
+
+
+def save_final(model, run_dir: Path, episodes: int, monitor=None) -> Checkpoint:
+    """``model.zip``, ``replay_buffer.pkl`` (``vecnormalize.pkl``), then ``model.json``; pending while they are
+    being replaced. Checkpoint buffers are then deleted: the final pair is the newest."""
+    run_dir = Path(run_dir)
+    atomic_write_text(run_dir / FINAL_MANIFEST, json.dumps({"version": MANIFEST_VERSION, "pending": True}) + "\n")
+    names = {"model": "model.zip", "replay_buffer": "replay_buffer.pkl", "vecnormalize": "vecnormalize.pkl"}
+    return save_pair(model, run_dir, names, run_dir / FINAL_MANIFEST, episodes, monitor)
+
+
+def team_monitor(env):
+    """The :class:`uavsearch.vec.TeamMonitor` inside a (wrapped) VecEnv, or None."""
+    from uavsearch.vec import TeamMonitor
+
+    while env is not None and not isinstance(env, TeamMonitor):
+        env = getattr(env, "venv", None)
+    return env
+
+
+class AtomicCheckpointCallback(CheckpointCallback):
+    """SB3's CheckpointCallback (same schedule, folder and names), its save made crash-safe by
+    :func:`save_checkpoint`: atomic files, a manifest last, and only the newest replay buffer kept.
+
+    :param save_freq: save every this many calls (vec steps: ``n_envs * n_agents`` agent-steps each)
+    :param start_episodes: team episodes the run had done before this part of its training
+    """
+
+    def __init__(self, save_freq: int, save_path: str, name_prefix: str = "rl_model", start_episodes: int = 0,
+                 verbose: int = 0):
+        super().__init__(save_freq, save_path, name_prefix, save_replay_buffer=True, save_vecnormalize=True,
+                         verbose=verbose)
+        self.start_episodes = start_episodes
+
+    def _on_step(self) -> bool:
+        if self.n_calls % self.save_freq == 0:
+            monitor = team_monitor(self.training_env)
+            ckpt = save_checkpoint(self.model, Path(self.save_path), self.name_prefix,
+                                   self.start_episodes + (monitor.episode_count if monitor else 0), monitor)
+            if self.verbose >= 2:
+                print(f"Saving checkpoint {ckpt.manifest}")
+        return True
