@@ -38,8 +38,8 @@ class TrainArgs:
     algo: str = "madsac"
     scenario: str = "surveillance"
     level: int = 1
-    timesteps: int | None = None  # agent-steps; None: the hparams' n_timesteps
-    episodes: int | None = None  # stop after this many team episodes (on top of timesteps)
+    timesteps: int | None = None  # agent-steps of the run in all (a resumed run's count on); None: hparams' n_timesteps
+    episodes: int | None = None  # also stop once the run has this many team episodes in all
     seed: int = 0
     log_dir: str = "runs"
     hparams: str | None = None
@@ -90,7 +90,6 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
     from stable_baselines3.common.callbacks import CallbackList, StopTrainingOnMaxEpisodes
 
     from uavsearch import checkpoints
-
     from uavsearch.config import parse_assignments
     from uavsearch.vec import make_vec_env
 
@@ -179,8 +178,8 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
     callbacks = []
     if args.save_freq > 0:
         # CheckpointCallback counts calls (vec steps): one call is n_envs * n_agents agent-steps
-        callbacks.append(checkpoints.AtomicCheckpointCallback(max(1, args.save_freq // env.num_envs),
-                                                              str(run_dir / checkpoints.CHECKPOINTS), start_episodes=done))
+        callbacks.append(checkpoints.AtomicCheckpointCallback(
+            max(1, args.save_freq // env.num_envs), str(run_dir / checkpoints.CHECKPOINTS), start_episodes=done))
     eval_env = None
     if args.eval_freq > 0:
         from stable_baselines3.common.callbacks import EvalCallback
@@ -203,7 +202,7 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
     except KeyboardInterrupt:
         ckpt = checkpoints.save_checkpoint(model, run_dir / checkpoints.CHECKPOINTS, "interrupted",
                                            done + monitor_env.episode_count, monitor_env)
-        print(f"\ninterrupted: saved {ckpt.model} (and its replay buffer); continue with --resume {run_dir}",
+        print(f"\ninterrupted: saved {ckpt.manifest} (model and replay buffer); continue with --resume {run_dir}",
               file=sys.stderr)
         env.close()
         raise

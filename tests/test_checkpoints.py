@@ -1,0 +1,209 @@
+"""Crash-safe checkpoints: atomic writes, the newest complete checkpoint, SIGKILL mid-write then --resume."""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from uavsearch import checkpoints
+from uavsearch.checkpoints import CHECKPOINTS, newest_complete, save_checkpoint, save_final
+from uavsearch.cli import train_main
+from uavsearch.config import ConfigError
+
+from test_train import TINY
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
+
+class StubModel:
+    """What the checkpoint code uses of an SB3 model: ``save(file)``, ``num_timesteps``, ``replay_buffer`` (absent
+    for an on-policy learner) and ``get_vec_normalize_env()``."""
+
+    def __init__(self, num_timesteps: int, buffer: bool = True):
+        self.num_timesteps = num_timesteps
+        if buffer:
+            self.replay_buffer = {"transitions": list(range(num_timesteps))}
+
+    def save(self, fh):
+        fh.write(b"model at %d" % self.num_timesteps)
+
+    def get_vec_normalize_env(self):
+        return None
+
+
+def _steps(ckpt):
+    return None if ckpt is None else ckpt.num_timesteps
+
+
+def test_only_the_newest_checkpoint_keeps_its_buffer(tmp_path):
+    folder = tmp_path / CHECKPOINTS
+    for n in (120, 240, 360):
+        ckpt = save_checkpoint(StubModel(n), folder, "rl_model", episodes=n // 60)
+    assert sorted(p.name for p in folder.glob("*.pkl")) == ["rl_model_replay_buffer_360_steps.pkl"]
+    assert len(list(folder.glob("*.zip"))) == 3  # older models stay
+    best = newest_complete(tmp_path)
+    assert best == ckpt and (best.num_timesteps, best.episodes) == (360, 6)
+    assert pickle.loads(best.replay_buffer.read_bytes())["transitions"][-1] == 359
+    assert json.loads((folder / "rl_model_360_steps.json").read_text())["files"]["model"]["name"] == \
+        "rl_model_360_steps.zip"
+
+
+def test_a_partial_newest_checkpoint_is_passed_over(tmp_path):
+    folder = tmp_path / CHECKPOINTS
+    for n in (120, 240):
+        save_checkpoint(StubModel(n), folder, "rl_model", episodes=0)
+    # killed while writing checkpoint 360: its buffer written, the model a temporary file, no manifest
+    checkpoints.atomic_write(folder / "rl_model_replay_buffer_360_steps.pkl", lambda fh: fh.write(b"buffer"))
+    (folder / ".rl_model_360_steps.zip.abc.tmp").write_bytes(b"PK\x03")
+    assert _steps(newest_complete(tmp_path)) == 240
+    # a manifest that does not parse, or names a file of another size, is not complete either
+    (folder / "rl_model_480_steps.json").write_text('{"num_timesteps": 480, "fi')
+    (folder / "rl_model_600_steps.zip").write_bytes(b"cut")
+    save = json.loads((folder / "rl_model_240_steps.json").read_text())
+    save.update(num_timesteps=600, files={"model": {"name": "rl_model_600_steps.zip", "bytes": 4096}})
+    (folder / "rl_model_600_steps.json").write_text(json.dumps(save))
+    best = newest_complete(tmp_path)
+    assert _steps(best) == 240 and best.replay_buffer.name == "rl_model_replay_buffer_240_steps.pkl"
+    assert sorted(p.name for p in checkpoints.remove_partial_files(tmp_path)) == [".rl_model_360_steps.zip.abc.tmp"]
+    # an older checkpoint whose buffer was deleted is not complete: resuming it by name is a clear error
+    with pytest.raises(ConfigError, match="rl_model_120_steps.json is not complete"):
+        checkpoints.checkpoint_to_resume(folder / "rl_model_120_steps.zip")
+
+
+def test_the_final_save_and_its_pending_marker(tmp_path):
+    save_checkpoint(StubModel(240), tmp_path / CHECKPOINTS, "rl_model", episodes=4)
+    save_final(StubModel(240), tmp_path, episodes=4)
+    best = newest_complete(tmp_path)
+    assert best.model.name == "model.zip" and best.replay_buffer.name == "replay_buffer.pkl"  # a tie: the final
+    assert [p.name for p in tmp_path.rglob("*.pkl")] == ["replay_buffer.pkl"]
+    # resumed to 480, checkpointed at 360, killed while the final pair was being replaced: the checkpoint, not an
+    # old model.zip beside a newer buffer
+    save_checkpoint(StubModel(360), tmp_path / CHECKPOINTS, "rl_model", episodes=6)
+    assert newest_complete(tmp_path).model.name == "rl_model_360_steps.zip"  # more steps than model.zip
+    checkpoints.atomic_write_text(tmp_path / "model.json", '{"version": 1, "pending": true}')
+    assert newest_complete(tmp_path).model.name == "rl_model_360_steps.zip"
+    # a run written before manifests: model.zip is taken as it is
+    legacy = tmp_path / "legacy"
+    legacy.mkdir()
+    (legacy / "model.zip").write_bytes(b"PK")
+    best = newest_complete(legacy)
+    assert best.model == legacy / "model.zip" and best.replay_buffer is None and best.num_timesteps is None
+    with pytest.raises(ConfigError, match="no model there"):
+        checkpoints.checkpoint_to_resume(tmp_path / "no_such_run")
+    (tmp_path / "empty_run").mkdir()
+    with pytest.raises(ConfigError, match="no model there"):
+        checkpoints.checkpoint_to_resume(tmp_path / "empty_run")
+
+
+def test_a_failed_write_keeps_the_old_file(tmp_path):
+    path = tmp_path / "model.zip"
+    checkpoints.atomic_write(path, lambda fh: fh.write(b"old"))
+
+    def fail(fh):
+        fh.write(b"half of the new")
+        raise OSError("disk full")
+
+    with pytest.raises(OSError, match="disk full"):
+        checkpoints.atomic_write(path, fail)
+    assert path.read_bytes() == b"old" and os.listdir(tmp_path) == ["model.zip"]
+
+
+def test_an_on_policy_checkpoint_is_the_model_alone(tmp_path):
+    ckpt = save_checkpoint(StubModel(96, buffer=False), tmp_path / CHECKPOINTS, "rl_model", episodes=1)
+    assert ckpt.replay_buffer is None and ckpt.vecnormalize is None
+    assert list(json.loads(ckpt.manifest.read_text())["files"]) == ["model"]
+    assert newest_complete(tmp_path) == ckpt
+
+
+def test_sigkill_while_writing_a_checkpoint_then_resume(tmp_path, capsys):
+    """A real training killed mid-write of its second checkpoint's replay buffer resumes from the first checkpoint,
+    buffer included, to the run's requested step count."""
+    root = Path(__file__).resolve().parents[1]
+    steps, save_freq = 480, 120
+    cmd = [sys.executable, str(root / "train.py"), "--algo", "madsac", "--timesteps", str(steps), "--save-freq",
+           str(save_freq), "--log-dir", str(tmp_path), *TINY]
+    env = {**os.environ, checkpoints.PAUSE_ENV: "rl_model_replay_buffer_240_steps.pkl", "UAVSEARCH_TEST_PAUSE_S": "120"}
+    proc = subprocess.Popen(cmd, cwd=root, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    run = tmp_path / "madsac" / "surveillance-1_s0"
+    folder = run / CHECKPOINTS
+    deadline = time.time() + 90
+    try:
+        while not list(folder.glob(".rl_model_replay_buffer_240_steps.pkl.*.tmp")):
+            assert proc.poll() is None, proc.stderr.read()
+            assert time.time() < deadline, "the write of checkpoint 240 never started"
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGKILL)
+    finally:
+        proc.kill()
+        proc.communicate(timeout=30)
+    assert proc.returncode == -signal.SIGKILL
+    partial = list(folder.glob(".*.tmp"))
+    assert len(partial) == 1 and partial[0].stat().st_size > 0  # killed during the write
+    assert not (folder / "rl_model_replay_buffer_240_steps.pkl").exists() and not (run / "model.zip").exists()
+    first = checkpoints.read_manifest(folder / "rl_model_120_steps.json")
+    buffer_at_120 = pickle.loads(first.replay_buffer.read_bytes())
+    n = buffer_at_120.size()
+
+    assert train_main(["--resume", str(run), "--no-progress"]) == 0  # --timesteps 480 etc. from its config.yml
+    err = capsys.readouterr().err
+    assert f"from {folder / 'rl_model_120_steps.zip'} (120 agent-steps" in err
+    from uavsearch.algos import MADSAC
+
+    model = MADSAC.load(run / "model.zip")
+    assert model.num_timesteps == steps
+    # the buffer came with the model: it begins with the checkpoint's transitions, then the resumed part's
+    model.load_replay_buffer(run / "replay_buffer.pkl")
+    assert n > 0 and model.replay_buffer.size() > 2 * n
+    np.testing.assert_array_equal(model.replay_buffer.observations[:n], buffer_at_120.observations[:n])
+    final = newest_complete(run)
+    assert final.model == run / "model.zip" and final.num_timesteps == steps
+    assert not list(run.rglob(".*.tmp")) and [p.name for p in run.rglob("*.pkl")] == ["replay_buffer.pkl"]
+    # the monitor log kept the episodes up to the checkpoint resumed from, then the resumed part's
+    assert checkpoints.monitor_rows(run / "monitor.csv") == first.monitor_rows
+    assert final.episodes == checkpoints.episodes_logged(run) > first.episodes
+    assert yaml.safe_load(open(run / "config.yml"))["resumes"][0]["from"] == str(folder / "rl_model_120_steps.zip")
+
+
+def test_on_policy_resume_keeps_the_vecnormalize_statistics(tmp_path, capsys):
+    """IPPO with reward normalization: the checkpoint is the model and the running return scale, no buffer."""
+    tiny = ["--algo", "ippo", "--set", "n_steps=16", "--set", "batch_size=48", "--set", "n_epochs=1",
+            "--set", "normalize_reward=true", "--set", "policy.net_arch=[16,16]", "--set", "env_kwargs.width_km=20.0",
+            "--set", "env_kwargs.height_km=10.0", "--set", "env_kwargs.datum_km=[10.0,5.0]",
+            "--set", "env_kwargs.red_start_km=[5.0,5.0]", "--set", "env_kwargs.t_max_min=5.0", "--n-envs", "2",
+            "--no-progress", "--log-dir", str(tmp_path)]
+    assert train_main([*tiny, "--timesteps", "192", "--save-freq", "96"]) == 0
+    run = tmp_path / "ippo" / "surveillance-1_s0"
+    ckpt = newest_complete(run)
+    assert ckpt.replay_buffer is None and ckpt.vecnormalize == run / "vecnormalize.pkl"
+    count = pickle.loads(ckpt.vecnormalize.read_bytes()).ret_rms.count
+    assert train_main(["--resume", str(run), "--timesteps", "384", "--no-progress"]) == 0
+    assert "(192 agent-steps" in capsys.readouterr().err
+    resumed = newest_complete(run)
+    assert resumed.num_timesteps == 384
+    assert pickle.loads(resumed.vecnormalize.read_bytes()).ret_rms.count > count * 1.5  # continued, not restarted
+
+
+def test_episodes_count_the_whole_run(tmp_path, capsys):
+    """--episodes on a resumed run is the run's total of team episodes, as its monitor logs count them."""
+    common = ["--algo", "madsac", "--timesteps", "100000", "--log-dir", str(tmp_path), *TINY]
+    assert train_main([*common, "--episodes", "4"]) == 0
+    run = tmp_path / "madsac" / "surveillance-1_s0"
+    first = newest_complete(run)
+    assert 4 <= first.episodes == checkpoints.episodes_logged(run) < 4 + 2  # two copies finish together
+    assert train_main(["--resume", str(run), "--episodes", "8", "--no-progress"]) == 0
+    final = newest_complete(run)
+    assert 8 <= final.episodes == checkpoints.episodes_logged(run) < 8 + 2
+    assert final.num_timesteps > first.num_timesteps
+    capsys.readouterr()
+    assert train_main(["--resume", str(run), "--no-progress"]) == 0  # --episodes 8 from its config.yml: met
+    assert f"{final.episodes} of 8 team episodes); nothing to train" in capsys.readouterr().err
