@@ -68,6 +68,7 @@ def test_a_partial_newest_checkpoint_is_passed_over(tmp_path):
     assert _steps(newest_complete(tmp_path)) == 240
     # a manifest that does not parse, or names a file of another size, is not complete either
     (folder / "rl_model_480_steps.json").write_text('{"num_timesteps": 480, "fi')
+    (folder / "rl_model_540_steps.json").write_text('{"num_timesteps": 540, "files": {"model": "rl_model_540.zip"}}')
     (folder / "rl_model_600_steps.zip").write_bytes(b"cut")
     save = json.loads((folder / "rl_model_240_steps.json").read_text())
     save.update(num_timesteps=600, files={"model": {"name": "rl_model_600_steps.zip", "bytes": 4096}})
@@ -100,9 +101,12 @@ def test_the_final_save_and_its_pending_marker(tmp_path):
     assert best.model == legacy / "model.zip" and best.replay_buffer is None and best.num_timesteps is None
     with pytest.raises(ConfigError, match="no model there"):
         checkpoints.checkpoint_to_resume(tmp_path / "no_such_run")
-    (tmp_path / "empty_run").mkdir()
+    (tmp_path / "empty").mkdir()
     with pytest.raises(ConfigError, match="no model there"):
-        checkpoints.checkpoint_to_resume(tmp_path / "empty_run")
+        checkpoints.checkpoint_to_resume(tmp_path / "empty")
+    # a run that train.py started (config.yml) and that died before its first checkpoint: trained from the start
+    (tmp_path / "empty" / "config.yml").write_text("args: {}\n")
+    assert checkpoints.checkpoint_to_resume(tmp_path / "empty") == (tmp_path / "empty", None)
 
 
 def test_a_failed_write_keeps_the_old_file(tmp_path):
@@ -125,28 +129,34 @@ def test_an_on_policy_checkpoint_is_the_model_alone(tmp_path):
     assert newest_complete(tmp_path) == ckpt
 
 
-def test_sigkill_while_writing_a_checkpoint_then_resume(tmp_path, capsys):
-    """A real training killed mid-write of its second checkpoint's replay buffer resumes from the first checkpoint,
-    buffer included, to the run's requested step count."""
+def _kill_while_writing(argv: list[str], name: str, folder: Path) -> None:
+    """Run ``train.py ARGV`` (tiny) in a subprocess and SIGKILL it while it writes the file ``name`` in ``folder``
+    (the write pauses there: :data:`checkpoints.PAUSE_ENV`)."""
     root = Path(__file__).resolve().parents[1]
-    steps, save_freq = 480, 120
-    cmd = [sys.executable, str(root / "train.py"), "--algo", "madsac", "--timesteps", str(steps), "--save-freq",
-           str(save_freq), "--log-dir", str(tmp_path), *TINY]
-    env = {**os.environ, checkpoints.PAUSE_ENV: "rl_model_replay_buffer_240_steps.pkl", "UAVSEARCH_TEST_PAUSE_S": "120"}
-    proc = subprocess.Popen(cmd, cwd=root, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    run = tmp_path / "madsac" / "surveillance-1_s0"
-    folder = run / CHECKPOINTS
+    env = {**os.environ, checkpoints.PAUSE_ENV: name, "UAVSEARCH_TEST_PAUSE_S": "120"}
+    proc = subprocess.Popen([sys.executable, str(root / "train.py"), *argv, *TINY], cwd=root, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 90
     try:
-        while not list(folder.glob(".rl_model_replay_buffer_240_steps.pkl.*.tmp")):
+        while not list(folder.glob(f".{name}.*.tmp")):
             assert proc.poll() is None, proc.stderr.read()
-            assert time.time() < deadline, "the write of checkpoint 240 never started"
+            assert time.time() < deadline, f"the write of {name} never started"
             time.sleep(0.05)
         proc.send_signal(signal.SIGKILL)
     finally:
         proc.kill()
         proc.communicate(timeout=30)
     assert proc.returncode == -signal.SIGKILL
+
+
+def test_sigkill_while_writing_a_checkpoint_then_resume(tmp_path, capsys):
+    """A real training killed mid-write of its second checkpoint's replay buffer resumes from the first checkpoint,
+    buffer included, to the run's requested step count."""
+    steps, save_freq = 480, 120
+    run = tmp_path / "madsac" / "surveillance-1_s0"
+    folder = run / CHECKPOINTS
+    _kill_while_writing(["--algo", "madsac", "--timesteps", str(steps), "--save-freq", str(save_freq), "--log-dir",
+                         str(tmp_path)], "rl_model_replay_buffer_240_steps.pkl", folder)
     partial = list(folder.glob(".*.tmp"))
     assert len(partial) == 1 and partial[0].stat().st_size > 0  # killed during the write
     assert not (folder / "rl_model_replay_buffer_240_steps.pkl").exists() and not (run / "model.zip").exists()
@@ -207,3 +217,36 @@ def test_episodes_count_the_whole_run(tmp_path, capsys):
     capsys.readouterr()
     assert train_main(["--resume", str(run), "--no-progress"]) == 0  # --episodes 8 from its config.yml: met
     assert f"{final.episodes} of 8 team episodes); nothing to train" in capsys.readouterr().err
+
+
+def test_a_run_killed_before_its_first_checkpoint_starts_again(tmp_path, capsys):
+    assert train_main(["--algo", "madsac", "--timesteps", "240", "--log-dir", str(tmp_path), *TINY]) == 0
+    run = tmp_path / "madsac" / "surveillance-1_s0"
+    for name in ("model.zip", "model.json", "replay_buffer.pkl"):  # as if killed before the final save
+        (run / name).unlink()
+    (run / ".model.zip.x.tmp").write_bytes(b"PK")
+    capsys.readouterr()
+    assert train_main(["--resume", str(run), "--no-progress"]) == 0
+    assert "no complete checkpoint yet; training the run from the start" in capsys.readouterr().err
+    from uavsearch.algos import MADSAC
+
+    assert MADSAC.load(run / "model.zip").num_timesteps == 240 and not list(run.glob(".*.tmp"))
+    assert "--timesteps 240" in yaml.safe_load(open(run / "config.yml"))["command"]
+
+
+def test_a_run_killed_in_its_final_save_is_finished_from_its_last_checkpoint(tmp_path, capsys):
+    """Killed while writing model.zip after its last checkpoint had met the budget: the resume trains nothing and
+    writes the final pair from that checkpoint."""
+    run = tmp_path / "sac" / "surveillance-1_s0"
+    _kill_while_writing(["--algo", "sac", "--timesteps", "240", "--save-freq", "240", "--log-dir", str(tmp_path)],
+                        "model.zip", run)
+    assert json.loads((run / "model.json").read_text()).get("pending") and not (run / "model.zip").exists()
+    last = newest_complete(run)
+    assert last.model.name == "rl_model_240_steps.zip" and last.replay_buffer is not None
+    capsys.readouterr()
+    assert train_main(["--resume", str(run), "--no-progress"]) == 0
+    assert "budget met (240 of 240" in capsys.readouterr().err
+    final = newest_complete(run)
+    assert final.model == run / "model.zip" and (final.num_timesteps, final.episodes) == (240, last.episodes)
+    assert (run / "model.zip").read_bytes() == last.model.read_bytes()
+    assert [p.name for p in run.rglob("*.pkl")] == ["replay_buffer.pkl"] and not list(run.rglob(".*.tmp"))

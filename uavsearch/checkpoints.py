@@ -11,7 +11,7 @@ it records. The layout, in a run folder:
 - ``checkpoints/<prefix>_<N>_steps.zip``, ``<prefix>_replay_buffer_<N>_steps.pkl`` (SB3's ``CheckpointCallback``
   names), ``<prefix>_vecnormalize_<N>_steps.pkl``, then ``<prefix>_<N>_steps.json``; the prefix is ``rl_model`` every
   ``--save-freq`` agent-steps, ``interrupted`` on Ctrl-C;
-- ``model.zip``, ``replay_buffer.pkl``, ``vecnormalize.pkl``, then ``model.json``: the run's latest final save. Before
+- ``replay_buffer.pkl``, ``vecnormalize.pkl``, ``model.zip``, then ``model.json``: the run's latest final save. Before
   they are rewritten ``model.json`` is made *pending* (it names no files), so a kill while saving them cannot pass an
   old model off with a new buffer.
 
@@ -26,6 +26,7 @@ import json
 import os
 import pickle
 import re
+import shutil
 import tempfile
 import time
 from collections.abc import Callable
@@ -124,10 +125,14 @@ def _manifest_files(manifest: Path) -> dict | None:
     files = data.get("files") if isinstance(data, dict) else None
     if not isinstance(files, dict) or "model" not in files:
         return None  # a pending final manifest, or not one of ours
-    for entry in files.values():
-        p = manifest.parent / entry["name"]
-        if not p.is_file() or p.stat().st_size != entry["bytes"]:
-            return None
+    try:
+        int(data["num_timesteps"]), int(data["episodes"])
+        for entry in files.values():
+            p = manifest.parent / entry["name"]
+            if not p.is_file() or p.stat().st_size != entry["bytes"]:
+                return None
+    except (KeyError, TypeError, ValueError):
+        return None
     return data
 
 
@@ -175,13 +180,16 @@ def newest_complete(run_dir: Path) -> Checkpoint | None:
     return max(found, key=lambda c: (c.num_timesteps, c.model.name == "model.zip"))
 
 
-def checkpoint_to_resume(path: Path) -> tuple[Path, Checkpoint]:
+def checkpoint_to_resume(path: Path) -> tuple[Path, Checkpoint | None]:
     """(run folder, checkpoint) for ``--resume PATH``: a run folder (its newest complete checkpoint) or a model .zip
-    (its own manifest must then be complete; a .zip without one is taken with the buffer SB3 named beside it)."""
+    (its own manifest must then be complete; a .zip without one is taken with the buffer SB3 named beside it).
+
+    The checkpoint is None for a run folder that ``train.py`` started (it has ``config.yml``) but that died before
+    its first checkpoint: there is nothing to continue, and the run is trained from the start."""
     path = Path(path)
     if path.is_dir():
         ckpt = newest_complete(path)
-        if ckpt is None:
+        if ckpt is None and not (path / "config.yml").is_file():
             raise ConfigError(f"--resume {str(path)!r}: no model there: neither model.zip with a complete model.json "
                               f"nor a complete checkpoint in {CHECKPOINTS}/ (a manifest naming files that exist)")
         return path, ckpt
@@ -254,34 +262,44 @@ def trim_monitor(ckpt: Checkpoint) -> None:
         atomic_write_text(ckpt.monitor, "".join(lines[:keep]))
 
 
-def save_pair(model, folder: Path, names: dict[str, str], manifest: Path, episodes: int, monitor=None) -> Checkpoint:
-    """Write a model with its replay buffer (and VecNormalize statistics) into ``folder``, then its manifest.
+FINAL_NAMES = {"model": "model.zip", "replay_buffer": "replay_buffer.pkl", "vecnormalize": "vecnormalize.pkl"}
 
-    :param names: file names for ``model`` and, when the model has them, ``replay_buffer`` and ``vecnormalize``
+
+def _write_pair(manifest: Path, parts: dict[str, tuple[str, Callable[[BinaryIO], None]]], num_timesteps: int,
+                episodes: int, monitor: str | None, monitor_rows: int | None) -> Checkpoint:
+    """Write ``parts`` (kind -> (file name, writer), in order) beside ``manifest``, then the manifest naming them;
+    then delete the run's older replay buffers."""
+    manifest = Path(manifest)
+    files = {kind: {"name": name, "bytes": atomic_write(manifest.parent / name, write)}
+             for kind, (name, write) in parts.items()}
+    data = {"version": MANIFEST_VERSION, "num_timesteps": int(num_timesteps), "episodes": int(episodes),
+            "files": files, "monitor": monitor, "monitor_rows": monitor_rows}
+    atomic_write_text(manifest, json.dumps(data, indent=1) + "\n")
+    ckpt = read_manifest(manifest)
+    _delete_older_buffers(_run_dir_of(manifest), keep=ckpt.replay_buffer)
+    return ckpt
+
+
+def save_pair(model, manifest: Path, names: dict[str, str], episodes: int, monitor=None) -> Checkpoint:
+    """Write a model with its replay buffer (and VecNormalize statistics) beside ``manifest``, then the manifest.
+
     :param manifest: the manifest's path, written last
+    :param names: file names for ``model`` and, when the model has them, ``replay_buffer`` and ``vecnormalize``
     :param episodes: team episodes of the run so far (all parts)
     :param monitor: the TeamMonitor of the part being trained (its log file and episodes), or None
     """
-    folder = Path(folder)
-    files = {}
+    parts = {}
     # the large buffer first: a kill then leaves at most a buffer without a model or a manifest
     if getattr(model, "replay_buffer", None) is not None:
-        size = atomic_write(folder / names["replay_buffer"],
-                            lambda fh: pickle.dump(model.replay_buffer, fh, protocol=pickle.HIGHEST_PROTOCOL))
-        files["replay_buffer"] = {"name": names["replay_buffer"], "bytes": size}
+        parts["replay_buffer"] = (names["replay_buffer"],
+                                  lambda fh: pickle.dump(model.replay_buffer, fh, protocol=pickle.HIGHEST_PROTOCOL))
     norm = model.get_vec_normalize_env()
     if norm is not None:
-        size = atomic_write(folder / names["vecnormalize"], lambda fh: pickle.dump(norm, fh))
-        files["vecnormalize"] = {"name": names["vecnormalize"], "bytes": size}
-    files["model"] = {"name": names["model"], "bytes": atomic_write(folder / names["model"], model.save)}
+        parts["vecnormalize"] = (names["vecnormalize"], lambda fh: pickle.dump(norm, fh))
+    parts["model"] = (names["model"], model.save)
     log = getattr(getattr(monitor, "results_writer", None), "file_handler", None)
-    data = {"version": MANIFEST_VERSION, "num_timesteps": int(model.num_timesteps), "episodes": int(episodes),
-            "files": files, "monitor": Path(log.name).name if log else None,
-            "monitor_rows": int(monitor.episode_count) if monitor is not None else None}
-    atomic_write_text(manifest, json.dumps(data, indent=1) + "\n")
-    ckpt = read_manifest(manifest)
-    _delete_older_buffers(_run_dir_of(Path(manifest)), keep=ckpt.replay_buffer)
-    return ckpt
+    return _write_pair(manifest, parts, model.num_timesteps, episodes, Path(log.name).name if log else None,
+                       int(monitor.episode_count) if monitor is not None else None)
 
 
 def _delete_older_buffers(run_dir: Path, keep: Path | None) -> None:
@@ -297,16 +315,38 @@ def save_checkpoint(model, folder: Path, prefix: str, episodes: int, monitor=Non
     n = int(model.num_timesteps)
     names = {"model": f"{prefix}_{n}_steps.zip", "replay_buffer": f"{prefix}_replay_buffer_{n}_steps.pkl",
              "vecnormalize": f"{prefix}_vecnormalize_{n}_steps.pkl"}
-    return save_pair(model, folder, names, Path(folder) / f"{prefix}_{n}_steps.json", episodes, monitor)
+    return save_pair(model, Path(folder) / f"{prefix}_{n}_steps.json", names, episodes, monitor)
+
+
+def _mark_pending(run_dir: Path) -> None:
+    """``model.json`` naming no files: the final pair is being replaced and is not to be resumed from."""
+    atomic_write_text(Path(run_dir) / FINAL_MANIFEST, json.dumps({"version": MANIFEST_VERSION, "pending": True}) + "\n")
 
 
 def save_final(model, run_dir: Path, episodes: int, monitor=None) -> Checkpoint:
-    """``model.zip``, ``replay_buffer.pkl`` (``vecnormalize.pkl``), then ``model.json``; pending while they are
+    """``replay_buffer.pkl`` (``vecnormalize.pkl``), ``model.zip``, then ``model.json``; pending while they are
     being replaced. Checkpoint buffers are then deleted: the final pair is the newest."""
-    run_dir = Path(run_dir)
-    atomic_write_text(run_dir / FINAL_MANIFEST, json.dumps({"version": MANIFEST_VERSION, "pending": True}) + "\n")
-    names = {"model": "model.zip", "replay_buffer": "replay_buffer.pkl", "vecnormalize": "vecnormalize.pkl"}
-    return save_pair(model, run_dir, names, run_dir / FINAL_MANIFEST, episodes, monitor)
+    _mark_pending(run_dir)
+    return save_pair(model, Path(run_dir) / FINAL_MANIFEST, FINAL_NAMES, episodes, monitor)
+
+
+def _copy_of(src: Path) -> Callable[[BinaryIO], None]:
+    def write(fh: BinaryIO) -> None:
+        with open(src, "rb") as inp:
+            shutil.copyfileobj(inp, fh, 1 << 20)
+
+    return write
+
+
+def finish_from(ckpt: Checkpoint, run_dir: Path) -> Checkpoint:
+    """Copy a complete checkpoint to the run's final pair: for a run killed during its final save, whose last
+    checkpoint met its budget, so that it ends with a ``model.zip`` without training again."""
+    parts = {kind: (FINAL_NAMES[kind], _copy_of(src)) for kind, src in
+             (("replay_buffer", ckpt.replay_buffer), ("vecnormalize", ckpt.vecnormalize), ("model", ckpt.model))
+             if src is not None}
+    _mark_pending(run_dir)
+    return _write_pair(Path(run_dir) / FINAL_MANIFEST, parts, ckpt.num_timesteps, ckpt.episodes,
+                       ckpt.monitor.name if ckpt.monitor else None, ckpt.monitor_rows)
 
 
 def team_monitor(env):

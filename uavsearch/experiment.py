@@ -110,6 +110,9 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
     if args.resume:
         resumed_dir, resume = checkpoints.checkpoint_to_resume(Path(args.resume))
         run_dir = Path(args.run_dir) if args.run_dir else resumed_dir
+        if resume is None:
+            print(f"{resumed_dir}: no complete checkpoint yet; training the run from the start", file=sys.stderr)
+            checkpoints.remove_partial_files(resumed_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     total = args.timesteps if args.timesteps is not None else cfg.n_timesteps
 
@@ -120,14 +123,19 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
         model = algo_cls.load(resume.model, device=device)
         start = model.num_timesteps
         done = resume.episodes if resume.episodes is not None else checkpoints.episodes_logged(resumed_dir)
-        if start >= total or (args.episodes and done >= args.episodes):
-            print(f"{run_dir}: budget met ({start} of {total} agent-steps, {done} of {args.episodes or '-'} team "
-                  "episodes); nothing to train", file=sys.stderr)
-            return run_dir
-        print(f"resuming {run_dir} from {resume.model} ({start} agent-steps, {done} team episodes)", file=sys.stderr)
-        if run_dir == resumed_dir:
+        if run_dir == resumed_dir:  # what a killed process left: partial files, episodes played after the checkpoint
             checkpoints.remove_partial_files(run_dir)
             checkpoints.trim_monitor(resume)
+        if start >= total or (args.episodes and done >= args.episodes):
+            # killed in its final save: the checkpoint that met the budget becomes model.zip
+            finish = run_dir == resumed_dir and resume.manifest is not None and resume.model.name != "model.zip"
+            print(f"{run_dir}: budget met ({start} of {total} agent-steps, {done} of {args.episodes or '-'} team "
+                  f"episodes); nothing to train" + (f"; model.zip copied from {resume.model}" if finish else ""),
+                  file=sys.stderr)
+            if finish:
+                checkpoints.finish_from(resume, run_dir)
+            return run_dir
+        print(f"resuming {run_dir} from {resume.model} ({start} agent-steps, {done} team episodes)", file=sys.stderr)
     # SB3's ResultsWriter appends ".monitor.csv" unless the name ends so; a resumed run keeps the first log
     monitor = run_dir / ("monitor.csv" if start == 0 else f"resumed-{start}.monitor.csv")
     # a critic (or MAPPO's value) on state() or the privileged state: the states travel in the infos
@@ -161,7 +169,7 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
 
     command = " ".join(shlex.quote(a) for a in ["python", "train.py", *(argv or [])])
     previous = {}
-    if resume is not None and (run_dir / "config.yml").is_file():
+    if args.resume and (run_dir / "config.yml").is_file():
         previous = yaml.safe_load((run_dir / "config.yml").read_text()) or {}
     config = {
         "command": previous.get("command", command),  # the run's own command; its resumes are listed below
