@@ -250,3 +250,32 @@ def test_a_run_killed_in_its_final_save_is_finished_from_its_last_checkpoint(tmp
     assert final.model == run / "model.zip" and (final.num_timesteps, final.episodes) == (240, last.episodes)
     assert (run / "model.zip").read_bytes() == last.model.read_bytes()
     assert [p.name for p in run.rglob("*.pkl")] == ["replay_buffer.pkl"] and not list(run.rglob(".*.tmp"))
+
+
+def test_each_part_of_a_run_plays_games_of_its_own():
+    from uavsearch.vec import TRAIN_SEED_BASE, TRAIN_SEED_STRIDE
+
+    n_envs = 8
+    assert checkpoints.part_seed_base(0, n_envs) == TRAIN_SEED_BASE  # a run never resumed is as before
+    firsts = [checkpoints.part_seed_base(k, n_envs) for k in range(TRAIN_SEED_STRIDE // n_envs)]
+    seeds = {b + c for b in firsts for c in range(n_envs)}
+    assert len(seeds) == len(firsts) * n_envs  # no copy of one part shares a first seed with another part's
+    assert min(seeds) >= TRAIN_SEED_BASE and max(seeds) < TRAIN_SEED_BASE + TRAIN_SEED_STRIDE  # in the run's band
+
+
+def test_resuming_one_checkpoint_twice_gives_the_same_model(tmp_path):
+    import shutil
+
+    import torch
+
+    from uavsearch.algos import MADSAC
+
+    assert train_main(["--algo", "madsac", "--timesteps", "240", "--log-dir", str(tmp_path / "a"), *TINY]) == 0
+    a = tmp_path / "a" / "madsac" / "surveillance-1_s0"
+    b = tmp_path / "b"
+    shutil.copytree(a, b)
+    for run in (a, b):
+        assert train_main(["--resume", str(run), "--timesteps", "360", "--no-progress"]) == 0
+    pa, pb = (MADSAC.load(r / "model.zip").policy.state_dict() for r in (a, b))
+    assert all(torch.equal(pa[k], pb[k]) for k in pa)
+    assert newest_complete(a).part == 1 and yaml.safe_load(open(a / "config.yml"))["resumes"][0]["part"] == 1

@@ -114,6 +114,7 @@ class Checkpoint:
     monitor: Path | None = None
     monitor_rows: int | None = None
     manifest: Path | None = None
+    part: int = 0  # the training part that wrote it: 0 for the run's first, k for its k-th resume
 
 
 def _manifest_files(manifest: Path) -> dict | None:
@@ -146,7 +147,7 @@ def read_manifest(manifest: Path) -> Checkpoint | None:
     return Checkpoint(named["model"], named.get("replay_buffer"), named.get("vecnormalize"),
                       int(data["num_timesteps"]), int(data["episodes"]),
                       _run_dir_of(Path(manifest)) / monitor if monitor else None, data.get("monitor_rows"),
-                      Path(manifest))
+                      Path(manifest), int(data.get("part", 0)))
 
 
 def _run_dir_of(path: Path) -> Path:
@@ -174,7 +175,7 @@ def newest_complete(run_dir: Path) -> Checkpoint | None:
         buffer = run_dir / "replay_buffer.pkl"
         norm = run_dir / "vecnormalize.pkl"
         return Checkpoint(run_dir / "model.zip", buffer if buffer.is_file() else None, norm if norm.is_file() else None,
-                          None, None)
+                          None, None, part=_legacy_part(run_dir))
     if not found:
         return None
     return max(found, key=lambda c: (c.num_timesteps, c.model.name == "model.zip"))
@@ -190,8 +191,11 @@ def checkpoint_to_resume(path: Path) -> tuple[Path, Checkpoint | None]:
     if path.is_dir():
         ckpt = newest_complete(path)
         if ckpt is None and not (path / "config.yml").is_file():
+            # train.py writes config.yml before it trains: without it the run's arguments are unknown
+            hint = "; train.py was killed before it wrote config.yml: run its own command again, without --resume" \
+                if (path / "monitor.csv").is_file() else ""
             raise ConfigError(f"--resume {str(path)!r}: no model there: neither model.zip with a complete model.json "
-                              f"nor a complete checkpoint in {CHECKPOINTS}/ (a manifest naming files that exist)")
+                              f"nor a complete checkpoint in {CHECKPOINTS}/ (a manifest naming files that exist){hint}")
         return path, ckpt
     if path.suffix != ".zip" or not path.is_file():
         raise ConfigError(f"--resume {str(path)!r}: no model there (a run folder, or a model .zip)")
@@ -205,7 +209,21 @@ def checkpoint_to_resume(path: Path) -> tuple[Path, Checkpoint | None]:
                               f"folder {str(run_dir)!r} instead")
         return run_dir, ckpt
     buffer = _sb3_buffer_beside(path)
-    return run_dir, Checkpoint(path, buffer, None, None, None)
+    return run_dir, Checkpoint(path, buffer, None, None, None, part=_legacy_part(run_dir))
+
+
+def _legacy_part(run_dir: Path) -> int:
+    """The part of a model written before manifests: the last of its run's monitor logs (one per part)."""
+    return max(0, len(list(Path(run_dir).glob("*monitor.csv"))) - 1)
+
+
+def part_seed_base(part: int, n_envs: int) -> int:
+    """``seed_base`` of training part ``part`` (:class:`uavsearch.vec.TeamVecEnv`): its copies start on seeds of the
+    run's band that the earlier parts did not (a resumed part would otherwise replay the run's first games); the
+    band holds ``TRAIN_SEED_STRIDE // n_envs`` parts, then they wrap around."""
+    from uavsearch.vec import TRAIN_SEED_BASE, TRAIN_SEED_STRIDE
+
+    return TRAIN_SEED_BASE + (part % (TRAIN_SEED_STRIDE // n_envs)) * n_envs
 
 
 def _sb3_buffer_beside(model_path: Path) -> Path | None:
@@ -266,27 +284,28 @@ FINAL_NAMES = {"model": "model.zip", "replay_buffer": "replay_buffer.pkl", "vecn
 
 
 def _write_pair(manifest: Path, parts: dict[str, tuple[str, Callable[[BinaryIO], None]]], num_timesteps: int,
-                episodes: int, monitor: str | None, monitor_rows: int | None) -> Checkpoint:
+                episodes: int, monitor: str | None, monitor_rows: int | None, part: int) -> Checkpoint:
     """Write ``parts`` (kind -> (file name, writer), in order) beside ``manifest``, then the manifest naming them;
     then delete the run's older replay buffers."""
     manifest = Path(manifest)
     files = {kind: {"name": name, "bytes": atomic_write(manifest.parent / name, write)}
              for kind, (name, write) in parts.items()}
     data = {"version": MANIFEST_VERSION, "num_timesteps": int(num_timesteps), "episodes": int(episodes),
-            "files": files, "monitor": monitor, "monitor_rows": monitor_rows}
+            "files": files, "monitor": monitor, "monitor_rows": monitor_rows, "part": int(part)}
     atomic_write_text(manifest, json.dumps(data, indent=1) + "\n")
     ckpt = read_manifest(manifest)
     _delete_older_buffers(_run_dir_of(manifest), keep=ckpt.replay_buffer)
     return ckpt
 
 
-def save_pair(model, manifest: Path, names: dict[str, str], episodes: int, monitor=None) -> Checkpoint:
+def save_pair(model, manifest: Path, names: dict[str, str], episodes: int, monitor=None, part: int = 0) -> Checkpoint:
     """Write a model with its replay buffer (and VecNormalize statistics) beside ``manifest``, then the manifest.
 
     :param manifest: the manifest's path, written last
     :param names: file names for ``model`` and, when the model has them, ``replay_buffer`` and ``vecnormalize``
     :param episodes: team episodes of the run so far (all parts)
     :param monitor: the TeamMonitor of the part being trained (its log file and episodes), or None
+    :param part: the part being trained (0: the run's first)
     """
     parts = {}
     # the large buffer first: a kill then leaves at most a buffer without a model or a manifest
@@ -299,7 +318,7 @@ def save_pair(model, manifest: Path, names: dict[str, str], episodes: int, monit
     parts["model"] = (names["model"], model.save)
     log = getattr(getattr(monitor, "results_writer", None), "file_handler", None)
     return _write_pair(manifest, parts, model.num_timesteps, episodes, Path(log.name).name if log else None,
-                       int(monitor.episode_count) if monitor is not None else None)
+                       int(monitor.episode_count) if monitor is not None else None, part)
 
 
 def _delete_older_buffers(run_dir: Path, keep: Path | None) -> None:
@@ -310,12 +329,12 @@ def _delete_older_buffers(run_dir: Path, keep: Path | None) -> None:
             p.unlink()
 
 
-def save_checkpoint(model, folder: Path, prefix: str, episodes: int, monitor=None) -> Checkpoint:
+def save_checkpoint(model, folder: Path, prefix: str, episodes: int, monitor=None, part: int = 0) -> Checkpoint:
     """A checkpoint in ``folder`` with SB3's ``CheckpointCallback`` names, ``<prefix>_<N>_steps.json`` last."""
     n = int(model.num_timesteps)
     names = {"model": f"{prefix}_{n}_steps.zip", "replay_buffer": f"{prefix}_replay_buffer_{n}_steps.pkl",
              "vecnormalize": f"{prefix}_vecnormalize_{n}_steps.pkl"}
-    return save_pair(model, Path(folder) / f"{prefix}_{n}_steps.json", names, episodes, monitor)
+    return save_pair(model, Path(folder) / f"{prefix}_{n}_steps.json", names, episodes, monitor, part)
 
 
 def _mark_pending(run_dir: Path) -> None:
@@ -323,11 +342,11 @@ def _mark_pending(run_dir: Path) -> None:
     atomic_write_text(Path(run_dir) / FINAL_MANIFEST, json.dumps({"version": MANIFEST_VERSION, "pending": True}) + "\n")
 
 
-def save_final(model, run_dir: Path, episodes: int, monitor=None) -> Checkpoint:
+def save_final(model, run_dir: Path, episodes: int, monitor=None, part: int = 0) -> Checkpoint:
     """``replay_buffer.pkl`` (``vecnormalize.pkl``), ``model.zip``, then ``model.json``; pending while they are
     being replaced. Checkpoint buffers are then deleted: the final pair is the newest."""
     _mark_pending(run_dir)
-    return save_pair(model, Path(run_dir) / FINAL_MANIFEST, FINAL_NAMES, episodes, monitor)
+    return save_pair(model, Path(run_dir) / FINAL_MANIFEST, FINAL_NAMES, episodes, monitor, part)
 
 
 def _copy_of(src: Path) -> Callable[[BinaryIO], None]:
@@ -346,7 +365,7 @@ def finish_from(ckpt: Checkpoint, run_dir: Path) -> Checkpoint:
              if src is not None}
     _mark_pending(run_dir)
     return _write_pair(Path(run_dir) / FINAL_MANIFEST, parts, ckpt.num_timesteps, ckpt.episodes,
-                       ckpt.monitor.name if ckpt.monitor else None, ckpt.monitor_rows)
+                       ckpt.monitor.name if ckpt.monitor else None, ckpt.monitor_rows, ckpt.part)
 
 
 def team_monitor(env):
@@ -364,19 +383,20 @@ class AtomicCheckpointCallback(CheckpointCallback):
 
     :param save_freq: save every this many calls (vec steps: ``n_envs * n_agents`` agent-steps each)
     :param start_episodes: team episodes the run had done before this part of its training
+    :param part: this part of the run's training (0: the first)
     """
 
     def __init__(self, save_freq: int, save_path: str, name_prefix: str = "rl_model", start_episodes: int = 0,
-                 verbose: int = 0):
+                 part: int = 0, verbose: int = 0):
         super().__init__(save_freq, save_path, name_prefix, save_replay_buffer=True, save_vecnormalize=True,
                          verbose=verbose)
-        self.start_episodes = start_episodes
+        self.start_episodes, self.part = start_episodes, part
 
     def _on_step(self) -> bool:
         if self.n_calls % self.save_freq == 0:
             monitor = team_monitor(self.training_env)
             ckpt = save_checkpoint(self.model, Path(self.save_path), self.name_prefix,
-                                   self.start_episodes + (monitor.episode_count if monitor else 0), monitor)
+                                   self.start_episodes + (monitor.episode_count if monitor else 0), monitor, self.part)
             if self.verbose >= 2:
                 print(f"Saving checkpoint {ckpt.manifest}")
         return True

@@ -94,7 +94,7 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
     from uavsearch.vec import make_vec_env
 
     from uavsearch.algos import ON_POLICY
-    from uavsearch.vec import TRAIN_SEED_BASE, TRAIN_SEED_STRIDE
+    from uavsearch.vec import TRAIN_SEED_STRIDE
 
     algos = algorithms()
     if args.algo not in algos:
@@ -118,7 +118,7 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
 
     algo_cls = algos[args.algo]
     n_agents = scenario.n_uavs + scenario.n_helicopters
-    model, start, done = None, 0, 0  # done: team episodes before this part
+    model, start, done, part = None, 0, 0, 0  # done: team episodes before this part; part: 0 for the run's first
     if resume is not None:
         model = algo_cls.load(resume.model, device=device)
         start = model.num_timesteps
@@ -136,14 +136,17 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
                 checkpoints.finish_from(resume, run_dir)
             return run_dir
         print(f"resuming {run_dir} from {resume.model} ({start} agent-steps, {done} team episodes)", file=sys.stderr)
+        part = resume.part + 1
     # SB3's ResultsWriter appends ".monitor.csv" unless the name ends so; a resumed run keeps the first log
     monitor = run_dir / ("monitor.csv" if start == 0 else f"resumed-{start}.monitor.csv")
     # a critic (or MAPPO's value) on state() or the privileged state: the states travel in the infos
     observes = getattr(cfg, "critic_observes", None)
     with_state = observes if observes in ("state", "privileged") else False
-    # the episodes of training are disjoint from evaluation's (0..) and tuning's (10,000..): TRAIN_SEED_BASE
+    # the episodes of training are disjoint from evaluation's (0..) and tuning's (10,000..): TRAIN_SEED_BASE; a
+    # resumed part starts its copies on seeds of their own, not on the run's first games again
     env = make_vec_env(scenario, args.level, n_envs=cfg.n_envs, seed=args.seed, monitor_file=str(monitor),
-                       with_state=with_state, seed_base=TRAIN_SEED_BASE, seed_stride=TRAIN_SEED_STRIDE)
+                       with_state=with_state, seed_base=checkpoints.part_seed_base(part, cfg.n_envs),
+                       seed_stride=TRAIN_SEED_STRIDE)
     kwargs = cfg.sb3_kwargs()
     if args.algo == "maddpg":
         kwargs.update(_maddpg_noise(cfg, env))
@@ -176,8 +179,8 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
         "args": dataclasses.asdict(args), "algo": args.algo, "level": args.level, "seed": args.seed,
         "n_agents": n_agents, "hparams": to_dict(cfg), "scenario": to_dict(scenario),
         "resumed_from": str(resume.model) if resume else None, "start_timesteps": start,
-        "resumes": [*previous.get("resumes", []), {"command": command, "from": str(resume.model), "start_timesteps":
-                                                   start, "start_episodes": done}] if resume else [],
+        "resumes": [*previous.get("resumes", []), {"command": command, "from": str(resume.model), "part": part,
+                                                   "start_timesteps": start, "start_episodes": done}] if resume else [],
         "versions": _versions(), "device": device,
     }
     checkpoints.atomic_write_text(run_dir / "config.yml",
@@ -187,7 +190,8 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
     if args.save_freq > 0:
         # CheckpointCallback counts calls (vec steps): one call is n_envs * n_agents agent-steps
         callbacks.append(checkpoints.AtomicCheckpointCallback(
-            max(1, args.save_freq // env.num_envs), str(run_dir / checkpoints.CHECKPOINTS), start_episodes=done))
+            max(1, args.save_freq // env.num_envs), str(run_dir / checkpoints.CHECKPOINTS), start_episodes=done,
+            part=part))
     eval_env = None
     if args.eval_freq > 0:
         from stable_baselines3.common.callbacks import EvalCallback
@@ -209,12 +213,12 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
                     reset_num_timesteps=resume is None, tb_log_name="run")
     except KeyboardInterrupt:
         ckpt = checkpoints.save_checkpoint(model, run_dir / checkpoints.CHECKPOINTS, "interrupted",
-                                           done + monitor_env.episode_count, monitor_env)
+                                           done + monitor_env.episode_count, monitor_env, part)
         print(f"\ninterrupted: saved {ckpt.manifest} (model and replay buffer); continue with --resume {run_dir}",
               file=sys.stderr)
         env.close()
         raise
-    checkpoints.save_final(model, run_dir, done + monitor_env.episode_count, monitor_env)
+    checkpoints.save_final(model, run_dir, done + monitor_env.episode_count, monitor_env, part)
     env.close()
     if eval_env is not None:
         eval_env.close()
