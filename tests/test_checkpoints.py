@@ -93,12 +93,19 @@ def test_the_final_save_and_its_pending_marker(tmp_path):
     assert newest_complete(tmp_path).model.name == "rl_model_360_steps.zip"  # more steps than model.zip
     checkpoints.atomic_write_text(tmp_path / "model.json", '{"version": 1, "pending": true}')
     assert newest_complete(tmp_path).model.name == "rl_model_360_steps.zip"
-    # a run written before manifests: model.zip is taken as it is
+    # a run written before manifests: model.zip is taken as it is, unless newer checkpoints came after it
+    import zipfile
+
     legacy = tmp_path / "legacy"
     legacy.mkdir()
-    (legacy / "model.zip").write_bytes(b"PK")
+    with zipfile.ZipFile(legacy / "model.zip", "w") as archive:
+        archive.writestr("data", json.dumps({"num_timesteps": 300}))
     best = newest_complete(legacy)
     assert best.model == legacy / "model.zip" and best.replay_buffer is None and best.num_timesteps is None
+    save_checkpoint(StubModel(240), legacy / CHECKPOINTS, "rl_model", episodes=4)
+    assert newest_complete(legacy).model == legacy / "model.zip"
+    save_checkpoint(StubModel(360), legacy / CHECKPOINTS, "rl_model", episodes=6)
+    assert newest_complete(legacy).model.name == "rl_model_360_steps.zip"
     with pytest.raises(ConfigError, match="no model there"):
         checkpoints.checkpoint_to_resume(tmp_path / "no_such_run")
     (tmp_path / "empty").mkdir()

@@ -164,7 +164,7 @@ def manifest_for(model_path: Path) -> Path:
 def newest_complete(run_dir: Path) -> Checkpoint | None:
     """The run's newest complete checkpoint: the most agent-steps among ``model.json`` and ``checkpoints/*.json``,
     the final save on a tie. A legacy ``model.zip`` (no ``model.json`` at all, written before manifests existed) is
-    taken as it is, with ``replay_buffer.pkl`` where there is one; a *pending* ``model.json`` is not."""
+    one too, with ``replay_buffer.pkl`` where there is one; a *pending* ``model.json`` is not."""
     run_dir = Path(run_dir)
     final = run_dir / FINAL_MANIFEST
     found = [c for c in map(read_manifest, sorted((run_dir / CHECKPOINTS).glob("*.json"))) if c is not None]
@@ -172,13 +172,25 @@ def newest_complete(run_dir: Path) -> Checkpoint | None:
         c = read_manifest(final)
         found += [c] if c is not None else []
     elif (run_dir / "model.zip").is_file():
-        buffer = run_dir / "replay_buffer.pkl"
-        norm = run_dir / "vecnormalize.pkl"
-        return Checkpoint(run_dir / "model.zip", buffer if buffer.is_file() else None, norm if norm.is_file() else None,
-                          None, None, part=_legacy_part(run_dir))
+        buffer, norm = run_dir / "replay_buffer.pkl", run_dir / "vecnormalize.pkl"
+        found.append(Checkpoint(run_dir / "model.zip", buffer if buffer.is_file() else None,
+                                norm if norm.is_file() else None, None, None, part=_legacy_part(run_dir)))
     if not found:
         return None
-    return max(found, key=lambda c: (c.num_timesteps, c.model.name == "model.zip"))
+    return max(found, key=lambda c: (_num_timesteps(c), c.model.name == "model.zip"))
+
+
+def _num_timesteps(ckpt: Checkpoint) -> int:
+    """A checkpoint's agent-steps: its manifest's, else the ``num_timesteps`` SB3 saved in the model's ``data``."""
+    if ckpt.num_timesteps is not None:
+        return ckpt.num_timesteps
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(ckpt.model) as archive:
+            return int(json.loads(archive.read("data"))["num_timesteps"])
+    except (OSError, KeyError, ValueError, zipfile.BadZipFile):
+        return -1  # unreadable: any complete checkpoint is newer
 
 
 def checkpoint_to_resume(path: Path) -> tuple[Path, Checkpoint | None]:
