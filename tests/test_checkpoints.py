@@ -127,6 +127,8 @@ def test_a_failed_write_keeps_the_old_file(tmp_path):
     with pytest.raises(OSError, match="disk full"):
         checkpoints.atomic_write(path, fail)
     assert path.read_bytes() == b"old" and os.listdir(tmp_path) == ["model.zip"]
+    open(tmp_path / "plain", "w").close()
+    assert path.stat().st_mode == (tmp_path / "plain").stat().st_mode  # the permissions of a file open() writes
 
 
 def test_an_on_policy_checkpoint_is_the_model_alone(tmp_path):

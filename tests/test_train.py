@@ -154,7 +154,10 @@ def test_ctrl_c_saves_a_checkpoint(tmp_path):
     assert proc.returncode == 130, err
     assert list((run / "checkpoints").glob("interrupted_*_steps.zip")), err
     assert list((run / "checkpoints").glob("interrupted_replay_buffer_*_steps.pkl"))
-    assert "--resume" in err
+    assert f"--resume {run}" in err
+    from uavsearch.checkpoints import newest_complete
+
+    assert newest_complete(run).model.name.startswith("interrupted_")  # what --resume RUN continues from
 
 
 def test_evaluate_runs_uses_the_observation_the_run_was_trained_on(tmp_path):

@@ -48,6 +48,16 @@ PAUSE_ENV = "UAVSEARCH_TEST_PAUSE_WRITE"
 _MONITOR_HEADER_LINES = 2  # SB3's monitor CSV: a '#{json}' line, then the column names
 
 
+def _file_mode() -> int:
+    """The mode ``open()`` gives a new file under this process's umask (os.umask only reads by setting)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+_FILE_MODE = _file_mode()
+
+
 def _fsync_dir(folder: Path) -> None:
     """Make a rename in ``folder`` durable (POSIX; a no-op where directories cannot be opened)."""
     try:
@@ -70,6 +80,7 @@ def atomic_write(path: Path, write: Callable[[BinaryIO], None]) -> int:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=TMP_SUFFIX)
     try:
+        os.fchmod(fd, _FILE_MODE)  # mkstemp's 0600 otherwise: run folders stay readable as open() leaves them
         with os.fdopen(fd, "wb") as fh:
             write(fh)
             fh.flush()
