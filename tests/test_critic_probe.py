@@ -75,7 +75,13 @@ def test_critic_values_are_the_critics_min_for_that_agent(run):
     assert len(set(np.round(q, 6))) > 1  # the candidates' values differ: the critic takes the action in
 
 
-def test_probing_leaves_the_episode_unchanged_and_returns_are_consistent(run):
+def _same_heading_as_own(state: cp.ProbedState, own_heading: int) -> None:
+    """Common random numbers: the candidate that turns the agent to the heading it flies anyway is the same game
+    action as the policy's own, so it has the own action's return in every rollout, exactly."""
+    assert np.array_equal(state.rollouts[:, own_heading], state.rollouts[:, -1])
+
+
+def test_probing_leaves_the_episode_unchanged_and_candidates_share_their_draws(run):
     _, _, model = load_run(run)
     env = _env_for(run)
     plain = run_episode(env, TrainedTeam(model, env), seed=7)
@@ -85,11 +91,113 @@ def test_probing_leaves_the_episode_unchanged_and_returns_are_consistent(run):
     assert [s.step for s in states] == list(range(0, plain.steps, 3))
     assert [s.agent for s in states] == [k % 3 for k in range(len(states))]
     n = env.scenario.n_headings + 1
-    for s in states:
-        assert s.q.shape == (n,) and s.returns.shape == (n,) and np.all(np.isfinite(s.returns))
-        assert s.gain_best >= 0.0 and s.gain_best >= s.gain_critic
-    summary = cp.summarize(states)
-    assert summary["states"] == len(states) and 0.0 <= summary["critic_prefers_own"] <= 1.0
+    obs, _ = env.reset(seed=7)
+    team = TrainedTeam(model, env)
+    for step in range(plain.steps):
+        acts, _ = team.predict(obs)
+        probed = [s for s in states if s.step == step]
+        if probed:
+            s = probed[0]
+            assert s.q.shape == (n,) and s.returns.shape == (n,) and np.all(np.isfinite(s.returns))
+            own = decode("a", acts[env.possible_agents[s.agent]], "continuous", n - 1, 4)[0]
+            _same_heading_as_own(s, own)
+        obs, *_ = env.step(acts)
+
+
+def test_gains_and_summary_from_hand_made_states():
+    rollouts = np.array([[1.0, 3.0, 0.0], [2.0, 1.0, 0.0], [0.0, 3.0, 1.0], [1.0, 1.0, 1.0]])  # (R = 4, C = 3)
+    s = cp.ProbedState(0, 0, 0, np.array([0.9, 0.1, 0.5]), rollouts)
+    assert np.allclose(s.returns, [1.0, 2.0, 0.5])
+    assert s.gain_critic == pytest.approx(1.0 - 0.5)  # the critic likes candidate 0
+    assert s.gain_best == pytest.approx(2.0 - 0.5)
+    # even rollouts pick candidate 1 (mean 3), valued on the odd ones: 1 - 0.5; odd ones pick 0 (1.5), on the even
+    # ones: 0.5 - 0.5
+    assert s.gain_best_holdout == pytest.approx(((1.0 - 0.5) + (0.5 - 0.5)) / 2)
+    diff = rollouts[:, :2] - rollouts[:, 2:]
+    assert s.se_diff == pytest.approx(np.mean(diff.std(axis=0, ddof=1)) / 2)
+    other = cp.ProbedState(0, 6, 1, np.array([0.0, 0.1, 0.5]), rollouts)  # the critic likes the own action
+    summary = cp.summarize([s, other])
+    assert summary["gain_critic"][0] == pytest.approx((0.5 + 0.0) / 2)
+    assert summary["critic_prefers_own"] == pytest.approx(0.5)
+    no_critic = cp.ProbedState(0, 0, 0, np.full(3, np.nan), rollouts)
+    assert math.isnan(no_critic.gain_critic) and math.isnan(no_critic.rank_corr)
+    assert no_critic.gain_best == s.gain_best
+    assert math.isnan(cp.summarize([no_critic, no_critic])["critic_prefers_own"])
+
+
+GREEDY_SMALL = dict(width_km=30.0, height_km=20.0, datum_km=[15.0, 10.0], red_start_km=[10.0, 10.0],
+                    prior_sigma_km=3.0, intel_error_km=3.0, t_max_min=8.0)
+
+
+def _greedy_midway(steps: int = 5):
+    """A small game with the greedy team ``steps`` steps in, its track, observations and next joint action."""
+    from uavsearch.teams import make_team
+
+    env = SearchParallelEnv("surveillance", 1, "continuous", shared_spaces=True, **GREEDY_SMALL)
+    team = make_team("greedy", env, 0)
+    for seed in range(20001, 20011):  # the first probe episode still in play after those steps
+        obs, _ = env.reset(seed=seed)
+        team.reset()
+        track = []
+        for _ in range(steps):
+            obs, *_ = env.step(team.predict(obs)[0])
+            track.append(((env.game.t - 1) * env.scenario.step_min, [list(p) for p in env.game.red_xy]))
+            if not env.agents:
+                break
+        if env.agents:
+            return env, team, obs, team.predict(obs)[0], track
+    raise AssertionError("every probe episode ended early")
+
+
+def _move_truth_under(env, unit: int) -> None:
+    """Put the true UUV right under a Red unit, on another route, evading."""
+    g = env.game
+    x, y = g.red_xy[unit]
+    g.uuv = g.uuv._replace(x=x, y=y, heading=2.0, waypoint=1, evade_until_min=50.0, threat_x=x, threat_y=y,
+                           direction=1)
+    g.route_list = [[x + 1.0, y], [x + 2.0, y + 1.0], [x + 3.0, y]]
+    g.route = np.array(g.route_list)
+
+
+@pytest.mark.parametrize("keep_truth", [False, True])
+def test_moving_the_true_uuv_mid_episode_changes_no_probe_outcome(keep_truth):
+    env, team, obs, acts, track = _greedy_midway()
+    before = cp.probe_state(env, team, None, obs, acts, 0, (1, 2), 3, 0.95, track, keep_truth=keep_truth)
+    _move_truth_under(env, 0)
+    after = cp.probe_state(env, team, None, obs, acts, 0, (1, 2), 3, 0.95, track, keep_truth=keep_truth)
+    assert np.isnan(before[0]).all()  # the team has no critic
+    if keep_truth:  # the old, clairvoyant rollouts: the UUV under the UAV is found, and the returns show it
+        assert not np.array_equal(before[1], after[1])
+    else:
+        assert np.array_equal(before[1], after[1])
+
+
+def test_a_trained_runs_probe_reads_no_truth(run):
+    _, _, model = load_run(run)
+    env = _env_for(run)
+    team = TrainedTeam(model, env)
+    obs, _ = env.reset(seed=20002)
+    for _ in range(3):
+        obs, *_ = env.step(team.predict(obs)[0])
+    acts = team.predict(obs)[0]
+    before = cp.probe_state(env, team, model, obs, acts, 1, (2, 3), 2, 0.95)
+    _move_truth_under(env, 1)
+    after = cp.probe_state(env, team, model, obs, acts, 1, (2, 3), 2, 0.95)
+    assert np.array_equal(before[0], after[0]) and np.array_equal(before[1], after[1])
+
+
+def test_main_probes_a_team_without_a_critic(tmp_path):
+    out = tmp_path / "greedy"
+    small = tmp_path / "small.yml"
+    import yaml
+
+    small.write_text(yaml.safe_dump({"mode": "surveillance", **GREEDY_SMALL}))
+    assert cp.main(["greedy", "--scenario", str(small), "--episodes", "1", "--every", "5", "--rollouts", "2",
+                    "--out", str(out), "--no-progress"]) == 0
+    text = (out / "summary.md").read_text()
+    assert text.startswith("# critic probe: the greedy team (no critic)") and "from determinizations" in text
+    rows = (out / "probe.csv").read_text().splitlines()[1:]
+    assert rows and all(r.split(",")[3] == "nan" for r in rows)  # no rank correlation without a critic
 
 
 def test_main_writes_the_summary(run, tmp_path):
@@ -103,6 +211,7 @@ def test_main_writes_the_summary(run, tmp_path):
 
 @pytest.mark.parametrize("argv, message", [
     (["/nonexistent/run"], "is not a run folder"),
+    (["grendel"], "nor a team (rule, greedy, random)"),
     (["RUN", "--episodes", "0"], "--episodes must be at least 1"),
     (["RUN", "--rollouts", "0"], "--rollouts must be at least 1"),
     (["RUN", "--scenario", "harbour"], "unknown scenario 'harbour'"),

@@ -1,14 +1,22 @@
-"""Does a trained critic know which actions are better? Its Q-values against Monte Carlo returns of the true game.
+"""Does a trained critic know which actions are better? Its Q-values against Monte Carlo returns of the game as the
+team knows it.
 
-    python -m uavsearch.critic_probe RUN [--episodes 20] [--every 6] [--rollouts 6] [--seed 20000] [--out DIR]
+    python -m uavsearch.critic_probe RUN|TEAM [--episodes 20] [--every 6] [--rollouts 6] [--seed 20000] [--out DIR]
 
 A policy-gradient learner improves on its policy only where its critic ranks actions the way the game does. This
-probe measures that ranking directly. It plays the run's deterministic policy on evaluation episodes; every
-``every`` steps it picks one agent (in turn) and tries, from a copy of the game, each of the N_h headings for that
-agent (the agent's switches and the other agents' actions as the policy chose them) and the policy's own action.
-Each candidate's return for that agent, sum_k gamma^k r_{t+k} to the episode's end with the policy acting after the
-first step, is estimated over ``rollouts`` copies. Copy r of every candidate draws from the same generator seed, so
-the candidates' differences are not swamped by the sensors' own noise (common random numbers).
+probe measures that ranking directly. It plays the run's deterministic policy on probe episodes; every ``every``
+steps it picks one agent (in turn) and tries each of the N_h headings for that agent (the agent's switches and the
+other agents' actions as the policy chose them) and the policy's own action. Each candidate's return for that
+agent, sum_k gamma^k r_{t+k} to the episode's end with the policy acting after the first step, is estimated over
+``rollouts`` rollouts. Rollout r starts from a determinization of the game (``uavsearch.game.determinize``: the
+UUV, its route and its evasion state redrawn from the team's belief and its own track, fresh sensor randomness), so
+the rollouts know only what the team knows; every candidate's rollout r starts from the same determinization with
+the same sensor seed (common random numbers), so the candidates' differences are not swamped by that noise.
+``--keep-truth`` starts every rollout from the true game instead, sensors reseeded (the probe before issue 13:
+clairvoyant, for comparison only).
+
+``TEAM`` (``rule``, ``greedy``, ``random``) probes a non-learned team on ``--scenario``/``--level``: it has no
+critic, so only the return columns (``gain_best``, ``gain_best_holdout``, ``se_diff``) are defined.
 
 Per probed state it compares the critic's min_j Q_j(s, a) (MADSAC and MADDPG: the centralized critic with the other
 agents' actions fixed, MADDPG's single Q as it is; SAC: the agent's own critic) with those returns:
@@ -33,20 +41,22 @@ import argparse
 import copy
 import math
 import sys
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from uavsearch.evaluation import TrainedTeam, load_run, scenario_for_run, trained_scenario
+from uavsearch.game.determinize import determinized_env
 from uavsearch.parallel import SearchParallelEnv
 from uavsearch.stats import t_halfwidth
 
 
 @dataclass
 class ProbedState:
-    """One probed (episode, step, agent): the candidates' critic values ``q`` (C,) and Monte Carlo returns
-    ``rollouts`` (R, C), C = N_h + 1 candidates, the policy's own action last."""
+    """One probed (episode, step, agent): the candidates' critic values ``q`` (C,; NaN for a team without a critic)
+    and Monte Carlo returns ``rollouts`` (R, C), C = N_h + 1 candidates, the policy's own action last."""
 
     seed: int
     step: int
@@ -74,6 +84,8 @@ class ProbedState:
 
     @property
     def gain_critic(self) -> float:
+        if np.isnan(self.q).any():
+            return math.nan
         return float(self.returns[int(np.argmax(self.q))] - self.returns[-1])
 
     @property
@@ -96,6 +108,8 @@ class ProbedState:
 
 def spearman(a: np.ndarray, b: np.ndarray) -> float:
     """Spearman rank correlation (average ranks for ties); NaN when either side is constant."""
+    if np.isnan(a).any() or np.isnan(b).any():
+        return math.nan
     ra, rb = _ranks(a), _ranks(b)
     if ra.std() == 0.0 or rb.std() == 0.0:
         return math.nan
@@ -150,7 +164,7 @@ def critic_values(model, rows: np.ndarray, actions: np.ndarray, agent: int, cand
         return th.cat(qs, dim=1).min(dim=1).values.cpu().numpy()
 
 
-def rollout_return(env: SearchParallelEnv, team: TrainedTeam, first: dict, agent: str, gamma: float) -> float:
+def rollout_return(env: SearchParallelEnv, team, first: dict, agent: str, gamma: float) -> float:
     """Step ``first`` (a joint action dict), then let ``team`` act to the episode's end; ``agent``'s discounted
     return from this step on."""
     total, discount = 0.0, 1.0
@@ -164,34 +178,75 @@ def rollout_return(env: SearchParallelEnv, team: TrainedTeam, first: dict, agent
         actions, _ = team.predict(obs)
 
 
-def probe_episode(env: SearchParallelEnv, model, seed: int, every: int, rollouts: int, gamma: float,
-                  first_agent: int = 0) -> list[ProbedState]:
-    """Play ``model`` deterministically on the episode ``seed`` and probe every ``every``-th step (agents in turn
-    from ``first_agent``). The episode itself is not changed by the probes (they act on copies)."""
-    team = TrainedTeam(model, env)
-    observes_state = getattr(model.critic, "observe", None) == "state"
+def _copy(env: SearchParallelEnv, team, memo: dict | None = None):
+    """(env, team) deep-copied together, the team bound to the copy; the model's constant tables and a trained
+    policy's network are shared, not copied. ``memo`` maps more objects to their stand-ins."""
+    keep = {id(env.model): env.model, **(memo or {})}
+    if isinstance(team, TrainedTeam):
+        keep[id(team.model)] = team.model
+    return copy.deepcopy((env, team), memo=keep)
+
+
+def rollout_start(env: SearchParallelEnv, team, rng: np.random.Generator, red_track=None, keep_truth: bool = False):
+    """A rollout's starting (env, team): a determinization of ``env``'s game drawn from ``rng`` (the team's memory
+    copied with it), or with ``keep_truth`` the true game with its sensors reseeded from ``rng``."""
+    if keep_truth:
+        start, start_team = _copy(env, team)
+        start.np_random = np.random.default_rng(int(rng.integers(2**63)))
+        return start, start_team
+    start = determinized_env(env, rng, red_track)
+    _, start_team = _copy(env, team, memo={id(env): start})
+    return start, start_team
+
+
+def probe_state(env: SearchParallelEnv, team, model, obs: dict, act_dict: dict, agent: int, key: tuple,
+                rollouts: int, gamma: float, red_track=None, keep_truth: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """The critic's values (C,) and the rollouts' returns (R, C) for agent index ``agent`` at the present state of
+    ``env`` (observations ``obs``, the policy's joint action ``act_dict``). Rollout r starts from
+    :func:`rollout_start` with the generator seeded ``[*key, r]``, the same for every candidate; ``env`` is not
+    changed. ``model``: the SB3 model whose critic is probed, or None (a team without one: NaN values)."""
     agents = env.possible_agents
-    nh = env.scenario.n_headings
+    actions = np.stack([act_dict[a] for a in agents]).astype(np.float32)
+    cands = candidate_actions(actions[agent], env.scenario.n_headings)
+    if model is None:
+        q = np.full(len(cands), math.nan)
+    else:
+        rows = np.stack([obs[a] for a in agents])
+        observes_state = getattr(model.critic, "observe", None) == "state"
+        q = critic_values(model, rows, actions, agent, cands, env.state() if observes_state else None)
+    returns = np.zeros((rollouts, len(cands)))
+    for r in range(rollouts):
+        start = rollout_start(env, team, np.random.default_rng([*key, r]), red_track, keep_truth)
+        for c, cand in enumerate(cands):
+            clone, clone_team = _copy(*start)  # common to the candidates: the same draws, the same sensor seed
+            returns[r, c] = rollout_return(clone, clone_team, {**act_dict, agents[agent]: cand}, agents[agent], gamma)
+    return q, returns
+
+
+def probe_episode(env: SearchParallelEnv, model, seed: int, every: int, rollouts: int, gamma: float,
+                  first_agent: int = 0, team=None, keep_truth: bool = False) -> list[ProbedState]:
+    """Play ``model`` deterministically (or ``team``, a non-learned team bound to ``env``, with ``model`` None) on
+    the episode ``seed`` and probe every ``every``-th step (agents in turn from ``first_agent``). The episode itself
+    is not changed by the probes (they act on copies)."""
+    team = team if team is not None else TrainedTeam(model, env)
+    agents = env.possible_agents
+    sc = env.scenario
     obs, _ = env.reset(seed=seed)
+    if hasattr(team, "reset"):
+        team.reset()  # a non-learned team forgets the last episode
+    # the Red positions the UUV could still be evading: the team's own track, as determinize takes it
+    track = deque(maxlen=int(math.ceil(sc.uuv.evasion_duration_min / sc.step_min)) + 1)
     out, step, k = [], 0, first_agent
     while env.agents:
-        rows = np.stack([obs[a] for a in agents])
         act_dict, _ = team.predict(obs)
         if step % every == 0:
             i = k % len(agents)
             k += 1
-            actions = np.stack([act_dict[a] for a in agents]).astype(np.float32)
-            cands = candidate_actions(actions[i], nh)
-            q = critic_values(model, rows, actions, i, cands, env.state() if observes_state else None)
-            returns = np.zeros((rollouts, len(cands)))
-            for r in range(rollouts):
-                for c, cand in enumerate(cands):
-                    clone = copy.deepcopy(env, memo={id(env.model): env.model})  # the model's tables are constant
-                    clone.np_random = np.random.default_rng([seed, step, r])  # common to the candidates
-                    returns[r, c] = rollout_return(clone, TrainedTeam(model, clone), {**act_dict, agents[i]: cand},
-                                                   agents[i], gamma)
+            q, returns = probe_state(env, team, model, obs, act_dict, i, (seed, step), rollouts, gamma, list(track),
+                                     keep_truth)
             out.append(ProbedState(seed, step, i, q, returns))
         obs, _, _, _, _ = env.step(act_dict)
+        track.append(((env.game.t - 1) * sc.step_min, [list(p) for p in env.game.red_xy]))
         step += 1
     return out
 
@@ -213,7 +268,8 @@ def summarize(states: list[ProbedState]) -> dict:
         "gain_best": mean_ci([s.gain_best for s in states]),
         "gain_best_holdout": mean_ci([s.gain_best_holdout for s in states]),
         "se_diff": mean_ci([s.se_diff for s in states]),
-        "critic_prefers_own": float(np.mean([int(np.argmax(s.q)) == len(s.q) - 1 for s in states])),
+        "critic_prefers_own": (math.nan if np.isnan(q_own).any() else
+                               float(np.mean([int(np.argmax(s.q)) == len(s.q) - 1 for s in states]))),
         "q_own_mean": float(q_own.mean()), "return_own_mean": float(ret_own.mean()), "q_return_corr": fit,
     }
 
@@ -240,22 +296,28 @@ def write(states: list[ProbedState], summary: dict, out: Path, header: str) -> N
 
 
 def main(argv: list[str] | None = None) -> int:
+    from uavsearch.teams import TEAMS, make_team
+
     p = argparse.ArgumentParser(prog="python -m uavsearch.critic_probe", description=__doc__.splitlines()[0])
-    p.add_argument("run", help="a run folder written by train.py (madsac, sac or maddpg)")
-    p.add_argument("--scenario", default=None, help="a scenario name or YAML (default: the run's own, as trained)")
+    p.add_argument("run", help=f"a run folder written by train.py (madsac, sac or maddpg), or a team: {', '.join(TEAMS)}")
+    p.add_argument("--scenario", default=None,
+                   help="a scenario name or YAML (default: a run's own, as trained; surveillance for a team)")
     p.add_argument("--level", type=int, default=None, help="with --scenario (default 1)")
     p.add_argument("--episodes", type=int, default=20)
     p.add_argument("--seed", type=int, default=20000, help="first episode seed (away from evaluation's 0..)")
     p.add_argument("--every", type=int, default=6, help="probe every this many steps")
-    p.add_argument("--rollouts", type=int, default=6, help="Monte Carlo copies per candidate")
-    p.add_argument("--gamma", type=float, default=None, help="default: the run's discount")
-    p.add_argument("--out", default=None, help="default: RUN/critic_probe")
+    p.add_argument("--rollouts", type=int, default=6, help="Monte Carlo rollouts per candidate")
+    p.add_argument("--gamma", type=float, default=None, help="default: the run's discount; 0.95 for a team (Table 7)")
+    p.add_argument("--keep-truth", action="store_true",
+                   help="start the rollouts from the true game, not a determinization (clairvoyant: for comparison)")
+    p.add_argument("--out", default=None, help="default: RUN/critic_probe, or out/critic_probe/TEAM")
     p.add_argument("--no-progress", action="store_true")
     a = p.parse_args(argv)
     import torch
     from tqdm import tqdm
 
     from uavsearch.config import ConfigError
+    from uavsearch.scenario import load_scenario
 
     for name in ("episodes", "every", "rollouts"):
         if getattr(a, name) < 1:
@@ -263,39 +325,56 @@ def main(argv: list[str] | None = None) -> int:
             return 2
     torch.set_num_threads(1)
     run = Path(a.run)
-    if not (run / "model.zip").exists() or not (run / "config.yml").exists():
-        print(f"critic_probe: error: {str(run)!r} is not a run folder (model.zip and config.yml, as train.py writes)",
-              file=sys.stderr)
-        return 2
-    try:
-        algo, run_seed, model = load_run(run)  # any of train.py's algorithms: each has a Q critic
-    except ValueError as err:
-        print(f"critic_probe: error: {err}", file=sys.stderr)
-        return 2
-    try:
-        if a.scenario is None:  # the run's own game, reward weights included (the units its critic learned)
-            sc = trained_scenario(run)
-            level = sc.level
-        else:
+    model = team = None
+    if a.run in TEAMS and not run.exists():
+        try:
             level = a.level if a.level is not None else 1
-            sc = scenario_for_run(run, a.scenario, level)
-    except ConfigError as err:
-        print(f"critic_probe: error: {err}", file=sys.stderr)
-        return 2
-    gamma = a.gamma if a.gamma is not None else float(model.gamma)
-    env = SearchParallelEnv(sc, level, "continuous", shared_spaces=True)
-    try:
-        TrainedTeam(model, env)  # the observation must be the one the run trained on
-    except ValueError as err:
-        print(f"critic_probe: error: {run}: {err}", file=sys.stderr)
-        return 2
+            sc = load_scenario(a.scenario or "surveillance", level)
+        except ConfigError as err:
+            print(f"critic_probe: error: {err}", file=sys.stderr)
+            return 2
+        gamma = a.gamma if a.gamma is not None else 0.95
+        env = SearchParallelEnv(sc, level, "continuous", shared_spaces=True)
+        team = make_team(a.run, env, 0)
+        out = Path(a.out) if a.out else Path("out") / "critic_probe" / a.run
+        what = f"the {a.run} team (no critic)"
+    else:
+        if not (run / "model.zip").exists() or not (run / "config.yml").exists():
+            print(f"critic_probe: error: {str(run)!r} is not a run folder (model.zip and config.yml, as train.py "
+                  f"writes) nor a team ({', '.join(TEAMS)})", file=sys.stderr)
+            return 2
+        try:
+            algo, run_seed, model = load_run(run)  # any of train.py's algorithms: each has a Q critic
+        except ValueError as err:
+            print(f"critic_probe: error: {err}", file=sys.stderr)
+            return 2
+        try:
+            if a.scenario is None:  # the run's own game, reward weights included (the units its critic learned)
+                sc = trained_scenario(run)
+                level = sc.level
+            else:
+                level = a.level if a.level is not None else 1
+                sc = scenario_for_run(run, a.scenario, level)
+        except ConfigError as err:
+            print(f"critic_probe: error: {err}", file=sys.stderr)
+            return 2
+        gamma = a.gamma if a.gamma is not None else float(model.gamma)
+        env = SearchParallelEnv(sc, level, "continuous", shared_spaces=True)
+        try:
+            TrainedTeam(model, env)  # the observation must be the one the run trained on
+        except ValueError as err:
+            print(f"critic_probe: error: {run}: {err}", file=sys.stderr)
+            return 2
+        out = Path(a.out) if a.out else run / "critic_probe"
+        what = f"{run} ({algo}, seed {run_seed})"
     states = []
     for e in tqdm(range(a.episodes), desc="critic probe", unit="ep", disable=a.no_progress):
-        states += probe_episode(env, model, a.seed + e, a.every, a.rollouts, gamma, first_agent=e)
+        states += probe_episode(env, model, a.seed + e, a.every, a.rollouts, gamma, first_agent=e, team=team,
+                                keep_truth=a.keep_truth)
     summary = summarize(states)
-    out = Path(a.out) if a.out else run / "critic_probe"
-    header = (f"# critic probe: {run} ({algo}, seed {run_seed}), {sc.name} level {level}, episodes {a.seed}.."
-              f"{a.seed + a.episodes - 1}, every {a.every} steps, {a.rollouts} rollouts, gamma {gamma}")
+    start = "the true game (--keep-truth)" if a.keep_truth else "determinizations"
+    header = (f"# critic probe: {what}, {sc.name} level {level}, episodes {a.seed}..{a.seed + a.episodes - 1}, "
+              f"every {a.every} steps, {a.rollouts} rollouts from {start}, gamma {gamma}")
     write(states, summary, out, header)
     print((out / "summary.md").read_text())
     return 0
