@@ -167,7 +167,8 @@ def detection_bound(sc: Scenario) -> dict:
 
     uav_area, buoy_area = areas(top)
     ratio = (uav_area + buoy_area) / (math.pi * sigma**2)
-    return {"sweep_width_km": width, "sweep_pattern": pattern, "glimpse_ceiling_km": glimpse_ceiling_km(step_km, [camera, mad], c),
+    ceiling = glimpse_ceiling_km(step_km, [camera, mad], c)
+    return {"sweep_width_km": width, "sweep_pattern": pattern, "glimpse_ceiling_km": ceiling,
             "buoy_breadth_km": breadth, "search_min": sc.t_max_min, "uuv_top_kmh": top, "uav_area_km2": uav_area,
             "buoy_area_km2": buoy_area, "sigma_km": sigma, "outside_mass": edge,
             "bound": disc_mass(uav_area + buoy_area), "bound_transit_speed": disc_mass(sum(areas(sc.uuv.speed_kmh))),
