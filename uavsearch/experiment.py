@@ -100,6 +100,9 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
     from uavsearch.config import parse_assignments
     from uavsearch.vec import make_vec_env
 
+    from uavsearch.algos import ON_POLICY
+    from uavsearch.vec import TRAIN_SEED_BASE, TRAIN_SEED_STRIDE
+
     algos = algorithms()
     if args.algo not in algos:
         raise ConfigError(f"unknown algorithm {args.algo!r}; allowed: {', '.join(algos)}")
@@ -130,15 +133,29 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
         model, start = None, 0
     # SB3's ResultsWriter appends ".monitor.csv" unless the name ends so; a resumed run keeps the first log
     monitor = run_dir / ("monitor.csv" if start == 0 else f"resumed-{start}.monitor.csv")
-    with_state = getattr(cfg, "critic_observes", None) == "state"  # MADSAC's critic on state(): states in the infos
+    # a critic (or MAPPO's value) on state() or the privileged state: the states travel in the infos
+    observes = getattr(cfg, "critic_observes", None)
+    with_state = observes if observes in ("state", "privileged") else False
+    # the episodes of training are disjoint from evaluation's (0..) and tuning's (10,000..): TRAIN_SEED_BASE
     env = make_vec_env(scenario, args.level, n_envs=cfg.n_envs, seed=args.seed, monitor_file=str(monitor),
-                       with_state=with_state)
+                       with_state=with_state, seed_base=TRAIN_SEED_BASE, seed_stride=TRAIN_SEED_STRIDE)
     kwargs = cfg.sb3_kwargs()
     if args.algo == "maddpg":
         kwargs.update(_maddpg_noise(cfg, env))
     policy = "MlpPolicy"
-    if cfg.policy.advice_gain:
+    if args.algo in ON_POLICY:
+        env, policy = _on_policy(args.algo, cfg, scenario, env, kwargs)
+    elif cfg.policy.advice_gain:
         policy = _advised(args.algo, cfg, scenario, kwargs)
+    if observes == "privileged" and args.algo not in ON_POLICY:  # the critic module reads a state; the privileged one
+        kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], "critic_observes": "state",
+                                   "state_dim": int(env.get_attr("privileged_state_space", [0])[0].shape[0])}
+    if args.algo not in ON_POLICY and cfg.mask_unused_actions:
+        _mask_off_policy(args.algo, scenario, env, kwargs)
+        if args.algo == "sac" and policy == "MlpPolicy":
+            from uavsearch.algos.advice import AdvisedSACPolicy
+
+            policy = AdvisedSACPolicy  # SB3's SACPolicy with the masked actor and critic
     if model is None:
         model = algo_cls(policy, env, seed=args.seed, device=device, verbose=0,
                          tensorboard_log=str(run_dir / "tb"), **kwargs)
@@ -148,6 +165,14 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
         if buffer is not None:
             model.load_replay_buffer(buffer)
     total = args.timesteps if args.timesteps is not None else cfg.n_timesteps
+    if resume_from is None and getattr(cfg, "distill", None) is not None and cfg.distill.teacher != "none":
+        from uavsearch.algos.distill import distill, warm_value
+
+        for row in distill(model, scenario, cfg.distill, args.seed, run_dir / "distill.csv"):
+            print(f"distill round {row['round']} ({row['played_by']} plays): {row['samples']} samples, loss "
+                  f"{row['loss']:.4f}, heading agreement {row['heading_agreement']:.3f}, success {row['success']:.2f}",
+                  file=sys.stderr)
+        warm_value(model, cfg.distill.value_timesteps)
 
     config = {
         "command": " ".join(shlex.quote(a) for a in ["python", "train.py", *(argv or [])]),
@@ -185,13 +210,15 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
         ckpt = run_dir / "checkpoints"
         ckpt.mkdir(exist_ok=True)
         model.save(ckpt / f"interrupted_{model.num_timesteps}_steps")
-        model.save_replay_buffer(ckpt / f"interrupted_replay_buffer_{model.num_timesteps}_steps")
+        if hasattr(model, "replay_buffer"):
+            model.save_replay_buffer(ckpt / f"interrupted_replay_buffer_{model.num_timesteps}_steps")
         print(f"\ninterrupted: saved {ckpt}/interrupted_{model.num_timesteps}_steps.zip (and its replay buffer); "
               f"continue with --resume {ckpt}/interrupted_{model.num_timesteps}_steps.zip", file=sys.stderr)
         env.close()
         raise
     model.save(run_dir / "model.zip")
-    model.save_replay_buffer(run_dir / "replay_buffer.pkl")
+    if hasattr(model, "replay_buffer"):
+        model.save_replay_buffer(run_dir / "replay_buffer.pkl")
     env.close()
     if eval_env is not None:
         eval_env.close()
@@ -212,6 +239,47 @@ def _advised(algo: str, cfg, scenario, kwargs: dict):
     kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], "advice_columns": list(advice_columns(scenario, True)),
                                "advice_gain": cfg.policy.advice_gain}
     return AdvisedSACPolicy if algo == "sac" else "MlpPolicy"
+
+
+def type_action_masks(action_dim: int) -> list[list[float]]:
+    """Per agent-type flag column of a shared-space observation ([is_uav, is_helicopter]): the continuous action
+    dimensions that type uses (heading's two, then its switches: a UAV's one, the helicopter's two)."""
+    from uavsearch.game.actions import n_switches
+
+    return [[1.0 if d < 2 + n_switches(is_uav) else 0.0 for d in range(action_dim)] for is_uav in (True, False)]
+
+
+def _mask_off_policy(algo: str, scenario, env, kwargs: dict) -> None:
+    """The SAC family with the unused action dimensions masked: the policy's ``action_masks``, and (SAC, MADSAC) a
+    target entropy over the dimensions used, ``target_entropy x mean used dims / dim(A)`` over a copy's agents."""
+    dim = env.action_space.shape[0]
+    masks = type_action_masks(dim)
+    kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], "action_masks": masks}
+    if algo in ("sac", "madsac"):
+        target = kwargs.get("target_entropy", "auto")
+        target = -float(dim) if target == "auto" else float(target)
+        used = [sum(masks[0]) if i < scenario.n_uavs else sum(masks[1]) for i in range(len(scenario.agents))]
+        kwargs["target_entropy"] = target * (sum(used) / len(used)) / dim
+
+
+def _on_policy(algo: str, cfg, scenario, env, kwargs: dict):
+    """IPPO / MAPPO: the (wrapped) VecEnv and the policy class; adds the policy's kwargs."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from uavsearch.algos.ppo import MAPPOPolicy, MaskedActorCriticPolicy
+    from uavsearch.vec import StateObservation
+
+    if scenario.obs_advice:
+        raise ConfigError(f"env_kwargs.obs_advice = true is for the advised SAC actor, not {algo!r}; allowed: false")
+    extra = {"action_masks": type_action_masks(env.action_space.shape[0])} if cfg.mask_unused_actions else {}
+    policy = MaskedActorCriticPolicy
+    if algo == "mappo":
+        extra["actor_obs_dim"] = int(env.observation_space.shape[0])
+        env, policy = StateObservation(env), MAPPOPolicy
+    if cfg.normalize_reward:  # the return's running scale; observations stay as the game gives them
+        env = VecNormalize(env, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
+    kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], **extra}
+    return env, policy
 
 
 def _maddpg_noise(cfg, env) -> dict:
