@@ -22,11 +22,11 @@ TINY = ["--set", "learning_starts=60", "--set", "batch_size=16", "--set", "polic
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
-@pytest.fixture(scope="module", params=["madsac", "sac", "maddpg", "madsac-state"])
+@pytest.fixture(scope="module", params=["madsac", "sac", "maddpg", "madsac-state", "madsac-privileged"])
 def run(request, tmp_path_factory):
     tmp = tmp_path_factory.mktemp(request.param)
     algo, *state = request.param.split("-")
-    extra = ["--set", "critic_observes=state"] if state else []
+    extra = ["--set", f"critic_observes={state[0]}"] if state else []
     assert train_main(["--algo", algo, "--timesteps", "240", "--seed", "0", "--log-dir", str(tmp), *TINY, *extra]) == 0
     return tmp / algo / "surveillance-1_s0"
 
@@ -62,11 +62,12 @@ def test_critic_values_are_the_critics_min_for_that_agent(run):
     rows = np.stack([obs[a] for a in env.possible_agents])
     actions = np.stack([model.predict(rows, deterministic=True)[0]]).reshape(len(rows), -1).astype(np.float32)
     cands = cp.candidate_actions(actions[1], env.scenario.n_headings)
-    q = cp.critic_values(model, rows, actions, 1, cands, env.state())
+    state = cp.critic_state(model, env)
+    q = cp.critic_values(model, rows, actions, 1, cands, state)
     assert q.shape == (len(cands),) and np.all(np.isfinite(q))
     with th.no_grad():
         if algo in ("madsac", "maddpg"):  # the own action as candidate: the centralized critic as it is
-            states = th.as_tensor(env.state()[None]) if model.critic.observe == "state" else None
+            states = th.as_tensor(state[None]) if state is not None else None
             direct = th.stack(model.critic(th.as_tensor(rows[None]), th.as_tensor(actions[None]),
                                            states=states)).min(0).values[0, 1]
         else:
@@ -183,7 +184,10 @@ def test_a_trained_runs_probe_reads_no_truth(run):
     before = cp.probe_state(env, team, model, obs, acts, 1, (2, 3), 2, 0.95)
     _move_truth_under(env, 1)
     after = cp.probe_state(env, team, model, obs, acts, 1, (2, 3), 2, 0.95)
-    assert np.array_equal(before[0], after[0]) and np.array_equal(before[1], after[1])
+    assert np.array_equal(before[1], after[1])  # the rollouts
+    privileged = cp.critic_state(model, env) is not None and len(cp.critic_state(model, env)) > len(env.state())
+    # the critic's values too, but for a privileged critic: it reads the truth by design
+    assert np.array_equal(before[0], after[0]) != privileged
 
 
 def test_main_probes_a_team_without_a_critic(tmp_path):
@@ -220,6 +224,19 @@ def test_bad_input_is_a_clear_error(run, capsys, argv, message):
     argv = [str(run) if v == "RUN" else v for v in argv]
     assert cp.main([*argv, "--no-progress"]) == 2
     assert message in capsys.readouterr().err
+
+
+def test_main_refuses_a_run_without_a_q_critic(tmp_path, capsys):
+    import yaml
+
+    from uavsearch.algos import PPO
+
+    ppo = tmp_path / "ppo"
+    ppo.mkdir()
+    (ppo / "config.yml").write_text(yaml.safe_dump({"algo": "ippo", "seed": 0}))
+    PPO("MlpPolicy", "Pendulum-v1", n_steps=16, batch_size=16).save(ppo / "model.zip")
+    assert cp.main([str(ppo), "--episodes", "1", "--no-progress"]) == 2
+    assert "ippo has no Q critic to probe" in capsys.readouterr().err
 
 
 def test_main_refuses_an_unknown_algorithm(run, tmp_path, capsys):

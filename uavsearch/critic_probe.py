@@ -164,6 +164,18 @@ def critic_values(model, rows: np.ndarray, actions: np.ndarray, agent: int, cand
         return th.cat(qs, dim=1).min(dim=1).values.cpu().numpy()
 
 
+def critic_state(model, env: SearchParallelEnv) -> np.ndarray | None:
+    """What the critic reads besides the observations: None, the env's ``state()``, or for a privileged critic
+    (``critic_observes: privileged``, told apart by the state's length) its ``privileged_state()``, which holds the
+    true UUV: such a critic's values read the truth by design, the rollouts still do not."""
+    critic = getattr(model, "critic", None)
+    if getattr(critic, "observe", None) != "state":
+        return None
+    if critic.state_dim == env.state_space.shape[0]:
+        return env.state()
+    return env.privileged_state()
+
+
 def rollout_return(env: SearchParallelEnv, team, first: dict, agent: str, gamma: float) -> float:
     """Step ``first`` (a joint action dict), then let ``team`` act to the episode's end; ``agent``'s discounted
     return from this step on."""
@@ -212,8 +224,7 @@ def probe_state(env: SearchParallelEnv, team, model, obs: dict, act_dict: dict, 
         q = np.full(len(cands), math.nan)
     else:
         rows = np.stack([obs[a] for a in agents])
-        observes_state = getattr(model.critic, "observe", None) == "state"
-        q = critic_values(model, rows, actions, agent, cands, env.state() if observes_state else None)
+        q = critic_values(model, rows, actions, agent, cands, critic_state(model, env))
     returns = np.zeros((rollouts, len(cands)))
     for r in range(rollouts):
         start = rollout_start(env, team, np.random.default_rng([*key, r]), red_track, keep_truth)
@@ -299,7 +310,8 @@ def main(argv: list[str] | None = None) -> int:
     from uavsearch.teams import TEAMS, make_team
 
     p = argparse.ArgumentParser(prog="python -m uavsearch.critic_probe", description=__doc__.splitlines()[0])
-    p.add_argument("run", help=f"a run folder written by train.py (madsac, sac or maddpg), or a team: {', '.join(TEAMS)}")
+    p.add_argument("run", help=f"a run folder written by train.py (madsac, sac or maddpg), or a team: "
+                               f"{', '.join(TEAMS)}")
     p.add_argument("--scenario", default=None,
                    help="a scenario name or YAML (default: a run's own, as trained; surveillance for a team)")
     p.add_argument("--level", type=int, default=None, help="with --scenario (default 1)")
@@ -344,9 +356,13 @@ def main(argv: list[str] | None = None) -> int:
                   f"writes) nor a team ({', '.join(TEAMS)})", file=sys.stderr)
             return 2
         try:
-            algo, run_seed, model = load_run(run)  # any of train.py's algorithms: each has a Q critic
+            algo, run_seed, model = load_run(run)
         except ValueError as err:
             print(f"critic_probe: error: {err}", file=sys.stderr)
+            return 2
+        if not hasattr(model, "critic"):  # PPO's value function takes no action
+            print(f"critic_probe: error: {run}: {algo} has no Q critic to probe; allowed: madsac, sac, maddpg (or a "
+                  f"team, for the returns alone)", file=sys.stderr)
             return 2
         try:
             if a.scenario is None:  # the run's own game, reward weights included (the units its critic learned)
