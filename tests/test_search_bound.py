@@ -13,7 +13,7 @@ from uavsearch.game import sensors
 from uavsearch.scenario import load_scenario
 from uavsearch.search_bound import (best_sweep_width_km, covered_area_km2, detection_bound, footprint_breadth_km,
                                     glimpse_ceiling_km, main, sweep_width_km, track_cells)
-from uavsearch.teams import make_team
+from uavsearch.teams import TEAMS, make_team
 
 CAMERA = sensors.make_footprint(1.5, 1.0, 0.3, 0.0)  # the 3 x 3 box
 MAD = sensors.make_footprint(1.0, 1.0, 0.8, 0.0)  # the centre and its 4 neighbours
@@ -90,10 +90,12 @@ def test_mass_clipped_onto_the_edge_counts_as_found():
 def test_no_shipped_team_detects_more_than_the_bound(mode, level):
     env = uavsearch.parallel_env(mode, level)
     bound = detection_bound(env.scenario)["bound"]
-    for team in ("rule", "greedy"):
+    rates = {}
+    for team in TEAMS:  # every shipped team, a new one included
         detected = [run_episode(env, make_team(team, env, 0), seed).detected for seed in range(10000, 10200)]
-        rate = sum(detected) / len(detected)
-        assert 0.0 < rate <= bound, (team, rate, bound)
+        rates[team] = sum(detected) / len(detected)
+        assert rates[team] <= bound, (team, rates[team], bound)
+    assert rates["greedy"] > 0.1  # the teams do detect: the check has something to bound
 
 
 def test_cli_prints_a_markdown_table(capsys):

@@ -35,6 +35,7 @@ search of that area gets, for comparison.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import sys
 import math
@@ -110,6 +111,15 @@ def best_sweep_width_km(step_km: float, footprints: list[sensors.Footprint], cel
     return sweep_width_km(step_km, footprints, cell_km, arg, n_headings), arg
 
 
+@functools.lru_cache(maxsize=64)
+def _uav_sweep(step_km: float, camera_km: float, camera_pd: float, mad_km: float, mad_pd: float, cell_km: float,
+               n_headings: int) -> tuple[float, tuple[int, ...]]:
+    """:func:`best_sweep_width_km` of a UAV's camera and MAD, remembered by their numbers (a pure function of them,
+    and the costly part of a bound: the levels of a mode share it)."""
+    footprints = [sensors.make_footprint(r, cell_km, pd, 0.0) for r, pd in ((camera_km, camera_pd), (mad_km, mad_pd))]
+    return best_sweep_width_km(step_km, footprints, cell_km, n_headings)
+
+
 def glimpse_ceiling_km(step_km: float, footprints: list[sensors.Footprint], cell_km: float) -> float:
     """The path-free ceiling of the sweep width: every look on fresh ground, each cell of the combined footprint
     detected with 1 - prod (1 - pd) of the sensors that cover it, per km flown."""
@@ -151,7 +161,8 @@ def detection_bound(sc: Scenario) -> dict:
     mad = sensors.make_footprint(sc.uav.mad.radius_km, c, sc.uav.mad.pd, sc.uav.mad.pfa)
     buoy = sensors.make_footprint(sc.helicopter.buoy.radius_km, c, sc.helicopter.buoy.pd, sc.helicopter.buoy.pfa)
     step_km = sc.uav.speed_kmh * sc.step_min / 60.0
-    width, pattern = best_sweep_width_km(step_km, [camera, mad], c, sc.n_headings)
+    width, pattern = _uav_sweep(step_km, sc.uav.camera.radius_km, sc.uav.camera.pd, sc.uav.mad.radius_km, sc.uav.mad.pd,
+                                c, sc.n_headings)
     breadth = footprint_breadth_km(buoy, c)
     n_buoys = sc.n_helicopters * sc.helicopter.sonar_buoys
     sigma = max(sc.intel_error_km, 1e-9)
