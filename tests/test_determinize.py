@@ -158,3 +158,12 @@ def test_it_evades_only_after_a_red_unit_came_within_hearing():
     g2.belief_buf[:] = g.belief_buf
     g2.belief_scale = 1.0
     assert determinize(no_evasion.model, g2, rng, red_track=[(now - sc.step_min, close)]).uuv.evade_until_min < now
+
+
+def test_the_env_copy_drops_the_render_trail_of_the_true_uuv():
+    env = uavsearch.parallel_env("surveillance", 1, render_mode="rgb_array")
+    env.reset(seed=0)
+    env.step({a: env.action_space(a).sample() * 0 for a in env.possible_agents})
+    assert len(env.trails) == 2  # (Red positions, true UUV position) per step
+    clone = determinized_env(env, np.random.default_rng(0))
+    assert clone.trails == [] and len(env.trails) == 2

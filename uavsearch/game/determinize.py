@@ -74,8 +74,9 @@ def determinized_env(env, rng: np.random.Generator, red_track=None):
     ``obs_advice``) is team knowledge and is copied."""
     game = determinize(env.model, env.game, rng, red_track)
     seed = int(rng.integers(2**63))
-    # the model's tables are constant; the truth's game object is replaced, not copied
-    clone = copy.deepcopy(env, memo={id(env.model): env.model, id(env.game): game})
+    # the model's tables are constant; the truth's game object is replaced, not copied, and so is the render trail
+    # (it holds the true UUV's past positions)
+    clone = copy.deepcopy(env, memo={id(env.model): env.model, id(env.game): game, id(env.trails): []})
     clone.np_random = np.random.default_rng(seed)
     return clone
 
