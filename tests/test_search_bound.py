@@ -41,6 +41,12 @@ def test_sweep_width_matches_a_hand_count_along_the_grid(pd):
     assert sweep_width_km(2.0, [box], 1.0) == pytest.approx(3 * ((1 - (1 - pd) ** 2) + pd) / 2)
 
 
+def test_a_sure_sensor_sweeps_its_breadth_along_the_grid():
+    sure = sensors.make_footprint(1.5, 1.0, 1.0, 0.0)
+    assert sweep_width_km(1.0, [sure], 1.0) == pytest.approx(3.0)
+    assert sweep_width_km(1.5, [sure], 1.0) == pytest.approx(3.0)  # 1 or 2 cells per look: the box still tiles the row
+
+
 def test_two_sensors_on_one_unit_miss_independently():
     both = covered_area_km2([(0, 0)], [CAMERA, MAD], 1.0)
     # the 5 cells both see are missed with 0.7 x 0.2, the 4 corners with 0.7

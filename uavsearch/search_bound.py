@@ -37,8 +37,8 @@ from __future__ import annotations
 
 import functools
 import itertools
-import sys
 import math
+import sys
 
 import numpy as np
 from scipy.stats import norm
@@ -71,9 +71,8 @@ def covered_area_km2(cells: list[tuple[int, int]], footprints: list[sensors.Foot
     lo = c.min(axis=0) - half
     log_miss = np.zeros(tuple(c.max(axis=0) + half + 1 - lo))
     for fp in footprints:
-        if fp.pd >= 1.0:
-            raise ValueError(f"footprint pd = {fp.pd}: a sure sensor has no log-miss; allowed: pd < 1")
-        kernel, h = np.where(fp.mask, math.log1p(-fp.pd), 0.0), fp.half
+        log_pd_miss = -math.inf if fp.pd >= 1.0 else math.log1p(-fp.pd)  # a sure sensor: one look finds it
+        kernel, h = np.where(fp.mask, log_pd_miss, 0.0), fp.half
         for i, j in c - lo:
             log_miss[i - h:i + h + 1, j - h:j + h + 1] += kernel
     return float((1.0 - np.exp(log_miss)).sum()) * cell_km**2
