@@ -227,3 +227,14 @@ def test_parse_assignments():
     with pytest.raises(ConfigError, match="key=value"):
         parse_assignments(["uav.speed_kmh"])
     assert parse_assignments(["name=a=b"]) == {"name": "a=b"}
+
+
+def test_a_partial_nested_override_keeps_the_fields_own_defaults():
+    """countermeasures level 3 sets only the UAV camera's pfa; its radius and pd stay the UAV camera's (1.5 km, 0.3),
+    not a bare SensorSpec's (pd 0.5)."""
+    from uavsearch.scenario import SensorSpec, UAVSpec
+
+    cam = load_scenario("countermeasures", 3).uav.camera
+    assert (cam.radius_km, cam.pd, cam.pfa) == (UAVSpec().camera.radius_km, UAVSpec().camera.pd, 0.01)
+    assert SensorSpec().pd != cam.pd  # the bare default differs, so the test would catch the old merge
+    assert load_scenario("countermeasures", 1, uav={"mad": {"pd": 0.9}}).uav.mad.radius_km == UAVSpec().mad.radius_km

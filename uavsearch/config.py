@@ -107,6 +107,16 @@ def _convert(value: Any, tp: Any, where: str, meta: dict) -> Any:
     raise TypeError(f"unsupported config type {tp!r} at {where}")  # a bug in our dataclasses, not in the user's input
 
 
+def _onto_default(f: dataclasses.Field, tp: Any, value: Any) -> Any:
+    """A partial mapping for a nested dataclass field, merged onto that field's own default: ``camera: {pfa: 0.01}``
+    changes the UAV camera's pfa and keeps its radius and pd, not the defaults of a bare SensorSpec."""
+    if not (isinstance(value, dict) and dataclasses.is_dataclass(tp)):
+        return value
+    default = f.default if f.default is not dataclasses.MISSING else (
+        f.default_factory() if f.default_factory is not dataclasses.MISSING else None)
+    return merge(to_dict(default), value) if dataclasses.is_dataclass(default) else value
+
+
 def from_dict(cls: type[T], data: dict, where: str | None = None) -> T:
     """Build dataclass ``cls`` from ``data``; missing keys take their defaults, unknown keys are an error."""
     where = where or cls.__name__
@@ -117,7 +127,8 @@ def from_dict(cls: type[T], data: dict, where: str | None = None) -> T:
     unknown = [k for k in data if k not in fields]
     if unknown:
         raise ConfigError(f"unknown key(s) {', '.join(map(repr, unknown))} in {where}; allowed keys: {', '.join(fields)}")
-    kwargs = {k: _convert(v, hints[k], f"{where}.{k}", dict(fields[k].metadata)) for k, v in data.items()}
+    kwargs = {k: _convert(_onto_default(fields[k], hints[k], v), hints[k], f"{where}.{k}", dict(fields[k].metadata))
+              for k, v in data.items()}
     obj = cls(**kwargs)
     check = getattr(obj, "validate", None)
     if check is not None:
