@@ -54,16 +54,25 @@ def test_same_seed_same_model(tmp_path):
     assert all(torch.equal(pa[k], pb[k]) for k in pa)
 
 
-def test_resume_continues_the_step_count(tmp_path):
+def test_resume_continues_the_step_count(tmp_path, capsys):
     run = _train(tmp_path, "madsac", 240, 0, "--save-freq", "120")
-    rc = train_main(["--algo", "madsac", "--timesteps", "480", "--resume", str(run / "checkpoints" /
-                     "rl_model_240_steps.zip"), *TINY])
+    # the run's own arguments (algo, scenario overrides, n_envs, save_freq) come from its config.yml
+    rc = train_main(["--timesteps", "480", "--resume", str(run), "--no-progress"])
     assert rc == 0
+    assert f"from {run / 'model.zip'} (240 agent-steps" in capsys.readouterr().err
     from uavsearch.algos import MADSAC
 
     model = MADSAC.load(run / "model.zip")
     assert model.num_timesteps == 480
     assert (run / "resumed-240.monitor.csv").exists() and (run / "monitor.csv").exists()
+    cfg = yaml.safe_load(open(run / "config.yml"))
+    assert "--timesteps 240" in cfg["command"] and [r["start_timesteps"] for r in cfg["resumes"]] == [240]
+    # one replay buffer in the run: the final pair's
+    assert sorted(p.name for p in run.rglob("*.pkl")) == ["replay_buffer.pkl"]
+    # the budget is the run's: met, so nothing more is trained
+    rc = train_main(["--resume", str(run), "--no-progress"])
+    assert rc == 0 and "budget met (480 of 480 agent-steps" in capsys.readouterr().err
+    assert MADSAC.load(run / "model.zip").num_timesteps == 480
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -102,25 +111,33 @@ def test_evaluate_runs_pools_seeds_into_one_row(tmp_path):
                     "t_max_min: 5.0\n")
     out = tmp_path / "eval"
     rc = evaluate_main(["--baselines", "rule", "--runs", str(tmp_path / "runs"), "--scenario", str(scen),
-                        "--episodes", "4", "--out", str(out), "--no-progress"])
+                        "--episodes", "4", "--reference", "rule", "--out", str(out), "--no-progress"])
     assert rc == 0
     rows = list(csv.DictReader(open(out / "table.csv")))
     assert [r["algorithm"] for r in rows] == ["rule", "madsac"]
     assert rows[1]["seeds"] == "2" and rows[1]["episodes"] == "8"
-    assert np.isfinite(float(rows[1]["detection_rate"]))
+    assert rows[1]["ci95_method"] == "t_seeds"  # two seeds: the primary interval is over the seeds' rates
+    assert [rows[0][c] for c in ("reference", "diff_vs_reference", "mcnemar_p")] == ["rule", "0.0000", "1"]
+    diff = float(rows[1]["diff_vs_reference"])
+    assert diff == pytest.approx(float(rows[1]["detection_rate"]) - float(rows[0]["detection_rate"]), abs=2e-4)
+    assert float(rows[1]["diff_ci95_low"]) <= diff <= float(rows[1]["diff_ci95_high"])
     # seeds.csv: each run's rate, then their mean (the pooled rate here, with equal episodes per seed)
     seeds = list(csv.DictReader(open(out / "seeds.csv")))
     assert [r["seed"] for r in seeds] == ["0", "1", "mean"]
     rates = [float(r["detection_rate"]) for r in seeds]
     assert rates[2] == pytest.approx((rates[0] + rates[1]) / 2, abs=1e-4)
     assert rates[2] == pytest.approx(float(rows[1]["detection_rate"]), abs=1e-4)
+    seed_diffs = [float(r["diff_vs_reference"]) for r in seeds]  # each seed paired with rule, then their mean
+    assert seed_diffs[2] == pytest.approx(diff, abs=2e-4) and seed_diffs[2] == pytest.approx(sum(seed_diffs[:2]) / 2,
+                                                                                              abs=2e-4)
     # LABEL=DIR names a row, to tell variants of one algorithm apart
     rc = evaluate_main(["--baselines", "", "--runs", f"variant={tmp_path / 'runs' / 'madsac' / 'surveillance-1_s0'}",
                         str(tmp_path / "runs" / "madsac" / "surveillance-1_s1"), "--scenario", str(scen),
-                        "--episodes", "2", "--out", str(out), "--no-progress"])
+                        "--episodes", "2", "--reference", "variant", "--out", str(out), "--no-progress"])
     assert rc == 0
     rows = list(csv.DictReader(open(out / "table.csv")))
     assert [(r["algorithm"], r["seeds"]) for r in rows] == [("variant", "1"), ("madsac", "1")]
+    assert [r["reference"] for r in rows] == ["variant", "variant"] and rows[0]["diff_ci95_high"] == "0.0000"
 
 
 def test_ctrl_c_saves_a_checkpoint(tmp_path):
@@ -145,7 +162,10 @@ def test_ctrl_c_saves_a_checkpoint(tmp_path):
     assert proc.returncode == 130, err
     assert list((run / "checkpoints").glob("interrupted_*_steps.zip")), err
     assert list((run / "checkpoints").glob("interrupted_replay_buffer_*_steps.pkl"))
-    assert "--resume" in err
+    assert f"--resume {run}" in err
+    from uavsearch.checkpoints import newest_complete
+
+    assert newest_complete(run).model.name.startswith("interrupted_")  # what --resume RUN continues from
 
 
 def test_evaluate_runs_uses_the_observation_the_run_was_trained_on(tmp_path):

@@ -2,11 +2,13 @@
 
 The run folder (``<log_dir>/<algo>/<scenario>-<level>_s<seed>/``) holds:
 
-- ``model.zip`` (SB3's ``save``) and ``replay_buffer.pkl`` (for ``--resume``);
+- ``model.zip`` (SB3's ``save``) and ``replay_buffer.pkl`` (for ``--resume``), then ``model.json`` naming both
+  (``uavsearch.checkpoints``: every file written atomically, a model and its buffer a consistent pair);
 - ``config.yml``: the command line, the arguments, the resolved hyperparameters and the resolved scenario;
 - ``monitor.csv``: one row per team episode (team return r, length l, time t, detected, localized, neutralized,
   success, completion_min), SB3's monitor format (``resumed-<steps>.monitor.csv`` for a resumed part);
-- ``tb/``: TensorBoard logs; ``checkpoints/``: model and replay buffer every ``save_freq`` agent-steps;
+- ``tb/``: TensorBoard logs; ``checkpoints/``: a model and its manifest every ``save_freq`` agent-steps (and on
+  Ctrl-C), the replay buffer with the newest complete one only;
 - with ``eval_freq``: SB3's EvalCallback output, ``evaluations.npz`` (timesteps; results and ep_lengths, one per
   agent per team episode; successes, one per team episode) and ``best_model.zip`` (the best mean agent return).
 """
@@ -36,8 +38,8 @@ class TrainArgs:
     algo: str = "madsac"
     scenario: str = "surveillance"
     level: int = 1
-    timesteps: int | None = None  # agent-steps; None: the hparams' n_timesteps
-    episodes: int | None = None  # stop after this many team episodes (on top of timesteps)
+    timesteps: int | None = None  # agent-steps of the run in all (a resumed run's count on); None: hparams' n_timesteps
+    episodes: int | None = None  # also stop once the run has this many team episodes in all
     seed: int = 0
     log_dir: str = "runs"
     hparams: str | None = None
@@ -79,26 +81,20 @@ def run_name(args: TrainArgs, scenario_name: str) -> Path:
     return Path(args.log_dir) / args.algo / f"{scenario_name}-{args.level}_s{args.seed}"
 
 
-def _replay_buffer_for(model_path: Path) -> Path | None:
-    """The replay buffer saved next to a model: ``replay_buffer.pkl`` beside ``model.zip``, or SB3's checkpoint
-    name ``<prefix>_replay_buffer_<steps>_steps.pkl`` beside ``<prefix>_<steps>_steps.zip``."""
-    if model_path.name == "model.zip":
-        cand = model_path.with_name("replay_buffer.pkl")
-        return cand if cand.exists() else None
-    stem = model_path.stem  # e.g. rl_model_1200_steps
-    parts = stem.rsplit("_", 2)
-    if len(parts) == 3 and parts[2] == "steps":
-        cand = model_path.with_name(f"{parts[0]}_replay_buffer_{parts[1]}_steps.pkl")
-        return cand if cand.exists() else None
-    return None
-
-
 def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
-    """Train one run; returns its folder. Ctrl-C saves a checkpoint (model and replay buffer) and re-raises."""
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, StopTrainingOnMaxEpisodes
+    """Train one run; returns its folder. Ctrl-C saves a checkpoint (model and replay buffer) and re-raises.
 
+    With ``args.resume`` the run continues from its newest complete checkpoint up to its budget: ``timesteps``
+    agent-steps and ``episodes`` team episodes in all, counting what it had done; a run whose budget is met is left
+    as it is."""
+    from stable_baselines3.common.callbacks import CallbackList, StopTrainingOnMaxEpisodes
+
+    from uavsearch import checkpoints
     from uavsearch.config import parse_assignments
     from uavsearch.vec import make_vec_env
+
+    from uavsearch.algos import ON_POLICY
+    from uavsearch.vec import TRAIN_SEED_STRIDE
 
     algos = algorithms()
     if args.algo not in algos:
@@ -110,60 +106,106 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
     scenario = load_scenario(base, args.level, **cfg.env_kwargs) if cfg.env_kwargs else base
     device = resolve_device(args.device)
     run_dir = Path(args.run_dir) if args.run_dir else run_name(args, base.name)
-    resume_from = None
+    resume = None
     if args.resume:
-        resume_from = Path(args.resume)
-        if resume_from.is_dir():
-            resume_from = resume_from / "model.zip"
-        if not resume_from.exists():
-            raise ConfigError(f"--resume {args.resume!r}: no model there (a run folder with model.zip, or a .zip)")
-        if not args.run_dir:
-            run_dir = resume_from.parent.parent if resume_from.parent.name == "checkpoints" else resume_from.parent
+        resumed_dir, resume = checkpoints.checkpoint_to_resume(Path(args.resume))
+        run_dir = Path(args.run_dir) if args.run_dir else resumed_dir
+        if resume is None:
+            print(f"{resumed_dir}: no complete checkpoint yet; training the run from the start", file=sys.stderr)
+            checkpoints.remove_partial_files(resumed_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
+    total = args.timesteps if args.timesteps is not None else cfg.n_timesteps
 
     algo_cls = algos[args.algo]
     n_agents = scenario.n_uavs + scenario.n_helicopters
-    if resume_from is not None:
-        model = algo_cls.load(resume_from, device=device)
+    model, start, done, part = None, 0, 0, 0  # done: team episodes before this part; part: 0 for the run's first
+    if resume is not None:
+        model = algo_cls.load(resume.model, device=device)
         start = model.num_timesteps
-    else:
-        model, start = None, 0
+        done = resume.episodes if resume.episodes is not None else checkpoints.episodes_logged(resumed_dir)
+        if run_dir == resumed_dir:  # what a killed process left: partial files, episodes played after the checkpoint
+            checkpoints.remove_partial_files(run_dir)
+            checkpoints.trim_monitor(resume)
+        if start >= total or (args.episodes and done >= args.episodes):
+            # killed in its final save: the checkpoint that met the budget becomes model.zip
+            finish = run_dir == resumed_dir and resume.manifest is not None and resume.model.name != "model.zip"
+            print(f"{run_dir}: budget met ({start} of {total} agent-steps, {done} of {args.episodes or '-'} team "
+                  f"episodes); nothing to train" + (f"; model.zip copied from {resume.model}" if finish else ""),
+                  file=sys.stderr)
+            if finish:
+                checkpoints.finish_from(resume, run_dir)
+            return run_dir
+        print(f"resuming {run_dir} from {resume.model} ({start} agent-steps, {done} team episodes)", file=sys.stderr)
+        part = resume.part + 1
     # SB3's ResultsWriter appends ".monitor.csv" unless the name ends so; a resumed run keeps the first log
     monitor = run_dir / ("monitor.csv" if start == 0 else f"resumed-{start}.monitor.csv")
-    with_state = getattr(cfg, "critic_observes", None) == "state"  # MADSAC's critic on state(): states in the infos
+    # a critic (or MAPPO's value) on state() or the privileged state: the states travel in the infos
+    observes = getattr(cfg, "critic_observes", None)
+    with_state = observes if observes in ("state", "privileged") else False
+    # the episodes of training are disjoint from evaluation's (0..) and tuning's (10,000..): TRAIN_SEED_BASE; a
+    # resumed part starts its copies on seeds of their own, not on the run's first games again
     env = make_vec_env(scenario, args.level, n_envs=cfg.n_envs, seed=args.seed, monitor_file=str(monitor),
-                       with_state=with_state)
+                       with_state=with_state, seed_base=checkpoints.part_seed_base(part, cfg.n_envs),
+                       seed_stride=TRAIN_SEED_STRIDE)
     kwargs = cfg.sb3_kwargs()
     if args.algo == "maddpg":
         kwargs.update(_maddpg_noise(cfg, env))
     policy = "MlpPolicy"
-    if cfg.policy.advice_gain:
+    if args.algo in ON_POLICY:
+        env, policy = _on_policy(args.algo, cfg, scenario, env, kwargs)
+    elif cfg.policy.advice_gain:
         policy = _advised(args.algo, cfg, scenario, kwargs)
+    if observes == "privileged" and args.algo not in ON_POLICY:  # the critic module reads a state; the privileged one
+        kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], "critic_observes": "state",
+                                   "state_dim": int(env.get_attr("privileged_state_space", [0])[0].shape[0])}
+    if args.algo not in ON_POLICY and cfg.mask_unused_actions:
+        _mask_off_policy(args.algo, scenario, env, kwargs)
+        if args.algo == "sac" and policy == "MlpPolicy":
+            from uavsearch.algos.advice import AdvisedSACPolicy
+
+            policy = AdvisedSACPolicy  # SB3's SACPolicy with the masked actor and critic
     if model is None:
         model = algo_cls(policy, env, seed=args.seed, device=device, verbose=0,
                          tensorboard_log=str(run_dir / "tb"), **kwargs)
     else:
-        model.set_env(env)
-        buffer = _replay_buffer_for(resume_from)
-        if buffer is not None:
-            model.load_replay_buffer(buffer)
-    total = args.timesteps if args.timesteps is not None else cfg.n_timesteps
+        if resume.vecnormalize is not None:
+            from stable_baselines3.common.vec_env import VecNormalize
 
+            env = VecNormalize.load(str(resume.vecnormalize), env.venv)  # the run's running return scale
+        model.set_env(env)
+        if resume.replay_buffer is not None:
+            model.load_replay_buffer(resume.replay_buffer)
+    if resume is None and getattr(cfg, "distill", None) is not None and cfg.distill.teacher != "none":
+        from uavsearch.algos.distill import distill, warm_value
+
+        for row in distill(model, scenario, cfg.distill, args.seed, run_dir / "distill.csv"):
+            print(f"distill round {row['round']} ({row['played_by']} plays): {row['samples']} samples, loss "
+                  f"{row['loss']:.4f}, heading agreement {row['heading_agreement']:.3f}, success {row['success']:.2f}",
+                  file=sys.stderr)
+        warm_value(model, cfg.distill.value_timesteps)
+
+    command = " ".join(shlex.quote(a) for a in ["python", "train.py", *(argv or [])])
+    previous = {}
+    if args.resume and (run_dir / "config.yml").is_file():
+        previous = yaml.safe_load((run_dir / "config.yml").read_text()) or {}
     config = {
-        "command": " ".join(shlex.quote(a) for a in ["python", "train.py", *(argv or [])]),
+        "command": previous.get("command", command),  # the run's own command; its resumes are listed below
         "args": dataclasses.asdict(args), "algo": args.algo, "level": args.level, "seed": args.seed,
         "n_agents": n_agents, "hparams": to_dict(cfg), "scenario": to_dict(scenario),
-        "resumed_from": str(resume_from) if resume_from else None, "start_timesteps": start,
+        "resumed_from": str(resume.model) if resume else None, "start_timesteps": start,
+        "resumes": [*previous.get("resumes", []), {"command": command, "from": str(resume.model), "part": part,
+                                                   "start_timesteps": start, "start_episodes": done}] if resume else [],
         "versions": _versions(), "device": device,
     }
-    with open(run_dir / "config.yml", "w") as fh:
-        yaml.safe_dump(json.loads(json.dumps(config)), fh, sort_keys=False)
+    checkpoints.atomic_write_text(run_dir / "config.yml",
+                                  yaml.safe_dump(json.loads(json.dumps(config)), sort_keys=False))
 
     callbacks = []
     if args.save_freq > 0:
         # CheckpointCallback counts calls (vec steps): one call is n_envs * n_agents agent-steps
-        callbacks.append(CheckpointCallback(max(1, args.save_freq // env.num_envs), str(run_dir / "checkpoints"),
-                                            save_replay_buffer=True, verbose=0))
+        callbacks.append(checkpoints.AtomicCheckpointCallback(
+            max(1, args.save_freq // env.num_envs), str(run_dir / checkpoints.CHECKPOINTS), start_episodes=done,
+            part=part))
     eval_env = None
     if args.eval_freq > 0:
         from stable_baselines3.common.callbacks import EvalCallback
@@ -177,21 +219,20 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
                                       best_model_save_path=str(run_dir), deterministic=True, warn=False, verbose=0))
     if args.episodes:
         # SB3 counts one episode per finished row; a team episode finishes n_agents rows of one of n_envs copies
-        callbacks.append(StopTrainingOnMaxEpisodes(math.ceil(args.episodes / cfg.n_envs), verbose=0))
+        # (the run's episodes in all: those before this part are already played)
+        callbacks.append(StopTrainingOnMaxEpisodes(math.ceil((args.episodes - done) / cfg.n_envs), verbose=0))
+    monitor_env = checkpoints.team_monitor(env)
     try:
-        model.learn(total_timesteps=max(total - start, 0) if resume_from else total, callback=CallbackList(callbacks),
-                    progress_bar=args.progress, reset_num_timesteps=resume_from is None, tb_log_name="run")
+        model.learn(total_timesteps=total - start, callback=CallbackList(callbacks), progress_bar=args.progress,
+                    reset_num_timesteps=resume is None, tb_log_name="run")
     except KeyboardInterrupt:
-        ckpt = run_dir / "checkpoints"
-        ckpt.mkdir(exist_ok=True)
-        model.save(ckpt / f"interrupted_{model.num_timesteps}_steps")
-        model.save_replay_buffer(ckpt / f"interrupted_replay_buffer_{model.num_timesteps}_steps")
-        print(f"\ninterrupted: saved {ckpt}/interrupted_{model.num_timesteps}_steps.zip (and its replay buffer); "
-              f"continue with --resume {ckpt}/interrupted_{model.num_timesteps}_steps.zip", file=sys.stderr)
+        ckpt = checkpoints.save_checkpoint(model, run_dir / checkpoints.CHECKPOINTS, "interrupted",
+                                           done + monitor_env.episode_count, monitor_env, part)
+        print(f"\ninterrupted: saved {ckpt.manifest} (model and replay buffer); continue with --resume {run_dir}",
+              file=sys.stderr)
         env.close()
         raise
-    model.save(run_dir / "model.zip")
-    model.save_replay_buffer(run_dir / "replay_buffer.pkl")
+    checkpoints.save_final(model, run_dir, done + monitor_env.episode_count, monitor_env, part)
     env.close()
     if eval_env is not None:
         eval_env.close()
@@ -212,6 +253,47 @@ def _advised(algo: str, cfg, scenario, kwargs: dict):
     kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], "advice_columns": list(advice_columns(scenario, True)),
                                "advice_gain": cfg.policy.advice_gain}
     return AdvisedSACPolicy if algo == "sac" else "MlpPolicy"
+
+
+def type_action_masks(action_dim: int) -> list[list[float]]:
+    """Per agent-type flag column of a shared-space observation ([is_uav, is_helicopter]): the continuous action
+    dimensions that type uses (heading's two, then its switches: a UAV's one, the helicopter's two)."""
+    from uavsearch.game.actions import n_switches
+
+    return [[1.0 if d < 2 + n_switches(is_uav) else 0.0 for d in range(action_dim)] for is_uav in (True, False)]
+
+
+def _mask_off_policy(algo: str, scenario, env, kwargs: dict) -> None:
+    """The SAC family with the unused action dimensions masked: the policy's ``action_masks``, and (SAC, MADSAC) a
+    target entropy over the dimensions used, ``target_entropy x mean used dims / dim(A)`` over a copy's agents."""
+    dim = env.action_space.shape[0]
+    masks = type_action_masks(dim)
+    kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], "action_masks": masks}
+    if algo in ("sac", "madsac"):
+        target = kwargs.get("target_entropy", "auto")
+        target = -float(dim) if target == "auto" else float(target)
+        used = [sum(masks[0]) if i < scenario.n_uavs else sum(masks[1]) for i in range(len(scenario.agents))]
+        kwargs["target_entropy"] = target * (sum(used) / len(used)) / dim
+
+
+def _on_policy(algo: str, cfg, scenario, env, kwargs: dict):
+    """IPPO / MAPPO: the (wrapped) VecEnv and the policy class; adds the policy's kwargs."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from uavsearch.algos.ppo import MAPPOPolicy, MaskedActorCriticPolicy
+    from uavsearch.vec import StateObservation
+
+    if scenario.obs_advice:
+        raise ConfigError(f"env_kwargs.obs_advice = true is for the advised SAC actor, not {algo!r}; allowed: false")
+    extra = {"action_masks": type_action_masks(env.action_space.shape[0])} if cfg.mask_unused_actions else {}
+    policy = MaskedActorCriticPolicy
+    if algo == "mappo":
+        extra["actor_obs_dim"] = int(env.observation_space.shape[0])
+        env, policy = StateObservation(env), MAPPOPolicy
+    if cfg.normalize_reward:  # the return's running scale; observations stay as the game gives them
+        env = VecNormalize(env, norm_obs=False, norm_reward=True, gamma=cfg.gamma)
+    kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], **extra}
+    return env, policy
 
 
 def _maddpg_noise(cfg, env) -> dict:
