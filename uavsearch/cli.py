@@ -8,7 +8,7 @@ import shlex
 import sys
 from pathlib import Path
 
-from uavsearch.config import ConfigError
+from uavsearch.config import ConfigError, merge, parse_assignments
 from uavsearch.scenario import load_scenario
 
 
@@ -144,14 +144,117 @@ def train_parser() -> argparse.ArgumentParser:
     p.add_argument("--eval-freq", type=int, default=0,
                    help="evaluate deterministically every this many agent-steps (SB3's EvalCallback: "
                         "evaluations.npz, best_model.zip, TensorBoard eval/; 0: never)")
-    p.add_argument("--eval-episodes", type=int, default=20, help="team episodes per evaluation (default 20)")
+    p.add_argument("--eval-episodes", type=int, default=None,
+                   help="team episodes per evaluation (default 20; with --optimize, per tuning evaluation, default "
+                        f"{TUNE_EPISODES}: {halfwidth_note(TUNE_EPISODES)})")
     p.add_argument("--resume", default=None, help="a run folder or checkpoint .zip: continue it (model, replay "
                    "buffer and step count)")
     p.add_argument("--device", default="cpu", help="cpu (default), cuda, cuda:N or auto")
     p.add_argument("--threads", type=int, default=1,
                    help="torch CPU threads (default 1: small nets on a few cores run fastest single-threaded)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _optimize_arguments(p)
     return p
+
+
+TUNE_EPISODES = 100  # tuning episodes per evaluation (see halfwidth_note)
+
+
+def halfwidth_note(episodes: int) -> str:
+    from uavsearch.tune.objective import success_halfwidth
+
+    return f"one trial's success rate is within +-{100 * success_halfwidth(episodes):.1f} points (95%%, Wilson, at 50%%)"
+
+
+def _optimize_arguments(p: argparse.ArgumentParser) -> None:
+    from uavsearch.tune.objective import OBJECTIVES, TUNE_SEED
+    from uavsearch.tune.study import PRUNERS, SAMPLERS
+
+    g = p.add_argument_group(
+        "Optuna studies (--optimize)",
+        "Tune the hyperparameters of hparams/search/ALGO.yml. Every other flag keeps its meaning for each trial; a "
+        f"trial is scored on tuning episodes (seeds {TUNE_SEED}, {TUNE_SEED + 1}, ...: not the final table's 0..199, "
+        "the same for every trial). A study goes to LOG_DIR/optuna/STUDY/: trials/, trials.csv, best.yml (train.py "
+        "--hparams best.yml trains the winner as tuned), PNG plots.")
+    g.add_argument("--optimize", action="store_true", help="run an Optuna study instead of one training run")
+    g.add_argument("--n-trials", type=int, default=None, help="trials per worker process")
+    g.add_argument("--max-total-trials", type=int, default=None,
+                   help="trials of the whole study (every worker and machine): workers stop when it is reached")
+    g.add_argument("--n-jobs", type=int, default=1, help="worker processes on this machine (default 1)")
+    g.add_argument("--sampler", default=None, choices=SAMPLERS,
+                   help="default: tpe (nsgaii with two objectives); grid needs choices or steps")
+    g.add_argument("--pruner", default=None, choices=PRUNERS,
+                   help="on the intermediate evaluations; default: median (none with two objectives: Optuna cannot "
+                        "prune a multi-objective trial, so any other is refused there)")
+    g.add_argument("--n-startup-trials", type=int, default=5,
+                   help="random trials before TPE models, and trials the pruner waits for (default 5)")
+    g.add_argument("--n-evaluations", type=int, default=5,
+                   help="evaluations per trial, evenly over the budget (agent-steps, or --episodes if given); each is "
+                        "reported to the pruner, the last is the objective, the best is kept beside it (default 5)")
+    g.add_argument("--objectives", default="success",
+                   help=f"comma-separated, from: {', '.join(f'{k} ({v})' for k, v in OBJECTIVES.items())}; "
+                        "success,completion is the paper's pair, multi-objective with NSGA-II and no pruning "
+                        "(completion: mean minutes over the successful tuning episodes, T_max if none) "
+                        "(default: %(default)s)")
+    g.add_argument("--search-space", default=None, help="search space YAML (default: hparams/search/ALGO.yml)")
+    g.add_argument("--study-name", default=None, help="default: ALGO-SCENARIO-LEVEL")
+    g.add_argument("--storage", default=None,
+                   help="default: a journal file in the study folder (several workers on one machine); FILE.log: a "
+                        "journal file there; postgresql+psycopg2://USER@HOST/DB for workers on many machines (each "
+                        "runs the same command); sqlite:///FILE (one worker only)")
+    g.add_argument("--heartbeat-interval", type=int, default=60,
+                   help="PostgreSQL/MySQL: seconds between a running trial's heartbeats; a trial silent for twice "
+                        "that (its worker killed) is failed and retried (default 60)")
+
+
+def optimize_main(a: argparse.Namespace, argv: list[str]) -> int:
+    """``train.py --optimize ...``: an Optuna study (uavsearch.tune)."""
+    from uavsearch.experiment import TrainArgs
+    from uavsearch.hparams import load_hparams
+    from uavsearch.tune.objective import OBJECTIVES, TrialSetup
+    from uavsearch.tune.space import check_values, load_space
+    from uavsearch.tune.study import StudySpec, optimize
+
+    objectives = tuple(_parse_list(a.objectives))
+    bad = [o for o in objectives if o not in OBJECTIVES]
+    if bad or not objectives or len(set(objectives)) != len(objectives):
+        print(f"train.py: error: --objectives {a.objectives!r}; allowed: distinct names from "
+              f"{', '.join(OBJECTIVES)}", file=sys.stderr)
+        return 2
+    multi = len(objectives) > 1
+    episodes = a.eval_episodes or TUNE_EPISODES
+    args = TrainArgs(algo=a.algo, scenario=a.scenario, level=a.level, timesteps=a.timesteps, episodes=a.episodes,
+                     seed=a.seed, log_dir=a.log_dir, hparams=a.hparams, set=tuple(a.set), n_envs=a.n_envs,
+                     save_freq=a.save_freq, resume=a.resume, device=a.device, progress=False, run_dir=a.run_dir,
+                     eval_freq=a.eval_freq, eval_episodes=episodes)
+    name = a.study_name or f"{a.algo}-{Path(str(a.scenario)).stem}-{a.level}"
+    try:
+        base = load_scenario(a.scenario, a.level)
+        user = parse_assignments(a.set)
+
+        def build(overrides: dict):  # the config (and scenario) a trial with these values would train
+            cfg = load_hparams(a.algo, base.name, a.hparams, merge(user, overrides))
+            return load_scenario(base, a.level, **cfg.env_kwargs) if cfg.env_kwargs else base
+
+        build({})
+        space = load_space(a.algo, a.search_space)
+        check_values(space, build)
+        setup = TrialSetup(train=args, space=space, trials_dir=str(Path(a.log_dir) / "optuna" / name / "trials"),
+                           n_evaluations=a.n_evaluations, eval_episodes=episodes, objectives=objectives)
+        spec = StudySpec(setup=setup, study_name=name, study_dir=str(Path(a.log_dir) / "optuna" / name),
+                         storage=a.storage, n_trials=a.n_trials, max_total_trials=a.max_total_trials, n_jobs=a.n_jobs,
+                         sampler=a.sampler or ("nsgaii" if multi else "tpe"),
+                         pruner=a.pruner or ("none" if multi else "median"), n_startup_trials=a.n_startup_trials,
+                         heartbeat_interval=a.heartbeat_interval, threads=a.threads, seed=a.seed,
+                         command=" ".join(shlex.quote(x) for x in ["python", "train.py", *argv]))
+        study_dir = optimize(spec, progress=not a.no_progress)
+    except ConfigError as err:
+        print(f"train.py: error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    print(f"wrote {study_dir}")
+    return 0
 
 
 def train_main(argv: list[str]) -> int:
@@ -159,7 +262,7 @@ def train_main(argv: list[str]) -> int:
 
     a = train_parser().parse_args(argv)
     for name in ("threads", "eval_episodes"):
-        if getattr(a, name) < 1:
+        if getattr(a, name) is not None and getattr(a, name) < 1:
             print(f"train.py: error: --{name.replace('_', '-')} must be at least 1", file=sys.stderr)
             return 2
     if a.eval_freq < 0:
@@ -168,10 +271,17 @@ def train_main(argv: list[str]) -> int:
     import torch
 
     torch.set_num_threads(a.threads)
+    if a.optimize:
+        return optimize_main(a, argv)
+    optimize_only = [f for f in ("n_trials", "max_total_trials", "search_space", "study_name", "storage", "sampler",
+                                 "pruner") if getattr(a, f) is not None]
+    if optimize_only:
+        print(f"train.py: error: --{optimize_only[0].replace('_', '-')} needs --optimize", file=sys.stderr)
+        return 2
     args = TrainArgs(algo=a.algo, scenario=a.scenario, level=a.level, timesteps=a.timesteps, episodes=a.episodes,
                      seed=a.seed, log_dir=a.log_dir, hparams=a.hparams, set=tuple(a.set), n_envs=a.n_envs,
                      save_freq=a.save_freq, resume=a.resume, device=a.device, progress=not a.no_progress,
-                     run_dir=a.run_dir, eval_freq=a.eval_freq, eval_episodes=a.eval_episodes)
+                     run_dir=a.run_dir, eval_freq=a.eval_freq, eval_episodes=a.eval_episodes or 20)
     try:
         run_dir = train(args, argv)
     except ConfigError as err:

@@ -93,8 +93,12 @@ def _replay_buffer_for(model_path: Path) -> Path | None:
     return None
 
 
-def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
-    """Train one run; returns its folder. Ctrl-C saves a checkpoint (model and replay buffer) and re-raises."""
+def train(args: TrainArgs, argv: list[str] | None = None, callbacks=()) -> Path:
+    """Train one run; returns its folder. Ctrl-C saves a checkpoint (model and replay buffer) and re-raises.
+
+    :param callbacks: more SB3 callbacks for ``learn`` (an Optuna trial's evaluations, ``uavsearch.tune``); one that
+        returns False stops training, and the run is saved as it stands
+    """
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, StopTrainingOnMaxEpisodes
 
     from uavsearch.config import parse_assignments
@@ -159,7 +163,7 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
     with open(run_dir / "config.yml", "w") as fh:
         yaml.safe_dump(json.loads(json.dumps(config)), fh, sort_keys=False)
 
-    callbacks = []
+    extra, callbacks = list(callbacks), []
     if args.save_freq > 0:
         # CheckpointCallback counts calls (vec steps): one call is n_envs * n_agents agent-steps
         callbacks.append(CheckpointCallback(max(1, args.save_freq // env.num_envs), str(run_dir / "checkpoints"),
@@ -178,6 +182,7 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
     if args.episodes:
         # SB3 counts one episode per finished row; a team episode finishes n_agents rows of one of n_envs copies
         callbacks.append(StopTrainingOnMaxEpisodes(math.ceil(args.episodes / cfg.n_envs), verbose=0))
+    callbacks += extra
     try:
         model.learn(total_timesteps=max(total - start, 0) if resume_from else total, callback=CallbackList(callbacks),
                     progress_bar=args.progress, reset_num_timesteps=resume_from is None, tb_log_name="run")

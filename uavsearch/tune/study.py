@@ -1,0 +1,461 @@
+"""A study: storage, sampler, pruner and worker processes; what it leaves in ``<log-dir>/optuna/<study>/``.
+
+Storage:
+
+- default: a journal file in the study folder (``JournalStorage(JournalFileBackend)``), safe for several worker
+  processes on one machine (it locks the file), nothing to start;
+- ``--storage FILE.log``: a journal file elsewhere (a shared disk);
+- ``--storage postgresql+psycopg2://...`` (or ``mysql...``): Optuna's RDB storage for workers on many machines, each
+  running the same command. A running trial beats a heartbeat every ``--heartbeat-interval`` s; one silent for twice
+  that (a worker killed, a machine lost) is failed by the next worker to start a trial and retried
+  (``RetryHeartbeatStaleTrialCallback``, at most ``MAX_RETRY`` times);
+- ``--storage sqlite:///...``: one worker only (SQLite's locking is not safe for parallel writers, Optuna's FAQ says).
+
+Workers (``--n-jobs``) are processes, each running its own ``optimize`` loop against the storage; the parent draws
+the progress bar and prints one line per finished trial, from the storage (so trials of other machines show too).
+"""
+
+from __future__ import annotations
+
+import csv
+import multiprocessing
+import sys
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from uavsearch.config import ConfigError, merge, parse_assignments, to_dict
+from uavsearch.tune.objective import OBJECTIVES, TUNE_SEED, Objective, TrialSetup
+from uavsearch.tune.space import nested
+
+SAMPLERS = ("tpe", "random", "nsgaii", "grid")
+PRUNERS = ("median", "halving", "hyperband", "none")
+MAX_RETRY = 3  # a trial that keeps killing its worker (out of memory, say) is not retried forever
+CSV_ATTRS = ("best_success", "best_evaluation", "last_success", "success_ci95", "last_completion_min", "train_seed",
+             "tune_seeds", "run_dir", "worker", "pruned_reason", "fail_reason")
+
+
+@dataclass(frozen=True)
+class StudySpec:
+    """Everything a worker needs (plain values: it is pickled into each worker process).
+
+    :param setup: what every trial shares (training arguments, space, evaluation)
+    :param study_name: the study's name in the storage
+    :param study_dir: ``<log-dir>/optuna/<study>``: journal, trials, trials.csv, best.yml, plots
+    :param storage: a URL or journal file path; None for the study folder's ``journal.log``
+    :param n_trials: trials per worker (None: until ``max_total_trials``)
+    :param max_total_trials: finished trials (complete or pruned) of the whole study, every worker and machine
+    :param n_jobs: worker processes on this machine
+    :param sampler: one of SAMPLERS
+    :param pruner: one of PRUNERS
+    :param n_startup_trials: random trials before TPE models, and trials the pruners wait for
+    :param heartbeat_interval: seconds between an RDB trial's heartbeats
+    :param threads: torch CPU threads per worker
+    :param seed: the sampler's seed (worker k uses seed + k; on a shared RDB storage each process its own)
+    :param command: the study's command line (a study user attribute)
+    """
+
+    setup: TrialSetup
+    study_name: str
+    study_dir: str
+    storage: str | None = None
+    n_trials: int | None = None
+    max_total_trials: int | None = None
+    n_jobs: int = 1
+    sampler: str = "tpe"
+    pruner: str = "median"
+    n_startup_trials: int = 5
+    heartbeat_interval: int = 60
+    threads: int = 1
+    seed: int = 0
+    command: str = ""
+
+    @property
+    def directions(self) -> list[str]:
+        return [OBJECTIVES[o] for o in self.setup.objectives]
+
+    @property
+    def remote(self) -> bool:
+        return self.storage is not None and "://" in self.storage and not self.storage.startswith("sqlite")
+
+
+def check_spec(spec: StudySpec) -> None:
+    """Refuse combinations that cannot work, with the flag and what is allowed."""
+    if spec.sampler not in SAMPLERS:
+        raise ConfigError(f"--sampler {spec.sampler!r}; allowed: {', '.join(SAMPLERS)}")
+    if spec.pruner not in PRUNERS:
+        raise ConfigError(f"--pruner {spec.pruner!r}; allowed: {', '.join(PRUNERS)}")
+    if len(spec.setup.objectives) > 1 and spec.pruner != "none":
+        raise ConfigError(f"--pruner {spec.pruner}: Optuna cannot prune a multi-objective trial (--objectives "
+                          f"{','.join(spec.setup.objectives)}); allowed: --pruner none")
+    if spec.n_trials is None and spec.max_total_trials is None:
+        raise ConfigError("--optimize needs --n-trials (per worker) or --max-total-trials (whole study)")
+    for name in ("n_trials", "max_total_trials"):
+        v = getattr(spec, name)
+        if v is not None and v < 1:
+            raise ConfigError(f"--{name.replace('_', '-')} must be at least 1, got {v}")
+    for name, low in (("n_jobs", 1), ("n_startup_trials", 0), ("heartbeat_interval", 1)):
+        if getattr(spec, name) < low:
+            raise ConfigError(f"--{name.replace('_', '-')} must be at least {low}, got {getattr(spec, name)}")
+    if spec.setup.n_evaluations < 1 or spec.setup.eval_episodes < 1:
+        raise ConfigError("--n-evaluations and --eval-episodes must be at least 1")
+    if spec.storage and spec.storage.startswith("sqlite") and spec.n_jobs > 1:
+        raise ConfigError(f"--storage {spec.storage} with --n-jobs {spec.n_jobs}: SQLite is not safe for parallel "
+                          f"workers; allowed: --n-jobs 1 on sqlite, or the default journal file, or postgresql://")
+    tr = spec.setup.train
+    n_envs = tr.n_envs or 256  # the hparams' largest allowed: refuse any overlap without loading them
+    if tr.seed < TUNE_SEED + spec.setup.eval_episodes and tr.seed + n_envs > TUNE_SEED:
+        raise ConfigError(f"--seed {tr.seed}: the training copies' seeds ({tr.seed}..) would overlap the tuning "
+                          f"episodes ({TUNE_SEED}..{TUNE_SEED + spec.setup.eval_episodes - 1}); allowed: "
+                          f"--seed below {TUNE_SEED - n_envs}")
+    if tr.resume or tr.run_dir:
+        raise ConfigError("--resume and --run-dir do not go with --optimize (each trial has its own folder, "
+                          "<log-dir>/optuna/<study>/trials/)")
+
+
+def make_storage(spec: StudySpec):
+    import optuna
+    from optuna.storages import RDBStorage
+    from optuna.storages.journal import JournalFileBackend, JournalStorage
+
+    url = spec.storage
+    if url is None or "://" not in url:
+        path = Path(url) if url else Path(spec.study_dir) / "journal.log"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return JournalStorage(JournalFileBackend(str(path)))
+    if url.startswith("sqlite"):
+        return RDBStorage(url)
+    if not url.startswith(("postgresql", "mysql")):
+        raise ConfigError(f"--storage {url!r}; allowed: a journal file path, postgresql+psycopg2://..., "
+                          "mysql+pymysql://... or sqlite:///... (one worker)")
+    retry = getattr(optuna.storages, "RetryHeartbeatStaleTrialCallback", None)
+    kwargs = ({"heartbeat_stale_trial_callback": retry(max_retry=MAX_RETRY)} if retry is not None  # optuna >= 4.9
+              else {"failed_trial_callback": optuna.storages.RetryFailedTrialCallback(max_retry=MAX_RETRY)})
+    try:
+        return RDBStorage(url, heartbeat_interval=spec.heartbeat_interval, grace_period=2 * spec.heartbeat_interval,
+                          **kwargs)
+    except ModuleNotFoundError as err:
+        raise ConfigError(f"--storage {url.split('://')[0]}://...: its driver is not installed ({err})") from None
+
+
+def make_sampler(spec: StudySpec, worker: int = 0):
+    import optuna
+
+    seed = None if spec.remote else spec.seed + worker  # machines sharing a storage must not draw the same trials
+    if spec.sampler == "random":
+        return optuna.samplers.RandomSampler(seed=seed)
+    if spec.sampler == "tpe":
+        return optuna.samplers.TPESampler(n_startup_trials=spec.n_startup_trials, multivariate=True, seed=seed,
+                                          constant_liar=spec.n_jobs > 1 or spec.remote)
+    if spec.sampler == "nsgaii":
+        return optuna.samplers.NSGAIISampler(seed=seed)
+    from uavsearch.tune.space import encode_choice
+
+    grid = {p.path: [encode_choice(v) for v in p.values()] for p in spec.setup.space.params}
+    return optuna.samplers.GridSampler(grid, seed=seed)
+
+
+def make_pruner(spec: StudySpec):
+    import optuna
+
+    n_eval = spec.setup.n_evaluations
+    if spec.pruner == "median":
+        # no pruning in the first third of a trial: early success rates say little about the end
+        return optuna.pruners.MedianPruner(n_startup_trials=spec.n_startup_trials, n_warmup_steps=n_eval // 3)
+    if spec.pruner == "halving":
+        return optuna.pruners.SuccessiveHalvingPruner(min_resource=1)
+    if spec.pruner == "hyperband":
+        return optuna.pruners.HyperbandPruner(min_resource=1, max_resource=n_eval)
+    return optuna.pruners.NopPruner()
+
+
+def open_study(spec: StudySpec, worker: int = 0):
+    """Create the study or load it (another worker or machine made it first); checks its directions."""
+    import optuna
+
+    storage = make_storage(spec)
+    kwargs = dict(study_name=spec.study_name, storage=storage, sampler=make_sampler(spec, worker),
+                  pruner=make_pruner(spec))
+    try:
+        study = optuna.create_study(directions=spec.directions, load_if_exists=True, **kwargs)
+    except optuna.exceptions.DuplicatedStudyError:  # two machines created it at once
+        study = optuna.load_study(**kwargs)
+    if [d.name.lower() for d in study.directions] != spec.directions:
+        raise ConfigError(f"study {spec.study_name!r} in this storage has directions "
+                          f"{[d.name.lower() for d in study.directions]}, not {spec.directions} (--objectives "
+                          f"{','.join(spec.setup.objectives)}); use another --study-name")
+    return study
+
+
+class TrialBudget:
+    """An Optuna callback that stops a worker once the study's finished and running trials reach ``max_total``, so
+    that the workers together run exactly ``max_total`` (retried trials replace the failed ones; two workers can still
+    both start the last trial in the same instant)."""
+
+    def __init__(self, max_total: int):
+        self.max_total = max_total
+
+    def reached(self, study) -> bool:
+        from optuna.trial import TrialState
+
+        live = (TrialState.COMPLETE, TrialState.PRUNED, TrialState.RUNNING, TrialState.WAITING)
+        return len(study.get_trials(deepcopy=False, states=live)) >= self.max_total
+
+    def __call__(self, study, trial) -> None:
+        if self.reached(study):
+            study.stop()
+
+
+def run_worker(spec: StudySpec, worker: int = 0, callbacks=()) -> None:
+    """One worker's optimize loop (in this process)."""
+    import optuna
+    import torch
+
+    torch.set_num_threads(spec.threads)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)  # the parent prints one line per trial
+    study = open_study(spec, worker)
+    budget = [TrialBudget(spec.max_total_trials)] if spec.max_total_trials else []
+    if budget and budget[0].reached(study):
+        return
+    study.optimize(Objective(spec.setup), n_trials=spec.n_trials, callbacks=[*budget, *callbacks],
+                   catch=(ValueError, RuntimeError, FloatingPointError), gc_after_trial=True)
+
+
+def _worker_process(spec: StudySpec, worker: int) -> None:
+    warnings.filterwarnings("ignore", module="optuna")
+    run_worker(spec, worker)
+
+
+class Reporter:
+    """The progress bar over trials and one line per finished trial (number, state, value, params), read from the
+    storage, so that every worker's and every machine's trials show."""
+
+    def __init__(self, spec: StudySpec, total: int | None, progress: bool = True):
+        from tqdm.auto import tqdm
+
+        self.spec, self.seen = spec, set()
+        self.bar = tqdm(total=total, desc=f"study {spec.study_name}", unit="trial", disable=not progress)
+
+    def __call__(self, study, _trial=None) -> None:
+        for t in study.get_trials(deepcopy=False):
+            if t.state.is_finished() and t.number not in self.seen:
+                self.seen.add(t.number)
+                self.bar.write(format_trial(t, self.spec.setup.objectives))
+                self.bar.update(1)
+
+    def close(self) -> None:
+        self.bar.close()
+
+
+def _fmt(v) -> str:
+    return f"{v:.4g}" if isinstance(v, float) else str(v)
+
+
+def format_trial(t, objectives) -> str:
+    """``trial 3 COMPLETE success=0.42 (best 0.46) 12s | target_entropy=-1.2 ...``."""
+    if t.values:
+        value = " ".join(f"{o}={_fmt(v)}" for o, v in zip(objectives, t.values))
+    elif t.intermediate_values:
+        step = max(t.intermediate_values)
+        value = f"success={_fmt(t.intermediate_values[step])} at evaluation {step}"
+    else:
+        value = "no value"
+    extra = ""
+    if "best_success" in t.user_attrs:
+        extra = f" (best {_fmt(t.user_attrs['best_success'])})"
+    reason = t.user_attrs.get("pruned_reason") or t.user_attrs.get("fail_reason")
+    if reason:
+        extra += f" [{reason}]"
+    secs = f" {t.duration.total_seconds():.0f}s" if t.duration else ""
+    params = " ".join(f"{k}={_fmt(v)}" for k, v in t.params.items())
+    return f"trial {t.number} {t.state.name} {value}{extra}{secs} | {params}"
+
+
+def optimize(spec: StudySpec, progress: bool = True) -> Path:
+    """Run the study (``spec.n_jobs`` workers here), then write its outputs; returns the study folder."""
+    check_spec(spec)
+    study_dir = Path(spec.study_dir)
+    study_dir.mkdir(parents=True, exist_ok=True)
+    study = open_study(spec)
+    for key, value in (("command", spec.command), ("search_space", spec.setup.space.to_dict()),
+                       ("search_space_file", spec.setup.space.source), ("objectives", list(spec.setup.objectives)),
+                       ("tune_seeds", f"{TUNE_SEED}..{TUNE_SEED + spec.setup.eval_episodes - 1}")):
+        if key not in study.user_attrs:  # the first machine's command stays
+            study.set_user_attr(key, value)
+    total = spec.max_total_trials or (spec.n_trials * spec.n_jobs)
+    reporter = Reporter(spec, total, progress)
+    reporter(study)
+    try:
+        if spec.n_jobs == 1:
+            run_worker(spec, 0, callbacks=[reporter])
+        else:
+            _run_processes(spec, study, reporter)
+    finally:
+        reporter.close()
+    write_outputs(spec, study)
+    return study_dir
+
+
+def _run_processes(spec: StudySpec, study, reporter: Reporter) -> None:
+    # spawn, not fork: a forked child would inherit the parent's torch threads and storage connections
+    ctx = multiprocessing.get_context("spawn")
+    procs = [ctx.Process(target=_worker_process, args=(spec, k), name=f"optuna-worker-{k}") for k in
+             range(spec.n_jobs)]
+    for p in procs:
+        p.start()
+    try:
+        while any(p.is_alive() for p in procs):
+            reporter(study)
+            time.sleep(1.0)
+    finally:
+        for p in procs:  # Ctrl-C or an error here: no orphan workers
+            if p.is_alive():
+                p.terminate()
+            p.join()
+    reporter(study)
+    bad = [p.exitcode for p in procs if p.exitcode]
+    if bad:
+        raise RuntimeError(f"{len(bad)} worker process(es) of {spec.n_jobs} exited with codes {bad}; see their "
+                           f"errors above")
+
+
+# ---------------------------------------------------------------------------------------------------------------------
+# What a study leaves
+
+
+def best_trial(study, objectives):
+    """The best complete trial: the highest success; with two objectives, the Pareto trial with the highest success
+    (the shorter completion time on a tie). None when no trial completed."""
+    from optuna.trial import TrialState
+
+    if not study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)):
+        return None
+    if len(objectives) == 1:
+        return study.best_trial
+    k = objectives.index("success") if "success" in objectives else 0
+    sign = [1 if OBJECTIVES[o] == "maximize" else -1 for o in objectives]
+    return max(study.best_trials, key=lambda t: (sign[k] * t.values[k], *(s * v for s, v in zip(sign, t.values))))
+
+
+def best_hparams(spec: StudySpec, trial) -> dict:
+    """The complete hparams file (``hparams/<algo>.yml``'s format) that trains ``trial`` as it was tuned."""
+    from uavsearch.hparams import load_hparams
+    from uavsearch.scenario import load_scenario
+    from uavsearch.tune.space import decode_choice
+
+    tr = spec.setup.train
+    base = load_scenario(tr.scenario, tr.level)
+    params = {k: decode_choice(v) for k, v in trial.params.items()}
+    overrides = merge(parse_assignments(tr.set), nested(params))
+    if tr.n_envs is not None:
+        overrides["n_envs"] = tr.n_envs
+    if tr.timesteps is not None:
+        overrides["n_timesteps"] = tr.timesteps
+    cfg = load_hparams(tr.algo, base.name, tr.hparams, overrides)
+    return {"default": to_dict(cfg), base.name: {}}
+
+
+def write_best(spec: StudySpec, study, path: Path) -> Path | None:
+    trial = best_trial(study, spec.setup.objectives)
+    if trial is None:
+        return None
+    tr = spec.setup.train
+    values = ", ".join(f"{o} {_fmt(v)}" for o, v in zip(spec.setup.objectives, trial.values))
+    head = [f"# best trial {trial.number} of study {spec.study_name!r}: {values} on tuning episodes "
+            f"{trial.user_attrs.get('tune_seeds', '')}",
+            f"# params: {trial.params}",
+            f"# retrain: python train.py --algo {tr.algo} --scenario {tr.scenario} --level {tr.level} "
+            f"--hparams {path}" + (f" --episodes {tr.episodes}" if tr.episodes else "") + " --seed SEED",
+            f"# study command: {spec.command}"]
+    body = yaml.safe_dump(best_hparams(spec, trial), sort_keys=False, default_flow_style=None)
+    path.write_text("\n".join(head) + "\n" + body)
+    return path
+
+
+def write_trials_csv(spec: StudySpec, study, path: Path) -> Path:
+    trials = study.get_trials(deepcopy=False)
+    params = list(dict.fromkeys(k for p in spec.setup.space.params for k in [p.path]))
+    cols = ["number", "state", *spec.setup.objectives, "duration_s", "datetime_start", "retried_from", *params,
+            *CSV_ATTRS, "evaluations"]
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols)
+        w.writeheader()
+        for t in trials:
+            row = {"number": t.number, "state": t.state.name,
+                   "duration_s": f"{t.duration.total_seconds():.1f}" if t.duration else "",
+                   "datetime_start": t.datetime_start.isoformat() if t.datetime_start else "",
+                   "retried_from": t.system_attrs.get("failed_trial"),  # RetryHeartbeatStaleTrialCallback's mark
+                   "evaluations": ";".join(f"{e['index']}:{e['success']:.4f}" for e in
+                                           t.user_attrs.get("evaluations", []))}
+            row.update({o: v for o, v in zip(spec.setup.objectives, t.values or ())})
+            row.update({k: t.params.get(k, "") for k in params})
+            row.update({k: t.user_attrs.get(k, "") for k in CSV_ATTRS})
+            w.writerow({k: ("" if v is None else v) for k, v in row.items()})
+    return path
+
+
+def write_plots(spec: StudySpec, study, out: Path) -> dict[str, str]:
+    """PNG plots with Optuna's matplotlib backend; returns {file: 'written' or why not}."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import optuna
+    from optuna.importance import PedAnovaImportanceEvaluator
+    from optuna.visualization import matplotlib as ovm
+
+    objectives = spec.setup.objectives
+    multi = len(objectives) > 1
+    target = {"target": (lambda t: t.values[0]), "target_name": objectives[0]} if multi else {"target_name":
+                                                                                              objectives[0]}
+    # PED-ANOVA: no scikit-learn needed (fANOVA, Optuna's default, needs it)
+    plots = {"optimization_history.png": lambda: ovm.plot_optimization_history(study, **target),
+             "param_importances.png": lambda: ovm.plot_param_importances(
+                 study, evaluator=PedAnovaImportanceEvaluator(), **target),
+             "parallel_coordinate.png": lambda: ovm.plot_parallel_coordinate(study, **target)}
+    if len(objectives) == 2:
+        plots["pareto_front.png"] = lambda: ovm.plot_pareto_front(study, target_names=list(objectives))
+    done = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        warnings.simplefilter("ignore", UserWarning)
+        for name, make in plots.items():
+            try:
+                ax = make()
+                fig = ax.figure if hasattr(ax, "figure") else ax.flat[0].figure
+                fig.set_size_inches(10, 6)
+                fig.tight_layout()
+                fig.savefig(out / name, dpi=100)
+                plt.close(fig)
+                done[name] = "written"
+            except (ValueError, RuntimeError, ZeroDivisionError, IndexError) as err:
+                done[name] = f"skipped: {err}"
+    return done
+
+
+def write_outputs(spec: StudySpec, study) -> dict[str, str]:
+    """trials.csv, best.yml and the plots into the study folder; prints where they are."""
+    out = Path(spec.study_dir)
+    written = {"trials.csv": str(write_trials_csv(spec, study, out / "trials.csv"))}
+    best = write_best(spec, study, out / "best.yml")
+    written["best.yml"] = str(best) if best else "skipped: no trial completed"
+    written.update(write_plots(spec, study, out))
+    from optuna.trial import TrialState
+
+    counts = {s.name: len(study.get_trials(deepcopy=False, states=(s,))) for s in TrialState}
+    print(f"study {spec.study_name}: " + ", ".join(f"{n} {k.lower()}" for k, n in counts.items() if n), file=sys.stderr)
+    trial = best_trial(study, spec.setup.objectives)
+    if trial is not None:
+        print(f"best: {format_trial(trial, spec.setup.objectives)}", file=sys.stderr)
+    for name, what in written.items():
+        print(f"  {name}: {what}", file=sys.stderr)
+    return written
+
+
+def halfwidth_note(episodes: int) -> str:
+    from uavsearch.tune.objective import success_halfwidth
+
+    return f"+-{100 * success_halfwidth(episodes):.1f} points (95%, Wilson, at a 50% rate)"
