@@ -57,7 +57,8 @@ class TrialEvalCallback(BaseCallback):
     :param n_evaluations: evaluations over the budget (at least 1; the last one at the end of training)
     :param eval_episodes: team episodes per evaluation (seeds TUNE_SEED, TUNE_SEED + 1, ...)
     :param episodes: the run's team-episode budget (``--episodes``), or None to schedule on agent-steps
-    :param prune: ask the trial's pruner after each evaluation
+    :param prune: report each evaluation to the trial and ask its pruner (Optuna takes neither for a
+        multi-objective trial: there the evaluations are only kept in the user attributes)
     """
 
     def __init__(self, trial, run_dir: str | Path, n_evaluations: int, eval_episodes: int, episodes: int | None = None,
@@ -104,8 +105,9 @@ class TrialEvalCallback(BaseCallback):
         if ev is None:
             return False
         if self.trial is not None:
-            self.trial.report(ev.success, ev.index)
             self.trial.set_user_attr("evaluations", [dataclasses.asdict(e) for e in self.evaluations])
+            if self.prune:
+                self.trial.report(ev.success, ev.index)
             if ask_pruner and self.prune and self.trial.should_prune():
                 self.is_pruned = True
                 return False

@@ -286,4 +286,4 @@ def check_values(space: SearchSpace, build: typing.Callable[[dict], Any]) -> Non
             try:
                 build(nested({p.path: v}))
             except ConfigError as err:
-                raise ConfigError(f"{space.source}[{p.path}] = {v!r} is not allowed: {err}") from None
+                raise ConfigError(f"{space.source}[{p.path}] = {v!r}: {err}") from None

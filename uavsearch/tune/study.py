@@ -18,6 +18,7 @@ the progress bar and prints one line per finished trial, from the storage (so tr
 from __future__ import annotations
 
 import csv
+import math
 import multiprocessing
 import sys
 import time
@@ -191,37 +192,52 @@ def open_study(spec: StudySpec, worker: int = 0):
 
 
 class TrialBudget:
-    """An Optuna callback that stops a worker once the study's finished and running trials reach ``max_total``, so
-    that the workers together run exactly ``max_total`` (retried trials replace the failed ones; two workers can still
-    both start the last trial in the same instant)."""
+    """When a worker may start another trial: the study's finished (complete or pruned) trials have not reached
+    ``max_total``, and neither have they with the trials running and waiting (a retry), so that the workers together
+    run exactly ``max_total`` (two workers can still both start the last one in the same instant). With heartbeats
+    (RDB storage) a worker that has nothing to start waits for the running trials rather than leaving: one of them
+    may be a dead worker's, which the heartbeat will fail and re-queue."""
 
-    def __init__(self, max_total: int):
-        self.max_total = max_total
+    def __init__(self, max_total: int | None, grid_size: int | None = None):
+        self.max_total = min(v for v in (max_total, grid_size) if v is not None) if (max_total or grid_size) else None
 
-    def reached(self, study) -> bool:
+    def counts(self, study) -> tuple[int, int]:
+        """(finished, live) trials, after failing the stale ones (their retries count as live)."""
+        import optuna
         from optuna.trial import TrialState
 
-        live = (TrialState.COMPLETE, TrialState.PRUNED, TrialState.RUNNING, TrialState.WAITING)
-        return len(study.get_trials(deepcopy=False, states=live)) >= self.max_total
-
-    def __call__(self, study, trial) -> None:
-        if self.reached(study):
-            study.stop()
+        optuna.storages.fail_stale_trials(study)
+        finished = len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.PRUNED)))
+        live = finished + len(study.get_trials(deepcopy=False, states=(TrialState.RUNNING, TrialState.WAITING)))
+        return finished, live
 
 
-def run_worker(spec: StudySpec, worker: int = 0, callbacks=()) -> None:
-    """One worker's optimize loop (in this process)."""
+def run_worker(spec: StudySpec, worker: int = 0, callbacks=()) -> int:
+    """One worker's optimize loop (in this process): trials until ``n_trials`` of its own or the study's
+    ``max_total_trials``; returns how many it ran."""
     import optuna
     import torch
-
     torch.set_num_threads(spec.threads)
     optuna.logging.set_verbosity(optuna.logging.WARNING)  # the parent prints one line per trial
     study = open_study(spec, worker)
-    budget = [TrialBudget(spec.max_total_trials)] if spec.max_total_trials else []
-    if budget and budget[0].reached(study):
-        return
-    study.optimize(Objective(spec.setup), n_trials=spec.n_trials, callbacks=[*budget, *callbacks],
-                   catch=(ValueError, RuntimeError, FloatingPointError), gc_after_trial=True)
+    grid = math.prod(len(p.values()) for p in spec.setup.space.params) if spec.sampler == "grid" else None
+    budget = TrialBudget(spec.max_total_trials, grid)
+    heartbeat = spec.remote  # RDB storage, opened with a heartbeat
+    objective, ran = Objective(spec.setup), 0
+    while spec.n_trials is None or ran < spec.n_trials:
+        if budget.max_total is not None:
+            finished, live = budget.counts(study)
+            if finished >= budget.max_total:
+                break
+            if live >= budget.max_total:  # the rest is running elsewhere
+                if not heartbeat:
+                    break
+                time.sleep(spec.heartbeat_interval)
+                continue
+        study.optimize(objective, n_trials=1, callbacks=list(callbacks),
+                       catch=(ValueError, RuntimeError, FloatingPointError), gc_after_trial=True)
+        ran += 1
+    return ran
 
 
 def _worker_process(spec: StudySpec, worker: int) -> None:
@@ -270,13 +286,16 @@ def format_trial(t, objectives) -> str:
     if reason:
         extra += f" [{reason}]"
     secs = f" {t.duration.total_seconds():.0f}s" if t.duration else ""
-    params = " ".join(f"{k}={_fmt(v)}" for k, v in t.params.items())
+    params = " ".join(f"{k.removeprefix('env_kwargs.')}={_fmt(v)}" for k, v in t.params.items())
     return f"trial {t.number} {t.state.name} {value}{extra}{secs} | {params}"
 
 
 def optimize(spec: StudySpec, progress: bool = True) -> Path:
     """Run the study (``spec.n_jobs`` workers here), then write its outputs; returns the study folder."""
+    import optuna
+
     check_spec(spec)
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
     study_dir = Path(spec.study_dir)
     study_dir.mkdir(parents=True, exist_ok=True)
     study = open_study(spec)
@@ -419,6 +438,8 @@ def write_plots(spec: StudySpec, study, out: Path) -> dict[str, str]:
     if len(objectives) == 2:
         plots["pareto_front.png"] = lambda: ovm.plot_pareto_front(study, target_names=list(objectives))
     done = {}
+    if best_trial(study, objectives) is None:
+        return {name: "skipped: no trial completed" for name in plots}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         warnings.simplefilter("ignore", UserWarning)

@@ -1,0 +1,245 @@
+"""Optuna studies (uavsearch.tune): search spaces and their errors, sampler and pruner choices, and real studies on a
+tiny game (a 20 x 10 km sea, 5-minute missions, a few hundred agent-steps per trial)."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import typing
+
+import optuna
+import pytest
+import yaml
+from conftest import TINY_LEARNING
+from optuna.trial import TrialState
+
+from uavsearch.cli import train_main
+from uavsearch.config import ConfigError, parse_assignments
+from uavsearch.hparams import CONFIGS, load_hparams
+from uavsearch.scenario import RewardSpec
+from uavsearch.tune.space import SEARCH_DIR, load_space, parse_space, set_items
+from uavsearch.tune.study import PRUNERS, SAMPLERS, StudySpec, check_spec, make_pruner, make_sampler
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
+GAME = {**TINY_LEARNING, "t_max_min": 5.0}
+TINY = ["--timesteps", "240", "--n-envs", "2", "--eval-episodes", "6", "--n-evaluations", "2", "--no-progress",
+        "--set", "learning_starts=60", "--set", "batch_size=16", "--set", "policy.net_arch=[16,16]",
+        *(a for k, v in GAME.items() for a in ("--set", f"env_kwargs.{k}={v}"))]
+
+
+def _study(tmp_path, *extra, space: dict | None = None, name="s"):
+    if space is not None:
+        (tmp_path / "space.yml").write_text(yaml.safe_dump(space))
+        extra = (*extra, "--search-space", str(tmp_path / "space.yml"))
+    rc = train_main(["--algo", "madsac", "--optimize", "--study-name", name, "--log-dir", str(tmp_path), *TINY, *extra])
+    folder = tmp_path / "optuna" / name
+    if rc != 0:
+        return rc, folder, None
+    storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(str(folder / "journal.log")))
+    return rc, folder, optuna.load_study(study_name=name, storage=storage)
+
+
+# ---------------------------------------------------------------------------------------------------- search spaces
+
+def test_shipped_spaces_cover_the_entropy_target_and_every_reward_weight():
+    weights = {f.name for f in dataclasses.fields(RewardSpec) if typing.get_type_hints(RewardSpec)[f.name] is float
+               and not f.name.startswith("pheromone_")}  # the pheromone's dynamics are not weights
+    for algo in ("madsac", "sac", "maddpg"):
+        paths = {p.path for p in load_space(algo).params}
+        assert {f"env_kwargs.reward.{w}" for w in weights} <= paths, algo
+        assert ("target_entropy" in paths) == (algo != "maddpg")
+
+
+def test_space_parses_ranges_and_choices():
+    space = parse_space({"target_entropy": {"low": -4, "high": -1}, "batch_size": {"low": 16, "high": 128, "step": 16},
+                         "env_kwargs.reward.target": {"low": 0.5, "high": 10.0, "log": True},
+                         "policy.net_arch": {"choices": [[64, 64], [256, 256]]}}, "madsac")
+    kinds = {p.path: p.kind for p in space.params}
+    assert kinds == {"target_entropy": "float", "batch_size": "int", "env_kwargs.reward.target": "float",
+                     "policy.net_arch": "categorical"}
+    study = optuna.create_study(sampler=optuna.samplers.RandomSampler(seed=0))
+    values = space.suggest(study.ask())
+    assert values["policy.net_arch"] in ([64, 64], [256, 256]) and values["batch_size"] % 16 == 0
+    assert 0.5 <= values["env_kwargs.reward.target"] <= 10.0
+    cfg = load_hparams("madsac", "surveillance", overrides=parse_assignments(set_items(values)))  # the --set items read back as suggested
+    assert cfg.policy.net_arch == tuple(values["policy.net_arch"]) and cfg.batch_size == values["batch_size"]
+    assert cfg.env_kwargs["reward"]["target"] == values["env_kwargs.reward.target"]
+    assert set_items({"learning_rate": 1e-5}) == ["learning_rate=1.0e-05"]  # not YAML's string '1e-05'
+
+
+@pytest.mark.parametrize("space, message", [
+    ({"bogus": {"low": 0, "high": 1}}, "unknown key 'bogus' (in 'bogus'); allowed keys here: n_timesteps, n_envs"),
+    ({"env_kwargs.reward.tagret": {"low": 0, "high": 1}},
+     "unknown key 'env_kwargs.reward.tagret' (in 'env_kwargs.reward.tagret'); allowed keys here: "
+     "env_kwargs.reward.target, env_kwargs.reward.explore"),
+    ({"policy.width": {"low": 0, "high": 1}}, "allowed keys here: policy.net_arch, policy.activation"),
+    ({"env_kwargs.t_max_min": {"low": 5, "high": 30}}, "would tune the game itself"),
+    ({"target_entropy": {"low": -1, "high": -4}}, "low must be below high, got low = -1, high = -4"),
+    ({"env_kwargs.reward.explore": {"low": 0.0, "high": 1.0, "log": True}}, "a log range needs low > 0"),
+    ({"gamma": {"low": 0.5, "high": 1.5}}, "[gamma].high = 1.5 is out of range; allowed: [0.0, 1.0]"),
+    ({"batch_size": {"low": 16.5, "high": 64}}, "must be an integer"),
+    ({"target_entropy": {"low": -4, "hihg": -1}}, "unknown key(s) 'hihg'; allowed keys: low, high, log, step, choices"),
+    ({"policy.activation": {"low": 0, "high": 1}}, "give it 'choices'"),
+    ({"target_entropy": {"choices": []}}, "choices must be a non-empty list"),
+    ({"policy": {"low": 0, "high": 1}}, "'policy' is a mapping"),
+    ({"exploration_noise": {"low": 0.1, "high": 0.2}}, "unknown key 'exploration_noise'"),  # MADDPG's, not MADSAC's
+])
+def test_space_errors_name_the_key_and_what_is_allowed(space, message):
+    with pytest.raises(ConfigError) as err:
+        parse_space(space, "madsac")
+    assert message in str(err.value)
+
+
+def test_space_validation_is_generic_over_the_config_fields():
+    # every numeric field of every algorithm's config can be searched: nothing in the space code names one
+    for algo, cls in CONFIGS.items():
+        hints = typing.get_type_hints(cls)
+        numeric = [f.name for f in dataclasses.fields(cls) if hints[f.name] in (int, float)]
+        assert parse_space({n: {"choices": [1]} for n in numeric}, algo).params
+
+
+def test_bad_values_in_a_space_fail_before_the_first_trial(tmp_path, capsys):
+    rc, folder, _ = _study(tmp_path, "--n-trials", "1",
+                           space={"policy.activation": {"choices": ["relu", "swish"]}})
+    assert rc == 2 and not (folder / "trials").exists()
+    assert "space.yml[policy.activation] = 'swish': madsac.yml[surveillance].policy.activation = 'swish' is not allowed" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------------------------------- samplers, pruners, flags
+
+def _spec(**kw) -> StudySpec:
+    from uavsearch.experiment import TrainArgs
+    from uavsearch.tune.objective import TrialSetup
+
+    space = parse_space({"target_entropy": {"choices": [-2.0, -1.0]}, "batch_size": {"low": 16, "high": 32,
+                                                                                      "step": 16}}, "madsac")
+    setup = TrialSetup(TrainArgs(**kw.pop("train", {})), space, "trials", objectives=kw.pop("objectives", ("success",)))
+    return StudySpec(setup=setup, study_name="s", study_dir="d", n_trials=1, **kw)
+
+
+def test_each_sampler_and_pruner_is_optunas():
+    expect = {"tpe": optuna.samplers.TPESampler, "random": optuna.samplers.RandomSampler,
+              "nsgaii": optuna.samplers.NSGAIISampler, "grid": optuna.samplers.GridSampler}
+    for name in SAMPLERS:
+        assert isinstance(make_sampler(_spec(sampler=name)), expect[name])
+    expect = {"median": optuna.pruners.MedianPruner, "halving": optuna.pruners.SuccessiveHalvingPruner,
+              "hyperband": optuna.pruners.HyperbandPruner, "none": optuna.pruners.NopPruner}
+    for name in PRUNERS:
+        assert isinstance(make_pruner(_spec(pruner=name)), expect[name])
+    grid = make_sampler(_spec(sampler="grid"))
+    assert grid._search_space == {"batch_size": [16, 32], "target_entropy": [-2.0, -1.0]}
+
+
+@pytest.mark.parametrize("kw, message", [
+    (dict(objectives=("success", "completion")), "Optuna cannot prune a multi-objective trial"),
+    (dict(storage="sqlite:///x.db", n_jobs=2), "SQLite is not safe for parallel workers"),
+    (dict(sampler="cmaes"), "--sampler 'cmaes'; allowed: tpe, random, nsgaii, grid"),
+    (dict(train=dict(seed=9_990)), "would overlap the tuning episodes"),
+])
+def test_refused_combinations(kw, message):
+    with pytest.raises(ConfigError, match=message):
+        check_spec(_spec(**kw))
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--objectives", "success,completion", "--pruner", "median"], "--pruner median: Optuna cannot prune"),
+    (["--objectives", "speed"], "--objectives 'speed'; allowed: distinct names from success, completion"),
+    (["--storage", "sqlite:///x.db", "--n-jobs", "2"], "SQLite is not safe"),
+    (["--n-trials", "0"], "--n-trials must be at least 1"),
+])
+def test_cli_refusals(tmp_path, capsys, argv, message):
+    rc, _, _ = _study(tmp_path, "--n-trials", "1", *argv)
+    assert rc == 2 and message in capsys.readouterr().err
+    assert train_main(["--n-trials", "3", "--timesteps", "10", "--log-dir", str(tmp_path)]) == 2
+    assert "--n-trials needs --optimize" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------------------------------- real studies
+
+def test_a_study_leaves_its_folder_and_best_yml_trains(tmp_path, capsys):
+    rc, folder, study = _study(tmp_path, "--n-trials", "3", "--pruner", "none", "--sampler", "random")
+    assert rc == 0
+    out = capsys.readouterr()
+    assert sum(line.startswith("trial ") and " COMPLETE " in line for line in out.out.splitlines()) == 3
+    trials = study.get_trials(states=(TrialState.COMPLETE,))
+    assert len(trials) == 3
+    for t in trials:  # the objective is the last evaluation, the best one beside it
+        evs = t.user_attrs["evaluations"]
+        assert len(evs) == 2 and t.value == evs[-1]["success"]
+        assert t.user_attrs["best_success"] == max(e["success"] for e in evs)
+        assert t.intermediate_values == {e["index"]: e["success"] for e in evs}
+        assert (folder / "trials" / f"trial_{t.number:04d}" / "model.zip").exists()
+    assert study.user_attrs["search_space"] == yaml.safe_load(open(SEARCH_DIR / "madsac.yml"))
+    assert "--optimize" in study.user_attrs["command"]
+    rows = list(csv.DictReader(open(folder / "trials.csv")))
+    assert [r["state"] for r in rows] == ["COMPLETE"] * 3 and rows[0]["tune_seeds"] == "10000..10005"
+    assert all(r["env_kwargs.reward.target"] and r["duration_s"] for r in rows)
+    for png in ("optimization_history", "param_importances", "parallel_coordinate"):
+        assert (folder / f"{png}.png").stat().st_size > 1000
+    best = yaml.safe_load(open(folder / "best.yml"))["default"]
+    winner = study.best_trial.params
+    assert best["target_entropy"] == winner["target_entropy"]
+    assert best["env_kwargs"]["reward"]["target"] == winner["env_kwargs.reward.target"]
+    assert best["env_kwargs"]["width_km"] == GAME["width_km"] and best["n_timesteps"] == 240
+    rc = train_main(["--algo", "madsac", "--hparams", str(folder / "best.yml"), "--log-dir", str(tmp_path / "re"),
+                     "--no-progress"])
+    assert rc == 0
+    cfg = yaml.safe_load(open(tmp_path / "re" / "madsac" / "surveillance-1_s0" / "config.yml"))
+    assert cfg["scenario"]["reward"]["target"] == winner["env_kwargs.reward.target"]
+    assert cfg["hparams"]["n_timesteps"] == 240
+
+
+def test_a_pruner_prunes_a_trial_below_the_median(tmp_path):
+    # a finished trial that succeeded every time at every evaluation: the median pruner must stop the next trial,
+    # which cannot match it after 240 agent-steps, at its first evaluation
+    space = {"target_entropy": {"low": -3.0, "high": -1.0}}
+    folder = tmp_path / "optuna" / "s"
+    folder.mkdir(parents=True)
+    storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(str(folder / "journal.log")))
+    study = optuna.create_study(study_name="s", storage=storage, direction="maximize")
+    study.add_trial(optuna.trial.create_trial(
+        params={"target_entropy": -2.0}, distributions={"target_entropy": optuna.distributions.FloatDistribution(
+            -3.0, -1.0)}, value=1.0, intermediate_values={1: 1.0, 2: 1.0}))
+    rc, _, study = _study(tmp_path, "--n-trials", "1", "--pruner", "median", "--n-startup-trials", "1", space=space)
+    assert rc == 0
+    t = study.trials[-1]
+    assert t.state == TrialState.PRUNED and list(t.intermediate_values) == [1]
+    assert t.user_attrs["pruned_reason"].startswith("pruner at evaluation 1")
+    from uavsearch.algos import MADSAC
+
+    assert MADSAC.load(folder / "trials" / "trial_0001" / "model.zip").num_timesteps < 240  # training stopped
+
+
+def test_a_diverging_trial_is_pruned_with_its_reason(tmp_path):
+    # a target weight of 1e30 sends the critic's loss to inf within a few updates
+    rc, folder, study = _study(tmp_path, "--n-trials", "1", space={"env_kwargs.reward.target": {"choices": [1e30]}})
+    assert rc == 0
+    (t,) = study.trials
+    assert t.state == TrialState.PRUNED
+    assert t.user_attrs["pruned_reason"].startswith("diverged: ") and "inf" in t.user_attrs["pruned_reason"]
+    assert "diverged" in list(csv.DictReader(open(folder / "trials.csv")))[0]["pruned_reason"]
+
+
+def test_two_workers_on_the_journal_finish_exactly_the_trials(tmp_path):
+    space = {"target_entropy": {"low": -3.0, "high": -1.0}}
+    rc, folder, study = _study(tmp_path, "--n-jobs", "2", "--n-trials", "5", "--max-total-trials", "3",
+                               "--timesteps", "120", "--n-evaluations", "1", "--eval-episodes", "2", space=space)
+    assert rc == 0
+    assert [t.number for t in study.trials] == [0, 1, 2]
+    assert all(t.state == TrialState.COMPLETE for t in study.trials)
+    assert len({t.user_attrs["worker"] for t in study.trials}) == 2  # both processes worked
+    assert len({t.params["target_entropy"] for t in study.trials}) == 3  # no trial drawn twice
+    assert len(list((folder / "trials").iterdir())) == 3
+
+
+def test_two_objectives_give_a_pareto_front(tmp_path):
+    rc, folder, study = _study(tmp_path, "--n-trials", "2", "--objectives", "success,completion",
+                               "--timesteps", "120", "--n-evaluations", "1", space={
+                                   "target_entropy": {"low": -3.0, "high": -1.0}})
+    assert rc == 0
+    assert [d.name for d in study.directions] == ["MAXIMIZE", "MINIMIZE"]
+    for t in study.trials:
+        ev = t.user_attrs["evaluations"][-1]
+        assert t.values == [ev["success"], ev["completion_min"]] and 0 < ev["completion_min"] <= GAME["t_max_min"]
+    assert (folder / "pareto_front.png").exists() and (folder / "best.yml").exists()
