@@ -192,24 +192,23 @@ def open_study(spec: StudySpec, worker: int = 0):
 
 
 class TrialBudget:
-    """When a worker may start another trial: the study's finished (complete or pruned) trials have not reached
-    ``max_total``, and neither have they with the trials running and waiting (a retry), so that the workers together
-    run exactly ``max_total`` (two workers can still both start the last one in the same instant). With heartbeats
-    (RDB storage) a worker that has nothing to start waits for the running trials rather than leaving: one of them
-    may be a dead worker's, which the heartbeat will fail and re-queue."""
+    """When a worker may start another trial: the study's finished (complete or pruned) and running trials have not
+    reached ``max_total``, so that the workers together run exactly ``max_total`` (two workers can still both start
+    the last one in the same instant). A waiting trial (a retry) is started before any new one. With heartbeats (RDB
+    storage) a worker that has nothing to start waits for the running trials rather than leaving: one of them may be
+    a dead worker's, which the heartbeat will fail and queue again."""
 
     def __init__(self, max_total: int | None, grid_size: int | None = None):
         self.max_total = min(v for v in (max_total, grid_size) if v is not None) if (max_total or grid_size) else None
 
     def counts(self, study) -> tuple[int, int]:
-        """(finished, live) trials, after failing the stale ones (their retries count as live)."""
+        """(finished, running) trials, after failing the stale ones."""
         import optuna
         from optuna.trial import TrialState
 
         optuna.storages.fail_stale_trials(study)
         finished = len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.PRUNED)))
-        live = finished + len(study.get_trials(deepcopy=False, states=(TrialState.RUNNING, TrialState.WAITING)))
-        return finished, live
+        return finished, len(study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)))
 
 
 def run_worker(spec: StudySpec, worker: int = 0, callbacks=()) -> int:
@@ -226,10 +225,10 @@ def run_worker(spec: StudySpec, worker: int = 0, callbacks=()) -> int:
     objective, ran = Objective(spec.setup), 0
     while spec.n_trials is None or ran < spec.n_trials:
         if budget.max_total is not None:
-            finished, live = budget.counts(study)
+            finished, running = budget.counts(study)
             if finished >= budget.max_total:
                 break
-            if live >= budget.max_total:  # the rest is running elsewhere
+            if finished + running >= budget.max_total:  # the rest is running elsewhere
                 if not heartbeat:
                     break
                 time.sleep(spec.heartbeat_interval)
@@ -241,7 +240,10 @@ def run_worker(spec: StudySpec, worker: int = 0, callbacks=()) -> int:
 
 
 def _worker_process(spec: StudySpec, worker: int) -> None:
-    warnings.filterwarnings("ignore", module="optuna")
+    import optuna
+
+    # heartbeats, their retry callback and the plots are marked experimental: one warning per worker is noise
+    warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
     run_worker(spec, worker)
 
 
@@ -283,6 +285,8 @@ def format_trial(t, objectives) -> str:
     if "best_success" in t.user_attrs:
         extra = f" (best {_fmt(t.user_attrs['best_success'])})"
     reason = t.user_attrs.get("pruned_reason") or t.user_attrs.get("fail_reason")
+    if t.state.name == "FAIL" and not reason:  # no error of its own: the heartbeat failed it
+        reason = "its worker stopped: failed by the heartbeat"
     if reason:
         extra += f" [{reason}]"
     secs = f" {t.duration.total_seconds():.0f}s" if t.duration else ""
@@ -295,6 +299,14 @@ def optimize(spec: StudySpec, progress: bool = True) -> Path:
     import optuna
 
     check_spec(spec)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)  # see _worker_process
+        return _optimize(spec, progress)
+
+
+def _optimize(spec: StudySpec, progress: bool) -> Path:
+    import optuna
+
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study_dir = Path(spec.study_dir)
     study_dir.mkdir(parents=True, exist_ok=True)
@@ -312,8 +324,11 @@ def optimize(spec: StudySpec, progress: bool = True) -> Path:
             run_worker(spec, 0, callbacks=[reporter])
         else:
             _run_processes(spec, study, reporter)
-    finally:
+    except KeyboardInterrupt:  # Ctrl-C: the trials so far are still a study worth its files
         reporter.close()
+        write_outputs(spec, study)
+        raise
+    reporter.close()
     write_outputs(spec, study)
     return study_dir
 
