@@ -207,58 +207,53 @@ def _optimize_arguments(p: argparse.ArgumentParser) -> None:
                         "that (its worker killed) is failed and retried (default 60)")
 
 
-def optimize_main(a: argparse.Namespace, argv: list[str]) -> int:
-    """``train.py --optimize ...``: an Optuna study (uavsearch.tune)."""
+def _train_args(a: argparse.Namespace, **changes):
     from uavsearch.experiment import TrainArgs
+
+    fields = dict(algo=a.algo, scenario=a.scenario, level=a.level, timesteps=a.timesteps, episodes=a.episodes,
+                  seed=a.seed, log_dir=a.log_dir, hparams=a.hparams, set=tuple(a.set), n_envs=a.n_envs,
+                  save_freq=a.save_freq, resume=a.resume, device=a.device, progress=not a.no_progress,
+                  run_dir=a.run_dir, eval_freq=a.eval_freq, eval_episodes=a.eval_episodes or 20)
+    return TrainArgs(**{**fields, **changes})
+
+
+def optimize_main(a: argparse.Namespace, argv: list[str]) -> Path:
+    """``train.py --optimize ...``: an Optuna study (uavsearch.tune); returns the study folder."""
     from uavsearch.hparams import load_hparams
     from uavsearch.tune.objective import OBJECTIVES, TrialSetup
     from uavsearch.tune.space import check_values, load_space
     from uavsearch.tune.study import StudySpec, optimize
 
     objectives = tuple(_parse_list(a.objectives))
-    bad = [o for o in objectives if o not in OBJECTIVES]
-    if bad or not objectives or len(set(objectives)) != len(objectives):
-        print(f"train.py: error: --objectives {a.objectives!r}; allowed: distinct names from "
-              f"{', '.join(OBJECTIVES)}", file=sys.stderr)
-        return 2
+    if not objectives or any(o not in OBJECTIVES for o in objectives) or len(set(objectives)) != len(objectives):
+        raise ConfigError(f"--objectives {a.objectives!r}; allowed: distinct names from {', '.join(OBJECTIVES)}")
     multi = len(objectives) > 1
     episodes = a.eval_episodes or TUNE_EPISODES
-    args = TrainArgs(algo=a.algo, scenario=a.scenario, level=a.level, timesteps=a.timesteps, episodes=a.episodes,
-                     seed=a.seed, log_dir=a.log_dir, hparams=a.hparams, set=tuple(a.set), n_envs=a.n_envs,
-                     save_freq=a.save_freq, resume=a.resume, device=a.device, progress=False, run_dir=a.run_dir,
-                     eval_freq=a.eval_freq, eval_episodes=episodes)
+    args = _train_args(a, progress=False, eval_episodes=episodes)
     name = a.study_name or f"{a.algo}-{Path(str(a.scenario)).stem}-{a.level}"
-    try:
-        base = load_scenario(a.scenario, a.level)
-        user = parse_assignments(a.set)
+    base = load_scenario(a.scenario, a.level)
+    user = parse_assignments(a.set)
 
-        def build(overrides: dict):  # the config (and scenario) a trial with these values would train
-            cfg = load_hparams(a.algo, base.name, a.hparams, merge(user, overrides))
-            return load_scenario(base, a.level, **cfg.env_kwargs) if cfg.env_kwargs else base
+    def build(overrides: dict):  # the config (and scenario) a trial with these values would train
+        cfg = load_hparams(a.algo, base.name, a.hparams, merge(user, overrides))
+        return load_scenario(base, a.level, **cfg.env_kwargs) if cfg.env_kwargs else base
 
-        build({})
-        space = load_space(a.algo, a.search_space)
-        check_values(space, build)
-        setup = TrialSetup(train=args, space=space, trials_dir=str(Path(a.log_dir) / "optuna" / name / "trials"),
-                           n_evaluations=a.n_evaluations, eval_episodes=episodes, objectives=objectives)
-        spec = StudySpec(setup=setup, study_name=name, study_dir=str(Path(a.log_dir) / "optuna" / name),
-                         storage=a.storage, n_trials=a.n_trials, max_total_trials=a.max_total_trials, n_jobs=a.n_jobs,
-                         sampler=a.sampler or ("nsgaii" if multi else "tpe"),
-                         pruner=a.pruner or ("none" if multi else "median"), n_startup_trials=a.n_startup_trials,
-                         heartbeat_interval=a.heartbeat_interval, threads=a.threads, seed=a.seed,
-                         command=" ".join(shlex.quote(x) for x in ["python", "train.py", *argv]))
-        study_dir = optimize(spec, progress=not a.no_progress)
-    except ConfigError as err:
-        print(f"train.py: error: {err}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        return 130
-    print(f"wrote {study_dir}")
-    return 0
+    build({})
+    space = load_space(a.algo, a.search_space)
+    check_values(space, build)
+    setup = TrialSetup(train=args, space=space, trials_dir=str(Path(a.log_dir) / "optuna" / name / "trials"),
+                       n_evaluations=a.n_evaluations, eval_episodes=episodes, objectives=objectives)
+    spec = StudySpec(setup=setup, study_name=name, study_dir=str(Path(a.log_dir) / "optuna" / name),
+                     storage=a.storage, n_trials=a.n_trials, max_total_trials=a.max_total_trials, n_jobs=a.n_jobs,
+                     sampler=a.sampler or ("nsgaii" if multi else "tpe"),
+                     pruner=a.pruner or ("none" if multi else "median"), n_startup_trials=a.n_startup_trials,
+                     heartbeat_interval=a.heartbeat_interval, threads=a.threads, seed=a.seed,
+                     command=" ".join(shlex.quote(x) for x in ["python", "train.py", *argv]))
+    return optimize(spec, progress=not a.no_progress)
 
 
 def train_main(argv: list[str]) -> int:
-    from uavsearch.experiment import TrainArgs, train
+    from uavsearch.experiment import train
 
     a = train_parser().parse_args(argv)
     for name in ("threads", "eval_episodes"):
@@ -271,23 +266,17 @@ def train_main(argv: list[str]) -> int:
     import torch
 
     torch.set_num_threads(a.threads)
-    if a.optimize:
-        return optimize_main(a, argv)
     optimize_only = [f for f in ("n_trials", "max_total_trials", "search_space", "study_name", "storage", "sampler",
                                  "pruner") if getattr(a, f) is not None]
-    if optimize_only:
+    if optimize_only and not a.optimize:
         print(f"train.py: error: --{optimize_only[0].replace('_', '-')} needs --optimize", file=sys.stderr)
         return 2
-    args = TrainArgs(algo=a.algo, scenario=a.scenario, level=a.level, timesteps=a.timesteps, episodes=a.episodes,
-                     seed=a.seed, log_dir=a.log_dir, hparams=a.hparams, set=tuple(a.set), n_envs=a.n_envs,
-                     save_freq=a.save_freq, resume=a.resume, device=a.device, progress=not a.no_progress,
-                     run_dir=a.run_dir, eval_freq=a.eval_freq, eval_episodes=a.eval_episodes or 20)
     try:
-        run_dir = train(args, argv)
+        out = optimize_main(a, argv) if a.optimize else train(_train_args(a), argv)
     except ConfigError as err:
         print(f"train.py: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130
-    print(f"wrote {run_dir}")
+    print(f"wrote {out}")
     return 0

@@ -164,7 +164,7 @@ def make_pruner(spec: StudySpec):
 
     n_eval = spec.setup.n_evaluations
     if spec.pruner == "median":
-        # no pruning in the first third of a trial: early success rates say little about the end
+        # no pruning before a third of the budget (as the zoo): the earliest success rates say little about the end
         return optuna.pruners.MedianPruner(n_startup_trials=spec.n_startup_trials, n_warmup_steps=n_eval // 3)
     if spec.pruner == "halving":
         return optuna.pruners.SuccessiveHalvingPruner(min_resource=1)
