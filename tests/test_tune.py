@@ -62,7 +62,8 @@ def test_space_parses_ranges_and_choices():
     values = space.suggest(study.ask())
     assert values["policy.net_arch"] in ([64, 64], [256, 256]) and values["batch_size"] % 16 == 0
     assert 0.5 <= values["env_kwargs.reward.target"] <= 10.0
-    cfg = load_hparams("madsac", "surveillance", overrides=parse_assignments(set_items(values)))  # the --set items read back as suggested
+    # the --set items read back as suggested
+    cfg = load_hparams("madsac", "surveillance", overrides=parse_assignments(set_items(values)))
     assert cfg.policy.net_arch == tuple(values["policy.net_arch"]) and cfg.batch_size == values["batch_size"]
     assert cfg.env_kwargs["reward"]["target"] == values["env_kwargs.reward.target"]
     assert set_items({"learning_rate": 1e-5}) == ["learning_rate=1.0e-05"]  # not YAML's string '1e-05'
@@ -103,7 +104,8 @@ def test_bad_values_in_a_space_fail_before_the_first_trial(tmp_path, capsys):
     rc, folder, _ = _study(tmp_path, "--n-trials", "1",
                            space={"policy.activation": {"choices": ["relu", "swish"]}})
     assert rc == 2 and not (folder / "trials").exists()
-    assert "space.yml[policy.activation] = 'swish': madsac.yml[surveillance].policy.activation = 'swish' is not allowed" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "space.yml[policy.activation] = 'swish': madsac.yml[surveillance].policy.activation = 'swish' is not " in err
 
 
 # ------------------------------------------------------------------------------------------- samplers, pruners, flags
@@ -188,6 +190,18 @@ def test_a_study_leaves_its_folder_and_best_yml_trains(tmp_path, capsys):
     cfg = yaml.safe_load(open(tmp_path / "re" / "madsac" / "surveillance-1_s0" / "config.yml"))
     assert cfg["scenario"]["reward"]["target"] == winner["env_kwargs.reward.target"]
     assert cfg["hparams"]["n_timesteps"] == 240
+
+
+def test_evaluations_follow_the_episode_budget(tmp_path):
+    # with --episodes the evaluations are spread over team episodes: 8 episodes of 2 copies, evaluations at 4 and 8
+    rc, folder, study = _study(tmp_path, "--n-trials", "1", "--timesteps", "100000", "--episodes", "8",
+                               space={"target_entropy": {"low": -3.0, "high": -1.0}})
+    assert rc == 0
+    evs = study.trials[0].user_attrs["evaluations"]
+    with open(folder / "trials" / "trial_0000" / "monitor.csv") as fh:
+        episodes = len(fh.readlines()) - 2  # a comment line and the header
+    assert [e["index"] for e in evs] == [1, 2] and episodes == 8
+    assert 0 < evs[0]["timesteps"] < evs[1]["timesteps"] < 100000
 
 
 def test_a_pruner_prunes_a_trial_below_the_median(tmp_path):

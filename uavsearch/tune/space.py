@@ -271,7 +271,7 @@ def load_space(algo: str, path: str | Path | None = None) -> SearchSpace:
     """The search space of ``algo`` from ``path`` (default ``hparams/search/<algo>.yml``)."""
     file = Path(path) if path is not None else space_path(algo)
     if not file.exists():
-        hint = "" if path is not None else f"; write one or pass --search-space FILE"
+        hint = "" if path is not None else "; write one or pass --search-space FILE"
         raise ConfigError(f"search space file {str(file)!r} does not exist{hint}")
     with open(file) as fh:
         data = yaml.safe_load(fh)
