@@ -16,8 +16,8 @@ from optuna.trial import TrialState
 from uavsearch.cli import train_main
 from uavsearch.config import ConfigError, parse_assignments
 from uavsearch.hparams import CONFIGS, load_hparams
-from uavsearch.scenario import RewardSpec
-from uavsearch.tune.space import SEARCH_DIR, load_space, parse_space, set_items
+from uavsearch.scenario import RewardSpec, load_scenario
+from uavsearch.tune.space import SEARCH_DIR, check_values, load_space, parse_space, set_items
 from uavsearch.tune.study import PRUNERS, SAMPLERS, StudySpec, check_spec, make_pruner, make_sampler
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
@@ -49,6 +49,9 @@ def test_shipped_spaces_cover_the_entropy_target_and_every_reward_weight():
         paths = {p.path for p in load_space(algo).params}
         assert {f"env_kwargs.reward.{w}" for w in weights} <= paths, algo
         assert ("target_entropy" in paths) == (algo != "maddpg")
+        # every range end builds a valid config and scenario
+        check_values(load_space(algo), lambda o, algo=algo: load_scenario(
+            "surveillance", 1, **load_hparams(algo, "surveillance", overrides=o).env_kwargs))
 
 
 def test_space_parses_ranges_and_choices():

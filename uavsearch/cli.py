@@ -182,7 +182,8 @@ def _optimize_arguments(p: argparse.ArgumentParser) -> None:
                    help="trials of the whole study (every worker and machine): workers stop when it is reached")
     g.add_argument("--n-jobs", type=int, default=1, help="worker processes on this machine (default 1)")
     g.add_argument("--sampler", default=None, choices=SAMPLERS,
-                   help="default: tpe (nsgaii with two objectives); grid needs choices or steps")
+                   help="default: tpe (nsgaii with two objectives, in generations of max(10, 2 x --n-startup-trials) "
+                        "trials); grid needs choices or steps")
     g.add_argument("--pruner", default=None, choices=PRUNERS,
                    help="on the intermediate evaluations; default: median (none with two objectives: Optuna cannot "
                         "prune a multi-objective trial, so any other is refused there)")

@@ -152,11 +152,17 @@ def make_sampler(spec: StudySpec, worker: int = 0):
         return optuna.samplers.TPESampler(n_startup_trials=spec.n_startup_trials, multivariate=True, seed=seed,
                                           constant_liar=spec.n_jobs > 1 or spec.remote)
     if spec.sampler == "nsgaii":
-        return optuna.samplers.NSGAIISampler(seed=seed)
+        # Optuna's default generation of 50 would leave a study of a few dozen trials at its random first one
+        return optuna.samplers.NSGAIISampler(population_size=nsga_population(spec), seed=seed)
     from uavsearch.tune.space import encode_choice
 
     grid = {p.path: [encode_choice(v) for v in p.values()] for p in spec.setup.space.params}
     return optuna.samplers.GridSampler(grid, seed=seed)
+
+
+def nsga_population(spec: StudySpec) -> int:
+    """NSGA-II's generation size: max(10, 2 x --n-startup-trials)."""
+    return max(10, 2 * spec.n_startup_trials)
 
 
 def make_pruner(spec: StudySpec):
