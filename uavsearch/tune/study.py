@@ -449,6 +449,7 @@ def write_plots(spec: StudySpec, study, out: Path) -> dict[str, str]:
 
     objectives = spec.setup.objectives
     multi = len(objectives) > 1
+    study = _short_names(study)
     target = {"target": (lambda t: t.values[0]), "target_name": objectives[0]} if multi else {"target_name":
                                                                                               objectives[0]}
     # PED-ANOVA: no scikit-learn needed (fANOVA, Optuna's default, needs it)
@@ -476,6 +477,26 @@ def write_plots(spec: StudySpec, study, out: Path) -> dict[str, str]:
             except (ValueError, RuntimeError, ZeroDivisionError, IndexError) as err:
                 done[name] = f"skipped: {err}"
     return done
+
+
+def _short_names(study):
+    """An in-memory copy of ``study`` whose parameters drop their ``env_kwargs.`` and ``reward.`` prefixes where the
+    short name stays unique: Optuna's plots cut a label at 20 characters, and ``env_kwargs.reward.*`` would all read
+    ``env_kwargs.reward...``."""
+    import optuna
+
+    names = sorted({k for t in study.trials for k in t.params})
+    short = {k: k.removeprefix("env_kwargs.").removeprefix("reward.") for k in names}
+    if len(set(short.values())) != len(short):
+        short = {k: k.removeprefix("env_kwargs.") for k in names}
+    copy = optuna.create_study(directions=study.directions)
+    for t in study.trials:
+        if t.state.is_finished():
+            copy.add_trial(optuna.trial.create_trial(
+                state=t.state, values=t.values, params={short[k]: v for k, v in t.params.items()},
+                distributions={short[k]: d for k, d in t.distributions.items()}, user_attrs=t.user_attrs,
+                intermediate_values=t.intermediate_values))
+    return copy
 
 
 def write_outputs(spec: StudySpec, study) -> dict[str, str]:
