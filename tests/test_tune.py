@@ -175,14 +175,14 @@ def test_a_study_leaves_its_folder_and_best_yml_trains(tmp_path, capsys):
         assert t.user_attrs["best_success"] == max(e["success"] for e in evs)
         assert t.intermediate_values == {e["index"]: e["success"] for e in evs}
         assert (folder / "trials" / f"trial_{t.number:04d}" / "model.zip").exists()
-    assert study.user_attrs["search_space"] == yaml.safe_load(open(SEARCH_DIR / "madsac.yml"))
+    assert study.user_attrs["search_space"] == yaml.safe_load((SEARCH_DIR / "madsac.yml").read_text())
     assert "--optimize" in study.user_attrs["command"]
-    rows = list(csv.DictReader(open(folder / "trials.csv")))
+    rows = list(csv.DictReader((folder / "trials.csv").read_text().splitlines()))
     assert [r["state"] for r in rows] == ["COMPLETE"] * 3 and rows[0]["tune_seeds"] == "10000..10005"
     assert all(r["env_kwargs.reward.target"] and r["duration_s"] for r in rows)
     for png in ("optimization_history", "param_importances", "parallel_coordinate"):
         assert (folder / f"{png}.png").stat().st_size > 1000
-    best = yaml.safe_load(open(folder / "best.yml"))["default"]
+    best = yaml.safe_load((folder / "best.yml").read_text())["default"]
     winner = study.best_trial.params
     assert best["target_entropy"] == winner["target_entropy"]
     assert best["env_kwargs"]["reward"]["target"] == winner["env_kwargs.reward.target"]
@@ -190,7 +190,7 @@ def test_a_study_leaves_its_folder_and_best_yml_trains(tmp_path, capsys):
     rc = train_main(["--algo", "madsac", "--hparams", str(folder / "best.yml"), "--log-dir", str(tmp_path / "re"),
                      "--no-progress"])
     assert rc == 0
-    cfg = yaml.safe_load(open(tmp_path / "re" / "madsac" / "surveillance-1_s0" / "config.yml"))
+    cfg = yaml.safe_load((tmp_path / "re" / "madsac" / "surveillance-1_s0" / "config.yml").read_text())
     assert cfg["scenario"]["reward"]["target"] == winner["env_kwargs.reward.target"]
     assert cfg["hparams"]["n_timesteps"] == 240
 
@@ -235,7 +235,7 @@ def test_a_diverging_trial_is_pruned_with_its_reason(tmp_path):
     (t,) = study.trials
     assert t.state == TrialState.PRUNED
     assert t.user_attrs["pruned_reason"].startswith("diverged: ") and "inf" in t.user_attrs["pruned_reason"]
-    assert "diverged" in list(csv.DictReader(open(folder / "trials.csv")))[0]["pruned_reason"]
+    assert "diverged" in list(csv.DictReader((folder / "trials.csv").read_text().splitlines()))[0]["pruned_reason"]
 
 
 def test_two_workers_on_the_journal_finish_exactly_the_trials(tmp_path):

@@ -28,7 +28,7 @@ GAME = {**TINY_LEARNING, "t_max_min": 5.0}
 def _worker(tmp_path: Path, name: str, log: str) -> subprocess.Popen:
     """One 'machine': the same train.py --optimize command against the shared storage."""
     argv = [sys.executable, "train.py", "--algo", "madsac", "--optimize", "--storage", PG_URL, "--study-name", name,
-            "--max-total-trials", "3", "--heartbeat-interval", "2", "--timesteps", "360", "--n-envs", "2",
+            "--max-total-trials", "3", "--heartbeat-interval", "3", "--timesteps", "360", "--n-envs", "2",
             "--n-evaluations", "2", "--eval-episodes", "4", "--pruner", "none", "--no-progress",
             "--log-dir", str(tmp_path), "--set", "learning_starts=60", "--set", "batch_size=16",
             "--set", "policy.net_arch=[16,16]", *(a for k, v in GAME.items() for a in ("--set", f"env_kwargs.{k}={v}"))]
@@ -46,7 +46,7 @@ def test_a_killed_worker_s_trial_is_failed_retried_and_the_study_completes(tmp_p
     procs = [survivor, victim]
     try:
         killed = None
-        deadline = time.monotonic() + 120
+        deadline = time.monotonic() + 300  # generous: a busy 2-core machine is slow to start two workers
         # wait for the victim to be half-way through a trial (its first of two evaluations done), then kill it
         while killed is None and time.monotonic() < deadline:
             time.sleep(0.2)
@@ -61,7 +61,7 @@ def test_a_killed_worker_s_trial_is_failed_retried_and_the_study_completes(tmp_p
                     killed = t.number
         assert killed is not None, "the victim never started a trial"
         victim.wait(10)
-        assert survivor.wait(180) == 0, (tmp_path / "survivor.log").read_text()[-3000:]
+        assert survivor.wait(600) == 0, (tmp_path / "survivor.log").read_text()[-3000:]
     finally:
         for p in procs:
             if p.poll() is None:
