@@ -33,7 +33,8 @@ def _worker(tmp_path: Path, name: str, log: str) -> subprocess.Popen:
             "--log-dir", str(tmp_path), "--set", "learning_starts=60", "--set", "batch_size=16",
             "--set", "policy.net_arch=[16,16]", *(a for k, v in GAME.items() for a in ("--set", f"env_kwargs.{k}={v}"))]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.Popen(argv, cwd=ROOT, env=env, stdout=open(tmp_path / log, "w"), stderr=subprocess.STDOUT)
+    with open(tmp_path / log, "w") as out:  # the child keeps its own copy of the descriptor
+        return subprocess.Popen(argv, cwd=ROOT, env=env, stdout=out, stderr=subprocess.STDOUT)
 
 
 def test_a_killed_worker_s_trial_is_failed_retried_and_the_study_completes(tmp_path):
