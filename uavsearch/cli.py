@@ -161,13 +161,13 @@ TUNE_EPISODES = 100  # tuning episodes per evaluation (see halfwidth_note)
 
 
 def halfwidth_note(episodes: int) -> str:
-    from uavsearch.tune.objective import success_halfwidth
+    from uavsearch.tune import success_halfwidth
 
     return f"one trial's success rate is within +-{100 * success_halfwidth(episodes):.1f} points (95%%, Wilson, at 50%%)"
 
 
 def _optimize_arguments(p: argparse.ArgumentParser) -> None:
-    from uavsearch.tune.objective import OBJECTIVES, TUNE_SEED
+    from uavsearch.tune import OBJECTIVES, TUNE_SEED
     from uavsearch.tune.study import PRUNERS, SAMPLERS
 
     g = p.add_argument_group(
@@ -221,7 +221,8 @@ def _train_args(a: argparse.Namespace, **changes):
 def optimize_main(a: argparse.Namespace, argv: list[str]) -> Path:
     """``train.py --optimize ...``: an Optuna study (uavsearch.tune); returns the study folder."""
     from uavsearch.hparams import load_hparams
-    from uavsearch.tune.objective import OBJECTIVES, TrialSetup
+    from uavsearch.tune import OBJECTIVES
+    from uavsearch.tune.objective import TrialSetup
     from uavsearch.tune.space import check_values, load_space
     from uavsearch.tune.study import StudySpec, optimize
 

@@ -1,0 +1,16 @@
+"""Optuna studies for ``train.py --optimize``: search spaces (:mod:`.space`), the trial objective (:mod:`.objective`)
+and the study with its storage, sampler, pruner and workers (:mod:`.study`). The constants here are what the command
+line's help needs, without importing torch or SB3."""
+
+from __future__ import annotations
+
+from uavsearch.stats import wilson_halfwidth
+
+TUNE_SEED = 10_000  # first tuning episode; the final table uses 0..199
+OBJECTIVES = {"success": "maximize", "completion": "minimize"}  # the paper's two metrics
+
+
+def success_halfwidth(episodes: int) -> float:
+    """The 95% half-width (Wilson) of one trial's success rate at 50% over ``episodes`` tuning episodes: the noise
+    of one evaluation, at its largest."""
+    return wilson_halfwidth(episodes // 2, episodes)

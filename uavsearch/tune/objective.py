@@ -26,16 +26,8 @@ from stable_baselines3.common.callbacks import BaseCallback
 
 from uavsearch.experiment import TrainArgs
 from uavsearch.stats import wilson_halfwidth
+from uavsearch.tune import OBJECTIVES, TUNE_SEED
 from uavsearch.tune.space import SearchSpace, set_items
-
-TUNE_SEED = 10_000  # first tuning episode; the final table uses 0..199
-OBJECTIVES = {"success": "maximize", "completion": "minimize"}  # the paper's two metrics
-
-
-def success_halfwidth(episodes: int) -> float:
-    """The 95% half-width (Wilson) of one trial's success rate at 50% over ``episodes`` tuning episodes: the noise
-    of one evaluation, at its largest."""
-    return wilson_halfwidth(episodes // 2, episodes)
 
 
 @dataclass

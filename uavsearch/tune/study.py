@@ -22,6 +22,7 @@ import math
 import multiprocessing
 import sys
 import time
+import typing
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -29,8 +30,11 @@ from pathlib import Path
 import yaml
 
 from uavsearch.config import ConfigError, merge, parse_assignments, to_dict
-from uavsearch.tune.objective import OBJECTIVES, TUNE_SEED, Objective, TrialSetup
+from uavsearch.tune import OBJECTIVES, TUNE_SEED
 from uavsearch.tune.space import nested
+
+if typing.TYPE_CHECKING:
+    from uavsearch.tune.objective import TrialSetup
 
 SAMPLERS = ("tpe", "random", "nsgaii", "grid")
 PRUNERS = ("median", "halving", "hyperband", "none")
@@ -222,6 +226,9 @@ def run_worker(spec: StudySpec, worker: int = 0, callbacks=()) -> int:
     ``max_total_trials``; returns how many it ran."""
     import optuna
     import torch
+
+    from uavsearch.tune.objective import Objective
+
     torch.set_num_threads(spec.threads)
     optuna.logging.set_verbosity(optuna.logging.WARNING)  # the parent prints one line per trial
     study = open_study(spec, worker)
@@ -516,9 +523,3 @@ def write_outputs(spec: StudySpec, study) -> dict[str, str]:
     for name, what in written.items():
         print(f"  {name}: {what}", file=sys.stderr)
     return written
-
-
-def halfwidth_note(episodes: int) -> str:
-    from uavsearch.tune.objective import success_halfwidth
-
-    return f"+-{100 * success_halfwidth(episodes):.1f} points (95%, Wilson, at a 50% rate)"
