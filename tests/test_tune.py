@@ -45,10 +45,10 @@ def _study(tmp_path, *extra, space: dict | None = None, name="s"):
 def test_shipped_spaces_cover_the_entropy_target_and_every_reward_weight():
     weights = {f.name for f in dataclasses.fields(RewardSpec) if typing.get_type_hints(RewardSpec)[f.name] is float
                and not f.name.startswith("pheromone_")}  # the pheromone's dynamics are not weights
-    for algo in ("madsac", "sac", "maddpg"):
+    for algo in CONFIGS:
         paths = {p.path for p in load_space(algo).params}
         assert {f"env_kwargs.reward.{w}" for w in weights} <= paths, algo
-        assert ("target_entropy" in paths) == (algo != "maddpg")
+        assert ("target_entropy" in paths) == (algo in ("sac", "madsac"))
         # every range end builds a valid config and scenario
         check_values(load_space(algo), lambda o, algo=algo: load_scenario(
             "surveillance", 1, **load_hparams(algo, "surveillance", overrides=o).env_kwargs))
@@ -140,7 +140,6 @@ def test_each_sampler_and_pruner_is_optunas():
     (dict(objectives=("success", "completion")), "Optuna cannot prune a multi-objective trial"),
     (dict(storage="sqlite:///x.db", n_jobs=2), "SQLite is not safe for parallel workers"),
     (dict(sampler="cmaes"), "--sampler 'cmaes'; allowed: tpe, random, nsgaii, grid"),
-    (dict(train=dict(seed=9_990)), "would overlap the tuning episodes"),
 ])
 def test_refused_combinations(kw, message):
     with pytest.raises(ConfigError, match=message):

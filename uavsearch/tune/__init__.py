@@ -4,10 +4,16 @@ line's help needs, without importing torch or SB3."""
 
 from __future__ import annotations
 
-from uavsearch.stats import wilson_halfwidth
+from uavsearch.stats import wilson_interval
 
 TUNE_SEED = 10_000  # first tuning episode; the final table uses 0..199
 OBJECTIVES = {"success": "maximize", "completion": "minimize"}  # the paper's two metrics
+
+
+def wilson_halfwidth(successes: int, episodes: int) -> float:
+    """Half the width of the 95% Wilson interval of a success rate (its two sides differ away from 50%)."""
+    low, high = wilson_interval(successes, episodes)
+    return (high - low) / 2
 
 
 def success_halfwidth(episodes: int) -> float:

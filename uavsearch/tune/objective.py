@@ -3,9 +3,9 @@
 :class:`TrialEvalCallback` (after rl-baselines3-zoo's) evaluates the policy ``n_evaluations`` times over the budget
 with ``uavsearch.evaluation.evaluate`` (``TrainedTeam``: each agent from its own observation, deterministic), reports
 each success rate to the trial and stops training when the pruner says so. The tuning episodes are seeds
-``TUNE_SEED, TUNE_SEED + 1, ...``: disjoint from the final table's (0..199), from the training copies' (``--seed`` +
-copy) and from ``--eval-freq``'s (``--seed`` + 1,000,000); every trial plays the same ones, so two trials' rates are a
-paired comparison. A trial whose losses or weights go non-finite is pruned, its reason in the user attribute
+``TUNE_SEED, TUNE_SEED + 1, ...``: disjoint from the final table's (0..199), from training's
+(``uavsearch.vec.TRAIN_SEED_BASE`` on) and from ``--eval-freq``'s (``--seed`` + 1,000,000); every trial plays the
+same ones, so two trials' rates are a paired comparison. A trial whose losses or weights go non-finite is pruned, its reason in the user attribute
 ``pruned_reason``.
 
 The objective is the last evaluation; the best one is stored beside it (user attributes ``best_success``,
@@ -25,8 +25,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from uavsearch.experiment import TrainArgs
-from uavsearch.stats import wilson_halfwidth
-from uavsearch.tune import OBJECTIVES, TUNE_SEED
+from uavsearch.tune import OBJECTIVES, TUNE_SEED, wilson_halfwidth
 from uavsearch.tune.space import SearchSpace, set_items
 
 

@@ -111,11 +111,6 @@ def check_spec(spec: StudySpec) -> None:
         raise ConfigError(f"--storage {spec.storage} with --n-jobs {spec.n_jobs}: SQLite is not safe for parallel "
                           f"workers; allowed: --n-jobs 1 on sqlite, or the default journal file, or postgresql://")
     tr = spec.setup.train
-    n_envs = tr.n_envs or 256  # the hparams' largest allowed: refuse any overlap without loading them
-    if tr.seed < TUNE_SEED + spec.setup.eval_episodes and tr.seed + n_envs > TUNE_SEED:
-        raise ConfigError(f"--seed {tr.seed}: the training copies' seeds ({tr.seed}..) would overlap the tuning "
-                          f"episodes ({TUNE_SEED}..{TUNE_SEED + spec.setup.eval_episodes - 1}); allowed: "
-                          f"--seed below {TUNE_SEED - n_envs}")
     if tr.resume or tr.run_dir:
         raise ConfigError("--resume and --run-dir do not go with --optimize (each trial has its own folder, "
                           "<log-dir>/optuna/<study>/trials/)")
