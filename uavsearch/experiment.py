@@ -81,12 +81,16 @@ def run_name(args: TrainArgs, scenario_name: str) -> Path:
     return Path(args.log_dir) / args.algo / f"{scenario_name}-{args.level}_s{args.seed}"
 
 
-def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
+def train(args: TrainArgs, argv: list[str] | None = None, callbacks=()) -> Path:
     """Train one run; returns its folder. Ctrl-C saves a checkpoint (model and replay buffer) and re-raises.
 
     With ``args.resume`` the run continues from its newest complete checkpoint up to its budget: ``timesteps``
     agent-steps and ``episodes`` team episodes in all, counting what it had done; a run whose budget is met is left
-    as it is."""
+    as it is.
+
+    :param callbacks: more SB3 callbacks for ``learn`` (an Optuna trial's evaluations, ``uavsearch.tune``); one that
+        returns False stops training, and the run is saved as it stands
+    """
     from stable_baselines3.common.callbacks import CallbackList, StopTrainingOnMaxEpisodes
 
     from uavsearch import checkpoints
@@ -200,7 +204,7 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
     checkpoints.atomic_write_text(run_dir / "config.yml",
                                   yaml.safe_dump(json.loads(json.dumps(config)), sort_keys=False))
 
-    callbacks = []
+    extra, callbacks = list(callbacks), []
     if args.save_freq > 0:
         # CheckpointCallback counts calls (vec steps): one call is n_envs * n_agents agent-steps
         callbacks.append(checkpoints.AtomicCheckpointCallback(
@@ -221,6 +225,7 @@ def train(args: TrainArgs, argv: list[str] | None = None) -> Path:
         # SB3 counts one episode per finished row; a team episode finishes n_agents rows of one of n_envs copies
         # (the run's episodes in all: those before this part are already played)
         callbacks.append(StopTrainingOnMaxEpisodes(math.ceil((args.episodes - done) / cfg.n_envs), verbose=0))
+    callbacks += extra
     monitor_env = checkpoints.team_monitor(env)
     try:
         model.learn(total_timesteps=total - start, callback=CallbackList(callbacks), progress_bar=args.progress,
