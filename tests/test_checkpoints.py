@@ -145,7 +145,7 @@ def _kill_while_writing(argv: list[str], name: str, folder: Path) -> None:
     env = {**os.environ, checkpoints.PAUSE_ENV: name, "UAVSEARCH_TEST_PAUSE_S": "120"}
     proc = subprocess.Popen([sys.executable, str(root / "train.py"), *argv, *TINY], cwd=root, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    deadline = time.time() + 90
+    deadline = time.time() + 300  # a cold numba cache compiles the kernels first (~30 s, more under load)
     try:
         while not list(folder.glob(f".{name}.*.tmp")):
             assert proc.poll() is None, proc.stderr.read()

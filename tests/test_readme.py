@@ -16,5 +16,7 @@ def _quickstart() -> list[str]:
 def test_quickstart_has_two_lines_and_ci_runs_the_test_line():
     lines = _quickstart()
     assert len(lines) == 2
-    assert "pytest" in lines[1] and "train.py --algo madsac" in lines[0] and "evaluate.py" in lines[0]
+    assert "pytest" in lines[1] and "train.py --algo" in lines[0] and "evaluate.py" in lines[0]
+    # the main job shows the shipped learned team beside rule and greedy, paired to greedy
+    assert "--runs shipped=models/" in lines[0] and "--reference greedy" in lines[0] and "rule,greedy" in lines[0]
     assert lines[1] in (ROOT / ".ci" / "run").read_text()

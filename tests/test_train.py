@@ -152,13 +152,13 @@ def test_ctrl_c_saves_a_checkpoint(tmp_path):
            str(tmp_path), *TINY]
     proc = subprocess.Popen(cmd, cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     run = tmp_path / "sac" / "surveillance-1_s0"
-    deadline = time.time() + 60
+    deadline = time.time() + 300  # a cold numba cache compiles the kernels first
     # learn() has started once SB3's logger has written its TensorBoard file
     while not list(run.glob("tb/*/events*")) and time.time() < deadline:
         time.sleep(0.2)
     time.sleep(1.0)
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, err = proc.communicate(timeout=300)
     assert proc.returncode == 130, err
     assert list((run / "checkpoints").glob("interrupted_*_steps.zip")), err
     assert list((run / "checkpoints").glob("interrupted_replay_buffer_*_steps.pkl"))
