@@ -48,8 +48,10 @@ def test_writes_markdown_and_csv_with_the_columns(tmp_path):
             assert (float(r[f"{col}_low"]), float(r[f"{col}_high"])) == pytest.approx((low, high), abs=1e-4)
         assert all(r[c] == "" for c in REFERENCE_COLUMNS)  # no --reference
     md = (out / "table.md").read_text().splitlines()
-    assert md[0].startswith("| algorithm | scenario |") and len(md) == 5
-    assert md[0] == "| " + " | ".join(COLUMNS) + " |"
+    assert md[0].startswith("| team | scenario | level | seeds x episodes | success [95%] |") and len(md) == 5
+    assert "vs " not in md[0]  # no --reference, no comparison columns
+    for line, r in zip(md[2:], rows):  # each row's rate with its interval, as [low, high] in percent
+        assert f"{100 * float(r['detection_rate']):.1f}% [{100 * float(r['detection_rate_ci95_low']):.1f}, " in line
     assert "evaluate.py" in (out / "command.txt").read_text()
 
 
@@ -113,7 +115,9 @@ def test_reference_columns_end_to_end(tmp_path):
     assert float(row["diff_ci95_low"]) <= diff <= float(row["diff_ci95_high"])
     assert float(row["mcnemar_p"]) == pytest.approx(mcnemar_exact(random, greedy), rel=1e-3)
     md = (out / "table.md").read_text()
-    assert "| reference | diff_vs_reference | diff_ci95_low | diff_ci95_high | mcnemar_p |" in md
+    assert "| vs greedy [95%] | McNemar p |" in md
+    assert (f"| {100 * diff:+.1f} [{100 * float(row['diff_ci95_low']):.1f}, {100 * float(row['diff_ci95_high']):.1f}]"
+            f" | {float(row['mcnemar_p']):.3g} |") in md
 
 
 def test_unknown_reference_is_an_error_before_anything_runs(tmp_path, capsys, monkeypatch):

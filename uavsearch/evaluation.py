@@ -337,10 +337,36 @@ def write_table(rows: list[dict], out_dir: str | Path, columns: list[str] = COLU
         w = csv.writer(fh)
         w.writerow(columns)
         w.writerows(cells)
-    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    if columns is COLUMNS:  # the team table: readable, intervals as [low, high] (the CSV keeps every column)
+        header, cells = _readable(rows)
+    else:
+        header = columns
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(c) + " |" for c in cells]
     md_path.write_text("\n".join(lines) + "\n")
     return csv_path, md_path
+
+
+def _readable(rows: list[dict]) -> tuple[list[str], list[list[str]]]:
+    """The team table's Markdown: success with its primary 95% interval (t over training seeds, or Wilson), the
+    completion time, and the paired difference to the reference with its interval and McNemar's p."""
+    ref = next((r["reference"] for r in rows if r.get("reference")), "")
+    header = ["team", "scenario", "level", "seeds x episodes", "success [95%]", "interval", "completion (min)",
+              "neutralized [95%]"] + ([f"vs {ref} [95%]", "McNemar p"] if ref else [])
+    cells = []
+    for r in rows:
+        n = int(r["seeds"])
+        row = [str(r["algorithm"]), str(r["scenario"]), str(r["level"]), f"{n} x {int(r['episodes']) // max(n, 1)}",
+               f"{100 * r['detection_rate']:.1f}% {_pct_interval(r['detection_rate_ci95_low'], r['detection_rate_ci95_high'])}",
+               "t over seeds" if r["ci95_method"] == "t_seeds" else "Wilson",
+               f"{r['completion_min_mean']:.1f} +- {r['completion_min_ci95']:.1f}",
+               f"{100 * r['neutralization_rate']:.1f}% "
+               f"{_pct_interval(r['neutralization_rate_ci95_low'], r['neutralization_rate_ci95_high'])}"]
+        if ref:
+            row += [f"{100 * r['diff_vs_reference']:+.1f} {_pct_interval(r['diff_ci95_low'], r['diff_ci95_high'])}",
+                    f"{r['mcnemar_p']:.3g}"] if r.get("reference") else ["", ""]
+        cells.append(row)
+    return header, cells
 
 
 def _pct_interval(low: float, high: float) -> str:
