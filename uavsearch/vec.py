@@ -284,9 +284,8 @@ class StateObservation(VecEnvWrapper):
                              "with_state='state' or 'privileged'))")
         self.n_agents = inner.n_agents
         self.actor_dim = int(venv.observation_space.shape[0])
-        self.state_dim = int(len(self._fns[0]()) if envs[0].unwrapped.game is not None else
-                             (envs[0].unwrapped.privileged_state_space if kind == "privileged"
-                              else envs[0].unwrapped.state_space).shape[0])
+        space = envs[0].unwrapped.privileged_state_space if kind == "privileged" else envs[0].unwrapped.state_space
+        self.state_dim = int(space.shape[0])
         low = np.full(self.actor_dim + self.state_dim, -1.0, dtype=np.float32)
         super().__init__(venv, observation_space=gym_box(low, -low))
 
