@@ -28,8 +28,8 @@ GAME = {**TINY_LEARNING, "t_max_min": 5.0}
 def _worker(tmp_path: Path, name: str, log: str) -> subprocess.Popen:
     """One 'machine': the same train.py --optimize command against the shared storage."""
     argv = [sys.executable, "train.py", "--algo", "madsac", "--optimize", "--storage", PG_URL, "--study-name", name,
-            "--max-total-trials", "3", "--heartbeat-interval", "3", "--timesteps", "360", "--n-envs", "2",
-            "--n-evaluations", "2", "--eval-episodes", "4", "--pruner", "none", "--no-progress",
+            "--max-total-trials", "3", "--heartbeat-interval", "3", "--timesteps", "3000", "--n-envs", "2",
+            "--n-evaluations", "2", "--eval-episodes", "8", "--pruner", "none", "--no-progress",
             "--log-dir", str(tmp_path), "--set", "learning_starts=60", "--set", "batch_size=16",
             "--set", "policy.net_arch=[16,16]", *(a for k, v in GAME.items() for a in ("--set", f"env_kwargs.{k}={v}"))]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
@@ -49,8 +49,11 @@ def test_a_killed_worker_s_trial_is_failed_retried_and_the_study_completes(tmp_p
         killed = None
         deadline = time.monotonic() + 300  # generous: a busy 2-core machine is slow to start two workers
         # wait for the victim to be half-way through a trial (its first of two evaluations done), then kill it
+        # the trials must last long enough to be caught half-way (the compiled game plays 360 steps in a second)
         while killed is None and time.monotonic() < deadline:
-            time.sleep(0.2)
+            assert victim.poll() is None, "the victim finished before it could be killed mid-trial: " + (
+                tmp_path / "victim.log").read_text()[-2000:]
+            time.sleep(0.1)
             try:
                 study = optuna.load_study(study_name=name, storage=PG_URL)
             except KeyError:  # not created yet
