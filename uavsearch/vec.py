@@ -278,8 +278,8 @@ class StateObservation(VecEnvWrapper):
         self.rows = inner
         envs = inner.copy_envs
         kind = envs[0].with_state if isinstance(envs[0], EpisodeEndInfo) else None
-        self._fns = [e._state_fn for e in envs] if kind else None
-        if not self._fns:
+        self._copies = envs if kind else None
+        if not self._copies:
             raise ValueError("StateObservation needs a VecEnv built with with_state set (make_vec_env(..., "
                              "with_state='state' or 'privileged'))")
         self.n_agents = inner.n_agents
@@ -289,16 +289,21 @@ class StateObservation(VecEnvWrapper):
         low = np.full(self.actor_dim + self.state_dim, -1.0, dtype=np.float32)
         super().__init__(venv, observation_space=gym_box(low, -low))
 
+    def _states(self) -> np.ndarray:
+        """Each copy's current state, as its EpisodeEndInfo last computed it (on the step, or on the auto-reset that
+        followed it): not computed a second time."""
+        return np.stack([e._state for e in self._copies])
+
     def _with_states(self, obs: np.ndarray, states: np.ndarray) -> np.ndarray:
         return np.concatenate([obs, np.repeat(states, self.n_agents, axis=0)], axis=1).astype(np.float32)
 
     def reset(self) -> VecEnvObs:
         obs = self.venv.reset()
-        return self._with_states(obs, np.stack([f() for f in self._fns]))
+        return self._with_states(obs, self._states())
 
     def step_wait(self) -> VecEnvStepReturn:
         obs, rewards, dones, infos = self.venv.step_wait()
-        states = np.stack([f() for f in self._fns])  # after an auto-reset: the new episode's first state
+        states = self._states()  # after an auto-reset: the new episode's first state
         for row in np.flatnonzero(dones):
             final = infos[row - row % self.n_agents].get("final_info", {})
             if "terminal_observation" in infos[row] and "state" in final:
