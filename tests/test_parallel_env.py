@@ -12,7 +12,6 @@ from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
 import uavsearch
 from uavsearch.game import motion
 
-from conftest import small_overrides
 
 LEVELS = (1, 2, 3)
 ACTION_MODES = ("continuous", "discrete")

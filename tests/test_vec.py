@@ -6,7 +6,6 @@ import csv
 
 import numpy as np
 import pytest
-import torch as th
 from stable_baselines3 import SAC
 
 import uavsearch

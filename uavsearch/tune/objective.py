@@ -25,7 +25,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from uavsearch.experiment import TrainArgs
-from uavsearch.tune import OBJECTIVES, TUNE_SEED, wilson_halfwidth
+from uavsearch.tune import TUNE_SEED, wilson_halfwidth
 from uavsearch.tune.space import SearchSpace, set_items
 
 
