@@ -39,6 +39,9 @@ def evaluate_parser() -> argparse.ArgumentParser:
                    help="a row of this call (a --baselines team, or a --runs label or algorithm) that every row is "
                         "compared with on the same episodes: the difference in success, its 95%% paired bootstrap "
                         "interval over episodes and seeds, and McNemar's exact p-value (default: none)")
+    p.add_argument("--team-set", nargs="+", default=[], metavar="TEAM.PARAM=VALUE",
+                   help="a --baselines team's constructor parameter, e.g. rollout.horizon=40 rollout.samples=16 "
+                        "(values as YAML scalars)")
     p.add_argument("--scenario", default="surveillance", help="a shipped scenario name or a YAML path")
     p.add_argument("--level", type=int, default=1)
     p.add_argument("--episodes", type=int, default=200, help="episodes per team (and per seed)")
@@ -61,13 +64,28 @@ def evaluate_main(argv: list[str]) -> int:
 
     from uavsearch import evaluation
     from uavsearch.parallel import SearchParallelEnv
-    from uavsearch.teams import TEAMS, make_team
+    from uavsearch.teams import TEAMS, make_team, team_parameters
 
     args = evaluate_parser().parse_args(argv)
     teams = _parse_list(args.baselines)
     bad = [t for t in teams if t not in TEAMS]
     if bad or not (teams or args.runs):
         return _error(f"--baselines: unknown team(s) {bad}; allowed: {', '.join(TEAMS)}")
+    try:
+        team_params = parse_assignments(args.team_set, "--team-set")
+    except ConfigError as err:
+        return _error(str(err))
+    for name, params in team_params.items():
+        if name not in teams or not isinstance(params, dict):
+            return _error(f"--team-set: {name!r} is not a --baselines team of this call; write TEAM.PARAM=VALUE "
+                          f"with TEAM one of: {', '.join(teams) or 'none'}")
+        if bad := sorted(set(params) - set(team_parameters(name))):
+            return _error(f"--team-set: team {name!r} has no parameter(s) {bad}; allowed: "
+                          f"{', '.join(team_parameters(name)) or 'none'}")
+        try:  # a bad value is an error before anything is evaluated
+            make_team(name, SearchParallelEnv(load_scenario(args.scenario, args.level)), **params)
+        except (ValueError, TypeError, ConfigError) as err:
+            return _error(f"--team-set {name}: {err}")
     if args.episodes < 1:
         return _error("--episodes must be at least 1")
     if args.threads < 1:
@@ -99,7 +117,8 @@ def evaluate_main(argv: list[str]) -> int:
         for name in teams:
             bar.set_postfix_str(name)
             episodes[name] = {args.seed: evaluation.evaluate(
-                make_env, lambda env, seed, name=name: make_team(name, env, seed), args.episodes, args.seed,
+                make_env, lambda env, seed, name=name: make_team(name, env, seed, **team_params.get(name, {})),
+                args.episodes, args.seed,
                 progress=bar)}
         for (label, run), row in zip(runs, run_rows):
             _, seed, model = evaluation.load_run(run)

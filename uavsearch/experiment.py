@@ -108,6 +108,15 @@ def train(args: TrainArgs, argv: list[str] | None = None, callbacks=()) -> Path:
     if args.n_envs is not None:
         cfg = dataclasses.replace(cfg, n_envs=args.n_envs)
     scenario = load_scenario(base, args.level, **cfg.env_kwargs) if cfg.env_kwargs else base
+    distill_cfg = getattr(cfg, "distill", None)
+    if distill_cfg is not None and distill_cfg.teacher != "none":  # a bad teacher parameter fails before any file
+        from uavsearch.parallel import SearchParallelEnv
+        from uavsearch.teams import make_team
+
+        try:
+            make_team(distill_cfg.teacher, SearchParallelEnv(scenario, args.level), **distill_cfg.teacher_kwargs)
+        except (ValueError, TypeError) as err:
+            raise ConfigError(f"distill.teacher_kwargs: {err}") from None
     device = resolve_device(args.device)
     run_dir = Path(args.run_dir) if args.run_dir else run_name(args, base.name)
     resume = None

@@ -1,7 +1,7 @@
 """Knowledge in the actor: distill a planner team into a PPO actor (DAgger), before PPO improves on it.
 
 The paper's title promises knowledge-enhanced RL; the strongest knowledge this toolkit has is a planner team
-(greedy search theory today). :func:`distill` fits the shared actor's mean to the teacher's orders:
+(greedy search theory, or the rollout team that improves on it). :func:`distill` fits the shared actor's mean to the teacher's orders:
 
 - round 0: the teacher plays and labels its own states (behaviour cloning);
 - rounds 1..: the learner plays (its deterministic actions) and the teacher labels the states the learner visits
@@ -65,7 +65,7 @@ def distill(model, scenario, cfg: DistillConfig, seed: int = 0, log_path: str | 
 
     policy = model.policy
     env = SearchParallelEnv(scenario, scenario.level, "continuous", shared_spaces=True)
-    team = make_team(cfg.teacher, env)
+    team = make_team(cfg.teacher, env, seed=seed, **cfg.teacher_kwargs)
     actor_params = [p for n, p in policy.named_parameters() if not n.startswith(("value_net", "mlp_extractor.value_net"))
                     and n != "log_std"]
     opt = th.optim.Adam(actor_params, lr=cfg.learning_rate)

@@ -2,19 +2,33 @@
 
 from __future__ import annotations
 
+import inspect
+
 from uavsearch.teams.base import HelicopterRules, Team
 from uavsearch.teams.greedy import GreedyTeam
 from uavsearch.teams.random_team import RandomTeam
+from uavsearch.teams.rollout import RolloutTeam
 from uavsearch.teams.rule import RuleTeam
 
-TEAMS = {"rule": RuleTeam, "greedy": GreedyTeam, "random": RandomTeam}
+TEAMS = {"rule": RuleTeam, "greedy": GreedyTeam, "random": RandomTeam, "rollout": RolloutTeam}
 
 
-def make_team(name: str, env, seed: int | None = None) -> Team:
-    """A team by name, bound to ``env``. Raises ValueError naming the allowed names."""
+def team_parameters(name: str) -> list[str]:
+    """The keyword parameters of team ``name``'s constructor (beyond ``env`` and ``seed``)."""
+    sig = inspect.signature(TEAMS[name].__init__)
+    return [p for p in sig.parameters if p not in ("self", "env", "seed")
+            and sig.parameters[p].kind is inspect.Parameter.POSITIONAL_OR_KEYWORD]
+
+
+def make_team(name: str, env, seed: int | None = None, **params) -> Team:
+    """A team by name, bound to ``env``, with its constructor's ``params`` (e.g. ``horizon=20`` for ``rollout``).
+    Raises ValueError naming the allowed names and parameters."""
     if name not in TEAMS:
         raise ValueError(f"unknown team {name!r}; allowed: {', '.join(TEAMS)}")
-    return TEAMS[name](env, seed=seed)
+    allowed = team_parameters(name)
+    if bad := sorted(set(params) - set(allowed)):
+        raise ValueError(f"team {name!r} has no parameter(s) {bad}; allowed: {', '.join(allowed) or 'none'}")
+    return TEAMS[name](env, seed=seed, **params)
 
 
-__all__ = ["TEAMS", "make_team", "Team", "HelicopterRules", "RuleTeam", "GreedyTeam", "RandomTeam"]
+__all__ = ["TEAMS", "make_team", "team_parameters", "RolloutTeam", "Team", "HelicopterRules", "RuleTeam", "GreedyTeam", "RandomTeam"]

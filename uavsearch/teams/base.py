@@ -75,7 +75,10 @@ class HelicopterRules:
         i0, j0 = max(0, i - r), max(0, j - r)
         return float(box_sum(belief, i0, j0, min(belief.shape[0], i + r + 1) - i0, min(belief.shape[1], j + r + 1) - j0))
 
-    def order(self, pic: TeamPicture, unit: int, loiter_xy: tuple[float, float]) -> tuple[int, list[bool]]:
+    def order(self, pic: TeamPicture, unit: int, loiter_xy: tuple[float, float],
+              drop_at_loiter: bool = False) -> tuple[int, list[bool]]:
+        """The helicopter's (heading, [release, deploy]); ``drop_at_loiter``: when it has no contact to serve, it
+        drops a buoy on reaching the loiter point (a search buoy)."""
         sc = self.env.scenario
         h = unit - sc.n_uavs
         x, y = pic.red_pos[unit]
@@ -103,5 +106,8 @@ class HelicopterRules:
                 self.last_release_min = pic.t_min
         else:
             target = loiter_xy
+            if drop_at_loiter and pic.buoys_left[h] > 0:
+                step_km = sc.helicopter.speed_kmh * sc.step_min / 60.0
+                deploy = math.hypot(target[0] - x, target[1] - y) <= max(step_km, sc.cell_km)
         heading = heading_towards(target[0] - x, target[1] - y, sc.n_headings)
         return heading, [release, deploy]

@@ -184,8 +184,14 @@ def uav_targets(belief, mask, pd: float, cx, cy, red_pos, n_uavs: int, speed_km_
 class GreedyTeam(Team):
     name = "greedy"
 
-    def __init__(self, env, seed=None, claim_radius_km: float | None = None, mad_mass: float = 1e-3):
+    def __init__(self, env, seed=None, claim_radius_km: float | None = None, mad_mass: float = 1e-3,
+                 search_buoys: int = 0):
         sc = env.unwrapped.scenario if hasattr(env, "unwrapped") else env.scenario
+        if int(search_buoys) != search_buoys or not 0 <= search_buoys <= sc.helicopter.sonar_buoys:
+            raise ValueError(f"greedy search_buoys must be a whole number in [0, {sc.helicopter.sonar_buoys}] (the "
+                             f"helicopter's buoys), got {search_buoys!r}")
+        self.search_buoys = int(search_buoys)
+        self.buoy_mask = disk_mask(sc.helicopter.buoy.radius_km, sc.cell_km)
         self.claim_radius_km = claim_radius_km if claim_radius_km is not None else 4.0 * sc.uav.camera.radius_km
         self.mad_mass = mad_mass
         self.mask = disk_mask(sc.uav.camera.radius_km, sc.cell_km)
@@ -212,5 +218,20 @@ class GreedyTeam(Team):
             orders.append((heading_towards(float(tx - x), float(ty - y), sc.n_headings),
                            [float(self._here[k]) > self.mad_mass]))
         for k in range(sc.n_uavs, sc.n_uavs + sc.n_helicopters):
-            orders.append(self.heli.order(pic, k, (float(centre[0]), float(centre[1]))))
+            h = k - sc.n_uavs
+            if pic.buoys_left[h] > sc.helicopter.sonar_buoys - self.search_buoys:
+                orders.append(self.heli.order(pic, k, self._buoy_target(pic, k), drop_at_loiter=True))
+            else:
+                orders.append(self.heli.order(pic, k, (float(centre[0]), float(centre[1]))))
         return orders
+
+    def _buoy_target(self, pic, unit: int) -> tuple[float, float]:
+        """Where a search buoy catches the most belief per minute of the helicopter's flight: the cell of highest
+        (belief under the buoy's footprint) / (flight time + dt), as the UAVs choose theirs. Ground a buoy already
+        watches holds little belief (its misses took it), so the buoys spread out by themselves."""
+        sc = self.env.scenario
+        mass = footprint_sum(np.ascontiguousarray(pic.belief, dtype=np.float64), self.buoy_mask)
+        x, y = pic.red_pos[unit]
+        t = np.hypot(self.cx[:, None] - x, self.cy[None, :] - y) / (sc.helicopter.speed_kmh / 60.0) + sc.step_min
+        i, j = divmod(int(np.argmax(mass / t)), mass.shape[1])
+        return float(self.cx[i]), float(self.cy[j])

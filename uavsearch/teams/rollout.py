@@ -1,0 +1,205 @@
+"""The rollout team: one step of policy improvement on the greedy team (not in the paper).
+
+The rollout algorithm (Bertsekas, *Rollout, Policy Iteration, and Distributed Reinforcement Learning*, 2020) plays,
+at each step, the action whose simulated outcome is best when a base policy plays every later step; with faithful
+simulations it never does worse than its base. With several agents it improves one agent at a time (multiagent
+rollout, Bhattacharya et al. 2020): agent 1 tries each of its actions with the others on the base policy, keeps the
+best, then agent 2 tries its actions with agent 1's choice fixed, and so on, so the cost grows with the sum of the
+agents' action counts, not their product.
+
+Here the base policy is :class:`~uavsearch.teams.greedy.GreedyTeam` (the same parameters), the candidates are each
+UAV's headings (its MAD switch as greedy sets it this step), and the simulation is the game itself (``world.advance``)
+on a copy that holds only what the team knows. Two ways to score a candidate over ``horizon`` steps:
+
+- ``samples=0`` (the default): the *expected* outcome under the team's own model, with no sampling. On the copy no
+  sensor ever reports (every look is a miss), so the copy follows the path on which nothing is found, and its belief
+  is the team's posterior along it. Each step's sum of P_i (the reward's compensator: the chance that some sensor
+  detects the UUV this step given none did before, under the belief) then gives P(detected within the horizon) =
+  1 - prod_t (1 - P_t) exactly under the filter's model. The copy's UUV is a placeholder that no look can see: the
+  truth is never read.
+- ``samples=N``: the game's own outcome, averaged over N determinizations (``game.determinize``: the UUV's cell drawn
+  from the belief, its route from the scenario's, its evasion state from the team's own track), the same N for every
+  candidate, each with the same sensor draws (common random numbers). The score is the fraction of simulations with a
+  true detection (a UAV's or a buoy's) within the horizon. This keeps what the filter's model leaves out (evasion), at
+  the cost of sampling noise.
+
+Either way the simulations condition only on the team's common picture; the helicopter plays greedy's rules.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import math
+
+import numpy as np
+
+from uavsearch.game import world
+from uavsearch.game.determinize import HIDDEN, determinize
+from uavsearch.game.evasion import UUVState
+from uavsearch.parallel import TeamPicture
+from uavsearch.teams.base import Team
+from uavsearch.game.motion import heading_towards
+from uavsearch.teams.greedy import GreedyTeam, footprint_sum
+
+
+class _NoReports:
+    """A generator for ``world.advance`` on which every look misses: its uniforms are all 1.0, above every pd and
+    pfa (a look reports when a uniform falls below one of them), and no weapon kills."""
+
+    def random(self, size=None):
+        return 1.0 if size is None else np.ones(size)
+
+
+_NO_REPORTS = _NoReports()
+
+
+def known_copy(m: world.Model, g: world.Game) -> world.Game:
+    """A copy of ``g`` with everything the team knows and a placeholder UUV no sensor can see (its true state,
+    route and the events that follow from them are not read: :data:`~uavsearch.game.determinize.HIDDEN`)."""
+    known = {f.name: copy.deepcopy(getattr(g, f.name)) for f in dataclasses.fields(world.Game) if f.name not in HIDDEN}
+    x, y = m.sc.width_km / 2.0, m.sc.height_km / 2.0
+    return world.Game(**known, uuv=UUVState(x, y, 0.0, 0, -math.inf, 0.0, 0.0, 0), route=np.array([[x, y]]),
+                      route_list=[[x, y]])
+
+
+def picture(m: world.Model, g: world.Game) -> TeamPicture:
+    """The team's common picture of game ``g`` (what ``SearchParallelEnv.picture`` gives for the env's game)."""
+    return TeamPicture(t_min=g.t * m.sc.step_min, belief=g.belief(m), red_pos=g.red_pos, red_heading=g.red_heading,
+                       energy=g.energy, buoys=np.array([(b.x, b.y) for b in g.buoys]).reshape(-1, 2),
+                       buoys_left=g.buoys_left, torpedoes_left=g.torpedoes_left, reports=tuple(g.reports))
+
+
+def _split(m: world.Model, orders: list) -> tuple[list, list, list, list]:
+    """Per-unit orders (heading, switches) as ``world.advance``'s headings, MAD, release and deploy lists."""
+    nu = m.n_uavs
+    headings = [h for h, _ in orders]
+    mad = [bool(sw[0]) for _, sw in orders[:nu]]
+    release = [bool(sw[0]) for _, sw in orders[nu:]]
+    deploy = [bool(sw[1]) for _, sw in orders[nu:]]
+    return headings, mad, release, deploy
+
+
+class RolloutTeam(Team):
+    """Multiagent rollout on the greedy team (see the module's docstring).
+
+    :param horizon: steps simulated per candidate (the first one the candidate's, the rest greedy's), cut at T_max
+    :param samples: 0 scores by the expected detection under the belief (no sampling); N > 0 by N determinized
+        simulations per candidate, shared by all candidates (common random numbers)
+    :param discount: per-step weight of a detection in the score (1.0: P(detected within the horizon); below 1.0
+        an earlier detection counts more, as completion time does)
+    :param claim_radius_km, mad_mass, search_buoys: the base greedy team's (see :class:`GreedyTeam`)
+    :param candidates: ``headings``: each UAV's N_h headings for one step; ``targets``: each UAV flies to one of the
+        ``n_targets`` cells of highest greedy rate (spread a camera footprint apart) before greedy takes over
+    :param seed: seeds the determinizations (``samples`` > 0)
+    """
+
+    name = "rollout"
+
+    def __init__(self, env, seed=None, horizon: int = 20, samples: int = 0, discount: float = 1.0,
+                 claim_radius_km: float | None = None, mad_mass: float = 1e-3, search_buoys: int = 0,
+                 candidates: str = "headings", n_targets: int = 8):
+        if int(horizon) != horizon or horizon < 1:
+            raise ValueError(f"rollout horizon must be a whole number of steps >= 1, got {horizon!r}")
+        if int(samples) != samples or samples < 0:
+            raise ValueError(f"rollout samples must be a whole number >= 0 (0: expected outcome), got {samples!r}")
+        if not 0.0 < discount <= 1.0:
+            raise ValueError(f"rollout discount must lie in (0, 1], got {discount!r}")
+        if candidates not in ("headings", "targets"):
+            raise ValueError(f"rollout candidates must be one of: headings, targets; got {candidates!r}")
+        if int(n_targets) != n_targets or n_targets < 1:
+            raise ValueError(f"rollout n_targets must be a whole number >= 1, got {n_targets!r}")
+        self.horizon, self.samples, self.discount = int(horizon), int(samples), float(discount)
+        self.candidates, self.n_targets = candidates, int(n_targets)
+        sc = env.unwrapped.scenario if hasattr(env, "unwrapped") else env.scenario
+        self._step_km = [(sc.uav.speed_kmh if k < sc.n_uavs else sc.helicopter.speed_kmh) * sc.step_min / 60.0
+                         for k in range(sc.n_uavs + sc.n_helicopters)]
+        self.base = GreedyTeam(env, claim_radius_km=claim_radius_km, mad_mass=mad_mass, search_buoys=search_buoys)
+        super().__init__(env, seed)
+
+    def reset(self) -> None:
+        self.base.reset()
+        self.rng = np.random.default_rng(self.seed)
+
+    # -- scoring -------------------------------------------------------------------------------------------------
+    def _simulate(self, g: world.Game, first: list, rng, commit: dict | None = None) -> float:
+        """The score of playing ``first`` (per-unit orders) now and greedy after, from ``g`` (changed); units in
+        ``commit`` (unit -> (x, y) km) fly to their point before greedy takes them over."""
+        m = self.env.model
+        base = copy.copy(self.base)
+        base.heli = copy.copy(self.base.heli)  # its contact memory moves on with the copy, not the team's
+        steps = min(self.horizon, m.n_steps - g.t)
+        orders, undetected, score, w = first, 1.0, 0.0, 1.0
+        commit = dict(commit or {})
+        for k in range(steps):
+            if k:
+                orders = base.plan(picture(m, g))
+            for u, (tx, ty) in list(commit.items()):
+                x, y = g.red_xy[u]
+                if math.hypot(tx - x, ty - y) <= self._step_km[u]:
+                    del commit[u]  # arrived: greedy from here
+                else:
+                    orders[u] = (heading_towards(tx - x, ty - y, m.sc.n_headings), orders[u][1])
+            res = world.advance(m, g, *_split(m, orders), rng)
+            if rng is _NO_REPORTS:
+                p = min(1.0, sum(g.work_cover))  # P(some look detects | none before), under the belief
+                score += w * undetected * p
+                undetected *= 1.0 - p
+            elif g.detected:
+                return w
+            w *= self.discount
+            if res.terminated or res.truncated:
+                break
+        return score
+
+    def _score(self, orders: list, worlds: list, commit: dict | None = None) -> float:
+        if not worlds:
+            return self._simulate(known_copy(self.env.model, self.env.game), orders, _NO_REPORTS, commit)
+        return float(np.mean([self._simulate(copy.deepcopy(g), orders, np.random.default_rng(s), commit)
+                              for g, s in worlds]))
+
+    def _targets(self, pic: TeamPicture, unit: int) -> list:
+        """Up to ``n_targets`` points for UAV ``unit`` to fly to: the cells of highest expected detection per minute
+        of flight (greedy's rate), each at least a footprint's width from those before."""
+        sc, b = self.env.scenario, self.base
+        value = footprint_sum(np.ascontiguousarray(pic.belief, dtype=np.float64), b.mask) * b.pd
+        x, y = pic.red_pos[unit]
+        rate = value / (np.hypot(b.cx[:, None] - x, b.cy[None, :] - y) / (sc.uav.speed_kmh / 60.0) + sc.step_min)
+        out, gap2 = [], (2.0 * sc.uav.camera.radius_km) ** 2
+        for flat in np.argsort(-rate, axis=None, kind="stable"):
+            i, j = divmod(int(flat), rate.shape[1])
+            tx, ty = float(b.cx[i]), float(b.cy[j])
+            if all((tx - px) ** 2 + (ty - py) ** 2 >= gap2 for px, py in out):
+                out.append((tx, ty))
+                if len(out) == self.n_targets:
+                    break
+        return out
+
+    # -- the team ------------------------------------------------------------------------------------------------
+    def plan(self, pic: TeamPicture) -> list:
+        env, m = self.env, self.env.model
+        orders = self.base.plan(pic)
+        worlds = []
+        if self.samples:
+            worlds = [(determinize(m, env.game, self.rng), int(self.rng.integers(2**63))) for _ in range(self.samples)]
+        commit: dict = {}
+        for k in range(m.n_uavs):
+            if env.game.fuel[k] <= 0.0:
+                continue
+            best, best_score, best_target = orders[k], self._score(orders, worlds, commit), None  # greedy's own
+            if self.candidates == "headings":
+                trials = [((h, orders[k][1]), None) for h in range(m.sc.n_headings) if h != orders[k][0]]
+            else:
+                x, y = pic.red_pos[k]
+                trials = [((heading_towards(tx - x, ty - y, m.sc.n_headings), orders[k][1]), (tx, ty))
+                          for tx, ty in self._targets(pic, k)]
+            for order, target in trials:
+                trial = list(orders)
+                trial[k] = order
+                s = self._score(trial, worlds, commit if target is None else {**commit, k: target})
+                if s > best_score + 1e-12:  # greedy's own order wins ties
+                    best, best_score, best_target = order, s, target
+            orders[k] = best
+            if best_target is not None:
+                commit[k] = best_target  # the next UAV's simulations fly this one to its point
+        return orders
