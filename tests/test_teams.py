@@ -108,3 +108,33 @@ def test_search_teams_beat_random_on_a_small_sea(name):
         return np.mean([e.success for e in eps])
 
     assert rate(name) >= rate("random") + 0.3
+
+
+def _play_far_from_the_uuv(env, team):
+    """An episode whose true UUV sits in the sea's far corner (no false alarms): nothing is ever reported."""
+    obs, _ = env.reset(seed=0)
+    team.reset()
+    env.game.uuv = env.game.uuv._replace(x=99.0, y=49.0)
+    env.game.route_list = [[99.0, 49.0]]
+    while env.agents:
+        actions, _ = team.predict(obs)
+        obs, *_ = env.step(actions)
+        assert not env.game.reports
+    return env.game
+
+
+def test_greedy_search_buoys_lays_that_many_before_any_contact_and_spreads_them():
+    """``search_buoys=2``: with no contact to serve, the helicopter lays exactly two buoys, on different ground (the
+    second where the first's misses have not taken the belief), and keeps the rest."""
+    quiet = {"uav": {"camera": {"pfa": 0.0}, "mad": {"pfa": 0.0}}, "helicopter": {"buoy": {"pfa": 0.0}}}
+    env = uavsearch.parallel_env("surveillance", 1, **quiet)
+    g = _play_far_from_the_uuv(env, GreedyTeam(env, search_buoys=2))
+    assert len(g.buoys) == 2 and g.buoys_count == [env.scenario.helicopter.sonar_buoys - 2]
+    (x0, y0), (x1, y1) = [(b.x, b.y) for b in g.buoys]
+    assert np.hypot(x1 - x0, y1 - y0) >= env.scenario.helicopter.buoy.radius_km
+    assert not _play_far_from_the_uuv(env, GreedyTeam(env)).buoys  # without search buoys none is laid
+
+
+def test_greedy_search_buoys_out_of_range_names_the_field():
+    with pytest.raises(ValueError, match="search_buoys"):
+        GreedyTeam(uavsearch.parallel_env("surveillance", 1), search_buoys=7)

@@ -139,7 +139,9 @@ class Scenario:
     peak_radius_km: float = field(default=2.0, metadata=NonNegative)  # mass counted around the belief peak
     # Search-theory advice appended to the observation (off by default): the greedy team's order for the unit this
     # step, written as a continuous action [cos, sin, switch, switch]. The plan is made from the team's common
-    # picture (the fused belief and every unit's position, as the greedy team's), like the fused belief itself.
+    # picture (the fused belief and every unit's position, as the greedy team's), like the fused belief itself. It
+    # reads every unit's position whatever d_comm_km says: it assumes the team's positions are shared beyond d_comm,
+    # as the fused belief assumes the looks are, where the neighbour columns mask units beyond it.
     obs_advice: bool = False
     uav: UAVSpec = UAVSpec()
     helicopter: HelicopterSpec = HelicopterSpec()
