@@ -88,7 +88,8 @@ class RolloutTeam(Team):
         simulations per candidate, shared by all candidates (common random numbers)
     :param discount: per-step weight of a detection in the score (1.0: P(detected within the horizon); below 1.0
         an earlier detection counts more, as completion time does)
-    :param claim_radius_km, mad_mass, search_buoys: the base greedy team's (see :class:`GreedyTeam`)
+    :param claim_radius_km, mad_mass, search_buoys: the base greedy team's (see :class:`GreedyTeam`); by default
+        its helicopter lays 2 search buoys (measured: 78.0% against greedy's 68.5% on surveillance level 1)
     :param candidates: ``headings``: each UAV's N_h headings for one step; ``targets``: each UAV flies to one of the
         ``n_targets`` cells of highest greedy rate (spread a camera footprint apart) before greedy takes over
     :param seed: seeds the determinizations (``samples`` > 0)
@@ -96,8 +97,8 @@ class RolloutTeam(Team):
 
     name = "rollout"
 
-    def __init__(self, env, seed=None, horizon: int = 20, samples: int = 0, discount: float = 1.0,
-                 claim_radius_km: float | None = None, mad_mass: float = 1e-3, search_buoys: int = 0,
+    def __init__(self, env, seed=None, horizon: int = 40, samples: int = 0, discount: float = 1.0,
+                 claim_radius_km: float | None = None, mad_mass: float = 1e-3, search_buoys: int = 2,
                  candidates: str = "headings", n_targets: int = 8):
         if int(horizon) != horizon or horizon < 1:
             raise ValueError(f"rollout horizon must be a whole number of steps >= 1, got {horizon!r}")

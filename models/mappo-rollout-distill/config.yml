@@ -1,21 +1,22 @@
-command: python train.py --algo mappo --seed 0 --log-dir out/r1d --threads 1 --set
-  critic_observes=privileged --set distill.teacher=greedy --set distill.rounds=4 --set
-  distill.episodes=100 --set distill.value_timesteps=150000 --set learning_rate=0.0001
-  --set ent_coef=0.0 --set log_std_init=-1.0 --set clip_range=0.1
+command: 'python train.py --algo mappo --seed 0 --log-dir out/r2 --threads 1 --timesteps
+  2000000 --set critic_observes=privileged --set distill.teacher=rollout --set ''distill.teacher_kwargs={horizon:
+  40, search_buoys: 2}'' --set distill.rounds=4 --set distill.episodes=80 --set distill.value_timesteps=150000
+  --set learning_rate=0.0001 --set ent_coef=0.0 --set log_std_init=-1.0 --set clip_range=0.1'
 args:
   algo: mappo
   scenario: surveillance
   level: 1
-  timesteps: null
+  timesteps: 2000000
   episodes: null
   seed: 0
-  log_dir: out/r1d
+  log_dir: out/r2
   hparams: null
   set:
   - critic_observes=privileged
-  - distill.teacher=greedy
+  - distill.teacher=rollout
+  - 'distill.teacher_kwargs={horizon: 40, search_buoys: 2}'
   - distill.rounds=4
-  - distill.episodes=100
+  - distill.episodes=80
   - distill.value_timesteps=150000
   - learning_rate=0.0001
   - ent_coef=0.0
@@ -51,9 +52,12 @@ hparams:
   mask_unused_actions: true
   normalize_reward: false
   distill:
-    teacher: greedy
+    teacher: rollout
+    teacher_kwargs:
+      horizon: 40
+      search_buoys: 2
     rounds: 4
-    episodes: 100
+    episodes: 80
     epochs: 30
     batch_size: 512
     learning_rate: 0.001
@@ -171,6 +175,7 @@ scenario:
     team_share: 0.0
 resumed_from: null
 start_timesteps: 0
+resumes: []
 versions:
   python: 3.11.7
   uavsearch: 0.1.0
