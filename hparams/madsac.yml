@@ -8,7 +8,7 @@ default:
   batch_size: 86            # joint transitions: 86 x 3 agents = 258 agent transitions, Table 7's 256 (as SAC)
   gamma: 0.95               # Table 7
   tau: 0.01                 # Table 7 says 0.001: with ~30k gradient steps in 2,000 episodes the target nets
-                            # then lag ~1,000 steps and values barely propagate (measured, see README)
+                            # then lag ~1,000 steps and values barely propagate (measured, see docs/training.md)
   learning_starts: 3000
   train_freq: 1
   gradient_steps: 1
@@ -21,13 +21,13 @@ default:
                             # (MADDPG's form; 'joint', all from the actor, let the critic be exploited)
   critic_observes: joint    # the twin critic sees every agent's observation (own: only the agent's; state: the
                             # agent's own and the env's state(); the actions are joint in all three)
-  n_steps: 1                # n-step returns (3 was tried: no gain, README Results)
+  n_steps: 1                # n-step returns (3 was tried: no gain, docs/research_log.md)
   actor_starts: 0           # gradient steps of the critic alone before the actor's first update
   advice_weight: 0.0        # the advised actor's price for leaving the advice (needs policy.advice_gain > 0)
   policy:
     net_arch: [256, 256]
     activation: relu
-    advice_gain: 0.0        # > 0 with env_kwargs.obs_advice: true: the advised actor (README, Training)
+    advice_gain: 0.0        # > 0 with env_kwargs.obs_advice: true: the advised actor (docs/training.md)
 surveillance: {}
 interception: {}
 countermeasures: {}

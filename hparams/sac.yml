@@ -9,7 +9,7 @@ default:
   batch_size: 256           # Table 7
   gamma: 0.95               # Table 7
   tau: 0.01                 # Table 7 says 0.001: with ~30k gradient steps in 2,000 episodes the target nets
-                            # then lag ~1,000 steps and values barely propagate (measured, see README)
+                            # then lag ~1,000 steps and values barely propagate (measured, see docs/training.md)
   learning_starts: 3000
   train_freq: 1
   gradient_steps: 1

@@ -92,7 +92,7 @@ def test_bad_input_is_a_clear_error(tmp_path, capsys, argv, message):
 
 
 def test_hparams_files_resolve_to_the_papers_table_7():
-    """Table 7 where we follow it; tau is 0.01, not 0.001 (README, Training), and a minibatch is 256 agent
+    """Table 7 where we follow it; tau is 0.01, not 0.001 (docs/training.md), and a minibatch is 256 agent
     transitions: 86 joint transitions of 3 agents for the centralized critics."""
     for algo in ("sac", "madsac", "maddpg"):
         cfg = load_hparams(algo, "surveillance")

@@ -8,7 +8,7 @@ cell_km: 1.0
 step_min: 0.5
 t_max_min: 30.0
 datum_km: [50.0, 25.0]
-# Calibrated (see README, "Calibration"): with sigma = intel error = 5.8 km the rule team of Algorithm 2 lands at
+# Calibrated (see docs/game.md, "Calibration"): with sigma = intel error = 5.8 km the rule team of Algorithm 2 lands at
 # 51.0% +- 6.9 / 13.8 min over 200 episodes, next to the paper's 52.0% / 13 min. The prior is honest: its sigma is
 # the true spread of the UUV's start around the datum.
 prior_sigma_km: 5.8

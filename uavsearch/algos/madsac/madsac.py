@@ -47,8 +47,8 @@ class MADSAC(JointTransitions, SAC):
     :param policy_gradient: ``"own"`` (default): the actor loss evaluates min_j Q_j^i(s, a_1..a~_i..a_n) with
         only agent i's action from the actor and the others' from the buffer (MADDPG's form); ``"joint"``: every
         agent's action drawn from the current actor (the centralised policy gradient of FACMAC, Peng et al. 2021),
-        which on our game let the actor exploit the critic's errors off the data (README, Results). One critic pass
-        either way
+        which on our game let the actor exploit the critic's errors off the data (docs/research_log.md, "Actor
+        loss"). One critic pass either way
     :param actor_starts: gradient steps of the critic alone before the actor and the temperature first update
         (0: from the first); a policy that starts from good advice is not then moved by an untrained critic
     :param advice_weight: weight of the penalty on the advised actor's departure from the advice (0: none; needs
