@@ -68,6 +68,7 @@ class OffPolicyConfig:
 class SACConfig(OffPolicyConfig):
     ent_coef: str | float = "auto"  # "auto", "auto_<init>" or a fixed float
     target_entropy: str | float = "auto"  # "auto" = -dim(A)
+    n_critics: int = field(default=2, metadata={"range": (1, 8)})  # Q networks, the min of which is the target (twin)
 
     def validate(self) -> None:
         for name in ("ent_coef", "target_entropy"):
@@ -77,7 +78,9 @@ class SACConfig(OffPolicyConfig):
                 raise ConfigError(f"{type(self).__name__}.{name} = {v!r}; allowed: {allowed} or a number")
 
     def sb3_kwargs(self) -> dict:
-        return {**super().sb3_kwargs(), "ent_coef": self.ent_coef, "target_entropy": self.target_entropy}
+        kw = super().sb3_kwargs()
+        kw["policy_kwargs"] = {**kw["policy_kwargs"], "n_critics": self.n_critics}
+        return {**kw, "ent_coef": self.ent_coef, "target_entropy": self.target_entropy}
 
 
 @dataclass(frozen=True)

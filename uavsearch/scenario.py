@@ -114,8 +114,12 @@ class Scenario:
     # Intelligence: the prior is a Gaussian at the datum; the true start is drawn around the datum
     datum_km: tuple[float, float] = (50.0, 25.0)
     prior_sigma_km: float = field(default=4.0, metadata=Positive)
-    prior_uniform_weight: float = field(default=1e-3, metadata={"range": (0.0, 1.0), "open": (False, True)})
+    # 1.0 is the uniform prior: no intelligence at all (the ablation of the knowledge prior)
+    prior_uniform_weight: float = field(default=1e-3, metadata={"range": (0.0, 1.0)})
     intel_error_km: float = field(default=3.0, metadata=NonNegative)  # std of true start around the datum, per axis
+    # false: the belief is only the predicted prior, never updated by the sensors' looks (reports still count as
+    # events); the ablation of the Bayes update of section 3.4
+    belief_update: bool = True
     reported_course_deg: float | None = None  # the intelligence's course (0 = east, 90 = north) for the belief drift
     cue_age_min: float = field(default=0.0, metadata=NonNegative)  # interception: how old the cue is
     protected_point_km: tuple[float, float] | None = None  # interception: the UUV's objective

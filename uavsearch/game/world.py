@@ -97,7 +97,8 @@ class Model:
         cam, mad, both, buoy = self.camera, self.mad, self.camera_mad, self.buoy
         self.sense_args = (self.pad, self.n_uavs, cam.stack, cam.r2_cells, cam.pd, cam.pfa, mad.stack, mad.r2_cells,
                            mad.pd, mad.pfa, both.stack, both.n_cells, cam.n_cells, self.sc.reward.pheromone_deposit,
-                           buoy.stack, buoy.r2_cells, buoy.pd, buoy.pfa, self.sc.n_helicopters > 0)
+                           buoy.stack, buoy.r2_cells, buoy.pd, buoy.pfa, self.sc.n_helicopters > 0,
+                           self.sc.belief_update)
         sc, uv = self.sc, self.sc.uuv
         self.uuv_params = (sc.step_min, uv.speed_kmh, uv.evasion_speed_kmh, uv.evasion, uv.detect_radius_km,
                            uv.evasion_radius_km, uv.evasion_duration_min, sc.width_km, sc.height_km)
@@ -401,7 +402,7 @@ def _update_belief(buf, spare, stencil, repeats: int, scale: float, alive_bits: 
                    buoy_miss_field, cover, explore, looks, pad: int, n_uavs: int, cam, cam_r2: float, cam_pd: float,
                    cam_pfa: float, mad, mad_r2: float, mad_pd: float, mad_pfa: float, both, both_cells: int,
                    cam_cells: int, amount: float, buoy, buoy_r2: float, buoy_pd: float, buoy_pfa: float,
-                   credit_buoys: bool):
+                   credit_buoys: bool, update: bool):
     """The belief's step after the units have moved: prediction (``repeats`` sub-steps from ``buf`` into
     ``spare`` and back; the first one's weights carry the last step's normalization ``scale``), every UAV's camera
     (and MAD) look and Bayes update and its pheromone, every buoy's look and update, and the evidence.
@@ -410,8 +411,9 @@ def _update_belief(buf, spare, stencil, repeats: int, scale: float, alive_bits: 
     and MAD together. Units and buoys are given by their cells ((n, 2) int64); ``alive_bits`` / ``mad_bits`` hold
     bit k for unit k alive / UAV k's MAD on; ``draws`` the step's uniforms, 4 per UAV then 2 per buoy. Fills
     ``cover`` (P_i, the helicopter's from its buoys), ``explore`` (novelty) and ``looks``: per UAV (camera report,
-    MAD report), then per buoy (report, 0). Returns (whether the belief ended in ``spare``, any true detection by a
-    UAV, by a buoy, any report, the evidence)."""
+    MAD report), then per buoy (report, 0). ``update`` False skips every Bayes update (the looks, reports and
+    P_i stay): the belief is then the predicted prior. Returns (whether the belief ended in ``spare``, any true
+    detection by a UAV, by a buoy, any report, the evidence)."""
     cover[:] = 0.0
     explore[:] = 0.0
     looks[:] = False
@@ -444,7 +446,9 @@ def _update_belief(buf, spare, stencil, repeats: int, scale: float, alive_bits: 
         uav_true = uav_true or det_cam or det_mad
         looks[k, 0], looks[k, 1] = rep_cam, rep_mad
         reported = reported or rep_cam or rep_mad
-        if not (rep_cam or rep_mad):  # one update with the sensors' joint miss kernel
+        if not update:
+            pass
+        elif not (rep_cam or rep_mad):  # one update with the sensors' joint miss kernel
             bf.apply_miss(b, r0, c0, fp[0])
         else:  # each sensor's own update, camera first
             _look_update(b, cam, ci + pad, cj + pad, rep_cam, cam_pd, cam_pfa)
@@ -471,7 +475,9 @@ def _update_belief(buf, spare, stencil, repeats: int, scale: float, alive_bits: 
             any_report = any_report or rep
         reported = reported or any_report
         hb = buoy.shape[1] // 2
-        if not any_report:  # every buoy's miss at once: the product of their kernels, 1.0 outside rows [lo, hi)
+        if not update:
+            pass
+        elif not any_report:  # every buoy's miss at once: the product of their kernels, 1.0 outside rows [lo, hi)
             for i in range(lo, hi):
                 for j in range(b.shape[1]):
                     b[i, j] *= buoy_miss_field[i, j]
