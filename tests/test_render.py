@@ -154,3 +154,43 @@ def test_record_episode_rejects(tmp_path):
         render.record_episode(uavsearch.parallel_env("surveillance"), path=tmp_path / "a.gif")
     with pytest.raises(ValueError, match=".gif or .png"):
         render.record_episode(uavsearch.parallel_env("surveillance", render_mode="rgb_array"), path=tmp_path / "a.mp4")
+
+
+def test_record_episode_takes_a_team_or_a_model(tmp_path):
+    """A team (or a trained model) is passed as it is: it plays as in evaluation, episode_start on step 1 only."""
+    from stable_baselines3.common.base_class import BaseAlgorithm
+
+    from uavsearch.teams import make_team
+
+    env = uavsearch.parallel_env("surveillance", render_mode="rgb_array", shared_spaces=True, t_max_min=2.0)
+    team = make_team("greedy", env)
+    starts = []
+    plan = team.predict
+
+    def spy(obs, state=None, episode_start=None, deterministic=True):
+        starts.append(bool(episode_start[0]))
+        return plan(obs, state, episode_start, deterministic)
+
+    team.predict = spy
+    with Image.open(render.record_episode(env, policy=team, seed=0, path=tmp_path / "g.gif")) as im:
+        assert im.n_frames == 5
+    assert starts == [True, False, False, False]
+
+    class FakeModel(BaseAlgorithm):  # what TrainedTeam needs of an SB3 model, without training one
+        def __init__(self, space, action_space):
+            self.observation_space, self.action_space, self.policy = space, action_space, object()
+
+        def predict(self, rows, state=None, episode_start=None, deterministic=False):
+            return np.tile(np.array([1.0, 0.0, -1.0, -1.0], dtype=np.float32), (len(rows), 1)), None
+
+        def _setup_model(self):
+            pass
+
+        def learn(self, *args, **kwargs):
+            pass
+
+    agent = env.possible_agents[0]
+    model = FakeModel(env.observation_space(agent), env.action_space(agent))
+    render.record_episode(env, policy=model, seed=0, path=tmp_path / "m.gif")
+    xs = [pos[0][:, 0] for pos in env.trails]
+    assert np.all(np.diff(np.array(xs), axis=0) > 0)  # heading 0 (east) every step: every unit moved east

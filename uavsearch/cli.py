@@ -48,6 +48,10 @@ def evaluate_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--threads", type=int, default=1,
                    help="torch CPU threads for the trained runs (default 1: small nets run fastest single-threaded)")
+    p.add_argument("--on-trained-scenario", action="store_true",
+                   help="each run plays the scenario it trained on (its config.yml: prior, belief update, reward ...) "
+                        "at --level, not --scenario with only its observation fields; for ablations that change the "
+                        "game (the baselines still play --scenario)")
     return p
 
 
@@ -105,7 +109,8 @@ def evaluate_main(argv: list[str]) -> int:
             _, seed, model = evaluation.load_run(run)
             bar.set_postfix_str(f"{row} s{seed}")
             try:
-                run_sc = evaluation.scenario_for_run(run, sc, sc.level)  # the observation as the policy saw it
+                run_sc = (evaluation.trained_scenario(run, sc.level) if args.on_trained_scenario
+                          else evaluation.scenario_for_run(run, sc, sc.level))  # the observation as the policy saw it
                 eps = evaluation.evaluate(lambda run_sc=run_sc: make_env(shared=True, scenario=run_sc),
                                           lambda env, _seed, model=model: evaluation.TrainedTeam(model, env),
                                           args.episodes, args.seed, progress=bar)

@@ -146,17 +146,21 @@ def scenario_for_run(run_dir: Path, scenario, level: int):
     return load_scenario(scenario, level, **observation_overrides(run_dir))
 
 
-def trained_scenario(run_dir: Path):
-    """The run's own scenario as it trained on it (every field of its ``config.yml``, reward weights included)."""
+def trained_scenario(run_dir: Path, level: int | None = None):
+    """The run's own scenario as it trained on it (every field of its ``config.yml``, reward weights included).
+    ``level``, when given, must be the run's own (an error otherwise: its fields hold that level's values)."""
     import yaml
 
     from uavsearch.scenario import load_scenario
 
     with open(run_dir / "config.yml") as fh:
         trained = dict((yaml.safe_load(fh) or {})["scenario"])
-    name, level = trained.pop("name"), int(trained.pop("level"))
+    name, trained_level = trained.pop("name"), int(trained.pop("level"))
     trained.pop("mode", None)  # the shipped scenario's name fixes it
-    return load_scenario(name, level, **trained)
+    if level is not None and level != trained_level:
+        raise ValueError(f"{run_dir}: trained on level {trained_level}; --on-trained-scenario plays the run's own "
+                         f"scenario, so --level must be {trained_level}")
+    return load_scenario(name, trained_level, **trained)
 
 
 def run_episode(env: SearchParallelEnv, policy, seed: int) -> Episode:

@@ -320,14 +320,40 @@ def write_strip(frames: Sequence[np.ndarray], path, n: int = 6, gap_px: int = 4)
     return path
 
 
+def as_policy(policy, env) -> Callable | None:
+    """``policy`` as a callable obs -> actions for one episode of ``env``: a callable is returned as it is; anything
+    with ``predict`` (a team of :mod:`uavsearch.teams`, an :class:`uavsearch.evaluation.TrainedTeam`, or a trained
+    SB3 model, which a ParallelEnv wraps in a TrainedTeam) is called as in evaluation, deterministically, with
+    ``episode_start`` true on the first step only (a team forgets its last episode there)."""
+    if policy is None or not hasattr(policy, "predict"):
+        return policy
+    from stable_baselines3.common.base_class import BaseAlgorithm
+
+    import gymnasium
+
+    if isinstance(policy, BaseAlgorithm) and not isinstance(env, gymnasium.Env):
+        from uavsearch.evaluation import TrainedTeam
+
+        policy = TrainedTeam(policy, env)  # the actor row by row on each agent's own observation
+    first = [True]
+
+    def act(obs):
+        actions, _ = policy.predict(obs, episode_start=np.array([first[0]]), deterministic=True)
+        first[0] = False
+        return actions
+
+    return act
+
+
 def record_episode(env, policy: Callable | None = None, seed: int = 0, path="episode.gif", fps: float | None = None,
                    n_strip: int = 6) -> Path:
     """Run one episode and write its frames: a GIF when ``path`` ends in ``.gif``, a PNG strip for ``.png``.
 
     :param env: a ``SearchParallelEnv`` made with ``render_mode="rgb_array"`` (a ``CentralizedSearchEnv`` also works;
         its policy maps the joint observation to the joint action)
-    :param policy: callable obs_dict -> action_dict; default: random actions, agent k's action space seeded with
-        ``seed + k`` (so that units of the same type do not fly the same random course)
+    :param policy: callable obs_dict -> action_dict, or anything with ``predict`` (a team, a trained model: see
+        :func:`as_policy`); default: random actions, agent k's action space seeded with ``seed + k`` (so that units
+        of the same type do not fly the same random course)
     :param seed: the reset seed (and the random policy's)
     :param path: where to write, ``.gif`` or ``.png``
     :param fps: GIF frame rate; default ``env.metadata["render_fps"]``
@@ -343,6 +369,7 @@ def record_episode(env, policy: Callable | None = None, seed: int = 0, path="epi
                          f"got render_mode={getattr(env, 'render_mode', None)!r}")
     import gymnasium
 
+    policy = as_policy(policy, env)
     frames = []
     if not isinstance(env, gymnasium.Env):  # a PettingZoo ParallelEnv
         if policy is None:
