@@ -191,6 +191,20 @@ def newest_complete(run_dir: Path) -> Checkpoint | None:
     return max(found, key=lambda c: (_num_timesteps(c), c.model.name == "model.zip"))
 
 
+def final_progress(run_dir: Path) -> tuple[int, int] | None:
+    """(agent-steps, team episodes) of a run's final save (``model.zip`` with a complete ``model.json``; a legacy
+    ``model.zip`` without one counts its steps from the model and its episodes from the monitor logs), or None when
+    the run has no final model: it is still training, was killed, or ended with a checkpoint only."""
+    run_dir = Path(run_dir)
+    if (run_dir / FINAL_MANIFEST).exists():
+        c = read_manifest(run_dir / FINAL_MANIFEST)
+        return None if c is None else (c.num_timesteps, c.episodes)
+    if not (run_dir / "model.zip").is_file():
+        return None
+    steps = _num_timesteps(Checkpoint(run_dir / "model.zip", None, None, None, None))
+    return (steps, episodes_logged(run_dir)) if steps >= 0 else None
+
+
 def _num_timesteps(ckpt: Checkpoint) -> int:
     """A checkpoint's agent-steps: its manifest's, else the ``num_timesteps`` SB3 saved in the model's ``data``."""
     if ckpt.num_timesteps is not None:
