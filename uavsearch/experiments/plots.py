@@ -277,7 +277,7 @@ def episode_panels(episodes: dict[str, dict], path: str | Path, columns: int = 2
     rows = math.ceil(len(names) / columns)
     sc = next(iter(episodes.values()))["scenario"]
     w = 5.2 * columns
-    fig = _figure(w, rows * 5.2 * sc.height_km / sc.width_km + 1.0)
+    fig = _figure(w, rows * (5.2 * sc.height_km / sc.width_km + 0.9) + 1.0)
     axes = np.atleast_1d(fig.subplots(rows, columns, squeeze=False)).ravel()
     for ax, name in zip(axes, names):
         ep = episodes[name]

@@ -128,8 +128,12 @@ def learner_run(learner: Learner, budget: Budget, seed: int, scenario: str = "su
     if any(s.startswith("distill.teacher=") and not s.endswith("=none") for s in learner.sets):
         extra += budget.sets("distill")
     steps, episodes = budget.off_policy if learner.family == "off" else (budget.on_policy, None)
-    return RunSpec(label or learner.label, learner.algo, scenario, level, seed, learner.sets + sets + extra, steps,
-                   episodes, budget.save_freq)
+    merged: dict[str, str] = {}  # one --set per key, the last one's value (train.py would take the last anyway)
+    for s in learner.sets + sets + extra:
+        key, _, value = s.partition("=")
+        merged[key] = value
+    return RunSpec(label or learner.label, learner.algo, scenario, level, seed,
+                   tuple(f"{k}={v}" for k, v in merged.items()), steps, episodes, budget.save_freq)
 
 
 def _learner(label: str) -> Learner:
@@ -228,6 +232,7 @@ def report_table8(out: Path, c: Choice, folders: dict) -> list[Path]:
 
 
 def report_figures(out: Path, c: Choice, folders: dict) -> list[Path]:
+    """Table 8 (its runs and evaluation are the figures'), then the figures."""
     from uavsearch.experiments import plots
 
     plan = table8_plan(c)
@@ -235,7 +240,7 @@ def report_figures(out: Path, c: Choice, folders: dict) -> list[Path]:
     for spec in plan.runs:
         by_label.setdefault(spec.label, []).append(folders[spec])
     window = c.budget.window
-    written, notes = [], []
+    written, notes = report_table8(out, c, folders), []
     if "madsac" in by_label:
         written.append(plots.training_curves(by_label["madsac"], out / "fig3_madsac_training.png", window))
     curves = {lab: by_label[lab] for lab in FIG4 if lab in by_label}
@@ -248,7 +253,7 @@ def report_figures(out: Path, c: Choice, folders: dict) -> list[Path]:
         written.append(plots.table_bars(plots.read_table(table), out / "table8_bars.png"))
     written.append(episode_figure(out / "episode_teams.png", {lab: fs[0] for lab, fs in by_label.items()}))
     (out / "figures.md").write_text(
-        "# Figures\n\n" + "\n".join(f"- `{p.name}`" for p in written) + "\n\n"
+        "# Figures\n\n" + "\n".join(f"- `{p.name}`" for p in written if p.suffix == ".png") + "\n\n"
         f"Training curves: rolling mean over {window} team episodes, band = range over seeds. Convergence episode: "
         f"the first episode from which the seed-mean curve stays within {100 * plots.CONVERGENCE_TOL:g}% of its final "
         "value (uavsearch.experiments.plots.convergence_episode).\n\n" + "\n".join(notes) + "\n")
@@ -423,6 +428,7 @@ def main(argv: list[str] | None = None) -> int:
         needed = {ev.name for ev in PLANS[p](c).evals}
         if needed <= ok_evals:
             written += REPORTS[p](out, c, {o.spec: o.folder for o in runs})
+    written = list(dict.fromkeys(written))  # all: table8 and figures both write Table 8
     seconds = sum(o.seconds for o in runs + evals)
     print(f"{len(runs)} runs ({sum(o.status in ('train', 'resume') for o in runs)} trained or resumed), "
           f"{len(evals)} evaluations; {seconds / 60:.1f} min of work on {args.workers} worker(s)")

@@ -1,0 +1,256 @@
+"""uavsearch.reproduce: the plan (skip finished runs, resume unfinished ones, reuse matching runs found elsewhere,
+refuse a folder of another run), no double training by two processes on one runs folder, and --quick end to end."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+import yaml
+
+from uavsearch.experiments import reproduce as rp
+from uavsearch.experiments.runs import (EvalSpec, Plan, RunSpec, eval_command, execute, format_plan, plan_status,
+                                        run_identity, run_status)
+
+REPO = Path(__file__).resolve().parents[1]
+
+FAKE_TRAIN = textwrap.dedent('''
+    """A stand-in for train.py: writes what train.py writes of a finished run (config.yml, model.zip, model.json),
+    after a pause, and logs every call to TRAIN_LOG."""
+    import fcntl, json, os, sys, time
+    from pathlib import Path
+
+    import yaml
+
+    from uavsearch.experiments.runs import RunSpec, run_identity
+
+    argv = sys.argv[1:]
+
+    def opt(name, default=None):
+        return argv[argv.index(name) + 1] if name in argv else default
+
+    if "--resume" in argv:
+        run = Path(opt("--resume"))
+        cfg = yaml.safe_load((run / "config.yml").read_text())
+        action = "resume"
+    else:
+        run = Path(opt("--run-dir"))
+        sets = tuple(argv[k + 1] for k, a in enumerate(argv) if a == "--set")
+        spec = RunSpec("x", opt("--algo"), opt("--scenario"), int(opt("--level")), int(opt("--seed")), sets,
+                       int(opt("--timesteps")) if opt("--timesteps") else None,
+                       int(opt("--episodes")) if opt("--episodes") else None)
+        ident = run_identity(spec)
+        cfg = {"algo": ident["algo"], "level": ident["level"], "seed": ident["seed"],
+               "args": {"timesteps": spec.timesteps, "episodes": spec.episodes}, "hparams": ident["hparams"],
+               "scenario": ident["scenario"]}
+        action = "train"
+    run.mkdir(parents=True, exist_ok=True)
+    (run / "config.yml").write_text(yaml.safe_dump(cfg))
+    with open(os.environ["TRAIN_LOG"], "a") as log:
+        fcntl.flock(log, fcntl.LOCK_EX)
+        log.write(f"{action} {run} {os.getpid()}\\n")
+    time.sleep(float(os.environ.get("FAKE_TRAIN_S", "0")))
+    if os.environ.get("FAKE_TRAIN_FAIL") == run.name:
+        sys.exit(3)
+    steps = cfg["args"]["timesteps"] or cfg["hparams"]["n_timesteps"]
+    (run / "model.zip").write_bytes(b"x" * 10)
+    (run / "model.json").write_text(json.dumps({"version": 1, "num_timesteps": steps, "episodes": 5,
+                                               "files": {"model": {"name": "model.zip", "bytes": 10}}}))
+''')
+
+FAKE_EVAL = textwrap.dedent('''
+    """A stand-in for evaluate.py: writes command.txt and table.csv as evaluate.py does, logs to TRAIN_LOG."""
+    import os, shlex, sys
+    from pathlib import Path
+
+    argv = sys.argv[1:]
+    out = Path(argv[argv.index("--out") + 1])
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "table.csv").write_text("algorithm,detection_rate\\n")
+    (out / "command.txt").write_text(" ".join(shlex.quote(a) for a in ["python", "evaluate.py", *argv]) + "\\n")
+    with open(os.environ["TRAIN_LOG"], "a") as log:
+        log.write(f"evaluate {out}\\n")
+''')
+
+
+@pytest.fixture
+def fakes(tmp_path, monkeypatch):
+    """(train command, evaluate command, log path): fake train.py / evaluate.py that log their calls."""
+    (tmp_path / "fake_train.py").write_text(FAKE_TRAIN)
+    (tmp_path / "fake_eval.py").write_text(FAKE_EVAL)
+    log = tmp_path / "calls.log"
+    log.touch()
+    monkeypatch.setenv("TRAIN_LOG", str(log))
+    monkeypatch.setenv("PYTHONPATH", str(REPO))
+    return [sys.executable, str(tmp_path / "fake_train.py")], [sys.executable, str(tmp_path / "fake_eval.py")], log
+
+
+def _calls(log: Path) -> list[list[str]]:
+    return [line.split() for line in log.read_text().splitlines()]
+
+
+def _finish(run_dir: Path, spec: RunSpec, steps: int | None = None, drop: str | None = None, **hparams) -> Path:
+    """A run folder as train.py leaves it: config.yml of ``spec`` (``hparams`` changed, the field ``drop`` left
+    out as by an older version), and a final model of ``steps`` agent-steps (None: no final model yet)."""
+    ident = run_identity(spec)
+    ident["hparams"].update(hparams)
+    if drop:
+        del ident["hparams"][drop]
+    run_dir.mkdir(parents=True, exist_ok=True)
+    cfg = {"algo": ident["algo"], "level": ident["level"], "seed": ident["seed"],
+           "args": {"timesteps": spec.timesteps, "episodes": spec.episodes}, "hparams": ident["hparams"],
+           "scenario": ident["scenario"]}
+    (run_dir / "config.yml").write_text(yaml.safe_dump(cfg))
+    if steps is not None:
+        (run_dir / "model.zip").write_bytes(b"m" * 7)
+        (run_dir / "model.json").write_text(json.dumps({"version": 1, "num_timesteps": steps, "episodes": 3, "files": {
+            "model": {"name": "model.zip", "bytes": 7}}}))
+    return run_dir
+
+
+def test_run_status_plan(tmp_path):
+    runs = tmp_path / "runs"
+    spec = RunSpec("sac", "sac", seed=0, timesteps=600)
+    assert run_status(spec, runs).kind == "train"
+    _finish(spec.run_dir(runs), spec)
+    assert run_status(spec, runs).kind == "resume"  # config.yml, no final model: killed, or still training
+    _finish(spec.run_dir(runs), spec, steps=300)
+    assert run_status(spec, runs).kind == "resume"  # a final model short of the budget
+    _finish(spec.run_dir(runs), spec, steps=600)
+    assert run_status(spec, runs).kind == "done"
+    by_episodes = RunSpec("sac", "sac", seed=4, timesteps=10_000, episodes=3)  # stopped by its episode budget
+    _finish(by_episodes.run_dir(runs), by_episodes, steps=900)
+    assert run_status(by_episodes, runs).kind == "done"
+
+    other = RunSpec("sac", "sac", seed=1, timesteps=600)
+    _finish(other.run_dir(runs), other, steps=600, batch_size=64)  # the folder of seed 1 holds another command
+    st = run_status(other, runs)
+    assert st.kind == "conflict" and "config.yml" in st.note
+
+    # elsewhere: the same command (trained before a field existed, its default then), another seed, another budget
+    elsewhere = tmp_path / "old"
+    wanted = RunSpec("sac", "sac", seed=2, timesteps=600)
+    from uavsearch.experiments.runs import index_runs
+
+    _finish(elsewhere / "a", wanted, steps=600, drop="n_critics")
+    _finish(elsewhere / "b", RunSpec("sac", "sac", seed=3, timesteps=600), steps=600)
+    _finish(elsewhere / "c", RunSpec("sac", "sac", seed=2, timesteps=900), steps=900)
+    found = index_runs([elsewhere])
+    st = run_status(wanted, runs, found)
+    assert st.kind == "reuse" and st.run_dir == elsewhere / "a"
+    assert run_status(RunSpec("sac", "sac", seed=2, timesteps=600, sets=("n_critics=1",)), runs, found).kind == "train"
+    assert run_status(RunSpec("sac", "sac", seed=3, timesteps=600, sets=("gamma=0.9",)), runs, found).kind == "train"
+    _finish(elsewhere / "a", wanted, steps=600, n_critics=1)  # a field that differs: not the same run
+    assert run_status(wanted, runs, index_runs([elsewhere])).kind == "train"
+
+    plan = Plan([spec, wanted, other])
+    text = format_plan(plan, plan_status(plan, runs, [elsewhere]), tmp_path)
+    assert "1 done" in text and "1 conflict" in text and "1 train" in text
+
+
+def test_execute_trains_resumes_skips_and_evaluates_once(tmp_path, fakes):
+    train_cmd, eval_cmd, log = fakes
+    runs, out = tmp_path / "runs", tmp_path / "out"
+    specs = [RunSpec("sac", "sac", seed=s, timesteps=600) for s in range(3)]
+    _finish(specs[0].run_dir(runs), specs[0], steps=600)  # done
+    _finish(specs[1].run_dir(runs), specs[1])  # killed: resumed
+    ev = EvalSpec("t", ("greedy",), tuple(("sac", s) for s in specs), episodes=5)
+    plan = Plan(specs, [ev])
+    got, evals = execute(plan, runs, out, workers=2, progress=False, train_cmd=train_cmd, eval_cmd=eval_cmd)
+    assert [o.status for o in got] == ["done", "resume", "train"] and all(o.returncode == 0 for o in got)
+    calls = sorted(c[:2] for c in _calls(log) if c[0] != "evaluate")
+    assert calls == [["resume", str(specs[1].run_dir(runs))], ["train", str(specs[2].run_dir(runs))]]
+    assert [o.status for o in evals] == ["evaluate"]
+    argv = ev.argv({s: s.run_dir(runs) for s in specs}, out)
+    assert (out / "evals" / "t" / "command.txt").read_text().strip() == eval_command(argv)
+    assert "--reference" in argv and argv[argv.index("--runs") + 1] == f"sac={specs[0].run_dir(runs)}"
+    # again: everything is done, nothing runs
+    got, evals = execute(plan, runs, out, workers=2, progress=False, train_cmd=train_cmd, eval_cmd=eval_cmd)
+    assert [o.status for o in got] == ["done"] * 3 and [o.status for o in evals] == ["done"]
+    assert len(_calls(log)) == 3
+
+
+def test_a_failed_run_skips_its_evaluations(tmp_path, fakes, monkeypatch):
+    train_cmd, eval_cmd, log = fakes
+    specs = [RunSpec("sac", "sac", seed=s, timesteps=600) for s in range(2)]
+    monkeypatch.setenv("FAKE_TRAIN_FAIL", specs[1].run_dir(tmp_path).name)
+    plan = Plan(specs, [EvalSpec("t", ("greedy",), (("sac", specs[0]),)), EvalSpec("u", (), (("sac", specs[1]),))])
+    got, evals = execute(plan, tmp_path / "runs", tmp_path / "out", 2, progress=False, train_cmd=train_cmd,
+                         eval_cmd=eval_cmd)
+    assert [o.returncode for o in got] == [0, 3] and "train.log" in got[1].note
+    assert [(o.status, o.returncode) for o in evals] == [("evaluate", 0), ("skipped", 1)]
+
+
+DRIVER = textwrap.dedent('''
+    import sys
+    from uavsearch.experiments.runs import Plan, RunSpec, execute
+
+    specs = [RunSpec("sac", "sac", seed=s, timesteps=600) for s in range(5)]
+    runs, evals = execute(Plan(specs), sys.argv[1], sys.argv[2], workers=2, progress=False,
+                          train_cmd=[sys.executable, sys.argv[3]])
+    assert all(o.returncode == 0 for o in runs), runs
+    print(" ".join(o.status for o in runs))
+''')
+
+
+def test_two_processes_never_train_one_run_twice(tmp_path, fakes, monkeypatch):
+    train_cmd, _, log = fakes
+    monkeypatch.setenv("FAKE_TRAIN_S", "1.0")
+    (tmp_path / "driver.py").write_text(DRIVER)
+    procs = [subprocess.Popen([sys.executable, str(tmp_path / "driver.py"), str(tmp_path / "runs"),
+                               str(tmp_path / f"out{k}"), train_cmd[1]], stdout=subprocess.PIPE, text=True)
+             for k in range(2)]
+    outs = [p.communicate(timeout=120)[0] for p in procs]
+    assert [p.returncode for p in procs] == [0, 0]
+    trained = [c[1] for c in _calls(log) if c[0] == "train"]
+    assert len(trained) == 5 and len(set(trained)) == 5  # each run once, by one process or the other
+    statuses = [s for o in outs for s in o.split()]
+    assert statuses.count("train") == 5 and statuses.count("done") == 5  # the other waited and found it done
+
+
+def test_pieces_share_runs_and_the_cli_checks_its_input(capsys):
+    c = rp.Choice(rp.FULL)
+    table8, escalation, ablations = rp.table8_plan(c), rp.escalation_plan(c), rp.ablation_plan(c)
+    assert len(table8.runs) == 3 * len(rp.LEARNERS) and len(table8.evals) == 1
+    madsac = [s for s in table8.runs if s.label == "madsac"]
+    assert set(madsac) <= set(escalation.runs) and set(madsac) <= set(ablations.runs)
+    assert madsac[0].timesteps == 1_000_000 and madsac[0].episodes == 2000
+    distill = next(s for s in table8.runs if s.label == "mappo-distill")
+    assert distill.algo == "mappo" and "distill.teacher=greedy" in distill.sets and distill.timesteps == 3_000_000
+    assert {(ev.scenario, ev.level) for ev in escalation.evals} == {(m, lv) for m in rp.MODES for lv in (1, 2, 3)}
+    assert {s.scenario for s in escalation.runs} == set(rp.MODES) and {s.level for s in escalation.runs} == {1}
+    assert len(ablations.runs) == 3 * (1 + len(rp.ABLATIONS)) and ablations.evals[0].reference == "full"
+    every = rp.piece_plan("all", c)
+    assert len(every.runs) == len(set(table8.runs) | set(escalation.runs) | set(ablations.runs))
+    for spec in every.runs:
+        run_identity(spec)  # every --set is a valid hyperparameter or scenario field
+    quick = rp.learner_run(rp.LEARNERS[-1], rp.QUICK, 0)
+    assert [s.split("=")[0] for s in quick.sets].count("distill.rounds") == 1 and "distill.rounds=1" in quick.sets
+
+    assert rp.main(["table8", "--only", "madsac,nope"]) == 2
+    assert "nope" in capsys.readouterr().err
+    assert rp.main(["table8", "--seeds", "4"]) == 2
+    assert "allowed: 1 to 3" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_quick_end_to_end(tmp_path, capsys):
+    """figures --quick with one learner and one seed: the run, table8's evaluation, tables and every figure."""
+    out = tmp_path / "q"
+    args = ["figures", "--quick", "--only", "madsac", "--seeds", "1", "--out", str(out), "--workers", "2",
+            "--no-progress"]
+    assert rp.main(args) == 0
+    printed = capsys.readouterr().out
+    assert "wrote" in printed and str(out / "table8.md") in printed
+    rows = (out / "table8.csv").read_text().splitlines()
+    assert [r.split(",")[0] for r in rows[1:]] == ["rule", "greedy", "random", "madsac"]
+    for name in ("fig3_madsac_training.png", "fig4_returns.png", "table8_bars.png", "episode_teams.png"):
+        assert (out / name).stat().st_size > 5000
+    run = out / "runs" / "madsac" / "surveillance-1_s0"
+    assert (run / "model.zip").is_file() and "3,000/3,000" in (run / "train.log").read_text()
+    assert rp.main(args[:-1] + ["--no-progress", "--dry-run"]) == 0
+    assert "1 runs: 1 done" in capsys.readouterr().out
