@@ -209,7 +209,7 @@ def table_bars(rows: Sequence[dict], path: str | Path, title: str = "Table 8: de
     ax.set_xticks(range(len(rows)), [f"{n}\n{int(r['seeds'])} x {int(r['episodes'] // max(r['seeds'], 1))}"
                                      for n, r in zip(names, rows)], fontsize=8)
     ax.set_ylabel("success (%), 95% interval")
-    ax.set_ylim(0, 100)
+    ax.set_ylim(0, 108)  # room for the label of a bar (or interval) at 100%
     ax.grid(axis="y", alpha=0.3)
     ax.set_title(title, fontsize=10)
     fig.tight_layout()

@@ -211,12 +211,12 @@ def _commands(specs) -> str:
     """The train.py command of each row label (the first seed's; the others differ only in --seed)."""
     first = {}
     for s in specs:
-        first.setdefault(s.label, s)
+        first.setdefault((s.label, s.scenario, s.level), s)
     lines = []
-    for label, s in first.items():
+    for key, s in first.items():
         argv = [a for a in s.train_argv("RUN") if a not in ("--run-dir", "RUN")]
-        lines.append(f"- `{label}`: `python train.py {' '.join(argv)}` (seeds "
-                     f"{', '.join(str(x.seed) for x in specs if x.label == label)})")
+        seeds = ", ".join(str(x.seed) for x in specs if (x.label, x.scenario, x.level) == key)
+        lines.append(f"- `{s.label}`: `python train.py {' '.join(argv)}` (seeds {seeds})")
     return "\n".join(lines)
 
 
@@ -291,7 +291,7 @@ def report_escalation(out: Path, c: Choice, folders: dict) -> list[Path]:
             if not table.is_file():
                 continue
             for r in plots.read_table(table):
-                rows.append({"team": r["algorithm"], "mode": mode, "level": level} | r)
+                rows.append(r | {"team": r["algorithm"], "mode": mode, "level": level})
                 cells.setdefault(r["algorithm"], {})[f"{mode}-{level}"] = r["detection_rate"]
     if not rows:
         return []

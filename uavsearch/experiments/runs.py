@@ -296,6 +296,9 @@ def format_plan(plan: Plan, statuses: dict[RunSpec, Status], out: Path) -> str:
     for spec, st in statuses.items():
         lines.append(f"  {st.kind:8} {spec.label} {spec.scenario}-{spec.level} seed {spec.seed}: {st.run_dir}"
                      + (f" ({st.note})" if st.note else ""))
+        if st.kind in ("train", "resume"):
+            argv = spec.train_argv(st.run_dir) if st.kind == "train" else ["--resume", str(st.run_dir)]
+            lines.append("           python train.py " + " ".join(shlex.quote(a) for a in argv))
     lines.append(f"{len(plan.evals)} evaluations (into {out / 'evals'}):")
     for ev in plan.evals:
         lines.append(f"  {ev.name}: {ev.scenario} level {ev.level}, {ev.episodes} episodes, "
@@ -318,6 +321,9 @@ def train_one(spec: RunSpec, runs_dir: Path, found: list[tuple[Path, dict]] = ()
     """
     identity = run_identity(spec)
     own = spec.run_dir(runs_dir)
+    st = run_status(spec, runs_dir, found, identity, check_lock=False)
+    if st.kind in ("done", "reuse", "conflict"):  # nothing to train: no lock, and no folder made for a reused run
+        return Outcome(spec, spec.label, st.kind, st.run_dir, 1 if st.kind == "conflict" else 0, note=st.note)
     own.mkdir(parents=True, exist_ok=True)
     fd = os.open(own / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
     try:
