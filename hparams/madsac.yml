@@ -16,6 +16,7 @@ default:
                             # random for ~25k steps (measured: SAC 22% vs 11% success in its first 100 episodes)
   target_entropy: -2.0      # -dim(A) / 2; at -dim(A) = -4 the policy turned near-deterministic within
                             # ~20k steps, before the critic knew anything (alpha fell to 0.001)
+  n_critics: 2              # the twin critic (the min of the two is the target); 1 for the ablation
   policy_delay: 2           # delayed actor updates (section 3.7.1)
   policy_gradient: own      # actor loss with agent i's action from the actor, the others' from the buffer
                             # (MADDPG's form; 'joint', all from the actor, let the critic be exploited)

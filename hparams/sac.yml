@@ -17,6 +17,7 @@ default:
                             # random for ~25k steps (measured: SAC 22% vs 11% success in its first 100 episodes)
   target_entropy: -2.0      # -dim(A) / 2; at -dim(A) = -4 the policy turned near-deterministic within
                             # ~20k steps, before the critic knew anything (alpha fell to 0.001)
+  n_critics: 2              # the twin critic (the min of the two is the target); 1 for the ablation
   policy:
     net_arch: [256, 256]
     activation: relu
