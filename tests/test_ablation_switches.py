@@ -47,7 +47,7 @@ def test_uniform_prior_is_flat():
 
 
 @pytest.mark.usefixtures("one_torch_thread")
-def test_one_critic(tmp_path):
+def test_one_critic_and_its_evaluation(tmp_path, monkeypatch):
     cfg = load_hparams("madsac", "surveillance", overrides={"n_critics": 1})
     assert cfg.sb3_kwargs()["policy_kwargs"]["n_critics"] == 1
     with pytest.raises(ConfigError, match="n_critics"):
@@ -59,3 +59,25 @@ def test_one_critic(tmp_path):
     model = MADSAC.load(run / "model.zip")
     assert len(model.critic.q_networks) == 1 and len(model.critic_target.q_networks) == 1
     assert model._n_updates > 0
+    _evaluates_on_its_own_scenario(run, tmp_path, monkeypatch)
+
+
+def _evaluates_on_its_own_scenario(run, tmp_path, monkeypatch):
+    """evaluate.py --on-trained-scenario plays the run's own game (here its 20 x 10 km sea), not --scenario's."""
+    from uavsearch import evaluation
+    from uavsearch.cli import evaluate_main
+
+    seen, original = [], evaluation.evaluate
+
+    def spy(make_env, make_policy, episodes, seed, progress=None):
+        env = make_env()
+        seen.append(env.scenario.width_km)
+        env.close()
+        return original(make_env, make_policy, episodes, seed, progress)
+
+    monkeypatch.setattr(evaluation, "evaluate", spy)
+    common = ["--baselines", "", "--runs", str(run), "--episodes", "1", "--no-progress"]
+    assert evaluate_main([*common, "--out", str(tmp_path / "a")]) == 0
+    assert evaluate_main([*common, "--out", str(tmp_path / "b"), "--on-trained-scenario"]) == 0
+    assert evaluate_main([*common, "--out", str(tmp_path / "c"), "--on-trained-scenario", "--level", "2"]) == 2
+    assert seen == [100.0, 20.0]
