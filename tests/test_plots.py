@@ -51,8 +51,8 @@ def test_convergence_episode_on_synthetic_curves():
 
 
 def _monitor(path, rows, t_start=0.0):
-    lines = [f'#{{"t_start": {t_start}, "env_id": "uavsearch"}}', "r,l,t,detected,localized,neutralized,success,"
-             "completion_min"]
+    header = "r,l,t,detected,localized,neutralized,success,completion_min"
+    lines = [f'#{{"t_start": {t_start}, "env_id": "uavsearch"}}', header]
     for r, success, minutes in rows:
         lines.append(f"{r},60,1.0,{success},{success},False,{success},{'' if minutes is None else minutes}")
     path.write_text("\n".join(lines) + "\n")

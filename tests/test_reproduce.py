@@ -175,7 +175,7 @@ def test_execute_trains_resumes_skips_and_evaluates_once(tmp_path, fakes):
 
 
 def test_a_failed_run_skips_its_evaluations(tmp_path, fakes, monkeypatch):
-    train_cmd, eval_cmd, log = fakes
+    train_cmd, eval_cmd, _ = fakes
     specs = [RunSpec("sac", "sac", seed=s, timesteps=600) for s in range(2)]
     monkeypatch.setenv("FAKE_TRAIN_FAIL", specs[1].run_dir(tmp_path).name)
     plan = Plan(specs, [EvalSpec("t", ("greedy",), (("sac", specs[0]),)), EvalSpec("u", (), (("sac", specs[1]),))])

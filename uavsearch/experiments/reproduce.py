@@ -303,9 +303,9 @@ def report_escalation(out: Path, c: Choice, folders: dict) -> list[Path]:
         w.writerow(columns)
         w.writerows([[r.get(k, "") for k in columns] for r in rows])
     names = list(dict.fromkeys(f"{m}-{lv}" for m in MODES for lv in LEVELS))
-    lines = [f"# Escalation: success (%) [95%] per (mode, level); learners trained on level 1 of each mode; "
-             f"{c.budget.eval_episodes} episodes per cell", "", "| team | " + " | ".join(names) + " |",
-             "|---|" + "---|" * len(names)]
+    title = (f"# Escalation: success (%) [95%] per (mode, level); learners trained on level 1 of each mode; "
+             f"{c.budget.eval_episodes} episodes per cell")
+    lines = [title, "", "| team | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
     index = {(r["team"], f"{r['mode']}-{r['level']}"): r for r in rows}
     for team in cells:
         cell_text = []
@@ -336,9 +336,10 @@ def report_ablations(out: Path, c: Choice, folders: dict) -> list[Path]:
         w.writerow(columns)
         for r in rows:
             w.writerow([r["algorithm"], titles.get(r["algorithm"], ("", ""))[1]] + [r[k] for k in columns[2:]])
-    lines = [f"# Ablations: MADSAC on surveillance level 1, {len(c.budget.seeds)} seeds, {c.budget.eval_episodes} "
-             "episodes each; each row against the full method on the same episodes", "",
-             "| ablation | success [95%] | completion (min) | vs full [95%] | McNemar p | change |", "|---|---|---|---|---|---|"]
+    title = (f"# Ablations: MADSAC on surveillance level 1, {len(c.budget.seeds)} seeds, {c.budget.eval_episodes} "
+             "episodes each; each row against the full method on the same episodes")
+    lines = [title, "", "| ablation | success [95%] | completion (min) | vs full [95%] | McNemar p | change |",
+             "|---|---|---|---|---|---|"]
     for r in rows:
         title, change = titles.get(r["algorithm"], (r["algorithm"], ""))
         diff = "" if r["algorithm"] == "full" else (

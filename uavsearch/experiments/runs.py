@@ -343,7 +343,7 @@ def train_one(spec: RunSpec, runs_dir: Path, found: list[tuple[Path, dict]] = ()
             log.flush()
             # the lock's descriptor goes to train.py too: the lock holds while it trains, even if we die
             rc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                pass_fds=(fd,)).returncode
+                                pass_fds=(fd,), check=False).returncode
         seconds = time.monotonic() - start
         from uavsearch.checkpoints import final_progress
 
@@ -364,7 +364,8 @@ def evaluate_one(ev: EvalSpec, argv: list[str], folders: Sequence[Path],
     start = time.monotonic()
     cmd = [*(eval_cmd or [*_python(), str(EVAL_SCRIPT)]), *argv]
     with open(out / "evaluate.log", "wb") as log:
-        rc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL).returncode
+        rc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                            check=False).returncode
     return Outcome(ev, ev.name, "evaluate", out, rc, time.monotonic() - start,
                    note="" if rc == 0 else f"evaluate.py exited {rc}; see {out / 'evaluate.log'}")
 
@@ -430,5 +431,5 @@ def write_timings(outcomes: Sequence[Outcome], path: Path) -> Path:
     return path
 
 
-__all__ = ["RunSpec", "EvalSpec", "Plan", "Status", "Outcome", "run_identity", "run_status", "plan_status", "execute",
-           "train_one", "evaluate_one", "format_plan", "index_runs", "same_run", "write_timings"]
+__all__ = ["EvalSpec", "Outcome", "Plan", "RunSpec", "Status", "evaluate_one", "execute", "format_plan", "index_runs",
+           "plan_status", "run_identity", "run_status", "same_run", "train_one", "write_timings"]
