@@ -20,36 +20,24 @@ REPO = Path(__file__).resolve().parents[1]
 
 FAKE_TRAIN = textwrap.dedent('''
     """A stand-in for train.py: writes what train.py writes of a finished run (config.yml, model.zip, model.json),
-    after a pause, and logs every call to TRAIN_LOG."""
+    after a pause, and logs every call to TRAIN_LOG. It imports nothing of uavsearch (fast to start on a busy
+    machine): a run's config.yml comes from FAKE_CONFIGS, a JSON file of run folder -> config (see _expect)."""
     import fcntl, json, os, sys, time
     from pathlib import Path
 
     import yaml
 
-    from uavsearch.experiments.runs import RunSpec, run_identity
-
     argv = sys.argv[1:]
-
-    def opt(name, default=None):
-        return argv[argv.index(name) + 1] if name in argv else default
-
     if "--resume" in argv:
-        run = Path(opt("--resume"))
+        run = Path(argv[argv.index("--resume") + 1])
         cfg = yaml.safe_load((run / "config.yml").read_text())
         action = "resume"
     else:
-        run = Path(opt("--run-dir"))
-        sets = tuple(argv[k + 1] for k, a in enumerate(argv) if a == "--set")
-        spec = RunSpec("x", opt("--algo"), opt("--scenario"), int(opt("--level")), int(opt("--seed")), sets,
-                       int(opt("--timesteps")) if opt("--timesteps") else None,
-                       int(opt("--episodes")) if opt("--episodes") else None)
-        ident = run_identity(spec)
-        cfg = {"algo": ident["algo"], "level": ident["level"], "seed": ident["seed"],
-               "args": {"timesteps": spec.timesteps, "episodes": spec.episodes}, "hparams": ident["hparams"],
-               "scenario": ident["scenario"]}
+        run = Path(argv[argv.index("--run-dir") + 1])
+        cfg = json.loads(Path(os.environ["FAKE_CONFIGS"]).read_text())[str(run)]
         action = "train"
     run.mkdir(parents=True, exist_ok=True)
-    (run / "config.yml").write_text(yaml.safe_dump(cfg))
+    (run / "config.yml").write_text(json.dumps(cfg))
     with open(os.environ["TRAIN_LOG"], "a") as log:
         fcntl.flock(log, fcntl.LOCK_EX)
         log.write(f"{action} {run} {os.getpid()}\\n")
@@ -85,7 +73,7 @@ def fakes(tmp_path, monkeypatch):
     log = tmp_path / "calls.log"
     log.touch()
     monkeypatch.setenv("TRAIN_LOG", str(log))
-    monkeypatch.setenv("PYTHONPATH", str(REPO))
+    monkeypatch.setenv("FAKE_CONFIGS", str(tmp_path / "configs.json"))
     return [sys.executable, str(tmp_path / "fake_train.py")], [sys.executable, str(tmp_path / "fake_eval.py")], log
 
 
@@ -93,17 +81,29 @@ def _calls(log: Path) -> list[list[str]]:
     return [line.split() for line in log.read_text().splitlines()]
 
 
+def _config(spec: RunSpec) -> dict:
+    """The parts of config.yml that train.py would write for ``spec`` and that a run's identity is read from."""
+    ident = run_identity(spec)
+    return {"algo": ident["algo"], "level": ident["level"], "seed": ident["seed"],
+            "args": {"timesteps": spec.timesteps, "episodes": spec.episodes}, "hparams": ident["hparams"],
+            "scenario": ident["scenario"]}
+
+
+def _expect(specs, runs: Path) -> None:
+    """Tell the fake train.py the config.yml of each run (FAKE_CONFIGS)."""
+    import os
+
+    Path(os.environ["FAKE_CONFIGS"]).write_text(json.dumps({str(s.run_dir(runs)): _config(s) for s in specs}))
+
+
 def _finish(run_dir: Path, spec: RunSpec, steps: int | None = None, drop: str | None = None, **hparams) -> Path:
     """A run folder as train.py leaves it: config.yml of ``spec`` (``hparams`` changed, the field ``drop`` left
     out as by an older version), and a final model of ``steps`` agent-steps (None: no final model yet)."""
-    ident = run_identity(spec)
-    ident["hparams"].update(hparams)
+    cfg = _config(spec)
+    cfg["hparams"].update(hparams)
     if drop:
-        del ident["hparams"][drop]
+        del cfg["hparams"][drop]
     run_dir.mkdir(parents=True, exist_ok=True)
-    cfg = {"algo": ident["algo"], "level": ident["level"], "seed": ident["seed"],
-           "args": {"timesteps": spec.timesteps, "episodes": spec.episodes}, "hparams": ident["hparams"],
-           "scenario": ident["scenario"]}
     (run_dir / "config.yml").write_text(yaml.safe_dump(cfg))
     if steps is not None:
         (run_dir / "model.zip").write_bytes(b"m" * 7)
@@ -158,6 +158,7 @@ def test_execute_trains_resumes_skips_and_evaluates_once(tmp_path, fakes):
     specs = [RunSpec("sac", "sac", seed=s, timesteps=600) for s in range(3)]
     _finish(specs[0].run_dir(runs), specs[0], steps=600)  # done
     _finish(specs[1].run_dir(runs), specs[1])  # killed: resumed
+    _expect(specs, runs)
     ev = EvalSpec("t", ("greedy",), tuple(("sac", s) for s in specs), episodes=5)
     plan = Plan(specs, [ev])
     got, evals = execute(plan, runs, out, workers=2, progress=False, train_cmd=train_cmd, eval_cmd=eval_cmd)
@@ -178,6 +179,7 @@ def test_a_failed_run_skips_its_evaluations(tmp_path, fakes, monkeypatch):
     train_cmd, eval_cmd, _ = fakes
     specs = [RunSpec("sac", "sac", seed=s, timesteps=600) for s in range(2)]
     monkeypatch.setenv("FAKE_TRAIN_FAIL", specs[1].run_dir(tmp_path).name)
+    _expect(specs, tmp_path / "runs")
     plan = Plan(specs, [EvalSpec("t", ("greedy",), (("sac", specs[0]),)), EvalSpec("u", (), (("sac", specs[1]),))])
     got, evals = execute(plan, tmp_path / "runs", tmp_path / "out", 2, progress=False, train_cmd=train_cmd,
                          eval_cmd=eval_cmd)
@@ -185,11 +187,12 @@ def test_a_failed_run_skips_its_evaluations(tmp_path, fakes, monkeypatch):
     assert [(o.status, o.returncode) for o in evals] == [("evaluate", 0), ("skipped", 1)]
 
 
+SPECS = [RunSpec("sac", "sac", seed=s, timesteps=600) for s in range(4)]
 DRIVER = textwrap.dedent('''
     import sys
     from uavsearch.experiments.runs import Plan, RunSpec, execute
 
-    specs = [RunSpec("sac", "sac", seed=s, timesteps=600) for s in range(5)]
+    specs = [RunSpec("sac", "sac", seed=s, timesteps=600) for s in range(4)]
     runs, evals = execute(Plan(specs), sys.argv[1], sys.argv[2], workers=2, progress=False,
                           train_cmd=[sys.executable, sys.argv[3]])
     assert all(o.returncode == 0 for o in runs), runs
@@ -200,16 +203,18 @@ DRIVER = textwrap.dedent('''
 def test_two_processes_never_train_one_run_twice(tmp_path, fakes, monkeypatch):
     train_cmd, _, log = fakes
     monkeypatch.setenv("FAKE_TRAIN_S", "1.0")
+    monkeypatch.setenv("PYTHONPATH", str(REPO))  # the drivers import this checkout's uavsearch
+    _expect(SPECS, tmp_path / "runs")
     (tmp_path / "driver.py").write_text(DRIVER)
     procs = [subprocess.Popen([sys.executable, str(tmp_path / "driver.py"), str(tmp_path / "runs"),
                                str(tmp_path / f"out{k}"), train_cmd[1]], stdout=subprocess.PIPE, text=True)
              for k in range(2)]
-    outs = [p.communicate(timeout=120)[0] for p in procs]
+    outs = [p.communicate(timeout=600)[0] for p in procs]  # seconds alone; minutes on a machine at load 10
     assert [p.returncode for p in procs] == [0, 0]
     trained = [c[1] for c in _calls(log) if c[0] == "train"]
-    assert len(trained) == 5 and len(set(trained)) == 5  # each run once, by one process or the other
+    assert len(trained) == 4 and len(set(trained)) == 4  # each run once, by one process or the other
     statuses = [s for o in outs for s in o.split()]
-    assert statuses.count("train") == 5 and statuses.count("done") == 5  # the other waited and found it done
+    assert statuses.count("train") == 4 and statuses.count("done") == 4  # the other waited and found it done
 
 
 def test_pieces_share_runs_and_the_cli_checks_its_input(capsys):

@@ -358,8 +358,12 @@ REPORTS = {"table8": report_table8, "figures": report_figures, "escalation": rep
 
 # -- command line ---------------------------------------------------------------------------------------------------
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m uavsearch.reproduce", description=__doc__.split("\n\n")[0],
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="python -m uavsearch.reproduce",
+        description="Reproduce a piece of the paper: table8 (Table 8 on surveillance level 1), figures (table8's runs, "
+                    "then Fig. 3, Fig. 4, Table 8 as bars and one episode per team), escalation (9 mode x level cells), "
+                    "ablations (MADSAC without each knowledge component), or all. Each is a fixed list of train.py runs "
+                    "and evaluate.py calls: a finished run is skipped, an unfinished one resumed. See docs/reproduce.md.")
     p.add_argument("piece", choices=PIECES, help="what to reproduce")
     p.add_argument("--workers", type=int, default=1, help="runs (train.py processes) at a time (default 1)")
     p.add_argument("--out", default=None, help="tables and figures (default out/reproduce, out/reproduce-quick "

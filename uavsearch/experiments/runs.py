@@ -18,6 +18,7 @@
 from __future__ import annotations
 
 import fcntl
+import functools
 import json
 import os
 import shlex
@@ -85,7 +86,13 @@ def _normal(data):
 
 def run_identity(spec: RunSpec) -> dict:
     """What makes two runs the same run, resolved as ``train.py`` resolves it: algorithm, level, seed, budget
-    (agent-steps in all, team episodes), every hyperparameter and every scenario field."""
+    (agent-steps in all, team episodes), every hyperparameter and every scenario field. A fresh copy each call."""
+    return _normal(_identity(spec))
+
+
+@functools.cache
+def _identity(spec: RunSpec) -> dict:
+    """:func:`run_identity`, resolved once per spec (it reads the hparams and scenario YAML files)."""
     from uavsearch.config import parse_assignments
     from uavsearch.hparams import load_hparams
     from uavsearch.scenario import load_scenario
@@ -101,7 +108,9 @@ def run_identity(spec: RunSpec) -> dict:
 def config_identity(run_dir: Path) -> dict | None:
     """:func:`run_identity` of a run folder, from its ``config.yml`` (None without one, or unreadable)."""
     try:
-        cfg = yaml.safe_load((Path(run_dir) / "config.yml").read_text()) or {}
+        # libyaml's loader where there is one: a runs folder holds hundreds of configs of ~200 fields each
+        loader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+        cfg = yaml.load((Path(run_dir) / "config.yml").read_text(), Loader=loader) or {}
         args = cfg.get("args") or {}
         return _normal({"algo": cfg["algo"], "level": cfg["level"], "seed": cfg["seed"],
                         "timesteps": args.get("timesteps") or cfg["hparams"]["n_timesteps"],
