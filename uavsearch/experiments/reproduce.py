@@ -41,6 +41,8 @@ class Learner:
     """A learned row: ``train.py --algo ALGO`` with its ``--set`` overrides.
 
     :param family: ``off`` (the SAC family and MADDPG: the paper's 2,000 episodes) or ``on`` (PPO: 3M agent-steps)
+    :param timesteps: a smaller on-policy budget for this row (agent-steps; the budget's own when it is smaller, as
+        with ``--quick``)
     """
 
     label: str
@@ -48,12 +50,16 @@ class Learner:
     title: str
     sets: tuple[str, ...] = ()
     family: str = "off"
+    timesteps: int | None = None
 
 
 DISTILL = ("critic_observes=privileged", "distill.teacher=greedy", "distill.rounds=4", "distill.episodes=100",
            "distill.value_timesteps=150000", "learning_rate=0.0001", "ent_coef=0.0", "log_std_init=-1.0",
            "clip_range=0.1")
-# Table 8's learned rows, in order: every algorithm of train.py --algo, then the best learned team so far. A new row
+# the rollout planner as the teacher (80 episodes a round: each of its episodes takes ~2 s of planning)
+ROLLOUT_DISTILL = DISTILL[:1] + ("distill.teacher=rollout", "distill.teacher_kwargs={horizon: 40, search_buoys: 2}",
+                                 "distill.rounds=4", "distill.episodes=80") + DISTILL[4:]
+# Table 8's learned rows, in order: every algorithm of train.py --algo, then the best learned teams so far. A new row
 # is a new line here.
 LEARNERS: tuple[Learner, ...] = (
     Learner("madsac", "madsac", "MADSAC, as the paper specifies it"),
@@ -62,8 +68,10 @@ LEARNERS: tuple[Learner, ...] = (
     Learner("ippo", "ippo", "IPPO", family="on"),
     Learner("mappo", "mappo", "MAPPO (value on the state)", family="on"),
     Learner("mappo-distill", "mappo", "MAPPO (privileged value), greedy distilled, then PPO", DISTILL, family="on"),
+    Learner("mappo-rollout-distill", "mappo", "MAPPO (privileged value), rollout distilled, then PPO", ROLLOUT_DISTILL,
+            family="on", timesteps=2_000_000),
 )
-BEST = "mappo-distill"  # the best learned team so far (README, Results)
+BEST = "mappo-rollout-distill"  # the best learned team so far (README, Results)
 FIG4 = ("madsac", "maddpg", "sac")  # the paper's Fig. 4
 
 
@@ -128,6 +136,8 @@ def learner_run(learner: Learner, budget: Budget, seed: int, scenario: str = "su
     if any(s.startswith("distill.teacher=") and not s.endswith("=none") for s in learner.sets):
         extra += budget.sets("distill")
     steps, episodes = budget.off_policy if learner.family == "off" else (budget.on_policy, None)
+    if learner.family == "on" and learner.timesteps is not None:
+        steps = min(steps, learner.timesteps)
     merged: dict[str, str] = {}  # one --set per key, the last one's value (train.py would take the last anyway)
     for s in learner.sets + sets + extra:
         key, _, value = s.partition("=")
