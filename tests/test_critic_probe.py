@@ -215,7 +215,7 @@ def test_main_writes_the_summary(run, tmp_path):
 
 @pytest.mark.parametrize("argv, message", [
     (["/nonexistent/run"], "is not a run folder"),
-    (["grendel"], "nor a team (rule, greedy, random)"),
+    (["grendel"], "nor a team (rule, greedy, random, rollout)"),
     (["RUN", "--episodes", "0"], "--episodes must be at least 1"),
     (["RUN", "--rollouts", "0"], "--rollouts must be at least 1"),
     (["RUN", "--scenario", "harbour"], "unknown scenario 'harbour'"),
