@@ -265,18 +265,23 @@ RESUMED_ARGS = ("algo", "scenario", "level", "timesteps", "episodes", "seed", "h
 
 def saved_train_args(path: str | Path) -> dict:
     """The :data:`RESUMED_ARGS` of the run that ``--resume PATH`` names, from its ``config.yml`` (``{}`` without one)."""
-    import yaml
+    from uavsearch.config import read_yaml
 
     path = Path(path)
     config = (path if path.is_dir() else _run_dir_of(path)) / "config.yml"
     if not config.is_file():
         return {}
     try:
-        saved = (yaml.safe_load(config.read_text()) or {}).get("args") or {}
-    except yaml.YAMLError as err:
-        raise ConfigError(f"--resume {str(path)!r}: {config} does not parse: {err}") from err
+        saved = read_yaml(config, "a run's config: the mapping train.py writes").get("args") or {}
+    except ConfigError as err:
+        raise ConfigError(f"--resume {str(path)!r}: {err}") from None
+    if not isinstance(saved, dict):
+        raise ConfigError(f"--resume {str(path)!r}: {config}: args = {saved!r}; allowed: the mapping train.py writes")
     out = {k: saved[k] for k in RESUMED_ARGS if k in saved}
     if "set" in out:
+        if not isinstance(out["set"], (list, tuple)) or not all(isinstance(v, str) for v in out["set"]):
+            raise ConfigError(f"--resume {str(path)!r}: {config}: args.set = {out['set']!r}; allowed: a list of "
+                              "KEY=VALUE strings")
         out["set"] = list(out["set"])
     return out
 

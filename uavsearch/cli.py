@@ -1,15 +1,138 @@
-"""Command lines behind the thin top-level scripts ``evaluate.py`` (and, later, ``train.py``)."""
+"""Command lines behind the thin top-level scripts ``train.py`` and ``evaluate.py``, and the argument types that
+every entry point of the package shares.
+
+Bad input is one line on stderr, ``PROG: error: MESSAGE`` naming the argument or file and what is allowed, and exit
+status 2, as argparse gives: the argument types below check what argparse can, :mod:`uavsearch.config` the YAML
+files and values. Each entry point first checks all of its input (``prepare_train``, ``prepare_evaluate``, ...: they
+write nothing) and returns either that exit status or a :data:`Job` that does the work, so that nothing is written
+to an output or run folder before the input is known to be good.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import shlex
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 from uavsearch.config import ConfigError, merge, parse_assignments
 from uavsearch.scenario import load_scenario
+
+Job = Callable[[], int]  # the work of a checked command line; returns the exit status
+MAX_SEED = 2**32 - 1  # numpy's legacy seeding (SB3's set_random_seed) takes seeds below 2**32
+
+
+class ArgumentParser(argparse.ArgumentParser):
+    """argparse's parser with a one-line error: ``PROG: error: MESSAGE`` on stderr and exit status 2 (argparse's
+    own error also prints the usage block; the message already names the argument and what it allows)."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+def fail(prog: str, message: object) -> int:
+    """Print ``PROG: error: MESSAGE`` (its first line) on stderr; returns exit status 2."""
+    print(f"{prog}: error: {' '.join(str(message).splitlines())}", file=sys.stderr)
+    return 2
+
+
+def bounded_int(low: int, high: int | None = None) -> Callable[[str], int]:
+    """An argparse ``type``: a decimal integer in [low, high] (high None: no upper bound)."""
+    allowed = f"an integer >= {low}" if high is None else f"an integer in [{low}, {high}]"
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer; allowed: {allowed}") from None
+        if value < low or (high is not None and value > high):
+            raise argparse.ArgumentTypeError(f"{value} is out of range; allowed: {allowed}")
+        return value
+
+    parse.__name__ = f"int_{low}_{high}"
+    return parse
+
+
+positive_int = bounded_int(1)
+non_negative_int = bounded_int(0)
+seed_int = bounded_int(0, MAX_SEED)
+threads_int = bounded_int(1, 1024)  # torch's intra-op threads: more than a machine has cores only slows it
+
+
+def bounded_float(low: float, high: float) -> Callable[[str], float]:
+    """An argparse ``type``: a finite number in [low, high] (no NaN, no inf)."""
+    allowed = f"a number in [{low}, {high}]"
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number; allowed: {allowed}") from None
+        if not (math.isfinite(value) and low <= value <= high):
+            raise argparse.ArgumentTypeError(f"{text!r} is out of range; allowed: {allowed}")
+        return value
+
+    parse.__name__ = f"float_{low}_{high}"
+    return parse
+
+
+def yaml_file(text: str) -> str:
+    """An argparse ``type``: a readable file (its content is checked by the loader that reads it)."""
+    path = Path(text)
+    if not path.exists():
+        raise argparse.ArgumentTypeError(f"{text!r} does not exist; allowed: a YAML file")
+    if not path.is_file() or not os.access(path, os.R_OK):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a readable file; allowed: a YAML file")
+    return text
+
+
+def output_dir(text: str) -> str:
+    """An argparse ``type``: a folder that is or can be made here (nothing is created yet): not an existing file, and
+    under a writable folder."""
+    if not text:
+        raise argparse.ArgumentTypeError("'' is empty; allowed: a folder path")
+    path = Path(text).absolute()
+    if path.exists() and not path.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is a file, not a folder; allowed: a folder path")
+    parent = next(p for p in (path, *path.parents) if p.exists())
+    if not parent.is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r}: {str(parent)!r} is a file, not a folder; allowed: a folder path")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise argparse.ArgumentTypeError(f"{text!r}: {str(parent)!r} is not writable; allowed: a folder path here")
+    return text
+
+
+def device_name(text: str) -> str:
+    """An argparse ``type``: ``cpu``, ``cuda``, ``cuda:N`` or ``auto`` (whether CUDA is there is checked later)."""
+    index = text.removeprefix("cuda:")
+    if text not in ("cpu", "cuda", "auto") and not (text.startswith("cuda:") and index.isascii() and index.isdigit()):
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed; allowed: cpu, cuda, cuda:N or auto")
+    return text
+
+
+def storage_url(text: str) -> str:
+    """An argparse ``type`` for ``--storage``: a URL (``scheme://...``, checked when the study opens it) or a
+    journal file path, which must not be a folder and must lie under a writable one."""
+    if "://" in text:
+        return text
+    if not text or Path(text).is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is not a file path; allowed: FILE.log, or a database URL")
+    try:
+        output_dir(str(Path(text).parent))
+    except argparse.ArgumentTypeError as err:
+        raise argparse.ArgumentTypeError(f"{text!r}: its folder: {err}") from None
+    return text
+
+
+def name_part(text: str) -> str:
+    """An argparse ``type``: a name that becomes one folder name (a study's): no '/', not empty, '.' or '..'."""
+    if text in ("", ".", "..") or "/" in text or os.sep in text:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a name; allowed: a non-empty name without '/'")
+    return text
 
 
 def _labelled(items: list[str]) -> list[tuple[str | None, list[str]]]:
@@ -28,7 +151,7 @@ def _parse_list(text: str) -> list[str]:
 def evaluate_parser() -> argparse.ArgumentParser:
     from uavsearch.teams import TEAMS
 
-    p = argparse.ArgumentParser(prog="evaluate.py", description="Evaluate Red teams; writes OUT/table.md and OUT/table.csv.")
+    p = ArgumentParser(prog="evaluate.py", description="Evaluate Red teams; writes OUT/table.md and OUT/table.csv.")
     p.add_argument("--baselines", default="rule,greedy,random",
                    help=f"comma-separated non-learned teams, from: {', '.join(TEAMS)}, or '' for none "
                         f"(default: %(default)s)")
@@ -40,51 +163,64 @@ def evaluate_parser() -> argparse.ArgumentParser:
                         "compared with on the same episodes: the difference in success, its 95%% paired bootstrap "
                         "interval over episodes and seeds, and McNemar's exact p-value (default: none)")
     p.add_argument("--scenario", default="surveillance", help="a shipped scenario name or a YAML path")
-    p.add_argument("--level", type=int, default=1)
-    p.add_argument("--episodes", type=int, default=200, help="episodes per team (and per seed)")
-    p.add_argument("--seed", type=int, default=0, help="episode k runs with seed SEED + k")
+    p.add_argument("--level", type=positive_int, default=1)
+    p.add_argument("--episodes", type=positive_int, default=200, help="episodes per team (and per seed)")
+    p.add_argument("--seed", type=seed_int, default=0, help="episode k runs with seed SEED + k")
     p.add_argument("--action-mode", default="continuous", choices=["continuous", "discrete"])
-    p.add_argument("--out", default="out/eval", help="output folder")
+    p.add_argument("--out", type=output_dir, default="out/eval", help="output folder")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.add_argument("--threads", type=int, default=1,
+    p.add_argument("--threads", type=threads_int, default=1,
                    help="torch CPU threads for the trained runs (default 1: small nets run fastest single-threaded)")
     return p
 
 
-def _error(message: str) -> int:
-    print(f"evaluate.py: error: {message}", file=sys.stderr)
-    return 2
-
-
 def evaluate_main(argv: list[str]) -> int:
-    from tqdm.auto import tqdm
+    job = prepare_evaluate(argv)
+    return job if isinstance(job, int) else job()
 
+
+def prepare_evaluate(argv: list[str]) -> Job | int:
+    """Check ``evaluate.py``'s command line (teams, scenario, run folders, reference) and write nothing: exit status 2
+    after a one-line error, or the job that evaluates and writes the table."""
     from uavsearch import evaluation
-    from uavsearch.parallel import SearchParallelEnv
-    from uavsearch.teams import TEAMS, make_team
+    from uavsearch.teams import TEAMS
 
     args = evaluate_parser().parse_args(argv)
     teams = _parse_list(args.baselines)
     bad = [t for t in teams if t not in TEAMS]
     if bad or not (teams or args.runs):
-        return _error(f"--baselines: unknown team(s) {bad}; allowed: {', '.join(TEAMS)}")
-    if args.episodes < 1:
-        return _error("--episodes must be at least 1")
-    if args.threads < 1:
-        return _error("--threads must be at least 1")
+        return fail("evaluate.py", f"--baselines: unknown team(s) {bad}; allowed: {', '.join(TEAMS)}")
     try:
         sc = load_scenario(args.scenario, args.level)
         runs = [(label, run) for label, paths in _labelled(args.runs) for run in evaluation.find_runs(paths)]
         # each run's row name, from its config.yml alone: --reference is checked before anything is evaluated
         run_rows = [label or evaluation.run_algorithm(run)[0] for label, run in runs]
-    except (ConfigError, FileNotFoundError, ValueError) as err:
-        return _error(str(err))
+    except (ConfigError, OSError) as err:  # OSError: a --runs folder that cannot be listed or read
+        return fail("evaluate.py", err)
+    run_scenarios = []  # the evaluation scenario with the observation each run's policy trained on
+    for _, run in runs:
+        try:
+            run_scenarios.append(evaluation.scenario_for_run(run, sc, sc.level))
+        except ConfigError as err:
+            return fail("evaluate.py", f"{run}: {err}")
     if clash := sorted(set(teams) & set(run_rows)):
-        return _error(f"--runs: the row name(s) {clash} are also --baselines teams; give the runs another LABEL=")
+        return fail("evaluate.py", f"--runs: the row name(s) {clash} are also --baselines teams; give the runs "
+                                   "another LABEL=")
     row_names = list(dict.fromkeys(teams + run_rows))
     if args.reference is not None and args.reference not in row_names:
-        return _error(f"--reference: unknown team {args.reference!r}; allowed (the rows of this call): "
-                      f"{', '.join(row_names)}")
+        return fail("evaluate.py", f"--reference: unknown team {args.reference!r}; allowed (the rows of this call): "
+                                   f"{', '.join(row_names)}")
+    return lambda: _evaluate(args, argv, sc, teams, runs, run_rows, run_scenarios)
+
+
+def _evaluate(args: argparse.Namespace, argv: list[str], sc, teams: list[str], runs: list, run_rows: list[str],
+              run_scenarios: list) -> int:
+    from tqdm.auto import tqdm
+
+    from uavsearch import evaluation
+    from uavsearch.parallel import SearchParallelEnv
+    from uavsearch.teams import make_team
+
     if args.runs:
         import torch
 
@@ -101,16 +237,15 @@ def evaluate_main(argv: list[str]) -> int:
             episodes[name] = {args.seed: evaluation.evaluate(
                 make_env, lambda env, seed, name=name: make_team(name, env, seed), args.episodes, args.seed,
                 progress=bar)}
-        for (label, run), row in zip(runs, run_rows):
+        for (label, run), row, run_sc in zip(runs, run_rows, run_scenarios):
             _, seed, model = evaluation.load_run(run)
             bar.set_postfix_str(f"{row} s{seed}")
             try:
-                run_sc = evaluation.scenario_for_run(run, sc, sc.level)  # the observation as the policy saw it
                 eps = evaluation.evaluate(lambda run_sc=run_sc: make_env(shared=True, scenario=run_sc),
                                           lambda env, _seed, model=model: evaluation.TrainedTeam(model, env),
                                           args.episodes, args.seed, progress=bar)
             except (ValueError, ConfigError) as err:
-                return _error(f"{run}: {err}")
+                return fail("evaluate.py", f"{run}: {err}")
             episodes.setdefault(row, {})[(seed, str(run))] = eps
     rows = [evaluation.summarize(name, sc.name, sc.level, per_seed) for name, per_seed in episodes.items()]
     reference = episodes.get(args.reference)
@@ -135,28 +270,28 @@ def evaluate_main(argv: list[str]) -> int:
 def train_parser() -> argparse.ArgumentParser:
     from uavsearch.hparams import CONFIGS
 
-    p = argparse.ArgumentParser(prog="train.py", description="Train a Red team on a scenario; writes a run folder "
+    p = ArgumentParser(prog="train.py", description="Train a Red team on a scenario; writes a run folder "
                                 "(model.zip, config.yml, monitor.csv, tb/, checkpoints/).")
     p.add_argument("--algo", default="madsac", help=f"one of: {', '.join(CONFIGS)} (default: %(default)s)")
     p.add_argument("--scenario", default="surveillance", help="a shipped scenario name or a YAML path")
-    p.add_argument("--level", type=int, default=1)
-    p.add_argument("--timesteps", type=int, default=None,
+    p.add_argument("--level", type=positive_int, default=1)
+    p.add_argument("--timesteps", type=positive_int, default=None,
                    help="agent-steps to train (one step of one game copy = n_agents agent-steps); "
                         "default: the hparams' n_timesteps")
-    p.add_argument("--episodes", type=int, default=None, help="also stop after this many team episodes")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--log-dir", default="runs", help="runs go to LOG_DIR/ALGO/SCENARIO-LEVEL_sSEED/")
-    p.add_argument("--run-dir", default=None, help="an explicit run folder instead")
-    p.add_argument("--hparams", default=None, help="hyperparameter YAML (default: hparams/ALGO.yml)")
+    p.add_argument("--episodes", type=positive_int, default=None, help="also stop after this many team episodes")
+    p.add_argument("--seed", type=seed_int, default=0)
+    p.add_argument("--log-dir", type=output_dir, default="runs", help="runs go to LOG_DIR/ALGO/SCENARIO-LEVEL_sSEED/")
+    p.add_argument("--run-dir", type=output_dir, default=None, help="an explicit run folder instead")
+    p.add_argument("--hparams", type=yaml_file, default=None, help="hyperparameter YAML (default: hparams/ALGO.yml)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a hyperparameter, e.g. --set batch_size=64 --set policy.net_arch=[64,64] "
                         "--set env_kwargs.reward.target=2 (repeatable)")
-    p.add_argument("--n-envs", type=int, default=None, help="game copies (overrides the hparams' n_envs)")
-    p.add_argument("--save-freq", type=int, default=0, help="checkpoint every this many agent-steps (0: never)")
-    p.add_argument("--eval-freq", type=int, default=0,
+    p.add_argument("--n-envs", type=positive_int, default=None, help="game copies (overrides the hparams' n_envs)")
+    p.add_argument("--save-freq", type=non_negative_int, default=0, help="checkpoint every this many agent-steps (0: never)")
+    p.add_argument("--eval-freq", type=non_negative_int, default=0,
                    help="evaluate deterministically every this many agent-steps (SB3's EvalCallback: "
                         "evaluations.npz, best_model.zip, TensorBoard eval/; 0: never)")
-    p.add_argument("--eval-episodes", type=int, default=None,
+    p.add_argument("--eval-episodes", type=positive_int, default=None,
                    help="team episodes per evaluation (default 20; with --optimize, per tuning evaluation, default "
                         f"{TUNE_EPISODES}: {halfwidth_note(TUNE_EPISODES)})")
     p.add_argument("--resume", default=None, metavar="RUN_FOLDER",
@@ -164,8 +299,8 @@ def train_parser() -> argparse.ArgumentParser:
                         "replay buffer as one pair), with the arguments in its config.yml unless given again, up to "
                         "its budget: --timesteps and --episodes count the whole run. A checkpoint .zip resumes "
                         "from that one. A run whose budget is met is left as it is (exit 0)")
-    p.add_argument("--device", default="cpu", help="cpu (default), cuda, cuda:N or auto")
-    p.add_argument("--threads", type=int, default=1,
+    p.add_argument("--device", type=device_name, default="cpu", help="cpu (default), cuda, cuda:N or auto")
+    p.add_argument("--threads", type=threads_int, default=1,
                    help="torch CPU threads (default 1: small nets on a few cores run fastest single-threaded)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     _optimize_arguments(p)
@@ -192,19 +327,19 @@ def _optimize_arguments(p: argparse.ArgumentParser) -> None:
         "the same for every trial). A study goes to LOG_DIR/optuna/STUDY/: trials/, trials.csv, best.yml (train.py "
         "--hparams best.yml trains the winner as tuned), PNG plots.")
     g.add_argument("--optimize", action="store_true", help="run an Optuna study instead of one training run")
-    g.add_argument("--n-trials", type=int, default=None, help="trials per worker process")
-    g.add_argument("--max-total-trials", type=int, default=None,
+    g.add_argument("--n-trials", type=positive_int, default=None, help="trials per worker process")
+    g.add_argument("--max-total-trials", type=positive_int, default=None,
                    help="trials of the whole study (every worker and machine): workers stop when it is reached")
-    g.add_argument("--n-jobs", type=int, default=1, help="worker processes on this machine (default 1)")
+    g.add_argument("--n-jobs", type=bounded_int(1, 256), default=1, help="worker processes on this machine (default 1)")
     g.add_argument("--sampler", default=None, choices=SAMPLERS,
                    help="default: tpe (nsgaii with two objectives, in generations of max(10, 2 x --n-startup-trials) "
                         "trials); grid needs choices or steps")
     g.add_argument("--pruner", default=None, choices=PRUNERS,
                    help="on the intermediate evaluations; default: median (none with two objectives: Optuna cannot "
                         "prune a multi-objective trial, so any other is refused there)")
-    g.add_argument("--n-startup-trials", type=int, default=5,
+    g.add_argument("--n-startup-trials", type=non_negative_int, default=5,
                    help="random trials before TPE models, and trials the pruner waits for (default 5)")
-    g.add_argument("--n-evaluations", type=int, default=5,
+    g.add_argument("--n-evaluations", type=positive_int, default=5,
                    help="evaluations per trial, evenly over the budget (agent-steps, or --episodes if given); each is "
                         "reported to the pruner, the last is the objective, the best is kept beside it (default 5)")
     g.add_argument("--objectives", default="success",
@@ -212,13 +347,14 @@ def _optimize_arguments(p: argparse.ArgumentParser) -> None:
                         "success,completion is the paper's pair, multi-objective with NSGA-II and no pruning "
                         "(completion: mean minutes over the successful tuning episodes, T_max if none) "
                         "(default: %(default)s)")
-    g.add_argument("--search-space", default=None, help="search space YAML (default: hparams/search/ALGO.yml)")
-    g.add_argument("--study-name", default=None, help="default: ALGO-SCENARIO-LEVEL")
-    g.add_argument("--storage", default=None,
+    g.add_argument("--search-space", type=yaml_file, default=None,
+                   help="search space YAML (default: hparams/search/ALGO.yml)")
+    g.add_argument("--study-name", type=name_part, default=None, help="default: ALGO-SCENARIO-LEVEL")
+    g.add_argument("--storage", type=storage_url, default=None,
                    help="default: a journal file in the study folder (several workers on one machine); FILE.log: a "
                         "journal file there; postgresql+psycopg2://USER@HOST/DB for workers on many machines (each "
                         "runs the same command); sqlite:///FILE (one worker only)")
-    g.add_argument("--heartbeat-interval", type=int, default=60,
+    g.add_argument("--heartbeat-interval", type=positive_int, default=60,
                    help="PostgreSQL/MySQL: seconds between a running trial's heartbeats; a trial silent for twice "
                         "that (its worker killed) is failed and retried (default 60)")
 
@@ -233,13 +369,14 @@ def _train_args(a: argparse.Namespace, **changes):
     return TrainArgs(**{**fields, **changes})
 
 
-def optimize_main(a: argparse.Namespace, argv: list[str]) -> Path:
-    """``train.py --optimize ...``: an Optuna study (uavsearch.tune); returns the study folder."""
+def study_spec(a: argparse.Namespace, argv: list[str]):
+    """The checked :class:`uavsearch.tune.study.StudySpec` of ``train.py --optimize ...`` (ConfigError otherwise):
+    objectives, hparams, the search space at every range end and choice, and the study's flags."""
     from uavsearch.hparams import load_hparams
     from uavsearch.tune import OBJECTIVES
     from uavsearch.tune.objective import TrialSetup
     from uavsearch.tune.space import check_values, load_space
-    from uavsearch.tune.study import StudySpec, optimize
+    from uavsearch.tune.study import StudySpec, check_spec
 
     objectives = tuple(_parse_list(a.objectives))
     if not objectives or any(o not in OBJECTIVES for o in objectives) or len(set(objectives)) != len(objectives):
@@ -255,7 +392,6 @@ def optimize_main(a: argparse.Namespace, argv: list[str]) -> Path:
         cfg = load_hparams(a.algo, base.name, a.hparams, merge(user, overrides))
         return load_scenario(base, a.level, **cfg.env_kwargs) if cfg.env_kwargs else base
 
-    build({})
     space = load_space(a.algo, a.search_space)
     check_values(space, build)
     setup = TrialSetup(train=args, space=space, trials_dir=str(Path(a.log_dir) / "optuna" / name / "trials"),
@@ -266,44 +402,78 @@ def optimize_main(a: argparse.Namespace, argv: list[str]) -> Path:
                      pruner=a.pruner or ("none" if multi else "median"), n_startup_trials=a.n_startup_trials,
                      heartbeat_interval=a.heartbeat_interval, threads=a.threads, seed=a.seed,
                      command=" ".join(shlex.quote(x) for x in ["python", "train.py", *argv]))
-    return optimize(spec, progress=not a.no_progress)
+    check_spec(spec)
+    from uavsearch.experiment import prepare
+
+    prepare(args)  # what every trial trains, besides the search space's values (device, combinations ...)
+    return spec
 
 
 def train_main(argv: list[str]) -> int:
-    from uavsearch.experiment import train
+    job = prepare_train(argv)
+    return job if isinstance(job, int) else job()
 
+
+def _saved_defaults(p: argparse.ArgumentParser, saved: dict, where: str) -> dict:
+    """A resumed run's saved arguments, each checked by its flag's own type: a config.yml edited by hand cannot
+    smuggle a value past the command line's checks."""
+    out = {}
+    for action in p._actions:  # argparse keeps no public list of its arguments
+        if action.dest not in saved or saved[action.dest] is None:
+            continue
+        value = saved[action.dest]
+        if isinstance(action, argparse._AppendAction):  # --set: checked as a list by saved_train_args
+            out[action.dest] = value
+            continue
+        if isinstance(value, bool) or not isinstance(value, (str, int)):
+            raise ConfigError(f"{where}: args.{action.dest} = {value!r}; allowed: what train.py writes there")
+        try:
+            out[action.dest] = action.type(str(value)) if action.type is not None else str(value)
+        except argparse.ArgumentTypeError as err:
+            raise ConfigError(f"{where}: args.{action.dest} = {value!r}: {err}") from None
+        if action.choices is not None and out[action.dest] not in action.choices:
+            raise ConfigError(f"{where}: args.{action.dest} = {value!r}; allowed: {', '.join(action.choices)}")
+    return out
+
+
+def prepare_train(argv: list[str]) -> Job | int:
+    """Check ``train.py``'s command line (with ``--resume``, the run's saved arguments too; with ``--optimize``, the
+    study) and write nothing: exit status 2 after a one-line error, or the job that trains (or tunes)."""
     p = train_parser()
     a = p.parse_args(argv)
-    if a.resume:  # the run's own arguments are the defaults: `train.py --resume RUN` is the same run, continued
-        from uavsearch.checkpoints import saved_train_args
-
-        try:
-            p.set_defaults(**saved_train_args(a.resume))
-        except ConfigError as err:
-            print(f"train.py: error: {err}", file=sys.stderr)
-            return 2
-        a = p.parse_args(argv)
-    for name in ("threads", "eval_episodes"):
-        if getattr(a, name) is not None and getattr(a, name) < 1:
-            print(f"train.py: error: --{name.replace('_', '-')} must be at least 1", file=sys.stderr)
-            return 2
-    if a.eval_freq < 0:
-        print("train.py: error: --eval-freq must be at least 0 (0: no evaluation)", file=sys.stderr)
-        return 2
-    import torch
-
-    torch.set_num_threads(a.threads)
-    optimize_only = [f for f in ("n_trials", "max_total_trials", "search_space", "study_name", "storage", "sampler",
-                                 "pruner") if getattr(a, f) is not None]
-    if optimize_only and not a.optimize:
-        print(f"train.py: error: --{optimize_only[0].replace('_', '-')} needs --optimize", file=sys.stderr)
-        return 2
     try:
-        out = optimize_main(a, argv) if a.optimize else train(_train_args(a), argv)
+        if a.resume:  # the run's own arguments are the defaults: `train.py --resume RUN` is the same run, continued
+            from uavsearch.checkpoints import saved_train_args
+
+            p.set_defaults(**_saved_defaults(p, saved_train_args(a.resume), f"--resume {a.resume!r}: config.yml"))
+            a = p.parse_args(argv)
+        optimize_only = [f for f in ("n_trials", "max_total_trials", "search_space", "study_name", "storage",
+                                     "sampler", "pruner") if getattr(a, f) is not None]
+        if optimize_only and not a.optimize:
+            raise ConfigError(f"--{optimize_only[0].replace('_', '-')} needs --optimize")
+        if a.optimize:
+            spec = study_spec(a, argv)
+        else:
+            from uavsearch.experiment import prepare
+
+            plan = prepare(_train_args(a))
     except ConfigError as err:
-        print(f"train.py: error: {err}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        return 130
-    print(f"wrote {out}")
-    return 0
+        return fail("train.py", err)
+
+    def job() -> int:
+        import torch
+
+        from uavsearch.experiment import run
+        from uavsearch.tune.study import optimize
+
+        torch.set_num_threads(a.threads)
+        try:
+            out = optimize(spec, progress=not a.no_progress) if a.optimize else run(plan, argv)
+        except ConfigError as err:  # found only on the way (a study's storage, say)
+            return fail("train.py", err)
+        except KeyboardInterrupt:
+            return 130
+        print(f"wrote {out}")
+        return 0
+
+    return job

@@ -12,6 +12,7 @@ import dataclasses
 import math
 import types
 import typing
+from pathlib import Path
 from typing import Any, Literal, TypeVar, Union, get_args, get_origin, get_type_hints
 
 T = TypeVar("T")
@@ -79,6 +80,8 @@ def _convert(value: Any, tp: Any, where: str, meta: dict) -> Any:
     if tp is dict or origin is dict:  # a free mapping, validated by whoever consumes it (e.g. Scenario overrides)
         if not isinstance(value, dict):
             raise ConfigError(f"{where} must be a mapping, got {value!r}")
+        if bad := [k for k in value if not isinstance(k, str)]:  # its keys become keyword arguments
+            raise ConfigError(f"{where}: the key(s) {', '.join(map(repr, bad))} are not field names")
         return dict(value)
     if tp is bool:
         if not isinstance(value, bool):
@@ -157,17 +160,84 @@ def merge(base: dict, override: dict) -> dict:
 
 
 def parse_assignments(items: typing.Iterable[str], where: str = "--set") -> dict:
-    """``["uav.speed_kmh=200", "reward.target=2"]`` -> nested dict; values parsed as YAML scalars."""
+    """``["uav.speed_kmh=200", "reward.target=2"]`` -> nested dict; values parsed as YAML (flow) values."""
     import yaml
 
     out: dict = {}
     for item in items:
         if "=" not in item:
-            raise ConfigError(f"{where} expects key=value, got {item!r}")
+            raise ConfigError(f"{where} expects KEY=VALUE, got {item!r}")
         key, raw = item.split("=", 1)
         parts = key.strip().split(".")
+        if not all(parts):
+            raise ConfigError(f"{where} {item!r}: the key must be dotted field names (e.g. policy.net_arch), "
+                              f"got {key!r}")
+        try:
+            value = yaml.safe_load(raw)
+        except yaml.YAMLError as err:
+            raise ConfigError(f"{where} {item!r}: the value is not YAML ({_yaml_problem(err)}, column "
+                              f"{_yaml_position(err, raw)[1]}); allowed: a YAML value such as 64, 0.5, true, "
+                              "[64, 64]") from None
         node = out
-        for p in parts[:-1]:
+        for i, p in enumerate(parts[:-1]):
             node = node.setdefault(p, {})
-        node[parts[-1]] = yaml.safe_load(raw)
+            if not isinstance(node, dict):
+                raise ConfigError(f"{where} {item!r}: {'.'.join(parts[:i + 1])} is set to a value elsewhere, so it "
+                                  "has no fields to set")
+        node[parts[-1]] = value
     return out
+
+
+def _yaml_position(err: Exception, text: str) -> tuple[int, int]:
+    """(line, column), 1-based, of a YAML error: from its mark, or (a reader error) from its character offset."""
+    mark = getattr(err, "problem_mark", None) or getattr(err, "context_mark", None)
+    if mark is not None:
+        return mark.line + 1, mark.column + 1
+    pos = getattr(err, "position", None)
+    if pos is None:
+        return 1, 1
+    before = text[:pos]
+    return before.count("\n") + 1, pos - (before.rfind("\n") + 1) + 1
+
+
+def _yaml_problem(err: Exception) -> str:
+    problem = getattr(err, "problem", None)
+    if problem:
+        return str(problem)
+    if getattr(err, "reason", None):  # yaml.reader.ReaderError: a character YAML does not allow
+        return f"unacceptable character {getattr(err, 'character', '')!r}: {err.reason}"
+    return str(err).splitlines()[0]
+
+
+def read_yaml(path: str | Path, what: str) -> dict:
+    """The mapping in YAML file ``path``; a file that cannot be read, is not YAML or not a mapping raises
+    :class:`ConfigError` naming the file (``FILE:LINE:COLUMN`` for a syntax error) and ``what`` it should hold.
+
+    An empty file is an empty mapping. Every loader of a user's YAML goes through here, so that a broken file is
+    one clear error, never a traceback from yaml.
+
+    :param what: what the file holds, for the message, e.g. "a scenario (a mapping of Scenario fields)"
+    """
+    import yaml
+
+    try:
+        text = Path(path).read_text(encoding="utf-8")
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"{path}: not a text file (byte {err.start} is not UTF-8); allowed: {what} in YAML") from None
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot be read ({err.strerror or err}); allowed: a readable YAML file holding "
+                          f"{what}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as err:
+        line, column = _yaml_position(err, text)
+        raise ConfigError(f"{path}:{line}:{column}: not valid YAML ({_yaml_problem(err)}); allowed: {what}") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: nested too deeply to read; allowed: {what}") from None
+    if data is None:
+        return {}
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: holds a {type(data).__name__}, not a mapping; allowed: {what}")
+    if bad := [k for k in data if not isinstance(k, str)]:
+        raise ConfigError(f"{path}: the key(s) {', '.join(map(repr, bad))} are not names; allowed: {what}")
+    return data

@@ -37,10 +37,8 @@ it also counts the entropy bonus, a near-constant offset across the candidates o
 
 from __future__ import annotations
 
-import argparse
 import copy
 import math
-import sys
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
@@ -307,34 +305,40 @@ def write(states: list[ProbedState], summary: dict, out: Path, header: str) -> N
 
 
 def main(argv: list[str] | None = None) -> int:
+    job = prepare(argv)
+    return job if isinstance(job, int) else job()
+
+
+def prepare(argv: list[str] | None = None):
+    """Check the probe's command line (the run or team, its scenario and observation) and write nothing: exit status
+    2 after a one-line error, or the job that probes and writes ``probe.csv`` and ``summary.md``."""
+    from uavsearch.cli import ArgumentParser, bounded_float, fail, output_dir, positive_int, seed_int
     from uavsearch.teams import TEAMS, make_team
 
-    p = argparse.ArgumentParser(prog="python -m uavsearch.critic_probe", description=__doc__.splitlines()[0])
+    p = ArgumentParser(prog="python -m uavsearch.critic_probe", description=__doc__.splitlines()[0])
     p.add_argument("run", help=f"a run folder written by train.py (madsac, sac or maddpg), or a team: "
                                f"{', '.join(TEAMS)}")
     p.add_argument("--scenario", default=None,
                    help="a scenario name or YAML (default: a run's own, as trained; surveillance for a team)")
-    p.add_argument("--level", type=int, default=None, help="with --scenario (default 1)")
-    p.add_argument("--episodes", type=int, default=20)
-    p.add_argument("--seed", type=int, default=20000, help="first episode seed (away from evaluation's 0..)")
-    p.add_argument("--every", type=int, default=6, help="probe every this many steps")
-    p.add_argument("--rollouts", type=int, default=6, help="Monte Carlo rollouts per candidate")
-    p.add_argument("--gamma", type=float, default=None, help="default: the run's discount; 0.95 for a team (Table 7)")
+    p.add_argument("--level", type=positive_int, default=None, help="with --scenario (default 1)")
+    p.add_argument("--episodes", type=positive_int, default=20)
+    p.add_argument("--seed", type=seed_int, default=20000, help="first episode seed (away from evaluation's 0..)")
+    p.add_argument("--every", type=positive_int, default=6, help="probe every this many steps")
+    p.add_argument("--rollouts", type=positive_int, default=6, help="Monte Carlo rollouts per candidate")
+    p.add_argument("--gamma", type=bounded_float(0.0, 1.0), default=None,
+                   help="default: the run's discount; 0.95 for a team (Table 7)")
     p.add_argument("--keep-truth", action="store_true",
                    help="start the rollouts from the true game, not a determinization (clairvoyant: for comparison)")
-    p.add_argument("--out", default=None, help="default: RUN/critic_probe, or out/critic_probe/TEAM")
+    p.add_argument("--out", type=output_dir, default=None,
+                   help="default: RUN/critic_probe, or out/critic_probe/TEAM")
     p.add_argument("--no-progress", action="store_true")
     a = p.parse_args(argv)
     import torch
-    from tqdm import tqdm
 
     from uavsearch.config import ConfigError
     from uavsearch.scenario import load_scenario
 
-    for name in ("episodes", "every", "rollouts"):
-        if getattr(a, name) < 1:
-            print(f"critic_probe: error: --{name} must be at least 1", file=sys.stderr)
-            return 2
+    prog = p.prog
     torch.set_num_threads(1)
     run = Path(a.run)
     model = team = None
@@ -343,27 +347,23 @@ def main(argv: list[str] | None = None) -> int:
             level = a.level if a.level is not None else 1
             sc = load_scenario(a.scenario or "surveillance", level)
         except ConfigError as err:
-            print(f"critic_probe: error: {err}", file=sys.stderr)
-            return 2
+            return fail(prog, err)
         gamma = a.gamma if a.gamma is not None else 0.95
         env = SearchParallelEnv(sc, level, "continuous", shared_spaces=True)
         team = make_team(a.run, env, 0)
         out = Path(a.out) if a.out else Path("out") / "critic_probe" / a.run
         what = f"the {a.run} team (no critic)"
     else:
-        if not (run / "model.zip").exists() or not (run / "config.yml").exists():
-            print(f"critic_probe: error: {str(run)!r} is not a run folder (model.zip and config.yml, as train.py "
-                  f"writes) nor a team ({', '.join(TEAMS)})", file=sys.stderr)
-            return 2
+        if not (run / "model.zip").is_file() or not (run / "config.yml").is_file():
+            return fail(prog, f"{str(run)!r} is not a run folder (model.zip and config.yml, as train.py writes) nor "
+                              f"a team ({', '.join(TEAMS)})")
         try:
             algo, run_seed, model = load_run(run)
         except ValueError as err:
-            print(f"critic_probe: error: {err}", file=sys.stderr)
-            return 2
+            return fail(prog, err)
         if not hasattr(model, "critic"):  # PPO's value function takes no action
-            print(f"critic_probe: error: {run}: {algo} has no Q critic to probe; allowed: madsac, sac, maddpg (or a "
-                  f"team, for the returns alone)", file=sys.stderr)
-            return 2
+            return fail(prog, f"{run}: {algo} has no Q critic to probe; allowed: madsac, sac, maddpg (or a team, for "
+                              "the returns alone)")
         try:
             if a.scenario is None:  # the run's own game, reward weights included (the units its critic learned)
                 sc = trained_scenario(run)
@@ -372,17 +372,21 @@ def main(argv: list[str] | None = None) -> int:
                 level = a.level if a.level is not None else 1
                 sc = scenario_for_run(run, a.scenario, level)
         except ConfigError as err:
-            print(f"critic_probe: error: {err}", file=sys.stderr)
-            return 2
+            return fail(prog, err)
         gamma = a.gamma if a.gamma is not None else float(model.gamma)
         env = SearchParallelEnv(sc, level, "continuous", shared_spaces=True)
         try:
             TrainedTeam(model, env)  # the observation must be the one the run trained on
         except ValueError as err:
-            print(f"critic_probe: error: {run}: {err}", file=sys.stderr)
-            return 2
+            return fail(prog, f"{run}: {err}")
         out = Path(a.out) if a.out else run / "critic_probe"
         what = f"{run} ({algo}, seed {run_seed})"
+    return lambda: _probe(a, env, model, team, gamma, sc, level, out, what)
+
+
+def _probe(a, env: SearchParallelEnv, model, team, gamma: float, sc, level: int, out: Path, what: str) -> int:
+    from tqdm import tqdm
+
     states = []
     for e in tqdm(range(a.episodes), desc="critic probe", unit="ep", disable=a.no_progress):
         states += probe_episode(env, model, a.seed + e, a.every, a.rollouts, gamma, first_agent=e, team=team,

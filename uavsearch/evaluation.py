@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+from uavsearch.config import ConfigError, read_yaml
 from uavsearch.parallel import SearchParallelEnv
 from uavsearch.stats import mcnemar_exact, paired_bootstrap_diff, t_halfwidth, t_interval, wilson_interval
 
@@ -105,16 +106,27 @@ def find_runs(paths) -> list[Path]:
 
 def run_algorithm(run_dir: Path) -> tuple[str, int]:
     """(algorithm name, training seed) of a run folder, from its ``config.yml`` (the model is not loaded)."""
-    import yaml
-
     from uavsearch.algos import ALGOS
 
-    with open(Path(run_dir) / "config.yml") as fh:
-        cfg = yaml.safe_load(fh)
-    algo = cfg["algo"]
-    if algo not in ALGOS:
-        raise ValueError(f"{run_dir}: unknown algorithm {algo!r} in config.yml; allowed: {', '.join(ALGOS)}")
-    return algo, int(cfg["seed"])
+    cfg = run_config(run_dir)
+    algo, seed = cfg.get("algo"), cfg.get("seed")
+    if not isinstance(algo, str) or algo not in ALGOS:
+        raise ConfigError(f"{run_dir}: unknown algorithm {algo!r} in config.yml; allowed: {', '.join(ALGOS)}")
+    if isinstance(seed, bool) or not isinstance(seed, int):
+        raise ConfigError(f"{run_dir}: config.yml's seed = {seed!r}; allowed: an integer (as train.py writes it)")
+    return algo, seed
+
+
+def run_config(run_dir: Path) -> dict:
+    """A run folder's ``config.yml`` (ConfigError naming the file when it is missing, broken or not a mapping)."""
+    return read_yaml(Path(run_dir) / "config.yml", "a run's config: the mapping train.py writes")
+
+
+def _run_scenario(run_dir: Path) -> dict:
+    trained = run_config(run_dir).get("scenario") or {}
+    if not isinstance(trained, dict):
+        raise ConfigError(f"{run_dir}: config.yml's scenario = {trained!r}; allowed: a mapping of Scenario fields")
+    return dict(trained)
 
 
 def load_run(run_dir: Path, device: str = "cpu"):
@@ -129,12 +141,9 @@ def observation_overrides(run_dir: Path) -> dict:
     """The scenario fields of a run's training that shape the observation (``scenario.OBSERVATION_FIELDS``, as
     resolved in its ``config.yml``): the run is evaluated with these on the evaluation scenario, whose other fields
     (force, UUV, levels ...) stay as asked."""
-    import yaml
-
     from uavsearch.scenario import OBSERVATION_FIELDS
 
-    with open(run_dir / "config.yml") as fh:
-        trained = (yaml.safe_load(fh) or {}).get("scenario") or {}
+    trained = _run_scenario(run_dir)
     return {k: trained[k] for k in OBSERVATION_FIELDS if k in trained}
 
 
@@ -148,13 +157,13 @@ def scenario_for_run(run_dir: Path, scenario, level: int):
 
 def trained_scenario(run_dir: Path):
     """The run's own scenario as it trained on it (every field of its ``config.yml``, reward weights included)."""
-    import yaml
-
     from uavsearch.scenario import load_scenario
 
-    with open(run_dir / "config.yml") as fh:
-        trained = dict((yaml.safe_load(fh) or {})["scenario"])
-    name, level = trained.pop("name"), int(trained.pop("level"))
+    trained = _run_scenario(run_dir)
+    name, level = trained.pop("name", None), trained.pop("level", None)
+    if not isinstance(name, str) or isinstance(level, bool) or not isinstance(level, int):
+        raise ConfigError(f"{run_dir}: config.yml's scenario has name = {name!r}, level = {level!r}; allowed: a "
+                          "scenario name and an integer level (as train.py writes them)")
     trained.pop("mode", None)  # the shipped scenario's name fixes it
     return load_scenario(name, level, **trained)
 

@@ -23,6 +23,7 @@ import shlex
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import yaml
 
@@ -81,8 +82,79 @@ def run_name(args: TrainArgs, scenario_name: str) -> Path:
     return Path(args.log_dir) / args.algo / f"{scenario_name}-{args.level}_s{args.seed}"
 
 
+@dataclass(frozen=True)
+class TrainPlan:
+    """A training run whose input is checked (:func:`prepare`): nothing of it is written yet."""
+
+    args: TrainArgs
+    cfg: Any  # the resolved hparams dataclass (uavsearch.hparams.CONFIGS[algo])
+    scenario: Any  # the resolved Scenario (env_kwargs applied)
+    device: str
+    run_dir: Path
+    resumed_dir: Path | None = None  # the run that --resume names (None without --resume)
+    resume: Any = None  # its checkpoint (uavsearch.checkpoints.Checkpoint), None to train it from the start
+    previous: dict = dataclasses.field(default_factory=dict)  # the resumed run's config.yml
+
+
+def prepare(args: TrainArgs) -> TrainPlan:
+    """Check everything a run needs before anything is written (ConfigError naming the argument, key or file):
+    the algorithm, scenario, hparams and overrides, their combination, the device and the run to resume."""
+    from uavsearch import checkpoints
+    from uavsearch.config import _check_range, merge, parse_assignments, read_yaml
+
+    algos = algorithms()
+    if args.algo not in algos:
+        raise ConfigError(f"unknown algorithm {args.algo!r}; allowed: {', '.join(algos)}")
+    base = load_scenario(args.scenario, args.level)
+    overrides = parse_assignments(args.set)
+    cfg = load_hparams(args.algo, base.name, args.hparams, overrides)
+    if args.n_envs is not None:
+        n_envs = next(f for f in dataclasses.fields(cfg) if f.name == "n_envs")
+        _check_range(args.n_envs, dict(n_envs.metadata), "--n-envs")
+        cfg = load_hparams(args.algo, base.name, args.hparams, merge(overrides, {"n_envs": args.n_envs}))
+    scenario = load_scenario(base, args.level, **cfg.env_kwargs) if cfg.env_kwargs else base
+    _check_combination(args.algo, cfg, scenario)
+    device = resolve_device(args.device)
+    run_dir = Path(args.run_dir) if args.run_dir else run_name(args, base.name)
+    if not args.resume:
+        return TrainPlan(args, cfg, scenario, device, run_dir)
+    resumed_dir, resume = checkpoints.checkpoint_to_resume(Path(args.resume))
+    run_dir = Path(args.run_dir) if args.run_dir else resumed_dir
+    config = run_dir / "config.yml"
+    previous = read_yaml(config, "a run's config: the mapping train.py writes") if config.is_file() else {}
+    return TrainPlan(args, cfg, scenario, device, run_dir, resumed_dir, resume, previous)
+
+
+def _check_combination(algo: str, cfg, scenario) -> None:
+    """Hparams that each pass on their own but not together, or not with this scenario."""
+    from uavsearch.algos import ON_POLICY
+
+    if algo in ON_POLICY and scenario.obs_advice:
+        raise ConfigError(f"env_kwargs.obs_advice = true is for the advised SAC actor, not {algo!r}; allowed: false")
+    if cfg.policy.advice_gain and algo not in ("sac", "madsac"):
+        raise ConfigError(f"policy.advice_gain = {cfg.policy.advice_gain}: the advised actor is for sac and madsac "
+                          f"(a stochastic SAC actor), not {algo!r}; allowed: 0 for {algo}")
+    if cfg.policy.advice_gain and not scenario.obs_advice:
+        raise ConfigError(f"policy.advice_gain = {cfg.policy.advice_gain} needs the advice in the observation: "
+                          "set env_kwargs.obs_advice=true")
+    per_agent = getattr(cfg, "advice_weight_per_agent", ())
+    n_agents = scenario.n_uavs + scenario.n_helicopters
+    if per_agent and len(per_agent) != n_agents:
+        raise ConfigError(f"advice_weight_per_agent = {list(per_agent)}; allowed: one weight per agent of a copy "
+                          f"({n_agents})")
+    if (getattr(cfg, "advice_weight", 0) or any(per_agent)) and not cfg.policy.advice_gain:
+        raise ConfigError("advice_weight > 0 needs the advised actor: set policy.advice_gain > 0 (and "
+                          "env_kwargs.obs_advice=true); allowed without it: 0")
+
+
 def train(args: TrainArgs, argv: list[str] | None = None, callbacks=()) -> Path:
-    """Train one run; returns its folder. Ctrl-C saves a checkpoint (model and replay buffer) and re-raises.
+    """Train one run (:func:`prepare`, then :func:`run`); returns its folder."""
+    return run(prepare(args), argv, callbacks)
+
+
+def run(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
+    """Train the run that :func:`prepare` checked; returns its folder. Ctrl-C saves a checkpoint (model and replay
+    buffer) and re-raises.
 
     With ``args.resume`` the run continues from its newest complete checkpoint up to its budget: ``timesteps``
     agent-steps and ``episodes`` team episodes in all, counting what it had done; a run whose budget is met is left
@@ -94,33 +166,18 @@ def train(args: TrainArgs, argv: list[str] | None = None, callbacks=()) -> Path:
     from stable_baselines3.common.callbacks import CallbackList, StopTrainingOnMaxEpisodes
 
     from uavsearch import checkpoints
-    from uavsearch.config import parse_assignments
-    from uavsearch.vec import make_vec_env
-
     from uavsearch.algos import ON_POLICY
-    from uavsearch.vec import TRAIN_SEED_STRIDE
+    from uavsearch.vec import TRAIN_SEED_STRIDE, make_vec_env
 
-    algos = algorithms()
-    if args.algo not in algos:
-        raise ConfigError(f"unknown algorithm {args.algo!r}; allowed: {', '.join(algos)}")
-    base = load_scenario(args.scenario, args.level)
-    cfg = load_hparams(args.algo, base.name, args.hparams, parse_assignments(args.set))
-    if args.n_envs is not None:
-        cfg = dataclasses.replace(cfg, n_envs=args.n_envs)
-    scenario = load_scenario(base, args.level, **cfg.env_kwargs) if cfg.env_kwargs else base
-    device = resolve_device(args.device)
-    run_dir = Path(args.run_dir) if args.run_dir else run_name(args, base.name)
-    resume = None
-    if args.resume:
-        resumed_dir, resume = checkpoints.checkpoint_to_resume(Path(args.resume))
-        run_dir = Path(args.run_dir) if args.run_dir else resumed_dir
-        if resume is None:
-            print(f"{resumed_dir}: no complete checkpoint yet; training the run from the start", file=sys.stderr)
-            checkpoints.remove_partial_files(resumed_dir)
+    args, cfg, scenario, device, run_dir = plan.args, plan.cfg, plan.scenario, plan.device, plan.run_dir
+    resumed_dir, resume = plan.resumed_dir, plan.resume
+    if args.resume and resume is None:
+        print(f"{resumed_dir}: no complete checkpoint yet; training the run from the start", file=sys.stderr)
+        checkpoints.remove_partial_files(resumed_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     total = args.timesteps if args.timesteps is not None else cfg.n_timesteps
 
-    algo_cls = algos[args.algo]
+    algo_cls = algorithms()[args.algo]
     n_agents = scenario.n_uavs + scenario.n_helicopters
     model, start, done, part = None, 0, 0, 0  # done: team episodes before this part; part: 0 for the run's first
     if resume is not None:
@@ -189,9 +246,7 @@ def train(args: TrainArgs, argv: list[str] | None = None, callbacks=()) -> Path:
         warm_value(model, cfg.distill.value_timesteps)
 
     command = " ".join(shlex.quote(a) for a in ["python", "train.py", *(argv or [])])
-    previous = {}
-    if args.resume and (run_dir / "config.yml").is_file():
-        previous = yaml.safe_load((run_dir / "config.yml").read_text()) or {}
+    previous = plan.previous
     config = {
         "command": previous.get("command", command),  # the run's own command; its resumes are listed below
         "args": dataclasses.asdict(args), "algo": args.algo, "level": args.level, "seed": args.seed,
@@ -249,12 +304,6 @@ def _advised(algo: str, cfg, scenario, kwargs: dict):
     from uavsearch.algos.advice import AdvisedSACPolicy
     from uavsearch.game.world import advice_columns
 
-    if algo not in ("sac", "madsac"):
-        raise ConfigError(f"policy.advice_gain = {cfg.policy.advice_gain}: the advised actor is for sac and madsac "
-                          f"(a stochastic SAC actor), not {algo!r}; allowed: 0 for {algo}")
-    if not scenario.obs_advice:
-        raise ConfigError(f"policy.advice_gain = {cfg.policy.advice_gain} needs the advice in the observation: "
-                          "set env_kwargs.obs_advice=true")
     kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], "advice_columns": list(advice_columns(scenario, True)),
                                "advice_gain": cfg.policy.advice_gain}
     return AdvisedSACPolicy if algo == "sac" else "MlpPolicy"
@@ -288,8 +337,6 @@ def _on_policy(algo: str, cfg, scenario, env, kwargs: dict):
     from uavsearch.algos.ppo import MAPPOPolicy, MaskedActorCriticPolicy
     from uavsearch.vec import StateObservation
 
-    if scenario.obs_advice:
-        raise ConfigError(f"env_kwargs.obs_advice = true is for the advised SAC actor, not {algo!r}; allowed: false")
     extra = {"action_masks": type_action_masks(env.action_space.shape[0])} if cfg.mask_unused_actions else {}
     policy = MaskedActorCriticPolicy
     if algo == "mappo":

@@ -13,9 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-import yaml
-
-from uavsearch.config import ConfigError, from_dict, merge
+from uavsearch.config import ConfigError, from_dict, merge, read_yaml
 
 HPARAMS_DIR = Path(__file__).resolve().parents[1] / "hparams"
 ACTIVATIONS = ("relu", "tanh", "elu")
@@ -64,6 +62,17 @@ class OffPolicyConfig:
                 "policy_kwargs": self.policy.to_kwargs()}
 
 
+def _auto_init(text: str) -> float | None:
+    """The initial temperature of SB3's ``ent_coef = "auto_<init>"``, or None when ``text`` is not of that form."""
+    import math
+
+    try:
+        init = float(text.removeprefix("auto_")) if text.startswith("auto_") else None
+    except ValueError:
+        return None
+    return init if init is not None and math.isfinite(init) and init > 0 else None
+
+
 @dataclass(frozen=True)
 class SACConfig(OffPolicyConfig):
     ent_coef: str | float = "auto"  # "auto", "auto_<init>" or a fixed float
@@ -72,9 +81,12 @@ class SACConfig(OffPolicyConfig):
     def validate(self) -> None:
         for name in ("ent_coef", "target_entropy"):
             v = getattr(self, name)
-            if isinstance(v, str) and not (v == "auto" or (name == "ent_coef" and v.startswith("auto_"))):
-                allowed = "'auto', 'auto_<init>'" if name == "ent_coef" else "'auto'"
+            if isinstance(v, str) and not (v == "auto" or (name == "ent_coef" and _auto_init(v) is not None)):
+                allowed = "'auto', 'auto_<init>' (init a number > 0)" if name == "ent_coef" else "'auto'"
                 raise ConfigError(f"{type(self).__name__}.{name} = {v!r}; allowed: {allowed} or a number")
+        if isinstance(self.ent_coef, float) and self.ent_coef < 0:
+            raise ConfigError(f"{type(self).__name__}.ent_coef = {self.ent_coef!r}; allowed: a number >= 0, 'auto' or "
+                              "'auto_<init>'")
 
     def sb3_kwargs(self) -> dict:
         return {**super().sb3_kwargs(), "ent_coef": self.ent_coef, "target_entropy": self.target_entropy}
@@ -181,13 +193,14 @@ def load_hparams(algo: str, scenario: str, path: str | Path | None = None, overr
         raise ConfigError(f"unknown algorithm {algo!r}; allowed: {', '.join(CONFIGS)}")
     file = Path(path) if path is not None else hparams_path(algo)
     data: dict = {}
+    what = f"hyperparameters: scenario names (and 'default') mapped to mappings of {CONFIGS[algo].__name__} fields"
     if file.exists():
-        with open(file) as fh:
-            data = yaml.safe_load(fh) or {}
+        data = read_yaml(file, what)
     elif path is not None:
         raise ConfigError(f"hparams file {str(file)!r} does not exist")
-    if not isinstance(data, dict) or any(not isinstance(v, dict) for v in data.values()):
-        raise ConfigError(f"{file}: an hparams file maps scenario names (and 'default') to mappings of fields")
+    if bad := [k for k, v in data.items() if not isinstance(v, dict) and v is not None]:
+        raise ConfigError(f"{file}: {bad[0]!r} holds {data[bad[0]]!r}, not a mapping; allowed: {what}")
+    data = {k: v or {} for k, v in data.items()}
     merged = merge(data.get("default", {}), data.get(scenario, {}))
     merged = merge(merged, overrides or {})
     return from_dict(CONFIGS[algo], merged, f"{file.name}[{scenario}]")

@@ -15,9 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-import yaml
-
-from uavsearch.config import ConfigError, from_dict, merge
+from uavsearch.config import ConfigError, from_dict, merge, read_yaml
 
 MODES = ("surveillance", "interception", "countermeasures")
 # Scenario fields that shape the observation: a trained policy needs them as they were in training
@@ -189,12 +187,20 @@ def available_scenarios() -> list[str]:
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.yml"))
 
 
-def _read_yaml(path: Path) -> dict:
-    with open(path) as fh:
-        data = yaml.safe_load(fh) or {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: a scenario file must be a mapping of Scenario fields")
-    return data
+def _levels(levels, path: Path) -> dict[int, dict]:
+    """A scenario file's ``levels``: {level number: field overrides}, the numbers as integers (YAML may give "2")."""
+    what = f"{path}: 'levels' must map level numbers (1, 2, ...) to mappings of Scenario fields"
+    if not isinstance(levels, dict):
+        raise ConfigError(f"{what}, got {levels!r}")
+    out = {}
+    for k, v in levels.items():
+        number = int(k) if isinstance(k, str) and k.strip().isdigit() else k
+        if isinstance(number, bool) or not isinstance(number, int) or number < 1:
+            raise ConfigError(f"{what}; got the level {k!r}")
+        if v is not None and not isinstance(v, dict):
+            raise ConfigError(f"{what}; level {k} holds {v!r}")
+        out[number] = v or {}
+    return out
 
 
 def load_scenario(scenario: str | Path | Scenario = "surveillance", level: int = 1, **overrides) -> Scenario:
@@ -221,18 +227,16 @@ def load_scenario(scenario: str | Path | Scenario = "surveillance", level: int =
                 raise ConfigError(
                     f"unknown scenario {text!r}; allowed: {', '.join(available_scenarios())}, or a path to a YAML file"
                 )
-        data = _read_yaml(path)
+        data = read_yaml(path, "a scenario: a mapping of Scenario fields (and 'levels')")
         data.setdefault("name", path.stem)
-        levels = data.pop("levels", None) or {}
-        if not isinstance(levels, dict):
-            raise ConfigError(f"{path}: 'levels' must map a level number to field overrides")
+        levels = _levels(data.pop("levels", None) or {}, path)
     if not isinstance(level, int) or isinstance(level, bool):
         raise ConfigError(f"level must be an integer, got {level!r}")
     if levels:
-        allowed = sorted(int(k) for k in levels)
-        if level not in allowed:
-            raise ConfigError(f"level {level} is not defined for scenario {data.get('name')!r}; allowed: {allowed}")
-        data = merge(data, levels.get(level, levels.get(str(level))) or {})
+        if level not in levels:
+            raise ConfigError(f"level {level} is not defined for scenario {data.get('name')!r}; allowed: "
+                              f"{sorted(levels)}")
+        data = merge(data, levels[level])
     elif level != 1 and not isinstance(scenario, Scenario):
         raise ConfigError(f"scenario {data.get('name')!r} defines no levels; allowed: [1]")
     data = merge(data, overrides)

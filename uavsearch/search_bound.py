@@ -38,7 +38,6 @@ from __future__ import annotations
 import functools
 import itertools
 import math
-import sys
 
 import numpy as np
 from scipy.stats import norm
@@ -191,22 +190,20 @@ _COLUMNS = ("sweep_width_km", "glimpse_ceiling_km", "buoy_breadth_km", "search_m
 
 def main(argv: list[str] | None = None) -> int:
     """Print the bound as Markdown: one scenario (default), or ``--all`` shipped modes x levels 1-3."""
-    import argparse
-
+    from uavsearch.cli import ArgumentParser, fail, positive_int
     from uavsearch.config import ConfigError
     from uavsearch.scenario import load_scenario
 
-    p = argparse.ArgumentParser(prog="python -m uavsearch.search_bound", description=__doc__.splitlines()[0])
+    p = ArgumentParser(prog="python -m uavsearch.search_bound", description=__doc__.splitlines()[0])
     p.add_argument("--scenario", default="surveillance", help="a shipped scenario name or a YAML path")
-    p.add_argument("--level", type=int, default=1)
+    p.add_argument("--level", type=positive_int, default=1)
     p.add_argument("--all", action="store_true", help="every shipped mode at levels 1, 2 and 3")
     args = p.parse_args(argv)
     try:
         scenarios = ([load_scenario(m, lv) for m in MODES for lv in (1, 2, 3)] if args.all
                      else [load_scenario(args.scenario, args.level)])
     except ConfigError as err:
-        print(f"search_bound: error: {err}", file=sys.stderr)
-        return 2
+        return fail(p.prog, err)
     print("| scenario | level | " + " | ".join(_COLUMNS) + " |")
     print("|---|---|" + "---|" * len(_COLUMNS))
     for sc in scenarios:

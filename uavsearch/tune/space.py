@@ -27,7 +27,7 @@ from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
 import yaml
 
-from uavsearch.config import ConfigError, _check_range
+from uavsearch.config import ConfigError, _check_range, read_yaml
 from uavsearch.hparams import CONFIGS, HPARAMS_DIR
 from uavsearch.scenario import OBSERVATION_FIELDS, Scenario
 
@@ -273,8 +273,7 @@ def load_space(algo: str, path: str | Path | None = None) -> SearchSpace:
     if not file.exists():
         hint = "" if path is not None else "; write one or pass --search-space FILE"
         raise ConfigError(f"search space file {str(file)!r} does not exist{hint}")
-    with open(file) as fh:
-        data = yaml.safe_load(fh)
+    data = read_yaml(file, "a search space: dotted hparams paths mapped to {low, high[, log, step]} or {choices: [...]}")
     return parse_space(data, algo, file.name)
 
 

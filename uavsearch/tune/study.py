@@ -126,19 +126,24 @@ def make_storage(spec: StudySpec):
         path = Path(url) if url else Path(spec.study_dir) / "journal.log"
         path.parent.mkdir(parents=True, exist_ok=True)
         return JournalStorage(JournalFileBackend(str(path)))
-    if url.startswith("sqlite"):
-        return RDBStorage(url)
-    if not url.startswith(("postgresql", "mysql")):
+    from sqlalchemy.exc import SQLAlchemyError
+
+    if not url.startswith(("postgresql", "mysql", "sqlite")):
         raise ConfigError(f"--storage {url!r}; allowed: a journal file path, postgresql+psycopg2://..., "
                           "mysql+pymysql://... or sqlite:///... (one worker)")
     retry = getattr(optuna.storages, "RetryHeartbeatStaleTrialCallback", None)
     kwargs = ({"heartbeat_stale_trial_callback": retry(max_retry=MAX_RETRY)} if retry is not None  # optuna >= 4.9
               else {"failed_trial_callback": optuna.storages.RetryFailedTrialCallback(max_retry=MAX_RETRY)})
     try:
+        if url.startswith("sqlite"):
+            return RDBStorage(url)
         return RDBStorage(url, heartbeat_interval=spec.heartbeat_interval, grace_period=2 * spec.heartbeat_interval,
                           **kwargs)
     except ModuleNotFoundError as err:
         raise ConfigError(f"--storage {url.split('://')[0]}://...: its driver is not installed ({err})") from None
+    except (SQLAlchemyError, ValueError) as err:  # a malformed URL, an unknown host, a database that refuses us
+        reason = " ".join(str(err).split("\n")[0].split())
+        raise ConfigError(f"--storage {url!r}: cannot open it ({reason})") from None
 
 
 def make_sampler(spec: StudySpec, worker: int = 0):
@@ -316,9 +321,9 @@ def _optimize(spec: StudySpec, progress: bool) -> Path:
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
+    study = open_study(spec)  # first: a storage that cannot be opened leaves no study folder behind
     study_dir = Path(spec.study_dir)
     study_dir.mkdir(parents=True, exist_ok=True)
-    study = open_study(spec)
     for key, value in (("command", spec.command), ("search_space", spec.setup.space.to_dict()),
                        ("search_space_file", spec.setup.space.source), ("objectives", list(spec.setup.objectives)),
                        ("tune_seeds", f"{TUNE_SEED}..{TUNE_SEED + spec.setup.eval_episodes - 1}")):
