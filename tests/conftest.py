@@ -59,3 +59,11 @@ def check_actor_uses_own_observation(model) -> None:
     assert not np.allclose(after[1], before[1])
     single, _ = model.predict(obs[0], deterministic=True)  # one agent's local observation is enough
     np.testing.assert_allclose(single, before[0], atol=1e-6)
+
+
+def exit_status(main, argv: list[str]) -> int:
+    """An entry point's exit status for ``argv``, whether it returns it or argparse exits with it (a bad flag)."""
+    try:
+        return main(argv)
+    except SystemExit as stop:
+        return stop.code

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 import torch as th
+from conftest import exit_status
 
 from uavsearch import critic_probe as cp
 from uavsearch.cli import train_main
@@ -216,13 +217,14 @@ def test_main_writes_the_summary(run, tmp_path):
 @pytest.mark.parametrize("argv, message", [
     (["/nonexistent/run"], "is not a run folder"),
     (["grendel"], "nor a team (rule, greedy, random)"),
-    (["RUN", "--episodes", "0"], "--episodes must be at least 1"),
-    (["RUN", "--rollouts", "0"], "--rollouts must be at least 1"),
+    (["RUN", "--episodes", "0"], "argument --episodes: 0 is out of range; allowed: an integer >= 1"),
+    (["RUN", "--rollouts", "0"], "argument --rollouts: 0 is out of range"),
+    (["RUN", "--gamma", "nan"], "argument --gamma: 'nan' is out of range; allowed: a number in [0.0, 1.0]"),
     (["RUN", "--scenario", "harbour"], "unknown scenario 'harbour'"),
 ])
 def test_bad_input_is_a_clear_error(run, capsys, argv, message):
     argv = [str(run) if v == "RUN" else v for v in argv]
-    assert cp.main([*argv, "--no-progress"]) == 2
+    assert exit_status(cp.main, [*argv, "--no-progress"]) == 2
     assert message in capsys.readouterr().err
 
 

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import exit_status
 
 import uavsearch
 from uavsearch import evaluation
@@ -74,12 +75,15 @@ def test_scenario_path_and_level(tmp_path):
     (["--baselines", "rule,madsac"], "allowed: rule, greedy, random"),
     (["--scenario", "harbour"], "unknown scenario 'harbour'; allowed: countermeasures, interception, surveillance"),
     (["--level", "7"], "level 7 is not defined"),
-    (["--threads", "0"], "--threads must be at least 1"),
+    (["--threads", "0"], "argument --threads: 0 is out of range; allowed: an integer in [1, 1024]"),
+    (["--seed", "-1"], "argument --seed: -1 is out of range"),
+    (["--episodes", "-1"], "argument --episodes: -1 is out of range; allowed: an integer >= 1"),
 ])
 def test_bad_input_is_a_clear_error(tmp_path, capsys, args, message):
-    rc = evaluate_main(["--episodes", "1", "--out", str(tmp_path), "--no-progress", *args])
+    rc = exit_status(evaluate_main, ["--episodes", "1", "--out", str(tmp_path / "out"), "--no-progress", *args])
     assert rc == 2
     assert message in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
 
 
 TINY_YML = ("width_km: 20.0\nheight_km: 10.0\ndatum_km: [10.0, 5.0]\nred_start_km: [5.0, 5.0]\n"

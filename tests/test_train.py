@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import torch
 import yaml
+from conftest import exit_status
 
 from uavsearch.cli import evaluate_main, train_main
 from uavsearch.config import ConfigError
@@ -80,15 +81,20 @@ def test_resume_continues_the_step_count(tmp_path, capsys):
     (["--set", "bogus=1"], "unknown key(s) 'bogus'"),
     (["--set", "env_kwargs.uav.warp=9"], "unknown key(s) 'warp' in Scenario.uav"),
     (["--scenario", "harbour"], "unknown scenario 'harbour'"),
-    (["--device", "tpu"], "--device 'tpu' is not allowed"),
+    (["--device", "tpu"], "argument --device: 'tpu' is not allowed; allowed: cpu, cuda, cuda:N or auto"),
     (["--resume", "/nonexistent/run"], "no model there"),
-    (["--eval-episodes", "0"], "--eval-episodes must be at least 1"),
-    (["--eval-freq", "-5"], "--eval-freq must be at least 0"),
+    (["--eval-episodes", "0"], "argument --eval-episodes: 0 is out of range; allowed: an integer >= 1"),
+    (["--eval-freq", "-5"], "argument --eval-freq: -5 is out of range; allowed: an integer >= 0"),
+    (["--n-envs", "0"], "argument --n-envs: 0 is out of range"),
+    (["--n-envs", "257"], "--n-envs = 257 is out of range; allowed: [1, 256]"),
+    (["--timesteps", "-3"], "argument --timesteps: -3 is out of range"),
+    (["--episodes", "-1"], "argument --episodes: -1 is out of range"),
 ])
 def test_bad_input_is_a_clear_error(tmp_path, capsys, argv, message):
-    rc = train_main(["--timesteps", "10", "--log-dir", str(tmp_path), "--no-progress", *argv])
+    rc = exit_status(train_main, ["--timesteps", "10", "--log-dir", str(tmp_path), "--no-progress", *argv])
     assert rc == 2
     assert message in capsys.readouterr().err
+    assert not list(tmp_path.iterdir())  # nothing written
 
 
 def test_hparams_files_resolve_to_the_papers_table_7():

@@ -10,7 +10,7 @@ import typing
 import optuna
 import pytest
 import yaml
-from conftest import TINY_LEARNING
+from conftest import TINY_LEARNING, exit_status
 from optuna.trial import TrialState
 
 from uavsearch.cli import train_main
@@ -32,7 +32,8 @@ def _study(tmp_path, *extra, space: dict | None = None, name="s"):
     if space is not None:
         (tmp_path / "space.yml").write_text(yaml.safe_dump(space))
         extra = (*extra, "--search-space", str(tmp_path / "space.yml"))
-    rc = train_main(["--algo", "madsac", "--optimize", "--study-name", name, "--log-dir", str(tmp_path), *TINY, *extra])
+    rc = exit_status(train_main, ["--algo", "madsac", "--optimize", "--study-name", name, "--log-dir", str(tmp_path),
+                                  *TINY, *extra])
     folder = tmp_path / "optuna" / name
     if rc != 0:
         return rc, folder, None
@@ -106,9 +107,10 @@ def test_space_validation_is_generic_over_the_config_fields():
 def test_bad_values_in_a_space_fail_before_the_first_trial(tmp_path, capsys):
     rc, folder, _ = _study(tmp_path, "--n-trials", "1",
                            space={"policy.activation": {"choices": ["relu", "swish"]}})
-    assert rc == 2 and not (folder / "trials").exists()
+    assert rc == 2 and not folder.exists()
     err = capsys.readouterr().err
-    assert "space.yml[policy.activation] = 'swish': madsac.yml[surveillance].policy.activation = 'swish' is not " in err
+    assert f"{tmp_path / 'space.yml'}[policy.activation] = 'swish': " in err
+    assert "madsac.yml[surveillance].policy.activation = 'swish' is not " in err
 
 
 # ------------------------------------------------------------------------------------------- samplers, pruners, flags
@@ -150,7 +152,7 @@ def test_refused_combinations(kw, message):
     (["--objectives", "success,completion", "--pruner", "median"], "--pruner median: Optuna cannot prune"),
     (["--objectives", "speed"], "--objectives 'speed'; allowed: distinct names from success, completion"),
     (["--storage", "sqlite:///x.db", "--n-jobs", "2"], "SQLite is not safe"),
-    (["--n-trials", "0"], "--n-trials must be at least 1"),
+    (["--n-trials", "0"], "argument --n-trials: 0 is out of range; allowed: an integer >= 1"),
 ])
 def test_cli_refusals(tmp_path, capsys, argv, message):
     rc, _, _ = _study(tmp_path, "--n-trials", "1", *argv)

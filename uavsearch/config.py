@@ -166,7 +166,7 @@ def parse_assignments(items: typing.Iterable[str], where: str = "--set") -> dict
     out: dict = {}
     for item in items:
         if "=" not in item:
-            raise ConfigError(f"{where} expects KEY=VALUE, got {item!r}")
+            raise ConfigError(f"{where} expects key=value, got {item!r}")
         key, raw = item.split("=", 1)
         parts = key.strip().split(".")
         if not all(parts):

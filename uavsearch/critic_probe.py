@@ -309,11 +309,9 @@ def main(argv: list[str] | None = None) -> int:
     return job if isinstance(job, int) else job()
 
 
-def prepare(argv: list[str] | None = None):
-    """Check the probe's command line (the run or team, its scenario and observation) and write nothing: exit status
-    2 after a one-line error, or the job that probes and writes ``probe.csv`` and ``summary.md``."""
-    from uavsearch.cli import ArgumentParser, bounded_float, fail, output_dir, positive_int, seed_int
-    from uavsearch.teams import TEAMS, make_team
+def parser():
+    from uavsearch.cli import ArgumentParser, bounded_float, output_dir, positive_int, seed_int
+    from uavsearch.teams import TEAMS
 
     p = ArgumentParser(prog="python -m uavsearch.critic_probe", description=__doc__.splitlines()[0])
     p.add_argument("run", help=f"a run folder written by train.py (madsac, sac or maddpg), or a team: "
@@ -332,6 +330,16 @@ def prepare(argv: list[str] | None = None):
     p.add_argument("--out", type=output_dir, default=None,
                    help="default: RUN/critic_probe, or out/critic_probe/TEAM")
     p.add_argument("--no-progress", action="store_true")
+    return p
+
+
+def prepare(argv: list[str] | None = None):
+    """Check the probe's command line (the run or team, its scenario and observation) and write nothing: exit status
+    2 after a one-line error, or the job that probes and writes ``probe.csv`` and ``summary.md``."""
+    from uavsearch.cli import fail
+    from uavsearch.teams import TEAMS, make_team
+
+    p = parser()
     a = p.parse_args(argv)
     import torch
 

@@ -203,5 +203,5 @@ def load_hparams(algo: str, scenario: str, path: str | Path | None = None, overr
     data = {k: v or {} for k, v in data.items()}
     merged = merge(data.get("default", {}), data.get(scenario, {}))
     merged = merge(merged, overrides or {})
-    return from_dict(CONFIGS[algo], merged, f"{file.name}[{scenario}]")
+    return from_dict(CONFIGS[algo], merged, f"{file}[{scenario}]")
 

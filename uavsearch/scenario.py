@@ -211,6 +211,7 @@ def load_scenario(scenario: str | Path | Scenario = "surveillance", level: int =
     :param overrides: Scenario fields to replace, validated like the YAML; nested specs take dicts
         (``uav={"speed_kmh": 200}``) that merge into the level's values
     """
+    path = None  # the file read, if any: its own values' errors name it
     if isinstance(scenario, Scenario):
         base = dataclasses.asdict(scenario)
         base.pop("level")
@@ -239,6 +240,12 @@ def load_scenario(scenario: str | Path | Scenario = "surveillance", level: int =
         data = merge(data, levels[level])
     elif level != 1 and not isinstance(scenario, Scenario):
         raise ConfigError(f"scenario {data.get('name')!r} defines no levels; allowed: [1]")
-    data = merge(data, overrides)
     data["level"] = level
-    return from_dict(Scenario, data, "Scenario")
+    if path is not None:
+        try:
+            sc = from_dict(Scenario, data, "Scenario")
+        except ConfigError as err:
+            raise ConfigError(f"{path}: {err}") from None
+        if not overrides:
+            return sc
+    return from_dict(Scenario, merge(data, overrides), "Scenario")

@@ -188,16 +188,23 @@ _COLUMNS = ("sweep_width_km", "glimpse_ceiling_km", "buoy_breadth_km", "search_m
             "buoy_area_km2", "sigma_km", "bound", "bound_transit_speed", "random_search")
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Print the bound as Markdown: one scenario (default), or ``--all`` shipped modes x levels 1-3."""
-    from uavsearch.cli import ArgumentParser, fail, positive_int
-    from uavsearch.config import ConfigError
-    from uavsearch.scenario import load_scenario
+def parser():
+    from uavsearch.cli import ArgumentParser, positive_int
 
     p = ArgumentParser(prog="python -m uavsearch.search_bound", description=__doc__.splitlines()[0])
     p.add_argument("--scenario", default="surveillance", help="a shipped scenario name or a YAML path")
     p.add_argument("--level", type=positive_int, default=1)
     p.add_argument("--all", action="store_true", help="every shipped mode at levels 1, 2 and 3")
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Print the bound as Markdown: one scenario (default), or ``--all`` shipped modes x levels 1-3."""
+    from uavsearch.cli import fail
+    from uavsearch.config import ConfigError
+    from uavsearch.scenario import load_scenario
+
+    p = parser()
     args = p.parse_args(argv)
     try:
         scenarios = ([load_scenario(m, lv) for m in MODES for lv in (1, 2, 3)] if args.all

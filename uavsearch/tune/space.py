@@ -274,7 +274,7 @@ def load_space(algo: str, path: str | Path | None = None) -> SearchSpace:
         hint = "" if path is not None else "; write one or pass --search-space FILE"
         raise ConfigError(f"search space file {str(file)!r} does not exist{hint}")
     data = read_yaml(file, "a search space: dotted hparams paths mapped to {low, high[, log, step]} or {choices: [...]}")
-    return parse_space(data, algo, file.name)
+    return parse_space(data, algo, str(file))
 
 
 def check_values(space: SearchSpace, build: typing.Callable[[dict], Any]) -> None:
