@@ -135,7 +135,12 @@ def from_dict(cls: type[T], data: dict, where: str | None = None) -> T:
     obj = cls(**kwargs)
     check = getattr(obj, "validate", None)
     if check is not None:
-        check()
+        try:
+            check()
+        except ConfigError as err:  # its messages name the class; where says which file or key it came from
+            if where == cls.__name__:
+                raise
+            raise ConfigError(f"{where}: {err}") from None
     return obj
 
 
