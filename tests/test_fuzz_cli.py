@@ -23,6 +23,7 @@ import json
 import os
 import subprocess
 import sys
+import zipfile
 from collections import Counter
 from pathlib import Path
 
@@ -44,6 +45,7 @@ settings.register_profile("fuzz", deadline=None, database=None, derandomize=not 
                                                  HealthCheck.filter_too_much])
 SCALE = 10 if EXPLORE else 1
 COUNTS: Counter = Counter()  # examples per test, for the closing note
+VALID: Counter = Counter()  # of which the command line was valid (the job returned, not run)
 
 
 def fuzz(n: int):
@@ -54,9 +56,10 @@ def fuzz(n: int):
 def report_counts():
     yield
     total = sum(COUNTS.values())
-    print(f"\nfuzz examples: {total} ({', '.join(f'{k} {v}' for k, v in sorted(COUNTS.items()))})")
+    print(f"\nfuzz examples: {total} ({', '.join(f'{k} {v}' for k, v in sorted(COUNTS.items()))}); valid command "
+          f"lines among them: {dict(VALID)}")
     if path := os.environ.get("UAVSEARCH_FUZZ_COUNTS"):
-        Path(path).write_text(json.dumps({"total": total, **COUNTS}, indent=1) + "\n")
+        Path(path).write_text(json.dumps({"total": total, "examples": COUNTS, "valid": VALID}, indent=1) + "\n")
 
 
 # ------------------------------------------------------------------------------------------------------ the sandbox
@@ -95,16 +98,19 @@ class Sandbox:
         self.run = self._run("run", algo="madsac")
         self.edited_run = self._run("edited", algo="madsac", args={"n_envs": 0, "seed": -4, "device": "tpu"})
         self.ppo_run = self._run("ppo", algo="ippo")
+        self.cut_run = self._run("cut", algo="sac")
+        (self.cut_run / "model.zip").write_bytes(b"PK\x03\x04 cut short")
         self.broken_run = root / "runs" / "broken"
         self.broken_run.mkdir(parents=True)
         (self.broken_run / "config.yml").write_text("algo: [madsac\n")
-        (self.broken_run / "model.zip").write_bytes(b"not a zip")
-        self.runs = [str(self.run), str(self.edited_run), str(self.ppo_run), str(self.broken_run),
+        (self.broken_run / "model.zip").write_bytes(b"PK not a zip")
+        self.runs = [str(self.run), str(self.edited_run), str(self.ppo_run), str(self.cut_run), str(self.broken_run),
                      str(self.run / "model.zip"), str(root / "runs"), str(self.inputs), str(root / "no-run")]
         self.outputs = [str(self.out / "sub"), str(self.out), str(i / "good.yml"), str(i / "good.yml" / "sub"), ""]
 
     def _run(self, name: str, algo: str, args: dict | None = None) -> Path:
-        """A run folder as train.py writes it (config.yml), its model.zip not a model: nothing here may load it."""
+        """A run folder as train.py writes it (config.yml), its model.zip an archive that is no model: the check
+        stages (all that runs here) must not load it, but critic_probe's does and must refuse it in one line."""
         run = self.root / "runs" / name
         run.mkdir(parents=True)
         sc = load_scenario("surveillance", 1, **TINY)
@@ -114,7 +120,8 @@ class Sandbox:
         config = {"command": "python train.py", "args": saved, "algo": algo, "level": 1, "seed": 0, "n_agents": 3,
                   "hparams": {}, "scenario": to_dict(sc)}
         (run / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
-        (run / "model.zip").write_bytes(b"PK not really a zip")
+        with zipfile.ZipFile(run / "model.zip", "w") as archive:  # a zip, as SB3 saves: prepare reads no further
+            archive.writestr("data", json.dumps({"num_timesteps": 5}))
         (run / "monitor.csv").write_text('#{"t_start": 0}\nr,l,t\n1.0,10,0.1\n')
         return run
 
@@ -282,6 +289,7 @@ def test_command_lines(box, name):
         statuses[check_example(box, check, prog, argv, name)] += 1
 
     run()
+    VALID[name] += statuses[0]
     assert statuses[2] > 0  # the strategies do reach the errors
     assert name == "train_resume" or statuses[0] > 0 or EXAMPLES[name] * SCALE < 20
 
@@ -289,8 +297,13 @@ def test_command_lines(box, name):
 # --------------------------------------------------------------------------------------------------- YAML documents
 
 LEAVES = st.one_of(st.none(), st.booleans(), st.integers(-2**70, 2**70), st.floats(), TEXT)
-DOCS = st.recursive(LEAVES, lambda inner: st.one_of(st.lists(inner, max_size=4),
-                                                    st.dictionaries(TEXT, inner, max_size=4)), max_leaves=12)
+
+
+def _nest(inner: st.SearchStrategy) -> st.SearchStrategy:
+    return st.lists(inner, max_size=4) | st.dictionaries(TEXT, inner, max_size=4)
+
+
+DOCS = st.recursive(LEAVES, _nest, max_leaves=12)
 LOADERS = {
     "scenario": lambda path: load_scenario(str(path)),
     "hparams": lambda path: load_hparams("madsac", "surveillance", path),
@@ -437,3 +450,16 @@ def test_the_issues_table_as_a_user_runs_it(tmp_path, script, argv, message):
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(f"{script}: error: ") and message in lines[0], res.stderr
     assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["broken.yml"]
+
+
+@pytest.mark.parametrize("override", [["--set", "batch_size=0"], ["--set", "policy.net_arch=["], ["--n-envs", "0"],
+                                      ["--timesteps", "-3"], ["--hparams", "BROKEN"], ["--scenario", "BROKEN"],
+                                      ["--device", "tpu"], ["--set", "env_kwargs.width_km=-1"]])
+def test_a_bad_resume_leaves_the_run_as_it_was(box, override):
+    """train.py's real main (not only its check stage) on --resume RUN with a bad override: exit status 2, every
+    file of the run folder (config.yml, model.zip, monitor.csv) byte for byte and time for time as it was."""
+    argv = [str(box.inputs / "broken.yml") if a == "BROKEN" else a for a in override]
+    before = box.snapshot()
+    rc, text = outcome(cli.train_main, ["--resume", str(box.run), "--no-progress", *argv])
+    assert rc == 2 and text.startswith("train.py: error: ") and len(text.strip().splitlines()) == 1, text
+    assert box.snapshot() == before

@@ -161,6 +161,28 @@ def read_manifest(manifest: Path) -> Checkpoint | None:
                       Path(manifest), int(data.get("part", 0)))
 
 
+def check_model_file(path: Path) -> Path:
+    """``path`` if it can be an SB3 model (a zip archive), else ConfigError naming it: a cut or foreign file is refused
+    before anything is trained or written, not found by the loader half-way."""
+    import zipfile
+
+    if not zipfile.is_zipfile(path):
+        raise ConfigError(f"{path}: not a model (SB3 saves a zip archive; this file is not one)")
+    return Path(path)
+
+
+def load_model(algo_cls, path: Path, device: str = "cpu"):
+    """``algo_cls.load(path)``; a file that does not load as that algorithm's model is a ConfigError naming it."""
+    import zipfile
+
+    check_model_file(path)
+    try:
+        return algo_cls.load(path, device=device)
+    except (KeyError, ValueError, OSError, EOFError, RuntimeError, zipfile.BadZipFile, pickle.UnpicklingError) as err:
+        raise ConfigError(f"{path}: does not load as a {algo_cls.__name__} model ({type(err).__name__}: "
+                          f"{' '.join(str(err).split())})") from None
+
+
 def _run_dir_of(path: Path) -> Path:
     """The run folder of a file in it or in its ``checkpoints/``."""
     return path.parent.parent if path.parent.name == CHECKPOINTS else path.parent

@@ -197,9 +197,12 @@ def prepare_evaluate(argv: list[str]) -> Job | int:
         run_rows = [label or evaluation.run_algorithm(run)[0] for label, run in runs]
     except (ConfigError, OSError) as err:  # OSError: a --runs folder that cannot be listed or read
         return fail("evaluate.py", err)
+    from uavsearch.checkpoints import check_model_file
+
     run_scenarios = []  # the evaluation scenario with the observation each run's policy trained on
     for _, run in runs:
         try:
+            check_model_file(run / "model.zip")
             run_scenarios.append(evaluation.scenario_for_run(run, sc, sc.level))
         except ConfigError as err:
             return fail("evaluate.py", f"{run}: {err}")
@@ -238,9 +241,9 @@ def _evaluate(args: argparse.Namespace, argv: list[str], sc, teams: list[str], r
                 make_env, lambda env, seed, name=name: make_team(name, env, seed), args.episodes, args.seed,
                 progress=bar)}
         for (label, run), row, run_sc in zip(runs, run_rows, run_scenarios):
-            _, seed, model = evaluation.load_run(run)
-            bar.set_postfix_str(f"{row} s{seed}")
             try:
+                _, seed, model = evaluation.load_run(run)
+                bar.set_postfix_str(f"{row} s{seed}")
                 eps = evaluation.evaluate(lambda run_sc=run_sc: make_env(shared=True, scenario=run_sc),
                                           lambda env, _seed, model=model: evaluation.TrainedTeam(model, env),
                                           args.episodes, args.seed, progress=bar)

@@ -132,9 +132,10 @@ def _run_scenario(run_dir: Path) -> dict:
 def load_run(run_dir: Path, device: str = "cpu"):
     """(algorithm name, seed, model) of a run folder written by ``train.py``."""
     from uavsearch.algos import ALGOS
+    from uavsearch.checkpoints import load_model
 
     algo, seed = run_algorithm(run_dir)
-    return algo, seed, ALGOS[algo].load(Path(run_dir) / "model.zip", device=device)
+    return algo, seed, load_model(ALGOS[algo], Path(run_dir) / "model.zip", device)
 
 
 def observation_overrides(run_dir: Path) -> dict:

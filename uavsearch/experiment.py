@@ -119,6 +119,8 @@ def prepare(args: TrainArgs) -> TrainPlan:
     if not args.resume:
         return TrainPlan(args, cfg, scenario, device, run_dir)
     resumed_dir, resume = checkpoints.checkpoint_to_resume(Path(args.resume))
+    if resume is not None:
+        checkpoints.check_model_file(resume.model)
     run_dir = Path(args.run_dir) if args.run_dir else resumed_dir
     config = run_dir / "config.yml"
     previous = read_yaml(config, "a run's config: the mapping train.py writes") if config.is_file() else {}
@@ -181,7 +183,7 @@ def run(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
     n_agents = scenario.n_uavs + scenario.n_helicopters
     model, start, done, part = None, 0, 0, 0  # done: team episodes before this part; part: 0 for the run's first
     if resume is not None:
-        model = algo_cls.load(resume.model, device=device)
+        model = checkpoints.load_model(algo_cls, resume.model, device)
         start = model.num_timesteps
         done = resume.episodes if resume.episodes is not None else checkpoints.episodes_logged(resumed_dir)
         if run_dir == resumed_dir:  # what a killed process left: partial files, episodes played after the checkpoint
