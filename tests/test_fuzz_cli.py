@@ -148,7 +148,9 @@ def box(tmp_path_factory):
 
 # ------------------------------------------------------------------------------------------------------ strategies
 
-TEXT = st.text(alphabet=st.characters(blacklist_categories=("Cs",), blacklist_characters="\x00"), max_size=12)
+LONG = ["a" * 300, "a/" * 3000 + "x", "x" * 300 + ".yml"]  # names the system refuses (too long)
+TEXT = st.text(alphabet=st.characters(blacklist_categories=("Cs",), blacklist_characters="\x00"), max_size=12) | \
+    st.sampled_from(LONG)
 BAD_NUMBERS = ["-1", "0", "-3", "1", "2", str(2**32), str(2**64), str(10**30), "9" * 5000, "1.5", "1e3", "-0", "nan",
                "NaN", "inf", "-inf", "abc", "", " ", "0x10", "1_000", "\u0663", "+5", "1e-320", "1e308"]
 NUMBERS = st.one_of(st.sampled_from(BAD_NUMBERS), st.integers(-2**70, 2**70).map(str),
@@ -297,13 +299,7 @@ def test_command_lines(box, name):
 # --------------------------------------------------------------------------------------------------- YAML documents
 
 LEAVES = st.one_of(st.none(), st.booleans(), st.integers(-2**70, 2**70), st.floats(), TEXT)
-
-
-def _nest(inner: st.SearchStrategy) -> st.SearchStrategy:
-    return st.lists(inner, max_size=4) | st.dictionaries(TEXT, inner, max_size=4)
-
-
-DOCS = st.recursive(LEAVES, _nest, max_leaves=12)
+DOCS = st.deferred(lambda: LEAVES | st.lists(DOCS, max_size=3) | st.dictionaries(TEXT, DOCS, max_size=3))
 LOADERS = {
     "scenario": lambda path: load_scenario(str(path)),
     "hparams": lambda path: load_hparams("madsac", "surveillance", path),

@@ -35,7 +35,7 @@ class ArgumentParser(argparse.ArgumentParser):
 
 
 def fail(prog: str, message: object) -> int:
-    """Print ``PROG: error: MESSAGE`` (its first line) on stderr; returns exit status 2."""
+    """Print ``PROG: error: MESSAGE`` on stderr, on one line; returns exit status 2."""
     print(f"{prog}: error: {' '.join(str(message).splitlines())}", file=sys.stderr)
     return 2
 
@@ -80,9 +80,20 @@ def bounded_float(low: float, high: float) -> Callable[[str], float]:
     return parse
 
 
+def _system_refuses(text: str) -> str | None:
+    """Why the system refuses path ``text`` outright (a name too long, say), or None."""
+    try:
+        Path(text).exists()
+    except OSError as err:
+        return err.strerror or str(err)
+    return None
+
+
 def yaml_file(text: str) -> str:
     """An argparse ``type``: a readable file (its content is checked by the loader that reads it)."""
     path = Path(text)
+    if reason := _system_refuses(text):
+        raise argparse.ArgumentTypeError(f"{text!r}: {reason}; allowed: a YAML file")
     if not path.exists():
         raise argparse.ArgumentTypeError(f"{text!r} does not exist; allowed: a YAML file")
     if not path.is_file() or not os.access(path, os.R_OK):
@@ -95,6 +106,8 @@ def output_dir(text: str) -> str:
     under a writable folder."""
     if not text:
         raise argparse.ArgumentTypeError("'' is empty; allowed: a folder path")
+    if reason := _system_refuses(text):
+        raise argparse.ArgumentTypeError(f"{text!r}: {reason}; allowed: a folder path")
     path = Path(text).absolute()
     if path.exists() and not path.is_dir():
         raise argparse.ArgumentTypeError(f"{text!r} is a file, not a folder; allowed: a folder path")
@@ -119,6 +132,8 @@ def storage_url(text: str) -> str:
     journal file path, which must not be a folder and must lie under a writable one."""
     if "://" in text:
         return text
+    if reason := _system_refuses(text):
+        raise argparse.ArgumentTypeError(f"{text!r}: {reason}; allowed: FILE.log, or a database URL")
     if not text or Path(text).is_dir():
         raise argparse.ArgumentTypeError(f"{text!r} is not a file path; allowed: FILE.log, or a database URL")
     try:
@@ -130,8 +145,9 @@ def storage_url(text: str) -> str:
 
 def name_part(text: str) -> str:
     """An argparse ``type``: a name that becomes one folder name (a study's): no '/', not empty, '.' or '..'."""
-    if text in ("", ".", "..") or "/" in text or os.sep in text:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a name; allowed: a non-empty name without '/'")
+    if text in ("", ".", "..") or "/" in text or os.sep in text or len(os.fsencode(text)) > 255:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a name; allowed: a non-empty name without '/', of at most "
+                                         "255 bytes (a folder name)")
     return text
 
 
@@ -195,7 +211,7 @@ def prepare_evaluate(argv: list[str]) -> Job | int:
         runs = [(label, run) for label, paths in _labelled(args.runs) for run in evaluation.find_runs(paths)]
         # each run's row name, from its config.yml alone: --reference is checked before anything is evaluated
         run_rows = [label or evaluation.run_algorithm(run)[0] for label, run in runs]
-    except (ConfigError, OSError) as err:  # OSError: a --runs folder that cannot be listed or read
+    except (ConfigError, OSError) as err:  # OSError: a path the system refuses, a folder that cannot be listed
         return fail("evaluate.py", err)
     from uavsearch.checkpoints import check_model_file
 
@@ -204,7 +220,7 @@ def prepare_evaluate(argv: list[str]) -> Job | int:
         try:
             check_model_file(run / "model.zip")
             run_scenarios.append(evaluation.scenario_for_run(run, sc, sc.level))
-        except ConfigError as err:
+        except (ConfigError, OSError) as err:
             return fail("evaluate.py", f"{run}: {err}")
     if clash := sorted(set(teams) & set(run_rows)):
         return fail("evaluate.py", f"--runs: the row name(s) {clash} are also --baselines teams; give the runs "
@@ -460,7 +476,7 @@ def prepare_train(argv: list[str]) -> Job | int:
             from uavsearch.experiment import prepare
 
             plan = prepare(_train_args(a))
-    except ConfigError as err:
+    except (ConfigError, OSError) as err:  # OSError: a path the system refuses (a name too long, say)
         return fail("train.py", err)
 
     def job() -> int:

@@ -337,25 +337,29 @@ def prepare(argv: list[str] | None = None):
     """Check the probe's command line (the run or team, its scenario and observation) and write nothing: exit status
     2 after a one-line error, or the job that probes and writes ``probe.csv`` and ``summary.md``."""
     from uavsearch.cli import fail
-    from uavsearch.teams import TEAMS, make_team
+    from uavsearch.config import ConfigError
 
     p = parser()
     a = p.parse_args(argv)
+    try:
+        return _prepare(a)
+    except (ConfigError, OSError) as err:  # OSError: a path the system refuses (a name too long, say)
+        return fail(p.prog, err)
+
+
+def _prepare(a):
     import torch
 
     from uavsearch.config import ConfigError
     from uavsearch.scenario import load_scenario
+    from uavsearch.teams import TEAMS, make_team
 
-    prog = p.prog
     torch.set_num_threads(1)
     run = Path(a.run)
     model = team = None
     if a.run in TEAMS and not run.exists():
-        try:
-            level = a.level if a.level is not None else 1
-            sc = load_scenario(a.scenario or "surveillance", level)
-        except ConfigError as err:
-            return fail(prog, err)
+        level = a.level if a.level is not None else 1
+        sc = load_scenario(a.scenario or "surveillance", level)
         gamma = a.gamma if a.gamma is not None else 0.95
         env = SearchParallelEnv(sc, level, "continuous", shared_spaces=True)
         team = make_team(a.run, env, 0)
@@ -363,30 +367,24 @@ def prepare(argv: list[str] | None = None):
         what = f"the {a.run} team (no critic)"
     else:
         if not (run / "model.zip").is_file() or not (run / "config.yml").is_file():
-            return fail(prog, f"{str(run)!r} is not a run folder (model.zip and config.yml, as train.py writes) nor "
+            raise ConfigError(f"{str(run)!r} is not a run folder (model.zip and config.yml, as train.py writes) nor "
                               f"a team ({', '.join(TEAMS)})")
-        try:
-            algo, run_seed, model = load_run(run)
-        except ValueError as err:
-            return fail(prog, err)
+        algo, run_seed, model = load_run(run)
         if not hasattr(model, "critic"):  # PPO's value function takes no action
-            return fail(prog, f"{run}: {algo} has no Q critic to probe; allowed: madsac, sac, maddpg (or a team, for "
+            raise ConfigError(f"{run}: {algo} has no Q critic to probe; allowed: madsac, sac, maddpg (or a team, for "
                               "the returns alone)")
-        try:
-            if a.scenario is None:  # the run's own game, reward weights included (the units its critic learned)
-                sc = trained_scenario(run)
-                level = sc.level
-            else:
-                level = a.level if a.level is not None else 1
-                sc = scenario_for_run(run, a.scenario, level)
-        except ConfigError as err:
-            return fail(prog, err)
+        if a.scenario is None:  # the run's own game, reward weights included (the units its critic learned)
+            sc = trained_scenario(run)
+            level = sc.level
+        else:
+            level = a.level if a.level is not None else 1
+            sc = scenario_for_run(run, a.scenario, level)
         gamma = a.gamma if a.gamma is not None else float(model.gamma)
         env = SearchParallelEnv(sc, level, "continuous", shared_spaces=True)
         try:
             TrainedTeam(model, env)  # the observation must be the one the run trained on
         except ValueError as err:
-            return fail(prog, f"{run}: {err}")
+            raise ConfigError(f"{run}: {err}") from None
         out = Path(a.out) if a.out else run / "critic_probe"
         what = f"{run} ({algo}, seed {run_seed})"
     return lambda: _probe(a, env, model, team, gamma, sc, level, out, what)

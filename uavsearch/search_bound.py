@@ -209,7 +209,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         scenarios = ([load_scenario(m, lv) for m in MODES for lv in (1, 2, 3)] if args.all
                      else [load_scenario(args.scenario, args.level)])
-    except ConfigError as err:
+    except (ConfigError, OSError) as err:  # OSError: a path the system refuses (a name too long, say)
         return fail(p.prog, err)
     print("| scenario | level | " + " | ".join(_COLUMNS) + " |")
     print("|---|---|" + "---|" * len(_COLUMNS))
