@@ -369,7 +369,7 @@ def _nested(path: str, value) -> dict:
     return doc
 
 
-WRONG = ["x", [1, "a"], {"a": 1}, None, True, float("nan"), float("inf"), -1, 0, 10**30, [[1.0, 2.0]], {}]
+WRONG = ["x", "../x", [1, "a"], {"a": 1}, None, True, float("nan"), float("inf"), -1, 0, 10**30, [[1.0, 2.0]], {}]
 FIELDS = {"scenario": _leaf_paths(Scenario),
           **{f"hparams_{algo}": _leaf_paths(cls) for algo, cls in CONFIGS.items()}}
 

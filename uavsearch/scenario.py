@@ -145,6 +145,9 @@ class Scenario:
     reward: RewardSpec = RewardSpec()
 
     def validate(self) -> None:
+        if self.name in ("", ".", "..") or "/" in self.name or "\\" in self.name or "\x00" in self.name:
+            # the name becomes a run folder's name (runs/ALGO/NAME-LEVEL_sSEED): it must not lead out of it
+            raise ConfigError(f"Scenario.name = {self.name!r}; allowed: a non-empty name without '/' or '\\'")
         if self.n_uavs + self.n_helicopters < 1:
             raise ConfigError("Scenario: n_uavs + n_helicopters must be at least 1")
         if self.obs_context_cells and self.obs_context_cells % 2 == 0:
