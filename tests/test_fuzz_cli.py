@@ -193,6 +193,12 @@ def values_for(action: argparse.Action, box: Sandbox) -> st.SearchStrategy:
         return set_items()
     if dest == "baselines":
         return csv_of(list(TEAMS))
+    if dest == "team_set":  # TEAM.PARAM=VALUE: every team's own parameters, and names that are none
+        from uavsearch.teams import team_parameters
+
+        keys = [f"{t}.{k}" for t in TEAMS for k in [*team_parameters(t), "depth"]] + ["rollout", "x.y", ".", "a..b"]
+        item = st.builds(lambda k, v: f"{k}={v}", st.sampled_from(keys), st.sampled_from(YAML_VALUES) | TEXT)
+        return st.lists(item | TEXT, min_size=1, max_size=2)
     if dest == "runs":
         return st.lists(st.one_of(st.sampled_from(box.runs), st.sampled_from(box.runs).map(lambda r: f"lab={r}"),
                                   TEXT), min_size=1, max_size=2)
@@ -263,11 +269,15 @@ ENTRIES = {  # name: (check stage, parser, prog, base arguments)
                        ["--optimize", "--n-trials", "1", "--timesteps", "10", "--no-progress"]),
     "train_resume": (cli.prepare_train, cli.train_parser, "train.py", ["--resume", "RUN", "--no-progress"]),
     "evaluate": (cli.prepare_evaluate, cli.evaluate_parser, "evaluate.py", ["--episodes", "1", "--no-progress"]),
+    "evaluate_team_set": (cli.prepare_evaluate, cli.evaluate_parser, "evaluate.py",
+                          ["--episodes", "1", "--no-progress", "--baselines", "greedy,rollout", "--team-set",
+                           "rollout.horizon=2"]),
     "critic_probe": (critic_probe.prepare, critic_probe.parser, "python -m uavsearch.critic_probe",
                      ["--no-progress"]),
     "search_bound": (search_bound.main, search_bound.parser, "python -m uavsearch.search_bound", []),
 }
-EXAMPLES = {"train": 120, "train_optimize": 50, "train_resume": 60, "evaluate": 100, "critic_probe": 40,
+EXAMPLES = {"train": 120, "train_optimize": 50, "train_resume": 60, "evaluate": 100, "evaluate_team_set": 60,
+            "critic_probe": 40,
             "search_bound": 25}
 
 
@@ -279,7 +289,7 @@ def test_command_lines(box, name):
     base = [str(box.run) if v == "RUN" else v for v in base]
     if name.startswith("train"):
         base = [*base, "--log-dir", str(box.out)]
-    elif name in ("evaluate", "critic_probe"):
+    elif name.startswith("evaluate") or name == "critic_probe":
         base = [*base, "--out", str(box.out / "result")]
     statuses = Counter()
 
@@ -459,3 +469,12 @@ def test_a_bad_resume_leaves_the_run_as_it_was(box, override):
     rc, text = outcome(cli.train_main, ["--resume", str(box.run), "--no-progress", *argv])
     assert rc == 2 and text.startswith("train.py: error: ") and len(text.strip().splitlines()) == 1, text
     assert box.snapshot() == before
+
+
+@pytest.mark.parametrize("item", ["rollout.horizon=.inf", "rollout.samples=.nan", "rollout.mad_mass=[1]",
+                                  "rollout.discount=x", "rollout.claim_radius_km=.inf"])
+def test_team_parameters_are_typed(box, item):
+    """What the fuzz found in --team-set (a team's constructor took int(inf) or kept a NaN for later): each value is
+    checked against the constructor's annotation, one line naming the team and its parameter."""
+    rc, text = outcome(cli.prepare_evaluate, ["--baselines", "rollout", "--team-set", item, "--episodes", "1"])
+    assert rc == 2 and text.startswith(f"evaluate.py: error: --team-set rollout: {item.split('=')[0]} must be "), text

@@ -178,6 +178,9 @@ def evaluate_parser() -> argparse.ArgumentParser:
                    help="a row of this call (a --baselines team, or a --runs label or algorithm) that every row is "
                         "compared with on the same episodes: the difference in success, its 95%% paired bootstrap "
                         "interval over episodes and seeds, and McNemar's exact p-value (default: none)")
+    p.add_argument("--team-set", nargs="+", default=[], metavar="TEAM.PARAM=VALUE",
+                   help="a --baselines team's constructor parameter, e.g. rollout.horizon=40 rollout.samples=16 "
+                        "(values as YAML scalars)")
     p.add_argument("--scenario", default="surveillance", help="a shipped scenario name or a YAML path")
     p.add_argument("--level", type=positive_int, default=1)
     p.add_argument("--episodes", type=positive_int, default=200, help="episodes per team (and per seed)")
@@ -199,7 +202,8 @@ def prepare_evaluate(argv: list[str]) -> Job | int:
     """Check ``evaluate.py``'s command line (teams, scenario, run folders, reference) and write nothing: exit status 2
     after a one-line error, or the job that evaluates and writes the table."""
     from uavsearch import evaluation
-    from uavsearch.teams import TEAMS
+    from uavsearch.parallel import SearchParallelEnv
+    from uavsearch.teams import TEAMS, make_team, team_parameters
 
     args = evaluate_parser().parse_args(argv)
     teams = _parse_list(args.baselines)
@@ -213,6 +217,21 @@ def prepare_evaluate(argv: list[str]) -> Job | int:
         run_rows = [label or evaluation.run_algorithm(run)[0] for label, run in runs]
     except (ConfigError, OSError) as err:  # OSError: a path the system refuses, a folder that cannot be listed
         return fail("evaluate.py", err)
+    try:
+        team_params = parse_assignments(args.team_set, "--team-set")
+    except ConfigError as err:
+        return fail("evaluate.py", err)
+    for name, params in team_params.items():
+        if name not in teams or not isinstance(params, dict):
+            return fail("evaluate.py", f"--team-set: {name!r} is not a --baselines team of this call; write "
+                                       f"TEAM.PARAM=VALUE with TEAM one of: {', '.join(teams) or 'none'}")
+        if bad := sorted(set(params) - set(team_parameters(name))):
+            return fail("evaluate.py", f"--team-set: team {name!r} has no parameter(s) {bad}; allowed: "
+                                       f"{', '.join(team_parameters(name)) or 'none'}")
+        try:  # a bad value is an error before anything is evaluated
+            make_team(name, SearchParallelEnv(sc), **params)
+        except (ValueError, TypeError, ConfigError) as err:
+            return fail("evaluate.py", f"--team-set {name}: {err}")
     from uavsearch.checkpoints import check_model_file
 
     run_scenarios = []  # the evaluation scenario with the observation each run's policy trained on
@@ -229,11 +248,11 @@ def prepare_evaluate(argv: list[str]) -> Job | int:
     if args.reference is not None and args.reference not in row_names:
         return fail("evaluate.py", f"--reference: unknown team {args.reference!r}; allowed (the rows of this call): "
                                    f"{', '.join(row_names)}")
-    return lambda: _evaluate(args, argv, sc, teams, runs, run_rows, run_scenarios)
+    return lambda: _evaluate(args, argv, sc, teams, team_params, runs, run_rows, run_scenarios)
 
 
-def _evaluate(args: argparse.Namespace, argv: list[str], sc, teams: list[str], runs: list, run_rows: list[str],
-              run_scenarios: list) -> int:
+def _evaluate(args: argparse.Namespace, argv: list[str], sc, teams: list[str], team_params: dict, runs: list,
+              run_rows: list[str], run_scenarios: list) -> int:
     from tqdm.auto import tqdm
 
     from uavsearch import evaluation
@@ -254,7 +273,8 @@ def _evaluate(args: argparse.Namespace, argv: list[str], sc, teams: list[str], r
         for name in teams:
             bar.set_postfix_str(name)
             episodes[name] = {args.seed: evaluation.evaluate(
-                make_env, lambda env, seed, name=name: make_team(name, env, seed), args.episodes, args.seed,
+                make_env, lambda env, seed, name=name: make_team(name, env, seed, **team_params.get(name, {})),
+                args.episodes, args.seed,
                 progress=bar)}
         for (label, run), row, run_sc in zip(runs, run_rows, run_scenarios):
             try:

@@ -147,6 +147,15 @@ def _check_combination(algo: str, cfg, scenario) -> None:
     if (getattr(cfg, "advice_weight", 0) or any(per_agent)) and not cfg.policy.advice_gain:
         raise ConfigError("advice_weight > 0 needs the advised actor: set policy.advice_gain > 0 (and "
                           "env_kwargs.obs_advice=true); allowed without it: 0")
+    distill_cfg = getattr(cfg, "distill", None)
+    if distill_cfg is not None and distill_cfg.teacher != "none":  # a bad teacher parameter fails before any file
+        from uavsearch.parallel import SearchParallelEnv
+        from uavsearch.teams import make_team
+
+        try:
+            make_team(distill_cfg.teacher, SearchParallelEnv(scenario, scenario.level), **distill_cfg.teacher_kwargs)
+        except (ValueError, TypeError) as err:
+            raise ConfigError(f"distill.teacher_kwargs: {err}") from None
 
 
 def train(args: TrainArgs, argv: list[str] | None = None, callbacks=()) -> Path:
