@@ -94,7 +94,8 @@ class Sandbox:
         (i / "space.yml").write_text(yaml.safe_dump({"batch_size": {"low": 16, "high": 64}}))
         (i / "space_bad.yml").write_text(yaml.safe_dump({"batch_size": {"low": 64, "high": 16, "log": "yes"}}))
         (i / "folder.yml").mkdir()
-        self.files = sorted(str(p) for p in i.iterdir()) + [str(i / "missing.yml"), str(i / "broken.yml" / "x.yml")]
+        self.files = sorted(str(p) for p in i.iterdir()) + [str(i / "missing.yml"), str(i / "broken.yml" / "x.yml"),
+                                                            "/dev/zero", "/dev/null"]  # endless, and empty, not files
         self.run = self._run("run", algo="madsac")
         self.edited_run = self._run("edited", algo="madsac", args={"n_envs": 0, "seed": -4, "device": "tpu"})
         self.ppo_run = self._run("ppo", algo="ippo")
@@ -157,9 +158,11 @@ NUMBERS = st.one_of(st.sampled_from(BAD_NUMBERS), st.integers(-2**70, 2**70).map
                     st.floats(allow_nan=True, allow_infinity=True).map(repr), TEXT)
 YAML_VALUES = ["0", "-1", "1", "64", "nan", ".nan", ".inf", "-.inf", "1e999", "[", "]", "{", "{a: 1}", "[64, 64]",
                "[]", "auto", "auto_x", "auto_0.1", "auto_-1", "true", "null", "~", "'x'", "relu", "swish", "state",
+               "rollout", "greedy", "{horizon: .inf}", "{horizon: 2}",
                "2001-01-01", "!!python/object:os.system x", "*a", "&a 1", "- 1", "a: b: c", "\t", ""]
 TRAIN_KEYS = sorted({f.name for cls in CONFIGS.values() for f in cls.__dataclass_fields__.values()}
                     | {"policy.net_arch", "policy.activation", "policy.advice_gain", "distill.teacher", "bogus",
+                       "distill.teacher_kwargs", "distill.teacher_kwargs.horizon", "distill.teacher_kwargs.depth",
                        "policy", "policy.bogus", "", ".", "a..b", "env_kwargs"}
                     | {f"env_kwargs.{k}" for k in ("width_km", "n_uavs", "obs_advice", "uav.speed_kmh", "reward",
                                                   "reward.target", "levels", "level", "datum_km", "warp")})
@@ -218,7 +221,7 @@ def values_for(action: argparse.Action, box: Sandbox) -> st.SearchStrategy:
 @st.composite
 def command_lines(draw, parser: argparse.ArgumentParser, box: Sandbox, base: list[str]) -> list[str]:
     """``base`` then a few of the parser's options (later ones win), each with a drawn value; positionals first."""
-    actions = [a for a in parser._actions if not isinstance(a, argparse._HelpAction)]
+    actions = parser._actions  # --help included: argparse formats every help text then (a stray '%' would fail)
     argv = []
     for a in (a for a in actions if not a.option_strings):
         argv.append(draw(values_for(a, box)))
@@ -434,6 +437,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.mark.parametrize("script, argv, message", [
+    ("-m uavsearch.search_bound", ["--level", "0"], "argument --level: 0 is out of range"),
+    ("-m uavsearch.critic_probe", ["greedy", "--gamma", "inf"], "argument --gamma: 'inf' is out of range"),
     ("evaluate.py", ["--scenario", "BROKEN"], "BROKEN:1:1: not valid YAML"),
     ("train.py", ["--hparams", "BROKEN"], "BROKEN:1:1: not valid YAML"),
     ("evaluate.py", ["--seed", "-1"], "argument --seed: -1 is out of range; allowed: an integer in [0, "),
@@ -448,13 +453,16 @@ def test_the_issues_table_as_a_user_runs_it(tmp_path, script, argv, message):
     argv = [str(broken) if a == "BROKEN" else a for a in argv]
     message = message.replace("BROKEN", str(broken))
     out = tmp_path / "out"
-    where = ["--log-dir", str(out)] if script == "train.py" else ["--out", str(out)]
+    where = {"train.py": ["--log-dir", str(out), "--no-progress"], "evaluate.py": ["--out", str(out), "--no-progress"],
+             "-m uavsearch.critic_probe": ["--out", str(out), "--no-progress"]}.get(script, [])
+    command = script.split() if script.startswith("-m") else [str(ROOT / script)]
+    prog = f"python {script}" if script.startswith("-m") else script
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    res = subprocess.run([sys.executable, str(ROOT / script), *argv, *where, "--no-progress"], cwd=tmp_path, env=env,
+    res = subprocess.run([sys.executable, *command, *argv, *where], cwd=tmp_path, env=env,
                          capture_output=True, text=True, timeout=300, check=False)
     assert res.returncode == 2, res.stderr
     lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith(f"{script}: error: ") and message in lines[0], res.stderr
+    assert len(lines) == 1 and lines[0].startswith(f"{prog}: error: ") and message in lines[0], res.stderr
     assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["broken.yml"]
 
 

@@ -214,6 +214,9 @@ def _yaml_problem(err: Exception) -> str:
     return str(err).splitlines()[0]
 
 
+MAX_YAML_BYTES = 8 * 2**20  # a config is a few KB; a file this big is something else
+
+
 def read_yaml(path: str | Path, what: str) -> dict:
     """The mapping in YAML file ``path``; a file that cannot be read, is not YAML or not a mapping raises
     :class:`ConfigError` naming the file (``FILE:LINE:COLUMN`` for a syntax error) and ``what`` it should hold.
@@ -226,6 +229,11 @@ def read_yaml(path: str | Path, what: str) -> dict:
     import yaml
 
     try:
+        if not Path(path).is_file():  # a folder, or a device or pipe that reading would never finish (/dev/zero)
+            raise ConfigError(f"{path}: not a regular file; allowed: a YAML file holding {what}")
+        if (size := Path(path).stat().st_size) > MAX_YAML_BYTES:
+            raise ConfigError(f"{path}: {size} bytes; allowed: a YAML file of at most {MAX_YAML_BYTES} bytes holding "
+                              f"{what}")
         text = Path(path).read_text(encoding="utf-8")
     except UnicodeDecodeError as err:
         raise ConfigError(f"{path}: not a text file (byte {err.start} is not UTF-8); allowed: {what} in YAML") from None

@@ -149,7 +149,8 @@ def make_storage(spec: StudySpec):
 def make_sampler(spec: StudySpec, worker: int = 0):
     import optuna
 
-    seed = None if spec.remote else spec.seed + worker  # machines sharing a storage must not draw the same trials
+    # machines sharing a storage must not draw the same trials; numpy's seeds lie below 2**32
+    seed = None if spec.remote else (spec.seed + worker) % 2**32
     if spec.sampler == "random":
         return optuna.samplers.RandomSampler(seed=seed)
     if spec.sampler == "tpe":
