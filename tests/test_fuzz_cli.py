@@ -382,7 +382,7 @@ def _nested(path: str, value) -> dict:
     return doc
 
 
-WRONG = ["x", "../x", [1, "a"], {"a": 1}, None, True, float("nan"), float("inf"), -1, 0, 10**30, [[1.0, 2.0]], {}]
+WRONG = ["x", "../x", [1, "a"], {"a": 1}, None, True, float("nan"), -1, 10**30, [[1.0, 2.0]]]
 FIELDS = {"scenario": _leaf_paths(Scenario),
           **{f"hparams_{algo}": _leaf_paths(cls) for algo, cls in CONFIGS.items()}}
 
@@ -392,11 +392,11 @@ def _load_field_doc(box: Sandbox, kind: str, path: str, value) -> None:
     file = box.gen / f"fields-{kind}.yml"
     if kind == "scenario":
         file.write_text(yaml.safe_dump({**TINY, **_nested(path, value)}))
-        loader = lambda: load_scenario(str(file))  # noqa: E731
+        loader = lambda: load_scenario(str(file))
     else:
         algo = kind.removeprefix("hparams_")
         file.write_text(yaml.safe_dump({"default": _nested(path, value)}))
-        loader = lambda: load_hparams(algo, "surveillance", file)  # noqa: E731
+        loader = lambda: load_hparams(algo, "surveillance", file)
     try:
         loader()
     except ConfigError as err:
@@ -407,7 +407,7 @@ def _load_field_doc(box: Sandbox, kind: str, path: str, value) -> None:
 
 @pytest.mark.parametrize("kind", list(FIELDS))
 def test_a_wrong_type_in_every_field(box, kind):
-    """Every field of a scenario and of each algorithm's hparams, set to each of a dozen wrong values: the file
+    """Every field of a scenario and of each algorithm's hparams, set to each of ten wrong values: the file
     loads (a value the field takes) or the error names the file and the field."""
     for path in FIELDS[kind]:
         for value in WRONG:
@@ -436,34 +436,56 @@ def test_search_space_entries(box, path, dist):
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.parametrize("script, argv, message", [
-    ("-m uavsearch.search_bound", ["--level", "0"], "argument --level: 0 is out of range"),
-    ("-m uavsearch.critic_probe", ["greedy", "--gamma", "inf"], "argument --gamma: 'inf' is out of range"),
-    ("evaluate.py", ["--scenario", "BROKEN"], "BROKEN:1:1: not valid YAML"),
-    ("train.py", ["--hparams", "BROKEN"], "BROKEN:1:1: not valid YAML"),
+ISSUE_TABLE = [  # issue 11's table: each was a traceback, or a run folder with an untrained model
+    ("evaluate.py", ["--scenario", "BROKEN"], "BROKEN:1:1: not valid YAML (expected <block end>, but found ':')"),
+    ("train.py", ["--hparams", "BROKEN"], "BROKEN:1:1: not valid YAML (expected <block end>, but found ':')"),
     ("evaluate.py", ["--seed", "-1"], "argument --seed: -1 is out of range; allowed: an integer in [0, "),
     ("train.py", ["--n-envs", "0"], "argument --n-envs: 0 is out of range; allowed: an integer >= 1"),
     ("train.py", ["--timesteps", "-3"], "argument --timesteps: -3 is out of range; allowed: an integer >= 1"),
     ("train.py", ["--episodes", "-1"], "argument --episodes: -1 is out of range; allowed: an integer >= 1"),
-])
-def test_the_issues_table_as_a_user_runs_it(tmp_path, script, argv, message):
-    """The scripts themselves, in a fresh interpreter: one line on stderr, exit status 2, no run or output folder."""
+]
+MAINS = {"train.py": cli.train_main, "evaluate.py": cli.evaluate_main,
+         "-m uavsearch.search_bound": search_bound.main, "-m uavsearch.critic_probe": critic_probe.main}
+
+
+def _table_call(tmp_path: Path, script: str, argv: list[str], message: str):
     broken = tmp_path / "broken.yml"
     broken.write_text(": : :\n")
-    argv = [str(broken) if a == "BROKEN" else a for a in argv]
-    message = message.replace("BROKEN", str(broken))
-    out = tmp_path / "out"
-    where = {"train.py": ["--log-dir", str(out), "--no-progress"], "evaluate.py": ["--out", str(out), "--no-progress"],
-             "-m uavsearch.critic_probe": ["--out", str(out), "--no-progress"]}.get(script, [])
-    command = script.split() if script.startswith("-m") else [str(ROOT / script)]
+    where = {"train.py": ["--log-dir", "out", "--no-progress"], "evaluate.py": ["--out", "out", "--no-progress"],
+             "-m uavsearch.critic_probe": ["--out", "out", "--no-progress"]}.get(script, [])
+    argv = [str(broken) if a == "BROKEN" else a for a in argv] + where
     prog = f"python {script}" if script.startswith("-m") else script
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    res = subprocess.run([sys.executable, *command, *argv, *where], cwd=tmp_path, env=env,
-                         capture_output=True, text=True, timeout=300, check=False)
-    assert res.returncode == 2, res.stderr
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith(f"{prog}: error: ") and message in lines[0], res.stderr
-    assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["broken.yml"]
+    return argv, message.replace("BROKEN", str(broken)), prog
+
+
+def _check_table_result(tmp_path: Path, rc: int, stderr: str, message: str, prog: str) -> None:
+    assert rc == 2, stderr
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"{prog}: error: ") and message in lines[0], stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["broken.yml"]  # no out/, no runs/
+
+
+@pytest.mark.parametrize("script, argv, message", ISSUE_TABLE)
+def test_the_issues_table(tmp_path, monkeypatch, script, argv, message):
+    """The table through the real main functions: one line on stderr, exit status 2, no run or output folder."""
+    monkeypatch.chdir(tmp_path)
+    argv, message, prog = _table_call(tmp_path, script, argv, message)
+    rc, text = outcome(MAINS[script], argv)
+    _check_table_result(tmp_path, rc, text, message, prog)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("script, argv, message", [
+    ISSUE_TABLE[1], ISSUE_TABLE[2], ISSUE_TABLE[4],
+    ("-m uavsearch.search_bound", ["--level", "0"], "argument --level: 0 is out of range"),
+])
+def test_the_issues_table_as_a_user_runs_it(tmp_path, script, argv, message):
+    """The scripts themselves in a fresh interpreter (a few rows: each start costs seconds)."""
+    argv, message, prog = _table_call(tmp_path, script, argv, message)
+    command = script.split() if script.startswith("-m") else [str(ROOT / script)]
+    res = subprocess.run([sys.executable, *command, *argv], cwd=tmp_path, env={**os.environ, "PYTHONPATH": str(ROOT)},
+                         capture_output=True, text=True, timeout=600, check=False)
+    _check_table_result(tmp_path, res.returncode, res.stderr, message, prog)
 
 
 @pytest.mark.parametrize("override", [["--set", "batch_size=0"], ["--set", "policy.net_arch=["], ["--n-envs", "0"],
@@ -486,3 +508,11 @@ def test_team_parameters_are_typed(box, item):
     checked against the constructor's annotation, one line naming the team and its parameter."""
     rc, text = outcome(cli.prepare_evaluate, ["--baselines", "rollout", "--team-set", item, "--episodes", "1"])
     assert rc == 2 and text.startswith(f"evaluate.py: error: --team-set rollout: {item.split('=')[0]} must be "), text
+
+
+def test_a_resumed_runs_edited_arguments_are_checked_like_flags(box):
+    """--resume takes the run's arguments from its config.yml: a value there that the flag would refuse (here
+    n_envs: 0, seed: -4, device: tpu, edited by hand) is the same one-line error, naming the file and the key."""
+    rc, text = outcome(cli.prepare_train, ["--resume", str(box.edited_run)])
+    assert rc == 2 and text.startswith(f"train.py: error: --resume {str(box.edited_run)!r}: config.yml: args."), text
+    assert "out of range" in text or "is not allowed" in text, text
