@@ -216,7 +216,7 @@ def test_main_writes_the_summary(run, tmp_path):
 
 @pytest.mark.parametrize("argv, message", [
     (["/nonexistent/run"], "is not a run folder"),
-    (["grendel"], "nor a team (rule, greedy, random)"),
+    (["grendel"], "nor a team (rule, greedy, random, rollout)"),
     (["RUN", "--episodes", "0"], "argument --episodes: 0 is out of range; allowed: an integer >= 1"),
     (["RUN", "--rollouts", "0"], "argument --rollouts: 0 is out of range"),
     (["RUN", "--gamma", "nan"], "argument --gamma: 'nan' is out of range; allowed: a number in [0.0, 1.0]"),
