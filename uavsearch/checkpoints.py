@@ -161,6 +161,28 @@ def read_manifest(manifest: Path) -> Checkpoint | None:
                       Path(manifest), int(data.get("part", 0)))
 
 
+def check_model_file(path: Path) -> Path:
+    """``path`` if it can be an SB3 model (a zip archive), else ConfigError naming it: a cut or foreign file is refused
+    before anything is trained or written, not found by the loader half-way."""
+    import zipfile
+
+    if not zipfile.is_zipfile(path):
+        raise ConfigError(f"{path}: not a model (SB3 saves a zip archive; this file is not one)")
+    return Path(path)
+
+
+def load_model(algo_cls, path: Path, device: str = "cpu"):
+    """``algo_cls.load(path)``; a file that does not load as that algorithm's model is a ConfigError naming it."""
+    import zipfile
+
+    check_model_file(path)
+    try:
+        return algo_cls.load(path, device=device)
+    except (KeyError, ValueError, OSError, EOFError, RuntimeError, zipfile.BadZipFile, pickle.UnpicklingError) as err:
+        raise ConfigError(f"{path}: does not load as a {algo_cls.__name__} model ({type(err).__name__}: "
+                          f"{' '.join(str(err).split())})") from None
+
+
 def _run_dir_of(path: Path) -> Path:
     """The run folder of a file in it or in its ``checkpoints/``."""
     return path.parent.parent if path.parent.name == CHECKPOINTS else path.parent
@@ -279,18 +301,23 @@ RESUMED_ARGS = ("algo", "scenario", "level", "timesteps", "episodes", "seed", "h
 
 def saved_train_args(path: str | Path) -> dict:
     """The :data:`RESUMED_ARGS` of the run that ``--resume PATH`` names, from its ``config.yml`` (``{}`` without one)."""
-    import yaml
+    from uavsearch.config import read_yaml
 
     path = Path(path)
     config = (path if path.is_dir() else _run_dir_of(path)) / "config.yml"
     if not config.is_file():
         return {}
     try:
-        saved = (yaml.safe_load(config.read_text()) or {}).get("args") or {}
-    except yaml.YAMLError as err:
-        raise ConfigError(f"--resume {str(path)!r}: {config} does not parse: {err}") from err
+        saved = read_yaml(config, "a run's config: the mapping train.py writes").get("args") or {}
+    except ConfigError as err:
+        raise ConfigError(f"--resume {str(path)!r}: {err}") from None
+    if not isinstance(saved, dict):
+        raise ConfigError(f"--resume {str(path)!r}: {config}: args = {saved!r}; allowed: the mapping train.py writes")
     out = {k: saved[k] for k in RESUMED_ARGS if k in saved}
     if "set" in out:
+        if not isinstance(out["set"], (list, tuple)) or not all(isinstance(v, str) for v in out["set"]):
+            raise ConfigError(f"--resume {str(path)!r}: {config}: args.set = {out['set']!r}; allowed: a list of "
+                              "KEY=VALUE strings")
         out["set"] = list(out["set"])
     return out
 

@@ -15,9 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
 
-import yaml
-
-from uavsearch.config import ConfigError, from_dict, merge
+from uavsearch.config import ConfigError, from_dict, merge, read_yaml
 
 MODES = ("surveillance", "interception", "countermeasures")
 # Scenario fields that shape the observation: a trained policy needs them as they were in training
@@ -153,6 +151,9 @@ class Scenario:
     reward: RewardSpec = RewardSpec()
 
     def validate(self) -> None:
+        if self.name in ("", ".", "..") or "/" in self.name or "\\" in self.name or "\x00" in self.name:
+            # the name becomes a run folder's name (runs/ALGO/NAME-LEVEL_sSEED): it must not lead out of it
+            raise ConfigError(f"Scenario.name = {self.name!r}; allowed: a non-empty name without '/' or '\\'")
         if self.n_uavs + self.n_helicopters < 1:
             raise ConfigError("Scenario: n_uavs + n_helicopters must be at least 1")
         if self.obs_context_cells and self.obs_context_cells % 2 == 0:
@@ -195,12 +196,20 @@ def available_scenarios() -> list[str]:
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.yml"))
 
 
-def _read_yaml(path: Path) -> dict:
-    with open(path) as fh:
-        data = yaml.safe_load(fh) or {}
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: a scenario file must be a mapping of Scenario fields")
-    return data
+def _levels(levels, path: Path) -> dict[int, dict]:
+    """A scenario file's ``levels``: {level number: field overrides}, the numbers as integers (YAML may give "2")."""
+    what = f"{path}: 'levels' must map level numbers (1, 2, ...) to mappings of Scenario fields"
+    if not isinstance(levels, dict):
+        raise ConfigError(f"{what}, got {levels!r}")
+    out = {}
+    for k, v in levels.items():
+        number = int(k) if isinstance(k, str) and k.strip().isdigit() else k
+        if isinstance(number, bool) or not isinstance(number, int) or number < 1:
+            raise ConfigError(f"{what}; got the level {k!r}")
+        if v is not None and not isinstance(v, dict):
+            raise ConfigError(f"{what}; level {k} holds {v!r}")
+        out[number] = v or {}
+    return out
 
 
 def load_scenario(scenario: str | Path | Scenario = "surveillance", level: int = 1, **overrides) -> Scenario:
@@ -211,6 +220,7 @@ def load_scenario(scenario: str | Path | Scenario = "surveillance", level: int =
     :param overrides: Scenario fields to replace, validated like the YAML; nested specs take dicts
         (``uav={"speed_kmh": 200}``) that merge into the level's values
     """
+    path = None  # the file read, if any: its own values' errors name it
     if isinstance(scenario, Scenario):
         base = dataclasses.asdict(scenario)
         base.pop("level")
@@ -227,20 +237,24 @@ def load_scenario(scenario: str | Path | Scenario = "surveillance", level: int =
                 raise ConfigError(
                     f"unknown scenario {text!r}; allowed: {', '.join(available_scenarios())}, or a path to a YAML file"
                 )
-        data = _read_yaml(path)
+        data = read_yaml(path, "a scenario: a mapping of Scenario fields (and 'levels')")
         data.setdefault("name", path.stem)
-        levels = data.pop("levels", None) or {}
-        if not isinstance(levels, dict):
-            raise ConfigError(f"{path}: 'levels' must map a level number to field overrides")
+        levels = _levels(data.pop("levels", None) or {}, path)
     if not isinstance(level, int) or isinstance(level, bool):
         raise ConfigError(f"level must be an integer, got {level!r}")
     if levels:
-        allowed = sorted(int(k) for k in levels)
-        if level not in allowed:
-            raise ConfigError(f"level {level} is not defined for scenario {data.get('name')!r}; allowed: {allowed}")
-        data = merge(data, levels.get(level, levels.get(str(level))) or {})
+        if level not in levels:
+            raise ConfigError(f"level {level} is not defined for scenario {data.get('name')!r}; allowed: "
+                              f"{sorted(levels)}")
+        data = merge(data, levels[level])
     elif level != 1 and not isinstance(scenario, Scenario):
         raise ConfigError(f"scenario {data.get('name')!r} defines no levels; allowed: [1]")
-    data = merge(data, overrides)
     data["level"] = level
-    return from_dict(Scenario, data, "Scenario")
+    if path is not None:
+        try:
+            sc = from_dict(Scenario, data, "Scenario")
+        except ConfigError as err:
+            raise ConfigError(f"{path}: {err}") from None
+        if not overrides:
+            return sc
+    return from_dict(Scenario, merge(data, overrides), "Scenario")

@@ -28,7 +28,22 @@ def make_team(name: str, env, seed: int | None = None, **params) -> Team:
     allowed = team_parameters(name)
     if bad := sorted(set(params) - set(allowed)):
         raise ValueError(f"team {name!r} has no parameter(s) {bad}; allowed: {', '.join(allowed) or 'none'}")
-    return TEAMS[name](env, seed=seed, **params)
+    return TEAMS[name](env, seed=seed, **_typed(name, params))
+
+
+def _typed(name: str, params: dict) -> dict:
+    """``params`` checked against the constructor's annotations (an integer, a finite number, a string ...), as a
+    config field is: a value from the command line (``--team-set``) or a YAML file (``distill.teacher_kwargs``) such
+    as ``.inf`` or ``[1]`` is refused here, not found by the game half-way. The constructor checks the ranges."""
+    import typing
+
+    from uavsearch.config import ConfigError, _convert
+
+    hints = typing.get_type_hints(TEAMS[name].__init__)
+    try:
+        return {k: _convert(v, hints[k], f"{name}.{k}", {}) if k in hints else v for k, v in params.items()}
+    except ConfigError as err:
+        raise ValueError(str(err)) from None
 
 
 __all__ = ["TEAMS", "make_team", "team_parameters", "RolloutTeam", "Team", "HelicopterRules", "RuleTeam", "GreedyTeam", "RandomTeam"]
