@@ -33,6 +33,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from uavsearch import cli, critic_probe, search_bound
+from uavsearch.experiments import reproduce
 from uavsearch.config import ConfigError, to_dict
 from uavsearch.hparams import CONFIGS, load_hparams
 from uavsearch.scenario import Scenario, available_scenarios, load_scenario
@@ -278,10 +279,13 @@ ENTRIES = {  # name: (check stage, parser, prog, base arguments)
     "critic_probe": (critic_probe.prepare, critic_probe.parser, "python -m uavsearch.critic_probe",
                      ["--no-progress"]),
     "search_bound": (search_bound.main, search_bound.parser, "python -m uavsearch.search_bound", []),
+    # --dry-run first: a drawn command line prints the plan at most, it never trains
+    "reproduce": (reproduce.main, reproduce.parser, "python -m uavsearch.reproduce", ["table8", "--dry-run",
+                                                                                      "--no-progress"]),
 }
 EXAMPLES = {"train": 120, "train_optimize": 50, "train_resume": 60, "evaluate": 100, "evaluate_team_set": 60,
             "critic_probe": 40,
-            "search_bound": 25}
+            "search_bound": 25, "reproduce": 40}
 
 
 @pytest.mark.parametrize("name", list(ENTRIES))
@@ -292,7 +296,7 @@ def test_command_lines(box, name):
     base = [str(box.run) if v == "RUN" else v for v in base]
     if name.startswith("train"):
         base = [*base, "--log-dir", str(box.out)]
-    elif name.startswith("evaluate") or name == "critic_probe":
+    elif name.startswith("evaluate") or name in ("critic_probe", "reproduce"):
         base = [*base, "--out", str(box.out / "result")]
     statuses = Counter()
 

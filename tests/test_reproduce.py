@@ -238,8 +238,11 @@ def test_pieces_share_runs_and_the_cli_checks_its_input(capsys):
 
     assert rp.main(["table8", "--only", "madsac,nope"]) == 2
     assert "nope" in capsys.readouterr().err
-    assert rp.main(["table8", "--seeds", "4"]) == 2
-    assert "allowed: 1 to 3" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exit_:  # argparse's own error: one line, status 2
+        rp.main(["table8", "--seeds", "4"])
+    assert exit_.value.code == 2 and "allowed: an integer in [1, 3]" in capsys.readouterr().err
+    assert rp.main(["table8", "--quick", "--seeds", "3", "--dry-run"]) == 2  # --quick trains 2 seeds
+    assert "allowed: 1 to 2" in capsys.readouterr().err
 
 
 @pytest.mark.slow

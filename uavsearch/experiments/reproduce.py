@@ -27,6 +27,7 @@ import sys
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+from uavsearch import cli
 from uavsearch.config import ConfigError
 from uavsearch.experiments.runs import EvalSpec, Plan, RunSpec, execute, format_plan, plan_status, write_timings
 from uavsearch.scenario import MODES
@@ -367,19 +368,27 @@ REPORTS = {"table8": report_table8, "figures": report_figures, "escalation": rep
 
 
 # -- command line ---------------------------------------------------------------------------------------------------
+def _existing_dir(text: str) -> str:
+    """An argparse ``type``: a folder that exists (one to search for finished runs)."""
+    if not text or not Path(text).is_dir():
+        raise argparse.ArgumentTypeError(f"{text!r} is not a folder; allowed: an existing folder of run folders")
+    return text
+
+
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
+    p = cli.ArgumentParser(
         prog="python -m uavsearch.reproduce",
         description="Reproduce a piece of the paper: table8 (Table 8 on surveillance level 1), figures (table8's runs, "
                     "then Fig. 3, Fig. 4, Table 8 as bars and one episode per team), escalation (9 mode x level cells), "
                     "ablations (MADSAC without each knowledge component), or all. Each is a fixed list of train.py runs "
                     "and evaluate.py calls: a finished run is skipped, an unfinished one resumed. See docs/reproduce.md.")
     p.add_argument("piece", choices=PIECES, help="what to reproduce")
-    p.add_argument("--workers", type=int, default=1, help="runs (train.py processes) at a time (default 1)")
-    p.add_argument("--out", default=None, help="tables and figures (default out/reproduce, out/reproduce-quick "
-                                               "with --quick)")
-    p.add_argument("--runs-dir", default=None, help="run folders (default OUT/runs)")
-    p.add_argument("--reuse", nargs="+", default=[], action="extend", metavar="DIR",
+    p.add_argument("--workers", type=cli.bounded_int(1, 256), default=1,
+                   help="runs (train.py processes) at a time (default 1)")
+    p.add_argument("--out", type=cli.output_dir, default=None,
+                   help="tables and figures (default out/reproduce, out/reproduce-quick with --quick)")
+    p.add_argument("--runs-dir", type=cli.output_dir, default=None, help="run folders (default OUT/runs)")
+    p.add_argument("--reuse", nargs="+", type=_existing_dir, default=[], action="extend", metavar="DIR",
                    help="folders with finished runs to use where they are the same command (algorithm, scenario, "
                         "level, seed, budget, every hyperparameter and scenario field)")
     p.add_argument("--quick", action="store_true", help="tiny budgets, the same outputs (minutes in all)")
@@ -387,7 +396,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--only", default=None, metavar="LABEL,...",
                    help=f"keep only these learned rows ({', '.join(lr.label for lr in LEARNERS)}) and ablations "
                         f"({', '.join(ab.label for ab in ABLATIONS)}); default: all")
-    p.add_argument("--seeds", type=int, default=None, help="train only the first N seeds (default: all, 3; 2 with "
+    p.add_argument("--seeds", type=cli.bounded_int(1, 3), default=None, help="train only the first N seeds (default: all, 3; 2 with "
                                                            "--quick)")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     return p
@@ -412,15 +421,11 @@ def choice(args: argparse.Namespace) -> Choice:
 
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
-    if args.workers < 1:
-        print("reproduce: error: --workers must be at least 1", file=sys.stderr)
-        return 2
     try:
         c = choice(args)
         plan = piece_plan(args.piece, c)
     except ConfigError as err:
-        print(f"reproduce: error: {err}", file=sys.stderr)
-        return 2
+        return cli.fail("python -m uavsearch.reproduce", err)
     out = Path(args.out or ("out/reproduce-quick" if args.quick else "out/reproduce"))
     runs_dir = Path(args.runs_dir) if args.runs_dir else out / "runs"
     reuse = [Path(r) for r in args.reuse]
@@ -430,8 +435,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         runs, evals = execute(plan, runs_dir, out, args.workers, reuse, progress=not args.no_progress)
     except ConfigError as err:
-        print(f"reproduce: error: {err}", file=sys.stderr)
-        return 2
+        return cli.fail("python -m uavsearch.reproduce", err)
     write_timings(runs + evals, out / f"timings-{args.piece}.csv")
     failed = [o for o in runs + evals if o.returncode != 0]
     for o in failed:
