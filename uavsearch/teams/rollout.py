@@ -130,7 +130,7 @@ class RolloutTeam(Team):
         base = copy.copy(self.base)
         base.heli = copy.copy(self.base.heli)  # its contact memory moves on with the copy, not the team's
         steps = min(self.horizon, m.n_steps - g.t)
-        orders, undetected, score, w = first, 1.0, 0.0, 1.0
+        orders, undetected, score, w = list(first), 1.0, 0.0, 1.0  # the caller's list stays as it is
         commit = dict(commit or {})
         for k in range(steps):
             if k:
