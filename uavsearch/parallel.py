@@ -34,6 +34,14 @@ class TeamPicture:
     reports: tuple
 
 
+def team_picture(m: world.Model, g: world.Game) -> TeamPicture:
+    """The Red team's common picture of game ``g`` (the env's, or a planner's simulated copy of it)."""
+    return TeamPicture(  # the game's array properties are new arrays already
+        t_min=g.t * m.sc.step_min, belief=g.belief(m), red_pos=g.red_pos, red_heading=g.red_heading,
+        energy=g.energy, buoys=np.array([(b.x, b.y) for b in g.buoys]).reshape(-1, 2), buoys_left=g.buoys_left,
+        torpedoes_left=g.torpedoes_left, reports=tuple(g.reports))
+
+
 class SearchParallelEnv(ParallelEnv):
     """Red team (UAVs and helicopters) searching a grid sea area for a Blue UUV.
 
@@ -249,11 +257,7 @@ class SearchParallelEnv(ParallelEnv):
 
     def picture(self) -> TeamPicture:
         """The Red team's common picture, for the non-learned teams (no ground truth in it)."""
-        g, m = self.game, self.model
-        return TeamPicture(  # the game's array properties are new arrays already
-            t_min=g.t * self.scenario.step_min, belief=g.belief(m), red_pos=g.red_pos, red_heading=g.red_heading,
-            energy=g.energy, buoys=np.array([(b.x, b.y) for b in g.buoys]).reshape(-1, 2), buoys_left=g.buoys_left,
-            torpedoes_left=g.torpedoes_left, reports=tuple(g.reports))
+        return team_picture(self.model, self.game)
 
     def encode_action(self, agent: str, heading: int, switches) -> np.ndarray:
         """An action of this env's mode for ``agent`` that decodes to (heading, switches) (a new array)."""

@@ -37,7 +37,7 @@ import numpy as np
 from uavsearch.game import world
 from uavsearch.game.determinize import HIDDEN, determinize
 from uavsearch.game.evasion import UUVState
-from uavsearch.parallel import TeamPicture
+from uavsearch.parallel import TeamPicture, team_picture
 from uavsearch.teams.base import Team
 from uavsearch.game.motion import heading_towards
 from uavsearch.teams.greedy import GreedyTeam, footprint_sum
@@ -61,13 +61,6 @@ def known_copy(m: world.Model, g: world.Game) -> world.Game:
     x, y = m.sc.width_km / 2.0, m.sc.height_km / 2.0
     return world.Game(**known, uuv=UUVState(x, y, 0.0, 0, -math.inf, 0.0, 0.0, 0), route=np.array([[x, y]]),
                       route_list=[[x, y]])
-
-
-def picture(m: world.Model, g: world.Game) -> TeamPicture:
-    """The team's common picture of game ``g`` (what ``SearchParallelEnv.picture`` gives for the env's game)."""
-    return TeamPicture(t_min=g.t * m.sc.step_min, belief=g.belief(m), red_pos=g.red_pos, red_heading=g.red_heading,
-                       energy=g.energy, buoys=np.array([(b.x, b.y) for b in g.buoys]).reshape(-1, 2),
-                       buoys_left=g.buoys_left, torpedoes_left=g.torpedoes_left, reports=tuple(g.reports))
 
 
 def _split(m: world.Model, orders: list) -> tuple[list, list, list, list]:
@@ -134,7 +127,7 @@ class RolloutTeam(Team):
         commit = dict(commit or {})
         for k in range(steps):
             if k:
-                orders = base.plan(picture(m, g))
+                orders = base.plan(team_picture(m, g))
             for u, (tx, ty) in list(commit.items()):
                 x, y = g.red_xy[u]
                 if math.hypot(tx - x, ty - y) <= self._step_km[u]:
