@@ -9,7 +9,31 @@ import pytest
 
 from uavsearch.game import motion
 
-V8 = motion.heading_vectors(8).tolist()
+V8 = motion.heading_vectors(8)
+
+
+def move(pos, headings, step, vectors, width, height):
+    """``motion.move`` on lists: the new positions as an (n, 2) array."""
+    out = np.empty((len(pos), 2))
+    motion.move(np.array(pos, dtype=float), np.array(headings, dtype=np.int64), np.array(step, dtype=float), vectors,
+                width, height, out)
+    return out
+
+
+def avoid_collisions(pos, headings, step, vectors, width, height, d_col):
+    """``motion.avoid_collisions`` on lists: (the headings flown, the number of overrides)."""
+    out = np.array(headings, dtype=np.int64)
+    overrides = motion.avoid_collisions(np.array(pos, dtype=float), out, np.array(step, dtype=float), vectors, width,
+                                        height, d_col)
+    return out.tolist(), overrides
+
+
+def collisions(pos, d_col):
+    """``motion.collisions`` on a list of positions: the counts, checked against its own any-close answer."""
+    out = np.zeros(len(pos), dtype=np.int64)
+    close = motion.collisions(np.array(pos, dtype=float), d_col, out)
+    assert close == bool(out.any())
+    return out.tolist()
 
 
 def test_heading_vectors():
@@ -42,29 +66,29 @@ def test_heading_towards_inverts_heading_vectors():
 
 
 def test_move_flies_the_step_along_the_heading():
-    new = np.asarray(motion.move([[10.0, 5.0], [3.0, 3.0]], [0, 1], [1.5, 2.0], V8, 20.0, 10.0))
+    new = np.asarray(move([[10.0, 5.0], [3.0, 3.0]], [0, 1], [1.5, 2.0], V8, 20.0, 10.0))
     np.testing.assert_allclose(new[0], [11.5, 5.0])
     np.testing.assert_allclose(new[1], [3.0 + 2.0 * math.sqrt(0.5), 3.0 + 2.0 * math.sqrt(0.5)])
 
 
 def test_move_clamps_to_the_area():
     pos = [[0.5, 5.0], [19.5, 5.0], [10.0, 9.8], [10.0, 0.1], [19.9, 9.9]]
-    new = np.asarray(motion.move(pos, [4, 0, 2, 6, 1], [2.0] * 5, V8, 20.0, 10.0))
+    new = np.asarray(move(pos, [4, 0, 2, 6, 1], [2.0] * 5, V8, 20.0, 10.0))
     np.testing.assert_allclose(new, [[0.0, 5.0], [20.0, 5.0], [10.0, 10.0], [10.0, 0.0], [20.0, 10.0]])
 
 
 def test_move_with_zero_step_stays():
-    new = np.asarray(motion.move([[4.0, 4.0]], [3], [0.0], V8, 20.0, 10.0))
+    new = np.asarray(move([[4.0, 4.0]], [3], [0.0], V8, 20.0, 10.0))
     np.testing.assert_allclose(new, [[4.0, 4.0]])
 
 
 def _final(pos, headings, step):
-    return np.asarray(motion.move(pos, headings, step, V8, 20.0, 10.0))
+    return np.asarray(move(pos, headings, step, V8, 20.0, 10.0))
 
 
 def test_avoid_collisions_turns_a_unit_that_would_collide():
     pos, heads, step = [[5.0, 5.0], [7.0, 5.0]], [0, 4], [1.0, 1.0]  # head-on: both would end at (6, 5)
-    out, overrides = motion.avoid_collisions(pos, heads, step, V8, 20.0, 10.0, 0.5)
+    out, overrides = avoid_collisions(pos, heads, step, V8, 20.0, 10.0, 0.5)
     out = [int(h) for h in out]
     assert overrides == 1
     assert out[0] == 0  # the first unit moves as it asked
@@ -79,7 +103,7 @@ def test_avoid_collisions_turns_a_unit_that_would_collide():
 
 def test_avoid_collisions_leaves_a_safe_move_alone():
     pos, heads, step = [[5.0, 5.0], [7.0, 5.0], [5.0, 8.0]], [4, 0, 2], [1.0, 1.0, 1.0]
-    out, overrides = motion.avoid_collisions(pos, heads, step, V8, 20.0, 10.0, 0.5)
+    out, overrides = avoid_collisions(pos, heads, step, V8, 20.0, 10.0, 0.5)
     assert [int(h) for h in out] == heads
     assert overrides == 0
 
@@ -87,7 +111,7 @@ def test_avoid_collisions_leaves_a_safe_move_alone():
 def test_avoid_collisions_counts_every_override():
     # three units in a column all heading for the same point
     pos, heads, step = [[5.0, 5.0], [7.0, 5.0], [6.0, 6.0]], [0, 4, 6], [1.0, 1.0, 1.0]
-    out, overrides = motion.avoid_collisions(pos, heads, step, V8, 20.0, 10.0, 0.5)
+    out, overrides = avoid_collisions(pos, heads, step, V8, 20.0, 10.0, 0.5)
     assert overrides == 2
     p = _final(pos, [int(h) for h in out], step)
     for i in range(3):
@@ -98,7 +122,7 @@ def test_avoid_collisions_counts_every_override():
 def test_avoid_collisions_uses_the_clamped_position_of_a_unit_at_the_edge():
     # unit 0 flies into the west edge and stays at x = 0; unit 1's move would end right on top of it
     pos, heads, step = [[0.0, 5.0], [1.0, 5.0]], [4, 4], [1.0, 1.0]
-    out, overrides = motion.avoid_collisions(pos, heads, step, V8, 20.0, 10.0, 0.5)
+    out, overrides = avoid_collisions(pos, heads, step, V8, 20.0, 10.0, 0.5)
     assert overrides == 1
     p = _final(pos, [int(h) for h in out], step)
     assert math.dist(p[0], p[1]) >= 0.5
@@ -107,21 +131,21 @@ def test_avoid_collisions_uses_the_clamped_position_of_a_unit_at_the_edge():
 def test_avoid_collisions_ignores_a_unit_that_does_not_move():
     # unit 1 is out of fuel (step 0): it stays where it is even if unit 0 will end close to it
     pos, heads, step = [[5.0, 5.0], [6.2, 5.0]], [0, 4], [1.0, 0.0]
-    out, overrides = motion.avoid_collisions(pos, heads, step, V8, 20.0, 10.0, 0.5)
+    out, overrides = avoid_collisions(pos, heads, step, V8, 20.0, 10.0, 0.5)
     assert int(out[1]) == 4 and overrides == 0
 
 
 def test_collisions_counts_pairs():
     pos = [[0.0, 0.0], [0.3, 0.0], [5.0, 5.0], [5.0, 5.4], [5.3, 5.2], [9.0, 9.0]]
-    c = [int(x) for x in motion.collisions(pos, 0.5)]
+    c = [int(x) for x in collisions(pos, 0.5)]
     assert c == [1, 1, 2, 2, 2, 0]
-    assert [int(x) for x in motion.collisions(pos, 0.0)] == [0] * 6  # d_col = 0: nothing collides
-    assert [int(x) for x in motion.collisions(pos, 100.0)] == [5] * 6
+    assert [int(x) for x in collisions(pos, 0.0)] == [0] * 6  # d_col = 0: nothing collides
+    assert [int(x) for x in collisions(pos, 100.0)] == [5] * 6
 
 
 def test_collisions_separation_is_strict():
-    assert [int(x) for x in motion.collisions([[0.0, 0.0], [0.5, 0.0]], 0.5)] == [0, 0]
-    assert [int(x) for x in motion.collisions([[0.0, 0.0], [0.49, 0.0]], 0.5)] == [1, 1]
+    assert [int(x) for x in collisions([[0.0, 0.0], [0.5, 0.0]], 0.5)] == [0, 0]
+    assert [int(x) for x in collisions([[0.0, 0.0], [0.49, 0.0]], 0.5)] == [1, 1]
 
 
 def test_fuel_burn():

@@ -112,21 +112,22 @@ def test_detection_gain_sums_to_the_cumulative_detection_probability():
 
     undetected, total = 1.0, 0.0
     for cover in ([0.2, 0.1, 0.0], [0.3, 0.0, 0.1], [0.5, 0.4, 0.3]):
-        gain, new = detection_gain(cover, undetected)
-        assert gain == pytest.approx([c * undetected for c in cover])
+        gain, new = detection_gain(np.array(cover), undetected)
+        assert gain.tolist() == pytest.approx([c * undetected for c in cover])
         total += sum(gain)
         undetected = new
     # U = (1 - 0.3)(1 - 0.4)(1 - 1.0): the team detected for sure by the third step; the gains sum to P(detected)
     assert undetected == pytest.approx(0.0)
     assert total == pytest.approx(0.3 + 0.7 * 0.4 + 0.7 * 0.6 * 1.2)
-    assert detection_gain([0.1], 0.0) == ([0.0], 0.0)  # nothing left to gain once detection is certain
+    gain, new = detection_gain(np.array([0.1]), 0.0)
+    assert (gain.tolist(), new) == ([0.0], 0.0)  # nothing left to gain once detection is certain
 
 
 def test_event_gain_stops_with_each_agents_event():
-    cover = [0.1, 0.2, 0.3]  # two UAVs, then the helicopter
-    assert reward.event_gain(cover, 2, detected=False, localized=False) == cover
-    assert reward.event_gain(cover, 2, detected=True, localized=False) == [0.0, 0.0, 0.3]
-    assert reward.event_gain(cover, 2, detected=True, localized=True) == [0.0, 0.0, 0.0]
+    cover = np.array([0.1, 0.2, 0.3])  # two UAVs, then the helicopter
+    assert reward.event_gain(cover, 2, detected=False, localized=False).tolist() == cover.tolist()
+    assert reward.event_gain(cover, 2, detected=True, localized=False).tolist() == [0.0, 0.0, 0.3]
+    assert reward.event_gain(cover, 2, detected=True, localized=True).tolist() == [0.0, 0.0, 0.0]
 
 
 def test_event_gain_sums_to_the_events_probability():
@@ -141,7 +142,7 @@ def test_event_gain_sums_to_the_events_probability():
     kernel = np.full((1, 3), 1 - pd)
     expected_paid, survive = 0.0, 1.0
     for _ in range(steps):
-        p = reward.event_gain([pd * float(b[0, :3].sum())], 1, detected=False, localized=False)[0]
+        p = reward.event_gain(np.array([pd * float(b[0, :3].sum())]), 1, detected=False, localized=False)[0]
         expected_paid += survive * p  # paid on this step only on paths where it has not happened yet
         survive *= 1 - p
         bf.apply_miss(b, 0, 0, kernel)
@@ -152,11 +153,11 @@ def test_event_gain_sums_to_the_events_probability():
 def test_team_share_mixes_each_reward_with_the_team_mean():
     from uavsearch.game.reward import share
 
-    r = [1.0, 0.0, -2.0]
-    assert share(r, 0.0) == r
-    assert share(r, 1.0) == pytest.approx([-1 / 3] * 3)
-    assert share(r, 0.5) == pytest.approx([(1.0 - 1 / 3) / 2, -1 / 6, (-2.0 - 1 / 3) / 2])
-    assert sum(share(r, 0.3)) == pytest.approx(sum(r))  # the team's total is kept
+    r = np.array([1.0, 0.0, -2.0])
+    assert share(r, 0.0).tolist() == r.tolist()
+    assert share(r, 1.0).tolist() == pytest.approx([-1 / 3] * 3)
+    assert share(r, 0.5).tolist() == pytest.approx([(1.0 - 1 / 3) / 2, -1 / 6, (-2.0 - 1 / 3) / 2])
+    assert share(r, 0.3).sum() == pytest.approx(r.sum())  # the team's total is kept
 
 
 def test_team_share_in_the_env_gives_every_agent_the_team_mean():

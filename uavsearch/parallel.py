@@ -117,6 +117,7 @@ class SearchParallelEnv(ParallelEnv):
         # agent (name, action length, is a UAV) for decoding
         self._agent_set = frozenset(self.possible_agents)
         self._decode_plan = [(a, self._act_size[a], i < nu) for i, a in enumerate(self.possible_agents)]
+        self._orders = np.zeros((m.n_units, 3), dtype=np.int64)  # world.advance's orders, filled by step()
         n_state = len(world.global_state(m, world.new_game(m, np.random.default_rng(0))))
         self.state_space = spaces.Box(-1.0, 1.0, shape=(n_state,), dtype=np.float32)
         n_priv = len(world.privileged_state(m, world.new_game(m, np.random.default_rng(0))))
@@ -166,16 +167,12 @@ class SearchParallelEnv(ParallelEnv):
             raise ValueError(f"actions must hold one entry per live agent {self.agents}; missing: {missing}, "
                              f"unknown: {extra}")
         mode, n_headings = self.action_mode, sc.n_headings
-        headings, mad, release, deploy = [], [], [], []
+        flat = []  # world.advance's orders, row by row: heading, then a UAV's MAD and 0 or a helicopter's switches
         for agent, size, is_uav in self._decode_plan:
             h, sw = act.decode(agent, actions[agent], mode, n_headings, size)
-            headings.append(h)
-            if is_uav:
-                mad.append(sw[0])
-            else:
-                release.append(sw[0])
-                deploy.append(sw[1])
-        res = world.advance(m, g, headings, mad, release, deploy, self.np_random)
+            flat += (h, sw[0], False) if is_uav else (h, sw[0], sw[1])
+        self._orders.ravel()[:] = flat  # a view made here: a clone of the env (pickle, deepcopy) keeps no stale one
+        res = world.advance(m, g, self._orders, self.np_random)
         obs = self._observations()
         rewards = dict(zip(self.possible_agents, res.rewards))
         terms = dict.fromkeys(self.agents, res.terminated)

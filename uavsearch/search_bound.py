@@ -52,12 +52,13 @@ def track_cells(step_km: float, pattern: tuple[int, ...], n_steps: int, start_km
                 n_headings: int, cell_km: float) -> list[tuple[int, int]]:
     """The cells a unit is in after each of ``n_steps`` moves of ``step_km`` (the game's ``motion.move``) from
     ``start_km``, flying the heading indices of ``pattern`` in turn (one heading: a straight track)."""
-    vectors = motion.heading_vectors(n_headings).tolist()
+    vectors = motion.heading_vectors(n_headings)
     n_cells = int(2 * _FAR_KM / cell_km)
-    pos, out = [list(start_km)], []
+    pos, heading, step, out = np.array([start_km], dtype=np.float64), np.zeros(1, dtype=np.int64), np.array([step_km]), []
     for k in range(n_steps):
-        pos = motion.move(pos, [pattern[k % len(pattern)]], [step_km], vectors, 2 * _FAR_KM, 2 * _FAR_KM)
-        out.append(sensors.cell_of(pos[0][0], pos[0][1], cell_km, n_cells, n_cells))
+        heading[0] = pattern[k % len(pattern)]
+        motion.move(pos, heading, step, vectors, 2 * _FAR_KM, 2 * _FAR_KM, pos)
+        out.append(sensors.cell_of(float(pos[0, 0]), float(pos[0, 1]), cell_km, n_cells, n_cells))
     return out
 
 

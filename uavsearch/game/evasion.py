@@ -58,13 +58,14 @@ def route_heading(x: float, y: float, heading: float, route, waypoint: int, step
 
 
 def nearest_threat(x: float, y: float, red_pos: list, radius_km: float) -> int:
-    """Index of the nearest Red unit (``red_pos`` a list of [x, y] km) within ``radius_km``, or -1 if none."""
+    """Index of the nearest Red unit (``red_pos`` a list of [x, y] km, or of longer rows that start with x, y, as the
+    game's [x, y, fuel]) within ``radius_km``, or -1 if none."""
     best, best_d2 = -1, radius_km * radius_km
     if radius_km <= 0.0:
         return -1
     far = 2.0 * radius_km  # a unit this far away along an axis is out of range (cheap: skips the squares)
-    for k, (rx, ry) in enumerate(red_pos):
-        dx, dy = rx - x, ry - y
+    for k, p in enumerate(red_pos):
+        dx, dy = p[0] - x, p[1] - y
         if -far < dx < far and -far < dy < far:
             d2 = dx ** 2 + dy ** 2
             if d2 <= best_d2:

@@ -19,49 +19,101 @@
 
 With ``RewardSpec.team_share`` = beta > 0 each agent is paid (1 - beta) R_i + beta mean_k R_k (:func:`share`): at 1
 every agent gets the team's mean, the fully cooperative reward.
+
+The terms are compiled functions (numba) over the step's per-agent arrays, UAVs first; :func:`pay` composes them
+as the game pays them, in the order the earlier plain-Python code added them (the same rewards, bit for bit).
 """
 
 from __future__ import annotations
 
+import numpy as np
+from numba import njit
 
+
+@njit(cache=True)
 def event_bonus(first_detection: bool, localized: bool, neutralized: bool, detect_bonus: float, localize_bonus: float,
                 neutralize_bonus: float) -> float:
     """The team-event part of R_target, paid to every agent on the step the event happens."""
-    return detect_bonus * first_detection + localize_bonus * localized + neutralize_bonus * neutralized
+    return (detect_bonus * (1.0 if first_detection else 0.0) + localize_bonus * (1.0 if localized else 0.0)
+            + neutralize_bonus * (1.0 if neutralized else 0.0))
 
 
-def detection_gain(cover: list, undetected: float) -> tuple[list, float]:
-    """Each agent's share of this step's gain in cumulative detection probability, and the new P(undetected).
+@njit(cache=True)
+def detection_gain(cover, undetected: float):
+    """Each agent's share of this step's gain in cumulative detection probability (a new array), and the new
+    P(undetected).
 
-    :param cover: P_i, the probability that agent i's sensors detect the UUV this step (belief-weighted)
+    :param cover: (n,) P_i, the probability that agent i's sensors detect the UUV this step (belief-weighted)
     :param undetected: P(no detection before this step), in [0, 1]
     """
-    p_team = min(1.0, sum(cover))
-    return [c * undetected for c in cover], undetected * (1.0 - p_team)
+    total = 0.0
+    for c in cover:
+        total += c
+    p_team = total if total < 1.0 else 1.0
+    gain = np.empty(cover.shape[0])
+    for k in range(cover.shape[0]):
+        gain[k] = cover[k] * undetected
+    return gain, undetected * (1.0 - p_team)
 
 
-def event_gain(cover: list, n_uavs: int, detected: bool, localized: bool) -> list:
-    """Each agent's P_i paid while its event has not happened: the UAVs' (camera, MAD) until the first true
-    detection, the helicopters' (sonar buoys) until localization.
+@njit(cache=True)
+def event_gain(cover, n_uavs: int, detected: bool, localized: bool):
+    """Each agent's P_i paid while its event has not happened (a new array): the UAVs' (camera, MAD) until the first
+    true detection, the helicopters' (sonar buoys) until localization.
 
     P_i is the probability, under the team's belief, that the sensors make the event happen this step, so the sum
     of P_i over the steps before the event is its compensator: its expectation equals the probability of the event
     (exactly, when the belief model is right). It pays the expected value of detecting and of localizing without the
     noise of a bonus paid on the random step it happens, and it stops with the event, so it cannot be farmed.
 
-    :param cover: P_i per agent, UAVs first
+    :param cover: (n,) P_i per agent, UAVs first
     :param detected, localized: whether the events had happened before this step
     """
-    return [c * (not detected) if k < n_uavs else c * (not localized) for k, c in enumerate(cover)]
+    gain = np.empty(cover.shape[0])
+    for k in range(cover.shape[0]):
+        done = detected if k < n_uavs else localized
+        gain[k] = cover[k] * (0.0 if done else 1.0)
+    return gain
 
 
+@njit(cache=True)
 def agent_reward(target: float, explore: float, execution: float, collision: float, l1: float, l2: float, l3: float,
                  l4: float) -> float:
     """R = l1 R_target + l2 R_explore - l3 C_exec - l4 C_collision for one agent."""
     return l1 * target + l2 * explore - l3 * execution - l4 * collision
 
 
-def share(rewards: list, team_share: float) -> list:
-    """(1 - team_share) r_i + team_share mean(r) for every agent: mixes each agent's reward with the team's."""
-    mean = sum(rewards) / len(rewards)
-    return [(1.0 - team_share) * r + team_share * mean for r in rewards]
+@njit(cache=True)
+def share(rewards, team_share: float):
+    """(1 - team_share) r_i + team_share mean(r) for every agent (a new array): mixes each agent's reward with the
+    team's."""
+    total = 0.0
+    for r in rewards:
+        total += r
+    mean = total / rewards.shape[0]
+    out = np.empty(rewards.shape[0])
+    for k in range(rewards.shape[0]):
+        out[k] = (1.0 - team_share) * rewards[k] + team_share * mean
+    return out
+
+
+@njit(cache=True)
+def pay(out, cover, explore, burn, spent, hits, first_detection: bool, localized: bool, neutralized: bool,
+        was_detected: bool, was_localized: bool, undetected: float, n_uavs: int, event: bool, exec_time: float,
+        detect_bonus: float, localize_bonus: float, neutralize_bonus: float, stores: float, l1: float, l2: float,
+        l3: float, l4: float, team_share: float) -> float:
+    """One step's rewards into ``out`` (n,): P_i ``cover``, novelty ``explore``, fuel ``burn`` (fractions of a
+    tank) and collisions ``hits`` per agent, ``spent`` stores per helicopter; the step's team events (new ones);
+    ``event``: the dense part is :func:`event_gain`'s, else :func:`detection_gain`'s from P(undetected)
+    ``undetected``, whose new value is returned (unchanged with ``event``)."""
+    if event:
+        gain = event_gain(cover, n_uavs, was_detected, was_localized)
+    else:
+        gain, undetected = detection_gain(cover, undetected)
+    events = event_bonus(first_detection, localized, neutralized, detect_bonus, localize_bonus, neutralize_bonus)
+    for k in range(out.shape[0]):
+        execution = exec_time + burn[k] + (stores * spent[k - n_uavs] if k >= n_uavs else 0.0)
+        out[k] = agent_reward(gain[k] + events, explore[k], execution, hits[k], l1, l2, l3, l4)
+    if team_share:
+        out[:] = share(out, team_share)
+    return undetected

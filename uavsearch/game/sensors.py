@@ -91,15 +91,6 @@ def cell_of(x_km: float, y_km: float, cell_km: float, nx: int, ny: int) -> tuple
     return (i if i < nx else nx - 1), (j if j < ny else ny - 1)  # min() without the builtin's call cost
 
 
-def cells_of(positions: list, cell_km: float, nx: int, ny: int) -> list:
-    """:func:`cell_of` of every [x, y] km in ``positions``: a list of (i, j)."""
-    out = []
-    for x, y in positions:
-        i, j = int(x / cell_km), int(y / cell_km)
-        out.append(((i if i < nx else nx - 1), (j if j < ny else ny - 1)))
-    return out
-
-
 def in_footprint(sensor_cell: tuple[int, int], target_cell: tuple[int, int], r2_cells: float) -> bool:
     di, dj = target_cell[0] - sensor_cell[0], target_cell[1] - sensor_cell[1]
     return di * di + dj * dj <= r2_cells

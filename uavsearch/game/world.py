@@ -15,11 +15,13 @@ y cell (padded by ``pad``) unless said otherwise:
   miss kernels; 1.0 outside rows ``buoy_rows``.
 - ``pooled_buf``: float32 (blocks x + 2 (m_c // 2), blocks y + 2 (m_c // 2)), the block-pooled belief, zero border.
 - ``cells``: int64 (n, 2) the units' cells (unpadded); ``units``: float64 (n, 3) x km, y km, fuel (fraction of a
-  tank); ``stores``: float64 (2 n_helicopters,) B / B0 then T / T0; ``buoy_cells``: int64 (max buoys, 2), the first
-  ``len(buoys)`` rows used.
+  tank); ``headings``: int64 (n,) the headings flown; ``stores``: float64 (2 n_helicopters,) B / B0 then T / T0;
+  ``buoy_cells``: int64 (max buoys, 2), the first ``len(buoys)`` rows used.
+- ``orders``: int64 (n, 3), one step's orders per unit: heading index, first switch (UAV: MAD on; helicopter:
+  release a weapon), second switch (helicopter: drop a buoy; 0 for a UAV); see :func:`order_array`.
 - A footprint as ``Footprint.stack``: float32 (3, k, k), its miss kernel, P(detect) kernel and mask (0/1).
-The lists (``red_xy``, ``fuel``, ``red_cells``, ...) stay the state the Python code reads; ``_fly`` and the stores
-keep the arrays in step with them.
+The arrays are the units' state (``red_xy``, ``fuel``, ``red_cells`` are list views of them for Python readers);
+the buoys and the helicopters' store counts are Python objects, changed only on the steps a store is spent.
 """
 
 from __future__ import annotations
@@ -59,10 +61,7 @@ class Model:
     obs_dim_heli: int
     others: np.ndarray  # (n, n - 1) the other units of each unit, in index order
     pheromone_decay: float  # evaporation factor per step
-    # plain-list copies for the per-step Python code (numpy's per-call cost dominates for a few units)
-    vectors_list: list = field(default_factory=list)
-    step_km_list: list = field(default_factory=list)
-    burn_list: list = field(default_factory=list)  # fuel fraction per step at cruise, per unit
+    burn: np.ndarray | None = None  # (n,) fuel fraction per step at cruise, per unit
     burn_mad: float = 0.0  # a UAV's fuel fraction per step with the MAD on
     # knowledge context (Scenario.obs_context_cells > 0): the belief pooled into blocks, in a zero-padded buffer
     ctx_cells: int = 0
@@ -79,11 +78,13 @@ class Model:
     max_buoys: int = 0  # buoys the helicopters carry in all
     n_stencils: int = 0  # len(stencils)
     sense_args: tuple = ()  # _update_belief's arguments from the scenario, in order (the footprints, their figures)
+    fly_args: tuple = ()  # _fly_units' arguments from the scenario, in order
+    pay_args: tuple = ()  # reward.pay's arguments from the scenario, in order
+    is_interception: bool = False
+    is_countermeasures: bool = False
 
     def __post_init__(self):
-        self.vectors_list = self.vectors.tolist()
-        self.step_km_list = self.step_km.tolist()
-        self.burn_list = motion.fuel_burn(self.sc.step_min, self.endurance_min, np.zeros(self.n_units)).tolist()
+        self.burn = motion.fuel_burn(self.sc.step_min, self.endurance_min, np.zeros(self.n_units))
         self.burn_mad = float(self.sc.step_min / self.sc.uav.endurance_min * (1.0 + self.sc.uav.mad_extra_burn))
         self.ctx_cells, self.ctx_block = self.sc.obs_context_cells, self.sc.obs_context_block_cells
         self.ctx_shape = (-(-self.nx // self.ctx_block), -(-self.ny // self.ctx_block))
@@ -99,7 +100,15 @@ class Model:
                            mad.pd, mad.pfa, both.stack, both.n_cells, cam.n_cells, self.sc.reward.pheromone_deposit,
                            buoy.stack, buoy.r2_cells, buoy.pd, buoy.pfa, self.sc.n_helicopters > 0,
                            self.sc.belief_update)
-        sc, uv = self.sc, self.sc.uuv
+        sc, uv, rw = self.sc, self.sc.uuv, self.sc.reward
+        # the kernels' scalar arguments as floats (a YAML integer would compile another version of the kernel)
+        self.fly_args = (self.step_km, self.vectors, self.burn, self.burn_mad, self.n_uavs, float(sc.width_km),
+                         float(sc.height_km), float(sc.d_col_km), bool(sc.collision_avoidance), float(sc.cell_km),
+                         self.nx, self.ny)
+        self.pay_args = (self.n_uavs, rw.gain == "event", sc.step_min / sc.t_max_min,
+                         *(float(v) for v in (rw.detect_bonus, rw.localize_bonus, rw.neutralize_bonus, rw.stores,
+                                              rw.target, rw.explore, rw.execution, rw.collision, rw.team_share)))
+        self.is_interception, self.is_countermeasures = sc.mode == "interception", sc.mode == "countermeasures"
         self.uuv_params = (sc.step_min, uv.speed_kmh, uv.evasion_speed_kmh, uv.evasion, uv.detect_radius_km,
                            uv.evasion_radius_km, uv.evasion_duration_min, sc.width_km, sc.height_km)
 
@@ -173,10 +182,6 @@ class Game:
     """The state of one game. Only ``uuv`` and ``route`` are ground truth the Red team does not know."""
 
     t: int  # steps elapsed
-    # the units' state as plain lists (numpy's per-call cost dominates for a few units); see the array properties
-    red_xy: list  # n [x, y] km
-    red_headings: list  # n heading indices
-    fuel: list  # n fractions of a full tank
     buoys_count: list  # n_helicopters ints, B (see buoys_left)
     torpedoes_count: list  # n_helicopters ints, T (see torpedoes_left)
     buoys: list[Buoy]
@@ -198,17 +203,22 @@ class Game:
     first_detection_min: float = math.nan
     completion_min: float = math.nan
     reports: list = field(default_factory=list)  # this step's sensor reports: (kind, unit index, x km, y km)
-    red_cells: list = field(default_factory=list)  # grid cell (i, j) of each unit
     pooled_buf: np.ndarray | None = None  # working space of the knowledge context: the pooled belief, zero border
     route_list: list = field(default_factory=list)  # ``route`` as [x, y] km lists (Python floats index cheaply)
-    # the same facts as arrays for the compiled kernels, and their outputs
-    cells: np.ndarray | None = None  # (n, 2) int64, red_cells
-    units: np.ndarray | None = None  # (n, 3) float64, red_xy and fuel: x km, y km, fraction of a tank
+    # the units' state (the compiled kernels' arrays), and the kernels' outputs
+    cells: np.ndarray | None = None  # (n, 2) int64, the units' cells
+    units: np.ndarray | None = None  # (n, 3) float64, x km, y km, fuel (fraction of a tank)
+    headings: np.ndarray | None = None  # (n,) int64, the headings flown on the last step
     stores: np.ndarray | None = None  # (2 n_helicopters,) float64, B / B0 per helicopter, then T / T0
     buoy_cells: np.ndarray | None = None  # (max_buoys, 2) int64, the first len(buoys) rows the buoys' cells
     work_cover: np.ndarray | None = None  # (n,) float64, P_i of the last step
     work_explore: np.ndarray | None = None  # (n,) float64, novelty of the last step
     work_looks: np.ndarray | None = None  # (n_uavs + max_buoys, 2) bool, the last step's reports
+    work_steps: np.ndarray | None = None  # (n,) float64, km flown on the last step
+    work_burn: np.ndarray | None = None  # (n,) float64, fuel burnt on the last step
+    work_hits: np.ndarray | None = None  # (n,) int64, other units within d_col after the last move
+    work_spent: np.ndarray | None = None  # (n_helicopters,) float64, stores spent on the last step (B / B0 + T / T0)
+    work_rewards: np.ndarray | None = None  # (n,) float64, the last step's rewards
 
     @property
     def red_pos(self) -> np.ndarray:
@@ -216,9 +226,24 @@ class Game:
         return self.units[:, :2].copy()
 
     @property
+    def red_xy(self) -> list:
+        """n [x, y] km, a new list."""
+        return self.units[:, :2].tolist()
+
+    @property
+    def fuel(self) -> list:
+        """n fractions of a full tank, a new list."""
+        return self.units[:, 2].tolist()
+
+    @property
+    def red_cells(self) -> list:
+        """n grid cells (i, j), a new list."""
+        return [(i, j) for i, j in self.cells.tolist()]
+
+    @property
     def red_heading(self) -> np.ndarray:
         """(n,) int64 heading indices, a new array."""
-        return np.array(self.red_headings, dtype=np.int64)
+        return self.headings.copy()
 
     @property
     def energy(self) -> np.ndarray:
@@ -283,20 +308,20 @@ def new_game(m: Model, rng: np.random.Generator) -> Game:
     nh = sc.n_helicopters
     b0, t0 = int(sc.helicopter.sonar_buoys), int(sc.helicopter.torpedoes)
     return Game(
-        t=0, red_xy=red, red_headings=[int(heading)] * n, fuel=[1.0] * n,
-        buoys_count=[int(sc.helicopter.sonar_buoys)] * nh, torpedoes_count=[int(sc.helicopter.torpedoes)] * nh, buoys=[], uuv=uuv, route=route,
+        t=0, buoys_count=[int(sc.helicopter.sonar_buoys)] * nh, torpedoes_count=[int(sc.helicopter.torpedoes)] * nh, buoys=[], uuv=uuv, route=route,
         belief_buf=buf, spare_buf=np.zeros(shape, dtype=np.float32),
         buoy_miss_field=np.ones(shape, dtype=np.float32),
         pheromone_stored=np.zeros(shape, dtype=np.float64),
-        red_cells=[sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in red],
         pooled_buf=np.zeros((m.ctx_shape[0] + 2 * (m.ctx_cells // 2), m.ctx_shape[1] + 2 * (m.ctx_cells // 2)),
                             dtype=np.float32),
         route_list=route_list,
         cells=np.array([sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in red], dtype=np.int64).reshape(n, 2),
         units=np.array([[x, y, 1.0] for x, y in red], dtype=np.float64).reshape(n, 3),
+        headings=np.full(n, int(heading), dtype=np.int64),
         stores=np.array([b0 / max(b0, 1)] * nh + [t0 / max(t0, 1)] * nh, dtype=np.float64),
         buoy_cells=np.zeros((m.max_buoys, 2), dtype=np.int64), work_cover=np.zeros(n), work_explore=np.zeros(n),
-        work_looks=np.zeros((m.n_uavs + m.max_buoys, 2), dtype=bool),
+        work_looks=np.zeros((m.n_uavs + m.max_buoys, 2), dtype=bool), work_steps=np.zeros(n), work_burn=np.zeros(n),
+        work_hits=np.zeros(n, dtype=np.int64), work_spent=np.zeros(nh), work_rewards=np.zeros(n),
     )
 
 
@@ -317,66 +342,77 @@ def _slices(cell: tuple[int, int], pad: int, half: int) -> tuple[slice, slice]:
     return slice(i - half, i + half + 1), slice(j - half, j + half + 1)
 
 
-def _fly(m: Model, g: Game, headings: list, mad_on: list, alive: list) -> tuple[list, bool, int, int, int, list, list]:
-    """Red moves (Algorithm 2's avoidance first) and burns fuel. Returns (positions, any pair still within d_col,
-    avoidance overrides, bit k set for each unit alive, bit k set for each UAV whose MAD is really on, fuel burnt
-    per unit, fuel left per unit)."""
-    sc, n, nu = m.sc, m.n_units, m.n_uavs
-    pos = g.red_xy
-    step_km = m.step_km_list if all(alive) else [d if a else 0.0 for d, a in zip(m.step_km_list, alive)]
-    overrides = 0
-    new_pos = motion.move(pos, headings, step_km, m.vectors_list, sc.width_km, sc.height_km)
-    close = n > 1 and motion.any_too_close(new_pos, sc.d_col_km)
-    if close and sc.collision_avoidance:
-        headings, overrides = motion.avoid_collisions(pos, headings, step_km, m.vectors_list, sc.width_km,
-                                                      sc.height_km, sc.d_col_km)
-        new_pos = motion.move(pos, headings, step_km, m.vectors_list, sc.width_km, sc.height_km)
-        close = motion.any_too_close(new_pos, sc.d_col_km)
-    g.red_xy = new_pos
-    c, nx, ny = sc.cell_km, m.nx, m.ny
-    g.red_cells = cells = sensors.cells_of(new_pos, c, nx, ny)
-    g.red_headings = list(map(int, headings))
-    mad_active = [bool(mad_on[k]) and alive[k] for k in range(nu)]
-    alive_bits = mad_bits = 0  # bit k: unit k alive, UAV k's MAD on (for the kernels)
-    energy = list(g.fuel)
-    burn = []
-    units, arr = g.units, g.cells
+def order_array(orders: list) -> np.ndarray:
+    """Per-unit orders ``[(heading, switches), ...]`` (a team's plan) as :func:`advance`'s (n, 3) int64 array."""
+    return np.array([[h, *(bool(v) for v in sw), *[0] * (2 - len(sw))] for h, sw in orders], dtype=np.int64).reshape(-1, 3)
+
+
+@njit(cache=True)
+def _fly_units(units, cells, orders, headings, stores, steps, burn, hits, spent, step_km, vectors, burn_cruise,
+               burn_mad: float, n_uavs: int, width: float, height: float, d_col: float, avoidance: bool,
+               cell_km: float, nx: int, ny: int):
+    """Red moves (Algorithm 2's avoidance first) and burns fuel, in place on ``units``, ``cells`` and ``headings``
+    (see the module's array layout); ``orders`` the step's orders. Fills ``steps`` (km flown), ``burn`` (fuel
+    burnt), ``hits`` (other units within ``d_col`` after the move) and zeroes ``spent``. A unit out of fuel stays
+    where it is. Returns (avoidance overrides, bit k set for each unit alive, bit k for each UAV whose MAD is really
+    on, bit h for each helicopter alive that asks for a store it still has, whether any fuel is left)."""
+    n = units.shape[0]
+    alive_bits = mad_bits = store_bits = 0
     for k in range(n):
-        if alive[k]:
-            rate, e = (m.burn_mad if k < nu and mad_active[k] else m.burn_list[k]), energy[k]
-            b = e if e < rate else rate  # min(rate, e) without the builtin's call cost
-        else:
-            b = 0.0
-        energy[k] -= b
-        burn.append(b)
-        if alive[k]:
+        headings[k] = orders[k, 0]
+        if units[k, 2] > 0.0:
             alive_bits |= 1 << k
-            if k < nu and mad_active[k]:
+            steps[k] = step_km[k]
+        else:
+            steps[k] = 0.0
+    new = np.empty((n, 2))
+    motion.move(units, headings, steps, vectors, width, height, new)
+    overrides = 0
+    if avoidance and motion.collisions(new, d_col, hits):
+        overrides = motion.avoid_collisions(units, headings, steps, vectors, width, height, d_col)
+        motion.move(units, headings, steps, vectors, width, height, new)
+    motion.collisions(new, d_col, hits)
+    fuel_left = False
+    for k in range(n):
+        alive = (alive_bits >> k) & 1 == 1
+        b = 0.0
+        if alive:
+            mad = k < n_uavs and orders[k, 1] != 0
+            if mad:
                 mad_bits |= 1 << k
-        # the kernels' copies (item by item: cheaper than building arrays from the lists)
-        units[k, 0], units[k, 1] = new_pos[k]
-        units[k, 2] = energy[k]
-        arr[k, 0], arr[k, 1] = cells[k]
-    g.fuel = energy
-    return new_pos, close, overrides, alive_bits, mad_bits, burn, energy
+            rate, e = (burn_mad if mad else burn_cruise[k]), units[k, 2]
+            b = e if e < rate else rate
+        burn[k] = b
+        units[k, 0], units[k, 1], units[k, 2] = new[k, 0], new[k, 1], units[k, 2] - b
+        fuel_left = fuel_left or units[k, 2] > 0.0
+        i, j = int(new[k, 0] / cell_km), int(new[k, 1] / cell_km)
+        cells[k, 0], cells[k, 1] = (i if i < nx else nx - 1), (j if j < ny else ny - 1)
+    nh = n - n_uavs
+    spent[:] = 0.0
+    for h in range(nh):
+        k = n_uavs + h
+        if (alive_bits >> k) & 1 and ((orders[k, 2] != 0 and stores[h] > 0.0) or (orders[k, 1] != 0 and stores[nh + h] > 0.0)):
+            store_bits |= 1 << h
+    return overrides, alive_bits, mad_bits, store_bits, fuel_left
 
 
-def _helicopter_stores(m: Model, g: Game, pos: list, alive: list, release: list, deploy: list, t_min: float,
-                       rng: np.random.Generator) -> list:
-    """Helicopters drop a sonar buoy and release a weapon where they are now. Returns, per helicopter, the fraction
-    of its stores spent (buoys / B0 + weapons / T0)."""
+def _helicopter_stores(m: Model, g: Game, pos: list, store_bits: int, orders: np.ndarray, t_min: float,
+                       rng: np.random.Generator) -> None:
+    """Helicopters drop a sonar buoy and release a weapon where they are now (those of ``store_bits``: alive and
+    asking for a store they have). Adds, per helicopter, the fraction of its stores spent (buoys / B0 + weapons /
+    T0) to ``g.work_spent``."""
     sc, nu = m.sc, m.n_uavs
     u = g.uuv
-    spent = [0.0] * sc.n_helicopters
     for h in range(sc.n_helicopters):
-        k = nu + h
-        if not alive[k]:
+        if not (store_bits >> h) & 1:
             continue
-        x, y = pos[k]
-        if deploy[h] and g.buoys_count[h] > 0:
+        k = nu + h
+        x, y = pos[k][0], pos[k][1]
+        release, deploy = orders[k, 1] != 0, orders[k, 2] != 0
+        if deploy and g.buoys_count[h] > 0:
             g.buoys_count[h] -= 1
             g.stores[h] = g.buoys_count[h] / max(sc.helicopter.sonar_buoys, 1)
-            cell = g.red_cells[k]
+            cell = int(g.cells[k, 0]), int(g.cells[k, 1])
             g.buoy_cells[len(g.buoys)] = cell
             g.buoys.append(Buoy(x, y, cell, t_min))
             rows, cols = _slices(cell, m.pad, m.buoy.half)
@@ -384,16 +420,15 @@ def _helicopter_stores(m: Model, g: Game, pos: list, alive: list, release: list,
             lo, hi = g.buoy_rows
             g.buoy_rows = (rows.start, rows.stop) if lo == hi else (min(lo, rows.start), max(hi, rows.stop))
             g.buoy_detect_field = None  # recomputed on demand
-            spent[h] += 1.0 / sc.helicopter.sonar_buoys
-        if release[h] and g.torpedoes_count[h] > 0:
+            g.work_spent[h] += 1.0 / sc.helicopter.sonar_buoys
+        if release and g.torpedoes_count[h] > 0:
             g.torpedoes_count[h] -= 1
             g.stores[sc.n_helicopters + h] = g.torpedoes_count[h] / max(sc.helicopter.torpedoes, 1)
-            spent[h] += 1.0 / sc.helicopter.torpedoes
+            g.work_spent[h] += 1.0 / sc.helicopter.torpedoes
             pk = sensors.kill_probability(math.hypot(x - u.x, y - u.y), sc.helicopter.weapon_pk_max,
                                           sc.helicopter.weapon_sigma_km)
             if rng.random() < pk:
                 g.neutralized = True
-    return spent
 
 
 @njit(cache=True)
@@ -500,29 +535,78 @@ def _look_update(b, fp, i: int, j: int, report: bool, pd: float, pfa: float) -> 
         bf.apply_miss(b, i - h, j - h, fp[0])
 
 
-def _sense(m: Model, g: Game, alive_bits: int, mad_bits: int, uuv_cell: tuple,
-           draws: np.ndarray) -> tuple[bool, bool, list, list, list]:
-    """The belief's prediction, every sensor's look and the Bayes updates, the pheromone (one compiled call).
-    ``alive_bits`` / ``mad_bits`` hold bit k for unit k alive / UAV k's MAD on. Returns (whether a UAV's look and
-    whether a buoy's look was a true detection, P_i per unit, novelty per unit, this step's reports)."""
+@njit(cache=True)
+def _sense_and_pay(buf, spare, stencil, repeats: int, scale: float, alive_bits: int, mad_bits: int, ui: int, uj: int,
+                   draws, gph: float, n_buoys: int, lo: int, hi: int, buoy_detect_field, cells, pher, buoy_cells,
+                   buoy_miss_field, cover, explore, looks, rewards, burn, spent, hits, new_neut: bool,
+                   was_detected: bool, was_localized: bool, undetected: float, pad: int, n_uavs: int, cam,
+                   cam_r2: float, cam_pd: float, cam_pfa: float, mad, mad_r2: float, mad_pd: float, mad_pfa: float, both,
+                   both_cells: int, cam_cells: int, amount: float, buoy, buoy_r2: float, buoy_pd: float,
+                   buoy_pfa: float, credit_buoys: bool, update: bool, pay_n_uavs: int, event: bool, exec_time: float,
+                   detect_bonus: float, localize_bonus: float, neutralize_bonus: float, stores: float, l1: float,
+                   l2: float, l3: float, l4: float, team_share: float):
+    """:func:`_update_belief` (its arguments up to ``looks``, then from ``pad`` on), then the step's rewards into
+    ``rewards`` (``reward.pay``, its arguments from ``pay_n_uavs`` on) from its P_i and novelty, the units' fuel
+    ``burn``, the helicopters' ``spent`` stores, the collisions ``hits`` and the events (``new_neut``: a weapon
+    neutralized the UUV this step; the detection and localization before the step). Returns _update_belief's
+    tuple and the new P(undetected)."""
+    swapped, uav_true, buoy_true, reported, total = _update_belief(
+        buf, spare, stencil, repeats, scale, alive_bits, mad_bits, ui, uj, draws, gph, n_buoys, lo, hi,
+        buoy_detect_field, cells, pher, buoy_cells, buoy_miss_field, cover, explore, looks, pad, n_uavs, cam, cam_r2,
+        cam_pd, cam_pfa, mad, mad_r2, mad_pd, mad_pfa, both, both_cells, cam_cells, amount, buoy, buoy_r2, buoy_pd,
+        buoy_pfa, credit_buoys, update)
+    undetected = reward.pay(rewards, cover, explore, burn, spent, hits, (uav_true or buoy_true) and not was_detected,
+                            buoy_true and not was_localized, new_neut, was_detected, was_localized, undetected,
+                            pay_n_uavs, event, exec_time, detect_bonus, localize_bonus, neutralize_bonus, stores, l1,
+                            l2, l3, l4, team_share)
+    return swapped, uav_true, buoy_true, reported, total, undetected
+
+
+def advance(m: Model, g: Game, orders: np.ndarray, rng: np.random.Generator) -> StepResult:
+    """One step of ``m.sc.step_min`` minutes. Order: Red moves, the UUV moves, helicopters drop buoys and release
+    weapons, the belief is predicted, every sensor looks and the belief is updated, then events and rewards.
+
+    :param orders: (n, 3) int64, per unit: heading index, then the switches: a UAV's MAD on (and 0), a helicopter's
+        weapon release and buoy deployment at its position (1 on, 0 off); :func:`order_array` builds it from a
+        team's plan
+    """
+    sc = m.sc
+    t_min = g.t * sc.step_min
+    overrides, alive_bits, mad_bits, store_bits, fuel_left = _fly_units(
+        g.units, g.cells, orders, g.headings, g.stores, g.work_steps, g.work_burn, g.work_hits, g.work_spent,
+        *m.fly_args)
+    pos = g.units.tolist()  # [x km, y km, fuel] per unit: Python floats for the UUV and the reports
+    u = g.uuv = uuv_step(g.uuv, g.route_list, pos, t_min, *m.uuv_params)
+    was_neutralized, was_localized, was_detected = g.neutralized, g.localized, g.detected
+    if store_bits:
+        _helicopter_stores(m, g, pos, store_bits, orders, t_min, rng)
+    draws = rng.random(4 * m.n_uavs + 2 * len(g.buoys))
+    g.pheromone_g *= m.pheromone_decay
+    if g.pheromone_g < 1e-6:  # fold the global decay back into the map before it underflows
+        g.pheromone_stored *= g.pheromone_g
+        g.pheromone_g = 1.0
+    # The belief's prediction, every sensor's look and the Bayes updates, the pheromone and the rewards (one compiled
+    # call)
     t = g.t if g.t < m.n_stencils - 1 else m.n_stencils - 1  # min() without the builtin's call cost
     if g.buoys and g.buoy_detect_field is None:
         g.buoy_detect_field = 1.0 - g.buoy_miss_field
     looks = g.work_looks
     lo, hi = g.buoy_rows
-    swapped, uav_true, buoy_true, reported, total = _update_belief(
+    ui, uj = sensors.cell_of(u.x, u.y, sc.cell_km, m.nx, m.ny)
+    swapped, uav_true, buoy_true, reported, total, g.undetected = _sense_and_pay(
         g.belief_buf, g.spare_buf, m.stencil_table[t], m.stencil_repeats[t], g.belief_scale, alive_bits, mad_bits,
-        uuv_cell[0], uuv_cell[1], draws, g.pheromone_g, len(g.buoys), lo, hi,
+        ui, uj, draws, g.pheromone_g, len(g.buoys), lo, hi,
         g.buoy_miss_field if g.buoy_detect_field is None else g.buoy_detect_field, g.cells, g.pheromone_stored,
-        g.buoy_cells, g.buoy_miss_field, g.work_cover, g.work_explore, looks, *m.sense_args)
+        g.buoy_cells, g.buoy_miss_field, g.work_cover, g.work_explore, looks, g.work_rewards, g.work_burn,
+        g.work_spent, g.work_hits, g.neutralized and not was_neutralized, was_detected, was_localized, g.undetected,
+        *m.sense_args, *m.pay_args)
     if swapped:
         g.belief_buf, g.spare_buf = g.spare_buf, g.belief_buf
     g.belief_scale = 1.0 / float(total)  # normalized lazily, by the next prediction step (a Python float, as numpy
     # keeps float32 maps float32 only under a Python scalar; NUMBA_DISABLE_JIT gives an np.float64 here)
-    nu = m.n_uavs
-    reports = []
+    reports = g.reports = []
     if reported:
-        pos = g.red_xy
+        nu = m.n_uavs
         for k in range(nu):
             if looks[k, 0]:
                 reports.append(("camera", k, pos[k][0], pos[k][1]))
@@ -531,72 +615,28 @@ def _sense(m: Model, g: Game, alive_bits: int, mad_bits: int, uuv_cell: tuple,
         for q, b in enumerate(g.buoys):
             if looks[nu + q, 0]:
                 reports.append(("buoy", -1, b.x, b.y))
-    return uav_true, buoy_true, g.work_cover.tolist(), g.work_explore.tolist(), reports
-
-
-def advance(m: Model, g: Game, headings: list, mad_on: list, release: list, deploy: list,
-            rng: np.random.Generator) -> StepResult:
-    """One step of ``m.sc.step_min`` minutes. Order: Red moves, the UUV moves, helicopters drop buoys and release
-    weapons, the belief is predicted, every sensor looks and the belief is updated, then events and rewards.
-
-    :param headings: n heading indices, one per unit
-    :param mad_on: n_uavs bools, magnetic anomaly detector switched on
-    :param release: n_helicopters bools, release a weapon at the helicopter's position
-    :param deploy: n_helicopters bools, drop a sonar buoy at the helicopter's position
-    """
-    sc, n = m.sc, m.n_units
-    t_min = g.t * sc.step_min
-    alive = [e > 0.0 for e in g.fuel]
-    pos, close, overrides, alive_bits, mad_bits, burn, energy = _fly(m, g, headings, mad_on, alive)
-    u = g.uuv = uuv_step(g.uuv, g.route_list, pos, t_min, *m.uuv_params)
-    uuv_cell = sensors.cell_of(u.x, u.y, sc.cell_km, m.nx, m.ny)
-    was_neutralized, was_localized, was_detected = g.neutralized, g.localized, g.detected
-    spent = _helicopter_stores(m, g, pos, alive, release, deploy, t_min, rng)
-    draws = rng.random(4 * m.n_uavs + 2 * len(g.buoys))
-    g.pheromone_g *= m.pheromone_decay
-    if g.pheromone_g < 1e-6:  # fold the global decay back into the map before it underflows
-        g.pheromone_stored *= g.pheromone_g
-        g.pheromone_g = 1.0
-    true_detection, buoy_true, cover, explore, g.reports = _sense(m, g, alive_bits, mad_bits, uuv_cell, draws)
     # Mission events
     now = t_min + sc.step_min
-    if (true_detection or buoy_true) and not g.detected:
+    if (uav_true or buoy_true) and not was_detected:
         g.detected = True
         g.first_detection_min = now
     if buoy_true:
         g.localized = True
-    if sc.mode == "interception" and not g.localized:
+    if m.is_interception and not g.localized:
         px, py = sc.protected_point_km
         if math.hypot(u.x - px, u.y - py) <= sc.protect_radius_km:
             g.failed = True
-    success = g.neutralized if sc.mode == "countermeasures" else g.localized
-    if success and math.isnan(g.completion_min):
+    success = g.neutralized if m.is_countermeasures else g.localized
+    if success and g.completion_min != g.completion_min:  # NaN until the mission's completion
         g.completion_min = now
     g.t += 1
-    cannot_act = max(energy) <= 0.0 or (  # no fuel left anywhere (energies are never NaN)
-        sc.mode == "countermeasures" and not g.neutralized and sum(g.torpedoes_count) == 0)
+    cannot_act = not fuel_left or (  # no fuel left anywhere
+        m.is_countermeasures and not g.neutralized and sum(g.torpedoes_count) == 0)
     terminated = bool(success or g.failed or cannot_act)
     truncated = (not terminated) and g.t >= m.n_steps
-    # Rewards
-    first_det = g.detected and not was_detected
-    new_loc = g.localized and not was_localized
-    new_neut = g.neutralized and not was_neutralized
-    rw = sc.reward
-    hits = motion.collisions(pos, sc.d_col_km) if close else [0] * n
-    events = reward.event_bonus(first_det, new_loc, new_neut, rw.detect_bonus, rw.localize_bonus,
-                                rw.neutralize_bonus)
-    exec_time = sc.step_min / sc.t_max_min
-    if rw.gain == "event":
-        gain = reward.event_gain(cover, m.n_uavs, was_detected, was_localized)
-    else:
-        gain, g.undetected = reward.detection_gain(cover, g.undetected)
-    nu = m.n_uavs
-    r = [reward.agent_reward(gain[k] + events, explore[k],
-                             exec_time + burn[k] + (rw.stores * spent[k - nu] if k >= nu else 0.0), hits[k],
-                             rw.target, rw.explore, rw.execution, rw.collision) for k in range(n)]
-    if rw.team_share:
-        r = reward.share(r, rw.team_share)
-    return StepResult(r, terminated, truncated, hits, overrides, first_det, new_loc, new_neut)
+    return StepResult(g.work_rewards.tolist(), terminated, truncated, g.work_hits.tolist(), overrides,
+                      g.detected and not was_detected, g.localized and not was_localized,
+                      g.neutralized and not was_neutralized)
 
 
 def observe(m: Model, g: Game, shared: bool, advice: list | None = None) -> np.ndarray:

@@ -63,16 +63,6 @@ def known_copy(m: world.Model, g: world.Game) -> world.Game:
                       route_list=[[x, y]])
 
 
-def _split(m: world.Model, orders: list) -> tuple[list, list, list, list]:
-    """Per-unit orders (heading, switches) as ``world.advance``'s headings, MAD, release and deploy lists."""
-    nu = m.n_uavs
-    headings = [h for h, _ in orders]
-    mad = [bool(sw[0]) for _, sw in orders[:nu]]
-    release = [bool(sw[0]) for _, sw in orders[nu:]]
-    deploy = [bool(sw[1]) for _, sw in orders[nu:]]
-    return headings, mad, release, deploy
-
-
 class RolloutTeam(Team):
     """Multiagent rollout on the greedy team (see the module's docstring).
 
@@ -134,7 +124,7 @@ class RolloutTeam(Team):
                     del commit[u]  # arrived: greedy from here
                 else:
                     orders[u] = (heading_towards(tx - x, ty - y, m.sc.n_headings), orders[u][1])
-            res = world.advance(m, g, *_split(m, orders), rng)
+            res = world.advance(m, g, world.order_array(orders), rng)
             if rng is _NO_REPORTS:
                 p = min(1.0, sum(g.work_cover))  # P(some look detects | none before), under the belief
                 score += w * undetected * p
