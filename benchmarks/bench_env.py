@@ -10,6 +10,11 @@ Beside them, in the same run, the peer drone-search env DSSE (PyPI ``dsse``, whe
 dsse==1.1.9``; it is not a dependency of this project) on its 40 x 40 grid with 4 drones, random actions: the
 ratio column is our raw team-steps/s over DSSE's.
 
+Beside the vec figure, SuperSuit's floor: the same SuperSuit path around a zero-cost ParallelEnv with the same
+agents and spaces (:class:`StubParallelEnv`, whose step hands back preallocated dicts: our env's first observations
+and infos), and our env's own step timed inside the vec path. The vec step is our step plus SuperSuit's; vec / raw
+<= 1.5 needs a raw step of at least twice SuperSuit's part.
+
 With ``--teams``, each team's decision (``team.predict``, the team's picture included) is timed beside the env step
 it plans for, on surveillance level 1 episodes 10000 on, chunk by chunk of 25 steps: the decision's fastest chunk
 over the step's fastest chunk.
@@ -31,6 +36,7 @@ import os
 import time
 
 import numpy as np
+from pettingzoo import ParallelEnv
 
 
 def pin_one_core() -> str:
@@ -82,20 +88,80 @@ def bench_raw(mode: str, steps: int, chunk: int, seed: int = 0) -> float:
     return best_chunk(step, steps, chunk)
 
 
-def bench_vec(mode: str, steps: int, chunk: int, seed: int = 0) -> float:
+class StubParallelEnv(ParallelEnv):
+    """A ParallelEnv that costs nothing: the agents and spaces of ``env`` (a ``SearchParallelEnv``), and a step
+    that hands back preallocated dicts (``env``'s first observations and infos, zero rewards), truncating every
+    ``n_steps`` steps as the game does at T_max. Through SuperSuit it times SuperSuit's own part of the vec step."""
+
+    metadata = {"name": "stub_v0", "render_modes": [], "is_parallelizable": True}
+    render_mode = None
+
+    def __init__(self, env):
+        self.possible_agents, self.agents = list(env.possible_agents), []
+        self._spaces = {a: (env.observation_space(a), env.action_space(a)) for a in self.possible_agents}
+        self._obs, self._infos = env.reset(seed=0)
+        self._rewards = dict.fromkeys(self.possible_agents, 0.0)
+        self._no, self._yes = dict.fromkeys(self.possible_agents, False), dict.fromkeys(self.possible_agents, True)
+        self._n_steps, self._t = env.scenario.n_steps, 0
+
+    def observation_space(self, agent):
+        return self._spaces[agent][0]
+
+    def action_space(self, agent):
+        return self._spaces[agent][1]
+
+    def reset(self, seed=None, options=None):
+        self.agents, self._t = list(self.possible_agents), 0
+        return self._obs, self._infos
+
+    def step(self, actions):
+        self._t += 1
+        if self._t < self._n_steps:
+            return self._obs, self._rewards, self._no, self._no, self._infos
+        self.agents = []
+        return self._obs, self._rewards, self._no, self._yes, self._infos
+
+    def close(self):
+        pass
+
+
+def bench_vec(mode: str, steps: int, chunk: int, seed: int = 0, stub: bool = False) -> tuple[float, float]:
+    """(vec step, the env's own step inside it) seconds, each its fastest ``chunk``; ``stub``: around
+    :class:`StubParallelEnv` (SuperSuit's floor) instead of the game."""
     import supersuit as ss
 
     import uavsearch
 
     env = uavsearch.parallel_env(mode, 1, shared_spaces=True)
-    vec = ss.concat_vec_envs_v1(ss.pettingzoo_env_to_vec_env_v1(env), 1, num_cpus=0, base_class="stable_baselines3")
+    vec = ss.concat_vec_envs_v1(ss.pettingzoo_env_to_vec_env_v1(StubParallelEnv(env) if stub else env), 1,
+                                num_cpus=0, base_class="stable_baselines3")
     n = vec.num_envs
     rng = np.random.default_rng(seed)
     pool = rng.uniform(-1, 1, (1024, n, vec.action_space.shape[0])).astype(np.float32)
     vec.reset()
-    dt = best_chunk(lambda k: vec.step(pool[k & 1023]), steps, chunk)  # auto-resets at episode end
+    par_env = vec.venv.vec_envs[0].par_env  # SuperSuit's copy of the env, under ConcatVecEnv and its SB3 wrapper
+    inner, env_step = [0.0], par_env.step
+
+    def timed_step(actions):  # the env's own part, summed over a chunk
+        t0 = time.perf_counter()
+        out = env_step(actions)
+        inner[0] += time.perf_counter() - t0
+        return out
+
+    par_env.step = timed_step
+    best_inner = float("inf")
+
+    def step(k: int) -> None:
+        nonlocal best_inner
+        if k % chunk == 0:
+            inner[0] = 0.0
+        vec.step(pool[k & 1023])  # auto-resets at episode end
+        if k % chunk == chunk - 1:
+            best_inner = min(best_inner, inner[0] / chunk)
+
+    dt = best_chunk(step, steps, chunk)
     vec.close()
-    return dt
+    return dt, best_inner
 
 
 def bench_dsse(steps: int, chunk: int, seed: int = 0) -> float | None:
@@ -168,13 +234,20 @@ def main() -> None:
     print("| mode | raw team-steps/s | raw us/step | vec team-steps/s | vec us/step | vec / raw | DSSE team-steps/s "
           "| raw / DSSE |")
     print("|---|---|---|---|---|---|---|---|")
+    floors = []
     for mode in args.modes.split(","):
         dsse = None if args.no_dsse else bench_dsse(args.steps, args.chunk)  # beside each row: the same load
         raw = bench_raw(mode, args.steps, args.chunk)
-        vec = bench_vec(mode, args.steps, args.chunk)
+        vec, inside = bench_vec(mode, args.steps, args.chunk)
+        floors.append((mode, raw, vec, inside, bench_vec(mode, args.steps, args.chunk, stub=True)[0]))
         peer = ("", "") if dsse is None else (f"{1 / dsse:,.0f}", f"{dsse / raw:.2f}")
         print(f"| {mode} | {1 / raw:,.0f} | {raw * 1e6:.1f} | {1 / vec:,.0f} | {vec * 1e6:.1f} | {vec / raw:.2f} "
               f"| {peer[0]} | {peer[1]} |")
+    print("\n| mode | vec us/step | env step inside vec us | SuperSuit's part us (vec - env) | SuperSuit floor us "
+          "(stub env) | floor / vec | raw us/step for vec / raw = 1.5 |\n|---|---|---|---|---|---|---|")
+    for mode, raw, vec, inside, floor in floors:
+        print(f"| {mode} | {vec * 1e6:.1f} | {inside * 1e6:.1f} | {(vec - inside) * 1e6:.1f} | {floor * 1e6:.1f} "
+              f"| {floor / vec:.2f} | {2 * floor * 1e6:.1f} |")
     if args.teams:
         print("\n| team | decision us | env step us | decision / step |\n|---|---|---|---|")
         for name in args.teams.split(","):

@@ -38,7 +38,8 @@ def team_picture(m: world.Model, g: world.Game) -> TeamPicture:
     """The Red team's common picture of game ``g`` (the env's, or a planner's simulated copy of it)."""
     return TeamPicture(  # the game's array properties are new arrays already
         t_min=g.t * m.sc.step_min, belief=g.belief(m), red_pos=g.red_pos, red_heading=g.red_heading,
-        energy=g.energy, buoys=np.array([(b.x, b.y) for b in g.buoys]).reshape(-1, 2), buoys_left=g.buoys_left,
+        energy=g.energy, buoys=np.array([(b.x, b.y) for b in g.buoys]) if g.buoys else np.zeros((0, 2)),
+        buoys_left=g.buoys_left,
         torpedoes_left=g.torpedoes_left, reports=tuple(g.reports))
 
 

@@ -181,6 +181,20 @@ def box_sum(a, top: int, left: int, rows: int, cols: int):
 
 
 @njit(cache=True)
+def scaled_window(buf, top: int, left: int, rows: int, cols: int, scale: float):
+    """``buf[top:top + rows, left:left + cols] * scale`` as a new C-contiguous array in ``buf``'s dtype, as numpy
+    computes it for a Python float ``scale`` (cast to the dtype first, NEP 50): the padded belief's map, in one pass
+    (numpy's loop over a strided window is slower)."""
+    out = np.empty((rows, cols), buf.dtype)
+    s = buf.dtype.type(scale)
+    for i in range(rows):
+        src, dst = buf[top + i, left:left + cols], out[i]
+        for j in range(cols):
+            dst[j] = src[j] * s
+    return out
+
+
+@njit(cache=True)
 def predict(padded, stencil, out, pad: int) -> None:
     """Prediction step on a zero-padded, C-contiguous belief buffer of shape (nx + 2 pad, ny + 2 pad), written into
     ``out`` (same shape, not ``padded``); ``stencil`` = (stay, east, west, north, south) weights. Mass pushed across

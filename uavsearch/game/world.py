@@ -263,7 +263,7 @@ class Game:
     def belief(self, m: Model) -> np.ndarray:
         """The belief map, shape (nx, ny), summing to 1 (a new array)."""
         p = m.pad
-        return self.belief_buf[p:p + m.nx, p:p + m.ny] * self.belief_scale
+        return bf.scaled_window(self.belief_buf, p, p, m.nx, m.ny, self.belief_scale)
 
     def pheromone(self, m: Model) -> np.ndarray:
         p = m.pad

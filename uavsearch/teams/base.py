@@ -81,9 +81,11 @@ class HelicopterRules:
         drops a buoy on reaching the loiter point (a search buoy)."""
         sc = self.env.scenario
         h = unit - sc.n_uavs
-        x, y = pic.red_pos[unit]
-        if any(kind == "buoy" for kind, *_ in pic.reports):
-            self.last_contact_min = pic.t_min
+        x, y = pic.red_pos[unit].tolist()  # Python floats: cheaper arithmetic below, the same values
+        for report in pic.reports:
+            if report[0] == "buoy":
+                self.last_contact_min = pic.t_min
+                break
         belief = pic.belief
         pi, pj = divmod(int(belief.argmax()), belief.shape[1])  # the peak, found once for both of its masses
         px, py, mass = (pi + 0.5) * sc.cell_km, (pj + 0.5) * sc.cell_km, self._mass(belief, pi, pj, self.confirm_radius_km)

@@ -125,10 +125,15 @@ def uav_targets(belief, mask, pd: float, cx, cy, red_pos, n_uavs: int, speed_km_
         x, y = red_pos[k, 0], red_pos[k, 1]
         for i in range(nx):
             bound[i] = row_top[i] / (abs(cx[i] - x) * (1.0 - _MARGIN) / speed_km_min + step_min)
-        order = np.argsort(-bound, kind="mergesort")
         top = -np.inf
         visited[:] = False
-        for i in order:
+        for _ in range(nx):
+            # the next row in descending order of bound, the first of equals first (a stable sort's order), picked
+            # from the rows left: only the few rows before the bound falls below the best are ever needed
+            i = -1
+            for r in range(nx):
+                if not visited[r] and (i < 0 or bound[r] > bound[i]):
+                    i = r
             if bound[i] < top * (1.0 - _MARGIN):
                 break
             visited[i] = True
@@ -212,11 +217,10 @@ class GreedyTeam(Team):
                              sc.n_uavs, sc.uav.speed_kmh / 60.0, sc.step_min, self.claim_radius_km, sc.cell_km,
                              self._targets, self._here)
         orders = []
+        pos, targets, here = pic.red_pos.tolist(), self._targets.tolist(), self._here.tolist()  # Python floats
         for k in range(sc.n_uavs):
-            x, y = pic.red_pos[k]
-            tx, ty = self._targets[k]
-            orders.append((heading_towards(float(tx - x), float(ty - y), sc.n_headings),
-                           [float(self._here[k]) > self.mad_mass]))
+            (x, y), (tx, ty) = pos[k], targets[k]
+            orders.append((heading_towards(tx - x, ty - y, sc.n_headings), [here[k] > self.mad_mass]))
         for k in range(sc.n_uavs, sc.n_uavs + sc.n_helicopters):
             h = k - sc.n_uavs
             if pic.buoys_left[h] > sc.helicopter.sonar_buoys - self.search_buoys:
