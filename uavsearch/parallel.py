@@ -36,11 +36,12 @@ class TeamPicture:
 
 def team_picture(m: world.Model, g: world.Game) -> TeamPicture:
     """The Red team's common picture of game ``g`` (the env's, or a planner's simulated copy of it)."""
-    return TeamPicture(  # the game's array properties are new arrays already
-        t_min=g.t * m.sc.step_min, belief=g.belief(m), red_pos=g.red_pos, red_heading=g.red_heading,
-        energy=g.energy, buoys=np.array([(b.x, b.y) for b in g.buoys]) if g.buoys else np.zeros((0, 2)),
-        buoys_left=g.buoys_left,
-        torpedoes_left=g.torpedoes_left, reports=tuple(g.reports))
+    # positional, in the fields' order (t_min, belief, red_pos, red_heading, energy, buoys, buoys_left,
+    # torpedoes_left, reports): every array a new one
+    return TeamPicture(g.t * m.sc.step_min, g.belief(m), g.units[:, :2].copy(), g.headings.copy(), g.units[:, 2].copy(),
+                       np.array([(b.x, b.y) for b in g.buoys]) if g.buoys else np.zeros((0, 2)),
+                       np.array(g.buoys_count, dtype=np.int64), np.array(g.torpedoes_count, dtype=np.int64),
+                       tuple(g.reports))
 
 
 class SearchParallelEnv(ParallelEnv):
@@ -119,6 +120,9 @@ class SearchParallelEnv(ParallelEnv):
         self._agent_set = frozenset(self.possible_agents)
         self._decode_plan = [(a, self._act_size[a], i < nu) for i, a in enumerate(self.possible_agents)]
         self._orders = np.zeros((m.n_units, 3), dtype=np.int64)  # world.advance's orders, filled by step()
+        # per agent (name, index of its observation in observe()'s rows): a UAV's row cut to its length
+        self._obs_index = [(a, (i, slice(0, self._obs_len[a])) if i < nu else i)
+                           for i, a in enumerate(self.possible_agents)]
         n_state = len(world.global_state(m, world.new_game(m, np.random.default_rng(0))))
         self.state_space = spaces.Box(-1.0, 1.0, shape=(n_state,), dtype=np.float32)
         n_priv = len(world.privileged_state(m, world.new_game(m, np.random.default_rng(0))))
@@ -167,12 +171,8 @@ class SearchParallelEnv(ParallelEnv):
             extra = [a for a in actions if a not in self._act_size]
             raise ValueError(f"actions must hold one entry per live agent {self.agents}; missing: {missing}, "
                              f"unknown: {extra}")
-        mode, n_headings = self.action_mode, sc.n_headings
-        flat = []  # world.advance's orders, row by row: heading, then a UAV's MAD and 0 or a helicopter's switches
-        for agent, size, is_uav in self._decode_plan:
-            h, sw = act.decode(agent, actions[agent], mode, n_headings, size)
-            flat += (h, sw[0], False) if is_uav else (h, sw[0], sw[1])
-        self._orders.ravel()[:] = flat  # a view made here: a clone of the env (pickle, deepcopy) keeps no stale one
+        # world.advance's orders (a view made here: a clone of the env, by pickle or deepcopy, keeps no stale one)
+        self._orders.ravel()[:] = act.decode_orders(actions, self._decode_plan, self.action_mode, sc.n_headings)
         res = world.advance(m, g, self._orders, self.np_random)
         obs = self._observations()
         rewards = dict(zip(self.possible_agents, res.rewards))
@@ -222,12 +222,10 @@ class SearchParallelEnv(ParallelEnv):
             rows = world.observe(self.model, self.game, self.shared_spaces, self._advice())
         else:
             rows = (world.observe_new if fresh else world.observe)(self.model, self.game, self.shared_spaces)
-        nu, agents = self.scenario.n_uavs, self.possible_agents
-        cut = self._obs_len[agents[0]]
-        if rows.shape[1] == cut:  # every row whole (shared spaces, or no helicopter)
-            return dict(zip(agents, rows))
+        if rows.shape[1] == self._obs_len[self.possible_agents[0]]:  # every row whole (shared spaces, or no helicopter)
+            return dict(zip(self.possible_agents, rows))
         # UAV rows cut to their length (one index per row: cheaper than slicing the block, then iterating it)
-        return dict(zip(agents, [rows[k, :cut] if k < nu else rows[k] for k in range(len(agents))]))
+        return {a: rows[i] for a, i in self._obs_index}
 
     def _advice(self) -> list:
         """Per unit, the greedy team's order for this step as a continuous action of ``world.ADVICE_DIM`` floats

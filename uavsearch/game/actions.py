@@ -38,28 +38,47 @@ def make_action_space(mode: str, n_headings: int, n_sw: int) -> spaces.Space:
 def decode(agent: str, action, mode: str, n_headings: int, size: int) -> tuple[int, list[bool]]:
     """Validate one agent's action and return (heading index, switches). ``size`` is the action's length.
     Raises ValueError naming the agent, what was wrong and what is allowed."""
-    arr = action if type(action) is np.ndarray else np.asarray(action)
-    if arr.shape != (size,):
-        raise ValueError(f"action for {agent!r} has shape {arr.shape}; expected ({size},) in {mode} mode")
-    v = arr.tolist()
-    if mode == "discrete":
-        for x in v:
-            if type(x) is not int:
-                raise ValueError(f"action for {agent!r} must be integers in discrete mode, got {v}")
-        if not 0 <= v[0] < n_headings or not all(x in (0, 1) for x in v[1:]):
-            raise ValueError(f"action for {agent!r} = {v} out of range; allowed: heading in [0, {n_headings - 1}], "
-                             f"switches in {{0, 1}}")
-        return v[0], [x == 1 for x in v[1:]]
-    for x in v:
-        if not _LO <= x <= _HI:  # also true for NaN
-            bad = "NaN" if x != x else "out of range"
-            raise ValueError(f"action for {agent!r} = {v} is {bad}; allowed: finite values in [-1, 1]")
-    a0, a1 = v[0], v[1]
-    if a0 == 0.0 and a1 == 0.0:
-        heading = 0
-    else:  # round() of a float is an int already
-        heading = round(math.atan2(a1, a0) / (_TWO_PI / n_headings)) % n_headings
-    return heading, list(map(_POSITIVE, v[2:]))
+    flat = decode_orders({agent: action}, [(agent, size, True)], mode, n_headings, all_switches=True)
+    return flat[0], flat[1:]
+
+
+def decode_orders(actions: dict, plan: list, mode: str, n_headings: int, all_switches: bool = False) -> list:
+    """Validate every agent's action and decode it into one flat list, agent after agent: heading index, then the
+    switches (a UAV's MAD and False, a helicopter's release and deploy: ``world.advance``'s orders row by row).
+    ``plan``: (agent, action length, is a UAV) per agent, in order; ``all_switches``: every switch of each action
+    instead. Raises ValueError naming the agent, what was wrong and what is allowed."""
+    out = []
+    discrete = mode == "discrete"
+    sector = _TWO_PI / n_headings
+    for agent, size, is_uav in plan:
+        action = actions[agent]
+        arr = action if type(action) is np.ndarray else np.asarray(action)
+        if arr.shape != (size,):
+            raise ValueError(f"action for {agent!r} has shape {arr.shape}; expected ({size},) in {mode} mode")
+        v = arr.tolist()
+        if discrete:
+            for x in v:
+                if type(x) is not int:
+                    raise ValueError(f"action for {agent!r} must be integers in discrete mode, got {v}")
+            if not 0 <= v[0] < n_headings or not all(x in (0, 1) for x in v[1:]):
+                raise ValueError(f"action for {agent!r} = {v} out of range; allowed: heading in [0, "
+                                 f"{n_headings - 1}], switches in {{0, 1}}")
+            out.append(v[0])
+            switches = [x == 1 for x in v[1:]]
+        else:
+            for x in v:
+                if not _LO <= x <= _HI:  # also true for NaN
+                    bad = "NaN" if x != x else "out of range"
+                    raise ValueError(f"action for {agent!r} = {v} is {bad}; allowed: finite values in [-1, 1]")
+            a0, a1 = v[0], v[1]
+            # round() of a float is an int already
+            out.append(0 if a0 == 0.0 and a1 == 0.0 else round(math.atan2(a1, a0) / sector) % n_headings)
+            switches = list(map(_POSITIVE, v[2:]))
+        if all_switches:
+            out += switches
+        else:
+            out += (switches[0], False) if is_uav else (switches[0], switches[1])
+    return out
 
 
 def encode(heading: int, switches: list[bool], mode: str, n_headings: int, size: int) -> np.ndarray:

@@ -140,7 +140,8 @@ def pairwise_sum(a, start: int, n: int):
     if n <= 128:
         return _block_sum(a, start, n)
     # post-order walk of the halving tree: (start, length, halves done?) nodes, finished sums on their own stack
-    node_s, node_n, node_done = np.empty(128, np.int64), np.empty(128, np.int64), np.empty(128, np.bool_)
+    nodes = np.empty((3, 128), np.int64)  # one allocation for the three node arrays
+    node_s, node_n, node_done = nodes[0], nodes[1], nodes[2]
     sums = np.empty(128, a.dtype)
     top, filled = 0, 0
     node_s[0], node_n[0], node_done[0] = start, n, False

@@ -205,6 +205,9 @@ class GreedyTeam(Team):
         self.cx = (np.arange(sc.nx) + 0.5) * sc.cell_km
         self.cy = (np.arange(sc.ny) + 0.5) * sc.cell_km
         self._targets, self._here = np.zeros((sc.n_uavs, 2)), np.zeros(sc.n_uavs)
+        # uav_targets' scalar arguments after red_pos, and the per-step figures of plan()
+        self._target_args = (sc.n_uavs, sc.uav.speed_kmh / 60.0, sc.step_min, self.claim_radius_km, sc.cell_km)
+        self._search_until = sc.helicopter.sonar_buoys - self.search_buoys  # buoys left when the search buoys are out
         super().__init__(env, seed)
 
     def reset(self) -> None:
@@ -212,18 +215,17 @@ class GreedyTeam(Team):
 
     def plan(self, pic):
         sc = self.env.scenario
-        belief = np.ascontiguousarray(pic.belief)
-        centre = uav_targets(belief, self.mask, self.pd, self.cx, self.cy, np.ascontiguousarray(pic.red_pos, float),
-                             sc.n_uavs, sc.uav.speed_kmh / 60.0, sc.step_min, self.claim_radius_km, sc.cell_km,
-                             self._targets, self._here)
+        nu, n_h = sc.n_uavs, sc.n_headings
+        centre = uav_targets(np.ascontiguousarray(pic.belief), self.mask, self.pd, self.cx, self.cy,
+                             np.ascontiguousarray(pic.red_pos, float), *self._target_args, self._targets, self._here)
         orders = []
         pos, targets, here = pic.red_pos.tolist(), self._targets.tolist(), self._here.tolist()  # Python floats
-        for k in range(sc.n_uavs):
+        for k in range(nu):
             (x, y), (tx, ty) = pos[k], targets[k]
-            orders.append((heading_towards(tx - x, ty - y, sc.n_headings), [here[k] > self.mad_mass]))
-        for k in range(sc.n_uavs, sc.n_uavs + sc.n_helicopters):
-            h = k - sc.n_uavs
-            if pic.buoys_left[h] > sc.helicopter.sonar_buoys - self.search_buoys:
+            orders.append((heading_towards(tx - x, ty - y, n_h), [here[k] > self.mad_mass]))
+        for k in range(nu, nu + sc.n_helicopters):
+            h = k - nu
+            if pic.buoys_left[h] > self._search_until:
                 orders.append(self.heli.order(pic, k, self._buoy_target(pic, k), drop_at_loiter=True))
             else:
                 orders.append(self.heli.order(pic, k, (float(centre[0]), float(centre[1]))))
