@@ -14,9 +14,10 @@ from uavsearch.game import world
 from uavsearch.scenario import Scenario, load_scenario
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)  # not frozen: a frozen dataclass's __init__ costs 5x more, and every picture is a new copy
 class TeamPicture:
-    """What the Red team knows at a step (its common operational picture): no ground truth.
+    """What the Red team knows at a step (its common operational picture): no ground truth. Every field is a new
+    object: a team may keep or change its picture without touching the game.
 
     :param belief: (nx, ny) the shared belief map, a copy
     :param red_pos: (n, 2) km; ``red_heading`` (n,) heading index; ``energy`` (n,) fraction of a tank
@@ -263,6 +264,14 @@ class SearchParallelEnv(ParallelEnv):
             action = self._encoded[key] = act.encode(heading, list(switches), self.action_mode,
                                                      self.scenario.n_headings, self._act_size[agent])
         return action.copy()
+
+    def encode_orders(self, orders: list) -> dict:
+        """Every agent's :meth:`encode_action` of a team's plan, ``[(heading, switches), ...]`` in agent order."""
+        encoded, out = self._encoded, {}
+        for agent, (heading, switches) in zip(self.possible_agents, orders):
+            action = encoded.get((agent, heading, tuple(switches)))
+            out[agent] = self.encode_action(agent, heading, switches) if action is None else action.copy()
+        return out
 
     def __repr__(self) -> str:
         sc = self.scenario

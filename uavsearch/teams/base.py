@@ -35,9 +35,7 @@ class Team:
     def predict(self, observation: dict, state=None, episode_start=None, deterministic: bool = True):
         if episode_start is not None and np.any(episode_start):
             self.reset()
-        orders = self.plan(self.env.picture())
-        acts = {a: self.env.encode_action(a, h, sw) for a, (h, sw) in zip(self.env.possible_agents, orders)}
-        return acts, None
+        return self.env.encode_orders(self.plan(self.env.picture())), None
 
 
 class HelicopterRules:
@@ -71,9 +69,13 @@ class HelicopterRules:
     def _mass(self, belief: np.ndarray, i: int, j: int, radius_km: float) -> float:
         """The belief's mass in the box of half-width ``radius_km`` around cell (i, j), clipped to the map (summed
         as numpy sums the box)."""
-        r = max(0, int(radius_km / self.env.scenario.cell_km))
-        i0, j0 = max(0, i - r), max(0, j - r)
-        return float(box_sum(belief, i0, j0, min(belief.shape[0], i + r + 1) - i0, min(belief.shape[1], j + r + 1) - j0))
+        # max() and min() written out: their call costs are most of this small function's
+        r = int(radius_km / self.env.scenario.cell_km)
+        r = r if r > 0 else 0
+        nx, ny = belief.shape
+        i0, j0 = (i - r if i > r else 0), (j - r if j > r else 0)
+        i1, j1 = (i + r + 1 if i + r + 1 < nx else nx), (j + r + 1 if j + r + 1 < ny else ny)
+        return float(box_sum(belief, i0, j0, i1 - i0, j1 - j0))
 
     def order(self, pic: TeamPicture, unit: int, loiter_xy: tuple[float, float],
               drop_at_loiter: bool = False) -> tuple[int, list[bool]]:
