@@ -11,8 +11,8 @@ y cell (padded by ``pad``) unless said otherwise:
 - ``belief_buf``, ``spare_buf``: float32 (nx + 2 pad, ny + 2 pad), the unnormalized belief (it is ``belief_buf`` x
   ``belief_scale``) and the prediction's output; they swap.
 - ``pheromone_stored``: float64, same shape, the pheromone divided by its global decay ``pheromone_g``.
-- ``buoy_miss_field`` (and ``buoy_detect_field`` = 1 - it): float32, same shape, the product of the deployed buoys'
-  miss kernels; 1.0 outside rows ``buoy_rows``.
+- ``buoy_miss_field``: float32, same shape, the product of the deployed buoys' miss kernels; 1.0 outside rows
+  ``buoy_rows``.
 - ``pooled_buf``: float32 (blocks x + 2 (m_c // 2), blocks y + 2 (m_c // 2)), the block-pooled belief, zero border.
 - ``cells``: int64 (n, 2) the units' cells (unpadded); ``units``: float64 (n, 3) x km, y km, fuel (fraction of a
   tank); ``headings``: int64 (n,) the headings flown; ``stores``: float64 (2 n_helicopters,) B / B0 then T / T0;
@@ -73,6 +73,7 @@ class Model:
     uuv_params: tuple = ()  # uuv_step's scenario arguments after t_min, in order
     prior_buf: np.ndarray | None = None  # the prior in a zero-padded float32 buffer, copied by new_game
     first_rows: dict = field(default_factory=dict)  # shared -> observe() of a fresh game (see observe_new)
+    start_arrays: dict = field(default_factory=dict)  # the Red team's start (units, cells, headings, stores), copied
     stencil_table: np.ndarray | None = None  # (n_steps + 1, 5) float64: ``stencils``' weights, for the kernels
     stencil_repeats: list = field(default_factory=list)  # ``stencils``' repeats
     max_buoys: int = 0  # buoys the helicopters carry in all
@@ -194,7 +195,6 @@ class Game:
     pheromone_g: float = 1.0
     belief_scale: float = 1.0
     undetected: float = 1.0  # P(no detection yet) under the team's own model: the product of (1 - P_team) so far
-    buoy_detect_field: np.ndarray | None = None  # 1 - buoy_miss_field, cached
     buoy_rows: tuple = (0, 0)  # [first, last + 1) rows of the padded buffers that buoy_miss_field is not 1.0 on
     detected: bool = False
     localized: bool = False
@@ -301,12 +301,19 @@ def new_game(m: Model, rng: np.random.Generator) -> Game:
     for k in range(int(round(sc.cue_age_min / sc.step_min))):
         uuv = uuv_step(uuv, route_list, [], k * sc.step_min, sc.step_min, sc.uuv.speed_kmh, sc.uuv.evasion_speed_kmh,
                        False, 0.0, sc.uuv.evasion_radius_km, 0.0, w, h)
-    sx, sy = float(sc.red_start_km[0]), float(sc.red_start_km[1])
-    red = [[sx, _clip(sy + (k - (n - 1) / 2.0) * sc.formation_spacing_km, 0.0, h)] for k in range(n)]
-    heading = motion.heading_towards(sc.datum_km[0] - sc.red_start_km[0], sc.datum_km[1] - sc.red_start_km[1],
-                                     sc.n_headings)
     nh = sc.n_helicopters
-    b0, t0 = int(sc.helicopter.sonar_buoys), int(sc.helicopter.torpedoes)
+    if not m.start_arrays:  # every game's Red team starts the same: built once per model, copied
+        sx, sy = float(sc.red_start_km[0]), float(sc.red_start_km[1])
+        red = [[sx, _clip(sy + (k - (n - 1) / 2.0) * sc.formation_spacing_km, 0.0, h)] for k in range(n)]
+        heading = motion.heading_towards(sc.datum_km[0] - sc.red_start_km[0], sc.datum_km[1] - sc.red_start_km[1],
+                                         sc.n_headings)
+        b0, t0 = int(sc.helicopter.sonar_buoys), int(sc.helicopter.torpedoes)
+        m.start_arrays.update(
+            cells=np.array([sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in red], dtype=np.int64).reshape(n, 2),
+            units=np.array([[x, y, 1.0] for x, y in red], dtype=np.float64).reshape(n, 3),
+            headings=np.full(n, int(heading), dtype=np.int64),
+            stores=np.array([b0 / max(b0, 1)] * nh + [t0 / max(t0, 1)] * nh, dtype=np.float64))
+    start = m.start_arrays
     return Game(
         t=0, buoys_count=[int(sc.helicopter.sonar_buoys)] * nh, torpedoes_count=[int(sc.helicopter.torpedoes)] * nh, buoys=[], uuv=uuv, route=route,
         belief_buf=buf, spare_buf=np.zeros(shape, dtype=np.float32),
@@ -315,10 +322,8 @@ def new_game(m: Model, rng: np.random.Generator) -> Game:
         pooled_buf=np.zeros((m.ctx_shape[0] + 2 * (m.ctx_cells // 2), m.ctx_shape[1] + 2 * (m.ctx_cells // 2)),
                             dtype=np.float32),
         route_list=route_list,
-        cells=np.array([sensors.cell_of(x, y, sc.cell_km, m.nx, m.ny) for x, y in red], dtype=np.int64).reshape(n, 2),
-        units=np.array([[x, y, 1.0] for x, y in red], dtype=np.float64).reshape(n, 3),
-        headings=np.full(n, int(heading), dtype=np.int64),
-        stores=np.array([b0 / max(b0, 1)] * nh + [t0 / max(t0, 1)] * nh, dtype=np.float64),
+        cells=start["cells"].copy(), units=start["units"].copy(), headings=start["headings"].copy(),
+        stores=start["stores"].copy(),
         buoy_cells=np.zeros((m.max_buoys, 2), dtype=np.int64), work_cover=np.zeros(n), work_explore=np.zeros(n),
         work_looks=np.zeros((m.n_uavs + m.max_buoys, 2), dtype=bool), work_steps=np.zeros(n), work_burn=np.zeros(n),
         work_hits=np.zeros(n, dtype=np.int64), work_spent=np.zeros(nh), work_rewards=np.zeros(n),
@@ -419,7 +424,6 @@ def _helicopter_stores(m: Model, g: Game, pos: list, store_bits: int, orders: np
             g.buoy_miss_field[rows, cols] *= m.buoy.miss
             lo, hi = g.buoy_rows
             g.buoy_rows = (rows.start, rows.stop) if lo == hi else (min(lo, rows.start), max(hi, rows.stop))
-            g.buoy_detect_field = None  # recomputed on demand
             g.work_spent[h] += 1.0 / sc.helicopter.sonar_buoys
         if release and g.torpedoes_count[h] > 0:
             g.torpedoes_count[h] -= 1
@@ -433,8 +437,8 @@ def _helicopter_stores(m: Model, g: Game, pos: list, store_bits: int, orders: np
 
 @njit(cache=True)
 def _update_belief(buf, spare, stencil, repeats: int, scale: float, alive_bits: int, mad_bits: int, ui: int, uj: int,
-                   draws, gph: float, n_buoys: int, lo: int, hi: int, buoy_detect_field, cells, pher, buoy_cells,
-                   buoy_miss_field, cover, explore, looks, pad: int, n_uavs: int, cam, cam_r2: float, cam_pd: float,
+                   draws, gph: float, n_buoys: int, lo: int, hi: int, cells, pher, buoy_cells, buoy_miss_field, cover,
+                   explore, looks, pad: int, n_uavs: int, cam, cam_r2: float, cam_pd: float,
                    cam_pfa: float, mad, mad_r2: float, mad_pd: float, mad_pfa: float, both, both_cells: int,
                    cam_cells: int, amount: float, buoy, buoy_r2: float, buoy_pd: float, buoy_pfa: float,
                    credit_buoys: bool, update: bool):
@@ -493,11 +497,13 @@ def _update_belief(buf, spare, stencil, repeats: int, scale: float, alive_bits: 
         pheromone.deposit(pher, r0, c0, fp[2], gph, amount)
     buoy_true = False
     if n_buoys:
-        if credit_buoys:  # P(some buoy detects), credited to helicopter 0; the field is 0 outside rows [lo, hi)
+        if credit_buoys:  # P(some buoy detects), credited to helicopter 0; it is 0 outside rows [lo, hi)
+            # 1 - miss in the field's float32, as numpy's ``1.0 - buoy_miss_field`` gives it
+            one = buoy_miss_field.dtype.type(1.0)
             total = 0.0
             for i in range(lo, hi):
                 for j in range(b.shape[1]):
-                    total += np.float64(b[i, j]) * np.float64(buoy_detect_field[i, j])
+                    total += np.float64(b[i, j]) * np.float64(one - buoy_miss_field[i, j])
             cover[n_uavs] += total
         any_report = False
         for q in range(n_buoys):
@@ -537,8 +543,8 @@ def _look_update(b, fp, i: int, j: int, report: bool, pd: float, pfa: float) -> 
 
 @njit(cache=True)
 def _sense_and_pay(buf, spare, stencil, repeats: int, scale: float, alive_bits: int, mad_bits: int, ui: int, uj: int,
-                   draws, gph: float, n_buoys: int, lo: int, hi: int, buoy_detect_field, cells, pher, buoy_cells,
-                   buoy_miss_field, cover, explore, looks, rewards, burn, spent, hits, new_neut: bool,
+                   draws, gph: float, n_buoys: int, lo: int, hi: int, cells, pher, buoy_cells, buoy_miss_field,
+                   cover, explore, looks, rewards, burn, spent, hits, new_neut: bool,
                    was_detected: bool, was_localized: bool, undetected: float, pad: int, n_uavs: int, cam,
                    cam_r2: float, cam_pd: float, cam_pfa: float, mad, mad_r2: float, mad_pd: float, mad_pfa: float, both,
                    both_cells: int, cam_cells: int, amount: float, buoy, buoy_r2: float, buoy_pd: float,
@@ -552,7 +558,7 @@ def _sense_and_pay(buf, spare, stencil, repeats: int, scale: float, alive_bits: 
     tuple and the new P(undetected)."""
     swapped, uav_true, buoy_true, reported, total = _update_belief(
         buf, spare, stencil, repeats, scale, alive_bits, mad_bits, ui, uj, draws, gph, n_buoys, lo, hi,
-        buoy_detect_field, cells, pher, buoy_cells, buoy_miss_field, cover, explore, looks, pad, n_uavs, cam, cam_r2,
+        cells, pher, buoy_cells, buoy_miss_field, cover, explore, looks, pad, n_uavs, cam, cam_r2,
         cam_pd, cam_pfa, mad, mad_r2, mad_pd, mad_pfa, both, both_cells, cam_cells, amount, buoy, buoy_r2, buoy_pd,
         buoy_pfa, credit_buoys, update)
     undetected = reward.pay(rewards, cover, explore, burn, spent, hits, (uav_true or buoy_true) and not was_detected,
@@ -588,16 +594,13 @@ def advance(m: Model, g: Game, orders: np.ndarray, rng: np.random.Generator) -> 
     # The belief's prediction, every sensor's look and the Bayes updates, the pheromone and the rewards (one compiled
     # call)
     t = g.t if g.t < m.n_stencils - 1 else m.n_stencils - 1  # min() without the builtin's call cost
-    if g.buoys and g.buoy_detect_field is None:
-        g.buoy_detect_field = 1.0 - g.buoy_miss_field
     looks = g.work_looks
     lo, hi = g.buoy_rows
     ui, uj = sensors.cell_of(u.x, u.y, sc.cell_km, m.nx, m.ny)
     swapped, uav_true, buoy_true, reported, total, g.undetected = _sense_and_pay(
         g.belief_buf, g.spare_buf, m.stencil_table[t], m.stencil_repeats[t], g.belief_scale, alive_bits, mad_bits,
-        ui, uj, draws, g.pheromone_g, len(g.buoys), lo, hi,
-        g.buoy_miss_field if g.buoy_detect_field is None else g.buoy_detect_field, g.cells, g.pheromone_stored,
-        g.buoy_cells, g.buoy_miss_field, g.work_cover, g.work_explore, looks, g.work_rewards, g.work_burn,
+        ui, uj, draws, g.pheromone_g, len(g.buoys), lo, hi, g.cells, g.pheromone_stored, g.buoy_cells,
+        g.buoy_miss_field, g.work_cover, g.work_explore, looks, g.work_rewards, g.work_burn,
         g.work_spent, g.work_hits, g.neutralized and not was_neutralized, was_detected, was_localized, g.undetected,
         *m.sense_args, *m.pay_args)
     if swapped:
