@@ -140,7 +140,8 @@ def pairwise_sum(a, start: int, n: int):
     if n <= 128:
         return _block_sum(a, start, n)
     # post-order walk of the halving tree: (start, length, halves done?) nodes, finished sums on their own stack
-    node_s, node_n, node_done = np.empty(128, np.int64), np.empty(128, np.int64), np.empty(128, np.bool_)
+    nodes = np.empty((3, 128), np.int64)  # one allocation for the three node arrays
+    node_s, node_n, node_done = nodes[0], nodes[1], nodes[2]
     sums = np.empty(128, a.dtype)
     top, filled = 0, 0
     node_s[0], node_n[0], node_done[0] = start, n, False
@@ -178,6 +179,20 @@ def box_sum(a, top: int, left: int, rows: int, cols: int):
     for s in range(0, rows * cols, 8192):
         total += pairwise_sum(flat, s, min(8192, rows * cols - s))
     return total
+
+
+@njit(cache=True)
+def scaled_window(buf, top: int, left: int, rows: int, cols: int, scale: float):
+    """``buf[top:top + rows, left:left + cols] * scale`` as a new C-contiguous array in ``buf``'s dtype, as numpy
+    computes it for a Python float ``scale`` (cast to the dtype first, NEP 50): the padded belief's map, in one pass
+    (numpy's loop over a strided window is slower)."""
+    out = np.empty((rows, cols), buf.dtype)
+    s = buf.dtype.type(scale)
+    for i in range(rows):
+        src, dst = buf[top + i, left:left + cols], out[i]
+        for j in range(cols):
+            dst[j] = src[j] * s
+    return out
 
 
 @njit(cache=True)
