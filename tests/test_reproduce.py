@@ -228,6 +228,14 @@ def test_pieces_share_runs_and_the_cli_checks_its_input(capsys):
     assert distill.algo == "mappo" and "distill.teacher=greedy" in distill.sets and distill.timesteps == 3_000_000
     assert {(ev.scenario, ev.level) for ev in escalation.evals} == {(m, lv) for m in rp.MODES for lv in (1, 2, 3)}
     assert {s.scenario for s in escalation.runs} == set(rp.MODES) and {s.level for s in escalation.runs} == {1}
+    for ev in escalation.evals:  # each mode's best-learned row is the student trained on that very mode
+        best = [spec for row, spec in ev.runs if row == rp.BEST_LABEL]
+        assert len(best) == 3 and {spec.scenario for spec in best} == {ev.scenario}
+    best = {s.scenario: s for s in escalation.runs if s.label != "madsac" and s.seed == 0}
+    assert best["surveillance"].label == rp.BEST and best["surveillance"].timesteps == 2_000_000
+    assert "distill.teacher_kwargs={search_buoys: 2}" in best["countermeasures"].sets
+    assert best["countermeasures"].timesteps == 4_000_000 and best["interception"].timesteps == 2_000_000
+    assert rp.learner_run(rp.MODE_BEST["countermeasures"], rp.QUICK, 0).timesteps == rp.QUICK.on_policy
     assert len(ablations.runs) == 3 * (1 + len(rp.ABLATIONS)) and ablations.evals[0].reference == "full"
     every = rp.piece_plan("all", c)
     assert len(every.runs) == len(set(table8.runs) | set(escalation.runs) | set(ablations.runs))

@@ -6,8 +6,9 @@ Pieces (each a :class:`~uavsearch.experiments.runs.Plan`, then its tables and fi
   evaluated on episodes 0..199 against greedy on the same episodes (``evaluate.py --reference greedy``);
 - ``figures``: table8's runs, then Fig. 3 (MADSAC's completion time and success over training), Fig. 4 (the return
   of MADSAC, MADDPG and SAC over training, convergence marked), Table 8 as bars, and one episode per team;
-- ``escalation``: rule, greedy and random on all 9 (mode, level) cells; MADSAC and :data:`BEST` trained on level 1
-  of each mode (3 seeds each) and evaluated on its levels 1-3; a table and a heat map;
+- ``escalation``: rule, greedy and random on all 9 (mode, level) cells; MADSAC and each mode's best learned team
+  (:func:`best_learner`: a student trained on that mode) trained on level 1 of each mode (3 seeds each) and
+  evaluated on its levels 1-3; a table and a heat map;
 - ``ablations``: MADSAC on surveillance level 1 without each of the paper's knowledge components
   (:data:`ABLATIONS`, 3 seeds each), each row against the full method on the same episodes;
 - ``all``: the four.
@@ -42,8 +43,8 @@ class Learner:
     """A learned row: ``train.py --algo ALGO`` with its ``--set`` overrides.
 
     :param family: ``off`` (the SAC family and MADDPG: the paper's 2,000 episodes) or ``on`` (PPO: 3M agent-steps)
-    :param timesteps: a smaller on-policy budget for this row (agent-steps; the budget's own when it is smaller, as
-        with ``--quick``)
+    :param timesteps: this row's own on-policy budget (agent-steps) in the full budget; ``--quick`` gives every row
+        its own tiny one
     """
 
     label: str
@@ -72,7 +73,18 @@ LEARNERS: tuple[Learner, ...] = (
     Learner("mappo-rollout-distill", "mappo", "MAPPO (privileged value), rollout distilled, then PPO", ROLLOUT_DISTILL,
             family="on", timesteps=2_000_000),
 )
-BEST = "mappo-rollout-distill"  # the best learned team so far (README, Results)
+BEST = "mappo-rollout-distill"  # the best learned team so far on surveillance level 1 (README, Results)
+# The same recipe with greedy with 2 search buoys as the teacher: the best learned team on interception (2M
+# agent-steps) and countermeasures (4M) level 1 (docs/results.md, "Per-mode students")
+GREEDY2_DISTILL = DISTILL[:2] + ("distill.teacher_kwargs={search_buoys: 2}",) + DISTILL[2:]
+MODE_BEST: dict[str, Learner] = {
+    "interception": Learner("mappo-greedy2-distill", "mappo", "MAPPO (privileged value), greedy (2 search buoys) "
+                            "distilled, then PPO", GREEDY2_DISTILL, family="on", timesteps=2_000_000),
+    "countermeasures": Learner("mappo-greedy2-distill-4m", "mappo", "MAPPO (privileged value), greedy (2 search "
+                               "buoys) distilled, then 4M agent-steps of PPO", GREEDY2_DISTILL, family="on",
+                               timesteps=4_000_000),
+}
+BEST_LABEL = "best-learned"  # escalation's row of each mode's own best learned team
 FIG4 = ("madsac", "maddpg", "sac")  # the paper's Fig. 4
 
 
@@ -116,6 +128,7 @@ class Budget:
     save_freq: int
     extra: tuple[tuple[str, tuple[str, ...]], ...] = ()
     window: int = 100
+    row_budgets: bool = True  # a learner's own ``timesteps`` counts (False: every on-policy row gets on_policy)
 
     def sets(self, key: str) -> tuple[str, ...]:
         return dict(self.extra).get(key, ())
@@ -125,7 +138,8 @@ class Budget:
 FULL = Budget(seeds=(0, 1, 2), eval_episodes=200, off_policy=(1_000_000, 2000), on_policy=3_000_000, save_freq=100_000)
 # Minutes in all: a few thousand agent-steps, learning from the first few hundred, a short PPO rollout, one round
 # of distillation on a few episodes, 10 evaluation episodes
-QUICK = Budget(seeds=(0, 1), eval_episodes=10, off_policy=(3000, None), on_policy=3072, save_freq=0, window=5, extra=(
+QUICK = Budget(seeds=(0, 1), eval_episodes=10, off_policy=(3000, None), on_policy=3072, save_freq=0, window=5,
+               row_budgets=False, extra=(
     ("off", ("learning_starts=300", "buffer_size=5000")), ("on", ("n_steps=32",)),
     ("distill", ("distill.rounds=1", "distill.episodes=3", "distill.epochs=2", "distill.value_timesteps=0"))))
 
@@ -137,8 +151,8 @@ def learner_run(learner: Learner, budget: Budget, seed: int, scenario: str = "su
     if any(s.startswith("distill.teacher=") and not s.endswith("=none") for s in learner.sets):
         extra += budget.sets("distill")
     steps, episodes = budget.off_policy if learner.family == "off" else (budget.on_policy, None)
-    if learner.family == "on" and learner.timesteps is not None:
-        steps = min(steps, learner.timesteps)
+    if learner.family == "on" and learner.timesteps is not None and budget.row_budgets:
+        steps = learner.timesteps
     merged: dict[str, str] = {}  # one --set per key, the last one's value (train.py would take the last anyway)
     for s in learner.sets + sets + extra:
         key, _, value = s.partition("=")
@@ -167,14 +181,25 @@ def table8_plan(c: Choice) -> Plan:
     return Plan([r for rs in runs.values() for r in rs], [ev])
 
 
-def escalation_learners(c: Choice) -> tuple[Learner, ...]:
-    return tuple(lr for lr in c.learners if lr.label in ("madsac", BEST))
+def best_learner(mode: str) -> Learner:
+    """The best learned team of ``mode`` at level 1, trained on that mode (the surveillance student does not carry
+    over to the other modes: docs/results.md)."""
+    return MODE_BEST.get(mode) or _learner(BEST)
+
+
+def escalation_learners(c: Choice, mode: str) -> tuple[tuple[str, Learner], ...]:
+    """(row label, learner) of ``mode``: MADSAC as specified and the mode's best learned team (rows kept by
+    ``--only``: ``madsac``, and the surveillance best's label for the best-learned row)."""
+    rows = [("madsac", _learner("madsac"))] if any(lr.label == "madsac" for lr in c.learners) else []
+    if any(lr.label == BEST for lr in c.learners):
+        rows.append((BEST_LABEL, best_learner(mode)))
+    return tuple(rows)
 
 
 def escalation_plan(c: Choice) -> Plan:
     plan = Plan()
     for mode in MODES:
-        runs = [(lr.label, learner_run(lr, c.budget, s, mode, 1)) for lr in escalation_learners(c)
+        runs = [(row, learner_run(lr, c.budget, s, mode, 1)) for row, lr in escalation_learners(c, mode)
                 for s in c.budget.seeds]
         evals = [EvalSpec(f"escalation/{mode}-{level}", BASELINES, tuple(runs), mode, level, c.budget.eval_episodes)
                  for level in LEVELS]
