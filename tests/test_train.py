@@ -154,8 +154,9 @@ def test_ctrl_c_saves_a_checkpoint(tmp_path):
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
+    # a small replay buffer: the interrupted checkpoint pickles all of it (the default's 1M rows are >1 GB to write)
     cmd = [sys.executable, str(root / "train.py"), "--algo", "sac", "--timesteps", "10000000", "--log-dir",
-           str(tmp_path), *TINY]
+           str(tmp_path), *TINY, "--set", "buffer_size=5000"]
     proc = subprocess.Popen(cmd, cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     run = tmp_path / "sac" / "surveillance-1_s0"
     deadline = time.time() + 300  # a cold numba cache compiles the kernels first
