@@ -157,7 +157,10 @@ def test_ctrl_c_saves_a_checkpoint(tmp_path):
     # a small replay buffer: the interrupted checkpoint pickles all of it (the default's 1M rows are >1 GB to write)
     cmd = [sys.executable, str(root / "train.py"), "--algo", "sac", "--timesteps", "10000000", "--log-dir",
            str(tmp_path), *TINY, "--set", "buffer_size=5000"]
-    proc = subprocess.Popen(cmd, cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # SIGINT back to its default in the child: a shell's background job (`cmd &`, nohup) starts with SIGINT ignored,
+    # and a Python started so never raises KeyboardInterrupt
+    proc = subprocess.Popen(cmd, cwd=root, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     run = tmp_path / "sac" / "surveillance-1_s0"
     deadline = time.time() + 300  # a cold numba cache compiles the kernels first
     # learn() has started once SB3's logger has written its TensorBoard file
