@@ -154,7 +154,7 @@ def test_ctrl_c_saves_a_checkpoint(tmp_path):
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
-    # a small replay buffer: the interrupted checkpoint pickles all of it (the default's 1M rows are >1 GB to write)
+    # a small replay buffer: the interrupted checkpoint pickles all of it (the default's 100,000 rows, ~140 MB)
     cmd = [sys.executable, str(root / "train.py"), "--algo", "sac", "--timesteps", "10000000", "--log-dir",
            str(tmp_path), *TINY, "--set", "buffer_size=5000"]
     # SIGINT back to its default in the child: a shell's background job (`cmd &`, nohup) starts with SIGINT ignored,

@@ -77,11 +77,11 @@ BEST = "mappo-rollout-distill"  # the best learned team so far on surveillance l
 # The same recipe with greedy with 2 search buoys as the teacher: the best learned team on interception (2M
 # agent-steps) and countermeasures (4M) level 1 (docs/results.md, "Per-mode students")
 GREEDY2_DISTILL = DISTILL[:2] + ("distill.teacher_kwargs={search_buoys: 2}",) + DISTILL[2:]
+_GREEDY2 = Learner("mappo-greedy2-distill", "mappo", "MAPPO (privileged value), greedy (2 search buoys) distilled, "
+                   "then PPO", GREEDY2_DISTILL, family="on", timesteps=2_000_000)
 MODE_BEST: dict[str, Learner] = {
-    "interception": Learner("mappo-greedy2-distill", "mappo", "MAPPO (privileged value), greedy (2 search buoys) "
-                            "distilled, then PPO", GREEDY2_DISTILL, family="on", timesteps=2_000_000),
-    "countermeasures": Learner("mappo-greedy2-distill-4m", "mappo", "MAPPO (privileged value), greedy (2 search "
-                               "buoys) distilled, then 4M agent-steps of PPO", GREEDY2_DISTILL, family="on",
+    "interception": _GREEDY2,
+    "countermeasures": replace(_GREEDY2, label="mappo-greedy2-distill-4m", title=_GREEDY2.title + " (4M agent-steps)",
                                timesteps=4_000_000),
 }
 BEST_LABEL = "best-learned"  # escalation's row of each mode's own best learned team
