@@ -24,6 +24,27 @@ def masks(env):
 def test_type_action_masks():
     # shared spaces: (a0, a1, a2, a3); a UAV uses the heading's two and its MAD switch, the helicopter all four
     assert type_action_masks(4) == [[1, 1, 1, 0], [1, 1, 1, 1]]
+    # discrete: (heading, switch, switch); a UAV uses its heading and MAD, the helicopter all three
+    assert type_action_masks(3, "discrete") == [[1, 1, 0], [1, 1, 1]]
+
+
+def test_discrete_uav_log_prob_and_entropy_ignore_its_last_switch():
+    env = make_vec_env(n_envs=1, seed=0, action_mode="discrete", **TINY_LEARNING)
+    assert env.action_space.nvec.tolist() == [8, 2, 2]
+    model = PPO(MaskedActorCriticPolicy, env, seed=0, **{**SMALL, "policy_kwargs": {
+        **SMALL["policy_kwargs"], "action_masks": type_action_masks(3, "discrete")}})
+    obs = th.as_tensor(env.reset())
+    actions = th.tensor([[3, 1, 0]] * 3)
+    changed = actions.clone()
+    changed[:, 2] = 1
+    _, lp, ent = model.policy.evaluate_actions(obs, actions)
+    _, lp2, ent2 = model.policy.evaluate_actions(obs, changed)
+    assert th.allclose(lp[:2], lp2[:2]) and not th.isclose(lp[2], lp2[2])  # the helicopter's buoy switch counts
+    cats = model.policy.get_distribution(obs).distribution
+    assert th.allclose(ent[:2], cats[0].entropy()[:2] + cats[1].entropy()[:2])
+    assert th.allclose(ent[2], sum(c.entropy()[2] for c in cats)) and th.allclose(ent, ent2)
+    expect = cats[0].log_prob(actions[:, 0]) + cats[1].log_prob(actions[:, 1])
+    assert th.allclose(lp[:2], expect[:2])
 
 
 @pytest.fixture(scope="module")
@@ -136,7 +157,8 @@ def test_mappo_save_load_keeps_the_split(mappo, tmp_path):
     np.testing.assert_array_equal(loaded.predict(obs, deterministic=True)[0], model.predict(obs, deterministic=True)[0])
 
 
-@pytest.mark.parametrize("algo,extra", [("ippo", []), ("mappo", ["--set", "critic_observes=privileged"])])
+@pytest.mark.parametrize("algo,extra", [("ippo", []), ("mappo", ["--set", "critic_observes=privileged"]),
+                                        ("mappo", ["--set", "action_mode=discrete"])])
 def test_train_and_evaluate_cli(tmp_path, algo, extra):
     from uavsearch.cli import evaluate_main, train_main
 
@@ -155,3 +177,7 @@ def test_train_and_evaluate_cli(tmp_path, algo, extra):
     assert evaluate_main(["--baselines", "", "--runs", str(tmp_path / "runs"), "--scenario", str(tiny),
                           "--episodes", "2", "--out", str(tmp_path / "eval"), "--no-progress"]) == 0
     assert algo in (tmp_path / "eval" / "table.csv").read_text()
+    from uavsearch.evaluation import action_mode_of, find_runs, load_run
+
+    _, _, model = load_run(find_runs([tmp_path / "runs"])[0])
+    assert action_mode_of(model) == ("discrete" if "action_mode=discrete" in extra else "continuous")

@@ -127,3 +127,21 @@ def test_evaluate_team_set_errors_name_the_field(tmp_path, capsys, argv, match):
     assert evaluate_main(["--baselines", "greedy,rollout", *argv, "--episodes", "1", "--no-progress",
                           "--out", str(out)]) == 2
     assert match in capsys.readouterr().err and not out.exists()
+
+
+def test_last_scores_rank_the_played_heading_first():
+    """After a plan, each UAV's scores hold every heading's simulated score; the heading played has the highest
+    (greedy's own wins ties), and UAV 0's greedy heading scores what the simulation of greedy's orders does."""
+    env = uavsearch.parallel_env("surveillance", 1)
+    team = RolloutTeam(env, horizon=10)
+    _play(env, team, 6, seed=3)
+    pic = env.picture()
+    greedy_orders = copy.deepcopy(team.base).plan(pic)
+    orders = team.plan(pic)
+    assert team.last_scores[2] is None  # the helicopter plays greedy's rules
+    for k in range(2):
+        q = team.last_scores[k]
+        assert q.shape == (8,) and np.isfinite(q).all()
+        assert q[orders[k][0]] == q.max()
+    assert team.last_scores[0][greedy_orders[0][0]] == pytest.approx(team._score(greedy_orders, []))
+    assert np.ptp(team.last_scores[0]) > 0  # the heading matters here: the check can fail

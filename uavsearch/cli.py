@@ -270,8 +270,8 @@ def _evaluate(args: argparse.Namespace, argv: list[str], sc, teams: list[str], t
 
         torch.set_num_threads(args.threads)
 
-    def make_env(shared: bool = False, scenario=sc):
-        return SearchParallelEnv(scenario, sc.level, "continuous" if shared else args.action_mode, shared_spaces=shared)
+    def make_env(scenario=sc):
+        return SearchParallelEnv(scenario, sc.level, args.action_mode)
 
     episodes: dict[str, dict] = {}  # row name -> {seed key: episodes}, for the paired comparison
     total = args.episodes * (len(teams) + len(runs))
@@ -286,7 +286,8 @@ def _evaluate(args: argparse.Namespace, argv: list[str], sc, teams: list[str], t
             try:
                 _, seed, model = evaluation.load_run(run)
                 bar.set_postfix_str(f"{row} s{seed}")
-                eps = evaluation.evaluate(lambda run_sc=run_sc: make_env(shared=True, scenario=run_sc),
+                eps = evaluation.evaluate(lambda run_sc=run_sc, model=model: evaluation.model_env(model, run_sc,
+                                                                                                   sc.level),
                                           lambda env, _seed, model=model: evaluation.TrainedTeam(model, env),
                                           args.episodes, args.seed, progress=bar)
             except (ValueError, ConfigError) as err:

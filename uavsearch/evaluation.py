@@ -60,10 +60,23 @@ class Episode:
     steps: int
 
 
+def action_mode_of(model) -> str:
+    """The env's action mode a trained model acts in: ``discrete`` for a MultiDiscrete action space (IPPO / MAPPO
+    with ``action_mode: discrete``), ``continuous`` otherwise."""
+    from gymnasium import spaces
+
+    return "discrete" if isinstance(model.action_space, spaces.MultiDiscrete) else "continuous"
+
+
+def model_env(model, scenario, level: int) -> SearchParallelEnv:
+    """The parallel env a trained model plays in: shared spaces and the model's own action mode."""
+    return SearchParallelEnv(scenario, level, action_mode_of(model), shared_spaces=True)
+
+
 class TrainedTeam:
     """A trained SB3 model acting for the whole team, each agent from its own local observation only (the actor is
-    applied row by row: decentralized execution). The env must have ``shared_spaces=True`` and continuous actions,
-    as in training.
+    applied row by row: decentralized execution). The env must have ``shared_spaces=True`` and the model's action
+    mode (:func:`action_mode_of`), as in training.
 
     :param model: a loaded SB3 algorithm (SAC, MADSAC, MADDPG ...)
     :param env: the parallel env it acts in
@@ -79,6 +92,9 @@ class TrainedTeam:
         if want != got:
             raise ValueError(f"the model was trained on observations of shape {want}, but this scenario gives {got}: "
                              f"evaluate it on the scenario it was trained on (same force and patch size)")
+        if env.action_mode != action_mode_of(model):
+            raise ValueError(f"the model acts in {action_mode_of(model)} mode, the env in {env.action_mode} mode: "
+                             f"build its env with evaluation.model_env")
 
     def predict(self, observation: dict, state=None, episode_start=None, deterministic: bool = True):
         agents = self.env.possible_agents

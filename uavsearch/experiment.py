@@ -129,10 +129,6 @@ def prepare(args: TrainArgs) -> TrainPlan:
 
 def _check_combination(algo: str, cfg, scenario) -> None:
     """Hparams that each pass on their own but not together, or not with this scenario."""
-    from uavsearch.algos import ON_POLICY
-
-    if algo in ON_POLICY and scenario.obs_advice:
-        raise ConfigError(f"env_kwargs.obs_advice = true is for the advised SAC actor, not {algo!r}; allowed: false")
     if cfg.policy.advice_gain and algo not in ("sac", "madsac"):
         raise ConfigError(f"policy.advice_gain = {cfg.policy.advice_gain}: the advised actor is for sac and madsac "
                           f"(a stochastic SAC actor), not {algo!r}; allowed: 0 for {algo}")
@@ -218,7 +214,7 @@ def run(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
     # resumed part starts its copies on seeds of their own, not on the run's first games again
     env = make_vec_env(scenario, args.level, n_envs=cfg.n_envs, seed=args.seed, monitor_file=str(monitor),
                        with_state=with_state, seed_base=checkpoints.part_seed_base(part, cfg.n_envs),
-                       seed_stride=TRAIN_SEED_STRIDE)
+                       seed_stride=TRAIN_SEED_STRIDE, action_mode=getattr(cfg, "action_mode", "continuous"))
     kwargs = cfg.sb3_kwargs()
     if args.algo == "maddpg":
         kwargs.update(_maddpg_noise(cfg, env))
@@ -283,7 +279,8 @@ def run(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
         # one copy; SB3 counts an episode per finished row, and TeamMonitor's is_success sits on the copy's first row,
         # so success rates are per team episode and returns per agent. Not SB3's VecMonitor (its per-row episode
         # count would never finish): hence warn=False
-        eval_env = make_vec_env(scenario, args.level, n_envs=1, seed=args.seed + EVAL_SEED_OFFSET)
+        eval_env = make_vec_env(scenario, args.level, n_envs=1, seed=args.seed + EVAL_SEED_OFFSET,
+                                action_mode=getattr(cfg, "action_mode", "continuous"))
         callbacks.append(EvalCallback(eval_env, n_eval_episodes=args.eval_episodes * n_agents,
                                       eval_freq=max(1, args.eval_freq // env.num_envs), log_path=str(run_dir),
                                       best_model_save_path=str(run_dir), deterministic=True, warn=False, verbose=0))
@@ -320,12 +317,14 @@ def _advised(algo: str, cfg, scenario, kwargs: dict):
     return AdvisedSACPolicy if algo == "sac" else "MlpPolicy"
 
 
-def type_action_masks(action_dim: int) -> list[list[float]]:
-    """Per agent-type flag column of a shared-space observation ([is_uav, is_helicopter]): the continuous action
-    dimensions that type uses (heading's two, then its switches: a UAV's one, the helicopter's two)."""
+def type_action_masks(action_dim: int, action_mode: str = "continuous") -> list[list[float]]:
+    """Per agent-type flag column of a shared-space observation ([is_uav, is_helicopter]): the action dimensions
+    that type uses (the heading's two in continuous mode, its one in discrete mode, then its switches: a UAV's one,
+    the helicopter's two)."""
     from uavsearch.game.actions import n_switches
 
-    return [[1.0 if d < 2 + n_switches(is_uav) else 0.0 for d in range(action_dim)] for is_uav in (True, False)]
+    heading = 1 if action_mode == "discrete" else 2
+    return [[1.0 if d < heading + n_switches(is_uav) else 0.0 for d in range(action_dim)] for is_uav in (True, False)]
 
 
 def _mask_off_policy(algo: str, scenario, env, kwargs: dict) -> None:
@@ -348,7 +347,8 @@ def _on_policy(algo: str, cfg, scenario, env, kwargs: dict):
     from uavsearch.algos.ppo import MAPPOPolicy, MaskedActorCriticPolicy
     from uavsearch.vec import StateObservation
 
-    extra = {"action_masks": type_action_masks(env.action_space.shape[0])} if cfg.mask_unused_actions else {}
+    extra = ({"action_masks": type_action_masks(env.action_space.shape[0], cfg.action_mode)}
+             if cfg.mask_unused_actions else {})
     policy = MaskedActorCriticPolicy
     if algo == "mappo":
         extra["actor_obs_dim"] = int(env.observation_space.shape[0])

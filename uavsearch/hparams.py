@@ -159,6 +159,10 @@ class PPOConfig:
     vf_coef: float = field(default=0.5, metadata={"range": (0.0, None)})
     max_grad_norm: float = field(default=0.5, metadata={"range": (0.0, None), "open": (True, False)})
     target_kl: float | None = None
+    # continuous: the Gaussian on (cos, sin) of the heading and one dimension a switch (SB3's Box, as SAC's);
+    # discrete: one categorical per action dimension (heading, switches; SB3's MultiDiscrete), so that a teacher's
+    # heading is a class the actor can put its mass on, not a point a regression averages between two headings
+    action_mode: Literal["continuous", "discrete"] = "continuous"
     log_std_init: float = 0.0  # the Gaussian's initial log standard deviation
     # mask the action dimensions an agent type does not use (a UAV's a3) out of log-probability and entropy
     mask_unused_actions: bool = True

@@ -242,8 +242,8 @@ def vectorize(par_env: ParallelEnv, n_envs: int = 4, seed: int | None = 0, monit
 
 def make_vec_env(scenario="surveillance", level: int = 1, n_envs: int = 4, seed: int | None = 0, *,
                  monitor_file: str | None = None, with_state: bool | str = False, seed_base: int = 0,
-                 seed_stride: int = 1, **overrides) -> TeamMonitor:
-    """``n_envs`` copies of the game (continuous actions, shared spaces) as an SB3 VecEnv of agent rows.
+                 seed_stride: int = 1, action_mode: str = "continuous", **overrides) -> TeamMonitor:
+    """``n_envs`` copies of the game (shared spaces) as an SB3 VecEnv of agent rows.
 
     :param scenario: a shipped scenario name, a YAML path or a Scenario
     :param level: difficulty level
@@ -253,9 +253,10 @@ def make_vec_env(scenario="surveillance", level: int = 1, n_envs: int = 4, seed:
     :param with_state: each step's ``state()`` (or ``"privileged"``: ``privileged_state()``) in the infos (see
         :func:`vectorize`)
     :param seed_base, seed_stride: where the episode seeds lie (see :class:`TeamVecEnv`)
+    :param action_mode: ``continuous`` (Box: every learner) or ``discrete`` (MultiDiscrete: IPPO / MAPPO)
     :param overrides: Scenario fields, e.g. ``width_km=20, t_max_min=10``
     """
-    par_env = uavsearch.parallel_env(scenario, level, action_mode="continuous", shared_spaces=True, **overrides)
+    par_env = uavsearch.parallel_env(scenario, level, action_mode=action_mode, shared_spaces=True, **overrides)
     return vectorize(par_env, n_envs, seed, monitor_file, TEAM_INFO_KEYS, with_state, seed_base, seed_stride)
 
 

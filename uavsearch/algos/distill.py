@@ -6,8 +6,12 @@ The paper's title promises knowledge-enhanced RL; the strongest knowledge this t
 - round 0: the teacher plays and labels its own states (behaviour cloning);
 - rounds 1..: the learner plays (its deterministic actions) and the teacher labels the states the learner visits
   (DAgger, Ross et al. 2011), so the actor learns what to do where its own mistakes take it;
-- the loss is the squared error between the actor's mean action and the teacher's order written as a continuous
-  action ((cos, sin) of its heading, switches at +-0.5), over the dimensions the agent's type uses;
+- the loss, over the dimensions the agent's type uses: with continuous actions, the squared error between the
+  actor's mean action and the teacher's order written as a continuous action ((cos, sin) of its heading, switches
+  at +-0.5); with discrete actions (``action_mode: discrete``), the cross-entropy of each dimension's categorical
+  against the teacher's heading class and switches. Held-out states of teacher-played episodes (surveillance level
+  1, 120 episodes to train, 120 to test, the rollout teacher, UAV rows): the regression's heading matches the
+  teacher's on 72-75%, the classifier's on 85-86% (docs/results.md);
 - then (``value_timesteps``) PPO's value function alone learns on the distilled policy's own rollouts, so the first
   policy updates start from advantages of a value that knows the policy, not from noise.
 
@@ -30,6 +34,23 @@ DISTILL_SEED_BASE = 200_000_000  # + run seed x 100,000 + episode
 
 def _actor_mean(policy, obs: th.Tensor) -> th.Tensor:
     return policy.get_distribution(obs).distribution.mean
+
+
+def _discrete_loss(policy, obs: th.Tensor, labels: th.Tensor, mask: th.Tensor) -> th.Tensor:
+    """(B,): the masked sum over action dimensions of the cross-entropy of the actor's categorical against the label."""
+    cats = policy.get_distribution(obs).distribution
+    nll = th.stack([-c.log_prob(y) for c, y in zip(cats, th.unbind(labels.long(), dim=1))], dim=1)
+    return (nll * mask).sum(1)
+
+
+def _heading_agreement(policy, obs: th.Tensor, labels: th.Tensor, discrete: bool, n_headings: int) -> float:
+    """The fraction of rows whose deterministic heading is the teacher's (the sector of the mean's direction)."""
+    dist = policy.get_distribution(obs)
+    if discrete:
+        return float((dist.distribution[0].probs.argmax(1) == labels[:, 0].long()).float().mean())
+    mean = dist.distribution.mean.clamp(-1, 1)
+    same = (th.atan2(mean[:, 1], mean[:, 0]) - th.atan2(labels[:, 1], labels[:, 0])).abs()
+    return float((th.minimum(same, 2 * np.pi - same) < np.pi / n_headings).float().mean())
 
 
 def _play(env, team, policy, episodes: int, seed: int, learner_plays: bool):
@@ -60,11 +81,14 @@ def distill(model, scenario, cfg: DistillConfig, seed: int = 0, log_path: str | 
     """Fit ``model``'s actor (SB3 PPO with a policy of :mod:`uavsearch.algos.ppo`) to ``cfg.teacher``'s orders on
     ``scenario``; returns one dict per round (samples, loss, agreement with the teacher's heading, success of the
     episodes played), also written to ``log_path`` as CSV."""
+    from gymnasium import spaces
+
     from uavsearch.parallel import SearchParallelEnv
     from uavsearch.teams import make_team
 
     policy = model.policy
-    env = SearchParallelEnv(scenario, scenario.level, "continuous", shared_spaces=True)
+    discrete = isinstance(model.action_space, spaces.MultiDiscrete)
+    env = SearchParallelEnv(scenario, scenario.level, "discrete" if discrete else "continuous", shared_spaces=True)
     team = make_team(cfg.teacher, env, seed=seed, **cfg.teacher_kwargs)
     actor_params = [p for n, p in policy.named_parameters() if not n.startswith(("value_net", "mlp_extractor.value_net"))
                     and n != "log_std"]
@@ -86,18 +110,22 @@ def distill(model, scenario, cfg: DistillConfig, seed: int = 0, log_path: str | 
         for _ in range(cfg.epochs):
             for idx in np.array_split(rng.permutation(len(X)), max(1, len(X) // cfg.batch_size)):
                 i = th.as_tensor(idx, device=policy.device)
-                loss = (((_actor_mean(policy, Xt[i]) - Y[i]) ** 2) * mask[i]).sum(1).mean()
+                if discrete:
+                    loss = _discrete_loss(policy, Xt[i], Y[i], mask[i]).mean()
+                else:
+                    loss = (((_actor_mean(policy, Xt[i]) - Y[i]) ** 2) * mask[i]).sum(1).mean()
                 opt.zero_grad()
                 loss.backward()
                 opt.step()
         policy.set_training_mode(False)
         with th.no_grad():
-            mean = _actor_mean(policy, Xt).clamp(-1, 1)
-            loss = float((((mean - Y) ** 2) * mask).sum(1).mean())
-            same = (th.atan2(mean[:, 1], mean[:, 0]) - th.atan2(Y[:, 1], Y[:, 0])).abs()
-            same = th.minimum(same, 2 * np.pi - same) < np.pi / scenario.n_headings
+            if discrete:
+                loss = float(_discrete_loss(policy, Xt, Y, mask).mean())
+            else:
+                loss = float((((_actor_mean(policy, Xt).clamp(-1, 1) - Y) ** 2) * mask).sum(1).mean())
+            agreement = _heading_agreement(policy, Xt, Y, discrete, scenario.n_headings)
         log.append({"round": r, "played_by": "learner" if r > 0 else cfg.teacher, "samples": len(X), "loss": loss,
-                    "heading_agreement": float(same.float().mean()), "success": succ / cfg.episodes})
+                    "heading_agreement": agreement, "success": succ / cfg.episodes})
     env.close()
     if log_path is not None:
         with open(log_path, "w", newline="") as fh:

@@ -312,7 +312,7 @@ def episode_figure(path: Path, runs: dict[str, Path], seed: int = 0) -> Path:
         episodes[name] = plots.play_episode(env, make_team(name, env, seed), seed)
     for label, run in runs.items():
         _, _, model = evaluation.load_run(run)
-        env = SearchParallelEnv(evaluation.scenario_for_run(run, sc, 1), 1, "continuous", shared_spaces=True)
+        env = evaluation.model_env(model, evaluation.scenario_for_run(run, sc, 1), 1)
         episodes[label] = plots.play_episode(env, model, seed)
     return plots.episode_panels(episodes, path, columns=3)
 

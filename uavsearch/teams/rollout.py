@@ -76,6 +76,11 @@ class RolloutTeam(Team):
     :param candidates: ``headings``: each UAV's N_h headings for one step; ``targets``: each UAV flies to one of the
         ``n_targets`` cells of highest greedy rate (spread a camera footprint apart) before greedy takes over
     :param seed: seeds the determinizations (``samples`` > 0)
+
+    After each :meth:`plan`, ``last_scores[k]`` holds UAV ``k``'s score of each heading (an array of N_h, NaN for a
+    heading not tried; None for a unit not planned: the helicopter, an empty tank), the earlier UAVs' choices fixed:
+    how much the heading mattered in that state (``headings`` candidates; with ``targets``, a target's score under
+    the heading it starts on).
     """
 
     name = "rollout"
@@ -167,10 +172,12 @@ class RolloutTeam(Team):
         if self.samples:
             worlds = [(determinize(m, env.game, self.rng), int(self.rng.integers(2**63))) for _ in range(self.samples)]
         commit: dict = {}
+        self.last_scores = [None] * len(orders)
         for k in range(m.n_uavs):
             if env.game.fuel[k] <= 0.0:
                 continue
             best, best_score, best_target = orders[k], self._score(orders, worlds, commit), None  # greedy's own
+            scores = {orders[k][0]: best_score}
             if self.candidates == "headings":
                 trials = [((h, orders[k][1]), None) for h in range(m.sc.n_headings) if h != orders[k][0]]
             else:
@@ -181,9 +188,11 @@ class RolloutTeam(Team):
                 trial = list(orders)
                 trial[k] = order
                 s = self._score(trial, worlds, commit if target is None else {**commit, k: target})
+                scores[order[0]] = max(s, scores.get(order[0], -math.inf))
                 if s > best_score + 1e-12:  # greedy's own order wins ties
                     best, best_score, best_target = order, s, target
             orders[k] = best
+            self.last_scores[k] = np.array([scores.get(h, np.nan) for h in range(m.sc.n_headings)])
             if best_target is not None:
                 commit[k] = best_target  # the next UAV's simulations fly this one to its point
         return orders

@@ -113,7 +113,7 @@ class TrialEvalCallback(BaseCallback):
         if self.diverged:
             return None
         sc = self.scenario
-        eps = evaluation.evaluate(lambda: SearchParallelEnv(sc, sc.level, "continuous", shared_spaces=True),
+        eps = evaluation.evaluate(lambda: evaluation.model_env(self.model, sc, sc.level),
                                   lambda env, _seed: evaluation.TrainedTeam(self.model, env), self.eval_episodes,
                                   TUNE_SEED)
         succ = sum(e.success for e in eps)

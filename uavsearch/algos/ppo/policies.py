@@ -3,13 +3,15 @@
 With shared spaces every agent has the helicopter's action (a0, a1, a2, a3), and a UAV ignores a3. Counted in the
 log-probability, a3's noise would move PPO's ratio and fill its entropy bonus with nothing the UAV does. The
 observation's first columns are the agent-type flags ([is_uav, is_helicopter]); ``action_masks[k]`` lists, for the
-type of flag column k, which action dimensions that type uses (1) or ignores (0). The Gaussian's log-probability and
-entropy are summed over the used dimensions only.
+type of flag column k, which action dimensions that type uses (1) or ignores (0). The log-probability and entropy
+are summed over the used dimensions only: the Gaussian's (Box actions) or the categoricals' (MultiDiscrete actions,
+one categorical per dimension: the heading, then each switch).
 """
 
 from __future__ import annotations
 
 import torch as th
+from stable_baselines3.common.distributions import MultiCategoricalDistribution
 from stable_baselines3.common.policies import ActorCriticPolicy
 from torch import nn
 
@@ -52,9 +54,14 @@ class MaskedActorCriticPolicy(ActorCriticPolicy):
         mask = self.used_dims(obs)
         if mask is None:
             return distribution.log_prob(actions), (distribution.entropy() if entropy else None)
-        normal = distribution.distribution  # DiagGaussian: a torch Normal over (B, dim(A))
-        log_prob = (normal.log_prob(actions) * mask).sum(dim=1)
-        return log_prob, ((normal.entropy() * mask).sum(dim=1) if entropy else None)
+        if isinstance(distribution, MultiCategoricalDistribution):  # a list of torch Categoricals, one per dimension
+            cats = distribution.distribution
+            log_probs = th.stack([c.log_prob(a) for c, a in zip(cats, th.unbind(actions, dim=1))], dim=1)
+            entropies = th.stack([c.entropy() for c in cats], dim=1) if entropy else None
+        else:
+            normal = distribution.distribution  # DiagGaussian: a torch Normal over (B, dim(A))
+            log_probs, entropies = normal.log_prob(actions), (normal.entropy() if entropy else None)
+        return (log_probs * mask).sum(dim=1), ((entropies * mask).sum(dim=1) if entropy else None)
 
     def forward(self, obs: th.Tensor, deterministic: bool = False):
         latent_pi, latent_vf = self._latents(obs)
