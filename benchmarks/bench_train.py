@@ -6,7 +6,8 @@ Each algorithm trains on the same VecEnv (4 game copies x 3 agents = 12 rows) wi
 except the nets, the batch and learning_starts, which the flags set for all alike. It first fills the buffer past
 learning_starts, then times ``--steps`` agent-steps of collection plus updates (one gradient step per vec step).
 torch runs one thread. IPPO and MAPPO run their hparams' rollout (8 copies x 256 steps) and minibatch (512
-agent samples), timed over whole rollouts and updates. MADSAC's and MADDPG's batch counts joint transitions (each holds n_agents rows); ``--rows``
+agent samples), timed over whole rollouts and updates; ``ippo-discrete`` / ``mappo-discrete`` are the same with
+``action_mode: discrete`` (one categorical per action dimension). MADSAC's and MADDPG's batch counts joint transitions (each holds n_agents rows); ``--rows``
 also times them with batch / n_agents joint transitions, the same number of agent rows per update as SAC.
 """
 
@@ -26,9 +27,11 @@ def bench(algo: str, scenario: str, steps: int, batch: int, net: list[int], n_en
     from uavsearch.vec import make_vec_env
 
     torch.set_num_threads(1)
+    algo, _, mode = algo.partition("-")
     if algo in ON_POLICY:  # PPO: the hparams' own rollout and minibatch (its batch counts agent samples anyway)
-        cfg = load_hparams(algo, scenario, overrides={"policy": {"net_arch": net}})
-        env = make_vec_env(scenario, 1, n_envs=cfg.n_envs, seed=0, with_state=getattr(cfg, "critic_observes", False))
+        cfg = load_hparams(algo, scenario, overrides={"policy": {"net_arch": net}, "action_mode": mode or "continuous"})
+        env = make_vec_env(scenario, 1, n_envs=cfg.n_envs, seed=0, with_state=getattr(cfg, "critic_observes", False),
+                           action_mode=cfg.action_mode)
         kwargs = cfg.sb3_kwargs()
         env, policy = _on_policy(algo, cfg, load_scenario(scenario, 1), env, kwargs)
         model = algorithms()[algo](policy, env, seed=0, **kwargs)
@@ -55,7 +58,7 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=2400)
     p.add_argument("--batch", type=int, default=256)
     p.add_argument("--net", default="256,256")
-    p.add_argument("--algos", default="sac,madsac,maddpg,ippo,mappo")
+    p.add_argument("--algos", default="sac,madsac,maddpg,ippo,mappo,mappo-discrete")
     p.add_argument("--rows", action="store_true", help="also time the multi-agent ones at batch / n_agents")
     args = p.parse_args()
     net = [int(x) for x in args.net.split(",")]

@@ -52,3 +52,22 @@ def test_cli_writes_the_table(tmp_path, monkeypatch):
     table = (tmp_path / "imitation.md").read_text()
     assert "greedy's heading" in table and table.count("| classification |") == 2
     assert (tmp_path / "train.npz").is_file() and len((tmp_path / "imitation.csv").read_text().splitlines()) == 6
+
+
+def test_on_student_states_scores_every_uav_state_of_its_episodes(tmp_path):
+    import yaml
+
+    from uavsearch.cli import train_main
+    from uavsearch.config import to_dict
+    from uavsearch.evaluation import find_runs
+    from uavsearch.experiments.imitation import on_student_states
+
+    tiny = tmp_path / "tiny.yml"
+    tiny.write_text(yaml.safe_dump(to_dict(load_scenario("surveillance", 1, **TINY_LEARNING))))
+    assert train_main(["--algo", "mappo", "--scenario", str(tiny), "--timesteps", "96", "--log-dir", str(tmp_path),
+                       "--set", "n_steps=16", "--set", "batch_size=48", "--set", "n_envs=2", "--set",
+                       "action_mode=discrete", "--no-progress"]) == 0
+    run = find_runs([tmp_path])[0]
+    r = on_student_states(run, 2, 10_000, {"horizon": 4})
+    assert r["states"] > 0 and r["states"] % 2 == 0  # both UAVs at every step
+    assert 0.0 <= r["student_regret"] and 0.0 <= r["greedy_regret"] and 0.0 <= r["student_agreement"] <= 1.0

@@ -15,8 +15,10 @@ heading (one-hot) to the features, as ``obs_advice`` adds greedy's order to the 
 
 It conditions on the teacher's state distribution (no DAgger) and on the scores of the rollout's own model; it says
 how much of the teacher each loss can express from one unit's observation, not how a trained student plays.
+``--students RUN ...`` also plays each trained run on its own states (tuning episodes from 10,000) and scores its
+headings there against the teacher's and greedy's (:func:`on_student_states`).
 
-    python -m uavsearch.experiments.imitation --episodes 120 --out out/imitation
+    python -m uavsearch.experiments.imitation --episodes 120 --out out/imitation [--students RUN ...]
 """
 
 from __future__ import annotations
@@ -71,6 +73,53 @@ def collect(scenario, episodes: int, seed: int, teacher_kwargs: dict | None = No
     data = {key: np.array(v) for key, v in rows.items()}
     data["success"] = np.array(successes / episodes)
     return data
+
+
+def on_student_states(run_dir, episodes: int, seed: int, teacher_kwargs: dict | None = None, progress=None) -> dict:
+    """A trained run plays ``episodes`` episodes (its deterministic actions); at each of its UAV states the teacher
+    and greedy plan from the same picture. Returns the student's success, its heading agreement with the teacher,
+    greedy's, and the mean regret (teacher's scores) of the student's and greedy's headings on those states."""
+    from pathlib import Path
+
+    from uavsearch import evaluation
+    from uavsearch.game.actions import decode
+    from uavsearch.teams.greedy import GreedyTeam
+    from uavsearch.teams.rollout import RolloutTeam
+
+    _, _, model = evaluation.load_run(Path(run_dir))
+    sc = evaluation.trained_scenario(Path(run_dir))
+    env = evaluation.model_env(model, sc, sc.level)
+    student = evaluation.TrainedTeam(model, env)
+    kwargs = {"horizon": 40, "search_buoys": 2, **(teacher_kwargs or {})}
+    teacher, greedy = RolloutTeam(env, seed=seed, **kwargs), GreedyTeam(env, search_buoys=kwargs["search_buoys"])
+    mine, theirs, greedys, scores, successes = [], [], [], [], 0
+    for k in range(episodes):
+        obs, infos = env.reset(seed=seed + k)
+        teacher.reset()
+        greedy.reset()
+        student_start = True
+        while env.agents:
+            pic = env.picture()
+            advice = greedy.plan(pic)
+            taught = teacher.plan(pic)
+            actions, _ = student.predict(obs, episode_start=np.array([student_start]))
+            student_start = False
+            for i, agent in enumerate(env.possible_agents[: sc.n_uavs]):
+                if teacher.last_scores[i] is None:
+                    continue
+                mine.append(decode(agent, actions[agent], env.action_mode, sc.n_headings, len(actions[agent]))[0])
+                theirs.append(taught[i][0])
+                greedys.append(advice[i][0])
+                scores.append(teacher.last_scores[i])
+            obs, _, _, _, infos = env.step(actions)
+        successes += bool(infos[env.possible_agents[0]]["success"])
+        if progress is not None:
+            progress.update(1)
+    env.close()
+    mine, theirs, greedys, q = np.array(mine), np.array(theirs), np.array(greedys), np.array(scores)
+    return {"run": str(run_dir), "success": successes / episodes, "states": len(mine),
+            "student_agreement": float(np.mean(mine == theirs)), "greedy_agreement": float(np.mean(greedys == theirs)),
+            "student_regret": regret(mine, q), "greedy_regret": regret(greedys, q)}
 
 
 def regret(headings: np.ndarray, scores: np.ndarray) -> float:
@@ -141,6 +190,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--epochs", type=int, default=30)
     p.add_argument("--out", default="out/imitation")
     p.add_argument("--threads", type=int, default=1, help="torch threads (small nets: more cost more than they give)")
+    p.add_argument("--students", nargs="*", default=[], metavar="RUN", help="trained run folders to play on their own "
+                   "states (tuning episodes from 10,000)")
+    p.add_argument("--student-episodes", type=int, default=30)
     p.add_argument("--no-progress", action="store_true")
     a = p.parse_args(argv)
     if a.episodes < 1 or a.epochs < 1:
@@ -149,6 +201,13 @@ def main(argv: list[str] | None = None) -> int:
 
     torch.set_num_threads(max(1, a.threads))
     sc = load_scenario(a.scenario, a.level)
+    if a.students:
+        from uavsearch.evaluation import find_runs
+
+        try:
+            found = find_runs(a.students)
+        except FileNotFoundError as err:
+            p.error(str(err).replace("--runs", "--students"))
     out = Path(a.out)
     out.mkdir(parents=True, exist_ok=True)
     sets = {}
@@ -180,6 +239,24 @@ def main(argv: list[str] | None = None) -> int:
                  for v in (r["train_agreement"], r["test_agreement"])]
         lines.append(f"| {r['loss']} | {'yes' if r['advice'] is True else 'no' if r['advice'] is False else ''} | "
                      f"{cells[0]} | {cells[1]} | {r['test_regret']:.4f} |")
+    if a.students:
+        from uavsearch.evaluation import find_runs
+        from uavsearch.tune import TUNE_SEED
+
+        with tqdm(total=len(found) * a.student_episodes, desc="student episodes", unit="ep",
+                  disable=a.no_progress) as bar:
+            students = [on_student_states(run, a.student_episodes, TUNE_SEED, {"horizon": a.horizon}, bar)
+                        for run in found]
+        with open(out / "students.csv", "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(students[0]))
+            w.writeheader()
+            w.writerows(students)
+        lines += ["", f"On each student's own states ({a.student_episodes} episodes from {TUNE_SEED}):", "",
+                  "| run | success | UAV states | student = teacher | greedy = teacher | student regret | greedy regret |",
+                  "|---|---|---|---|---|---|---|"]
+        lines += [f"| {r['run']} | {r['success']:.1%} | {r['states']} | {r['student_agreement']:.3f} | "
+                  f"{r['greedy_agreement']:.3f} | {r['student_regret']:.4f} | {r['greedy_regret']:.4f} |"
+                  for r in students]
     (out / "imitation.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
     print(f"wrote {out / 'imitation.md'} and {out / 'imitation.csv'}", file=sys.stderr)
