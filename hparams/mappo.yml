@@ -13,6 +13,7 @@ default:
   ent_coef: 0.005
   vf_coef: 0.5
   max_grad_norm: 0.5
+  action_mode: continuous   # or discrete: one categorical per action dimension (docs/training.md)
   mask_unused_actions: true # a UAV's a3 out of the log-probability and entropy
   normalize_reward: false
   critic_observes: state   # or privileged
