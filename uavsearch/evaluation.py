@@ -63,9 +63,9 @@ class Episode:
 def action_mode_of(model) -> str:
     """The env's action mode a trained model acts in: ``discrete`` for a MultiDiscrete action space (IPPO / MAPPO
     with ``action_mode: discrete``), ``continuous`` otherwise."""
-    from gymnasium import spaces
+    from uavsearch.game.actions import mode_of
 
-    return "discrete" if isinstance(model.action_space, spaces.MultiDiscrete) else "continuous"
+    return mode_of(model.action_space)
 
 
 def model_env(model, scenario, level: int) -> SearchParallelEnv:

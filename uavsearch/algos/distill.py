@@ -32,15 +32,16 @@ from uavsearch.hparams import DistillConfig
 DISTILL_SEED_BASE = 200_000_000  # + run seed x 100,000 + episode
 
 
-def _actor_mean(policy, obs: th.Tensor) -> th.Tensor:
-    return policy.get_distribution(obs).distribution.mean
-
-
-def _discrete_loss(policy, obs: th.Tensor, labels: th.Tensor, mask: th.Tensor) -> th.Tensor:
-    """(B,): the masked sum over action dimensions of the cross-entropy of the actor's categorical against the label."""
-    cats = policy.get_distribution(obs).distribution
-    nll = th.stack([-c.log_prob(y) for c, y in zip(cats, th.unbind(labels.long(), dim=1))], dim=1)
-    return (nll * mask).sum(1)
+def _row_loss(policy, obs: th.Tensor, labels: th.Tensor, mask: th.Tensor, discrete: bool,
+              clamp: bool = False) -> th.Tensor:
+    """(B,): the masked sum over action dimensions of the cross-entropy of each categorical against the label
+    (discrete), or of the squared error of the actor's mean (continuous; ``clamp``: the mean clipped to the box)."""
+    dist = policy.get_distribution(obs).distribution
+    if discrete:
+        per_dim = th.stack([-c.log_prob(y) for c, y in zip(dist, th.unbind(labels.long(), dim=1))], dim=1)
+    else:
+        per_dim = ((dist.mean.clamp(-1, 1) if clamp else dist.mean) - labels) ** 2
+    return (per_dim * mask).sum(1)
 
 
 def _heading_agreement(policy, obs: th.Tensor, labels: th.Tensor, discrete: bool, n_headings: int) -> float:
@@ -81,14 +82,14 @@ def distill(model, scenario, cfg: DistillConfig, seed: int = 0, log_path: str | 
     """Fit ``model``'s actor (SB3 PPO with a policy of :mod:`uavsearch.algos.ppo`) to ``cfg.teacher``'s orders on
     ``scenario``; returns one dict per round (samples, loss, agreement with the teacher's heading, success of the
     episodes played), also written to ``log_path`` as CSV."""
-    from gymnasium import spaces
-
+    from uavsearch.game.actions import mode_of
     from uavsearch.parallel import SearchParallelEnv
     from uavsearch.teams import make_team
 
     policy = model.policy
-    discrete = isinstance(model.action_space, spaces.MultiDiscrete)
-    env = SearchParallelEnv(scenario, scenario.level, "discrete" if discrete else "continuous", shared_spaces=True)
+    mode = mode_of(model.action_space)
+    discrete = mode == "discrete"
+    env = SearchParallelEnv(scenario, scenario.level, mode, shared_spaces=True)
     team = make_team(cfg.teacher, env, seed=seed, **cfg.teacher_kwargs)
     actor_params = [p for n, p in policy.named_parameters() if not n.startswith(("value_net", "mlp_extractor.value_net"))
                     and n != "log_std"]
@@ -110,19 +111,13 @@ def distill(model, scenario, cfg: DistillConfig, seed: int = 0, log_path: str | 
         for _ in range(cfg.epochs):
             for idx in np.array_split(rng.permutation(len(X)), max(1, len(X) // cfg.batch_size)):
                 i = th.as_tensor(idx, device=policy.device)
-                if discrete:
-                    loss = _discrete_loss(policy, Xt[i], Y[i], mask[i]).mean()
-                else:
-                    loss = (((_actor_mean(policy, Xt[i]) - Y[i]) ** 2) * mask[i]).sum(1).mean()
+                loss = _row_loss(policy, Xt[i], Y[i], mask[i], discrete).mean()
                 opt.zero_grad()
                 loss.backward()
                 opt.step()
         policy.set_training_mode(False)
         with th.no_grad():
-            if discrete:
-                loss = float(_discrete_loss(policy, Xt, Y, mask).mean())
-            else:
-                loss = float((((_actor_mean(policy, Xt).clamp(-1, 1) - Y) ** 2) * mask).sum(1).mean())
+            loss = float(_row_loss(policy, Xt, Y, mask, discrete, clamp=True).mean())
             agreement = _heading_agreement(policy, Xt, Y, discrete, scenario.n_headings)
         log.append({"round": r, "played_by": "learner" if r > 0 else cfg.teacher, "samples": len(X), "loss": loss,
                     "heading_agreement": agreement, "success": succ / cfg.episodes})

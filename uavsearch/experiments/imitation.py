@@ -235,12 +235,10 @@ def main(argv: list[str] | None = None) -> int:
              f"{len(sets['train']['heading'])} / {len(test['heading'])} UAV states.", "",
              "| imitator | advice | train agreement | test agreement | test regret |", "|---|---|---|---|---|"]
     for r in rows:
-        cells = [f"{v:.3f}" if isinstance(v, float) else ("yes" if v is True else "no" if v is False else str(v))
-                 for v in (r["train_agreement"], r["test_agreement"])]
-        lines.append(f"| {r['loss']} | {'yes' if r['advice'] is True else 'no' if r['advice'] is False else ''} | "
-                     f"{cells[0]} | {cells[1]} | {r['test_regret']:.4f} |")
+        train = f"{r['train_agreement']:.3f}" if r["train_agreement"] != "" else ""
+        advice = {True: "yes", False: "no"}.get(r["advice"], "")
+        lines.append(f"| {r['loss']} | {advice} | {train} | {r['test_agreement']:.3f} | {r['test_regret']:.4f} |")
     if a.students:
-        from uavsearch.evaluation import find_runs
         from uavsearch.tune import TUNE_SEED
 
         with tqdm(total=len(found) * a.student_episodes, desc="student episodes", unit="ep",

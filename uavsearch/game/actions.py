@@ -35,6 +35,11 @@ def make_action_space(mode: str, n_headings: int, n_sw: int) -> spaces.Space:
     return spaces.Box(-1.0, 1.0, shape=(2 + n_sw,), dtype=np.float32)
 
 
+def mode_of(space: spaces.Space) -> str:
+    """The action mode whose :func:`make_action_space` gives spaces of ``space``'s kind (the inverse of that choice)."""
+    return "discrete" if isinstance(space, spaces.MultiDiscrete) else "continuous"
+
+
 def decode(agent: str, action, mode: str, n_headings: int, size: int) -> tuple[int, list[bool]]:
     """Validate one agent's action and return (heading index, switches). ``size`` is the action's length.
     Raises ValueError naming the agent, what was wrong and what is allowed."""
