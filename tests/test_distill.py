@@ -10,7 +10,7 @@ import pytest
 import torch as th
 from stable_baselines3 import PPO
 
-from uavsearch.algos.distill import _heading_agreement, _play, distill, warm_value
+from uavsearch.algos.distill import KeepTeacher, _heading_agreement, _play, distill, warm_value
 from uavsearch.algos.ppo import MaskedActorCriticPolicy
 from uavsearch.experiment import type_action_masks
 from uavsearch.hparams import DistillConfig
@@ -64,3 +64,64 @@ def test_value_warm_up_leaves_the_actor():
             assert th.equal(p, actor[n]), n
         assert p.requires_grad  # unfrozen again for PPO
     assert not th.equal(model.policy.value_net.weight, value)
+
+
+def _agreement_on(policy, data_path, mode: str) -> float:
+    data = np.load(data_path)
+    with th.no_grad():
+        return _heading_agreement(policy, th.as_tensor(data["obs"]), th.as_tensor(data["labels"]),
+                                  mode == "discrete", load_scenario("surveillance", 1, **TINY_LEARNING).n_headings)
+
+
+def test_keep_teacher_holds_ppo_to_the_labels(tmp_path):
+    """The same distilled actor, the same PPO updates (a learning rate and entropy bonus that pull it away): with
+    the imitation term it still plays the teacher's heading on the labelled states, without it it drifts."""
+    sc = load_scenario("surveillance", 1, **TINY_LEARNING)
+    cfg = DistillConfig(teacher="greedy", rounds=2, episodes=12, epochs=30)
+    after = {}
+    for keep in (0.0, 2.0):
+        model = _model("discrete")
+        model.learning_rate, model.ent_coef, model.n_epochs = 1e-2, 0.5, 10
+        model._setup_lr_schedule()
+        distill(model, sc, cfg, seed=0, data_path=tmp_path / "data.npz")
+        distilled = _agreement_on(model.policy, tmp_path / "data.npz", "discrete")
+        callbacks = [KeepTeacher(tmp_path / "data.npz", keep, batch_size=128)] if keep else []
+        model.learn(480, callback=callbacks)
+        after[keep] = _agreement_on(model.policy, tmp_path / "data.npz", "discrete")
+        assert not model.policy.optimizer._optimizer_step_pre_hooks  # the term ends with its learn()
+    assert distilled > 0.5
+    assert after[2.0] > distilled - 0.1 and after[2.0] > after[0.0] + 0.2, (distilled, after)
+
+
+def test_keep_teacher_saves_the_labelled_states(tmp_path):
+    model = _model("continuous")
+    sc = load_scenario("surveillance", 1, **TINY_LEARNING)
+    log = distill(model, sc, DistillConfig(teacher="greedy", rounds=2, episodes=3, epochs=1), seed=0,
+                  data_path=tmp_path / "data.npz")
+    data = np.load(tmp_path / "data.npz")
+    assert data["obs"].shape[0] == data["labels"].shape[0] == log[-1]["samples"]
+    assert data["labels"].shape[1] == model.action_space.shape[0]
+    with pytest.raises(ValueError, match="weight must be > 0"):
+        KeepTeacher(tmp_path / "data.npz", 0.0)
+
+
+def test_train_cli_keeps_the_teacher(tmp_path, capsys):
+    """``--set distill.keep`` trains through train.py, the labelled states saved in the run folder; without a
+    teacher it is a clear error that writes nothing."""
+    import yaml
+
+    from uavsearch.cli import train_main
+    from uavsearch.config import to_dict
+
+    tiny = tmp_path / "tiny.yml"
+    tiny.write_text(yaml.safe_dump(to_dict(load_scenario("surveillance", 1, **TINY_LEARNING))))
+    common = ["--algo", "mappo", "--scenario", str(tiny), "--timesteps", "200", "--no-progress", "--set",
+              "n_steps=16", "--set", "batch_size=48", "--set", "n_envs=2", "--set", "action_mode=discrete"]
+    assert train_main([*common, "--log-dir", str(tmp_path / "bad"), "--set", "distill.keep=1.0"]) != 0
+    assert "distill.keep" in capsys.readouterr().err and not (tmp_path / "bad").exists()
+    assert train_main([*common, "--log-dir", str(tmp_path / "runs"), "--set", "distill.teacher=greedy", "--set",
+                       "distill.rounds=1", "--set", "distill.episodes=2", "--set", "distill.epochs=1", "--set",
+                       "distill.keep=1.0"]) == 0
+    run = next((tmp_path / "runs" / "mappo").iterdir())
+    assert np.load(run / "distill_data.npz")["obs"].shape[0] > 0
+    assert yaml.safe_load((run / "config.yml").read_text())["hparams"]["distill"]["keep"] == 1.0

@@ -23,20 +23,23 @@ def _play(env, team, steps: int, seed: int):
     return obs
 
 
-@pytest.mark.parametrize("samples", [0, 2])
-def test_rollout_decisions_do_not_read_the_truth(samples):
+@pytest.mark.parametrize("samples, kw", [(0, {}), (2, {}),
+                                         (0, {"search_buoys": 2, "plan_helicopter": True, "passes": 2})])
+def test_rollout_decisions_do_not_read_the_truth(samples, kw):
     """Moving the true UUV and changing its route mid-episode changes none of the rollout's orders (the expected
-    mode simulates a placeholder; the sampled one draws the UUV from the belief)."""
+    mode simulates a placeholder; the sampled one draws the UUV from the belief), the helicopter's planned
+    search buoy included."""
     env = uavsearch.parallel_env("surveillance", 1)
-    team = RolloutTeam(env, seed=5, horizon=6, samples=samples)
+    team = RolloutTeam(env, seed=5, horizon=6, samples=samples, **kw)
     _play(env, team, 8, seed=1)
     assert env.agents  # still in play
     moved = copy.deepcopy(env)
     moved.game.uuv = moved.game.uuv._replace(x=3.0, y=47.0, heading=2.0)
     moved.game.route_list = [[90.0, 5.0]]
     moved.game.route = np.array(moved.game.route_list)
-    other = RolloutTeam(moved, seed=5, horizon=6, samples=samples)
+    other = RolloutTeam(moved, seed=5, horizon=6, samples=samples, **kw)
     other.base.heli = copy.deepcopy(team.base.heli)  # the same memory of past contacts
+    other.base.next_buoy = dict(team.base.next_buoy)  # and of the last step's planned buoy
     other.rng = copy.deepcopy(team.rng)
     assert team.plan(env.picture()) == other.plan(moved.picture())
 
@@ -100,6 +103,9 @@ def test_rollout_departs_from_greedy_where_its_simulation_says_so():
 
 @pytest.mark.parametrize("kw, match", [({"horizon": 0}, "horizon"), ({"samples": -1}, "samples"),
                                        ({"discount": 1.5}, "discount"), ({"search_buoys": 9}, "search_buoys"),
+                                       ({"passes": 0}, "passes"), ({"buoy_candidates": 0}, "buoy_candidates"),
+                                       ({"plan_helicopter": True, "search_buoys": 0}, "needs search_buoys"),
+                                       ({"plan_helicopter": "yes", "search_buoys": 2}, "true or false"),
                                        ({"depth": 3}, "allowed: horizon, samples")])
 def test_bad_parameters_name_the_field(kw, match):
     env = uavsearch.parallel_env("surveillance", 1)
@@ -145,3 +151,30 @@ def test_last_scores_rank_the_played_heading_first():
         assert q[orders[k][0]] == q.max()
     assert team.last_scores[0][greedy_orders[0][0]] == pytest.approx(team._score(greedy_orders, []))
     assert np.ptp(team.last_scores[0]) > 0  # the heading matters here: the check can fail
+
+
+def test_planned_search_buoy_departs_from_greedy_where_its_simulation_says_so():
+    """With ``plan_helicopter`` the helicopter lays a search buoy where greedy would not, at some step of a level-1
+    episode, and at every step the planned orders score at least greedy's own in the simulation; once the search
+    buoys are out, it plays greedy's rules again."""
+    env = uavsearch.parallel_env("surveillance", 1)
+    team = RolloutTeam(env, horizon=40, search_buoys=2, plan_helicopter=True)
+    env.reset(seed=10000)
+    team.reset()
+    differ = 0
+    for _ in range(30):
+        pic = env.picture()
+        base = copy.deepcopy(team.base)
+        greedy_orders = base.plan(pic)
+        before = dict(team.base.next_buoy)
+        orders = team.plan(pic)
+        differ += orders[2] != greedy_orders[2]
+        planned, team.base.next_buoy = team.base.next_buoy, before  # greedy's orders, scored with what it knew
+        assert team._score(orders, [], buoys=planned) >= team._score(greedy_orders, []) - 1e-9
+        team.base.next_buoy = planned
+        env.step({a: env.encode_action(a, h, sw) for a, (h, sw) in zip(env.possible_agents, orders)})
+        team.base.heli = base.heli
+        if not env.agents:
+            break
+    assert differ > 0
+    assert env.picture().buoys_left[0] <= 4 and not team.base.next_buoy  # both search buoys laid, the plan lapsed

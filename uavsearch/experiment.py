@@ -55,6 +55,7 @@ class TrainArgs:
     eval_episodes: int = 20  # team episodes per evaluation
 
 
+DISTILL_DATA = "distill_data.npz"  # a distilled run's labelled states (obs, labels), for distill.keep during PPO
 EVAL_SEED_OFFSET = 1_000_000  # the evaluation copy's seed is the run's plus this: episodes unlike training's and
 # unlike evaluate.py's (0, 1, ...)
 
@@ -144,6 +145,9 @@ def _check_combination(algo: str, cfg, scenario) -> None:
         raise ConfigError("advice_weight > 0 needs the advised actor: set policy.advice_gain > 0 (and "
                           "env_kwargs.obs_advice=true); allowed without it: 0")
     distill_cfg = getattr(cfg, "distill", None)
+    if distill_cfg is not None and distill_cfg.teacher == "none" and distill_cfg.keep > 0.0:
+        raise ConfigError(f"distill.keep = {distill_cfg.keep} keeps a teacher's labels during PPO, but distill.teacher "
+                          "is none; set distill.teacher (greedy, rule, rollout) or distill.keep=0")
     if distill_cfg is not None and distill_cfg.teacher != "none":  # a bad teacher parameter fails before any file
         from uavsearch.parallel import SearchParallelEnv
         from uavsearch.teams import make_team
@@ -246,11 +250,16 @@ def run(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
     if resume is None and getattr(cfg, "distill", None) is not None and cfg.distill.teacher != "none":
         from uavsearch.algos.distill import distill, warm_value
 
-        for row in distill(model, scenario, cfg.distill, args.seed, run_dir / "distill.csv"):
+        for row in distill(model, scenario, cfg.distill, args.seed, run_dir / "distill.csv",
+                           run_dir / DISTILL_DATA):
             print(f"distill round {row['round']} ({row['played_by']} plays): {row['samples']} samples, loss "
                   f"{row['loss']:.4f}, heading agreement {row['heading_agreement']:.3f}, success {row['success']:.2f}",
                   file=sys.stderr)
         warm_value(model, cfg.distill.value_timesteps)
+    if getattr(cfg, "distill", None) is not None and cfg.distill.keep > 0.0 and not (run_dir / DISTILL_DATA).exists():
+        # a resume of a run distilled before its labelled states were saved: stop before config.yml is rewritten
+        raise ConfigError(f"distill.keep = {cfg.distill.keep} needs the distilled states {run_dir / DISTILL_DATA}, "
+                          "which this run does not have; resume it with --set distill.keep=0")
 
     command = " ".join(shlex.quote(a) for a in ["python", "train.py", *(argv or [])])
     previous = plan.previous
@@ -288,6 +297,12 @@ def run(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
         # SB3 counts one episode per finished row; a team episode finishes n_agents rows of one of n_envs copies
         # (the run's episodes in all: those before this part are already played)
         callbacks.append(StopTrainingOnMaxEpisodes(math.ceil((args.episodes - done) / cfg.n_envs), verbose=0))
+    distill_cfg = getattr(cfg, "distill", None)
+    if distill_cfg is not None and distill_cfg.teacher != "none" and distill_cfg.keep > 0.0:
+        from uavsearch.algos.distill import KeepTeacher
+
+        callbacks.append(KeepTeacher(run_dir / DISTILL_DATA, distill_cfg.keep, distill_cfg.keep_batch_size,
+                                     seed=args.seed))
     callbacks += extra
     monitor_env = checkpoints.team_monitor(env)
     try:

@@ -140,6 +140,10 @@ class DistillConfig:
     batch_size: int = field(default=512, metadata={"range": (1, None)})
     learning_rate: float = field(default=1e-3, metadata={"range": (0.0, 1.0), "open": (True, False)})
     value_timesteps: int = field(default=0, metadata={"range": (0, None)})  # agent-steps of value-only PPO after
+    # during PPO, this weight x the distillation loss on the labelled states beside PPO's loss (0: PPO alone), on
+    # batches of keep_batch_size states (uavsearch.algos.distill.KeepTeacher)
+    keep: float = field(default=0.0, metadata={"range": (0.0, None)})
+    keep_batch_size: int = field(default=512, metadata={"range": (1, None)})
 
 
 @dataclass(frozen=True)

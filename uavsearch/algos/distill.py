@@ -13,7 +13,12 @@ The paper's title promises knowledge-enhanced RL; the strongest knowledge this t
   1, 120 episodes to train, 120 to test, the rollout teacher, UAV rows): the regression's heading matches the
   teacher's on 72-75%, the classifier's on 85-86% (docs/results.md);
 - then (``value_timesteps``) PPO's value function alone learns on the distilled policy's own rollouts, so the first
-  policy updates start from advantages of a value that knows the policy, not from noise.
+  policy updates start from advantages of a value that knows the policy, not from noise;
+- and during PPO (``keep`` > 0, :class:`KeepTeacher`), the same loss on DAgger's labelled states stays beside PPO's:
+  each of PPO's gradient steps adds ``keep`` x the imitation loss of a batch of those states, so PPO improves on the
+  teacher where its returns say so and is held to it elsewhere (PPO with a behaviour-cloning term, as DAPG, Rajeswaran
+  et al. 2018). Measured: without it the surveillance students ended matching the planner on only 17-23% of the
+  states they visit (docs/results.md).
 
 The teacher reads the team's common picture only (``env.picture()``), as when it plays. Its episodes are seeded
 from :data:`DISTILL_SEED_BASE` on, apart from training's, tuning's and evaluation's.
@@ -27,6 +32,9 @@ from pathlib import Path
 import numpy as np
 import torch as th
 
+from stable_baselines3.common.callbacks import BaseCallback
+
+from uavsearch.game.actions import mode_of
 from uavsearch.hparams import DistillConfig
 
 DISTILL_SEED_BASE = 200_000_000  # + run seed x 100,000 + episode
@@ -78,11 +86,12 @@ def _play(env, team, policy, episodes: int, seed: int, learner_plays: bool):
     return np.concatenate(obs_rows), np.concatenate(labels), successes
 
 
-def distill(model, scenario, cfg: DistillConfig, seed: int = 0, log_path: str | Path | None = None) -> list[dict]:
+def distill(model, scenario, cfg: DistillConfig, seed: int = 0, log_path: str | Path | None = None,
+            data_path: str | Path | None = None) -> list[dict]:
     """Fit ``model``'s actor (SB3 PPO with a policy of :mod:`uavsearch.algos.ppo`) to ``cfg.teacher``'s orders on
     ``scenario``; returns one dict per round (samples, loss, agreement with the teacher's heading, success of the
-    episodes played), also written to ``log_path`` as CSV."""
-    from uavsearch.game.actions import mode_of
+    episodes played), also written to ``log_path`` as CSV. ``data_path``: the labelled states of all rounds are
+    saved there (NumPy ``.npz``: ``obs``, ``labels``), for :class:`KeepTeacher`."""
     from uavsearch.parallel import SearchParallelEnv
     from uavsearch.teams import make_team
 
@@ -122,6 +131,9 @@ def distill(model, scenario, cfg: DistillConfig, seed: int = 0, log_path: str | 
         log.append({"round": r, "played_by": "learner" if r > 0 else cfg.teacher, "samples": len(X), "loss": loss,
                     "heading_agreement": agreement, "success": succ / cfg.episodes})
     env.close()
+    if data_path is not None:
+        np.savez_compressed(data_path, obs=np.concatenate(data_obs).astype(np.float32),
+                            labels=np.concatenate(data_lab).astype(np.float32))
     if log_path is not None:
         with open(log_path, "w", newline="") as fh:
             w = csv.DictWriter(fh, fieldnames=list(log[0]))
@@ -142,3 +154,52 @@ def warm_value(model, timesteps: int) -> None:
     model.learn(timesteps, progress_bar=False, reset_num_timesteps=True, tb_log_name="value_warmup")
     for p in frozen:
         p.requires_grad_(True)
+
+
+class KeepTeacher(BaseCallback):
+    """During PPO, ``weight`` x the distillation loss on DAgger's labelled states (``data_path``, saved by
+    :func:`distill`) beside PPO's own loss: before each of PPO's optimizer steps, a random ``batch_size`` of those
+    states adds the gradient of ``weight`` x its mean imitation loss (the same row loss as distillation's, over the
+    action dimensions the agent's type uses). PPO's gradient is clipped as SB3 clips it; this term is not (its scale
+    is ``weight``'s). Logged as ``train/keep_loss`` (the mean over the rollout's steps, unweighted)."""
+
+    def __init__(self, data_path: str | Path, weight: float, batch_size: int = 512, seed: int = 0, verbose: int = 0):
+        super().__init__(verbose)
+        if not weight > 0.0:
+            raise ValueError(f"KeepTeacher weight must be > 0, got {weight!r}")
+        with np.load(data_path) as data:
+            self._obs, self._labels = data["obs"], data["labels"]
+        self.weight, self.batch_size = float(weight), int(batch_size)
+        self._rng = np.random.default_rng(seed)
+        self._handle, self._losses = None, []
+
+    def _on_training_start(self) -> None:
+        policy = self.model.policy
+        self._discrete = mode_of(self.model.action_space) == "discrete"
+        pad = getattr(policy, "pad", None)
+        obs = pad(self._obs) if pad is not None else self._obs
+        self._X = th.as_tensor(obs, dtype=th.float32, device=policy.device)
+        self._Y = th.as_tensor(self._labels, dtype=th.float32, device=policy.device)
+        mask = policy.used_dims(self._X)
+        self._mask = th.ones_like(self._Y) if mask is None else mask
+        self._handle = policy.optimizer.register_step_pre_hook(self._add_imitation_gradient)
+
+    def _add_imitation_gradient(self, optimizer, args, kwargs) -> None:
+        i = th.as_tensor(self._rng.integers(len(self._X), size=self.batch_size), device=self._X.device)
+        with th.enable_grad():
+            loss = _row_loss(self.model.policy, self._X[i], self._Y[i], self._mask[i], self._discrete).mean()
+            (self.weight * loss).backward()
+        self._losses.append(float(loss.detach()))
+
+    def _on_rollout_start(self) -> None:  # the updates on the last rollout have run by now
+        if self._losses:
+            self.logger.record("train/keep_loss", float(np.mean(self._losses)))
+            self._losses = []
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_training_end(self) -> None:
+        if self._handle is not None:
+            self._handle.remove()
+            self._handle = None

@@ -212,6 +212,9 @@ class GreedyTeam(Team):
 
     def reset(self) -> None:
         self.heli = HelicopterRules(self.env)
+        # a planner's choice of where the helicopter's next search buoy goes: unit -> (x km, y km, buoys left when
+        # chosen); it lapses once that buoy is laid (RolloutTeam's helicopter candidates)
+        self.next_buoy: dict = {}
 
     def plan(self, pic):
         sc = self.env.scenario
@@ -226,7 +229,10 @@ class GreedyTeam(Team):
         for k in range(nu, nu + sc.n_helicopters):
             h = k - nu
             if pic.buoys_left[h] > self._search_until:
-                orders.append(self.heli.order(pic, k, self._buoy_target(pic, k), drop_at_loiter=True))
+                chosen = self.next_buoy.get(k)
+                target = chosen[:2] if chosen is not None and chosen[2] == pic.buoys_left[h] else \
+                    self._buoy_target(pic, k)
+                orders.append(self.heli.order(pic, k, target, drop_at_loiter=True))
             else:
                 orders.append(self.heli.order(pic, k, (float(centre[0]), float(centre[1]))))
         return orders

@@ -23,7 +23,11 @@ on a copy that holds only what the team knows. Two ways to score a candidate ove
   true detection (a UAV's or a buoy's) within the horizon. This keeps what the filter's model leaves out (evasion), at
   the cost of sampling noise.
 
-Either way the simulations condition only on the team's common picture; the helicopter plays greedy's rules.
+Either way the simulations condition only on the team's common picture. The helicopter plays greedy's rules; with
+``plan_helicopter`` its next search buoy's cell is planned the same way, before the UAVs plan: greedy's own cell (or
+the one chosen at the last step) against ``buoy_candidates`` cells of most belief under a buoy per minute of flight
+and as many of most belief, each simulated with greedy playing on (the buoy laid there, greedy's rule after).
+``passes`` > 1 goes over the UAVs again, each now against the others' improved orders.
 """
 
 from __future__ import annotations
@@ -76,6 +80,10 @@ class RolloutTeam(Team):
     :param candidates: ``headings``: each UAV's N_h headings for one step; ``targets``: each UAV flies to one of the
         ``n_targets`` cells of highest greedy rate (spread a camera footprint apart) before greedy takes over
     :param seed: seeds the determinizations (``samples`` > 0)
+    :param plan_helicopter: plan where the helicopter lays its next search buoy (see the module's docstring); needs
+        ``search_buoys`` > 0
+    :param buoy_candidates: cells of each kind (rate, mass) the helicopter's planning tries
+    :param passes: rounds of one-agent-at-a-time improvement over the UAVs (1: Bhattacharya et al.'s one pass)
 
     After each :meth:`plan`, ``last_scores[k]`` holds UAV ``k``'s score of each heading (an array of N_h, NaN for a
     heading not tried; None for a unit not planned: the helicopter, an empty tank), the earlier UAVs' choices fixed:
@@ -87,7 +95,8 @@ class RolloutTeam(Team):
 
     def __init__(self, env, seed=None, horizon: int = 40, samples: int = 0, discount: float = 1.0,
                  claim_radius_km: float | None = None, mad_mass: float = 1e-3, search_buoys: int = 2,
-                 candidates: str = "headings", n_targets: int = 8):
+                 candidates: str = "headings", n_targets: int = 8, plan_helicopter: bool = False,
+                 buoy_candidates: int = 4, passes: int = 1):
         if int(horizon) != horizon or horizon < 1:
             raise ValueError(f"rollout horizon must be a whole number of steps >= 1, got {horizon!r}")
         if int(samples) != samples or samples < 0:
@@ -98,6 +107,15 @@ class RolloutTeam(Team):
             raise ValueError(f"rollout candidates must be one of: headings, targets; got {candidates!r}")
         if int(n_targets) != n_targets or n_targets < 1:
             raise ValueError(f"rollout n_targets must be a whole number >= 1, got {n_targets!r}")
+        if int(passes) != passes or passes < 1:
+            raise ValueError(f"rollout passes must be a whole number >= 1, got {passes!r}")
+        if int(buoy_candidates) != buoy_candidates or buoy_candidates < 1:
+            raise ValueError(f"rollout buoy_candidates must be a whole number >= 1, got {buoy_candidates!r}")
+        if plan_helicopter not in (True, False):
+            raise ValueError(f"rollout plan_helicopter must be true or false, got {plan_helicopter!r}")
+        if plan_helicopter and not search_buoys:
+            raise ValueError("rollout plan_helicopter plans the search buoys' cells: it needs search_buoys >= 1, got 0")
+        self.plan_helicopter, self.buoy_candidates, self.passes = bool(plan_helicopter), int(buoy_candidates), int(passes)
         self.horizon, self.samples, self.discount = int(horizon), int(samples), float(discount)
         self.candidates, self.n_targets = candidates, int(n_targets)
         sc = env.unwrapped.scenario if hasattr(env, "unwrapped") else env.scenario
@@ -111,12 +129,14 @@ class RolloutTeam(Team):
         self.rng = np.random.default_rng(self.seed)
 
     # -- scoring -------------------------------------------------------------------------------------------------
-    def _simulate(self, g: world.Game, first: list, rng, commit: dict | None = None) -> float:
+    def _simulate(self, g: world.Game, first: list, rng, commit: dict | None = None, buoys: dict | None = None) -> float:
         """The score of playing ``first`` (per-unit orders) now and greedy after, from ``g`` (changed); units in
-        ``commit`` (unit -> (x, y) km) fly to their point before greedy takes them over."""
+        ``commit`` (unit -> (x, y) km) fly to their point before greedy takes them over; ``buoys`` (helicopter ->
+        (x, y, buoys left)): where its next search buoy goes."""
         m = self.env.model
         base = copy.copy(self.base)
         base.heli = copy.copy(self.base.heli)  # its contact memory moves on with the copy, not the team's
+        base.next_buoy = {**self.base.next_buoy, **(buoys or {})}
         steps = min(self.horizon, m.n_steps - g.t)
         orders, undetected, score, w = list(first), 1.0, 0.0, 1.0  # the caller's list stays as it is
         commit = dict(commit or {})
@@ -141,11 +161,54 @@ class RolloutTeam(Team):
                 break
         return score
 
-    def _score(self, orders: list, worlds: list, commit: dict | None = None) -> float:
+    def _score(self, orders: list, worlds: list, commit: dict | None = None, buoys: dict | None = None) -> float:
         if not worlds:
-            return self._simulate(known_copy(self.env.model, self.env.game), orders, _NO_REPORTS, commit)
-        return float(np.mean([self._simulate(copy.deepcopy(g), orders, np.random.default_rng(s), commit)
+            return self._simulate(known_copy(self.env.model, self.env.game), orders, _NO_REPORTS, commit, buoys)
+        return float(np.mean([self._simulate(copy.deepcopy(g), orders, np.random.default_rng(s), commit, buoys)
                               for g, s in worlds]))
+
+    def _buoy_cells(self, pic: TeamPicture, unit: int) -> list:
+        """Cells for the helicopter's next search buoy: the ``buoy_candidates`` of most belief under a buoy per
+        minute of its flight (greedy's rate), then as many of most belief, each a buoy's diameter from those before."""
+        sc, b = self.env.scenario, self.base
+        mass = footprint_sum(np.ascontiguousarray(pic.belief, dtype=np.float64), b.buoy_mask)
+        x, y = pic.red_pos[unit]
+        rate = mass / (np.hypot(b.cx[:, None] - x, b.cy[None, :] - y) / (sc.helicopter.speed_kmh / 60.0) + sc.step_min)
+        out, gap2 = [], (2.0 * sc.helicopter.buoy.radius_km) ** 2
+        for value in (rate, mass):
+            taken = 0
+            for flat in np.argsort(-value, axis=None, kind="stable"):
+                i, j = divmod(int(flat), value.shape[1])
+                tx, ty = float(b.cx[i]), float(b.cy[j])
+                if all((tx - px) ** 2 + (ty - py) ** 2 >= gap2 for px, py in out):
+                    out.append((tx, ty))
+                    taken += 1
+                    if taken == self.buoy_candidates:
+                        break
+        return out
+
+    def _plan_buoys(self, pic: TeamPicture, orders: list, worlds: list) -> None:
+        """Each helicopter still laying search buoys: the cell of its next one, kept in ``base.next_buoy`` (so the
+        next step's greedy order, and every simulation, carries it on) and ``orders`` changed to fly there."""
+        m, b = self.env.model, self.base
+        for k in range(m.n_uavs, m.n_uavs + m.sc.n_helicopters):
+            left = int(pic.buoys_left[k - m.n_uavs])
+            if left <= b._search_until or self.env.game.fuel[k] <= 0.0:
+                b.next_buoy.pop(k, None)
+                continue
+            heli = copy.copy(b.heli)  # candidates' orders leave the team's contact memory as it is
+            if heli.peak(pic.belief, heli.confirm_radius_km)[2] >= heli.theta_deploy:
+                continue  # the helicopter serves the belief's peak: the search buoy's cell changes nothing now
+            best, best_score = None, self._score(orders, worlds)
+            for tx, ty in self._buoy_cells(pic, k):
+                trial = list(orders)
+                trial[k] = heli.order(pic, k, (tx, ty), drop_at_loiter=True)
+                s = self._score(trial, worlds, buoys={k: (tx, ty, left)})
+                if s > best_score + 1e-12:  # greedy's own (or the last step's) cell wins ties
+                    best, best_score = (tx, ty, left), s
+                    orders[k] = trial[k]
+            if best is not None:
+                b.next_buoy[k] = best
 
     def _targets(self, pic: TeamPicture, unit: int) -> list:
         """Up to ``n_targets`` points for UAV ``unit`` to fly to: the cells of highest expected detection per minute
@@ -171,9 +234,11 @@ class RolloutTeam(Team):
         worlds = []
         if self.samples:
             worlds = [(determinize(m, env.game, self.rng), int(self.rng.integers(2**63))) for _ in range(self.samples)]
+        if self.plan_helicopter:
+            self._plan_buoys(pic, orders, worlds)
         commit: dict = {}
         self.last_scores = [None] * len(orders)
-        for k in range(m.n_uavs):
+        for k in [u for _ in range(self.passes) for u in range(m.n_uavs)]:
             if env.game.fuel[k] <= 0.0:
                 continue
             best, best_score, best_target = orders[k], self._score(orders, worlds, commit), None  # greedy's own
