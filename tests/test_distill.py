@@ -10,7 +10,7 @@ import pytest
 import torch as th
 from stable_baselines3 import PPO
 
-from uavsearch.algos.distill import KeepTeacher, _heading_agreement, _play, distill, warm_value
+from uavsearch.algos.distill import KeepTeacher, _heading_agreement, _play, distill, keep_teacher, warm_value
 from uavsearch.algos.ppo import MaskedActorCriticPolicy
 from uavsearch.experiment import type_action_masks
 from uavsearch.hparams import DistillConfig
@@ -125,3 +125,21 @@ def test_train_cli_keeps_the_teacher(tmp_path, capsys):
     run = next((tmp_path / "runs" / "mappo").iterdir())
     assert np.load(run / "distill_data.npz")["obs"].shape[0] > 0
     assert yaml.safe_load((run / "config.yml").read_text())["hparams"]["distill"]["keep"] == 1.0
+
+
+def test_keep_teacher_relabels_the_learners_episodes(tmp_path):
+    """With a teacher to relabel, every ``relabel_every`` rollouts the learner's own episodes are labelled and join
+    the kept states (and the saved file, for a resume)."""
+    sc = load_scenario("surveillance", 1, **TINY_LEARNING)
+    model = _model("discrete")
+    cfg = DistillConfig(teacher="greedy", rounds=1, episodes=2, epochs=1, keep=1.0, keep_relabel_every=2,
+                        keep_relabel_episodes=2)
+    distill(model, sc, cfg, seed=0, data_path=tmp_path / "data.npz")
+    before = len(np.load(tmp_path / "data.npz")["obs"])
+    keep = keep_teacher(cfg, sc, tmp_path / "data.npz", "discrete", seed=0)
+    model.learn(48 * 4, callback=keep)  # 4 rollouts of 16 steps x 3 rows: relabelled after the 2nd and the 4th
+    assert keep.relabelled == 4
+    after = np.load(tmp_path / "data.npz")
+    assert len(after["obs"]) == len(after["labels"]) == len(keep._X) > before
+    with pytest.raises(ValueError, match="relabel_every"):
+        KeepTeacher(tmp_path / "data.npz", 1.0, relabel=keep.relabel, relabel_every=0)

@@ -299,10 +299,10 @@ def run(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
         callbacks.append(StopTrainingOnMaxEpisodes(math.ceil((args.episodes - done) / cfg.n_envs), verbose=0))
     distill_cfg = getattr(cfg, "distill", None)
     if distill_cfg is not None and distill_cfg.teacher != "none" and distill_cfg.keep > 0.0:
-        from uavsearch.algos.distill import KeepTeacher
+        from uavsearch.algos.distill import keep_teacher
 
-        callbacks.append(KeepTeacher(run_dir / DISTILL_DATA, distill_cfg.keep, distill_cfg.keep_batch_size,
-                                     seed=args.seed))
+        callbacks.append(keep_teacher(distill_cfg, scenario, run_dir / DISTILL_DATA,
+                                      getattr(cfg, "action_mode", "continuous"), seed=args.seed))
     callbacks += extra
     monitor_env = checkpoints.team_monitor(env)
     try:

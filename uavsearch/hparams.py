@@ -144,6 +144,10 @@ class DistillConfig:
     # batches of keep_batch_size states (uavsearch.algos.distill.KeepTeacher)
     keep: float = field(default=0.0, metadata={"range": (0.0, None)})
     keep_batch_size: int = field(default=512, metadata={"range": (1, None)})
+    # every keep_relabel_every rollouts (0: never) the learner plays keep_relabel_episodes episodes and the teacher
+    # labels them, added to the kept states (DAgger during PPO)
+    keep_relabel_every: int = field(default=0, metadata={"range": (0, None)})
+    keep_relabel_episodes: int = field(default=4, metadata={"range": (1, None)})
 
 
 @dataclass(frozen=True)

@@ -156,33 +156,50 @@ def warm_value(model, timesteps: int) -> None:
         p.requires_grad_(True)
 
 
+RELABEL_SEED_OFFSET = 50_000  # KeepTeacher's relabelled episodes: after distillation's rounds in the run's block
+
+
 class KeepTeacher(BaseCallback):
     """During PPO, ``weight`` x the distillation loss on DAgger's labelled states (``data_path``, saved by
     :func:`distill`) beside PPO's own loss: before each of PPO's optimizer steps, a random ``batch_size`` of those
     states adds the gradient of ``weight`` x its mean imitation loss (the same row loss as distillation's, over the
     action dimensions the agent's type uses). PPO's gradient is clipped as SB3 clips it; this term is not (its scale
-    is ``weight``'s). Logged as ``train/keep_loss`` (the mean over the rollout's steps, unweighted)."""
+    is ``weight``'s). Logged as ``train/keep_loss`` (the mean over the rollout's steps, unweighted).
 
-    def __init__(self, data_path: str | Path, weight: float, batch_size: int = 512, seed: int = 0, verbose: int = 0):
+    ``relabel`` = (env, team), a shared-spaces :class:`~uavsearch.parallel.SearchParallelEnv` in the run's action
+    mode and the teacher bound to it: every ``relabel_every`` rollouts the learner plays ``relabel_episodes``
+    episodes (deterministic) and the teacher labels the states it visits, added to the labelled states (DAgger
+    going on during PPO, on the states the current policy reaches); saved to ``data_path`` when training ends."""
+
+    def __init__(self, data_path: str | Path, weight: float, batch_size: int = 512, seed: int = 0,
+                 relabel: tuple | None = None, relabel_every: int = 0, relabel_episodes: int = 4, verbose: int = 0):
         super().__init__(verbose)
         if not weight > 0.0:
             raise ValueError(f"KeepTeacher weight must be > 0, got {weight!r}")
-        with np.load(data_path) as data:
-            self._obs, self._labels = data["obs"], data["labels"]
-        self.weight, self.batch_size = float(weight), int(batch_size)
+        if relabel is not None and (relabel_every < 1 or relabel_episodes < 1):
+            raise ValueError(f"KeepTeacher relabel_every and relabel_episodes must be >= 1 with a teacher, got "
+                             f"{relabel_every!r}, {relabel_episodes!r}")
+        self.data_path = Path(data_path)
+        with np.load(self.data_path) as data:
+            self._obs, self._labels = [data["obs"]], [data["labels"]]
+        self.weight, self.batch_size, self.seed = float(weight), int(batch_size), int(seed)
+        self.relabel, self.relabel_every, self.relabel_episodes = relabel, int(relabel_every), int(relabel_episodes)
         self._rng = np.random.default_rng(seed)
-        self._handle, self._losses = None, []
+        self._handle, self._losses, self._rollouts = None, [], 0
+        self.relabelled = 0  # episodes the teacher has labelled during PPO
+
+    def _tensors(self, obs: np.ndarray, labels: np.ndarray) -> tuple:
+        policy = self.model.policy
+        pad = getattr(policy, "pad", None)
+        X = th.as_tensor(pad(obs) if pad is not None else obs, dtype=th.float32, device=policy.device)
+        Y = th.as_tensor(labels, dtype=th.float32, device=policy.device)
+        mask = policy.used_dims(X)
+        return X, Y, (th.ones_like(Y) if mask is None else mask)
 
     def _on_training_start(self) -> None:
-        policy = self.model.policy
         self._discrete = mode_of(self.model.action_space) == "discrete"
-        pad = getattr(policy, "pad", None)
-        obs = pad(self._obs) if pad is not None else self._obs
-        self._X = th.as_tensor(obs, dtype=th.float32, device=policy.device)
-        self._Y = th.as_tensor(self._labels, dtype=th.float32, device=policy.device)
-        mask = policy.used_dims(self._X)
-        self._mask = th.ones_like(self._Y) if mask is None else mask
-        self._handle = policy.optimizer.register_step_pre_hook(self._add_imitation_gradient)
+        self._X, self._Y, self._mask = self._tensors(np.concatenate(self._obs), np.concatenate(self._labels))
+        self._handle = self.model.policy.optimizer.register_step_pre_hook(self._add_imitation_gradient)
 
     def _add_imitation_gradient(self, optimizer, args, kwargs) -> None:
         i = th.as_tensor(self._rng.integers(len(self._X), size=self.batch_size), device=self._X.device)
@@ -196,6 +213,21 @@ class KeepTeacher(BaseCallback):
             self.logger.record("train/keep_loss", float(np.mean(self._losses)))
             self._losses = []
 
+    def _on_rollout_end(self) -> None:  # before PPO's updates on this rollout
+        self._rollouts += 1
+        if self.relabel is None or self._rollouts % self.relabel_every:
+            return
+        env, team = self.relabel
+        base = DISTILL_SEED_BASE + self.seed * 100_000 + RELABEL_SEED_OFFSET + self.relabelled
+        obs, labels, successes = _play(env, team, self.model.policy, self.relabel_episodes, base, learner_plays=True)
+        self.relabelled += self.relabel_episodes
+        self._obs.append(obs)
+        self._labels.append(labels)
+        X, Y, mask = self._tensors(obs, labels)
+        self._X, self._Y, self._mask = th.cat([self._X, X]), th.cat([self._Y, Y]), th.cat([self._mask, mask])
+        self.logger.record("train/relabel_success", successes / self.relabel_episodes)
+        self.logger.record("train/keep_states", len(self._X))
+
     def _on_step(self) -> bool:
         return True
 
@@ -203,3 +235,19 @@ class KeepTeacher(BaseCallback):
         if self._handle is not None:
             self._handle.remove()
             self._handle = None
+        if self.relabelled:  # a resumed run keeps the states labelled so far
+            np.savez_compressed(self.data_path, obs=np.concatenate(self._obs), labels=np.concatenate(self._labels))
+
+
+def keep_teacher(cfg: DistillConfig, scenario, data_path: str | Path, action_mode: str, seed: int = 0) -> KeepTeacher:
+    """The :class:`KeepTeacher` callback that ``cfg`` (``distill:``) asks for: ``keep``, ``keep_batch_size``, and
+    with ``keep_relabel_every`` > 0 the teacher relabelling the learner's own episodes during PPO."""
+    relabel = None
+    if cfg.keep_relabel_every > 0:
+        from uavsearch.parallel import SearchParallelEnv
+        from uavsearch.teams import make_team
+
+        env = SearchParallelEnv(scenario, scenario.level, action_mode, shared_spaces=True)
+        relabel = (env, make_team(cfg.teacher, env, seed=seed, **cfg.teacher_kwargs))
+    return KeepTeacher(data_path, cfg.keep, cfg.keep_batch_size, seed=seed, relabel=relabel,
+                       relabel_every=cfg.keep_relabel_every, relabel_episodes=cfg.keep_relabel_episodes)
