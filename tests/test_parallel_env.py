@@ -490,3 +490,25 @@ def test_obs_advice_off_leaves_the_observation_unchanged(small):
 
 def test_parallel_api_with_obs_advice(small):
     parallel_api_test(small("countermeasures", obs_advice=True), num_cycles=200)
+
+
+def test_the_env_knows_no_team_its_advisor_is_given():
+    """The layers stay one-way: the env and the game import no team; an ``obs_advice`` env built without an
+    advisor is a clear error, and ``uavsearch.parallel_env`` gives it the greedy team."""
+    import ast
+    from pathlib import Path
+
+    from uavsearch.parallel import SearchParallelEnv
+    from uavsearch.teams.greedy import GreedyTeam
+
+    root = Path(uavsearch.__file__).parent
+    for path in [root / "parallel.py", *sorted((root / "game").glob("*.py"))]:
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.Import, ast.ImportFrom)):
+                names = [node.module or ""] if isinstance(node, ast.ImportFrom) else [a.name for a in node.names]
+                assert not any(n.startswith("uavsearch.teams") for n in names), (path.name, names)
+    with pytest.raises(ValueError, match="obs_advice: true needs an advisor"):
+        SearchParallelEnv("surveillance", 1, obs_advice=True)
+    env = uavsearch.parallel_env("surveillance", 1, obs_advice=True)
+    env.reset(seed=0)
+    assert isinstance(env._advisor, GreedyTeam)

@@ -15,9 +15,16 @@ __version__ = "0.1.0"
 
 
 def parallel_env(scenario="surveillance", level: int = 1, action_mode: str = "continuous", render_mode=None,
-                 **overrides) -> SearchParallelEnv:
-    """The game as a PettingZoo ParallelEnv; see :class:`SearchParallelEnv` for the arguments."""
-    return SearchParallelEnv(scenario, level, action_mode, render_mode, **overrides)
+                 shared_spaces: bool = False, **overrides) -> SearchParallelEnv:
+    """The game as a PettingZoo ParallelEnv; see :class:`SearchParallelEnv` for the arguments. With the scenario's
+    ``obs_advice``, the greedy team's orders fill the advice columns (the env's ``advisor``)."""
+    sc = load_scenario(scenario, level, **overrides)
+    advisor = None
+    if sc.obs_advice:
+        from uavsearch.teams.greedy import GreedyTeam  # the teams sit above the env: imported here, not there
+
+        advisor = GreedyTeam
+    return SearchParallelEnv(sc, level, action_mode, render_mode, shared_spaces=shared_spaces, advisor=advisor)
 
 
 def env(scenario="surveillance", level: int = 1, action_mode: str = "continuous", render_mode=None, **overrides):

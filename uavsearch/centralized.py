@@ -48,8 +48,10 @@ class CentralizedSearchEnv(gymnasium.Env):
 
     def __init__(self, scenario: str | Scenario = "surveillance", level: int = 1, action_mode: str = "continuous",
                  render_mode: str | None = None, **overrides):
-        self.parallel_env = SearchParallelEnv(scenario, level, action_mode, render_mode, shared_spaces=False,
-                                              **overrides)
+        import uavsearch  # its parallel_env gives the env its advisor (obs_advice)
+
+        self.parallel_env = uavsearch.parallel_env(scenario, level, action_mode, render_mode, shared_spaces=False,
+                                                   **overrides)
         pe = self.parallel_env
         self.render_mode = render_mode
         self.action_mode = action_mode

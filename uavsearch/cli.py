@@ -205,8 +205,8 @@ def evaluate_main(argv: list[str]) -> int:
 def prepare_evaluate(argv: list[str]) -> Job | int:
     """Check ``evaluate.py``'s command line (teams, scenario, run folders, reference) and write nothing: exit status 2
     after a one-line error, or the job that evaluates and writes the table."""
+    import uavsearch
     from uavsearch import evaluation
-    from uavsearch.parallel import SearchParallelEnv
     from uavsearch.teams import TEAMS, make_team, team_parameters
 
     args = evaluate_parser().parse_args(argv)
@@ -233,7 +233,7 @@ def prepare_evaluate(argv: list[str]) -> Job | int:
             return fail("evaluate.py", f"--team-set: team {name!r} has no parameter(s) {bad}; allowed: "
                                        f"{', '.join(team_parameters(name)) or 'none'}")
         try:  # a bad value is an error before anything is evaluated
-            make_team(name, SearchParallelEnv(sc), **params)
+            make_team(name, uavsearch.parallel_env(sc, sc.level), **params)
         except (ValueError, TypeError, ConfigError) as err:
             return fail("evaluate.py", f"--team-set {name}: {err}")
     from uavsearch.checkpoints import check_model_file
@@ -261,8 +261,8 @@ def _evaluate(args: argparse.Namespace, argv: list[str], sc, teams: list[str], t
               run_rows: list[str], run_scenarios: list) -> int:
     from tqdm.auto import tqdm
 
+    import uavsearch
     from uavsearch import evaluation
-    from uavsearch.parallel import SearchParallelEnv
     from uavsearch.teams import make_team
 
     if args.runs:
@@ -271,7 +271,7 @@ def _evaluate(args: argparse.Namespace, argv: list[str], sc, teams: list[str], t
         torch.set_num_threads(args.threads)
 
     def make_env(scenario=sc):
-        return SearchParallelEnv(scenario, sc.level, args.action_mode)
+        return uavsearch.parallel_env(scenario, sc.level, args.action_mode)
 
     episodes: dict[str, dict] = {}  # row name -> {seed key: episodes}, for the paired comparison
     total = args.episodes * (len(teams) + len(runs))

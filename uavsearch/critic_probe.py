@@ -45,6 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
+import uavsearch
 from uavsearch.evaluation import TrainedTeam, load_run, scenario_for_run, trained_scenario
 from uavsearch.game.determinize import determinized_env
 from uavsearch.parallel import SearchParallelEnv
@@ -361,7 +362,7 @@ def _prepare(a):
         level = a.level if a.level is not None else 1
         sc = load_scenario(a.scenario or "surveillance", level)
         gamma = a.gamma if a.gamma is not None else 0.95
-        env = SearchParallelEnv(sc, level, "continuous", shared_spaces=True)
+        env = uavsearch.parallel_env(sc, level, "continuous", shared_spaces=True)
         team = make_team(a.run, env, 0)
         out = Path(a.out) if a.out else Path("out") / "critic_probe" / a.run
         what = f"the {a.run} team (no critic)"
@@ -380,7 +381,7 @@ def _prepare(a):
             level = a.level if a.level is not None else 1
             sc = scenario_for_run(run, a.scenario, level)
         gamma = a.gamma if a.gamma is not None else float(model.gamma)
-        env = SearchParallelEnv(sc, level, "continuous", shared_spaces=True)
+        env = uavsearch.parallel_env(sc, level, "continuous", shared_spaces=True)
         try:
             TrainedTeam(model, env)  # the observation must be the one the run trained on
         except ValueError as err:

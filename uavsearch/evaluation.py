@@ -35,6 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
+import uavsearch
 from uavsearch.config import ConfigError, read_yaml
 from uavsearch.parallel import SearchParallelEnv
 from uavsearch.stats import mcnemar_exact, paired_bootstrap_diff, t_halfwidth, t_interval, wilson_interval
@@ -70,7 +71,7 @@ def action_mode_of(model) -> str:
 
 def model_env(model, scenario, level: int) -> SearchParallelEnv:
     """The parallel env a trained model plays in: shared spaces and the model's own action mode."""
-    return SearchParallelEnv(scenario, level, action_mode_of(model), shared_spaces=True)
+    return uavsearch.parallel_env(scenario, level, action_mode_of(model), shared_spaces=True)
 
 
 class TrainedTeam:

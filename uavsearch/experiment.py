@@ -149,11 +149,11 @@ def _check_combination(algo: str, cfg, scenario) -> None:
         raise ConfigError(f"distill.keep = {distill_cfg.keep} keeps a teacher's labels during PPO, but distill.teacher "
                           "is none; set distill.teacher (greedy, rule, rollout) or distill.keep=0")
     if distill_cfg is not None and distill_cfg.teacher != "none":  # a bad teacher parameter fails before any file
-        from uavsearch.parallel import SearchParallelEnv
+        import uavsearch
         from uavsearch.teams import make_team
 
         try:
-            make_team(distill_cfg.teacher, SearchParallelEnv(scenario, scenario.level), **distill_cfg.teacher_kwargs)
+            make_team(distill_cfg.teacher, uavsearch.parallel_env(scenario, scenario.level), **distill_cfg.teacher_kwargs)
         except (ValueError, TypeError) as err:
             raise ConfigError(f"distill.teacher_kwargs: {err}") from None
 

@@ -84,6 +84,9 @@ class SearchParallelEnv(ParallelEnv):
     :param render_mode: None, ``"rgb_array"`` or ``"human"``
     :param shared_spaces: give every agent the same spaces (observation padded, agent-type indicator prepended, the
         helicopter's action space), for parameter sharing without SuperSuit's padding wrappers
+    :param advisor: with the scenario's ``obs_advice``, the team whose orders fill the advice columns: a factory
+        ``advisor(env)`` of an object with ``reset()`` and ``plan(picture) -> orders`` (a team class).
+        :func:`uavsearch.parallel_env` passes the greedy team; the env itself knows no team (teams import it)
     :param overrides: Scenario fields, validated like the YAML
     """
 
@@ -91,13 +94,17 @@ class SearchParallelEnv(ParallelEnv):
                 "is_parallelizable": True}
 
     def __init__(self, scenario: str | Scenario = "surveillance", level: int = 1, action_mode: str = "continuous",
-                 render_mode: str | None = None, shared_spaces: bool = False, **overrides):
+                 render_mode: str | None = None, shared_spaces: bool = False, advisor=None, **overrides):
         if action_mode not in act.ACTION_MODES:
             raise ValueError(f"action_mode {action_mode!r} is not allowed; allowed: {', '.join(act.ACTION_MODES)}")
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode {render_mode!r} is not allowed; allowed: None, "
                              f"{', '.join(self.metadata['render_modes'])}")
         self.scenario = load_scenario(scenario, level, **overrides)
+        if self.scenario.obs_advice and advisor is None:
+            raise ValueError("obs_advice: true needs an advisor, the team whose orders fill the advice columns; build "
+                             "the env with uavsearch.parallel_env(...) (the greedy team) or pass advisor=<team class>")
+        self._make_advisor = advisor if self.scenario.obs_advice else None
         self.model = world.build_model(self.scenario)
         self.action_mode = action_mode
         self.render_mode = render_mode
@@ -147,11 +154,9 @@ class SearchParallelEnv(ParallelEnv):
             self.np_random, self.np_random_seed = seeding.np_random(seed)
         self.game = world.new_game(self.model, self.np_random)
         self.agents = list(self.possible_agents)
-        if self.scenario.obs_advice:
+        if self._make_advisor is not None:
             if self._advisor is None:
-                from uavsearch.teams.greedy import GreedyTeam  # teams import this module
-
-                self._advisor = GreedyTeam(self)
+                self._advisor = self._make_advisor(self)
             self._advisor.reset()
         self.trails = [self._snapshot()] if self.render_mode else []
         obs = self._observations(fresh=True)
@@ -229,7 +234,7 @@ class SearchParallelEnv(ParallelEnv):
         return {a: rows[i] for a, i in self._obs_index}
 
     def _advice(self) -> list:
-        """Per unit, the greedy team's order for this step as a continuous action of ``world.ADVICE_DIM`` floats
+        """Per unit, the advisor's order for this step as a continuous action of ``world.ADVICE_DIM`` floats
         (whatever the env's action mode: it is an observation)."""
         n_h = self.scenario.n_headings
         return [act.encode(h, sw, "continuous", n_h, world.ADVICE_DIM).tolist()

@@ -92,13 +92,13 @@ def distill(model, scenario, cfg: DistillConfig, seed: int = 0, log_path: str | 
     ``scenario``; returns one dict per round (samples, loss, agreement with the teacher's heading, success of the
     episodes played), also written to ``log_path`` as CSV. ``data_path``: the labelled states of all rounds are
     saved there (NumPy ``.npz``: ``obs``, ``labels``), for :class:`KeepTeacher`."""
-    from uavsearch.parallel import SearchParallelEnv
+    import uavsearch
     from uavsearch.teams import make_team
 
     policy = model.policy
     mode = mode_of(model.action_space)
     discrete = mode == "discrete"
-    env = SearchParallelEnv(scenario, scenario.level, mode, shared_spaces=True)
+    env = uavsearch.parallel_env(scenario, scenario.level, mode, shared_spaces=True)
     team = make_team(cfg.teacher, env, seed=seed, **cfg.teacher_kwargs)
     actor_params = [p for n, p in policy.named_parameters() if not n.startswith(("value_net", "mlp_extractor.value_net"))
                     and n != "log_std"]
@@ -244,10 +244,10 @@ def keep_teacher(cfg: DistillConfig, scenario, data_path: str | Path, action_mod
     with ``keep_relabel_every`` > 0 the teacher relabelling the learner's own episodes during PPO."""
     relabel = None
     if cfg.keep_relabel_every > 0:
-        from uavsearch.parallel import SearchParallelEnv
+        import uavsearch
         from uavsearch.teams import make_team
 
-        env = SearchParallelEnv(scenario, scenario.level, action_mode, shared_spaces=True)
+        env = uavsearch.parallel_env(scenario, scenario.level, action_mode, shared_spaces=True)
         relabel = (env, make_team(cfg.teacher, env, seed=seed, **cfg.teacher_kwargs))
     return KeepTeacher(data_path, cfg.keep, cfg.keep_batch_size, seed=seed, relabel=relabel,
                        relabel_every=cfg.keep_relabel_every, relabel_episodes=cfg.keep_relabel_episodes)

@@ -40,12 +40,12 @@ def collect(scenario, episodes: int, seed: int, teacher_kwargs: dict | None = No
     """Arrays over the UAV rows of ``episodes`` teacher-played episodes (seeds ``seed``, ``seed + 1``, ...):
     ``obs`` (own observation), ``heading`` (the teacher's), ``scores`` (N_h simulated scores), ``greedy`` (greedy's
     heading), ``episode``; and ``success``, the teacher's success rate over them."""
-    from uavsearch.parallel import SearchParallelEnv
+    import uavsearch
     from uavsearch.teams.greedy import GreedyTeam
     from uavsearch.teams.rollout import RolloutTeam
 
     kwargs = {"horizon": 40, "search_buoys": 2, **(teacher_kwargs or {})}
-    env = SearchParallelEnv(scenario, scenario.level, "discrete", shared_spaces=True)
+    env = uavsearch.parallel_env(scenario, scenario.level, "discrete", shared_spaces=True)
     teacher = RolloutTeam(env, seed=seed, **kwargs)
     greedy = GreedyTeam(env, search_buoys=kwargs["search_buoys"])
     rows: dict[str, list] = {"obs": [], "heading": [], "scores": [], "greedy": [], "episode": []}

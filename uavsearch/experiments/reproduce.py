@@ -301,14 +301,14 @@ def episode_figure(path: Path, runs: dict[str, Path], seed: int = 0) -> Path:
     surveillance level 1."""
     from uavsearch import evaluation
     from uavsearch.experiments import plots
-    from uavsearch.parallel import SearchParallelEnv
+    import uavsearch
     from uavsearch.scenario import load_scenario
     from uavsearch.teams import make_team
 
     sc = load_scenario("surveillance", 1)
     episodes = {}
     for name in BASELINES:
-        env = SearchParallelEnv(sc, 1, "continuous")
+        env = uavsearch.parallel_env(sc, 1, "continuous")
         episodes[name] = plots.play_episode(env, make_team(name, env, seed), seed)
     for label, run in runs.items():
         _, _, model = evaluation.load_run(run)
