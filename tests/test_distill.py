@@ -119,6 +119,9 @@ def test_train_cli_keeps_the_teacher(tmp_path, capsys):
               "n_steps=16", "--set", "batch_size=48", "--set", "n_envs=2", "--set", "action_mode=discrete"]
     assert train_main([*common, "--log-dir", str(tmp_path / "bad"), "--set", "distill.keep=1.0"]) != 0
     assert "distill.keep" in capsys.readouterr().err and not (tmp_path / "bad").exists()
+    assert train_main([*common, "--log-dir", str(tmp_path / "bad"), "--set", "distill.teacher=greedy", "--set",
+                       "distill.keep_relabel_every=2"]) != 0
+    assert "distill.keep_relabel_every" in capsys.readouterr().err and not (tmp_path / "bad").exists()
     assert train_main([*common, "--log-dir", str(tmp_path / "runs"), "--set", "distill.teacher=greedy", "--set",
                        "distill.rounds=1", "--set", "distill.episodes=2", "--set", "distill.epochs=1", "--set",
                        "distill.keep=1.0"]) == 0
