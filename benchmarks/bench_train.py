@@ -7,7 +7,9 @@ except the nets, the batch and learning_starts, which the flags set for all alik
 learning_starts, then times ``--steps`` agent-steps of collection plus updates (one gradient step per vec step).
 torch runs one thread. IPPO and MAPPO run their hparams' rollout (8 copies x 256 steps) and minibatch (512
 agent samples), timed over whole rollouts and updates; ``ippo-discrete`` / ``mappo-discrete`` are the same with
-``action_mode: discrete`` (one categorical per action dimension). MADSAC's and MADDPG's batch counts joint transitions (each holds n_agents rows); ``--rows``
+``action_mode: discrete`` (one categorical per action dimension); ``mappo-discrete-keep`` adds ``distill.keep``'s
+imitation term (one batch of 512 labelled states per PPO step; the states from a short greedy distillation, not
+timed). MADSAC's and MADDPG's batch counts joint transitions (each holds n_agents rows); ``--rows``
 also times them with batch / n_agents joint transitions, the same number of agent rows per update as SAC.
 """
 
@@ -27,15 +29,27 @@ def bench(algo: str, scenario: str, steps: int, batch: int, net: list[int], n_en
     from uavsearch.vec import make_vec_env
 
     torch.set_num_threads(1)
-    algo, _, mode = algo.partition("-")
+    algo, *variant = algo.split("-")
+    mode, callback = ("discrete" if "discrete" in variant else "continuous"), None
     if algo in ON_POLICY:  # PPO: the hparams' own rollout and minibatch (its batch counts agent samples anyway)
-        cfg = load_hparams(algo, scenario, overrides={"policy": {"net_arch": net}, "action_mode": mode or "continuous"})
+        cfg = load_hparams(algo, scenario, overrides={"policy": {"net_arch": net}, "action_mode": mode})
         env = make_vec_env(scenario, 1, n_envs=cfg.n_envs, seed=0, with_state=getattr(cfg, "critic_observes", False),
                            action_mode=cfg.action_mode)
         kwargs = cfg.sb3_kwargs()
         env, policy = _on_policy(algo, cfg, load_scenario(scenario, 1), env, kwargs)
         model = algorithms()[algo](policy, env, seed=0, **kwargs)
-        model.learn(env.num_envs * cfg.n_steps)  # one rollout and update first (compiles, allocates)
+        if "keep" in variant:
+            import tempfile
+            from pathlib import Path
+
+            from uavsearch.algos.distill import KeepTeacher, distill
+            from uavsearch.hparams import DistillConfig
+
+            data = Path(tempfile.mkdtemp()) / "distill_data.npz"
+            distill(model, load_scenario(scenario, 1), DistillConfig(teacher="greedy", rounds=1, episodes=4, epochs=1),
+                    data_path=data)
+            callback = KeepTeacher(data, 1.0)
+        model.learn(env.num_envs * cfg.n_steps, callback=callback)  # one rollout and update first (compiles, allocates)
     else:
         env = make_vec_env(scenario, 1, n_envs=n_envs, seed=0)
         cfg = load_hparams(algo, scenario, overrides={"batch_size": batch, "policy": {"net_arch": net}})
@@ -46,7 +60,7 @@ def bench(algo: str, scenario: str, steps: int, batch: int, net: list[int], n_en
         model = algorithms()[algo]("MlpPolicy", env, seed=0, **kwargs)
         model.learn(kwargs["learning_starts"] + env.num_envs)
     t0 = time.perf_counter()
-    model.learn(steps, reset_num_timesteps=False)
+    model.learn(steps, reset_num_timesteps=False, callback=callback)
     dt = time.perf_counter() - t0
     env.close()
     return steps / dt
@@ -58,7 +72,7 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=2400)
     p.add_argument("--batch", type=int, default=256)
     p.add_argument("--net", default="256,256")
-    p.add_argument("--algos", default="sac,madsac,maddpg,ippo,mappo,mappo-discrete")
+    p.add_argument("--algos", default="sac,madsac,maddpg,ippo,mappo,mappo-discrete,mappo-discrete-keep")
     p.add_argument("--rows", action="store_true", help="also time the multi-agent ones at batch / n_agents")
     args = p.parse_args()
     net = [int(x) for x in args.net.split(",")]
