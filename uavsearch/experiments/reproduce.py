@@ -72,8 +72,11 @@ LEARNERS: tuple[Learner, ...] = (
     Learner("mappo-distill", "mappo", "MAPPO (privileged value), greedy distilled, then PPO", DISTILL, family="on"),
     Learner("mappo-rollout-distill", "mappo", "MAPPO (privileged value), rollout distilled, then PPO", ROLLOUT_DISTILL,
             family="on", timesteps=2_000_000),
+    # the same, discrete actions and the teacher's labels kept beside PPO's loss (distill.keep)
+    Learner("mappo-rollout-keep", "mappo", "MAPPO (privileged value, discrete), rollout distilled, then PPO held to it",
+            ROLLOUT_DISTILL + ("action_mode=discrete", "distill.keep=1.0"), family="on", timesteps=2_000_000),
 )
-BEST = "mappo-rollout-distill"  # the best learned team so far on surveillance level 1 (README, Results)
+BEST = "mappo-rollout-keep"  # the best learned team so far on surveillance level 1 (README, Results)
 # The same recipe with greedy with 2 search buoys as the teacher: the best learned team on interception (2M
 # agent-steps) and countermeasures (4M) level 1 (docs/results.md, "Per-mode students")
 GREEDY2_DISTILL = DISTILL[:2] + ("distill.teacher_kwargs={search_buoys: 2}",) + DISTILL[2:]
