@@ -23,6 +23,11 @@ def _play(env, team, steps: int, seed: int):
     return obs
 
 
+def _step_orders(env, orders: list) -> None:
+    """One env step with a team's per-unit (heading, switches) orders."""
+    env.step({a: env.encode_action(a, h, sw) for a, (h, sw) in zip(env.possible_agents, orders)})
+
+
 @pytest.mark.parametrize("samples, kw", [(0, {}), (2, {}),
                                          (0, {"search_buoys": 2, "plan_helicopter": True, "passes": 2})])
 def test_rollout_decisions_do_not_read_the_truth(samples, kw):
@@ -84,7 +89,7 @@ def test_rollout_departs_from_greedy_where_its_simulation_says_so():
     plays scores at least greedy's own in the rollout's simulation (multiagent rollout's improvement step)."""
     env = uavsearch.parallel_env("surveillance", 1)
     team = RolloutTeam(env, horizon=10)
-    obs, _ = env.reset(seed=7)
+    env.reset(seed=7)
     team.reset()
     differ = 0
     for _ in range(25):
@@ -94,7 +99,7 @@ def test_rollout_departs_from_greedy_where_its_simulation_says_so():
         orders = team.plan(pic)
         differ += sum(o[0] != g[0] for o, g in zip(orders[:2], greedy_orders[:2]))
         assert team._score(orders, []) >= team._score(greedy_orders, []) - 1e-9
-        obs, *_ = env.step({a: env.encode_action(a, h, sw) for a, (h, sw) in zip(env.possible_agents, orders)})
+        _step_orders(env, orders)
         team.base.heli = base.heli
         if not env.agents:
             break
@@ -172,7 +177,7 @@ def test_planned_search_buoy_departs_from_greedy_where_its_simulation_says_so():
         planned, team.base.next_buoy = team.base.next_buoy, before  # greedy's orders, scored with what it knew
         assert team._score(orders, [], buoys=planned) >= team._score(greedy_orders, []) - 1e-9
         team.base.next_buoy = planned
-        env.step({a: env.encode_action(a, h, sw) for a, (h, sw) in zip(env.possible_agents, orders)})
+        _step_orders(env, orders)
         team.base.heli = base.heli
         if not env.agents:
             break

@@ -52,6 +52,16 @@ def _row_loss(policy, obs: th.Tensor, labels: th.Tensor, mask: th.Tensor, discre
     return (per_dim * mask).sum(1)
 
 
+def _tensors(policy, obs: np.ndarray, labels: np.ndarray) -> tuple:
+    """(X, Y, mask) on the policy's device: the rows as the policy reads them (padded where it pads), the labels, and
+    the action dimensions each row's agent type uses (all, for a policy that masks none)."""
+    pad = getattr(policy, "pad", None)
+    X = th.as_tensor(pad(obs) if pad is not None else obs, dtype=th.float32, device=policy.device)
+    Y = th.as_tensor(labels, dtype=th.float32, device=policy.device)
+    mask = policy.used_dims(X)
+    return X, Y, (th.ones_like(Y) if mask is None else mask)
+
+
 def _heading_agreement(policy, obs: th.Tensor, labels: th.Tensor, discrete: bool, n_headings: int) -> float:
     """The fraction of rows whose deterministic heading is the teacher's (the sector of the mean's direction)."""
     dist = policy.get_distribution(obs)
@@ -104,21 +114,17 @@ def distill(model, scenario, cfg: DistillConfig, seed: int = 0, log_path: str | 
                     and n != "log_std"]
     opt = th.optim.Adam(actor_params, lr=cfg.learning_rate)
     rng = np.random.default_rng(seed)
-    pad = getattr(policy, "pad", None)
     data_obs, data_lab, log = [], [], []
     for r in range(cfg.rounds):
         base = DISTILL_SEED_BASE + seed * 100_000 + r * cfg.episodes
         obs, lab, succ = _play(env, team, policy, cfg.episodes, base, learner_plays=r > 0)
         data_obs.append(obs)
         data_lab.append(lab)
-        X = np.concatenate(data_obs)
-        Y = th.as_tensor(np.concatenate(data_lab), dtype=th.float32, device=policy.device)
-        Xt = th.as_tensor(pad(X) if pad is not None else X, dtype=th.float32, device=policy.device)
-        mask = policy.used_dims(Xt)
-        mask = th.ones_like(Y) if mask is None else mask
+        Xt, Y, mask = _tensors(policy, np.concatenate(data_obs), np.concatenate(data_lab))
+        n = len(Xt)
         policy.set_training_mode(True)
         for _ in range(cfg.epochs):
-            for idx in np.array_split(rng.permutation(len(X)), max(1, len(X) // cfg.batch_size)):
+            for idx in np.array_split(rng.permutation(n), max(1, n // cfg.batch_size)):
                 i = th.as_tensor(idx, device=policy.device)
                 loss = _row_loss(policy, Xt[i], Y[i], mask[i], discrete).mean()
                 opt.zero_grad()
@@ -128,7 +134,7 @@ def distill(model, scenario, cfg: DistillConfig, seed: int = 0, log_path: str | 
         with th.no_grad():
             loss = float(_row_loss(policy, Xt, Y, mask, discrete, clamp=True).mean())
             agreement = _heading_agreement(policy, Xt, Y, discrete, scenario.n_headings)
-        log.append({"round": r, "played_by": "learner" if r > 0 else cfg.teacher, "samples": len(X), "loss": loss,
+        log.append({"round": r, "played_by": "learner" if r > 0 else cfg.teacher, "samples": n, "loss": loss,
                     "heading_agreement": agreement, "success": succ / cfg.episodes})
     env.close()
     if data_path is not None:
@@ -188,17 +194,9 @@ class KeepTeacher(BaseCallback):
         self._handle, self._losses, self._rollouts = None, [], 0
         self.relabelled = 0  # episodes the teacher has labelled during PPO
 
-    def _tensors(self, obs: np.ndarray, labels: np.ndarray) -> tuple:
-        policy = self.model.policy
-        pad = getattr(policy, "pad", None)
-        X = th.as_tensor(pad(obs) if pad is not None else obs, dtype=th.float32, device=policy.device)
-        Y = th.as_tensor(labels, dtype=th.float32, device=policy.device)
-        mask = policy.used_dims(X)
-        return X, Y, (th.ones_like(Y) if mask is None else mask)
-
     def _on_training_start(self) -> None:
         self._discrete = mode_of(self.model.action_space) == "discrete"
-        self._X, self._Y, self._mask = self._tensors(np.concatenate(self._obs), np.concatenate(self._labels))
+        self._X, self._Y, self._mask = _tensors(self.model.policy, np.concatenate(self._obs), np.concatenate(self._labels))
         self._handle = self.model.policy.optimizer.register_step_pre_hook(self._add_imitation_gradient)
 
     def _add_imitation_gradient(self, optimizer, args, kwargs) -> None:
@@ -223,7 +221,7 @@ class KeepTeacher(BaseCallback):
         self.relabelled += self.relabel_episodes
         self._obs.append(obs)
         self._labels.append(labels)
-        X, Y, mask = self._tensors(obs, labels)
+        X, Y, mask = _tensors(self.model.policy, obs, labels)
         self._X, self._Y, self._mask = th.cat([self._X, X]), th.cat([self._Y, Y]), th.cat([self._mask, mask])
         self.logger.record("train/relabel_success", successes / self.relabel_episodes)
         self.logger.record("train/keep_states", len(self._X))

@@ -174,18 +174,9 @@ class RolloutTeam(Team):
         mass = footprint_sum(np.ascontiguousarray(pic.belief, dtype=np.float64), b.buoy_mask)
         x, y = pic.red_pos[unit]
         rate = mass / (np.hypot(b.cx[:, None] - x, b.cy[None, :] - y) / (sc.helicopter.speed_kmh / 60.0) + sc.step_min)
-        out, gap2 = [], (2.0 * sc.helicopter.buoy.radius_km) ** 2
-        for value in (rate, mass):
-            taken = 0
-            for flat in np.argsort(-value, axis=None, kind="stable"):
-                i, j = divmod(int(flat), value.shape[1])
-                tx, ty = float(b.cx[i]), float(b.cy[j])
-                if all((tx - px) ** 2 + (ty - py) ** 2 >= gap2 for px, py in out):
-                    out.append((tx, ty))
-                    taken += 1
-                    if taken == self.buoy_candidates:
-                        break
-        return out
+        gap = 2.0 * sc.helicopter.buoy.radius_km
+        by_rate = self._spread_cells(rate, gap, self.buoy_candidates, [])
+        return self._spread_cells(mass, gap, self.buoy_candidates, by_rate)
 
     def _plan_buoys(self, pic: TeamPicture, orders: list, worlds: list) -> None:
         """Each helicopter still laying search buoys: the cell of its next one, kept in ``base.next_buoy`` (so the
@@ -217,13 +208,18 @@ class RolloutTeam(Team):
         value = footprint_sum(np.ascontiguousarray(pic.belief, dtype=np.float64), b.mask) * b.pd
         x, y = pic.red_pos[unit]
         rate = value / (np.hypot(b.cx[:, None] - x, b.cy[None, :] - y) / (sc.uav.speed_kmh / 60.0) + sc.step_min)
-        out, gap2 = [], (2.0 * sc.uav.camera.radius_km) ** 2
-        for flat in np.argsort(-rate, axis=None, kind="stable"):
-            i, j = divmod(int(flat), rate.shape[1])
+        return self._spread_cells(rate, 2.0 * sc.uav.camera.radius_km, self.n_targets, [])
+
+    def _spread_cells(self, value: np.ndarray, gap_km: float, n: int, out: list) -> list:
+        """``out`` plus up to ``n`` cell centres (x, y) km in descending ``value``, each at least ``gap_km`` from
+        every cell already in ``out``."""
+        b, gap2, wanted = self.base, gap_km ** 2, len(out) + n
+        for flat in np.argsort(-value, axis=None, kind="stable"):
+            i, j = divmod(int(flat), value.shape[1])
             tx, ty = float(b.cx[i]), float(b.cy[j])
             if all((tx - px) ** 2 + (ty - py) ** 2 >= gap2 for px, py in out):
                 out.append((tx, ty))
-                if len(out) == self.n_targets:
+                if len(out) == wanted:
                     break
         return out
 
