@@ -27,7 +27,9 @@ Either way the simulations condition only on the team's common picture. The heli
 ``plan_helicopter`` its next search buoy's cell is planned the same way, before the UAVs plan: greedy's own cell (or
 the one chosen at the last step) against ``buoy_candidates`` cells of most belief under a buoy per minute of flight
 and as many of most belief, each simulated with greedy playing on (the buoy laid there, greedy's rule after).
-``passes`` > 1 goes over the UAVs again, each now against the others' improved orders.
+``passes`` > 1 goes over the UAVs again, each now against the others' improved orders. ``base`` = the folder of a
+trained IPPO / MAPPO actor replaces greedy as the base policy (``teams/learned.py``): the rollout then improves on
+the trained team, from the same common picture (the actor reads the agents' observations of the simulated game).
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ from uavsearch.parallel import TeamPicture, team_picture
 from uavsearch.teams.base import Team
 from uavsearch.game.motion import heading_towards
 from uavsearch.teams.greedy import GreedyTeam, footprint_sum
+from uavsearch.teams.learned import PolicyBase
 
 
 class _NoReports:
@@ -84,6 +87,11 @@ class RolloutTeam(Team):
         ``search_buoys`` > 0
     :param buoy_candidates: cells of each kind (rate, mass) the helicopter's planning tries
     :param passes: rounds of one-agent-at-a-time improvement over the UAVs (1: Bhattacharya et al.'s one pass)
+    :param base: the policy the simulations play after the first step, and whose orders the candidates start from:
+        ``greedy`` (the greedy team above), or the folder of a trained IPPO / MAPPO model of this scenario
+        (``models/<name>`` or a ``train.py`` run folder), played deterministically from the agents' own observations
+        (:class:`~uavsearch.teams.learned.PolicyBase`: a rollout on a student, the next teacher of expert
+        iteration). With a trained base the helicopter plays the actor's orders (``plan_helicopter`` needs greedy)
 
     After each :meth:`plan`, ``last_scores[k]`` holds UAV ``k``'s score of each heading (an array of N_h, NaN for a
     heading not tried; None for a unit not planned: the helicopter, an empty tank), the earlier UAVs' choices fixed:
@@ -96,7 +104,7 @@ class RolloutTeam(Team):
     def __init__(self, env, seed=None, horizon: int = 40, samples: int = 0, discount: float = 1.0,
                  claim_radius_km: float | None = None, mad_mass: float = 1e-3, search_buoys: int = 2,
                  candidates: str = "headings", n_targets: int = 8, plan_helicopter: bool = False,
-                 buoy_candidates: int = 4, passes: int = 1):
+                 buoy_candidates: int = 4, passes: int = 1, base: str = "greedy"):
         if int(horizon) != horizon or horizon < 1:
             raise ValueError(f"rollout horizon must be a whole number of steps >= 1, got {horizon!r}")
         if int(samples) != samples or samples < 0:
@@ -115,6 +123,10 @@ class RolloutTeam(Team):
             raise ValueError(f"rollout plan_helicopter must be true or false, got {plan_helicopter!r}")
         if plan_helicopter and not search_buoys:
             raise ValueError("rollout plan_helicopter plans the search buoys' cells: it needs search_buoys >= 1, got 0")
+        if not isinstance(base, str) or not base:
+            raise ValueError(f"rollout base must be 'greedy' or the folder of a trained ippo / mappo model, got {base!r}")
+        if plan_helicopter and base != "greedy":
+            raise ValueError(f"rollout plan_helicopter plans greedy's search buoys: it needs base greedy, got {base!r}")
         self.plan_helicopter, self.buoy_candidates, self.passes = bool(plan_helicopter), int(buoy_candidates), int(passes)
         self.horizon, self.samples, self.discount = int(horizon), int(samples), float(discount)
         self.candidates, self.n_targets = candidates, int(n_targets)
@@ -122,6 +134,7 @@ class RolloutTeam(Team):
         self._step_km = [(sc.uav.speed_kmh if k < sc.n_uavs else sc.helicopter.speed_kmh) * sc.step_min / 60.0
                          for k in range(sc.n_uavs + sc.n_helicopters)]
         self.base = GreedyTeam(env, claim_radius_km=claim_radius_km, mad_mass=mad_mass, search_buoys=search_buoys)
+        self.policy = None if base == "greedy" else PolicyBase(base, env)  # a trained actor plays the later steps
         super().__init__(env, seed)
 
     def reset(self) -> None:
@@ -142,7 +155,7 @@ class RolloutTeam(Team):
         commit = dict(commit or {})
         for k in range(steps):
             if k:
-                orders = base.plan(team_picture(m, g))
+                orders = self.policy.orders(g) if self.policy is not None else base.plan(team_picture(m, g))
             for u, (tx, ty) in list(commit.items()):
                 x, y = g.red_xy[u]
                 if math.hypot(tx - x, ty - y) <= self._step_km[u]:
@@ -226,7 +239,8 @@ class RolloutTeam(Team):
     # -- the team ------------------------------------------------------------------------------------------------
     def plan(self, pic: TeamPicture) -> list:
         env, m = self.env, self.env.model
-        orders = self.base.plan(pic)
+        # the base's orders: the trained actor's read the agents' observations (their rows of the live game: no truth)
+        orders = self.policy.orders(env.game) if self.policy is not None else self.base.plan(pic)
         worlds = []
         if self.samples:
             worlds = [(determinize(m, env.game, self.rng), int(self.rng.integers(2**63))) for _ in range(self.samples)]
