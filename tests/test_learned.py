@@ -12,6 +12,7 @@ import pytest
 import uavsearch
 from uavsearch import evaluation
 from uavsearch.game import actions as act
+from uavsearch.game import world
 from uavsearch.teams import make_team
 from uavsearch.teams.learned import PolicyBase
 from uavsearch.teams.rollout import RolloutTeam
@@ -33,16 +34,10 @@ def test_policy_base_gives_the_trained_teams_orders(run):
         while env.agents:
             actions, _ = team.predict(obs)
             played = act.decode_orders(actions, env._decode_plan, env.action_mode, env.scenario.n_headings)
-            assert world_orders(base.orders(env.game)) == played
+            assert world.order_array(base.orders(env.game)).ravel().tolist() == played
             obs, *_ = env.step(actions)
             steps += 1
     assert steps > 25
-
-
-def world_orders(orders: list) -> list:
-    from uavsearch.game import world
-
-    return world.order_array(orders).ravel().tolist()
 
 
 def test_rollout_on_a_trained_base_improves_on_it_in_its_simulation():

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from uavsearch.game import actions as act
 from uavsearch.game import world
 
 _ACTIVATIONS = {"Tanh": np.tanh, "ReLU": lambda x: np.maximum(x, 0.0)}
@@ -51,20 +52,21 @@ class PolicyBase:
         if got != self.actor_dim:
             raise ValueError(f"rollout base {str(run_dir)!r} reads observations of length {self.actor_dim}, this "
                              f"scenario gives {got}: use a model trained on this scenario")
-        layers = [mod for mod in pol.mlp_extractor.policy_net]
+        layers = list(pol.mlp_extractor.policy_net)
         self.layers = []
         for k in range(0, len(layers), 2):
-            lin, act = layers[k], type(layers[k + 1]).__name__
-            if act not in _ACTIVATIONS:
-                raise ValueError(f"rollout base {str(run_dir)!r}: activation {act}; allowed: {', '.join(_ACTIVATIONS)}")
+            lin, fn = layers[k], type(layers[k + 1]).__name__
+            if fn not in _ACTIVATIONS:
+                raise ValueError(f"rollout base {str(run_dir)!r}: activation {fn}; allowed: {', '.join(_ACTIVATIONS)}")
             self.layers.append((lin.weight.detach().numpy().T.copy(), lin.bias.detach().numpy().copy(),
-                                _ACTIVATIONS[act]))
+                                _ACTIVATIONS[fn]))
         self.out_w = pol.action_net.weight.detach().numpy().T.copy()
         self.out_b = pol.action_net.bias.detach().numpy().copy()
-        space = model.action_space
-        self.nvec = [int(n) for n in space.nvec] if hasattr(space, "nvec") else None  # None: continuous
-        self.n_headings = self.m.sc.n_headings
-        self.sector = 2.0 * np.pi / self.n_headings
+        self.mode = act.mode_of(model.action_space)
+        # the discrete action's sub-spaces (heading, switches) as column splits of the logits
+        self._splits = np.cumsum(model.action_space.nvec)[:-1] if self.mode == "discrete" else None
+        # act.decode_orders' plan: the rows' indices as agent keys, each row's length, and whether it is a UAV's
+        self._plan = [(k, model.action_space.shape[0], k < self.m.n_uavs) for k in range(self.m.n_units)]
 
     def actions(self, rows: np.ndarray) -> np.ndarray:
         """Deterministic actions (one row per agent) for observation ``rows`` (n, obs length)."""
@@ -72,20 +74,15 @@ class PolicyBase:
         for w, b, f in self.layers:
             h = f(h @ w + b)
         out = h @ self.out_w + self.out_b
-        if self.nvec is None:
+        if self._splits is None:
             return np.clip(out, -1.0, 1.0)
-        splits = np.cumsum(self.nvec)[:-1]
-        return np.stack([part.argmax(axis=1) for part in np.split(out, splits, axis=1)], axis=1)
+        return np.stack([part.argmax(axis=1) for part in np.split(out, self._splits, axis=1)], axis=1)
 
     def orders(self, g: world.Game) -> list:
-        """Every unit's order ``(heading, switches)`` on game ``g``, as a team's :meth:`plan` gives them."""
+        """Every unit's order ``(heading, switches)`` on game ``g``, as a team's :meth:`plan` gives them (decoded as
+        the env decodes an action)."""
         a = self.actions(world.observe(self.m, g, True))
-        nu = self.m.n_uavs
-        if self.nvec is None:
-            heads = np.round(np.arctan2(a[:, 1], a[:, 0]) / self.sector).astype(int) % self.n_headings
-            heads[(a[:, 0] == 0.0) & (a[:, 1] == 0.0)] = 0
-            sw = a[:, 2:] > 0.0
-        else:
-            heads, sw = a[:, 0], a[:, 1:] == 1
-        return [(int(heads[k]), [bool(sw[k, 0])] if k < nu else [bool(sw[k, 0]), bool(sw[k, 1])])
-                for k in range(len(a))]
+        flat = act.decode_orders(dict(enumerate(a)), self._plan, self.mode, self.m.sc.n_headings)
+        # three entries a unit (heading, two switches); a UAV's second switch is decode_orders' padding
+        return [(flat[3 * k], [flat[3 * k + 1]] if is_uav else [flat[3 * k + 1], flat[3 * k + 2]])
+                for k, (_, _, is_uav) in enumerate(self._plan)]
