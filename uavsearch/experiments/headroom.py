@@ -1,0 +1,222 @@
+"""How much room does a mode leave above greedy? Three screens of the search itself (measurements, not bounds).
+
+- ``course``: greedy (with ``--search-buoys`` search buoys) on one-route copies of the scenario, once with the
+  team's filter told the UUV's course (``reported_course_deg``: the belief drifts along it) and once not. On a
+  one-route scenario the course is the whole of what a filter that knows the scenario's routes could learn, so the
+  difference is the most such a route-aware filter could add to greedy (given greedy's way of using a belief).
+- ``buoys``: greedy with K search buoys, and who detects first: a buoy (the UUV is localized at once) or a UAV
+  (a buoy must follow); the buoys left at the end.
+- ``sweep``: a fixed pattern instead of greedy's choices: the UAVs fly a parallel sweep of a box around the datum
+  (:func:`~uavsearch.teams.rule.lawnmower` lanes, the lanes nearest the datum first, the MAD on), the helicopter
+  plays greedy's (with its search buoys), and greedy takes every unit over after the first report.
+
+Each row conditions on the episodes played (seeds ``--seed`` on: tuning episodes from 10,000 by default) and on
+greedy's way of using the belief; none of them reads the truth. Writes OUT/table.md and OUT/table.csv (Wilson
+intervals, [low, high]).
+
+    python -m uavsearch.experiments.headroom course|buoys|sweep --episodes 500 --out out/headroom
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+
+SCREENS = ("course", "buoys", "sweep")
+
+
+def play(env, team, seed: int) -> dict:
+    """One episode of ``team`` (a :class:`~uavsearch.teams.base.Team`) from ``env.reset(seed=seed)``: success,
+    detected, whether a buoy detected first (the UUV localized in the step of its first detection) and the buoys
+    left (summed over the helicopters)."""
+    obs, infos = env.reset(seed=seed)
+    team.reset()
+    buoy_first = None
+    while env.agents:
+        actions, _ = team.predict(obs)
+        obs, _, _, _, infos = env.step(actions)
+        info = next(iter(infos.values()))
+        if info["detected"] and buoy_first is None:
+            buoy_first = bool(info["localized"])
+    return {"success": bool(info["success"]), "detected": bool(info["detected"]), "buoy_first": bool(buoy_first),
+            "buoys_left": int(sum(env.game.buoys_count))}
+
+
+class SweepThenGreedy:
+    """The ``sweep`` screen's team: the UAVs fly fixed lanes until the first report, then greedy plays every unit.
+
+    Lanes run along x over ``[datum_x - half_width, datum_x + half_width]``, ``spacing_km`` apart in y, ordered by
+    their distance from the datum (the most belief first) and dealt to the UAVs in turn, each UAV turning at the
+    ends of its lanes (:func:`~uavsearch.teams.rule.lawnmower`'s pattern); the UAVs' lanes keep the formation's
+    south-to-north order (from ``red_start_km`` and ``formation_spacing_km``, as the game lines them up), so that
+    none crosses another's path. A UAV that has flown its lanes plays
+    greedy's orders.
+    """
+
+    def __init__(self, env, spacing_km: float = 3.0, half_width_km: float = 10.0, search_buoys: int = 2):
+        from uavsearch.teams.greedy import GreedyTeam
+
+        if not spacing_km > 0.0 or not half_width_km > 0.0:
+            raise ValueError(f"sweep spacing_km and half_width_km must be > 0, got {spacing_km!r}, {half_width_km!r}")
+        self.env = env.unwrapped if hasattr(env, "unwrapped") else env
+        self.greedy = GreedyTeam(self.env, search_buoys=search_buoys)
+        sc = self.env.scenario
+        cx, cy = sc.datum_km
+        x0, x1 = max(0.0, cx - half_width_km), min(sc.width_km, cx + half_width_km)
+        n_side = max(1, int(round(half_width_km / spacing_km)))
+        offsets = sorted((s * (spacing_km / 2.0 + j * spacing_km) for j in range(n_side) for s in (1.0, -1.0)),
+                         key=lambda o: (abs(o), -o))
+        lanes: list[list[tuple[float, float]]] = [[] for _ in range(sc.n_uavs)]
+        for q, off in enumerate(offsets):
+            y = min(max(cy + off, 0.0), sc.height_km)
+            ends = [(x0, y), (x1, y)]
+            k = q % sc.n_uavs
+            lanes[k] += ends if (len(lanes[k]) // 2) % 2 == 0 else ends[::-1]
+        # the southernmost UAV of the formation takes the southernmost first lane, and so on: no UAV crosses another
+        start_y = [min(max(sc.red_start_km[1] + (k - (sc.n_uavs + sc.n_helicopters - 1) / 2.0)
+                           * sc.formation_spacing_km, 0.0), sc.height_km) for k in range(sc.n_uavs)]
+        by_lane = sorted(range(sc.n_uavs), key=lambda k: lanes[k][0][1])
+        self.lanes = [None] * sc.n_uavs
+        for uav, k in zip(sorted(range(sc.n_uavs), key=lambda u: start_y[u]), by_lane):
+            self.lanes[uav] = lanes[k]
+        self.step_km = sc.uav.speed_kmh * sc.step_min / 60.0
+        self.reset()
+
+    def reset(self) -> None:
+        self.greedy.reset()
+        self.next_wp = [0] * self.env.scenario.n_uavs
+        self.handed_over = False
+
+    def plan(self, pic) -> list:
+        from uavsearch.game.motion import heading_towards
+
+        sc = self.env.scenario
+        orders = self.greedy.plan(pic)  # every step, so the helicopter's memory stays greedy's
+        self.handed_over = self.handed_over or bool(pic.reports)
+        if self.handed_over:
+            return orders
+        for k in range(sc.n_uavs):
+            x, y = pic.red_pos[k].tolist()
+            lane = self.lanes[k]
+            while self.next_wp[k] < len(lane) and math.hypot(lane[self.next_wp[k]][0] - x,
+                                                             lane[self.next_wp[k]][1] - y) <= 0.5 * self.step_km:
+                self.next_wp[k] += 1
+            if self.next_wp[k] < len(lane):
+                tx, ty = lane[self.next_wp[k]]
+                orders[k] = (heading_towards(tx - x, ty - y, sc.n_headings), [True])
+        return orders
+
+    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
+        return self.env.encode_orders(self.plan(self.env.picture())), None
+
+
+def _row(label: str, results: list[dict], **extra) -> dict:
+    from uavsearch.stats import wilson_interval
+
+    n = len(results)
+    s = sum(r["success"] for r in results)
+    d = sum(r["detected"] for r in results)
+    b = sum(r["buoy_first"] for r in results)
+    lo, hi = wilson_interval(s, n)
+    return {"screen": label, **extra, "episodes": n, "success": s / n, "success_ci95_low": lo, "success_ci95_high": hi,
+            "detected": d / n, "buoy_first": b / n, "uav_first": (d - b) / n,
+            "buoys_left": float(np.mean([r["buoys_left"] for r in results]))}
+
+
+def run_screen(screen: str, scenario, episodes: int, seed: int, search_buoys: int = 2, ks=(0, 1, 2, 3, 4),
+               spacings=(2.0, 3.0), half_widths=(8.0, 10.0, 12.0), progress=None) -> list[dict]:
+    """The rows of one screen (see the module's docstring) on episodes ``seed .. seed + episodes - 1``."""
+    import uavsearch
+    from uavsearch.scenario import load_scenario
+    from uavsearch.teams.greedy import GreedyTeam
+
+    if screen not in SCREENS:
+        raise ValueError(f"unknown headroom screen {screen!r}; allowed: {', '.join(SCREENS)}")
+    if int(episodes) != episodes or episodes < 1:
+        raise ValueError(f"headroom episodes must be a whole number >= 1, got {episodes!r}")
+
+    def games(make_team, sc):
+        env = uavsearch.parallel_env(sc, sc.level)
+        team = make_team(env)
+        out = []
+        for k in range(episodes):
+            out.append(play(env, team, seed + k))
+            if progress is not None:
+                progress.update(1)
+        return out
+
+    rows = []
+    if screen == "course":
+        for r, route in enumerate(scenario.uuv.routes):
+            course = math.degrees(math.atan2(route[0][1], route[0][0]))
+            for told in (False, True):
+                sc = load_scenario(scenario, scenario.level, uuv={"routes": [[list(p) for p in route]]},
+                                   reported_course_deg=course if told else None)
+                res = games(lambda env: GreedyTeam(env, search_buoys=search_buoys), sc)
+                rows.append(_row("course", res, route=r, course_deg=round(course, 1), course_told=told))
+    elif screen == "buoys":
+        for k in ks:
+            rows.append(_row("buoys", games(lambda env, k=k: GreedyTeam(env, search_buoys=k), scenario), search_buoys=k))
+    else:
+        rows.append(_row("sweep", games(lambda env: GreedyTeam(env, search_buoys=search_buoys), scenario),
+                         pattern="greedy"))
+        for s in spacings:
+            for w in half_widths:
+                res = games(lambda env, s=s, w=w: SweepThenGreedy(env, s, w, search_buoys), scenario)
+                rows.append(_row("sweep", res, pattern=f"sweep {s:g} km x +-{w:g} km"))
+    return rows
+
+
+def write(rows: list[dict], out: Path) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    cols = list(dict.fromkeys(c for r in rows for c in r))
+    with open(out / "table.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=cols)
+        w.writeheader()
+        w.writerows(rows)
+    shown = [c for c in cols if c not in ("success_ci95_low", "success_ci95_high")]
+
+    def cell(r, c):
+        v = r.get(c, "")
+        if c == "success":
+            return f"{100 * v:.1f}% [{100 * r['success_ci95_low']:.1f}, {100 * r['success_ci95_high']:.1f}]"
+        return f"{v:.3f}" if isinstance(v, float) else str(v)
+
+    lines = ["| " + " | ".join(shown) + " |", "|" + "---|" * len(shown)]
+    lines += ["| " + " | ".join(cell(r, c) for c in shown) + " |" for r in rows]
+    (out / "table.md").write_text("\n".join(lines) + "\n")
+
+
+def main(argv: list[str] | None = None) -> int:
+    from tqdm.auto import tqdm
+
+    from uavsearch.scenario import load_scenario
+
+    p = argparse.ArgumentParser(prog="python -m uavsearch.experiments.headroom", description=__doc__.split("\n")[0])
+    p.add_argument("screen", choices=SCREENS)
+    p.add_argument("--scenario", default="surveillance")
+    p.add_argument("--level", type=int, default=1)
+    p.add_argument("--episodes", type=int, default=500)
+    p.add_argument("--seed", type=int, default=10_000, help="episode k plays seed SEED + k (tuning: 10,000 up)")
+    p.add_argument("--search-buoys", type=int, default=2, help="greedy's search buoys (course, sweep)")
+    p.add_argument("--out", default="out/headroom")
+    p.add_argument("--no-progress", action="store_true")
+    a = p.parse_args(argv)
+    if a.episodes < 1:
+        p.error(f"--episodes = {a.episodes}; allowed: a whole number >= 1")
+    sc = load_scenario(a.scenario, a.level)
+    n_rows = {"course": 2 * len(sc.uuv.routes), "buoys": 5, "sweep": 7}[a.screen]
+    with tqdm(total=n_rows * a.episodes, desc=a.screen, unit="ep", disable=a.no_progress) as bar:
+        rows = run_screen(a.screen, sc, a.episodes, a.seed, a.search_buoys, progress=bar)
+    out = Path(a.out) / a.screen
+    write(rows, out)
+    print((out / "table.md").read_text())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
