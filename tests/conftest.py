@@ -67,3 +67,17 @@ def exit_status(main, argv: list[str]) -> int:
         return main(argv)
     except SystemExit as stop:
         return stop.code
+
+
+def with_truth_moved(env):
+    """A deep copy of ``env`` in play whose true UUV sits elsewhere, on another route: what a team decides on the copy
+    must be what it decides on ``env`` if it never reads the truth."""
+    import copy
+
+    import numpy as np
+
+    moved = copy.deepcopy(env)
+    moved.game.uuv = moved.game.uuv._replace(x=3.0, y=47.0, heading=2.0)
+    moved.game.route_list = [[90.0, 5.0]]
+    moved.game.route = np.array(moved.game.route_list)
+    return moved

@@ -1,5 +1,4 @@
-"""The headroom screens: the sweep team flies its lanes and hands over, the course screen tells the filter the course,
-and the rows count what they say."""
+"""The headroom screens: the course screen tells the filter the course, and the rows count what they say."""
 
 from __future__ import annotations
 
@@ -10,49 +9,10 @@ import pytest
 
 import uavsearch
 from uavsearch.experiments import headroom
-from uavsearch.experiments.headroom import SweepThenGreedy, run_screen
+from uavsearch.experiments.headroom import run_screen
 from uavsearch.scenario import load_scenario
 
 QUIET = {"uav": {"camera": {"pfa": 0.0}, "mad": {"pfa": 0.0}}, "helicopter": {"buoy": {"pfa": 0.0}}}
-
-
-def test_sweep_lanes_start_nearest_the_datum_and_alternate_between_the_uavs():
-    env = uavsearch.parallel_env("surveillance", 1)
-    team = SweepThenGreedy(env, spacing_km=3.0, half_width_km=9.0)
-    cy = env.scenario.datum_km[1]
-    first = [lane[0][1] - cy for lane in team.lanes]
-    assert sorted(abs(o) for o in first) == [1.5, 1.5] and first[0] * first[1] < 0  # one each side of the datum
-    for lane in team.lanes:
-        ys = [y for _, y in lane]
-        assert ys[0::2] == ys[1::2]  # each lane is flown end to end at one y
-        assert [abs(y - cy) for y in ys[0::2]] == sorted(abs(y - cy) for y in ys[0::2])  # outwards
-        xs = [x for x, _ in lane]
-        assert all(xs[i] == xs[i + 1] for i in range(1, len(xs) - 1, 2))  # the next lane starts where one ended
-    # the formation's southern UAV (uav_0) sweeps the southern side: no UAV crosses the other's path
-    assert team.lanes[0][0][1] < cy < team.lanes[1][0][1]
-
-
-def test_sweep_team_flies_its_lanes_with_the_mad_on_until_a_report_then_plays_greedy():
-    env = uavsearch.parallel_env("surveillance", 1, **QUIET)
-    team = SweepThenGreedy(env, spacing_km=3.0, half_width_km=9.0)
-    obs, _ = env.reset(seed=0)
-    team.reset()
-    env.game.uuv = env.game.uuv._replace(x=99.0, y=49.0)  # nothing is ever reported
-    env.game.route_list = [[99.0, 49.0]]
-    start = env.game.red_pos[:2].copy()
-    for _ in range(20):
-        orders = team.plan(env.picture())
-        assert all(orders[k][1] == [True] for k in range(2))
-        env.step(env.encode_orders(orders))
-    # each UAV is on its lanes' side of the datum and has moved along x past the start of its first lane
-    cy = env.scenario.datum_km[1]
-    pos = env.game.red_pos[:2]
-    assert (pos[0, 1] - cy) * (team.lanes[0][0][1] - cy) > 0 and (pos[1, 1] - cy) * (team.lanes[1][0][1] - cy) > 0
-    assert np.all(team.next_wp) and not team.handed_over and not np.allclose(pos, start)
-    # a report hands every unit to greedy: the orders are then greedy's own
-    pic = env.picture()
-    pic.reports = (("camera", 0, *pic.red_pos[0].tolist()),)
-    assert team.plan(pic) == team.greedy.plan(pic) and team.handed_over
 
 
 def test_course_screen_tells_the_filter_the_course_and_only_then():
@@ -91,7 +51,5 @@ def test_bad_screen_and_episodes_name_the_field(tmp_path):
         run_screen("lawn", sc, 1, 0)
     with pytest.raises(ValueError, match="episodes"):
         run_screen("buoys", sc, 0, 0)
-    with pytest.raises(ValueError, match="spacing_km"):
-        SweepThenGreedy(uavsearch.parallel_env(), spacing_km=0.0)
     with pytest.raises(SystemExit):
         headroom.main(["sweep", "--episodes", "0", "--out", str(tmp_path)])

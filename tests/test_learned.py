@@ -3,11 +3,10 @@ rollout on it improves on it in its own simulation, and bad bases are errors tha
 
 from __future__ import annotations
 
-import copy
 from pathlib import Path
 
-import numpy as np
 import pytest
+from conftest import with_truth_moved
 
 import uavsearch
 from uavsearch import evaluation
@@ -67,10 +66,7 @@ def test_rollout_on_a_trained_base_does_not_read_the_truth():
     for _ in range(8):
         env.step(env.encode_orders(team.plan(env.picture())))
     assert env.agents
-    moved = copy.deepcopy(env)
-    moved.game.uuv = moved.game.uuv._replace(x=3.0, y=47.0, heading=2.0)
-    moved.game.route_list = [[90.0, 5.0]]
-    moved.game.route = np.array(moved.game.route_list)
+    moved = with_truth_moved(env)
     other = RolloutTeam(moved, horizon=6, base=str(DISCRETE))
     assert team.plan(env.picture()) == other.plan(moved.picture())
 

@@ -11,7 +11,7 @@ import uavsearch
 from uavsearch.teams import make_team
 from uavsearch.teams.rollout import RolloutTeam, known_copy
 
-from conftest import small_overrides
+from conftest import small_overrides, with_truth_moved
 
 
 def _play(env, team, steps: int, seed: int):
@@ -38,10 +38,7 @@ def test_rollout_decisions_do_not_read_the_truth(samples, kw):
     team = RolloutTeam(env, seed=5, horizon=6, samples=samples, **kw)
     _play(env, team, 8, seed=1)
     assert env.agents  # still in play
-    moved = copy.deepcopy(env)
-    moved.game.uuv = moved.game.uuv._replace(x=3.0, y=47.0, heading=2.0)
-    moved.game.route_list = [[90.0, 5.0]]
-    moved.game.route = np.array(moved.game.route_list)
+    moved = with_truth_moved(env)
     other = RolloutTeam(moved, seed=5, horizon=6, samples=samples, **kw)
     other.base.heli = copy.deepcopy(team.base.heli)  # the same memory of past contacts
     other.base.next_buoy = dict(team.base.next_buoy)  # and of the last step's planned buoy

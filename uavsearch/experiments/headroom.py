@@ -6,9 +6,10 @@
   difference is the most such a route-aware filter could add to greedy (given greedy's way of using a belief).
 - ``buoys``: greedy with K search buoys, and who detects first: a buoy (the UUV is localized at once) or a UAV
   (a buoy must follow); the buoys left at the end.
-- ``sweep``: a fixed pattern instead of greedy's choices: the UAVs fly a parallel sweep of a box around the datum
-  (:func:`~uavsearch.teams.rule.lawnmower` lanes, the lanes nearest the datum first, the MAD on), the helicopter
-  plays greedy's (with its search buoys), and greedy takes every unit over after the first report.
+- ``sweep``: a fixed pattern instead of greedy's choices: the sweep team (:class:`~uavsearch.teams.sweep.SweepTeam`:
+  the UAVs fly lanes of a box around the datum, nearest the datum first, the MAD on; the helicopter plays greedy's,
+  with its search buoys; greedy takes every unit over after the first report) for 2 and 3 km lanes over +-8, 10
+  and 12 km, beside greedy.
 
 Each row conditions on the episodes played (seeds ``--seed`` on: tuning episodes from 10,000 by default) and on
 greedy's way of using the belief; none of them reads the truth. Writes OUT/table.md and OUT/table.csv (Wilson
@@ -46,74 +47,6 @@ def play(env, team, seed: int) -> dict:
             "buoys_left": int(sum(env.game.buoys_count))}
 
 
-class SweepThenGreedy:
-    """The ``sweep`` screen's team: the UAVs fly fixed lanes until the first report, then greedy plays every unit.
-
-    Lanes run along x over ``[datum_x - half_width, datum_x + half_width]``, ``spacing_km`` apart in y, ordered by
-    their distance from the datum (the most belief first) and dealt to the UAVs in turn, each UAV turning at the
-    ends of its lanes (:func:`~uavsearch.teams.rule.lawnmower`'s pattern); the UAVs' lanes keep the formation's
-    south-to-north order (from ``red_start_km`` and ``formation_spacing_km``, as the game lines them up), so that
-    none crosses another's path. A UAV that has flown its lanes plays
-    greedy's orders.
-    """
-
-    def __init__(self, env, spacing_km: float = 3.0, half_width_km: float = 10.0, search_buoys: int = 2):
-        from uavsearch.teams.greedy import GreedyTeam
-
-        if not spacing_km > 0.0 or not half_width_km > 0.0:
-            raise ValueError(f"sweep spacing_km and half_width_km must be > 0, got {spacing_km!r}, {half_width_km!r}")
-        self.env = env.unwrapped if hasattr(env, "unwrapped") else env
-        self.greedy = GreedyTeam(self.env, search_buoys=search_buoys)
-        sc = self.env.scenario
-        cx, cy = sc.datum_km
-        x0, x1 = max(0.0, cx - half_width_km), min(sc.width_km, cx + half_width_km)
-        n_side = max(1, int(round(half_width_km / spacing_km)))
-        offsets = sorted((s * (spacing_km / 2.0 + j * spacing_km) for j in range(n_side) for s in (1.0, -1.0)),
-                         key=lambda o: (abs(o), -o))
-        lanes: list[list[tuple[float, float]]] = [[] for _ in range(sc.n_uavs)]
-        for q, off in enumerate(offsets):
-            y = min(max(cy + off, 0.0), sc.height_km)
-            ends = [(x0, y), (x1, y)]
-            k = q % sc.n_uavs
-            lanes[k] += ends if (len(lanes[k]) // 2) % 2 == 0 else ends[::-1]
-        # the southernmost UAV of the formation takes the southernmost first lane, and so on: no UAV crosses another
-        start_y = [min(max(sc.red_start_km[1] + (k - (sc.n_uavs + sc.n_helicopters - 1) / 2.0)
-                           * sc.formation_spacing_km, 0.0), sc.height_km) for k in range(sc.n_uavs)]
-        by_lane = sorted(range(sc.n_uavs), key=lambda k: lanes[k][0][1])
-        self.lanes = [None] * sc.n_uavs
-        for uav, k in zip(sorted(range(sc.n_uavs), key=lambda u: start_y[u]), by_lane):
-            self.lanes[uav] = lanes[k]
-        self.step_km = sc.uav.speed_kmh * sc.step_min / 60.0
-        self.reset()
-
-    def reset(self) -> None:
-        self.greedy.reset()
-        self.next_wp = [0] * self.env.scenario.n_uavs
-        self.handed_over = False
-
-    def plan(self, pic) -> list:
-        from uavsearch.game.motion import heading_towards
-
-        sc = self.env.scenario
-        orders = self.greedy.plan(pic)  # every step, so the helicopter's memory stays greedy's
-        self.handed_over = self.handed_over or bool(pic.reports)
-        if self.handed_over:
-            return orders
-        for k in range(sc.n_uavs):
-            x, y = pic.red_pos[k].tolist()
-            lane = self.lanes[k]
-            while self.next_wp[k] < len(lane) and math.hypot(lane[self.next_wp[k]][0] - x,
-                                                             lane[self.next_wp[k]][1] - y) <= 0.5 * self.step_km:
-                self.next_wp[k] += 1
-            if self.next_wp[k] < len(lane):
-                tx, ty = lane[self.next_wp[k]]
-                orders[k] = (heading_towards(tx - x, ty - y, sc.n_headings), [True])
-        return orders
-
-    def predict(self, observation, state=None, episode_start=None, deterministic: bool = True):
-        return self.env.encode_orders(self.plan(self.env.picture())), None
-
-
 def _row(label: str, results: list[dict], **extra) -> dict:
     from uavsearch.stats import wilson_interval
 
@@ -133,6 +66,7 @@ def run_screen(screen: str, scenario, episodes: int, seed: int, search_buoys: in
     import uavsearch
     from uavsearch.scenario import load_scenario
     from uavsearch.teams.greedy import GreedyTeam
+    from uavsearch.teams.sweep import SweepTeam
 
     if screen not in SCREENS:
         raise ValueError(f"unknown headroom screen {screen!r}; allowed: {', '.join(SCREENS)}")
@@ -166,7 +100,8 @@ def run_screen(screen: str, scenario, episodes: int, seed: int, search_buoys: in
                          pattern="greedy"))
         for s in spacings:
             for w in half_widths:
-                res = games(lambda env, s=s, w=w: SweepThenGreedy(env, s, w, search_buoys), scenario)
+                res = games(lambda env, s=s, w=w: SweepTeam(env, spacing_km=s, half_width_km=w,
+                                                            search_buoys=search_buoys), scenario)
                 rows.append(_row("sweep", res, pattern=f"sweep {s:g} km x +-{w:g} km"))
     return rows
 

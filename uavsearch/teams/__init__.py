@@ -9,8 +9,9 @@ from uavsearch.teams.greedy import GreedyTeam
 from uavsearch.teams.random_team import RandomTeam
 from uavsearch.teams.rollout import RolloutTeam
 from uavsearch.teams.rule import RuleTeam
+from uavsearch.teams.sweep import SweepTeam
 
-TEAMS = {"rule": RuleTeam, "greedy": GreedyTeam, "random": RandomTeam, "rollout": RolloutTeam}
+TEAMS = {"rule": RuleTeam, "greedy": GreedyTeam, "random": RandomTeam, "rollout": RolloutTeam, "sweep": SweepTeam}
 
 
 def team_parameters(name: str) -> list[str]:
@@ -46,4 +47,4 @@ def _typed(name: str, params: dict) -> dict:
         raise ValueError(str(err)) from None
 
 
-__all__ = ["TEAMS", "make_team", "team_parameters", "RolloutTeam", "Team", "HelicopterRules", "RuleTeam", "GreedyTeam", "RandomTeam"]
+__all__ = ["TEAMS", "make_team", "team_parameters", "RolloutTeam", "Team", "HelicopterRules", "RuleTeam", "GreedyTeam", "RandomTeam", "SweepTeam"]

@@ -13,6 +13,8 @@ order, numpy's ``hypot``), so the orders are those of the numpy code it replaced
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 from numba import njit
 
@@ -215,6 +217,15 @@ class GreedyTeam(Team):
         # a planner's choice of where the helicopter's next search buoy goes: unit -> (x km, y km, buoys left when
         # chosen); it lapses once that buoy is laid (RolloutTeam's helicopter candidates)
         self.next_buoy: dict = {}
+
+    def fork(self) -> GreedyTeam:
+        """An independent copy for a planner's simulation: the helicopter's contact memory and the planned search
+        buoy move on with the copy, not with this team (the map tables and work arrays are shared: constant, or
+        filled anew by every plan)."""
+        twin = copy.copy(self)
+        twin.heli = copy.copy(self.heli)
+        twin.next_buoy = dict(self.next_buoy)
+        return twin
 
     def plan(self, pic):
         sc = self.env.scenario

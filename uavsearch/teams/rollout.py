@@ -27,7 +27,8 @@ Either way the simulations condition only on the team's common picture. The heli
 ``plan_helicopter`` its next search buoy's cell is planned the same way, before the UAVs plan: greedy's own cell (or
 the one chosen at the last step) against ``buoy_candidates`` cells of most belief under a buoy per minute of flight
 and as many of most belief, each simulated with greedy playing on (the buoy laid there, greedy's rule after).
-``passes`` > 1 goes over the UAVs again, each now against the others' improved orders. ``base`` = the folder of a
+``passes`` > 1 goes over the UAVs again, each now against the others' improved orders. ``base: sweep`` plays the
+sweep team (``teams/sweep.py``: fixed lanes from the datum outwards, then greedy) as the base. ``base`` = the folder of a
 trained IPPO / MAPPO actor replaces greedy as the base policy (``teams/learned.py``): the rollout then improves on
 the trained team, from the same common picture (the actor reads the agents' observations of the simulated game).
 """
@@ -48,6 +49,7 @@ from uavsearch.teams.base import Team
 from uavsearch.game.motion import heading_towards
 from uavsearch.teams.greedy import GreedyTeam, footprint_sum
 from uavsearch.teams.learned import PolicyBase
+from uavsearch.teams.sweep import SweepTeam
 
 
 class _NoReports:
@@ -88,7 +90,8 @@ class RolloutTeam(Team):
     :param buoy_candidates: cells of each kind (rate, mass) the helicopter's planning tries
     :param passes: rounds of one-agent-at-a-time improvement over the UAVs (1: Bhattacharya et al.'s one pass)
     :param base: the policy the simulations play after the first step, and whose orders the candidates start from:
-        ``greedy`` (the greedy team above), or the folder of a trained IPPO / MAPPO model of this scenario
+        ``greedy`` (the greedy team above), ``sweep`` (:class:`~uavsearch.teams.sweep.SweepTeam` with its default
+        lanes and the greedy parameters above: a parallel sweep of the datum's box, then greedy), or the folder of a trained IPPO / MAPPO model of this scenario
         (``models/<name>`` or a ``train.py`` run folder), played deterministically from the agents' own observations
         (:class:`~uavsearch.teams.learned.PolicyBase`: a rollout on a student, the next teacher of expert
         iteration). With a trained base the helicopter plays the actor's orders (``plan_helicopter`` needs greedy)
@@ -124,7 +127,8 @@ class RolloutTeam(Team):
         if plan_helicopter and not search_buoys:
             raise ValueError("rollout plan_helicopter plans the search buoys' cells: it needs search_buoys >= 1, got 0")
         if not isinstance(base, str) or not base:
-            raise ValueError(f"rollout base must be 'greedy' or the folder of a trained ippo / mappo model, got {base!r}")
+            raise ValueError(f"rollout base must be 'greedy', 'sweep' or the folder of a trained ippo / mappo model, "
+                             f"got {base!r}")
         if plan_helicopter and base != "greedy":
             raise ValueError(f"rollout plan_helicopter plans greedy's search buoys: it needs base greedy, got {base!r}")
         self.plan_helicopter, self.buoy_candidates, self.passes = bool(plan_helicopter), int(buoy_candidates), int(passes)
@@ -133,8 +137,10 @@ class RolloutTeam(Team):
         sc = env.unwrapped.scenario if hasattr(env, "unwrapped") else env.scenario
         self._step_km = [(sc.uav.speed_kmh if k < sc.n_uavs else sc.helicopter.speed_kmh) * sc.step_min / 60.0
                          for k in range(sc.n_uavs + sc.n_helicopters)]
-        self.base = GreedyTeam(env, claim_radius_km=claim_radius_km, mad_mass=mad_mass, search_buoys=search_buoys)
-        self.policy = None if base == "greedy" else PolicyBase(base, env)  # a trained actor plays the later steps
+        greedy_kw = {"claim_radius_km": claim_radius_km, "mad_mass": mad_mass, "search_buoys": search_buoys}
+        self.base = SweepTeam(env, **greedy_kw) if base == "sweep" else GreedyTeam(env, **greedy_kw)
+        # a trained actor plays the later steps
+        self.policy = None if base in ("greedy", "sweep") else PolicyBase(base, env)
         super().__init__(env, seed)
 
     def reset(self) -> None:
@@ -147,9 +153,9 @@ class RolloutTeam(Team):
         ``commit`` (unit -> (x, y) km) fly to their point before greedy takes them over; ``buoys`` (helicopter ->
         (x, y, buoys left)): where its next search buoy goes."""
         m = self.env.model
-        base = copy.copy(self.base)
-        base.heli = copy.copy(self.base.heli)  # its contact memory moves on with the copy, not the team's
-        base.next_buoy = {**self.base.next_buoy, **(buoys or {})}
+        base = self.base.fork()  # its memory (contacts, the sweep's lanes) moves on with the copy, not the team's
+        if buoys:
+            base.next_buoy.update(buoys)
         steps = min(self.horizon, m.n_steps - g.t)
         orders, undetected, score, w = list(first), 1.0, 0.0, 1.0  # the caller's list stays as it is
         commit = dict(commit or {})
