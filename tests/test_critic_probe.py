@@ -14,6 +14,7 @@ from uavsearch.cli import train_main
 from uavsearch.evaluation import TrainedTeam, load_run, run_episode, trained_scenario
 from uavsearch.game.actions import decode
 from uavsearch.parallel import SearchParallelEnv
+from uavsearch.teams import TEAMS
 
 TINY = ["--set", "learning_starts=60", "--set", "batch_size=16", "--set", "policy.net_arch=[16,16]",
         "--set", "env_kwargs.width_km=20.0", "--set", "env_kwargs.height_km=10.0",
@@ -216,7 +217,7 @@ def test_main_writes_the_summary(run, tmp_path):
 
 @pytest.mark.parametrize("argv, message", [
     (["/nonexistent/run"], "is not a run folder"),
-    (["grendel"], "nor a team (rule, greedy, random, rollout)"),
+    (["grendel"], f"nor a team ({', '.join(TEAMS)})"),
     (["RUN", "--episodes", "0"], "argument --episodes: 0 is out of range; allowed: an integer >= 1"),
     (["RUN", "--rollouts", "0"], "argument --rollouts: 0 is out of range"),
     (["RUN", "--gamma", "nan"], "argument --gamma: 'nan' is out of range; allowed: a number in [0.0, 1.0]"),
