@@ -28,6 +28,8 @@ from pathlib import Path
 import numpy as np
 
 SCREENS = ("course", "buoys", "sweep")
+SEARCH_BUOYS = (0, 1, 2, 3, 4)  # the buoys screen's K
+SPACINGS_KM, HALF_WIDTHS_KM = (2.0, 3.0), (8.0, 10.0, 12.0)  # the sweep screen's lanes
 
 
 def play(env, team, seed: int) -> dict:
@@ -60,8 +62,8 @@ def _row(label: str, results: list[dict], **extra) -> dict:
             "buoys_left": float(np.mean([r["buoys_left"] for r in results]))}
 
 
-def run_screen(screen: str, scenario, episodes: int, seed: int, search_buoys: int = 2, ks=(0, 1, 2, 3, 4),
-               spacings=(2.0, 3.0), half_widths=(8.0, 10.0, 12.0), progress=None) -> list[dict]:
+def run_screen(screen: str, scenario, episodes: int, seed: int, search_buoys: int = 2, ks=SEARCH_BUOYS,
+               spacings=SPACINGS_KM, half_widths=HALF_WIDTHS_KM, progress=None) -> list[dict]:
     """The rows of one screen (see the module's docstring) on episodes ``seed .. seed + episodes - 1``."""
     import uavsearch
     from uavsearch.scenario import load_scenario
@@ -144,7 +146,8 @@ def main(argv: list[str] | None = None) -> int:
     if a.episodes < 1:
         p.error(f"--episodes = {a.episodes}; allowed: a whole number >= 1")
     sc = load_scenario(a.scenario, a.level)
-    n_rows = {"course": 2 * len(sc.uuv.routes), "buoys": 5, "sweep": 7}[a.screen]
+    n_rows = {"course": 2 * len(sc.uuv.routes), "buoys": len(SEARCH_BUOYS),
+              "sweep": 1 + len(SPACINGS_KM) * len(HALF_WIDTHS_KM)}[a.screen]
     with tqdm(total=n_rows * a.episodes, desc=a.screen, unit="ep", disable=a.no_progress) as bar:
         rows = run_screen(a.screen, sc, a.episodes, a.seed, a.search_buoys, progress=bar)
     out = Path(a.out) / a.screen

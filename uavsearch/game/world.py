@@ -279,6 +279,14 @@ def _clip(v: float, lo: float, hi: float) -> float:
     return v if v < hi else hi
 
 
+def formation(sc: Scenario) -> list:
+    """Every Red unit's start [x, y] km, UAVs first: a line along y through ``red_start_km``,
+    ``formation_spacing_km`` apart, clipped to the sea area."""
+    sx, sy = float(sc.red_start_km[0]), float(sc.red_start_km[1])
+    n = sc.n_uavs + sc.n_helicopters
+    return [[sx, _clip(sy + (k - (n - 1) / 2.0) * sc.formation_spacing_km, 0.0, sc.height_km)] for k in range(n)]
+
+
 def new_game(m: Model, rng: np.random.Generator) -> Game:
     sc = m.sc
     n, pad = m.n_units, m.pad
@@ -303,8 +311,7 @@ def new_game(m: Model, rng: np.random.Generator) -> Game:
                        False, 0.0, sc.uuv.evasion_radius_km, 0.0, w, h)
     nh = sc.n_helicopters
     if not m.start_arrays:  # every game's Red team starts the same: built once per model, copied
-        sx, sy = float(sc.red_start_km[0]), float(sc.red_start_km[1])
-        red = [[sx, _clip(sy + (k - (n - 1) / 2.0) * sc.formation_spacing_km, 0.0, h)] for k in range(n)]
+        red = formation(sc)
         heading = motion.heading_towards(sc.datum_km[0] - sc.red_start_km[0], sc.datum_km[1] - sc.red_start_km[1],
                                          sc.n_headings)
         b0, t0 = int(sc.helicopter.sonar_buoys), int(sc.helicopter.torpedoes)

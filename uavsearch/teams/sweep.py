@@ -16,6 +16,7 @@ from __future__ import annotations
 import copy
 import math
 
+from uavsearch.game import world
 from uavsearch.game.motion import heading_towards
 from uavsearch.teams.base import Team
 from uavsearch.teams.greedy import GreedyTeam
@@ -24,8 +25,8 @@ from uavsearch.teams.greedy import GreedyTeam
 class SweepTeam(Team):
     """Lanes along x over ``[datum_x - half_width_km, datum_x + half_width_km]``, ``spacing_km`` apart in y (km),
     ``round(half_width_km / spacing_km)`` on each side of the datum; each UAV turns at the end of a lane into its
-    next. The UAVs' lanes keep the formation's south-to-north order (``red_start_km`` and ``formation_spacing_km``,
-    as the game lines them up), so that none crosses another's path.
+    next. The UAVs' lanes keep the formation's south-to-north order (``world.formation``, as the game lines
+    them up), so that none crosses another's path.
 
     :param search_buoys, claim_radius_km, mad_mass: the greedy team's (see :class:`GreedyTeam`)
     """
@@ -57,8 +58,7 @@ class SweepTeam(Team):
             ends = [(x0, y), (x1, y)]
             k = q % sc.n_uavs
             lanes[k] += ends if (len(lanes[k]) // 2) % 2 == 0 else ends[::-1]
-        n = sc.n_uavs + sc.n_helicopters
-        start_y = [sc.red_start_km[1] + (k - (n - 1) / 2.0) * sc.formation_spacing_km for k in range(sc.n_uavs)]
+        start_y = [y for _, y in world.formation(sc)[:sc.n_uavs]]
         out = [None] * sc.n_uavs
         for uav, k in zip(sorted(range(sc.n_uavs), key=lambda u: start_y[u]),
                           sorted(range(sc.n_uavs), key=lambda k: lanes[k][0][1])):
