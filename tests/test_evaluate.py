@@ -56,6 +56,48 @@ def test_writes_markdown_and_csv_with_the_columns(tmp_path):
     assert "evaluate.py" in (out / "command.txt").read_text()
 
 
+def test_episodes_csv_holds_each_episode_as_played(tmp_path):
+    """episodes.csv: one line per row and episode, each outcome the one the team has on that episode seed, so rows
+    of different calls can be paired afterwards; the table's rate is their mean."""
+    rc, out = _run(tmp_path)
+    assert rc == 0
+    lines = list(csv.DictReader(open(out / "episodes.csv")))
+    assert list(lines[0]) == evaluation.EPISODE_COLUMNS
+    assert [(r["algorithm"], int(r["episode_seed"])) for r in lines] == [(a, 3 + k) for a in ("rule", "greedy", "random")
+                                                                       for k in range(6)]
+    env = uavsearch.parallel_env("surveillance", 1)
+    for r in lines[6:8]:  # greedy's first two, played again alone on their seeds
+        e = evaluation.run_episode(env, make_team("greedy", env), int(r["episode_seed"]))
+        assert (int(r["success"]), int(r["detected"]), int(r["steps"])) == (e.success, e.detected, e.steps)
+    table = {r["algorithm"]: float(r["detection_rate"]) for r in csv.DictReader(open(out / "table.csv"))}
+    for name, rate in table.items():
+        assert rate == pytest.approx(np.mean([int(r["success"]) for r in lines if r["algorithm"] == name]), abs=1e-4)
+
+
+def test_labelled_baselines_compare_two_settings_of_one_team(tmp_path):
+    """LABEL=TEAM rows: two settings of greedy in one call, each with its own --team-set, paired on the same
+    episodes; the labelled row plays what the team with that parameter plays."""
+    out = tmp_path / "out"
+    assert evaluate_main(["--baselines", "greedy,buoys=greedy", "--team-set", "buoys.search_buoys=2", "--reference",
+                          "greedy", "--episodes", "4", "--seed", "10000", "--out", str(out), "--no-progress"]) == 0
+    lines = list(csv.DictReader(open(out / "episodes.csv")))
+    env = uavsearch.parallel_env("surveillance", 1)
+    for r in lines:
+        team = make_team("greedy", env, search_buoys=2 if r["algorithm"] == "buoys" else 0)
+        e = evaluation.run_episode(env, team, int(r["episode_seed"]))
+        assert (int(r["success"]), int(r["steps"])) == (e.success, e.steps)
+    assert [r["algorithm"] for r in csv.DictReader(open(out / "table.csv"))] == ["greedy", "buoys"]
+
+
+@pytest.mark.parametrize("baselines, message", [("greedy,greedy", "used once"), ("a.b=greedy", "without '.'"),
+                                                ("rule=greedy", "not another team's name"),
+                                                ("x=planner", "unknown team(s) ['planner']")])
+def test_bad_labelled_baselines_name_the_item(tmp_path, capsys, baselines, message):
+    rc = exit_status(evaluate_main, ["--baselines", baselines, "--episodes", "1", "--out", str(tmp_path / "out"),
+                                     "--no-progress"])
+    assert rc == 2 and message in capsys.readouterr().err and not (tmp_path / "out").exists()
+
+
 def test_same_seed_same_table(tmp_path):
     _, a = _run(tmp_path / "a")
     _, b = _run(tmp_path / "b")

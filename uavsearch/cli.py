@@ -132,15 +132,27 @@ def storage_url(text: str) -> str:
     journal file path, which must not be a folder and must lie under a writable one."""
     if "://" in text:
         return text
+    return file_to_write(text, "FILE.log, or a database URL")
+
+
+def file_to_write(text: str, allowed: str) -> str:
+    """A file path that is not a folder and lies under a folder that is, or can be made, writable here; the error
+    names ``allowed``."""
     if reason := _system_refuses(text):
-        raise argparse.ArgumentTypeError(f"{text!r}: {reason}; allowed: FILE.log, or a database URL")
+        raise argparse.ArgumentTypeError(f"{text!r}: {reason}; allowed: {allowed}")
     if not text or Path(text).is_dir():
-        raise argparse.ArgumentTypeError(f"{text!r} is not a file path; allowed: FILE.log, or a database URL")
+        raise argparse.ArgumentTypeError(f"{text!r} is not a file path; allowed: {allowed}")
     try:
         output_dir(str(Path(text).parent))
     except argparse.ArgumentTypeError as err:
         raise argparse.ArgumentTypeError(f"{text!r}: its folder: {err}") from None
     return text
+
+
+def add_scenario_arguments(p: argparse.ArgumentParser) -> None:
+    """``--scenario`` (a shipped name or a YAML path) and ``--level``, as every tool that plays one scenario takes them."""
+    p.add_argument("--scenario", default="surveillance", help="a shipped scenario name or a YAML path")
+    p.add_argument("--level", type=positive_int, default=1)
 
 
 def name_part(text: str) -> str:
@@ -169,8 +181,9 @@ def evaluate_parser() -> argparse.ArgumentParser:
 
     p = ArgumentParser(prog="evaluate.py", description="Evaluate Red teams; writes OUT/table.md and OUT/table.csv.")
     p.add_argument("--baselines", default="rule,greedy,random",
-                   help=f"comma-separated non-learned teams, from: {', '.join(TEAMS)}, or '' for none "
-                        f"(default: %(default)s)")
+                   help=f"comma-separated non-learned teams, from: {', '.join(TEAMS)}, or '' for none; "
+                        f"LABEL=TEAM names the row (two settings of one team: planner=rollout,joint=rollout, each "
+                        f"set with --team-set LABEL.PARAM=VALUE) (default: %(default)s)")
     p.add_argument("--runs", nargs="+", default=[], metavar="[LABEL=]DIR",
                    help="trained run folders (or folders holding them); one row per algorithm, seeds pooled; "
                         "LABEL=DIR names the row (to tell variants of one algorithm apart)")
@@ -179,10 +192,9 @@ def evaluate_parser() -> argparse.ArgumentParser:
                         "compared with on the same episodes: the difference in success, its 95%% paired bootstrap "
                         "interval over episodes and seeds, and McNemar's exact p-value (default: none)")
     p.add_argument("--team-set", nargs="+", default=[], metavar="TEAM.PARAM=VALUE",
-                   help="a --baselines team's constructor parameter, e.g. rollout.horizon=40 rollout.samples=16 "
-                        "(values as YAML scalars)")
-    p.add_argument("--scenario", default="surveillance", help="a shipped scenario name or a YAML path")
-    p.add_argument("--level", type=positive_int, default=1)
+                   help="a --baselines row's constructor parameter, e.g. rollout.horizon=40 rollout.samples=16 "
+                        "(TEAM is the row's name, its LABEL if it has one; values as YAML scalars)")
+    add_scenario_arguments(p)
     p.add_argument("--episodes", type=positive_int, default=200, help="episodes per team (and per seed)")
     p.add_argument("--seed", type=seed_int, default=0, help="episode k runs with seed SEED + k")
     p.add_argument("--action-mode", default="continuous", choices=["continuous", "discrete"])
@@ -210,10 +222,20 @@ def prepare_evaluate(argv: list[str]) -> Job | int:
     from uavsearch.teams import TEAMS, make_team, team_parameters
 
     args = evaluate_parser().parse_args(argv)
-    teams = _parse_list(args.baselines)
-    bad = [t for t in teams if t not in TEAMS]
+    # LABEL=TEAM rows (two settings of one team, compared on the same episodes); a bare TEAM is its own label
+    kinds = {}
+    for item in _parse_list(args.baselines):
+        label, sep, kind = (s.strip() for s in item.partition("="))
+        label, kind = (label, kind) if sep else (item, item)
+        if not label or "." in label or label in kinds or (label in TEAMS and label != kind):
+            return fail("evaluate.py", f"--baselines: {item!r}: a row name must be non-empty, without '.', used "
+                                       f"once, and not another team's name; write TEAM or LABEL=TEAM")
+        kinds[label] = kind
+    teams = list(kinds)
+    bad = [k for k in kinds.values() if k not in TEAMS]
     if bad or not (teams or args.runs):
-        return fail("evaluate.py", f"--baselines: unknown team(s) {bad}; allowed: {', '.join(TEAMS)}")
+        return fail("evaluate.py", f"--baselines: unknown team(s) {bad}; allowed: {', '.join(TEAMS)} "
+                                   f"(each as TEAM or LABEL=TEAM)")
     try:
         sc = load_scenario(args.scenario, args.level)
         runs = [(label, run) for label, paths in _labelled(args.runs) for run in evaluation.find_runs(paths)]
@@ -225,15 +247,21 @@ def prepare_evaluate(argv: list[str]) -> Job | int:
         team_params = parse_assignments(args.team_set, "--team-set")
     except ConfigError as err:
         return fail("evaluate.py", err)
+    for name in teams:  # every team is built once here: a bad value or a missing file is an error before any run
+        if name not in team_params:
+            try:
+                make_team(kinds[name], uavsearch.parallel_env(sc, sc.level))
+            except (ValueError, TypeError, ConfigError) as err:
+                return fail("evaluate.py", f"--baselines {name}: {err}")
     for name, params in team_params.items():
         if name not in teams or not isinstance(params, dict):
             return fail("evaluate.py", f"--team-set: {name!r} is not a --baselines team of this call; write "
                                        f"TEAM.PARAM=VALUE with TEAM one of: {', '.join(teams) or 'none'}")
-        if bad := sorted(set(params) - set(team_parameters(name))):
+        if bad := sorted(set(params) - set(team_parameters(kinds[name]))):
             return fail("evaluate.py", f"--team-set: team {name!r} has no parameter(s) {bad}; allowed: "
-                                       f"{', '.join(team_parameters(name)) or 'none'}")
+                                       f"{', '.join(team_parameters(kinds[name])) or 'none'}")
         try:  # a bad value is an error before anything is evaluated
-            make_team(name, uavsearch.parallel_env(sc, sc.level), **params)
+            make_team(kinds[name], uavsearch.parallel_env(sc, sc.level), **params)
         except (ValueError, TypeError, ConfigError) as err:
             return fail("evaluate.py", f"--team-set {name}: {err}")
     from uavsearch.checkpoints import check_model_file
@@ -254,10 +282,10 @@ def prepare_evaluate(argv: list[str]) -> Job | int:
     if args.reference is not None and args.reference not in row_names:
         return fail("evaluate.py", f"--reference: unknown team {args.reference!r}; allowed (the rows of this call): "
                                    f"{', '.join(row_names)}")
-    return lambda: _evaluate(args, argv, sc, teams, team_params, runs, run_rows, run_scenarios)
+    return lambda: _evaluate(args, argv, sc, kinds, team_params, runs, run_rows, run_scenarios)
 
 
-def _evaluate(args: argparse.Namespace, argv: list[str], sc, teams: list[str], team_params: dict, runs: list,
+def _evaluate(args: argparse.Namespace, argv: list[str], sc, kinds: dict, team_params: dict, runs: list,
               run_rows: list[str], run_scenarios: list) -> int:
     from tqdm.auto import tqdm
 
@@ -274,12 +302,13 @@ def _evaluate(args: argparse.Namespace, argv: list[str], sc, teams: list[str], t
         return uavsearch.parallel_env(scenario, sc.level, args.action_mode)
 
     episodes: dict[str, dict] = {}  # row name -> {seed key: episodes}, for the paired comparison
-    total = args.episodes * (len(teams) + len(runs))
+    total = args.episodes * (len(kinds) + len(runs))
     with tqdm(total=total, desc="evaluate", unit="ep", disable=args.no_progress) as bar:
-        for name in teams:
+        for name, kind in kinds.items():
             bar.set_postfix_str(name)
             episodes[name] = {args.seed: evaluation.evaluate(
-                make_env, lambda env, seed, name=name: make_team(name, env, seed, **team_params.get(name, {})),
+                make_env, lambda env, seed, name=name, kind=kind: make_team(kind, env, seed,
+                                                                            **team_params.get(name, {})),
                 args.episodes, args.seed,
                 progress=bar)}
         for (label, run), row, run_sc in zip(runs, run_rows, run_scenarios):
@@ -300,6 +329,7 @@ def _evaluate(args: argparse.Namespace, argv: list[str], sc, teams: list[str], t
     per_seed = [r for name in dict.fromkeys(run_rows)
                 for r in evaluation.seed_rows(name, episodes[name], reference, args.reference or "")]
     csv_path, md_path = evaluation.write_table(rows, args.out)
+    evaluation.write_episodes(episodes, args.out)
     if per_seed:  # trained runs: each seed's rate, and the t interval over seeds
         evaluation.write_table(per_seed, args.out, evaluation.SEED_COLUMNS, "seeds")
         print("\n".join(f"{r['algorithm']:>8} seed {r['seed']}: success {100 * r['detection_rate']:5.1f}% "
@@ -319,8 +349,7 @@ def train_parser() -> argparse.ArgumentParser:
     p = ArgumentParser(prog="train.py", description="Train a Red team on a scenario; writes a run folder "
                                 "(model.zip, config.yml, monitor.csv, tb/, checkpoints/).")
     p.add_argument("--algo", default="madsac", help=f"one of: {', '.join(CONFIGS)} (default: %(default)s)")
-    p.add_argument("--scenario", default="surveillance", help="a shipped scenario name or a YAML path")
-    p.add_argument("--level", type=positive_int, default=1)
+    add_scenario_arguments(p)
     p.add_argument("--timesteps", type=positive_int, default=None,
                    help="agent-steps to train (one step of one game copy = n_agents agent-steps); "
                         "default: the hparams' n_timesteps")

@@ -23,6 +23,8 @@ Columns of ``table.csv`` / ``table.md`` (:data:`COLUMNS`):
   in detection rate to it on the same episodes, its 95% paired bootstrap interval over episodes and seeds
   (:func:`uavsearch.stats.paired_bootstrap_diff`) and McNemar's exact p-value
   (:func:`uavsearch.stats.mcnemar_exact`); the reference's own row reads 0, 0, 0, 1; empty without a reference.
+
+``episodes.csv`` (:func:`write_episodes`) keeps every episode's outcome, for pairing rows of different calls.
 """
 
 from __future__ import annotations
@@ -376,6 +378,28 @@ def write_table(rows: list[dict], out_dir: str | Path, columns: list[str] = COLU
     lines += ["| " + " | ".join(c) + " |" for c in cells]
     md_path.write_text("\n".join(lines) + "\n")
     return csv_path, md_path
+
+
+EPISODE_COLUMNS = ["algorithm", "run", "seed", "episode_seed", "success", "detected", "localized", "neutralized",
+                   "completion_min", "first_detection_min", "team_return", "steps"]
+
+
+def write_episodes(episodes: dict[str, dict], out_dir: str | Path) -> Path:
+    """Write ``episodes.csv``: one line per row, training seed and episode (:data:`EPISODE_COLUMNS`; ``seed`` and
+    ``run`` are empty for a non-learned team), so that rows of different calls on the same episode seeds can be
+    paired afterwards. ``episodes``: row name -> {seed key: episodes}, the seed key ``(seed, run)`` for a trained run."""
+    path = Path(out_dir) / "episodes.csv"
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(EPISODE_COLUMNS)
+        for name, per_seed in episodes.items():
+            for key, eps in per_seed.items():
+                seed, run = key if isinstance(key, tuple) else ("", "")
+                for e in eps:
+                    w.writerow([name, run, seed, e.seed, int(e.success), int(e.detected), int(e.localized),
+                                int(e.neutralized), _fmt(e.completion_min), _fmt(e.first_detection_min),
+                                _fmt(float(e.team_return)), e.steps])
+    return path
 
 
 def _readable(rows: list[dict]) -> tuple[list[str], list[list[str]]]:

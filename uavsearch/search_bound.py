@@ -190,11 +190,10 @@ _COLUMNS = ("sweep_width_km", "glimpse_ceiling_km", "buoy_breadth_km", "search_m
 
 
 def parser():
-    from uavsearch.cli import ArgumentParser, positive_int
+    from uavsearch.cli import ArgumentParser, add_scenario_arguments
 
     p = ArgumentParser(prog="python -m uavsearch.search_bound", description=__doc__.splitlines()[0])
-    p.add_argument("--scenario", default="surveillance", help="a shipped scenario name or a YAML path")
-    p.add_argument("--level", type=positive_int, default=1)
+    add_scenario_arguments(p)
     p.add_argument("--all", action="store_true", help="every shipped mode at levels 1, 2 and 3")
     return p
 
