@@ -14,6 +14,7 @@ from uavsearch.scenario import load_scenario
 from uavsearch.search_bound import (best_sweep_width_km, covered_area_km2, detection_bound, footprint_breadth_km,
                                     glimpse_ceiling_km, main, sweep_width_km, track_cells)
 from uavsearch.teams import TEAMS, make_team
+from uavsearch.teams.plan import PLANS
 
 CAMERA = sensors.make_footprint(1.5, 1.0, 0.3, 0.0)  # the 3 x 3 box
 MAD = sensors.make_footprint(1.0, 1.0, 0.8, 0.0)  # the centre and its 4 neighbours
@@ -103,6 +104,8 @@ def test_no_shipped_team_detects_more_than_the_bound(mode, level):
             if level != 1 or mode != "surveillance":
                 continue
             episodes = 50
+        if team == "plan" and not (PLANS / f"{mode}-{level}.yml").is_file():
+            continue  # no plan ships for this scenario
         detected = [run_episode(env, make_team(team, env, 0), seed).detected for seed in range(10000, 10000 + episodes)]
         rates[team] = sum(detected) / len(detected)
         assert rates[team] <= bound, (team, rates[team], bound)

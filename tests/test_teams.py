@@ -17,9 +17,17 @@ SMALL_SURVEILLANCE = small_overrides(prior_sigma_km=2.0, intel_error_km=2.0, t_m
 
 @pytest.mark.parametrize("name", list(TEAMS))
 @pytest.mark.parametrize("action_mode", ["continuous", "discrete"])
-def test_predict_returns_valid_actions_for_every_agent(name, action_mode):
+def test_predict_returns_valid_actions_for_every_agent(name, action_mode, tmp_path):
     env = uavsearch.parallel_env("countermeasures", 1, action_mode)
-    team = make_team(name, env, seed=0)
+    kwargs = {}
+    if name == "plan":  # no plan ships for this mode: one made from greedy's path
+        import yaml
+
+        from uavsearch.experiments.openloop import start_plan
+
+        (tmp_path / "plan.yml").write_text(yaml.safe_dump(start_plan(env, "greedy").to_yaml()))
+        kwargs = {"path": str(tmp_path / "plan.yml")}
+    team = make_team(name, env, seed=0, **kwargs)
     obs, _ = env.reset(seed=0)
     for _ in range(20):
         if not env.agents:

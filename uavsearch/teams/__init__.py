@@ -6,12 +6,14 @@ import inspect
 
 from uavsearch.teams.base import HelicopterRules, Team
 from uavsearch.teams.greedy import GreedyTeam
+from uavsearch.teams.plan import PlanTeam
 from uavsearch.teams.random_team import RandomTeam
 from uavsearch.teams.rollout import RolloutTeam
 from uavsearch.teams.rule import RuleTeam
 from uavsearch.teams.sweep import SweepTeam
 
-TEAMS = {"rule": RuleTeam, "greedy": GreedyTeam, "random": RandomTeam, "rollout": RolloutTeam, "sweep": SweepTeam}
+TEAMS = {"rule": RuleTeam, "greedy": GreedyTeam, "random": RandomTeam, "rollout": RolloutTeam, "sweep": SweepTeam,
+         "plan": PlanTeam}
 
 
 def team_parameters(name: str) -> list[str]:
@@ -47,4 +49,4 @@ def _typed(name: str, params: dict) -> dict:
         raise ValueError(str(err)) from None
 
 
-__all__ = ["TEAMS", "make_team", "team_parameters", "RolloutTeam", "Team", "HelicopterRules", "RuleTeam", "GreedyTeam", "RandomTeam", "SweepTeam"]
+__all__ = ["TEAMS", "make_team", "team_parameters", "RolloutTeam", "Team", "HelicopterRules", "RuleTeam", "GreedyTeam", "RandomTeam", "SweepTeam", "PlanTeam"]

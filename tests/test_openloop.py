@@ -1,0 +1,75 @@
+"""The open-loop plan search (uavsearch/experiments/openloop.py): its score is the game's detection chance."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import exit_status
+
+import uavsearch
+from uavsearch.evaluation import run_episode
+from uavsearch.experiments import openloop
+from uavsearch.scenario import load_scenario
+from uavsearch.teams.plan import PlanTeam, load_plan
+
+QUIET = dict(uuv={"evasion": False}, uav={"camera": {"pfa": 0.0}, "mad": {"pfa": 0.0}},
+             helicopter={"buoy": {"pfa": 0.0}})
+
+
+def test_score_is_the_games_chance_of_detection_episode_by_episode():
+    """With no evasion and no false alarms the first report is the first true detection, made on the plan: each
+    particle's exact chance of being found must be the game's. Where it is 0 the game never detects, where it is
+    near 1 the game nearly always does, and over the episodes the two agree within binomial noise."""
+    sc = load_scenario("surveillance", 1, **QUIET)
+    env = uavsearch.parallel_env(sc, 1)
+    team = PlanTeam.from_plan(env, openloop.start_plan(env, "greedy"))
+    n, first = 240, 10000
+    cells, xy = openloop.particles(env.model, n, first)
+    found = np.array([run_episode(env, team, first + q).detected for q in range(n)])
+    chance = np.array([openloop.score(env.model, (cells[q:q + 1], xy[q:q + 1]), team.rehearsal)[1]
+                       for q in range(n)])
+    assert (chance < 1e-12).sum() >= 20 and not found[chance < 1e-12].any()
+    assert (chance > 0.99).sum() >= 20 and found[chance > 0.99].mean() >= 0.95
+    assert abs(found.mean() - chance.mean()) <= 3.0 * np.sqrt((chance * (1 - chance)).sum()) / n
+
+
+def test_alpha_weighs_only_the_looks_after_a_unit_was_heard():
+    env = uavsearch.parallel_env("surveillance", 1)
+    reh = PlanTeam.from_plan(env, openloop.start_plan(env, "greedy")).rehearsal
+    parts = openloop.particles(env.model, 400)
+    s0, s5, s1 = (openloop.score(env.model, parts, reh, a)[0] for a in (0.0, 0.5, 1.0))
+    assert s0 < s5 < s1
+    quiet = uavsearch.parallel_env(load_scenario("surveillance", 1, uuv={"evasion": False}), 1)
+    reh_q = PlanTeam.from_plan(quiet, openloop.start_plan(quiet, "greedy")).rehearsal
+    parts_q = openloop.particles(quiet.model, 200)
+    assert openloop.score(quiet.model, parts_q, reh_q, 0.0) == openloop.score(quiet.model, parts_q, reh_q, 1.0)
+
+
+def test_search_raises_the_score_on_its_particles():
+    env = uavsearch.parallel_env("surveillance", 1)
+    plan = openloop.start_plan(env, "greedy")
+    parts = openloop.particles(env.model, 300)
+    start = openloop.score(env.model, parts, PlanTeam.from_plan(env, plan).rehearsal)[0]
+    saved = []
+    best, best_score, _ = openloop.optimize(env, plan, parts, 60, progress=False,
+                                            on_best=lambda p, s: saved.append(s))
+    assert best_score > start and saved and saved[-1] == best_score and saved == sorted(saved)
+    assert best_score == pytest.approx(openloop.score(env.model, parts, PlanTeam.from_plan(env, best).rehearsal)[0])
+    assert not np.array_equal(best.headings, plan.headings) or best.buoys != plan.buoys
+
+
+def test_cli_writes_a_plan_the_team_plays(tmp_path):
+    out = tmp_path / "plans" / "p.yml"
+    assert openloop.main(["--particles", "50", "--iterations", "5", "--out", str(out), "--no-progress"]) == 0
+    env = uavsearch.parallel_env("surveillance", 1)
+    plan = load_plan(out, env.scenario)
+    assert plan.made_by["particles"] == 50 and plan.made_by["alpha"] == 0.5
+    assert run_episode(env, PlanTeam(env, path=str(out)), 10000).steps > 0
+
+
+@pytest.mark.parametrize("argv, message", [(["--alpha", "2"], "--alpha"), (["--start", "rule"], "--start"),
+                                           (["--out", "x.txt"], "plan file"), (["--level", "9"], "level 9")])
+def test_cli_bad_input_names_the_argument_and_writes_nothing(tmp_path, capsys, monkeypatch, argv, message):
+    monkeypatch.chdir(tmp_path)
+    assert exit_status(openloop.main, ["--particles", "5", "--iterations", "1", "--no-progress", *argv]) == 2
+    assert message in capsys.readouterr().err and not (tmp_path / "out").exists()

@@ -1,0 +1,132 @@
+"""The plan team (uavsearch/teams/plan.py): a fixed search plan until the first report, then greedy."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import yaml
+from conftest import with_truth_moved
+
+import uavsearch
+from uavsearch.experiments.openloop import start_plan
+from uavsearch.teams import make_team
+from uavsearch.teams.greedy import GreedyTeam
+from uavsearch.teams.plan import PlanTeam, SearchPlan, load_plan
+
+
+def _zigzag(env) -> SearchPlan:
+    """Greedy's path with every UAV's headings turned one sector at every 7th step: a plan that is not greedy's."""
+    plan = start_plan(env, "greedy")
+    plan.headings[:, ::7] = (plan.headings[:, ::7] + 1) % env.scenario.n_headings
+    return plan
+
+
+def test_plays_its_plan_until_the_first_report_then_greedys_orders():
+    env = uavsearch.parallel_env("surveillance", 1)
+    plan = _zigzag(env)
+    team = PlanTeam.from_plan(env, plan)
+    shadow = GreedyTeam(env, search_buoys=len(plan.buoys))  # greedy fed the same pictures, step by step
+    checked_plan = checked_greedy = 0
+    for seed in (10000, 10001, 10002, 10003):
+        obs, _ = env.reset(seed=seed)
+        team.reset()
+        shadow.reset()
+        reported = False
+        while env.agents:
+            pic = env.picture()
+            t = int(round(pic.t_min / env.scenario.step_min))
+            reported = reported or bool(pic.reports)
+            orders, greedy_orders = team.plan(pic), shadow.plan(pic)
+            if not reported:  # on the plan: its headings, the MAD on, where the rehearsal flew
+                assert [o[0] for o in orders[:2]] == plan.headings[:, t].tolist()
+                assert all(o[1] == [True] for o in orders[:2])
+                if t:
+                    assert np.allclose(pic.red_pos[:2], team.track[t - 1])
+                checked_plan += 1
+            else:
+                assert orders == greedy_orders
+                checked_greedy += 1
+            obs, *_ = env.step(env.encode_orders(orders))
+    assert checked_plan > 20 and checked_greedy > 5
+
+
+def test_rejoins_its_path_from_off_it():
+    env = uavsearch.parallel_env("surveillance", 1)
+    team = PlanTeam.from_plan(env, _zigzag(env))
+    env.reset(seed=10000)
+    team.reset()
+    for _ in range(6):  # on the plan for a few steps (a report this early would hand over to greedy)
+        env.step(env.encode_orders(team.plan(env.picture())))
+    assert not team.handed_over
+    env.game.units[0, 1] += 4.0  # UAV 0 pushed 4 km off its path
+    env.game.cells[0] = [int(env.game.units[0, 0]), int(env.game.units[0, 1])]
+
+    def off_path():
+        x, y = env.game.units[0, :2]
+        return float(np.min(np.hypot(team.track[:, 0, 0] - x, team.track[:, 0, 1] - y)))
+
+    before = off_path()
+    for _ in range(6):
+        if team.handed_over or not env.agents:
+            break
+        env.step(env.encode_orders(team.plan(env.picture())))
+    assert team.handed_over or off_path() < min(before, 1.5)
+
+
+def test_does_not_read_the_truth():
+    env = uavsearch.parallel_env("surveillance", 1)
+    team = PlanTeam.from_plan(env, _zigzag(env))
+    env.reset(seed=10004)
+    team.reset()
+    for _ in range(5):
+        env.step(env.encode_orders(team.plan(env.picture())))
+    moved = with_truth_moved(env)
+    a, b = PlanTeam.from_plan(env, _zigzag(env)), PlanTeam.from_plan(moved, _zigzag(moved))
+    for x in (a, b):
+        x.reset()
+    assert a.plan(env.picture()) == b.plan(moved.picture())
+
+
+def _write(tmp_path, **changes) -> str:
+    env = uavsearch.parallel_env("surveillance", 1)
+    raw = start_plan(env, "greedy").to_yaml() | changes
+    path = tmp_path / "plan.yml"
+    path.write_text(yaml.safe_dump(raw))
+    return str(path)
+
+
+def test_a_plan_file_round_trips(tmp_path):
+    env = uavsearch.parallel_env("surveillance", 1)
+    plan = load_plan(_write(tmp_path), env.scenario)
+    assert plan.headings.shape == (2, env.scenario.n_steps) and len(plan.buoys) == 2
+    assert make_team("plan", env, path=_write(tmp_path)).plan_.headings.tolist() == plan.headings.tolist()
+
+
+@pytest.mark.parametrize("changes, message", [
+    ({"scenario": "interception"}, "made for interception level 1, not surveillance level 1"),
+    ({"headings": [[0, 1, 2]]}, "headings must be 2 lists"),
+    ({"headings": [[0, 9], [0, 1]]}, "whole numbers in [0, 7]"),
+    ({"buoys": [[500.0, 3.0]]}, "inside the 100 x 50 km sea area"),
+    ({"speed": 3}, "unknown key(s) ['speed']"),
+])
+def test_bad_plan_files_name_the_field(tmp_path, changes, message):
+    env = uavsearch.parallel_env("surveillance", 1)
+    with pytest.raises(ValueError, match=message.replace("[", r"\[").replace("]", r"\]").replace("(", r"\(")
+                       .replace(")", r"\)")):
+        make_team("plan", env, path=_write(tmp_path, **changes))
+
+
+def test_no_shipped_plan_for_a_scenario_is_a_clear_error():
+    env = uavsearch.parallel_env("countermeasures", 3)
+    with pytest.raises(ValueError, match="no plan ships for countermeasures level 3"):
+        make_team("plan", env)
+
+
+def test_rehearsal_heads_where_the_helicopter_lays_the_plans_buoys():
+    env = uavsearch.parallel_env("surveillance", 1)
+    plan = start_plan(env, "greedy")
+    plan.buoys = [(52.0, 20.0)]
+    reh = PlanTeam.from_plan(env, plan).rehearsal
+    assert len(reh.buoys) == 1 and math.hypot(reh.buoys[0][0] - 52.0, reh.buoys[0][1] - 20.0) <= 2.0

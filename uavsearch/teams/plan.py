@@ -1,0 +1,222 @@
+"""The plan team: a search plan fixed before the episode, then greedy (not in the paper; a search-theory baseline).
+
+Until the first report nothing the Red team sees changes with the episode: every look misses, so the common picture
+(the belief after those misses, the units' positions) follows one path, the same in every episode. The best team
+for that part of the episode is therefore an open-loop plan, one list of headings per UAV and the cells of the
+helicopter's search buoys, that can be found offline (``python -m uavsearch.experiments.openloop``) and played at
+no cost. False alarms are the exception: a report, true or false, ends the plan, and from then on the greedy team
+plays (with as many search buoys as the plan lays, so that it lays no more than the plan's).
+
+A plan file (YAML, :func:`load_plan`) holds the scenario it was made for, ``headings`` (one list of heading indices
+per UAV, one per step, up to T_max), ``buoys`` (search buoys' points, km, in the order the first helicopter lays
+them) and, for the record, how it was made. :func:`rehearse` flies a plan on a copy of a fresh game in which every
+look misses: the path the team follows in every episode until its first report.
+
+Measured on 1,000 tuning episodes of surveillance level 1: see docs/results.md ("an open-loop plan").
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from uavsearch.config import ConfigError, read_yaml
+from uavsearch.game import world
+from uavsearch.game.motion import heading_towards
+from uavsearch.parallel import team_picture
+from uavsearch.teams.base import Team
+from uavsearch.teams.greedy import GreedyTeam
+
+PLANS = Path(__file__).parent / "plans"  # shipped plans, <scenario>-<level>.yml
+
+
+@dataclass
+class SearchPlan:
+    """An open-loop search plan for one scenario and level (see the module's docstring).
+
+    :param headings: (n_uavs, steps) int, each UAV's heading index at each step (the MAD is on throughout)
+    :param buoys: [(x, y)] km, the search buoys the first helicopter lays, in order
+    :param made_by: how the plan was made (free form, for the record)
+    """
+
+    scenario: str
+    level: int
+    headings: np.ndarray
+    buoys: list
+    made_by: dict = field(default_factory=dict)
+
+    def to_yaml(self) -> dict:
+        return {"scenario": self.scenario, "level": int(self.level), "headings": self.headings.tolist(),
+                "buoys": [[round(float(x), 4), round(float(y), 4)] for x, y in self.buoys], "made_by": self.made_by}
+
+
+def check_plan(plan: SearchPlan, sc, where: str = "plan") -> SearchPlan:
+    """``plan`` for scenario ``sc``, or a ValueError naming the field and what is allowed."""
+    if plan.scenario != sc.name or int(plan.level) != int(sc.level):
+        raise ValueError(f"{where}: made for {plan.scenario} level {plan.level}, not {sc.name} level {sc.level}; "
+                         f"make one for this scenario with python -m uavsearch.experiments.openloop")
+    h = np.asarray(plan.headings)
+    if h.ndim != 2 or h.shape[0] != sc.n_uavs or not 1 <= h.shape[1] <= sc.n_steps:
+        raise ValueError(f"{where}: headings must be {sc.n_uavs} lists (one per UAV) of 1 to {sc.n_steps} heading "
+                         f"indices (one per step), got shape {h.shape}")
+    if not np.issubdtype(h.dtype, np.integer) or h.min() < 0 or h.max() >= sc.n_headings:
+        raise ValueError(f"{where}: headings must be whole numbers in [0, {sc.n_headings - 1}]")
+    b = sc.helicopter.sonar_buoys if sc.n_helicopters else 0
+    pts = list(plan.buoys)
+    if len(pts) > b or any(len(p) != 2 or not all(isinstance(v, (int, float)) and 0.0 <= v <= lim
+                                                  for v, lim in zip(p, (sc.width_km, sc.height_km))) for p in pts):
+        raise ValueError(f"{where}: buoys must be at most {b} points [x, y] km inside the {sc.width_km:g} x "
+                         f"{sc.height_km:g} km sea area")
+    plan.headings = h.astype(np.int64)
+    plan.buoys = [(float(x), float(y)) for x, y in pts]
+    return plan
+
+
+def load_plan(path: str | Path, sc) -> SearchPlan:
+    """A plan file (YAML) checked against scenario ``sc``: ValueError naming the file and the field otherwise."""
+    try:
+        raw = read_yaml(path, "a search plan (scenario, level, headings, buoys)")
+    except (ConfigError, OSError) as err:
+        raise ValueError(f"plan path: {err}") from None
+    if not {"scenario", "level", "headings"} <= set(raw):
+        raise ValueError(f"{path}: a plan file needs the keys scenario, level, headings (and buoys)")
+    if unknown := sorted(set(raw) - {"scenario", "level", "headings", "buoys", "made_by"}):
+        raise ValueError(f"{path}: unknown key(s) {unknown}; allowed: scenario, level, headings, buoys, made_by")
+    try:
+        headings = np.asarray(raw["headings"])
+    except ValueError:
+        raise ValueError(f"{path}: headings must be one list of heading indices per UAV, all of one length") from None
+    plan = SearchPlan(str(raw["scenario"]), raw["level"], headings, list(raw.get("buoys") or []),
+                      dict(raw.get("made_by") or {}))
+    return check_plan(plan, sc, str(path))
+
+
+def helicopter_order(sc, x: float, y: float, point: tuple[float, float]) -> tuple[int, list[bool]]:
+    """The helicopter's order towards a search buoy's point: its heading, and deploy once within a step of it."""
+    step_km = sc.helicopter.speed_kmh * sc.step_min / 60.0
+    drop = math.hypot(point[0] - x, point[1] - y) <= max(step_km, sc.cell_km)
+    return heading_towards(point[0] - x, point[1] - y, sc.n_headings), [False, drop]
+
+
+@dataclass
+class Rehearsal:
+    """A plan flown on a fresh game in which every look misses (the team's path until its first report).
+
+    :param uav_cells: (steps, n_uavs, 2) int, each UAV's cell after each step's move (where it looks)
+    :param red_xy: (steps, n_units, 2) km, every Red unit after each step's move
+    :param buoy_cells: per step, (k, 2) int, the cells of the buoys deployed by then (they look that step)
+    :param headings, buoys: the headings flown and the buoys laid (a plan of the rehearsed team's path)
+    """
+
+    uav_cells: np.ndarray
+    red_xy: np.ndarray
+    buoy_cells: list
+    headings: np.ndarray | None = None  # (n_uavs, steps): the headings flown
+    buoys: list = field(default_factory=list)  # [(x, y)] km: the buoys laid, in order
+
+
+def rehearse(m: world.Model, team: Team, steps: int | None = None) -> Rehearsal:
+    """Play ``team`` on a fresh game of ``m`` in which every look misses, for ``steps`` steps (default T_max): the
+    path it follows in every episode until its first report. The team is reset before and after. The headings it
+    flew are kept as ``.headings`` (n_uavs, steps) and the points of the buoys laid as ``.buoys``."""
+    from uavsearch.teams.rollout import _NO_REPORTS, known_copy
+
+    nu, steps = m.n_uavs, m.n_steps if steps is None else steps
+    g = known_copy(m, world.new_game(m, np.random.default_rng(0)))  # the truth drawn here is replaced, not read
+    uav, red, buoys, heads = np.empty((steps, nu, 2), np.int64), np.empty((steps, m.n_units, 2)), [], []
+    team.reset()
+    for t in range(steps):
+        orders = team.plan(team_picture(m, g))
+        heads.append([o[0] for o in orders[:nu]])
+        orders = [(o[0], [True]) for o in orders[:nu]] + list(orders[nu:])  # a plan flies with the MAD on
+        world.advance(m, g, world.order_array(orders), _NO_REPORTS)
+        uav[t] = g.cells[:nu]
+        red[t] = g.units[:, :2]
+        buoys.append(np.array([b.cell for b in g.buoys], np.int64).reshape(-1, 2))
+    team.reset()
+    return Rehearsal(uav, red, buoys, np.array(heads, np.int64).reshape(steps, nu).T.copy(),
+                     [(b.x, b.y) for b in g.buoys])
+
+
+class PlanTeam(Team):
+    """Play a search plan until the first report, then the greedy team (see the module's docstring).
+
+    :param path: the plan file (YAML) made for this scenario and level; empty: the plan shipped for it
+        (``uavsearch/teams/plans/<scenario>-<level>.yml``)
+    :param claim_radius_km, mad_mass: the greedy team's (see :class:`GreedyTeam`); its ``search_buoys`` is the
+        number of the plan's buoys
+
+    Off the plan's path (a learner's state that a teacher labels), each UAV heads for the first point of its planned
+    path it can still reach in time, so that it rejoins the plan.
+    """
+
+    name = "plan"
+
+    def __init__(self, env, seed=None, path: str = "", claim_radius_km: float | None = None, mad_mass: float = 1e-3):
+        sc = (env.unwrapped if hasattr(env, "unwrapped") else env).scenario
+        if not isinstance(path, str):
+            raise ValueError(f"plan path must be a plan file (YAML), got {path!r}")
+        if not path:  # the shipped plan of this scenario, if there is one
+            shipped = PLANS / f"{sc.name}-{sc.level}.yml"
+            if not shipped.is_file():
+                have = ", ".join(sorted(p.stem for p in PLANS.glob("*.yml"))) or "none"
+                raise ValueError(f"plan path: no plan ships for {sc.name} level {sc.level} (shipped: {have}); make "
+                                 f"one with python -m uavsearch.experiments.openloop and pass path=FILE")
+            path = str(shipped)
+        self._setup(env, seed, load_plan(path, sc), claim_radius_km, mad_mass)
+
+    @classmethod
+    def from_plan(cls, env, plan: SearchPlan, seed=None, claim_radius_km: float | None = None,
+                  mad_mass: float = 1e-3) -> PlanTeam:
+        """The team of a plan held in memory (checked against ``env``'s scenario)."""
+        team = cls.__new__(cls)
+        team._setup(env, seed, check_plan(plan, (env.unwrapped if hasattr(env, "unwrapped") else env).scenario),
+                    claim_radius_km, mad_mass)
+        return team
+
+    def _setup(self, env, seed, plan: SearchPlan, claim_radius_km, mad_mass) -> None:
+        self.plan_ = plan
+        self.greedy = GreedyTeam(env, claim_radius_km=claim_radius_km, mad_mass=mad_mass, search_buoys=len(plan.buoys))
+        sc = self.greedy.env.scenario
+        self.start = np.array(world.formation(sc)[:sc.n_uavs])
+        self.step_km = sc.uav.speed_kmh * sc.step_min / 60.0
+        self.track = None  # (steps, n_uavs, 2) km: the planned path, after each step's move
+        Team.__init__(self, env, seed)
+        self.rehearsal = rehearse(self.env.model, self, plan.headings.shape[1])
+        self.track = self.rehearsal.red_xy[:, :sc.n_uavs]
+
+    def reset(self) -> None:
+        self.greedy.reset()
+        self.handed_over = False
+        self.next_buoy = 0
+
+    def plan(self, pic) -> list:
+        sc = self.env.scenario
+        orders = self.greedy.plan(pic)  # every step, so that the helicopter's memory is greedy's
+        self.handed_over = self.handed_over or bool(pic.reports)
+        t = int(round(pic.t_min / sc.step_min))
+        h = self.plan_.headings
+        if self.handed_over or t >= h.shape[1]:
+            return orders
+        for k in range(sc.n_uavs):
+            x, y = pic.red_pos[k].tolist()
+            px, py = (x, y) if self.track is None else self.track[t - 1, k] if t else self.start[k]
+            if math.hypot(px - x, py - y) <= 1e-6:  # on the path (or rehearsing it): the planned heading
+                orders[k] = (int(h[k, t]), [True])
+                continue
+            for j in range(t, h.shape[1]):  # the first planned point reachable by then
+                tx, ty = self.track[j, k]
+                if math.hypot(tx - x, ty - y) <= (j - t + 1) * self.step_km + 1e-9:
+                    break
+            orders[k] = (heading_towards(tx - x, ty - y, sc.n_headings), [True])
+        nu = sc.n_uavs
+        if sc.n_helicopters and self.next_buoy < len(self.plan_.buoys):
+            laid = sc.helicopter.sonar_buoys - int(pic.buoys_left[0])
+            self.next_buoy = max(self.next_buoy, laid)
+            if self.next_buoy < len(self.plan_.buoys):
+                x, y = pic.red_pos[nu].tolist()
+                orders[nu] = helicopter_order(sc, x, y, self.plan_.buoys[self.next_buoy])
+        return orders
