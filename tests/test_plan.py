@@ -14,6 +14,7 @@ from uavsearch.experiments.openloop import start_plan
 from uavsearch.teams import make_team
 from uavsearch.teams.greedy import GreedyTeam
 from uavsearch.teams.plan import PlanTeam, SearchPlan, load_plan
+from uavsearch.teams.rollout import RolloutTeam
 
 
 def _zigzag(env) -> SearchPlan:
@@ -23,11 +24,14 @@ def _zigzag(env) -> SearchPlan:
     return plan
 
 
-def test_plays_its_plan_until_the_first_report_then_greedys_orders():
+@pytest.mark.parametrize("after", ["greedy", "rollout"])
+def test_plays_its_plan_until_the_first_report_then_greedys_orders(after):
     env = uavsearch.parallel_env("surveillance", 1)
     plan = _zigzag(env)
-    team = PlanTeam.from_plan(env, plan)
-    shadow = GreedyTeam(env, search_buoys=len(plan.buoys))  # greedy fed the same pictures, step by step
+    team = PlanTeam.from_plan(env, plan, after=after, horizon=4)
+    # the team after the report, fed the same pictures, step by step
+    shadow = (GreedyTeam(env, search_buoys=len(plan.buoys)) if after == "greedy"
+              else RolloutTeam(env, horizon=4, search_buoys=len(plan.buoys)))
     checked_plan = checked_greedy = 0
     for seed in (10000, 10001, 10002, 10003):
         obs, _ = env.reset(seed=seed)
@@ -116,6 +120,12 @@ def test_bad_plan_files_name_the_field(tmp_path, changes, message):
     with pytest.raises(ValueError, match=message.replace("[", r"\[").replace("]", r"\]").replace("(", r"\(")
                        .replace(")", r"\)")):
         make_team("plan", env, path=_write(tmp_path, **changes))
+
+
+def test_a_bad_after_names_the_choices():
+    env = uavsearch.parallel_env("surveillance", 1)
+    with pytest.raises(ValueError, match="plan after must be one of: greedy, rollout; got 'planner'"):
+        make_team("plan", env, after="planner")
 
 
 def test_no_shipped_plan_for_a_scenario_is_a_clear_error():

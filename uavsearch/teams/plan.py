@@ -5,7 +5,9 @@ Until the first report nothing the Red team sees changes with the episode: every
 for that part of the episode is therefore an open-loop plan, one list of headings per UAV and the cells of the
 helicopter's search buoys, that can be found offline (``python -m uavsearch.experiments.openloop``) and played at
 no cost. False alarms are the exception: a report, true or false, ends the plan, and from then on the greedy team
-plays (with as many search buoys as the plan lays, so that it lays no more than the plan's).
+plays (with as many search buoys as the plan lays, so that it lays no more than the plan's), or with
+``after: rollout`` the rollout planner on that greedy team (:mod:`uavsearch.teams.rollout`, about 1 s an episode
+where the plan costs what greedy costs).
 
 A plan file (YAML, :func:`load_plan`) holds the scenario it was made for, ``headings`` (one list of heading indices
 per UAV, one per step, up to T_max), ``buoys`` (search buoys' points, km, in the order the first helicopter lays
@@ -31,6 +33,7 @@ from uavsearch.teams.base import Team
 from uavsearch.teams.greedy import GreedyTeam
 
 PLANS = Path(__file__).parent / "plans"  # shipped plans, <scenario>-<level>.yml
+AFTER = ("greedy", "rollout")  # who plays after the first report
 
 
 @dataclass
@@ -148,6 +151,9 @@ class PlanTeam(Team):
         (``uavsearch/teams/plans/<scenario>-<level>.yml``)
     :param claim_radius_km, mad_mass: the greedy team's (see :class:`GreedyTeam`); its ``search_buoys`` is the
         number of the plan's buoys
+    :param after: who plays after the first report: ``greedy``, or ``rollout`` (the rollout planner on that
+        greedy team, with ``horizon`` steps; its other parameters its defaults)
+    :param horizon: the rollout planner's horizon (steps), with ``after: rollout``
 
     Off the plan's path (a learner's state that a teacher labels), each UAV heads for the first point of its planned
     path it can still reach in time, so that it rejoins the plan.
@@ -155,10 +161,13 @@ class PlanTeam(Team):
 
     name = "plan"
 
-    def __init__(self, env, seed=None, path: str = "", claim_radius_km: float | None = None, mad_mass: float = 1e-3):
+    def __init__(self, env, seed=None, path: str = "", claim_radius_km: float | None = None, mad_mass: float = 1e-3,
+                 after: str = "greedy", horizon: int = 40):
         sc = (env.unwrapped if hasattr(env, "unwrapped") else env).scenario
         if not isinstance(path, str):
             raise ValueError(f"plan path must be a plan file (YAML), got {path!r}")
+        if after not in AFTER:
+            raise ValueError(f"plan after must be one of: {', '.join(AFTER)}; got {after!r}")
         if not path:  # the shipped plan of this scenario, if there is one
             shipped = PLANS / f"{sc.name}-{sc.level}.yml"
             if not shipped.is_file():
@@ -166,20 +175,28 @@ class PlanTeam(Team):
                 raise ValueError(f"plan path: no plan ships for {sc.name} level {sc.level} (shipped: {have}); make "
                                  f"one with python -m uavsearch.experiments.openloop and pass path=FILE")
             path = str(shipped)
-        self._setup(env, seed, load_plan(path, sc), claim_radius_km, mad_mass)
+        self._setup(env, seed, load_plan(path, sc), claim_radius_km, mad_mass, after, horizon)
 
     @classmethod
     def from_plan(cls, env, plan: SearchPlan, seed=None, claim_radius_km: float | None = None,
-                  mad_mass: float = 1e-3) -> PlanTeam:
+                  mad_mass: float = 1e-3, after: str = "greedy", horizon: int = 40) -> PlanTeam:
         """The team of a plan held in memory (checked against ``env``'s scenario)."""
         team = cls.__new__(cls)
         team._setup(env, seed, check_plan(plan, (env.unwrapped if hasattr(env, "unwrapped") else env).scenario),
-                    claim_radius_km, mad_mass)
+                    claim_radius_km, mad_mass, after, horizon)
         return team
 
-    def _setup(self, env, seed, plan: SearchPlan, claim_radius_km, mad_mass) -> None:
+    def _setup(self, env, seed, plan: SearchPlan, claim_radius_km, mad_mass, after="greedy", horizon=40) -> None:
         self.plan_ = plan
-        self.greedy = GreedyTeam(env, claim_radius_km=claim_radius_km, mad_mass=mad_mass, search_buoys=len(plan.buoys))
+        greedy_kw = {"claim_radius_km": claim_radius_km, "mad_mass": mad_mass, "search_buoys": len(plan.buoys)}
+        if after == "rollout":  # the planner's base is the greedy team that keeps the helicopter's memory
+            from uavsearch.teams.rollout import RolloutTeam
+
+            self.after = RolloutTeam(env, seed, horizon=horizon, **greedy_kw)
+            self.greedy = self.after.base
+        else:
+            self.greedy = GreedyTeam(env, **greedy_kw)
+            self.after = self.greedy
         sc = self.greedy.env.scenario
         self.start = np.array(world.formation(sc)[:sc.n_uavs])
         self.step_km = sc.uav.speed_kmh * sc.step_min / 60.0
@@ -189,18 +206,18 @@ class PlanTeam(Team):
         self.track = self.rehearsal.red_xy[:, :sc.n_uavs]
 
     def reset(self) -> None:
-        self.greedy.reset()
+        self.after.reset()  # and its base, greedy
         self.handed_over = False
         self.next_buoy = 0
 
     def plan(self, pic) -> list:
         sc = self.env.scenario
-        orders = self.greedy.plan(pic)  # every step, so that the helicopter's memory is greedy's
         self.handed_over = self.handed_over or bool(pic.reports)
         t = int(round(pic.t_min / sc.step_min))
         h = self.plan_.headings
         if self.handed_over or t >= h.shape[1]:
-            return orders
+            return self.after.plan(pic)
+        orders = self.greedy.plan(pic)  # every step, so that the helicopter's memory is greedy's
         for k in range(sc.n_uavs):
             x, y = pic.red_pos[k].tolist()
             px, py = (x, y) if self.track is None else self.track[t - 1, k] if t else self.start[k]
