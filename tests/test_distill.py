@@ -146,3 +146,13 @@ def test_keep_teacher_relabels_the_learners_episodes(tmp_path):
     assert len(after["obs"]) == len(after["labels"]) == len(keep._X) > before
     with pytest.raises(ValueError, match="relabel_every"):
         KeepTeacher(tmp_path / "data.npz", 1.0, relabel=keep.relabel, relabel_every=0)
+
+
+def test_every_teacher_choice_is_a_team():
+    """``distill.teacher`` offers the non-learned teams that can label a state (the plan team among them)."""
+    import typing
+
+    from uavsearch.teams import TEAMS
+
+    choices = set(typing.get_args(typing.get_type_hints(DistillConfig)["teacher"]))
+    assert choices - {"none"} <= set(TEAMS) and {"greedy", "rollout", "plan"} <= choices

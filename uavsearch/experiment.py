@@ -147,7 +147,7 @@ def _check_combination(algo: str, cfg, scenario) -> None:
     distill_cfg = getattr(cfg, "distill", None)
     if distill_cfg is not None and distill_cfg.teacher == "none" and distill_cfg.keep > 0.0:
         raise ConfigError(f"distill.keep = {distill_cfg.keep} keeps a teacher's labels during PPO, but distill.teacher "
-                          "is none; set distill.teacher (greedy, rule, rollout) or distill.keep=0")
+                          "is none; set distill.teacher (greedy, rule, rollout, plan) or distill.keep=0")
     if distill_cfg is not None and distill_cfg.keep_relabel_every and not distill_cfg.keep > 0.0:
         raise ConfigError(f"distill.keep_relabel_every = {distill_cfg.keep_relabel_every} relabels the states that "
                           "distill.keep holds PPO to, but distill.keep is 0; set distill.keep > 0 or "

@@ -131,7 +131,7 @@ class MADDPGConfig(OffPolicyConfig):
 class DistillConfig:
     """``distill:`` in an IPPO / MAPPO hparams entry. ``teacher: none`` (the default) distills nothing."""
 
-    teacher: Literal["none", "greedy", "rule", "rollout"] = "none"
+    teacher: Literal["none", "greedy", "rule", "rollout", "plan"] = "none"
     # the teacher team's constructor parameters (``uavsearch.teams.make_team``), e.g. {horizon: 40} for rollout
     teacher_kwargs: dict = field(default_factory=dict)
     rounds: int = field(default=4, metadata={"range": (1, None)})  # round 0 teacher plays, then DAgger rounds

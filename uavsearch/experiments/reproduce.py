@@ -61,6 +61,9 @@ DISTILL = ("critic_observes=privileged", "distill.teacher=greedy", "distill.roun
 # the rollout planner as the teacher (80 episodes a round: each of its episodes takes ~2 s of planning)
 ROLLOUT_DISTILL = DISTILL[:1] + ("distill.teacher=rollout", "distill.teacher_kwargs={horizon: 40, search_buoys: 2}",
                                  "distill.rounds=4", "distill.episodes=80") + DISTILL[4:]
+PLAN_KEEP = ("critic_observes=privileged", "distill.teacher=plan", "distill.rounds=4", "distill.episodes=80",
+             "distill.value_timesteps=150000", "learning_rate=0.0001", "ent_coef=0.0", "clip_range=0.1",
+             "action_mode=discrete", "distill.keep=1.0")
 # Table 8's learned rows, in order: every algorithm of train.py --algo, then the best learned teams so far. A new row
 # is a new line here.
 LEARNERS: tuple[Learner, ...] = (
@@ -75,6 +78,9 @@ LEARNERS: tuple[Learner, ...] = (
     # the same, discrete actions and the teacher's labels kept beside PPO's loss (distill.keep)
     Learner("mappo-rollout-keep", "mappo", "MAPPO (privileged value, discrete), rollout distilled, then PPO held to it",
             ROLLOUT_DISTILL + ("action_mode=discrete", "distill.keep=1.0"), family="on", timesteps=2_000_000),
+    # the same held recipe, the open-loop plan (uavsearch/teams/plans/surveillance-1.yml) as the teacher
+    Learner("mappo-plan-keep", "mappo", "MAPPO (privileged value, discrete), the open-loop plan distilled, then PPO "
+            "held to it", PLAN_KEEP, family="on", timesteps=2_000_000),
 )
 BEST = "mappo-rollout-keep"  # the best learned team so far on surveillance level 1 (README, Results)
 # The same recipe with greedy with 2 search buoys as the teacher: the best learned team on interception (2M
