@@ -43,10 +43,11 @@ def diagnose(env, team, seed: int) -> dict:
         for k in range(m.n_uavs):
             if g.units[k, 2] <= 0.0:  # out of fuel: no sensor
                 continue
-            d2 = (int(g.cells[k][0]) - ui) ** 2 + (int(g.cells[k][1]) - uj) ** 2
+            cell = (int(g.cells[k][0]), int(g.cells[k][1]))
             mad_on = bool(orders[k][1][0]) if len(orders[k][1]) else False
-            looks += int(d2 <= m.camera.r2_cells or (mad_on and d2 <= m.mad.r2_cells))
-        looks += sum(int((b.cell[0] - ui) ** 2 + (b.cell[1] - uj) ** 2 <= m.buoy.r2_cells) for b in g.buoys)
+            looks += int(sensors.in_footprint(cell, (ui, uj), m.camera.r2_cells)
+                         or (mad_on and sensors.in_footprint(cell, (ui, uj), m.mad.r2_cells)))
+        looks += sum(int(sensors.in_footprint(tuple(b.cell), (ui, uj), m.buoy.r2_cells)) for b in g.buoys)
     return {"detected": bool(info["detected"]), "success": bool(info["success"]), "looks": looks, "evaded": evaded}
 
 

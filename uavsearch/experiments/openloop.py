@@ -27,8 +27,8 @@ and tries, one at a time, a heading changed, two swapped, a detour (a turn now a
 stretch of headings reordered (same end point), or a buoy's point moved; it keeps a change that raises the score.
 A held-out set of as many particles (seeds from 300,100,000) shows whether the search has overfitted its particles.
 
-    python -m uavsearch.experiments.openloop --scenario surveillance --level 1 --particles 10000 --iterations 3000 \
-        --alpha 0.5 --out models/plan-surveillance-1/plan.yml
+    python -m uavsearch.experiments.openloop --scenario surveillance --level 1 --start greedy --alpha 0.7 \
+        --particles 10000 --iterations 3000 --seed 0 --out out/openloop/t07.yml   # the shipped surveillance-1 plan
 """
 
 from __future__ import annotations
@@ -145,21 +145,13 @@ def start_plan(env, start: str):
     if start == "rollout":  # the planner reads the env's own game: fly it on an env whose game misses every look
         import copy
 
-        from uavsearch.teams.rollout import _NO_REPORTS, known_copy
-        from uavsearch.game import world
+        from uavsearch.teams.rollout import known_copy
 
         sim = copy.deepcopy(env)
         sim.reset(seed=0)
-        sim.game, sim.np_random = known_copy(sim.model, sim.game), _NO_REPORTS
-        team = make_team("rollout", sim, horizon=40, search_buoys=2)
-        heads = []
-        for _ in range(sc.n_steps):
-            orders = team.plan(sim.picture())
-            heads.append([o[0] for o in orders[:sc.n_uavs]])
-            orders = [(o[0], [True]) for o in orders[:sc.n_uavs]] + list(orders[sc.n_uavs:])
-            world.advance(sim.model, sim.game, world.order_array(orders), _NO_REPORTS)
-        return SearchPlan(sc.name, sc.level, np.array(heads, np.int64).T.copy(),
-                          [(b.x, b.y) for b in sim.game.buoys][:2], {"start": start})
+        sim.game = known_copy(sim.model, sim.game)
+        reh = rehearse(sim.model, make_team("rollout", sim, horizon=40, search_buoys=2), game=sim.game)
+        return SearchPlan(sc.name, sc.level, reh.headings, reh.buoys[:2], {"start": start})
     kwargs = {"search_buoys": 2} if start in ("greedy", "sweep") else {}
     reh = rehearse(env.model, make_team(start, env, **kwargs))
     return SearchPlan(sc.name, sc.level, reh.headings, reh.buoys, {"start": start})
@@ -247,8 +239,8 @@ def main(argv: list[str] | None = None) -> int:
 
     from uavsearch.teams.plan import PlanTeam
 
-    first = score(env.model, parts, PlanTeam.from_plan(env, plan).rehearsal, args.alpha)
-    first_held = score(env.model, held, PlanTeam.from_plan(env, plan).rehearsal, args.alpha)
+    reh = PlanTeam.from_plan(env, plan).rehearsal
+    first, first_held = score(env.model, parts, reh, args.alpha), score(env.model, held, reh, args.alpha)
     print(f"start ({args.start}): score {first[0]:.4f} (P detected {first[1]:.4f}); held out {first_held[0]:.4f}")
     save(plan, first[0])
     best, best_score, log = optimize(env, plan, parts, args.iterations, args.alpha, args.seed, held,

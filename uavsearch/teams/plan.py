@@ -121,14 +121,17 @@ class Rehearsal:
     buoys: list = field(default_factory=list)  # [(x, y)] km: the buoys laid, in order
 
 
-def rehearse(m: world.Model, team: Team, steps: int | None = None) -> Rehearsal:
+def rehearse(m: world.Model, team: Team, steps: int | None = None, game: world.Game | None = None) -> Rehearsal:
     """Play ``team`` on a fresh game of ``m`` in which every look misses, for ``steps`` steps (default T_max): the
     path it follows in every episode until its first report. The team is reset before and after. The headings it
-    flew are kept as ``.headings`` (n_uavs, steps) and the points of the buoys laid as ``.buoys``."""
+    flew are kept as ``.headings`` (n_uavs, steps) and the points of the buoys laid as ``.buoys``. ``game``: the
+    game to play, a known copy (``rollout.known_copy``) that the team's env holds, for a team that reads its env's
+    game (the rollout planner); default a fresh one."""
     from uavsearch.teams.rollout import _NO_REPORTS, known_copy
 
     nu, steps = m.n_uavs, m.n_steps if steps is None else steps
-    g = known_copy(m, world.new_game(m, np.random.default_rng(0)))  # the truth drawn here is replaced, not read
+    # the truth drawn here is replaced, not read
+    g = known_copy(m, world.new_game(m, np.random.default_rng(0))) if game is None else game
     uav, red, buoys, heads = np.empty((steps, nu, 2), np.int64), np.empty((steps, m.n_units, 2)), [], []
     team.reset()
     for t in range(steps):
