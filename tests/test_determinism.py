@@ -122,4 +122,5 @@ def small_episode_digest() -> str:
         obs, rewards, _, _, infos = env.step(actions)
         h.update(b"".join(obs[a].tobytes() for a in env.possible_agents) + repr((rewards, infos)).encode())
         h.update(env.state().tobytes())
+        h.update(np.array(env.game.uuv, dtype=np.float64).tobytes())  # the UUV's state too, to the last bit
     return h.hexdigest()[:16]

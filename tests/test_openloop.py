@@ -12,25 +12,47 @@ from uavsearch.experiments import openloop
 from uavsearch.scenario import load_scenario
 from uavsearch.teams.plan import PlanTeam, load_plan
 
-QUIET = dict(uuv={"evasion": False}, uav={"camera": {"pfa": 0.0}, "mad": {"pfa": 0.0}},
-             helicopter={"buoy": {"pfa": 0.0}})
+QUIET = dict(uav={"camera": {"pfa": 0.0}, "mad": {"pfa": 0.0}}, helicopter={"buoy": {"pfa": 0.0}})
 
 
 def test_score_is_the_games_chance_of_detection_episode_by_episode():
-    """With no evasion and no false alarms the first report is the first true detection, made on the plan: each
-    particle's exact chance of being found must be the game's. Where it is 0 the game never detects, where it is
-    near 1 the game nearly always does, and over the episodes the two agree within binomial noise."""
+    """With no false alarms the first report is the first true detection, made on the plan, and the particles evade
+    the plan's units as the game's UUV does: each particle's exact chance of being found must be the game's. Where it
+    is 0 the game never detects, where it is near 1 the game nearly always does, and over the episodes the two agree
+    within binomial noise. Many of these UUVs hear a unit before they are found (so evasion is in the test)."""
     sc = load_scenario("surveillance", 1, **QUIET)
     env = uavsearch.parallel_env(sc, 1)
     team = PlanTeam.from_plan(env, openloop.start_plan(env, "greedy"))
     n, first = 240, 10000
-    cells, xy = openloop.particles(env.model, n, first)
+    parts = openloop.particles(env.model, n, first)
     found = np.array([run_episode(env, team, first + q).detected for q in range(n)])
-    chance = np.array([openloop.score(env.model, (cells[q:q + 1], xy[q:q + 1]), team.rehearsal)[1]
-                       for q in range(n)])
+    chance = np.array([openloop.score(env.model, parts.take(slice(q, q + 1)), team.rehearsal)[1] for q in range(n)])
     assert (chance < 1e-12).sum() >= 20 and not found[chance < 1e-12].any()
     assert (chance > 0.99).sum() >= 20 and found[chance > 0.99].mean() >= 0.95
     assert abs(found.mean() - chance.mean()) <= 3.0 * np.sqrt((chance * (1 - chance)).sum()) / n
+    heard = openloop.tracks(env.model, parts, team.rehearsal.red_xy)[2]
+    assert heard.any(1).mean() > 0.2
+
+
+def test_tracks_are_the_games_uuv_step_by_step():
+    """The particles' tracks against a Red path are the game's own UUV moved on that path (the one implementation),
+    and copying the quiet track until a particle hears a unit changes nothing."""
+    from uavsearch.game.evasion import UUVState, uuv_step
+
+    env = uavsearch.parallel_env("surveillance", 1)
+    m = env.model
+    reh = PlanTeam.from_plan(env, openloop.start_plan(env, "greedy")).rehearsal
+    parts = openloop.particles(m, 60, 10000)
+    cells, xy, heard = openloop.tracks(m, parts, reh.red_xy)
+    assert heard.any(1).sum() >= 10
+    for q in range(parts.starts.shape[0]):
+        u = UUVState(*parts.starts[q, :3], int(parts.starts[q, 3]), *parts.starts[q, 4:7], int(parts.starts[q, 7]))
+        route = parts.routes[q, :parts.n_waypoints[q]]
+        for t in range(m.n_steps):
+            u = uuv_step(u, route, reh.red_xy[t], t * m.sc.step_min, *m.uuv_params)
+            assert (u.x, u.y) == tuple(xy[q, t])
+    full = openloop.tracks(m, parts._replace(quiet=np.zeros((0, m.n_steps, 8))), reh.red_xy)
+    assert all(np.array_equal(a, b) for a, b in zip(full, (cells, xy, heard)))
 
 
 def test_alpha_weighs_only_the_looks_after_a_unit_was_heard():
@@ -39,6 +61,7 @@ def test_alpha_weighs_only_the_looks_after_a_unit_was_heard():
     parts = openloop.particles(env.model, 400)
     s0, s5, s1 = (openloop.score(env.model, parts, reh, a)[0] for a in (0.0, 0.5, 1.0))
     assert s0 < s5 < s1
+    assert s0 < openloop.score(env.model, parts, reh)[0] < s1  # exact: evasion costs something, not everything
     quiet = uavsearch.parallel_env(load_scenario("surveillance", 1, uuv={"evasion": False}), 1)
     reh_q = PlanTeam.from_plan(quiet, openloop.start_plan(quiet, "greedy")).rehearsal
     parts_q = openloop.particles(quiet.model, 200)
@@ -59,16 +82,22 @@ def test_search_raises_the_score_on_its_particles():
 
 
 def test_cli_writes_a_plan_the_team_plays(tmp_path):
+    """The plan file holds the plan the search scored: reloaded, it scores what the file says (a buoy's drop step
+    can turn on a point's last digits, so a rounded file would play another plan)."""
     out = tmp_path / "plans" / "p.yml"
-    assert openloop.main(["--particles", "50", "--iterations", "5", "--out", str(out), "--no-progress"]) == 0
+    argv = ["--particles", "50", "--iterations", "40", "--search-buoys", "6", "--out", str(out), "--no-progress"]
+    assert openloop.main(argv) == 0
     env = uavsearch.parallel_env("surveillance", 1)
     plan = load_plan(out, env.scenario)
-    assert plan.made_by["particles"] == 50 and plan.made_by["alpha"] == 0.5
+    again = openloop.score(env.model, openloop.particles(env.model, 50), PlanTeam.from_plan(env, plan).rehearsal)[0]
+    assert len(plan.buoys) == 6 and again == pytest.approx(plan.made_by["score"], abs=1e-5)
+    assert plan.made_by["particles"] == 50 and plan.made_by["evasion"] == "exact" and plan.made_by["search_buoys"] == 6
     assert run_episode(env, PlanTeam(env, path=str(out)), 10000).steps > 0
 
 
 @pytest.mark.parametrize("argv, message", [(["--alpha", "2"], "--alpha"), (["--start", "rule"], "--start"),
-                                           (["--out", "x.txt"], "plan file"), (["--level", "9"], "level 9")])
+                                           (["--out", "x.txt"], "plan file"), (["--level", "9"], "level 9"),
+                                           (["--search-buoys", "7"], "--search-buoys")])
 def test_cli_bad_input_names_the_argument_and_writes_nothing(tmp_path, capsys, monkeypatch, argv, message):
     monkeypatch.chdir(tmp_path)
     assert exit_status(openloop.main, ["--particles", "5", "--iterations", "1", "--no-progress", *argv]) == 2

@@ -512,3 +512,36 @@ def test_the_env_knows_no_team_its_advisor_is_given():
     env = uavsearch.parallel_env("surveillance", 1, obs_advice=True)
     env.reset(seed=0)
     assert isinstance(env._advisor, GreedyTeam)
+
+
+def test_before_a_true_detection_the_team_sees_nothing_of_the_uuv():
+    """What any team can know before its first true detection does not depend on the UUV: two games on one seed,
+    the second given another episode's UUV (its start, route and so its evasion), give the same observations, global
+    state and rewards at every step until either has a true detection, false reports included. So until then a team
+    flies one path per history of false alarms whatever the UUV does: the premise of the open-loop bound on any
+    team's detection (docs/results.md, "What any team can detect")."""
+    from uavsearch.teams import make_team
+
+    steps = reports = 0
+    for seed in range(10000, 10030):
+        a, b = uavsearch.parallel_env("surveillance", 1), uavsearch.parallel_env("surveillance", 1)
+        obs_a, _ = a.reset(seed=seed)
+        obs_b, _ = b.reset(seed=seed)
+        other = uavsearch.parallel_env("surveillance", 1)
+        other.reset(seed=seed + 500)
+        g = b.game
+        g.uuv, g.route, g.route_list = other.game.uuv, other.game.route.copy(), list(other.game.route_list)
+        assert (g.uuv.x, g.uuv.y) != (a.game.uuv.x, a.game.uuv.y)
+        team = make_team("greedy", a)
+        team.reset()
+        while a.agents and b.agents and not (a.game.detected or b.game.detected):
+            assert all(np.array_equal(obs_a[k], obs_b[k]) for k in a.agents)
+            assert np.array_equal(a.state(), b.state())
+            actions, _ = team.predict(obs_a)
+            obs_a, rew_a, *_ = a.step(actions)
+            obs_b, rew_b, *_ = b.step(actions)
+            if not (a.game.detected or b.game.detected):
+                assert rew_a == rew_b
+            steps += 1
+            reports += bool(a.game.reports) and not a.game.detected
+    assert steps > 400 and reports > 0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -140,3 +141,24 @@ def test_rehearsal_heads_where_the_helicopter_lays_the_plans_buoys():
     plan.buoys = [(52.0, 20.0)]
     reh = PlanTeam.from_plan(env, plan).rehearsal
     assert len(reh.buoys) == 1 and math.hypot(reh.buoys[0][0] - 52.0, reh.buoys[0][1] - 20.0) <= 2.0
+
+
+@pytest.mark.parametrize("mode, holds", [("surveillance", True), ("interception", True), ("countermeasures", False)])
+def test_a_buoys_report_ends_the_plan_only_where_it_can_be_true(mode, holds):
+    """Where success is a localization a buoy's true detection ends the episode, so a buoy's report in one that goes
+    on is false and the plan holds; in countermeasures (success: a kill) it may be true, and greedy takes over. A
+    camera's report ends the plan in every mode."""
+    from uavsearch.teams.plan import SearchPlan
+
+    env = uavsearch.parallel_env(mode, 1)
+    sc = env.scenario
+    plan = SearchPlan(sc.name, sc.level, np.zeros((sc.n_uavs, 10), np.int64), [], {})
+    team = PlanTeam.from_plan(env, plan)
+    env.reset(seed=10000)
+    team.reset()
+    pic = env.picture()
+    team.plan(dataclasses.replace(pic, reports=(("buoy", -1, 50.0, 25.0),)))
+    assert team.handed_over is not holds
+    team.reset()
+    team.plan(dataclasses.replace(pic, reports=(("camera", 0, 50.0, 25.0),)))
+    assert team.handed_over

@@ -3,26 +3,26 @@
 Until its first report the Red team's picture is the same in every episode, so the best play up to then is one
 fixed plan (see :mod:`uavsearch.teams.plan`). This tool improves a plan by local search on a score computed over
 ``particles`` UUVs drawn by the game's own generator (``world.new_game`` on seeds from 300,000,000: disjoint from the
-evaluation episodes 0..199, the tuning episodes from 10,000 and the training seeds) and moved by the game's own
-``uuv_step``. What the score conditions on: the scenario (the prior, the routes, the sensors' footprints and pd),
-never an episode's truth.
+evaluation episodes 0..199, the tuning episodes from 10,000 and the training seeds). What the score conditions on:
+the scenario (the prior, the routes, the sensors' footprints and pd, the UUV's evasion rule), never an episode's truth.
 
 The score of a plan is exact over the sensors' draws (no sampling noise, so one plan can be compared with the next
 on the same particles): a particle is found at a step with probability 1 - prod (1 - pd) over the looks whose
-footprint holds its cell (``sensors.in_footprint``'s rule, the game's ``r2_cells``). Two things the particles leave
-out, and how the score stands in for them:
+footprint holds its cell (``sensors.in_footprint``'s rule, the game's ``r2_cells``).
 
-- *Evasion.* A particle moves on its route whatever the Red units do. In the game a UUV that hears a unit (within
-  ``uuv.detect_radius_km``) runs for minutes and is no longer where its route puts it: after the first step a
-  particle could hear a unit, its later looks count ``alpha`` times their log-miss (``alpha`` = 1: evasion
-  ignored; 0: an evading UUV is never found). Measured on tuning episodes (docs/results.md) a plan made with
-  ``alpha`` 1 plays below greedy: it passes close to the UUV without finding it, and evasion takes it away.
+- *Evasion.* Each particle is moved by the game's own UUV (``evasion.uuv_tracks``, the compiled ``move`` that the
+  game's ``uuv_step`` calls) against the plan's Red units: it hears them and evades exactly as the game's UUV would,
+  since until the first report the units fly the plan whatever the episode. ``--alpha A`` instead keeps the particles
+  on their routes and counts their looks after they could first hear a unit ``A`` times (the earlier score: 1 is
+  evasion ignored, 0 an evading UUV never found); the plan shipped before the exact score was made with 0.7.
+- *False alarms* are left out: a false report ends the plan (16.8% of the shipped plan's episodes; with every pfa
+  set to zero the plan plays 73.8% against 72.2% on the same 1,000 tuning episodes).
 - *Localization.* Success needs a buoy on the UUV: a buoy's detection counts 1, a UAV's first detection at minute
   tau counts 1 until 2/3 of T_max, then falls linearly to 0.1 at T_max (the helicopter needs minutes to reach a
   contact; greedy's detections that it failed to localize came after minute 18 of 30).
 
-The search starts from a team's path with no report (``--start greedy``: the greedy team's, with 2 search buoys;
-``sweep``; ``rollout``: the planner's, horizon 40; or a plan file),
+The search starts from a team's path with no report (``--start greedy``, ``sweep`` or ``rollout``, the planner's
+with horizon 40, each with ``--search-buoys`` search buoys, 2 by default; or a plan file),
 and tries, one at a time, a heading changed, two swapped, a detour (a turn now and its undoing a few steps later), a
 stretch of headings reordered (same end point), or a buoy's point moved; it keeps a change that raises the score.
 A held-out set of as many particles (seeds from 300,100,000) shows whether the search has overfitted its particles.
@@ -37,32 +37,70 @@ import argparse
 import math
 import sys
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import yaml
+from numba import njit
 
 PARTICLE_SEED, HELD_OUT_SEED = 300_000_000, 300_100_000
 STARTS = ("greedy", "sweep", "rollout")  # teams whose path (with no report) can start the search
 
 
-def particles(m, n: int, first_seed: int = PARTICLE_SEED) -> tuple[np.ndarray, np.ndarray]:
-    """``n`` UUVs of the game's own generator (episode seeds ``first_seed ..``), moved on their routes with no Red
-    unit heard: their cells (n, steps, 2) int and positions (n, steps, 2) km after each step's move."""
+class Particles(NamedTuple):
+    """UUVs of the game's own generator, before their first step: :class:`~uavsearch.game.evasion.UUVState` fields
+    (n, 8), routes (n, k, 2) km with ``n_waypoints`` (n,) rows used, and ``quiet`` (n, T_max steps, 8): their states
+    after each step with no Red unit heard (what ``evasion.uuv_tracks`` copies until a particle hears one)."""
+
+    starts: np.ndarray
+    routes: np.ndarray
+    n_waypoints: np.ndarray
+    quiet: np.ndarray
+
+    def take(self, rows) -> Particles:
+        """The particles of ``rows`` (a slice or an index array)."""
+        return Particles(self.starts[rows], self.routes[rows], self.n_waypoints[rows], self.quiet[rows])
+
+
+def particles(m, n: int, first_seed: int = PARTICLE_SEED) -> Particles:
+    """``n`` UUVs of the game's own generator (``world.new_game`` on episode seeds ``first_seed ..``, as
+    ``env.reset(seed=...)`` draws them)."""
     from gymnasium.utils import seeding
 
-    from uavsearch.game import sensors, world
-    from uavsearch.game.evasion import uuv_step
+    from uavsearch.game import world
 
-    sc, steps = m.sc, m.n_steps
-    cells, xy = np.empty((n, steps, 2), np.int64), np.empty((n, steps, 2))
-    for q in range(n):
-        g = world.new_game(m, seeding.np_random(first_seed + q)[0])  # env.reset(seed=...)'s generator
-        u = g.uuv
-        for t in range(steps):
-            u = uuv_step(u, g.route_list, [], t * sc.step_min, *m.uuv_params)
-            cells[q, t] = sensors.cell_of(u.x, u.y, sc.cell_km, m.nx, m.ny)
-            xy[q, t] = u.x, u.y
-    return cells, xy
+    games = [world.new_game(m, seeding.np_random(first_seed + q)[0]) for q in range(n)]
+    k = max(len(g.route) for g in games)
+    starts, routes = np.empty((n, 8)), np.zeros((n, k, 2))
+    n_waypoints = np.array([len(g.route) for g in games], np.int64)
+    for q, g in enumerate(games):
+        starts[q] = [float(v) for v in g.uuv]
+        routes[q, :len(g.route)] = g.route
+    return Particles(starts, routes, n_waypoints, _moved(m, starts, routes, n_waypoints, np.zeros((m.n_steps, 0, 2)),
+                                                         np.zeros((0, m.n_steps, 8)), True)[3])
+
+
+def _moved(m, starts, routes, n_waypoints, red, quiet, keep_states=False):
+    from uavsearch.game.evasion import uuv_tracks
+
+    return uuv_tracks(starts, routes, n_waypoints, red, 0.0, *m.uuv_params, m.sc.cell_km, m.nx, m.ny, quiet,
+                      keep_states)
+
+
+def tracks(m, parts: Particles, red_xy: np.ndarray, react: bool = True):
+    """The particles moved by the game's own UUV (``evasion.uuv_tracks``: the one implementation of its motion)
+    against the Red units at ``red_xy`` (steps, units, 2) km after each step's move; ``react`` False: on their routes,
+    as if no unit were heard. Returns cells (n, steps, 2), positions (n, steps, 2) km, and whether each heard a unit
+    at each step (n, steps)."""
+    sc = m.sc
+    red = np.ascontiguousarray(red_xy, dtype=np.float64)
+    steps = red.shape[0]
+    cells, xy, heard, _ = _moved(m, parts.starts, parts.routes, parts.n_waypoints, red if react else red[:, :0],
+                                 np.ascontiguousarray(parts.quiet[:, :steps]))
+    if not react:  # a unit within hearing range of the UUV on its route after the step's move (alpha's rule)
+        d = xy[:, :, None, :] - red[None]
+        heard = ((d[..., 0] ** 2 + d[..., 1] ** 2) <= sc.uuv.detect_radius_km ** 2).any(2)
+    return cells, xy, heard
 
 
 def localization_credit(sc, steps: int) -> np.ndarray:
@@ -72,40 +110,53 @@ def localization_credit(sc, steps: int) -> np.ndarray:
     return np.where(tau <= knee, 1.0, 1.0 - 0.9 * (tau - knee) / (sc.t_max_min - knee))
 
 
-def score(m, parts: tuple[np.ndarray, np.ndarray], reh, alpha: float = 0.5) -> tuple[float, float]:
-    """(score, P(detected)) of a rehearsed plan (:func:`uavsearch.teams.plan.rehearse`) over ``parts``
-    (:func:`particles`), exact over the sensors' draws; ``alpha`` weighs the looks after a particle could first
-    hear a Red unit (see the module's docstring). P(detected) is the plain chance of a detection within the plan,
-    with ``alpha`` as given."""
-    cells, xy = parts
+@njit(cache=True)
+def _values(cells, weight, uav_cells, cam_r2, cam_log, mad_r2, mad_log, buoy_pts, n_buoys, buoy_r2, buoy_log, credit):
+    """Per particle, the score's value and P(detected): a look holding the particle's cell (the game's footprint
+    rule, squared distance in cells <= r2) multiplies its miss by (1 - pd), ``weight`` times in the log."""
+    n, steps = cells.shape[0], cells.shape[1]
+    value, found = np.zeros(n), np.zeros(n)
+    for q in range(n):
+        before, v = 1.0, 0.0
+        for t in range(steps):
+            i, j = cells[q, t, 0], cells[q, t, 1]
+            lu, lb = 0.0, 0.0
+            for k in range(uav_cells.shape[1]):
+                d2 = (i - uav_cells[t, k, 0]) ** 2 + (j - uav_cells[t, k, 1]) ** 2
+                if d2 <= cam_r2:
+                    lu += cam_log
+                if d2 <= mad_r2:  # the MAD is on throughout a plan
+                    lu += mad_log
+            for b in range(n_buoys[t]):
+                if (i - buoy_pts[t, b, 0]) ** 2 + (j - buoy_pts[t, b, 1]) ** 2 <= buoy_r2:
+                    lb += buoy_log
+            miss_u, miss_b = math.exp(weight[q, t] * lu), math.exp(weight[q, t] * lb)
+            v += before * ((1.0 - miss_b) + miss_b * (1.0 - miss_u) * credit[t])
+            before *= miss_u * miss_b
+        value[q], found[q] = v, 1.0 - before
+    return value, found
+
+
+def score(m, parts: Particles, reh, alpha: float | None = None) -> tuple[float, float]:
+    """(score, P(detected)) of a rehearsed plan (:func:`uavsearch.teams.plan.rehearse`) over ``parts``, exact over
+    the sensors' draws. ``alpha`` None: every particle evades the plan's Red units as the game's UUV does (exact);
+    a number: the particles keep to their routes and their looks after the first step they could hear a unit count
+    ``alpha`` times (see the module's docstring). P(detected) is the chance of a detection within the plan."""
     steps = reh.uav_cells.shape[0]
-    cells, xy = cells[:, :steps], xy[:, :steps]
-    d = xy[:, :, None, :] - reh.red_xy[None]
-    heard = ((d[..., 0] ** 2 + d[..., 1] ** 2) <= m.sc.uuv.detect_radius_km ** 2).any(2)
-    after = (np.cumsum(heard, axis=1) - heard) > 0  # the steps after the first one heard
-    log_uav = np.zeros(cells.shape[:2])
-    for k in range(m.n_uavs):
-        dd = cells - reh.uav_cells[None, :, k]
-        d2 = dd[..., 0] ** 2 + dd[..., 1] ** 2
-        for fp in (m.camera, m.mad):  # the MAD is on throughout a plan
-            log_uav += np.where(d2 <= fp.r2_cells, math.log1p(-fp.pd), 0.0)
-    log_buoy = np.zeros(cells.shape[:2])
-    most = max(len(b) for b in reh.buoy_cells)
-    if most:
-        pts = np.full((steps, most, 2), -10**6, np.int64)
-        for t, b in enumerate(reh.buoy_cells):
-            pts[t, :len(b)] = b
-        for q in range(most):
-            dd = cells - pts[None, :, q]
-            log_buoy += np.where(dd[..., 0] ** 2 + dd[..., 1] ** 2 <= m.buoy.r2_cells, math.log1p(-m.buoy.pd), 0.0)
-    if m.sc.uuv.evasion:
-        log_uav, log_buoy = np.where(after, alpha * log_uav, log_uav), np.where(after, alpha * log_buoy, log_buoy)
-    total = log_uav + log_buoy
-    before = np.exp(np.cumsum(total, axis=1) - total)  # P(not found before the step)
-    miss_buoy, miss_uav = np.exp(log_buoy), np.exp(log_uav)
-    credit = localization_credit(m.sc, steps)
-    value = (before * ((1.0 - miss_buoy) + miss_buoy * (1.0 - miss_uav) * credit[None])).sum(1)
-    return float(value.mean()), float((1.0 - np.exp(total.sum(1))).mean())
+    exact = alpha is None or not m.sc.uuv.evasion
+    cells, _, heard = tracks(m, parts, reh.red_xy[:steps], react=exact)
+    weight = np.ones(cells.shape[:2])
+    if not exact:
+        after = (np.cumsum(heard, axis=1) - heard) > 0  # the steps after the first one heard
+        weight[after] = alpha
+    n_buoys = np.array([len(b) for b in reh.buoy_cells], np.int64)
+    pts = np.zeros((steps, max(1, int(n_buoys.max(initial=0))), 2), np.int64)
+    for t, b in enumerate(reh.buoy_cells):
+        pts[t, :len(b)] = b
+    value, found = _values(cells, weight, np.ascontiguousarray(reh.uav_cells, np.int64), m.camera.r2_cells,
+                           math.log1p(-m.camera.pd), m.mad.r2_cells, math.log1p(-m.mad.pd), pts, n_buoys,
+                           m.buoy.r2_cells, math.log1p(-m.buoy.pd), localization_credit(m.sc, steps))
+    return float(value.mean()), float(found.mean())
 
 
 def _move(plan, rng: np.random.Generator, sc):
@@ -134,8 +185,9 @@ def _move(plan, rng: np.random.Generator, sc):
     return SearchPlan(plan.scenario, plan.level, h, [tuple(b) for b in buoys], dict(plan.made_by))
 
 
-def start_plan(env, start: str):
-    """The search's first plan: a plan file, or the path of team ``start`` (greedy with 2 search buoys, sweep)."""
+def start_plan(env, start: str, search_buoys: int = 2):
+    """The search's first plan: a plan file, or the path of team ``start`` (greedy, sweep or the rollout planner
+    with ``search_buoys`` search buoys; the planner with horizon 40)."""
     from uavsearch.teams import make_team
     from uavsearch.teams.plan import SearchPlan, load_plan, rehearse
 
@@ -150,14 +202,13 @@ def start_plan(env, start: str):
         sim = copy.deepcopy(env)
         sim.reset(seed=0)
         sim.game = known_copy(sim.model, sim.game)
-        reh = rehearse(sim.model, make_team("rollout", sim, horizon=40, search_buoys=2), game=sim.game)
-        return SearchPlan(sc.name, sc.level, reh.headings, reh.buoys[:2], {"start": start})
-    kwargs = {"search_buoys": 2} if start in ("greedy", "sweep") else {}
-    reh = rehearse(env.model, make_team(start, env, **kwargs))
+        reh = rehearse(sim.model, make_team("rollout", sim, horizon=40, search_buoys=search_buoys), game=sim.game)
+        return SearchPlan(sc.name, sc.level, reh.headings, reh.buoys[:search_buoys], {"start": start})
+    reh = rehearse(env.model, make_team(start, env, search_buoys=search_buoys))
     return SearchPlan(sc.name, sc.level, reh.headings, reh.buoys, {"start": start})
 
 
-def optimize(env, plan, parts, iterations: int, alpha: float = 0.5, seed: int = 0, held_out=None,
+def optimize(env, plan, parts, iterations: int, alpha: float | None = None, seed: int = 0, held_out=None,
              progress: bool = True, on_best=None):
     """Local search from ``plan`` (see the module's docstring); returns (best plan, its score, log lines).
     ``on_best(plan, score)`` is called whenever the best improves (to save it)."""
@@ -207,10 +258,13 @@ def main(argv: list[str] | None = None) -> int:
     add_scenario_arguments(p)
     p.add_argument("--particles", type=positive_int, default=10000, help="UUVs the score averages over")
     p.add_argument("--iterations", type=positive_int, default=3000, help="changes tried")
-    p.add_argument("--alpha", type=bounded_float(0.0, 1.0), default=0.5,
-                   help="weight of the looks after a particle could hear a Red unit (evasion; 1: ignored)")
-    p.add_argument("--start", default="greedy", help=f"the first plan: the path of {', '.join(STARTS)} (greedy and "
-                   "sweep with 2 search buoys, rollout with horizon 40 and 2) with no report, or a plan file (.yml)")
+    p.add_argument("--alpha", type=bounded_float(0.0, 1.0), default=None,
+                   help="instead of the exact evasion: particles keep to their routes and their looks after they "
+                        "could hear a Red unit count alpha times (1: evasion ignored)")
+    p.add_argument("--start", default="greedy", help=f"the first plan: the path of {', '.join(STARTS)} (rollout with "
+                   "horizon 40) with no report, or a plan file (.yml)")
+    p.add_argument("--search-buoys", type=int, default=2,
+                   help="search buoys of the --start team (not for a plan file)")
     p.add_argument("--seed", type=seed_int, default=0, help="seeds the search's changes")
     p.add_argument("--out", type=plan_file, default="out/openloop/plan.yml", help="the plan file to write")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -222,15 +276,21 @@ def main(argv: list[str] | None = None) -> int:
         env = SearchParallelEnv(sc)
         if not args.start.endswith((".yml", ".yaml")) and args.start not in STARTS:
             raise ValueError(f"--start: {args.start!r}; allowed: {', '.join(STARTS)} or a plan file (.yml)")
-        plan = start_plan(env, args.start)
+        most = sc.helicopter.sonar_buoys if sc.n_helicopters else 0
+        if not 0 <= args.search_buoys <= most:
+            raise ValueError(f"--search-buoys: {args.search_buoys}; allowed: 0 to {most} (the helicopter's buoys)")
+        plan = start_plan(env, args.start, args.search_buoys)
     except (ConfigError, OSError, ValueError) as err:
         return fail(p.prog, err)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     parts = particles(env.model, args.particles)
     held = particles(env.model, args.particles, HELD_OUT_SEED)
-    made = {"tool": "python -m uavsearch.experiments.openloop", "start": args.start, "particles": args.particles,
-            "iterations": args.iterations, "alpha": args.alpha, "seed": args.seed,
+    made = {"tool": "python -m uavsearch.experiments.openloop", "start": args.start,
+            **({} if args.start.endswith((".yml", ".yaml")) else {"search_buoys": args.search_buoys}),
+            "particles": args.particles,
+            "iterations": args.iterations, "evasion": "exact" if args.alpha is None else f"alpha {args.alpha:g}",
+            "seed": args.seed,
             "particle_seeds": f"{PARTICLE_SEED}..", "held_out_seeds": f"{HELD_OUT_SEED}.."}
 
     def save(p, s):

@@ -307,7 +307,7 @@ def new_game(m: Model, rng: np.random.Generator) -> Game:
     uuv = UUVState(x0, y0, math.atan2(route_list[0][1] - y0, route_list[0][0] - x0), 0, -math.inf, 0.0, 0.0, 0)
     # The cue is cue_age old: the UUV has been on its way that long before the team arrives.
     for k in range(int(round(sc.cue_age_min / sc.step_min))):
-        uuv = uuv_step(uuv, route_list, [], k * sc.step_min, sc.step_min, sc.uuv.speed_kmh, sc.uuv.evasion_speed_kmh,
+        uuv = uuv_step(uuv, route, [], k * sc.step_min, sc.step_min, sc.uuv.speed_kmh, sc.uuv.evasion_speed_kmh,
                        False, 0.0, sc.uuv.evasion_radius_km, 0.0, w, h)
     nh = sc.n_helicopters
     if not m.start_arrays:  # every game's Red team starts the same: built once per model, copied
@@ -588,8 +588,8 @@ def advance(m: Model, g: Game, orders: np.ndarray, rng: np.random.Generator) -> 
     overrides, alive_bits, mad_bits, store_bits, fuel_left = _fly_units(
         g.units, g.cells, orders, g.headings, g.stores, g.work_steps, g.work_burn, g.work_hits, g.work_spent,
         *m.fly_args)
-    pos = g.units.tolist()  # [x km, y km, fuel] per unit: Python floats for the UUV and the reports
-    u = g.uuv = uuv_step(g.uuv, g.route_list, pos, t_min, *m.uuv_params)
+    pos = g.units.tolist()  # [x km, y km, fuel] per unit: Python floats for the reports
+    u = g.uuv = uuv_step(g.uuv, g.route, g.units, t_min, *m.uuv_params)
     was_neutralized, was_localized, was_detected = g.neutralized, g.localized, g.detected
     if store_bits:
         _helicopter_stores(m, g, pos, store_bits, orders, t_min, rng)

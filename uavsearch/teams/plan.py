@@ -7,7 +7,9 @@ helicopter's search buoys, that can be found offline (``python -m uavsearch.expe
 no cost. False alarms are the exception: a report, true or false, ends the plan, and from then on the greedy team
 plays (with as many search buoys as the plan lays, so that it lays no more than the plan's), or with
 ``after: rollout`` the rollout planner on that greedy team (:mod:`uavsearch.teams.rollout`, about 1 s an episode
-where the plan costs what greedy costs).
+where the plan costs what greedy costs). A buoy's report does not end the plan where success is a localization
+(surveillance, interception): a buoy's true detection would have ended the episode, so a report seen while it goes
+on is false.
 
 A plan file (YAML, :func:`load_plan`) holds the scenario it was made for, ``headings`` (one list of heading indices
 per UAV, one per step, up to T_max), ``buoys`` (search buoys' points, km, in the order the first helicopter lays
@@ -53,7 +55,8 @@ class SearchPlan:
 
     def to_yaml(self) -> dict:
         return {"scenario": self.scenario, "level": int(self.level), "headings": self.headings.tolist(),
-                "buoys": [[round(float(x), 4), round(float(y), 4)] for x, y in self.buoys], "made_by": self.made_by}
+                # in full: where the helicopter drops a buoy (within a step of its point) can turn on the last digits
+                "buoys": [[float(x), float(y)] for x, y in self.buoys], "made_by": self.made_by}
 
 
 def check_plan(plan: SearchPlan, sc, where: str = "plan") -> SearchPlan:
@@ -215,7 +218,10 @@ class PlanTeam(Team):
 
     def plan(self, pic) -> list:
         sc = self.env.scenario
-        self.handed_over = self.handed_over or bool(pic.reports)
+        # Where a buoy's true detection ends the mission (success is a localization), a buoy's report in an episode
+        # that goes on is a false alarm, whatever the belief makes of it: the plan holds.
+        known_false = ("buoy",) if sc.mode != "countermeasures" else ()
+        self.handed_over = self.handed_over or any(r[0] not in known_false for r in pic.reports)
         t = int(round(pic.t_min / sc.step_min))
         h = self.plan_.headings
         if self.handed_over or t >= h.shape[1]:
