@@ -19,7 +19,9 @@ footprint holds its cell (``sensors.in_footprint``'s rule, the game's ``r2_cells
   set to zero the plan plays 73.8% against 72.2% on the same 1,000 tuning episodes).
 - *Localization.* Success needs a buoy on the UUV: a buoy's detection counts 1, a UAV's first detection at minute
   tau counts 1 until 2/3 of T_max, then falls linearly to 0.1 at T_max (the helicopter needs minutes to reach a
-  contact; greedy's detections that it failed to localize came after minute 18 of 30).
+  contact; greedy's detections that it failed to localize came after minute 18 of 30), whatever buoys are left for
+  it. This is surveillance's success; in interception (the protected point) and countermeasures (a kill) the score
+  is a detection score only, and P(detected) the plan's exact chance of a detection.
 
 The search starts from a team's path with no report (``--start greedy``, ``sweep`` or ``rollout``, the planner's
 with horizon 40, each with ``--search-buoys`` search buoys, 2 by default; or a plan file),
