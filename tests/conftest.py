@@ -78,6 +78,5 @@ def with_truth_moved(env):
 
     moved = copy.deepcopy(env)
     moved.game.uuv = moved.game.uuv._replace(x=3.0, y=47.0, heading=2.0)
-    moved.game.route_list = [[90.0, 5.0]]
-    moved.game.route = np.array(moved.game.route_list)
+    moved.game.route = np.array([[90.0, 5.0]])
     return moved

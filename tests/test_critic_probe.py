@@ -158,8 +158,7 @@ def _move_truth_under(env, unit: int) -> None:
     x, y = g.red_xy[unit]
     g.uuv = g.uuv._replace(x=x, y=y, heading=2.0, waypoint=1, evade_until_min=50.0, threat_x=x, threat_y=y,
                            direction=1)
-    g.route_list = [[x + 1.0, y], [x + 2.0, y + 1.0], [x + 3.0, y]]
-    g.route = np.array(g.route_list)
+    g.route = np.array([[x + 1.0, y], [x + 2.0, y + 1.0], [x + 3.0, y]])
 
 
 @pytest.mark.parametrize("keep_truth", [False, True])

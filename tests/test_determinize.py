@@ -44,8 +44,7 @@ def _move_the_truth(g: world.Game) -> None:
     """Another true UUV: elsewhere, on another route, evading, already found."""
     g.uuv = g.uuv._replace(x=g.uuv.x + 7.3, y=g.uuv.y - 4.1, heading=1.0, waypoint=1, evade_until_min=99.0,
                            threat_x=12.0, threat_y=13.0, direction=-1)
-    g.route_list = [[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]]
-    g.route = np.array(g.route_list)
+    g.route = np.array([[1.0, 2.0], [3.0, 4.0], [5.0, 6.0]])
     g.detected, g.localized, g.first_detection_min = True, True, 1.5
 
 
@@ -117,15 +116,16 @@ def test_the_drawn_route_brings_the_uuv_to_the_drawn_position(mode):
     checked = 0
     for _ in range(30):
         d = determinize(m, g, rng)
-        assert d.route.shape == (len(d.route_list), 2)
-        if any(x in (0.0, sc.width_km) or y in (0.0, sc.height_km) for x, y in d.route_list):
+        route = d.route.tolist()
+        assert d.route.shape == (len(route), 2)
+        if any(x in (0.0, sc.width_km) or y in (0.0, sc.height_km) for x, y in route):
             continue  # clipped at the edge: the start is no longer the first waypoint minus its offset
         checked += 1
         # the starts the route's first waypoint allows, one per route of the scenario that rebuilds this route
-        starts = [(d.route_list[0][0] - r[0][0], d.route_list[0][1] - r[0][1]) for r in sc.uuv.routes]
-        starts = [p for p, r in zip(starts, sc.uuv.routes) if np.allclose(_route_from(sc, *p, r), d.route_list)]
+        starts = [(route[0][0] - r[0][0], route[0][1] - r[0][1]) for r in sc.uuv.routes]
+        starts = [p for p, r in zip(starts, sc.uuv.routes) if np.allclose(_route_from(sc, *p, r), route)]
         assert starts, "the route is one of the scenario's, moved to a start"
-        replays = [_replay(sc, x0, y0, d.route_list, k0 + g.t, k0)[0] for x0, y0 in starts]
+        replays = [_replay(sc, x0, y0, route, k0 + g.t, k0)[0] for x0, y0 in starts]
         assert any(math.hypot(s.x - d.uuv.x, s.y - d.uuv.y) <= 0.05 and s.waypoint == d.uuv.waypoint
                    for s in replays)
     assert checked >= 15

@@ -530,7 +530,7 @@ def test_before_a_true_detection_the_team_sees_nothing_of_the_uuv():
         other = uavsearch.parallel_env("surveillance", 1)
         other.reset(seed=seed + 500)
         g = b.game
-        g.uuv, g.route, g.route_list = other.game.uuv, other.game.route.copy(), list(other.game.route_list)
+        g.uuv, g.route = other.game.uuv, other.game.route.copy()
         assert (g.uuv.x, g.uuv.y) != (a.game.uuv.x, a.game.uuv.y)
         team = make_team("greedy", a)
         team.reset()

@@ -38,7 +38,7 @@ def test_sweep_team_flies_its_lanes_with_the_mad_on_until_a_report_then_plays_gr
     env.reset(seed=0)
     team.reset()
     env.game.uuv = env.game.uuv._replace(x=99.0, y=49.0)  # nothing is ever reported
-    env.game.route_list = [[99.0, 49.0]]
+    env.game.route = np.array([[99.0, 49.0]])
     start = env.game.red_pos[:2].copy()
     for _ in range(20):
         orders = team.plan(env.picture())

@@ -123,7 +123,7 @@ def _play_far_from_the_uuv(env, team):
     obs, _ = env.reset(seed=0)
     team.reset()
     env.game.uuv = env.game.uuv._replace(x=99.0, y=49.0)
-    env.game.route_list = [[99.0, 49.0]]
+    env.game.route = np.array([[99.0, 49.0]])
     while env.agents:
         actions, _ = team.predict(obs)
         obs, *_ = env.step(actions)

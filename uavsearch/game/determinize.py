@@ -39,7 +39,7 @@ from uavsearch.game.evasion import UUVState, choose_direction, evasion_heading, 
 from uavsearch.game.world import Game, Model, _clip
 
 # Game fields that hold, or follow from, the UUV's true state: never read by determinize
-HIDDEN = frozenset({"uuv", "route", "route_list", "detected", "localized", "neutralized", "failed",
+HIDDEN = frozenset({"uuv", "route", "detected", "localized", "neutralized", "failed",
                     "first_detection_min", "completion_min"})
 
 
@@ -61,7 +61,7 @@ def determinize(m: Model, g: Game, rng: np.random.Generator, red_track=None) -> 
     if red_track is None:
         red_track = [((g.t - 1) * sc.step_min, g.red_xy)] if g.t > 0 else []
     state = _evasion_state(m, g, state, red_track)
-    return Game(**known, uuv=state, route=np.array(route, dtype=np.float64).reshape(-1, 2), route_list=route,
+    return Game(**known, uuv=state, route=np.array(route, dtype=np.float64).reshape(-1, 2),
                 detected=False, localized=False, neutralized=False, failed=False, first_detection_min=math.nan,
                 completion_min=math.nan)
 

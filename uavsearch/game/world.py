@@ -204,7 +204,6 @@ class Game:
     completion_min: float = math.nan
     reports: list = field(default_factory=list)  # this step's sensor reports: (kind, unit index, x km, y km)
     pooled_buf: np.ndarray | None = None  # working space of the knowledge context: the pooled belief, zero border
-    route_list: list = field(default_factory=list)  # ``route`` as [x, y] km lists (Python floats index cheaply)
     # the units' state (the compiled kernels' arrays), and the kernels' outputs
     cells: np.ndarray | None = None  # (n, 2) int64, the units' cells
     units: np.ndarray | None = None  # (n, 3) float64, x km, y km, fuel (fraction of a tank)
@@ -328,7 +327,6 @@ def new_game(m: Model, rng: np.random.Generator) -> Game:
         pheromone_stored=np.zeros(shape, dtype=np.float64),
         pooled_buf=np.zeros((m.ctx_shape[0] + 2 * (m.ctx_cells // 2), m.ctx_shape[1] + 2 * (m.ctx_cells // 2)),
                             dtype=np.float32),
-        route_list=route_list,
         cells=start["cells"].copy(), units=start["units"].copy(), headings=start["headings"].copy(),
         stores=start["stores"].copy(),
         buoy_cells=np.zeros((m.max_buoys, 2), dtype=np.int64), work_cover=np.zeros(n), work_explore=np.zeros(n),

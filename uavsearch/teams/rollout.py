@@ -68,8 +68,7 @@ def known_copy(m: world.Model, g: world.Game) -> world.Game:
     route and the events that follow from them are not read: :data:`~uavsearch.game.determinize.HIDDEN`)."""
     known = {f.name: copy.deepcopy(getattr(g, f.name)) for f in dataclasses.fields(world.Game) if f.name not in HIDDEN}
     x, y = m.sc.width_km / 2.0, m.sc.height_km / 2.0
-    return world.Game(**known, uuv=UUVState(x, y, 0.0, 0, -math.inf, 0.0, 0.0, 0), route=np.array([[x, y]]),
-                      route_list=[[x, y]])
+    return world.Game(**known, uuv=UUVState(x, y, 0.0, 0, -math.inf, 0.0, 0.0, 0), route=np.array([[x, y]]))
 
 
 class RolloutTeam(Team):
