@@ -21,6 +21,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from uavsearch.game.sensors import cell_of
+
 
 class UUVState(NamedTuple):
     x: float  # km
@@ -151,7 +153,6 @@ def uuv_tracks(starts, routes, n_waypoints, red_xy, t0_min: float, dt_min: float
     cells, xy = np.empty((n, steps, 2), np.int64), np.empty((n, steps, 2))
     states = np.empty((n if keep_states else 0, steps, 8))
     heard = np.zeros((n, steps), np.bool_)
-    r2 = detect_radius_km * detect_radius_km
     copy = quiet.shape[0] == n
     for q in range(n):
         x, y, heading, until, cx, cy = starts[q, 0], starts[q, 1], starts[q, 2], starts[q, 4], starts[q, 5], starts[q, 6]
@@ -160,9 +161,7 @@ def uuv_tracks(starts, routes, n_waypoints, red_xy, t0_min: float, dt_min: float
         on_quiet = copy
         for t in range(steps):
             red = red_xy[t]
-            for k in range(red.shape[0]):
-                if (red[k, 0] - x) ** 2 + (red[k, 1] - y) ** 2 <= r2:
-                    heard[q, t] = True
+            heard[q, t] = nearest_threat(x, y, red, detect_radius_km) >= 0
             if on_quiet and not (heard[q, t] and evasion):
                 row = quiet[q, t]
                 x, y, heading, waypoint, until, cx, cy, direction = (row[0], row[1], row[2], int(row[3]), row[4],
@@ -173,8 +172,7 @@ def uuv_tracks(starts, routes, n_waypoints, red_xy, t0_min: float, dt_min: float
                     x, y, heading, waypoint, until, cx, cy, direction, route, red, t0_min + t * dt_min, dt_min,
                     speed_kmh, evasion_speed_kmh, evasion, detect_radius_km, evasion_radius_km, evasion_duration_min,
                     width_km, height_km)
-            i, j = int(x / cell_km), int(y / cell_km)
-            cells[q, t, 0], cells[q, t, 1] = (i if i < nx else nx - 1), (j if j < ny else ny - 1)
+            cells[q, t, 0], cells[q, t, 1] = cell_of(x, y, cell_km, nx, ny)
             xy[q, t, 0], xy[q, t, 1] = x, y
             if keep_states:
                 states[q, t, 0], states[q, t, 1], states[q, t, 2], states[q, t, 3] = x, y, heading, waypoint

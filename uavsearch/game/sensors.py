@@ -85,6 +85,7 @@ def combine(a: Footprint, b: Footprint) -> Footprint:
                      float("nan"), float("nan"))
 
 
+@njit(cache=True)
 def cell_of(x_km: float, y_km: float, cell_km: float, nx: int, ny: int) -> tuple[int, int]:
     """Grid cell (i, j) holding a position; positions on the far edge belong to the last cell."""
     i, j = int(x_km / cell_km), int(y_km / cell_km)
