@@ -81,6 +81,35 @@ def test_search_raises_the_score_on_its_particles():
     assert not np.array_equal(best.headings, plan.headings) or best.buoys != plan.buoys
 
 
+def test_annealing_walks_through_worse_plans_and_returns_the_best_it_saw(monkeypatch):
+    """With a temperature far above any change's effect every change is kept, worse ones too, so each change starts
+    from the last one; a plain search starts every change from the best plan. Both return the best plan seen."""
+    env = uavsearch.parallel_env("surveillance", 1)
+    plan = openloop.start_plan(env, "greedy")
+    parts = openloop.particles(env.model, 200)
+    move = openloop._move
+
+    def run(temperature):
+        starts = []
+
+        def recorded(p, rng, sc):
+            starts.append(p)
+            return move(p, rng, sc)
+
+        monkeypatch.setattr(openloop, "_move", recorded)
+        best, best_score, _ = openloop.optimize(env, plan, parts, 30, progress=False, temperature=temperature)
+        scores = [openloop.score(env.model, parts, PlanTeam.from_plan(env, p).rehearsal)[0] for p in starts]
+        return starts, scores, best, best_score
+
+    starts, scores, best, best_score = run(1.0)
+    assert all(a is not b for a, b in zip(starts, starts[1:]))  # every change kept
+    assert any(b < a - 1e-9 for a, b in zip(scores, scores[1:]))  # worse ones among them
+    assert best_score == pytest.approx(openloop.score(env.model, parts, PlanTeam.from_plan(env, best).rehearsal)[0])
+    assert best_score >= max(scores) - 1e-12
+    plain = run(0.0)[1]
+    assert plain == sorted(plain)  # a plain search starts only from better plans
+
+
 def test_cli_writes_a_plan_the_team_plays(tmp_path):
     """The plan file holds the plan the search scored: reloaded, it scores what the file says (a buoy's drop step
     can turn on a point's last digits, so a rounded file would play another plan)."""

@@ -135,6 +135,18 @@ def test_no_shipped_plan_for_a_scenario_is_a_clear_error():
         make_team("plan", env)
 
 
+def test_a_shipped_plan_by_name_is_its_file_and_an_unknown_name_lists_the_shipped_ones():
+    from uavsearch.teams.plan import PLANS
+
+    env = uavsearch.parallel_env("surveillance", 1)
+    by_name = make_team("plan", env, path="surveillance-1-4buoys").plan_
+    by_file = load_plan(PLANS / "surveillance-1-4buoys.yml", env.scenario)
+    assert np.array_equal(by_name.headings, by_file.headings) and by_name.buoys == by_file.buoys
+    assert len(by_name.buoys) == 4
+    with pytest.raises(ValueError, match="shipped: surveillance-1, surveillance-1-4buoys"):
+        make_team("plan", env, path="surveillance-9")
+
+
 def test_rehearsal_heads_where_the_helicopter_lays_the_plans_buoys():
     env = uavsearch.parallel_env("surveillance", 1)
     plan = start_plan(env, "greedy")

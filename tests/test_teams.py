@@ -7,7 +7,7 @@ import pytest
 
 import uavsearch
 from uavsearch import evaluation
-from uavsearch.teams import TEAMS, GreedyTeam, RuleTeam, make_team
+from uavsearch.teams import TEAMS, GreedyTeam, HelicopterRules, RuleTeam, make_team
 from uavsearch.teams.rule import lawnmower
 
 from conftest import small_overrides
@@ -146,3 +146,79 @@ def test_greedy_search_buoys_lays_that_many_before_any_contact_and_spreads_them(
 def test_greedy_search_buoys_out_of_range_names_the_field():
     with pytest.raises(ValueError, match="search_buoys"):
         GreedyTeam(uavsearch.parallel_env("surveillance", 1), search_buoys=7)
+
+
+def test_greedy_helicopter_waits_by_the_uav_nearest_the_belief_centre():
+    """With no concentrated contact and its search buoys laid, the helicopter heads for the belief's centre of mass
+    (``centre``) or for the UAV nearest that centre (``uav``): here the centre is north-east of it, that UAV south-east. The plan team's helicopter does the same once
+    the plan's search buoys are laid."""
+    import dataclasses
+
+    from uavsearch.game.motion import heading_towards
+
+    env = uavsearch.parallel_env("surveillance", 1)
+    sc = env.scenario
+    env.reset(seed=0)
+    pic = env.picture()
+    belief = np.zeros_like(pic.belief)
+    belief[55:75, 25:45] = 1.0 / 400.0  # centre (65, 35) km; no 5 x 5 box holds theta_deploy's 0.25
+    pos = pic.red_pos.copy()
+    pos[0], pos[1], pos[2] = (20.0, 45.0), (65.0, 10.0), (50.0, 25.0)  # UAV 1 is the one nearer the centre
+    pic = dataclasses.replace(pic, belief=belief, red_pos=pos)
+    to_centre, to_uav = heading_towards(15.0, 10.0, sc.n_headings), heading_towards(15.0, -15.0, sc.n_headings)
+    assert to_centre != to_uav
+    assert GreedyTeam(env).plan(pic)[2][0] == to_centre
+    assert GreedyTeam(env, helicopter_waits="uav").plan(pic)[2][0] == to_uav
+    laid = dataclasses.replace(pic, buoys_left=np.array([sc.helicopter.sonar_buoys - 2]))  # the plan's 2 are out
+    assert make_team("plan", env, helicopter_waits="uav").plan(laid)[2][0] == to_uav
+    assert make_team("plan", env).plan(laid)[2][0] == to_centre
+
+
+@pytest.mark.parametrize("name", ["greedy", "plan", "rollout"])
+def test_helicopter_waits_out_of_range_names_the_field_and_the_values(name):
+    with pytest.raises(ValueError, match="helicopter_waits.*centre, uav"):
+        make_team(name, uavsearch.parallel_env("surveillance", 1), helicopter_waits="datum")
+
+
+def test_cover_drop_lands_the_buoy_over_the_contact_not_a_step_past_it():
+    """A contact on the 9 cells around (60.5, 25.5) km, the helicopter 0.5 km west of it. Algorithm 2's rule drops
+    now, and the helicopter, which always flies a full step, lands the buoy 1.8 km east, over 0.8 of the contact's
+    belief. ``buoy_drop="cover"`` holds the buoy, since no landing point of this move holds nine tenths of what one
+    of the next does, and drops one move later over all of it."""
+    import dataclasses
+
+    from uavsearch.teams.base import _under_buoy
+
+    env = uavsearch.parallel_env("surveillance", 1)
+    sc, m = env.scenario, env.model
+    env.reset(seed=0)
+    belief = np.zeros((sc.nx, sc.ny))
+    belief[59:62, 24:27] = 0.1
+    belief[60, 25] = 0.2  # the peak
+    step = sc.helicopter.speed_kmh * sc.step_min / 60.0
+
+    def at(x, y):
+        pos = env.picture().red_pos.copy()
+        pos[2] = (x, y)
+        return dataclasses.replace(env.picture(), belief=belief.astype(np.float32), red_pos=pos)
+
+    def landing(x, y, heading):
+        return x + step * m.vectors[heading, 0], y + step * m.vectors[heading, 1]
+
+    def watched(x, y):
+        return _under_buoy(belief, x, y, m.buoy.r2_cells, sc.cell_km)
+
+    heading, (_, deploy) = HelicopterRules(env).order(at(60.0, 25.5), 2, (0.0, 0.0))
+    assert deploy and watched(*landing(60.0, 25.5, heading)) == pytest.approx(0.8)
+    cover = HelicopterRules(env, buoy_drop="cover")
+    heading, (_, deploy) = cover.order(at(60.0, 25.5), 2, (0.0, 0.0))
+    assert not deploy
+    x, y = landing(60.0, 25.5, heading)
+    heading, (_, deploy) = cover.order(at(x, y), 2, (0.0, 0.0))
+    assert deploy and watched(*landing(x, y, heading)) == pytest.approx(1.0)
+
+
+@pytest.mark.parametrize("name", ["greedy", "plan", "rollout"])
+def test_buoy_drop_out_of_range_names_the_field_and_the_values(name):
+    with pytest.raises(ValueError, match="buoy_drop.*peak, cover"):
+        make_team(name, uavsearch.parallel_env("surveillance", 1), buoy_drop="datum")

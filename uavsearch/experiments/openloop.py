@@ -26,7 +26,8 @@ footprint holds its cell (``sensors.in_footprint``'s rule, the game's ``r2_cells
 The search starts from a team's path with no report (``--start greedy``, ``sweep`` or ``rollout``, the planner's
 with horizon 40, each with ``--search-buoys`` search buoys, 2 by default; or a plan file),
 and tries, one at a time, a heading changed, two swapped, a detour (a turn now and its undoing a few steps later), a
-stretch of headings reordered (same end point), or a buoy's point moved; it keeps a change that raises the score.
+stretch of headings reordered (same end point), or a buoy's point moved; it keeps a change that raises the score
+(``--temperature T``: simulated annealing, which also keeps a worse one with probability exp(-d / T), T falling to 0).
 A held-out set of as many particles (seeds from 300,100,000) shows whether the search has overfitted its particles.
 
     python -m uavsearch.experiments.openloop --scenario surveillance --level 1 --start greedy --alpha 0.7 \
@@ -211,9 +212,11 @@ def start_plan(env, start: str, search_buoys: int = 2):
 
 
 def optimize(env, plan, parts, iterations: int, alpha: float | None = None, seed: int = 0, held_out=None,
-             progress: bool = True, on_best=None):
+             progress: bool = True, on_best=None, temperature: float = 0.0):
     """Local search from ``plan`` (see the module's docstring); returns (best plan, its score, log lines).
-    ``on_best(plan, score)`` is called whenever the best improves (to save it)."""
+    ``on_best(plan, score)`` is called whenever the best improves (to save it). ``temperature`` > 0: simulated
+    annealing, a change that lowers the score by d is kept with probability exp(-d / T), T falling linearly from
+    ``temperature`` (score units) to 0 over the iterations; the best plan seen is returned."""
     from tqdm.auto import tqdm
 
     from uavsearch.teams.plan import PlanTeam
@@ -224,13 +227,18 @@ def optimize(env, plan, parts, iterations: int, alpha: float | None = None, seed
         return score(m, on, PlanTeam.from_plan(env, p).rehearsal, alpha)
 
     best, (best_score, _) = plan, value(plan)
+    current, current_score = best, best_score
     log = []
     with tqdm(total=iterations, desc="openloop", unit="it", disable=not progress) as bar:
         for it in range(1, iterations + 1):
-            trial = _move(best, rng, sc)
+            trial = _move(current, rng, sc)
             s, _ = value(trial)
-            if s > best_score + 1e-12:
-                best, best_score = trial, s
+            t = temperature * (1.0 - (it - 1) / iterations)
+            # the acceptance draw only when annealing: a plain search's changes stay those of the same seed
+            if s > current_score + 1e-12 or (t > 0.0 and rng.random() < math.exp((s - current_score) / t)):
+                current, current_score = trial, s
+            if current_score > best_score + 1e-12:
+                best, best_score = current, current_score
                 if on_best is not None:
                     on_best(best, best_score)
             bar.update(1)
@@ -267,6 +275,9 @@ def main(argv: list[str] | None = None) -> int:
                    "horizon 40) with no report, or a plan file (.yml)")
     p.add_argument("--search-buoys", type=int, default=2,
                    help="search buoys of the --start team (not for a plan file)")
+    p.add_argument("--temperature", type=bounded_float(0.0, 1.0), default=0.0,
+                   help="simulated annealing's first temperature (score units, falling linearly to 0; 0: keep only "
+                        "changes that raise the score)")
     p.add_argument("--seed", type=seed_int, default=0, help="seeds the search's changes")
     p.add_argument("--out", type=plan_file, default="out/openloop/plan.yml", help="the plan file to write")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -293,6 +304,7 @@ def main(argv: list[str] | None = None) -> int:
             "particles": args.particles,
             "iterations": args.iterations, "evasion": "exact" if args.alpha is None else f"alpha {args.alpha:g}",
             "seed": args.seed,
+            **({"temperature": args.temperature} if args.temperature else {}),
             "particle_seeds": f"{PARTICLE_SEED}..", "held_out_seeds": f"{HELD_OUT_SEED}.."}
 
     def save(p, s):
@@ -306,7 +318,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"start ({args.start}): score {first[0]:.4f} (P detected {first[1]:.4f}); held out {first_held[0]:.4f}")
     save(plan, first[0])
     best, best_score, log = optimize(env, plan, parts, args.iterations, args.alpha, args.seed, held,
-                                     not args.no_progress, save)
+                                     not args.no_progress, save, args.temperature)
     save(best, best_score)
     for it, s, hs, hd in log:
         print(f"iteration {it}: score {s:.4f}; held out {hs:.4f} (P detected {hd:.4f})")

@@ -5,7 +5,9 @@ the belief mass its sensors would cover from c times their detection probability
 one step (so a UAV already over good ground stays on it). UAVs choose in turn; ground within
 ``claim_radius_km`` of a teammate's chosen cell is left to that teammate. The MAD is on while the ground under the
 UAV holds more than ``mad_mass`` of the belief. The helicopter follows :class:`HelicopterRules` and otherwise waits at
-the belief's centre of mass.
+the belief's centre of mass, or with ``helicopter_waits="uav"`` over the UAV nearest that centre, so that it is
+minutes closer to the contact when that UAV finds the UUV; with ``buoy_drop="cover"`` it drops a localization buoy
+where it lands over the most belief (:class:`HelicopterRules`). Both are measured in docs/results.md.
 
 The map work is one compiled kernel (:func:`uav_targets`); its arithmetic is numpy's (the same sums in the same
 order, numpy's ``hypot``), so the orders are those of the numpy code it replaced.
@@ -21,7 +23,7 @@ from numba import njit
 from uavsearch.game import belief as bf
 from uavsearch.game.motion import heading_towards
 from uavsearch.game.sensors import disk_mask
-from uavsearch.teams.base import HelicopterRules, Team
+from uavsearch.teams.base import BUOY_DROPS, HelicopterRules, Team
 
 # Relative margin on a squared distance within which the exact hypot decides (hypot and a square root differ by a
 # few ulps, 1e-16 relative): outside it the cheap bound gives the same answer.
@@ -188,12 +190,21 @@ def uav_targets(belief, mask, pd: float, cx, cy, red_pos, n_uavs: int, speed_km_
     return bf.pairwise_sum(wx, 0, wx.size) / total, bf.pairwise_sum(wy, 0, wy.size) / total
 
 
+HELICOPTER_WAITS = ("centre", "uav")  # where the helicopter waits for a contact (GreedyTeam's helicopter_waits)
+
+
 class GreedyTeam(Team):
     name = "greedy"
 
     def __init__(self, env, seed=None, claim_radius_km: float | None = None, mad_mass: float = 1e-3,
-                 search_buoys: int = 0):
+                 search_buoys: int = 0, helicopter_waits: str = "centre", buoy_drop: str = "peak"):
         sc = env.unwrapped.scenario if hasattr(env, "unwrapped") else env.scenario
+        if helicopter_waits not in HELICOPTER_WAITS:
+            raise ValueError(f"greedy helicopter_waits must be one of: {', '.join(HELICOPTER_WAITS)}; got "
+                             f"{helicopter_waits!r}")
+        if buoy_drop not in BUOY_DROPS:
+            raise ValueError(f"greedy buoy_drop must be one of: {', '.join(BUOY_DROPS)}; got {buoy_drop!r}")
+        self.helicopter_waits, self.buoy_drop = helicopter_waits, buoy_drop
         if int(search_buoys) != search_buoys or not 0 <= search_buoys <= sc.helicopter.sonar_buoys:
             raise ValueError(f"greedy search_buoys must be a whole number in [0, {sc.helicopter.sonar_buoys}] (the "
                              f"helicopter's buoys), got {search_buoys!r}")
@@ -213,7 +224,7 @@ class GreedyTeam(Team):
         super().__init__(env, seed)
 
     def reset(self) -> None:
-        self.heli = HelicopterRules(self.env)
+        self.heli = HelicopterRules(self.env, buoy_drop=self.buoy_drop)
         # a planner's choice of where the helicopter's next search buoy goes: unit -> (x km, y km, buoys left when
         # chosen); it lapses once that buoy is laid (RolloutTeam's helicopter candidates)
         self.next_buoy: dict = {}
@@ -245,7 +256,11 @@ class GreedyTeam(Team):
                     self._buoy_target(pic, k)
                 orders.append(self.heli.order(pic, k, target, drop_at_loiter=True))
             else:
-                orders.append(self.heli.order(pic, k, (float(centre[0]), float(centre[1]))))
+                wait = (float(centre[0]), float(centre[1]))
+                if self.helicopter_waits == "uav":  # by the UAV nearest the centre: the likelier finder
+                    near = min(range(nu), key=lambda q: (pos[q][0] - wait[0]) ** 2 + (pos[q][1] - wait[1]) ** 2)
+                    wait = (pos[near][0], pos[near][1])
+                orders.append(self.heli.order(pic, k, wait))
         return orders
 
     def _buoy_target(self, pic, unit: int) -> tuple[float, float]:

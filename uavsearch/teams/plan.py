@@ -153,13 +153,17 @@ def rehearse(m: world.Model, team: Team, steps: int | None = None, game: world.G
 class PlanTeam(Team):
     """Play a search plan until the first report, then the greedy team (see the module's docstring).
 
-    :param path: the plan file (YAML) made for this scenario and level; empty: the plan shipped for it
+    :param path: the plan file (YAML) made for this scenario and level, or the name of a shipped plan
+        (``uavsearch/teams/plans/<name>.yml``: ``surveillance-1-4buoys``); empty: the plan shipped for it
         (``uavsearch/teams/plans/<scenario>-<level>.yml``)
     :param claim_radius_km, mad_mass: the greedy team's (see :class:`GreedyTeam`); its ``search_buoys`` is the
         number of the plan's buoys
     :param after: who plays after the first report: ``greedy``, or ``rollout`` (the rollout planner on that
         greedy team, with ``horizon`` steps; its other parameters its defaults)
     :param horizon: the rollout planner's horizon (steps), with ``after: rollout``
+    :param helicopter_waits: where the helicopter waits once its search buoys are laid, the greedy team's
+        (``centre`` of the belief's mass, or by the ``uav`` nearest it); ``buoy_drop`` where it drops a
+        localization buoy (``peak``, or where it lands over the most belief: ``cover``)
 
     Off the plan's path (a learner's state that a teacher labels), each UAV heads for the first point of its planned
     path it can still reach in time, so that it rejoins the plan.
@@ -168,12 +172,17 @@ class PlanTeam(Team):
     name = "plan"
 
     def __init__(self, env, seed=None, path: str = "", claim_radius_km: float | None = None, mad_mass: float = 1e-3,
-                 after: str = "greedy", horizon: int = 40):
+                 after: str = "greedy", horizon: int = 40, helicopter_waits: str = "centre", buoy_drop: str = "peak"):
         sc = (env.unwrapped if hasattr(env, "unwrapped") else env).scenario
         if not isinstance(path, str):
             raise ValueError(f"plan path must be a plan file (YAML), got {path!r}")
         if after not in AFTER:
             raise ValueError(f"plan after must be one of: {', '.join(AFTER)}; got {after!r}")
+        if path and not path.endswith((".yml", ".yaml")):  # a shipped plan by name
+            if not (PLANS / f"{path}.yml").is_file():
+                have = ", ".join(sorted(p.stem for p in PLANS.glob("*.yml"))) or "none"
+                raise ValueError(f"plan path: {path!r} is neither a plan file (.yml) nor a shipped plan; shipped: {have}")
+            path = str(PLANS / f"{path}.yml")
         if not path:  # the shipped plan of this scenario, if there is one
             shipped = PLANS / f"{sc.name}-{sc.level}.yml"
             if not shipped.is_file():
@@ -181,20 +190,24 @@ class PlanTeam(Team):
                 raise ValueError(f"plan path: no plan ships for {sc.name} level {sc.level} (shipped: {have}); make "
                                  f"one with python -m uavsearch.experiments.openloop and pass path=FILE")
             path = str(shipped)
-        self._setup(env, seed, load_plan(path, sc), claim_radius_km, mad_mass, after, horizon)
+        self._setup(env, seed, load_plan(path, sc), claim_radius_km, mad_mass, after, horizon, helicopter_waits,
+                    buoy_drop)
 
     @classmethod
     def from_plan(cls, env, plan: SearchPlan, seed=None, claim_radius_km: float | None = None,
-                  mad_mass: float = 1e-3, after: str = "greedy", horizon: int = 40) -> PlanTeam:
+                  mad_mass: float = 1e-3, after: str = "greedy", horizon: int = 40,
+                  helicopter_waits: str = "centre", buoy_drop: str = "peak") -> PlanTeam:
         """The team of a plan held in memory (checked against ``env``'s scenario)."""
         team = cls.__new__(cls)
         team._setup(env, seed, check_plan(plan, (env.unwrapped if hasattr(env, "unwrapped") else env).scenario),
-                    claim_radius_km, mad_mass, after, horizon)
+                    claim_radius_km, mad_mass, after, horizon, helicopter_waits, buoy_drop)
         return team
 
-    def _setup(self, env, seed, plan: SearchPlan, claim_radius_km, mad_mass, after="greedy", horizon=40) -> None:
+    def _setup(self, env, seed, plan: SearchPlan, claim_radius_km, mad_mass, after="greedy", horizon=40,
+               helicopter_waits="centre", buoy_drop="peak") -> None:
         self.plan_ = plan
-        greedy_kw = {"claim_radius_km": claim_radius_km, "mad_mass": mad_mass, "search_buoys": len(plan.buoys)}
+        greedy_kw = {"claim_radius_km": claim_radius_km, "mad_mass": mad_mass, "search_buoys": len(plan.buoys),
+                     "helicopter_waits": helicopter_waits, "buoy_drop": buoy_drop}
         if after == "rollout":  # the planner's base is the greedy team that keeps the helicopter's memory
             from uavsearch.teams.rollout import RolloutTeam
 
