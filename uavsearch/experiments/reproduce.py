@@ -64,6 +64,10 @@ ROLLOUT_DISTILL = DISTILL[:1] + ("distill.teacher=rollout", "distill.teacher_kwa
 PLAN_KEEP = ("critic_observes=privileged", "distill.teacher=plan", "distill.rounds=4", "distill.episodes=80",
              "distill.value_timesteps=150000", "learning_rate=0.0001", "ent_coef=0.0", "clip_range=0.1",
              "action_mode=discrete", "distill.keep=1.0")
+# the same with the 4-search-buoy plan, its helicopter dropping where its buoy lands over the most belief and waiting
+# by a UAV (docs/results.md, "localizing with fewer buoys")
+PLAN4_KEEP = PLAN_KEEP[:2] + ("distill.teacher_kwargs={path: surveillance-1-4buoys, helicopter_waits: uav, "
+                              "buoy_drop: cover}",) + PLAN_KEEP[2:]
 # Table 8's learned rows, in order: every algorithm of train.py --algo, then the best learned teams so far. A new row
 # is a new line here.
 LEARNERS: tuple[Learner, ...] = (
@@ -81,8 +85,11 @@ LEARNERS: tuple[Learner, ...] = (
     # the same held recipe, the open-loop plan (uavsearch/teams/plans/surveillance-1.yml) as the teacher
     Learner("mappo-plan-keep", "mappo", "MAPPO (privileged value, discrete), the open-loop plan distilled, then PPO "
             "held to it", PLAN_KEEP, family="on", timesteps=2_000_000),
+    Learner("mappo-plan4-keep", "mappo", "MAPPO (privileged value, discrete), the 4-buoy plan (uav, cover) distilled, "
+            "then PPO held to it", PLAN4_KEEP, family="on", timesteps=2_000_000),
 )
-BEST = "mappo-rollout-keep"  # the best learned team so far on surveillance level 1 (README, Results)
+# the best learned team so far on surveillance level 1 over 5,000 tuning episodes (README, Results)
+BEST = "mappo-plan4-keep"
 # The same recipe with greedy with 2 search buoys as the teacher: the best learned team on interception (2M
 # agent-steps) and countermeasures (4M) level 1 (docs/results.md, "Per-mode students")
 GREEDY2_DISTILL = DISTILL[:2] + ("distill.teacher_kwargs={search_buoys: 2}",) + DISTILL[2:]
