@@ -86,8 +86,8 @@ class HelicopterRules:
 
     ``buoy_drop="cover"`` (not the paper's) changes where the localization buoy falls: the helicopter always flies a
     full step, so a buoy dropped "within a step of the peak" lands up to a step (1.8 km at level 1) beyond it, and
-    the peak is one cell of a footprint the UUV may be anywhere in. Instead, of the points it can land on after
-    this move, it drops on the one whose buoy watches the most belief, if that holds at least ``theta_cover`` and
+    the peak is one cell of a footprint the UUV may be anywhere in. Instead, once the peak is within three steps, of
+    the points it can land on after this move it drops on the one whose buoy watches the most belief, if that holds at least ``theta_cover`` and
     no point one move later holds more than a tenth more; otherwise it flies towards that better point. The
     belief already carries the misses of the buoys laid, so a new buoy is not dropped on ground one watches.
     """
