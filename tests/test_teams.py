@@ -206,7 +206,7 @@ def test_cover_drop_lands_the_buoy_over_the_contact_not_a_step_past_it():
         return x + step * m.vectors[heading, 0], y + step * m.vectors[heading, 1]
 
     def watched(x, y):
-        return _under_buoy(belief, x, y, m.buoy.r2_cells, sc.cell_km)
+        return _under_buoy(belief, x, y, m.buoy.mask, sc.cell_km)
 
     heading, (_, deploy) = HelicopterRules(env).order(at(60.0, 25.5), 2, (0.0, 0.0))
     assert deploy and watched(*landing(60.0, 25.5, heading)) == pytest.approx(0.8)

@@ -13,43 +13,42 @@ import numpy as np
 from numba import njit
 
 from uavsearch.game.belief import box_sum
-from uavsearch.game.motion import heading_towards
+from uavsearch.game.motion import clamp, heading_towards
+from uavsearch.game.sensors import cell_of
 from uavsearch.parallel import SearchParallelEnv, TeamPicture
 
 BUOY_DROPS = ("peak", "cover")  # the helicopter's rule for a localization buoy (HelicopterRules' buoy_drop)
 
 
 @njit(cache=True)
-def _under_buoy(belief, x: float, y: float, r2_cells: float, cell_km: float) -> float:
-    """The belief mass a buoy dropped at (x, y) km would watch: the cells within the game's footprint rule of its
-    cell (squared distance in cells <= ``r2_cells``)."""
+def _under_buoy(belief, x: float, y: float, mask, cell_km: float) -> float:
+    """The belief mass a buoy dropped at (x, y) km would watch: ``mask`` (the buoy's footprint box) centred on its
+    cell."""
     nx, ny = belief.shape
-    ci, cj = min(int(x / cell_km), nx - 1), min(int(y / cell_km), ny - 1)
-    r = int(math.sqrt(r2_cells))
+    ci, cj = cell_of(x, y, cell_km, nx, ny)
+    half = mask.shape[0] // 2
     total = 0.0
-    for i in range(max(0, ci - r), min(nx, ci + r + 1)):
-        for j in range(max(0, cj - r), min(ny, cj + r + 1)):
-            if (i - ci) ** 2 + (j - cj) ** 2 <= r2_cells:
+    for i in range(max(0, ci - half), min(nx, ci + half + 1)):
+        for j in range(max(0, cj - half), min(ny, cj + half + 1)):
+            if mask[i - ci + half, j - cj + half]:
                 total += belief[i, j]
     return total
 
 
 @njit(cache=True)
-def landing_masses(belief, x: float, y: float, vectors, step_km: float, width: float, height: float,
-                   r2_cells: float, cell_km: float):
+def landing_masses(belief, x: float, y: float, vectors, step_km: float, width: float, height: float, mask,
+                   cell_km: float):
     """For each heading, the belief mass under a buoy dropped where the helicopter lands after that move (a unit
-    always flies its full step: it drops where it ends the step, not where it starts), and the best such mass one
-    move later. Returns two (N_h,) arrays."""
+    always flies its full step, clamped to the sea as :func:`motion.move` does: it drops where it ends the step, not
+    where it starts), and the best such mass one move later. Returns two (N_h,) arrays."""
     n = vectors.shape[0]
     now, later = np.zeros(n), np.zeros(n)
     for a in range(n):
-        x1 = min(max(x + step_km * vectors[a, 0], 0.0), width)
-        y1 = min(max(y + step_km * vectors[a, 1], 0.0), height)
-        now[a] = _under_buoy(belief, x1, y1, r2_cells, cell_km)
+        x1, y1 = clamp(x + vectors[a, 0] * step_km, width), clamp(y + vectors[a, 1] * step_km, height)
+        now[a] = _under_buoy(belief, x1, y1, mask, cell_km)
         for b in range(n):
-            x2 = min(max(x1 + step_km * vectors[b, 0], 0.0), width)
-            y2 = min(max(y1 + step_km * vectors[b, 1], 0.0), height)
-            later[a] = max(later[a], _under_buoy(belief, x2, y2, r2_cells, cell_km))
+            x2, y2 = clamp(x1 + vectors[b, 0] * step_km, width), clamp(y1 + vectors[b, 1] * step_km, height)
+            later[a] = max(later[a], _under_buoy(belief, x2, y2, mask, cell_km))
     return now, later
 
 
@@ -87,9 +86,10 @@ class HelicopterRules:
     ``buoy_drop="cover"`` (not the paper's) changes where the localization buoy falls: the helicopter always flies a
     full step, so a buoy dropped "within a step of the peak" lands up to a step (1.8 km at level 1) beyond it, and
     the peak is one cell of a footprint the UUV may be anywhere in. Instead, once the peak is within three steps, of
-    the points it can land on after this move it drops on the one whose buoy watches the most belief, if that holds at least ``theta_cover`` and
-    no point one move later holds more than a tenth more; otherwise it flies towards that better point. The
-    belief already carries the misses of the buoys laid, so a new buoy is not dropped on ground one watches.
+    the points it can land on after this move it drops on the one whose buoy watches the most belief, if that holds
+    at least ``theta_cover`` and no point one move later holds more than a tenth more; otherwise it flies towards
+    that better point. The belief already carries the misses of the buoys laid, so a new buoy is not dropped on
+    ground one watches.
     """
 
     def __init__(self, env: SearchParallelEnv, theta_deploy: float = 0.25, theta_release: float = 0.4,
@@ -147,15 +147,15 @@ class HelicopterRules:
             covered = len(pic.buoys) and np.min(np.hypot(pic.buoys[:, 0] - px, pic.buoys[:, 1] - py)) <= (
                 0.5 * sc.helicopter.buoy.radius_km)
             step_km = sc.helicopter.speed_kmh * sc.step_min / 60.0
-            if not covered and pic.buoys_left[h] > 0 and d <= max(step_km, sc.cell_km):
-                deploy = True
             if self.buoy_drop == "cover" and pic.buoys_left[h] > 0 and d <= 3.0 * step_km:
                 m = self.env.model
-                now, later = landing_masses(np.ascontiguousarray(belief, dtype=np.float64), x, y, m.vectors,
-                                            step_km, sc.width_km, sc.height_km, m.buoy.r2_cells, sc.cell_km)
+                now, later = landing_masses(np.ascontiguousarray(belief), x, y, m.vectors, step_km, sc.width_km,
+                                            sc.height_km, m.buoy.mask, sc.cell_km)
                 best_now, best_later = int(np.argmax(now)), int(np.argmax(later))
                 deploy = bool(now[best_now] >= self.theta_cover and now[best_now] >= 0.9 * later[best_later])
                 cover_heading = best_now if deploy else best_later
+            elif not covered and pic.buoys_left[h] > 0 and d <= max(step_km, sc.cell_km):
+                deploy = True
             fire_mass = self._mass(belief, pi, pj, max(sc.helicopter.weapon_sigma_km, sc.cell_km))
             # fire on a fresh contact only: after a miss, wait for a buoy to report again before the next release
             contact = (pic.t_min - self.last_contact_min <= self.contact_memory_min

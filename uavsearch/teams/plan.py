@@ -38,6 +38,11 @@ PLANS = Path(__file__).parent / "plans"  # shipped plans, <scenario>-<level>.yml
 AFTER = ("greedy", "rollout")  # who plays after the first report
 
 
+def shipped_plans() -> str:
+    """The names of the shipped plans (``path=NAME``), comma separated; ``none`` if there are none."""
+    return ", ".join(sorted(p.stem for p in PLANS.glob("*.yml"))) or "none"
+
+
 @dataclass
 class SearchPlan:
     """An open-loop search plan for one scenario and level (see the module's docstring).
@@ -180,34 +185,31 @@ class PlanTeam(Team):
             raise ValueError(f"plan after must be one of: {', '.join(AFTER)}; got {after!r}")
         if path and not path.endswith((".yml", ".yaml")):  # a shipped plan by name
             if not (PLANS / f"{path}.yml").is_file():
-                have = ", ".join(sorted(p.stem for p in PLANS.glob("*.yml"))) or "none"
-                raise ValueError(f"plan path: {path!r} is neither a plan file (.yml) nor a shipped plan; shipped: {have}")
+                raise ValueError(f"plan path: {path!r} is neither a plan file (.yml) nor a shipped plan; shipped: "
+                                 f"{shipped_plans()}")
             path = str(PLANS / f"{path}.yml")
         if not path:  # the shipped plan of this scenario, if there is one
             shipped = PLANS / f"{sc.name}-{sc.level}.yml"
             if not shipped.is_file():
-                have = ", ".join(sorted(p.stem for p in PLANS.glob("*.yml"))) or "none"
-                raise ValueError(f"plan path: no plan ships for {sc.name} level {sc.level} (shipped: {have}); make "
-                                 f"one with python -m uavsearch.experiments.openloop and pass path=FILE")
+                raise ValueError(f"plan path: no plan ships for {sc.name} level {sc.level} (shipped: "
+                                 f"{shipped_plans()}); make one with python -m uavsearch.experiments.openloop and pass path=FILE")
             path = str(shipped)
-        self._setup(env, seed, load_plan(path, sc), claim_radius_km, mad_mass, after, horizon, helicopter_waits,
-                    buoy_drop)
+        self._setup(env, seed, load_plan(path, sc), after, horizon, claim_radius_km=claim_radius_km,
+                    mad_mass=mad_mass, helicopter_waits=helicopter_waits, buoy_drop=buoy_drop)
 
     @classmethod
-    def from_plan(cls, env, plan: SearchPlan, seed=None, claim_radius_km: float | None = None,
-                  mad_mass: float = 1e-3, after: str = "greedy", horizon: int = 40,
-                  helicopter_waits: str = "centre", buoy_drop: str = "peak") -> PlanTeam:
-        """The team of a plan held in memory (checked against ``env``'s scenario)."""
+    def from_plan(cls, env, plan: SearchPlan, seed=None, after: str = "greedy", horizon: int = 40,
+                  **greedy_kw) -> PlanTeam:
+        """The team of a plan held in memory (checked against ``env``'s scenario); ``greedy_kw``: the greedy
+        team's ``claim_radius_km``, ``mad_mass``, ``helicopter_waits``, ``buoy_drop``, as for the constructor."""
         team = cls.__new__(cls)
         team._setup(env, seed, check_plan(plan, (env.unwrapped if hasattr(env, "unwrapped") else env).scenario),
-                    claim_radius_km, mad_mass, after, horizon, helicopter_waits, buoy_drop)
+                    after, horizon, **greedy_kw)
         return team
 
-    def _setup(self, env, seed, plan: SearchPlan, claim_radius_km, mad_mass, after="greedy", horizon=40,
-               helicopter_waits="centre", buoy_drop="peak") -> None:
+    def _setup(self, env, seed, plan: SearchPlan, after: str = "greedy", horizon: int = 40, **greedy_kw) -> None:
         self.plan_ = plan
-        greedy_kw = {"claim_radius_km": claim_radius_km, "mad_mass": mad_mass, "search_buoys": len(plan.buoys),
-                     "helicopter_waits": helicopter_waits, "buoy_drop": buoy_drop}
+        greedy_kw["search_buoys"] = len(plan.buoys)
         if after == "rollout":  # the planner's base is the greedy team that keeps the helicopter's memory
             from uavsearch.teams.rollout import RolloutTeam
 
