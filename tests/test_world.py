@@ -125,3 +125,68 @@ def test_a_cloned_env_mid_episode_plays_on_like_the_original(clone):
         for agent in env.possible_agents:
             assert np.array_equal(a[0][agent], b[0][agent]) and a[1][agent] == b[1][agent]
         np.testing.assert_array_equal(env.game.belief(env.model), twin.game.belief(twin.model))
+
+
+def _reports_env(**kw):
+    return uavsearch.parallel_env("surveillance", 1, action_mode="discrete", obs_reports=True, **kw)
+
+
+def test_report_columns_sit_after_the_context_and_change_nothing_else():
+    on, off = _reports_env(), uavsearch.parallel_env("surveillance", 1, action_mode="discrete")
+    assert on.observation_space("uav_0").shape[0] == off.observation_space("uav_0").shape[0] + world.REPORTS_DIM
+    a, _ = on.reset(seed=3)
+    b, _ = off.reset(seed=3)
+    cut = 3 + 11 * 11 + 5 * 5 + 4
+    for agent in on.agents:
+        np.testing.assert_array_equal(a[agent][:cut], b[agent][:cut])
+        np.testing.assert_array_equal(a[agent][cut:cut + world.REPORTS_DIM], np.zeros(world.REPORTS_DIM))
+        np.testing.assert_array_equal(a[agent][cut + world.REPORTS_DIM:], b[agent][cut:])
+
+
+def test_report_columns_remember_a_uavs_first_report_and_a_buoys_latest():
+    """A camera that always reports: its column reads 1 from the first step on, and the time since its first report
+    grows one step at a time; the buoy columns stay 0 until a buoy (one that always reports) is laid."""
+    env = _reports_env(uav={"camera": {"pfa": 1.0}}, helicopter={"buoy": {"pfa": 1.0}})
+    env.reset(seed=0)
+    n, cut = env.scenario.n_steps, 3 + 11 * 11 + 5 * 5 + 4
+    still = {a: np.array([0, 0] if a.startswith("uav") else [0, 0, 0]) for a in env.agents}
+    for t in range(1, 4):
+        obs, *_ = env.step(still)
+        for agent in env.agents:
+            np.testing.assert_allclose(obs[agent][cut:cut + 4], [1.0, (t - 1) / n, 0.0, 0.0], atol=1e-7)
+    obs, *_ = env.step({**still, "helicopter_0": np.array([0, 0, 1])})  # lay a buoy: it looks this step
+    assert env.game.buoys
+    for agent in env.agents:
+        np.testing.assert_allclose(obs[agent][cut:cut + 4], [1.0, 3 / n, 1.0, 0.0], atol=1e-7)
+
+
+@pytest.mark.parametrize("known_false", [False, True])
+def test_a_buoys_report_known_false_updates_the_belief_as_its_miss(known_false):
+    """Two games on one seed, one with buoys that always report and one with buoys that never do. With
+    ``buoy_reports_known_false`` their beliefs stay the same (a report in an episode that goes on is false, so it is
+    weighed as a miss); with the paper's filter the report is weighed by pd / pfa (0.8 here, against a miss's 0.2),
+    so the ground under the buoys keeps more belief than a miss leaves it. The report itself stays."""
+    beliefs, reports = [], []
+    for pfa in (1.0, 0.0):
+        env = uavsearch.parallel_env("surveillance", 1, action_mode="discrete", helicopter={"buoy": {"pfa": pfa}},
+                                     buoy_reports_known_false=known_false)
+        env.reset(seed=0)
+        still = {a: np.array([0, 0] if a.startswith("uav") else [0, 0, 1]) for a in env.agents}  # lay every step
+        kinds = []
+        for _ in range(3):
+            env.step(still)
+            kinds += [r[0] for r in env.game.reports]
+        assert not env.game.detected and len(env.game.buoys) == 3
+        beliefs.append(env.game.belief(env.model))
+        cell = env.game.buoys[0].cell
+        reports.append(kinds.count("buoy"))
+    assert reports == [6, 0]  # 1 + 2 + 3 looks, every one a report
+    if known_false:
+        np.testing.assert_allclose(beliefs[0], beliefs[1], rtol=1e-5, atol=1e-12)
+    else:
+        assert beliefs[0][cell] > 2 * beliefs[1][cell]
+
+
+def test_buoy_reports_known_false_is_refused_where_a_buoy_does_not_end_the_episode():
+    with pytest.raises(ConfigError, match="buoy_reports_known_false.*countermeasures"):
+        uavsearch.parallel_env("countermeasures", 1, buoy_reports_known_false=True)

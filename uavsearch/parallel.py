@@ -61,6 +61,7 @@ class SearchParallelEnv(ParallelEnv):
     | belief patch | m x m | belief in the m x m cells around the unit / map maximum (row-major, x outer; 0 off the map) |
     | knowledge context | m_c^2 + 4 | ``obs_context_cells`` > 0: see ``uavsearch.game.world.observe`` |
     | advice | 4 | ``obs_advice``: the greedy team's order for the unit, as a continuous action |
+    | reports | 4 | ``obs_reports``: a UAV has reported, time since its first report; the same for a buoy's latest |
     | neighbours | 3 (n - 1) | per other unit: (dx, dy) / d_comm and 1 if within d_comm, else zeros |
     | helicopter: UAV positions | 2 n_uavs | every UAV's x / W, y / H (zeros in UAV rows when shared) |
     | helicopter: B, T | 2 | sonar buoys and torpedoes left, over their starting counts |

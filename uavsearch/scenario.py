@@ -19,7 +19,8 @@ from uavsearch.config import ConfigError, from_dict, merge, read_yaml
 
 MODES = ("surveillance", "interception", "countermeasures")
 # Scenario fields that shape the observation: a trained policy needs them as they were in training
-OBSERVATION_FIELDS = ("obs_patch_cells", "obs_context_cells", "obs_context_block_cells", "peak_radius_km", "obs_advice")
+OBSERVATION_FIELDS = ("obs_patch_cells", "obs_context_cells", "obs_context_block_cells", "peak_radius_km", "obs_advice",
+                      "obs_reports", "buoy_reports_known_false")
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
 
 Prob = {"range": (0.0, 1.0)}
@@ -118,6 +119,11 @@ class Scenario:
     # false: the belief is only the predicted prior, never updated by the sensors' looks (reports still count as
     # events); the ablation of the Bayes update of section 3.4
     belief_update: bool = True
+    # true: a buoy's report updates the belief as a miss (surveillance and interception only). There a buoy's true
+    # detection localizes the UUV and ends the episode, so a buoy's report in an episode that goes on is known to be
+    # false, and the Bayes update given that is the miss's; false (the paper's filter): a report is weighed as
+    # possibly true (pd / pfa), and a false one leaves a peak of belief at the buoy
+    buoy_reports_known_false: bool = False
     reported_course_deg: float | None = None  # the intelligence's course (0 = east, 90 = north) for the belief drift
     cue_age_min: float = field(default=0.0, metadata=NonNegative)  # interception: how old the cue is
     protected_point_km: tuple[float, float] | None = None  # interception: the UUV's objective
@@ -145,6 +151,11 @@ class Scenario:
     # reads every unit's position whatever d_comm_km says: it assumes the team's positions are shared beyond d_comm,
     # as the fused belief assumes the looks are, where the neighbour columns mask units beyond it.
     obs_advice: bool = False
+    # The reports' memory appended to the observation (off by default): whether a UAV (camera or MAD) has reported
+    # in this episode and the time since its first report, and the same for a buoy's latest report, each over T_max.
+    # A report is broadcast to the team, so this is team knowledge; the belief keeps only a blurred trace of it, and a
+    # team that changes its play at a report (the plan team hands over to greedy at a UAV's first) needs it in full.
+    obs_reports: bool = False
     uav: UAVSpec = UAVSpec()
     helicopter: HelicopterSpec = HelicopterSpec()
     uuv: UUVSpec = UUVSpec()
@@ -168,6 +179,9 @@ class Scenario:
                     f"Scenario.{name} = {list(p)} lies outside the sea area; allowed: x in [0, {self.width_km}], "
                     f"y in [0, {self.height_km}]"
                 )
+        if self.buoy_reports_known_false and self.mode == "countermeasures":
+            raise ConfigError("Scenario.buoy_reports_known_false = true is for the modes where a buoy's detection ends "
+                              "the episode; allowed with mode countermeasures: false")
         if self.mode == "interception" and self.protected_point_km is None:
             raise ConfigError("Scenario.protected_point_km is required when mode is 'interception'")
         if not self.uuv.routes or any(len(r) == 0 for r in self.uuv.routes):

@@ -100,7 +100,7 @@ class Model:
         self.sense_args = (self.pad, self.n_uavs, cam.stack, cam.r2_cells, cam.pd, cam.pfa, mad.stack, mad.r2_cells,
                            mad.pd, mad.pfa, both.stack, both.n_cells, cam.n_cells, self.sc.reward.pheromone_deposit,
                            buoy.stack, buoy.r2_cells, buoy.pd, buoy.pfa, self.sc.n_helicopters > 0,
-                           self.sc.belief_update)
+                           self.sc.belief_update, self.sc.buoy_reports_known_false)
         sc, uv, rw = self.sc, self.sc.uuv, self.sc.reward
         # the kernels' scalar arguments as floats (a YAML integer would compile another version of the kernel)
         self.fly_args = (self.step_km, self.vectors, self.burn, self.burn_mad, self.n_uavs, float(sc.width_km),
@@ -126,8 +126,9 @@ def _pooled_context_dim(sc: Scenario) -> int:
 
 def context_dim(sc: Scenario) -> int:
     """Length of the knowledge context in an observation row: the pooled patch and its 4 scalars (none when
-    ``obs_context_cells`` is 0), plus the 4 advice columns when ``obs_advice``."""
-    return _pooled_context_dim(sc) + (ADVICE_DIM if sc.obs_advice else 0)
+    ``obs_context_cells`` is 0), plus the 4 advice columns when ``obs_advice`` and the 4 report columns when
+    ``obs_reports``."""
+    return _pooled_context_dim(sc) + (ADVICE_DIM if sc.obs_advice else 0) + (REPORTS_DIM if sc.obs_reports else 0)
 
 
 def advice_columns(sc: Scenario, shared: bool) -> tuple[int, int]:
@@ -136,6 +137,7 @@ def advice_columns(sc: Scenario, shared: bool) -> tuple[int, int]:
     return start, start + ADVICE_DIM
 
 
+REPORTS_DIM = 4  # a UAV has reported (1 / 0), minutes since its first report; a buoy has, since its latest (/ T_max)
 ADVICE_DIM = 4  # the advised order as a continuous action: cos, sin of the heading, two switches (+-0.5; a UAV's second reads off)
 
 
@@ -203,6 +205,8 @@ class Game:
     first_detection_min: float = math.nan
     completion_min: float = math.nan
     reports: list = field(default_factory=list)  # this step's sensor reports: (kind, unit index, x km, y km)
+    first_uav_report_t: int = -1  # steps elapsed at the first step a UAV (camera or MAD) reported; -1: none yet
+    last_buoy_report_t: int = -1  # the same for the latest step a buoy reported
     pooled_buf: np.ndarray | None = None  # working space of the knowledge context: the pooled belief, zero border
     # the units' state (the compiled kernels' arrays), and the kernels' outputs
     cells: np.ndarray | None = None  # (n, 2) int64, the units' cells
@@ -446,7 +450,7 @@ def _update_belief(buf, spare, stencil, repeats: int, scale: float, alive_bits: 
                    explore, looks, pad: int, n_uavs: int, cam, cam_r2: float, cam_pd: float,
                    cam_pfa: float, mad, mad_r2: float, mad_pd: float, mad_pfa: float, both, both_cells: int,
                    cam_cells: int, amount: float, buoy, buoy_r2: float, buoy_pd: float, buoy_pfa: float,
-                   credit_buoys: bool, update: bool):
+                   credit_buoys: bool, update: bool, buoys_known_false: bool):
     """The belief's step after the units have moved: prediction (``repeats`` sub-steps from ``buf`` into
     ``spare`` and back; the first one's weights carry the last step's normalization ``scale``), every UAV's camera
     (and MAD) look and Bayes update and its pheromone, every buoy's look and update, and the evidence.
@@ -456,7 +460,8 @@ def _update_belief(buf, spare, stencil, repeats: int, scale: float, alive_bits: 
     bit k for unit k alive / UAV k's MAD on; ``draws`` the step's uniforms, 4 per UAV then 2 per buoy. Fills
     ``cover`` (P_i, the helicopter's from its buoys), ``explore`` (novelty) and ``looks``: per UAV (camera report,
     MAD report), then per buoy (report, 0). ``update`` False skips every Bayes update (the looks, reports and
-    P_i stay): the belief is then the predicted prior. Returns (whether the belief ended in ``spare``, any true
+    P_i stay): the belief is then the predicted prior. ``buoys_known_false``: a buoy's report updates as its miss
+    (``Scenario.buoy_reports_known_false``; the report stays in ``looks``). Returns (whether the belief ended in ``spare``, any true
     detection by a UAV, by a buoy, any report, the evidence)."""
     cover[:] = 0.0
     explore[:] = 0.0
@@ -523,7 +528,8 @@ def _update_belief(buf, spare, stencil, repeats: int, scale: float, alive_bits: 
         hb = buoy.shape[1] // 2
         if not update:
             pass
-        elif not any_report:  # every buoy's miss at once: the product of their kernels, 1.0 outside rows [lo, hi)
+        elif not any_report or buoys_known_false:  # every buoy's miss at once: the product of their kernels, 1.0
+            # outside rows [lo, hi); a report known to be false is a miss
             for i in range(lo, hi):
                 for j in range(b.shape[1]):
                     b[i, j] *= buoy_miss_field[i, j]
@@ -553,7 +559,7 @@ def _sense_and_pay(buf, spare, stencil, repeats: int, scale: float, alive_bits: 
                    was_detected: bool, was_localized: bool, undetected: float, pad: int, n_uavs: int, cam,
                    cam_r2: float, cam_pd: float, cam_pfa: float, mad, mad_r2: float, mad_pd: float, mad_pfa: float, both,
                    both_cells: int, cam_cells: int, amount: float, buoy, buoy_r2: float, buoy_pd: float,
-                   buoy_pfa: float, credit_buoys: bool, update: bool, pay_n_uavs: int, event: bool, exec_time: float,
+                   buoy_pfa: float, credit_buoys: bool, update: bool, buoys_known_false: bool, pay_n_uavs: int, event: bool, exec_time: float,
                    detect_bonus: float, localize_bonus: float, neutralize_bonus: float, stores: float, l1: float,
                    l2: float, l3: float, l4: float, team_share: float):
     """:func:`_update_belief` (its arguments up to ``looks``, then from ``pad`` on), then the step's rewards into
@@ -565,7 +571,7 @@ def _sense_and_pay(buf, spare, stencil, repeats: int, scale: float, alive_bits: 
         buf, spare, stencil, repeats, scale, alive_bits, mad_bits, ui, uj, draws, gph, n_buoys, lo, hi,
         cells, pher, buoy_cells, buoy_miss_field, cover, explore, looks, pad, n_uavs, cam, cam_r2,
         cam_pd, cam_pfa, mad, mad_r2, mad_pd, mad_pfa, both, both_cells, cam_cells, amount, buoy, buoy_r2, buoy_pd,
-        buoy_pfa, credit_buoys, update)
+        buoy_pfa, credit_buoys, update, buoys_known_false)
     undetected = reward.pay(rewards, cover, explore, burn, spent, hits, (uav_true or buoy_true) and not was_detected,
                             buoy_true and not was_localized, new_neut, was_detected, was_localized, undetected,
                             pay_n_uavs, event, exec_time, detect_bonus, localize_bonus, neutralize_bonus, stores, l1,
@@ -623,6 +629,10 @@ def advance(m: Model, g: Game, orders: np.ndarray, rng: np.random.Generator) -> 
         for q, b in enumerate(g.buoys):
             if looks[nu + q, 0]:
                 reports.append(("buoy", -1, b.x, b.y))
+        if reports and g.first_uav_report_t < 0 and reports[0][0] != "buoy":  # the UAVs' reports come first
+            g.first_uav_report_t = g.t + 1
+        if reports and reports[-1][0] == "buoy":
+            g.last_buoy_report_t = g.t + 1
     # Mission events
     now = t_min + sc.step_min
     if (uav_true or buoy_true) and not was_detected:
@@ -656,7 +666,8 @@ def observe(m: Model, g: Game, shared: bool, advice: list | None = None) -> np.n
     pooled over blocks of ``obs_context_block_cells`` cells around the unit's block, divided by the pooled map's
     maximum, the belief peak's offset from the unit ((px - x) / W, (py - y) / H), the belief mass within
     ``peak_radius_km`` of the peak, and elapsed / T_max; then, when ``obs_advice``, the unit's ``advice`` (n lists
-    of ``ADVICE_DIM`` floats, required then, else None); then for each other unit in index order
+    of ``ADVICE_DIM`` floats, required then, else None); then, when ``obs_reports``, :func:`report_memory`; then
+    for each other unit in index order
     (dx / d_comm, dy / d_comm, 1) if within d_comm else (0, 0, 0); helicopter rows add every UAV's (x / W, y / H)
     and B / B0, T / T0. UAV rows are ``m.obs_dim_uav`` long (padded with zeros to the helicopter's length when
     ``shared``).
@@ -667,16 +678,28 @@ def observe(m: Model, g: Game, shared: bool, advice: list | None = None) -> np.n
     # the peak: numpy's argmax (SIMD, first of equals) beats a compiled loop, which cannot vectorize the search
     _observe_rows(obs, g.belief_buf, int(g.belief_buf.argmax()), g.belief_scale, m.pad, g.cells, g.units, g.stores,
                   _NO_ADVICE if advice is None else np.array(advice, dtype=np.float64).reshape(n, ADVICE_DIM),
+                  report_memory(m, g) if sc.obs_reports else _NO_MEMORY,
                   shared, nu, sc.obs_patch_cells, m.ctx_cells, m.ctx_block, m.ctx_shape[0], m.ctx_shape[1],
                   g.pooled_buf, m.peak_half, sc.cell_km, g.t / m.n_steps, sc.width_km, sc.height_km, sc.d_comm_km)
     return obs
 
 
 _NO_ADVICE = np.zeros((0, ADVICE_DIM))
+_NO_MEMORY = np.zeros(0)
+
+
+def report_memory(m: Model, g: Game) -> np.ndarray:
+    """The report columns (``obs_reports``), the same for every unit: 1 if a UAV has reported in this episode (else
+    0), the time since its first report over T_max (0 if none), then the same for a buoy's latest report."""
+    out = np.zeros(REPORTS_DIM)
+    for col, t in ((0, g.first_uav_report_t), (2, g.last_buoy_report_t)):
+        if t >= 0:
+            out[col], out[col + 1] = 1.0, min((g.t - t) / m.n_steps, 1.0)
+    return out
 
 
 @njit(cache=True)
-def _observe_rows(obs, buf, peak: int, scale: float, pad: int, cells, units, stores, advice, shared: bool,
+def _observe_rows(obs, buf, peak: int, scale: float, pad: int, cells, units, stores, advice, memory, shared: bool,
                   n_uavs: int, mm: int, mc: int, bl: int, cx: int, cy: int, pooled, peak_half: int, cell_km: float,
                   elapsed: float, w: float, h: float, dc: float) -> None:
     """Fill ``obs`` (n, row length) as :func:`observe` describes, from the padded belief ``buf`` (the belief is
@@ -739,6 +762,9 @@ def _observe_rows(obs, buf, peak: int, scale: float, pad: int, cells, units, sto
             q += 4
         for v in range(advice.shape[1] if advice.shape[0] else 0):
             obs[k, q] = advice[k, v]
+            q += 1
+        for v in range(memory.shape[0]):
+            obs[k, q] = memory[v]
             q += 1
         for j in range(n):
             if j != k:
