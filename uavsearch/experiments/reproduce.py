@@ -68,6 +68,10 @@ PLAN_KEEP = ("critic_observes=privileged", "distill.teacher=plan", "distill.roun
 # by a UAV (docs/results.md, "localizing with fewer buoys")
 PLAN4_KEEP = PLAN_KEEP[:2] + ("distill.teacher_kwargs={path: surveillance-1-4buoys, helicopter_waits: uav, "
                               "buoy_drop: cover}",) + PLAN_KEEP[2:]
+# the same with the reports in the observation, a buoy's report weighed as a miss, and 240 episodes a DAgger round
+# (docs/results.md, "the student's false alarms")
+PLAN4_REPORTS = tuple(v for v in PLAN4_KEEP if v != "distill.episodes=80") + (
+    "distill.episodes=240", "env_kwargs.obs_reports=true", "env_kwargs.buoy_reports_known_false=true")
 # Table 8's learned rows, in order: every algorithm of train.py --algo, then the best learned teams so far. A new row
 # is a new line here.
 LEARNERS: tuple[Learner, ...] = (
@@ -87,6 +91,9 @@ LEARNERS: tuple[Learner, ...] = (
             "held to it", PLAN_KEEP, family="on", timesteps=2_000_000),
     Learner("mappo-plan4-keep", "mappo", "MAPPO (privileged value, discrete), the 4-buoy plan (uav, cover) distilled, "
             "then PPO held to it", PLAN4_KEEP, family="on", timesteps=2_000_000),
+    Learner("mappo-plan4-reports", "mappo", "MAPPO (privileged value, discrete), the 4-buoy plan (uav, cover) distilled "
+            "with the reports in the observation, then PPO held to it", PLAN4_REPORTS, family="on",
+            timesteps=2_000_000),
 )
 # the best learned team so far on surveillance level 1 over 5,000 tuning episodes (README, Results)
 BEST = "mappo-plan4-keep"
