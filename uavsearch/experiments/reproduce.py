@@ -96,7 +96,7 @@ LEARNERS: tuple[Learner, ...] = (
             timesteps=2_000_000),
 )
 # the best learned team so far on surveillance level 1 over 5,000 tuning episodes (README, Results)
-BEST = "mappo-plan4-keep"
+BEST = "mappo-plan4-reports"
 # The same recipe with greedy with 2 search buoys as the teacher: the best learned team on interception (2M
 # agent-steps) and countermeasures (4M) level 1 (docs/results.md, "Per-mode students")
 GREEDY2_DISTILL = DISTILL[:2] + ("distill.teacher_kwargs={search_buoys: 2}",) + DISTILL[2:]
