@@ -461,8 +461,8 @@ def _update_belief(buf, spare, stencil, repeats: int, scale: float, alive_bits: 
     ``cover`` (P_i, the helicopter's from its buoys), ``explore`` (novelty) and ``looks``: per UAV (camera report,
     MAD report), then per buoy (report, 0). ``update`` False skips every Bayes update (the looks, reports and
     P_i stay): the belief is then the predicted prior. ``buoys_known_false``: a buoy's report updates as its miss
-    (``Scenario.buoy_reports_known_false``; the report stays in ``looks``). Returns (whether the belief ended in ``spare``, any true
-    detection by a UAV, by a buoy, any report, the evidence)."""
+    (``Scenario.buoy_reports_known_false``; the report stays in ``looks``). Returns (whether the belief ended in
+    ``spare``, any true detection by a UAV, by a buoy, any report, the evidence)."""
     cover[:] = 0.0
     explore[:] = 0.0
     looks[:] = False
@@ -559,7 +559,8 @@ def _sense_and_pay(buf, spare, stencil, repeats: int, scale: float, alive_bits: 
                    was_detected: bool, was_localized: bool, undetected: float, pad: int, n_uavs: int, cam,
                    cam_r2: float, cam_pd: float, cam_pfa: float, mad, mad_r2: float, mad_pd: float, mad_pfa: float, both,
                    both_cells: int, cam_cells: int, amount: float, buoy, buoy_r2: float, buoy_pd: float,
-                   buoy_pfa: float, credit_buoys: bool, update: bool, buoys_known_false: bool, pay_n_uavs: int, event: bool, exec_time: float,
+                   buoy_pfa: float, credit_buoys: bool, update: bool, buoys_known_false: bool, pay_n_uavs: int,
+                   event: bool, exec_time: float,
                    detect_bonus: float, localize_bonus: float, neutralize_bonus: float, stores: float, l1: float,
                    l2: float, l3: float, l4: float, team_share: float):
     """:func:`_update_belief` (its arguments up to ``looks``, then from ``pad`` on), then the step's rewards into
@@ -629,9 +630,9 @@ def advance(m: Model, g: Game, orders: np.ndarray, rng: np.random.Generator) -> 
         for q, b in enumerate(g.buoys):
             if looks[nu + q, 0]:
                 reports.append(("buoy", -1, b.x, b.y))
-        if reports and g.first_uav_report_t < 0 and reports[0][0] != "buoy":  # the UAVs' reports come first
+        if g.first_uav_report_t < 0 and reports[0][0] != "buoy":  # a report was listed; the UAVs' come first
             g.first_uav_report_t = g.t + 1
-        if reports and reports[-1][0] == "buoy":
+        if reports[-1][0] == "buoy":
             g.last_buoy_report_t = g.t + 1
     # Mission events
     now = t_min + sc.step_min
@@ -704,7 +705,8 @@ def _observe_rows(obs, buf, peak: int, scale: float, pad: int, cells, units, sto
                   elapsed: float, w: float, h: float, dc: float) -> None:
     """Fill ``obs`` (n, row length) as :func:`observe` describes, from the padded belief ``buf`` (the belief is
     ``buf`` x ``scale``; ``peak`` the flat index of its first highest cell), the units' cells (n, 2) and ``units``
-    (n, 3: x km, y km, fuel), ``stores`` (B / B0 per helicopter, then T / T0) and ``advice`` ((n, ADVICE_DIM), or no rows). ``pooled`` is the zero-bordered working
+    (n, 3: x km, y km, fuel), ``stores`` (B / B0 per helicopter, then T / T0), ``advice`` ((n, ADVICE_DIM), or no
+    rows) and ``memory`` (:func:`report_memory`'s columns, or none). ``pooled`` is the zero-bordered working
     buffer of the knowledge context, (cx + 2 (mc // 2), cy + 2 (mc // 2)) blocks. The scalars are computed in
     float64 and rounded once to float32; patches are in the belief's float32."""
     n = units.shape[0]
