@@ -10,7 +10,7 @@ import uavsearch
 from uavsearch.evaluation import run_episode
 from uavsearch.experiments import openloop
 from uavsearch.scenario import load_scenario
-from uavsearch.teams.plan import PlanTeam, load_plan
+from uavsearch.teams.plan import PLANS, PlanTeam, load_plan
 
 QUIET = dict(uav={"camera": {"pfa": 0.0}, "mad": {"pfa": 0.0}}, helicopter={"buoy": {"pfa": 0.0}})
 
@@ -124,9 +124,29 @@ def test_cli_writes_a_plan_the_team_plays(tmp_path):
     assert run_episode(env, PlanTeam(env, path=str(out)), 10000).steps > 0
 
 
+def test_late_buoys_count_in_the_score_and_are_recorded(tmp_path):
+    """With the plan team's late search buoys the rehearsal lays them, and their looks raise the score; the file
+    records what the plan was rehearsed with."""
+    env = uavsearch.parallel_env("surveillance", 1)
+    plan, parts = load_plan(PLANS / "surveillance-1-4buoys.yml", env.scenario), openloop.particles(env.model, 2000)
+    kw = {"helicopter_waits": "uav", "buoy_drop": "cover"}
+    plain = openloop.score(env.model, parts, PlanTeam.from_plan(env, plan, **kw).rehearsal)
+    late = openloop.score(env.model, parts, PlanTeam.from_plan(env, plan, **kw, late_buoys=(26.0, 28.0)).rehearsal)
+    assert late[1] > plain[1] and late[0] > plain[0]
+    out = tmp_path / "p.yml"
+    argv = ["--start", str(PLANS / "surveillance-1-4buoys.yml"), "--helicopter-waits", "uav", "--buoy-drop", "cover",
+            "--late-buoys", "26,28", "--particles", "2000", "--iterations", "1", "--out", str(out), "--no-progress"]
+    assert openloop.main(argv) == 0
+    made = load_plan(out, env.scenario).made_by
+    assert (made["helicopter_waits"], made["buoy_drop"], made["late_buoys"]) == ("uav", "cover", [26.0, 28.0])
+    assert made["score"] >= round(late[0], 5) - 1e-5
+
+
 @pytest.mark.parametrize("argv, message", [(["--alpha", "2"], "--alpha"), (["--start", "rule"], "--start"),
                                            (["--out", "x.txt"], "plan file"), (["--level", "9"], "level 9"),
-                                           (["--search-buoys", "7"], "--search-buoys")])
+                                           (["--search-buoys", "7"], "--search-buoys"),
+                                           (["--late-buoys", "20,22,24,26,28"], "--late-buoys"),
+                                           (["--late-buoys", "soon"], "--late-buoys")])
 def test_cli_bad_input_names_the_argument_and_writes_nothing(tmp_path, capsys, monkeypatch, argv, message):
     monkeypatch.chdir(tmp_path)
     assert exit_status(openloop.main, ["--particles", "5", "--iterations", "1", "--no-progress", *argv]) == 2

@@ -155,6 +155,25 @@ def test_rehearsal_heads_where_the_helicopter_lays_the_plans_buoys():
     assert len(reh.buoys) == 1 and math.hypot(reh.buoys[0][0] - 52.0, reh.buoys[0][1] - 20.0) <= 2.0
 
 
+def test_late_buoys_add_search_buoys_after_the_plans_own():
+    """The plan's four buoys first, then greedy's late search buoys at minutes 26 and 28, in every team that plays
+    the plan with them (the rehearsal is the path of an episode with no report); a sweep base has no such rule."""
+    env = uavsearch.parallel_env("surveillance", 1)
+    plain = make_team("plan", env, path="surveillance-1-4buoys").rehearsal
+    late = make_team("plan", env, path="surveillance-1-4buoys", late_buoys=[26, 28]).rehearsal
+    assert len(plain.buoys) == 4 and late.buoys[:4] == plain.buoys and len(late.buoys) == 6
+    laid = [(next(t for t, b in enumerate(late.buoy_cells) if len(b) > k) + 1) * env.scenario.step_min
+            for k in range(6)]
+    assert max(laid[:4]) < 26.0 <= laid[4] and 28.0 <= laid[5] and laid[4] < laid[5]  # laid once flown there
+    assert np.array_equal(late.uav_cells, plain.uav_cells)  # the UAVs fly the same plan
+    assert make_team("plan", env, path="surveillance-1-4buoys", after="rollout", late_buoys=[26, 28]).after.base \
+        .late_buoys == (26.0, 28.0)
+    with pytest.raises(ValueError, match="late_buoys must be a list of at most 2 minutes"):
+        make_team("plan", env, path="surveillance-1-4buoys", late_buoys=[20, 24, 28])
+    with pytest.raises(ValueError, match="need base greedy"):
+        make_team("rollout", env, base="sweep", late_buoys=[26])
+
+
 @pytest.mark.parametrize("mode, holds", [("surveillance", True), ("interception", True), ("countermeasures", False)])
 def test_a_buoys_report_ends_the_plan_only_where_it_can_be_true(mode, holds):
     """Where success is a localization a buoy's true detection ends the episode, so a buoy's report in one that goes

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -141,6 +143,29 @@ def test_greedy_search_buoys_lays_that_many_before_any_contact_and_spreads_them(
     (x0, y0), (x1, y1) = [(b.x, b.y) for b in g.buoys]
     assert np.hypot(x1 - x0, y1 - y0) >= env.scenario.helicopter.buoy.radius_km
     assert not _play_far_from_the_uuv(env, GreedyTeam(env)).buoys  # without search buoys none is laid
+
+
+def test_greedy_late_buoys_turn_kept_buoys_into_search_buoys_at_their_minutes():
+    """``late_buoys=(20, 25)``: with no contact, two more buoys are laid as search buoys, the first not before minute
+    20, the second not before 25, each on ground no buoy watches; without them the helicopter keeps its four."""
+    quiet = {"uav": {"camera": {"pfa": 0.0}, "mad": {"pfa": 0.0}}, "helicopter": {"buoy": {"pfa": 0.0}}}
+    env = uavsearch.parallel_env("surveillance", 1, **quiet)
+    g = _play_far_from_the_uuv(env, GreedyTeam(env, search_buoys=2, late_buoys=(20.0, 25.0)))
+    assert len(g.buoys) == 4 and g.buoys_count == [env.scenario.helicopter.sonar_buoys - 4]
+    assert max(b.deployed_min for b in g.buoys[:2]) < 20.0
+    assert 20.0 <= g.buoys[2].deployed_min < 25.0 <= g.buoys[3].deployed_min
+    r = env.scenario.helicopter.buoy.radius_km
+    for k in (2, 3):
+        assert min(math.hypot(g.buoys[k].x - b.x, g.buoys[k].y - b.y) for b in g.buoys[:k]) >= r
+    assert len(_play_far_from_the_uuv(env, GreedyTeam(env, search_buoys=2)).buoys) == 2
+
+
+@pytest.mark.parametrize("late", [(25.0, 20.0), (31.0,), (0.0,), (1.0, 2.0, 3.0, 4.0, 5.0), ("soon",), 26.0])
+def test_greedy_bad_late_buoys_name_the_field_and_the_allowed_values(late):
+    env = uavsearch.parallel_env("surveillance", 1)
+    with pytest.raises(ValueError, match=r"greedy late_buoys must be a list of at most 4 minutes .*ascending, each "
+                                         r"in \(0, 30\]"):
+        GreedyTeam(env, search_buoys=2, late_buoys=late)
 
 
 def test_greedy_search_buoys_out_of_range_names_the_field():

@@ -46,6 +46,9 @@ import numpy as np
 import yaml
 from numba import njit
 
+from uavsearch.teams.base import BUOY_DROPS
+from uavsearch.teams.greedy import HELICOPTER_WAITS
+
 PARTICLE_SEED, HELD_OUT_SEED = 300_000_000, 300_100_000
 STARTS = ("greedy", "sweep", "rollout")  # teams whose path (with no report) can start the search
 
@@ -212,8 +215,10 @@ def start_plan(env, start: str, search_buoys: int = 2):
 
 
 def optimize(env, plan, parts, iterations: int, alpha: float | None = None, seed: int = 0, held_out=None,
-             progress: bool = True, on_best=None, temperature: float = 0.0):
+             progress: bool = True, on_best=None, temperature: float = 0.0, team_kw: dict | None = None):
     """Local search from ``plan`` (see the module's docstring); returns (best plan, its score, log lines).
+    ``team_kw``: the plan team's greedy parameters the plan is rehearsed with (``helicopter_waits``, ``buoy_drop``,
+    ``late_buoys``: the late search buoys are greedy's, laid on the rehearsed belief, and their looks count).
     ``on_best(plan, score)`` is called whenever the best improves (to save it). ``temperature`` > 0: simulated
     annealing, a change that lowers the score by d is kept with probability exp(-d / T), T falling linearly from
     ``temperature`` (score units) to 0 over the iterations; the best plan seen is returned."""
@@ -224,7 +229,7 @@ def optimize(env, plan, parts, iterations: int, alpha: float | None = None, seed
     m, sc, rng = env.model, env.scenario, np.random.default_rng(seed)
 
     def value(p, on=parts):
-        return score(m, on, PlanTeam.from_plan(env, p).rehearsal, alpha)
+        return score(m, on, PlanTeam.from_plan(env, p, **(team_kw or {})).rehearsal, alpha)
 
     best, (best_score, _) = plan, value(plan)
     current, current_score = best, best_score
@@ -246,6 +251,15 @@ def optimize(env, plan, parts, iterations: int, alpha: float | None = None, seed
             if held_out is not None and (it % max(1, iterations // 10) == 0 or it == iterations):
                 log.append((it, best_score, *value(best, held_out)))
     return best, best_score, log
+
+
+def minutes_list(text: str) -> tuple[float, ...]:
+    """An argparse ``type``: comma-separated minutes (``26,28``), or empty for none."""
+    try:
+        return tuple(float(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a list of minutes; allowed: numbers separated by commas, "
+                                         f"e.g. 26,28") from None
 
 
 def plan_file(text: str) -> str:
@@ -278,12 +292,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--temperature", type=bounded_float(0.0, 1.0), default=0.0,
                    help="simulated annealing's first temperature (score units, falling linearly to 0; 0: keep only "
                         "changes that raise the score)")
+    p.add_argument("--helicopter-waits", choices=HELICOPTER_WAITS, default="centre",
+                   help="the plan team's helicopter_waits, which the plan is rehearsed with")
+    p.add_argument("--buoy-drop", choices=BUOY_DROPS, default="peak", help="the plan team's buoy_drop")
+    p.add_argument("--late-buoys", type=minutes_list, default=(),
+                   help="the plan team's late_buoys, comma-separated minutes (e.g. 26,28): the late search buoys' "
+                        "looks count in the score")
     p.add_argument("--seed", type=seed_int, default=0, help="seeds the search's changes")
     p.add_argument("--out", type=plan_file, default="out/openloop/plan.yml", help="the plan file to write")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = p.parse_args(argv)
     from uavsearch.parallel import SearchParallelEnv
+    from uavsearch.teams.greedy import check_late_buoys
 
+    team_kw = {"helicopter_waits": args.helicopter_waits, "buoy_drop": args.buoy_drop, "late_buoys": args.late_buoys}
     try:
         sc = load_scenario(args.scenario, args.level)
         env = SearchParallelEnv(sc)
@@ -293,6 +315,7 @@ def main(argv: list[str] | None = None) -> int:
         if not 0 <= args.search_buoys <= most:
             raise ValueError(f"--search-buoys: {args.search_buoys}; allowed: 0 to {most} (the helicopter's buoys)")
         plan = start_plan(env, args.start, args.search_buoys)
+        check_late_buoys(args.late_buoys, sc, len(plan.buoys), "--late-buoys:")
     except (ConfigError, OSError, ValueError) as err:
         return fail(p.prog, err)
     out = Path(args.out)
@@ -305,6 +328,8 @@ def main(argv: list[str] | None = None) -> int:
             "iterations": args.iterations, "evasion": "exact" if args.alpha is None else f"alpha {args.alpha:g}",
             "seed": args.seed,
             **({"temperature": args.temperature} if args.temperature else {}),
+            **{k: (list(v) if k == "late_buoys" else v) for k, v in team_kw.items()
+               if v != {"helicopter_waits": "centre", "buoy_drop": "peak", "late_buoys": ()}[k]},
             "particle_seeds": f"{PARTICLE_SEED}..", "held_out_seeds": f"{HELD_OUT_SEED}.."}
 
     def save(p, s):
@@ -313,12 +338,12 @@ def main(argv: list[str] | None = None) -> int:
 
     from uavsearch.teams.plan import PlanTeam
 
-    reh = PlanTeam.from_plan(env, plan).rehearsal
+    reh = PlanTeam.from_plan(env, plan, **team_kw).rehearsal
     first, first_held = score(env.model, parts, reh, args.alpha), score(env.model, held, reh, args.alpha)
     print(f"start ({args.start}): score {first[0]:.4f} (P detected {first[1]:.4f}); held out {first_held[0]:.4f}")
     save(plan, first[0])
     best, best_score, log = optimize(env, plan, parts, args.iterations, args.alpha, args.seed, held,
-                                     not args.no_progress, save, args.temperature)
+                                     not args.no_progress, save, args.temperature, team_kw)
     save(best, best_score)
     for it, s, hs, hd in log:
         print(f"iteration {it}: score {s:.4f}; held out {hs:.4f} (P detected {hd:.4f})")

@@ -7,7 +7,10 @@ one step (so a UAV already over good ground stays on it). UAVs choose in turn; g
 UAV holds more than ``mad_mass`` of the belief. The helicopter follows :class:`HelicopterRules` and otherwise waits at
 the belief's centre of mass, or with ``helicopter_waits="uav"`` over the UAV nearest that centre, so that it is
 minutes closer to the contact when that UAV finds the UUV; with ``buoy_drop="cover"`` it drops a localization buoy
-where it lands over the most belief (:class:`HelicopterRules`). Both are measured in docs/results.md.
+where it lands over the most belief (:class:`HelicopterRules`). With ``late_buoys`` (minutes) one more of the buoys
+it keeps for a contact becomes a search buoy at each of those minutes: late in the episode a UAV's detection could
+no longer be localized in time, so a buoy kept for it is worth less than one that searches. All three are measured
+in docs/results.md.
 
 The map work is one compiled kernel (:func:`uav_targets`); its arithmetic is numpy's (the same sums in the same
 order, numpy's ``hypot``), so the orders are those of the numpy code it replaced.
@@ -15,7 +18,9 @@ order, numpy's ``hypot``), so the orders are those of the numpy code it replaced
 
 from __future__ import annotations
 
+import bisect
 import copy
+import math
 
 import numpy as np
 from numba import njit
@@ -193,11 +198,27 @@ def uav_targets(belief, mask, pd: float, cx, cy, red_pos, n_uavs: int, speed_km_
 HELICOPTER_WAITS = ("centre", "uav")  # where the helicopter waits for a contact (GreedyTeam's helicopter_waits)
 
 
+def check_late_buoys(late_buoys, sc, search_buoys: int, team: str = "greedy") -> tuple[float, ...]:
+    """``late_buoys`` (minutes, ascending, in (0, T_max], at most the buoys the search buoys leave) as a tuple, or a
+    ValueError naming the field and what is allowed."""
+    most = (sc.helicopter.sonar_buoys if sc.n_helicopters else 0) - search_buoys
+    try:
+        minutes = tuple(float(v) for v in late_buoys)
+    except (TypeError, ValueError):
+        minutes = None
+    if (minutes is None or any(not math.isfinite(v) or not 0.0 < v <= sc.t_max_min for v in minutes)
+            or list(minutes) != sorted(minutes) or len(minutes) > most):
+        raise ValueError(f"{team} late_buoys must be a list of at most {max(most, 0)} minutes (the buoys the search "
+                         f"buoys leave), ascending, each in (0, {sc.t_max_min:g}]; got {late_buoys!r}")
+    return minutes
+
+
 class GreedyTeam(Team):
     name = "greedy"
 
     def __init__(self, env, seed=None, claim_radius_km: float | None = None, mad_mass: float = 1e-3,
-                 search_buoys: int = 0, helicopter_waits: str = "centre", buoy_drop: str = "peak"):
+                 search_buoys: int = 0, helicopter_waits: str = "centre", buoy_drop: str = "peak",
+                 late_buoys: tuple[float, ...] = ()):
         sc = env.unwrapped.scenario if hasattr(env, "unwrapped") else env.scenario
         if helicopter_waits not in HELICOPTER_WAITS:
             raise ValueError(f"greedy helicopter_waits must be one of: {', '.join(HELICOPTER_WAITS)}; got "
@@ -209,6 +230,7 @@ class GreedyTeam(Team):
             raise ValueError(f"greedy search_buoys must be a whole number in [0, {sc.helicopter.sonar_buoys}] (the "
                              f"helicopter's buoys), got {search_buoys!r}")
         self.search_buoys = int(search_buoys)
+        self.late_buoys = check_late_buoys(late_buoys, sc, self.search_buoys)
         self.buoy_mask = disk_mask(sc.helicopter.buoy.radius_km, sc.cell_km)
         self.claim_radius_km = claim_radius_km if claim_radius_km is not None else 4.0 * sc.uav.camera.radius_km
         self.mad_mass = mad_mass
@@ -222,6 +244,11 @@ class GreedyTeam(Team):
         self._target_args = (sc.n_uavs, sc.uav.speed_kmh / 60.0, sc.step_min, self.claim_radius_km, sc.cell_km)
         self._search_until = sc.helicopter.sonar_buoys - self.search_buoys  # buoys left when the search buoys are out
         super().__init__(env, seed)
+
+    def search_until(self, t_min: float) -> int:
+        """Buoys left when the search buoys of minute ``t_min`` are out (fewer kept for a contact after each of
+        ``late_buoys``)."""
+        return self._search_until - bisect.bisect_right(self.late_buoys, t_min)
 
     def reset(self) -> None:
         self.heli = HelicopterRules(self.env, buoy_drop=self.buoy_drop)
@@ -250,7 +277,7 @@ class GreedyTeam(Team):
             orders.append((heading_towards(tx - x, ty - y, n_h), [here[k] > self.mad_mass]))
         for k in range(nu, nu + sc.n_helicopters):
             h = k - nu
-            if pic.buoys_left[h] > self._search_until:
+            if pic.buoys_left[h] > (self.search_until(pic.t_min) if self.late_buoys else self._search_until):
                 chosen = self.next_buoy.get(k)
                 target = chosen[:2] if chosen is not None and chosen[2] == pic.buoys_left[h] else \
                     self._buoy_target(pic, k)

@@ -168,7 +168,9 @@ class PlanTeam(Team):
     :param horizon: the rollout planner's horizon (steps), with ``after: rollout``
     :param helicopter_waits: where the helicopter waits once its search buoys are laid, the greedy team's
         (``centre`` of the belief's mass, or by the ``uav`` nearest it); ``buoy_drop`` where it drops a
-        localization buoy (``peak``, or where it lands over the most belief: ``cover``)
+        localization buoy (``peak``, or where it lands over the most belief: ``cover``); ``late_buoys`` the
+        minutes at which one more of the buoys it keeps for a contact becomes a search buoy (greedy's, after the
+        plan's buoys)
 
     Off the plan's path (a learner's state that a teacher labels), each UAV heads for the first point of its planned
     path it can still reach in time, so that it rejoins the plan.
@@ -177,7 +179,8 @@ class PlanTeam(Team):
     name = "plan"
 
     def __init__(self, env, seed=None, path: str = "", claim_radius_km: float | None = None, mad_mass: float = 1e-3,
-                 after: str = "greedy", horizon: int = 40, helicopter_waits: str = "centre", buoy_drop: str = "peak"):
+                 after: str = "greedy", horizon: int = 40, helicopter_waits: str = "centre", buoy_drop: str = "peak",
+                 late_buoys: tuple[float, ...] = ()):
         sc = (env.unwrapped if hasattr(env, "unwrapped") else env).scenario
         if not isinstance(path, str):
             raise ValueError(f"plan path must be a plan file (YAML), got {path!r}")
@@ -195,13 +198,14 @@ class PlanTeam(Team):
                                  f"{shipped_plans()}); make one with python -m uavsearch.experiments.openloop and pass path=FILE")
             path = str(shipped)
         self._setup(env, seed, load_plan(path, sc), after, horizon, claim_radius_km=claim_radius_km,
-                    mad_mass=mad_mass, helicopter_waits=helicopter_waits, buoy_drop=buoy_drop)
+                    mad_mass=mad_mass, helicopter_waits=helicopter_waits, buoy_drop=buoy_drop, late_buoys=late_buoys)
 
     @classmethod
     def from_plan(cls, env, plan: SearchPlan, seed=None, after: str = "greedy", horizon: int = 40,
                   **greedy_kw) -> PlanTeam:
         """The team of a plan held in memory (checked against ``env``'s scenario); ``greedy_kw``: the greedy
-        team's ``claim_radius_km``, ``mad_mass``, ``helicopter_waits``, ``buoy_drop``, as for the constructor."""
+        team's ``claim_radius_km``, ``mad_mass``, ``helicopter_waits``, ``buoy_drop``, ``late_buoys``, as for the
+        constructor."""
         team = cls.__new__(cls)
         team._setup(env, seed, check_plan(plan, (env.unwrapped if hasattr(env, "unwrapped") else env).scenario),
                     after, horizon, **greedy_kw)

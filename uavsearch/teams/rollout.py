@@ -94,8 +94,9 @@ class RolloutTeam(Team):
         (``models/<name>`` or a ``train.py`` run folder), played deterministically from the agents' own observations
         (:class:`~uavsearch.teams.learned.PolicyBase`: a rollout on a student, the next teacher of expert
         iteration). With a trained base the helicopter plays the actor's orders (``plan_helicopter`` needs greedy)
-    :param helicopter_waits, buoy_drop: the greedy base's (where the helicopter waits for a contact: ``centre`` or
-        ``uav``; where it drops a localization buoy: ``peak`` or ``cover``)
+    :param helicopter_waits, buoy_drop, late_buoys: the greedy base's (where the helicopter waits for a contact:
+        ``centre`` or ``uav``; where it drops a localization buoy: ``peak`` or ``cover``; the minutes at which a
+        buoy kept for a contact becomes a search buoy)
 
     After each :meth:`plan`, ``last_scores[k]`` holds UAV ``k``'s score of each heading (an array of N_h, NaN for a
     heading not tried; None for a unit not planned: the helicopter, an empty tank), the earlier UAVs' choices fixed:
@@ -109,7 +110,7 @@ class RolloutTeam(Team):
                  claim_radius_km: float | None = None, mad_mass: float = 1e-3, search_buoys: int = 2,
                  candidates: str = "headings", n_targets: int = 8, plan_helicopter: bool = False,
                  buoy_candidates: int = 4, passes: int = 1, base: str = "greedy", helicopter_waits: str = "centre",
-                 buoy_drop: str = "peak"):
+                 buoy_drop: str = "peak", late_buoys: tuple[float, ...] = ()):
         if int(horizon) != horizon or horizon < 1:
             raise ValueError(f"rollout horizon must be a whole number of steps >= 1, got {horizon!r}")
         if int(samples) != samples or samples < 0:
@@ -140,11 +141,11 @@ class RolloutTeam(Team):
         self._step_km = [(sc.uav.speed_kmh if k < sc.n_uavs else sc.helicopter.speed_kmh) * sc.step_min / 60.0
                          for k in range(sc.n_uavs + sc.n_helicopters)]
         greedy_kw = {"claim_radius_km": claim_radius_km, "mad_mass": mad_mass, "search_buoys": search_buoys}
-        if (helicopter_waits, buoy_drop) != ("centre", "peak") and base == "sweep":
-            raise ValueError(f"rollout helicopter_waits and buoy_drop are the greedy base's: they need base greedy, "
-                             f"got {base!r}")
+        if ((helicopter_waits, buoy_drop) != ("centre", "peak") or late_buoys) and base == "sweep":
+            raise ValueError(f"rollout helicopter_waits, buoy_drop and late_buoys are the greedy base's: they need "
+                             f"base greedy, got {base!r}")
         self.base = SweepTeam(env, **greedy_kw) if base == "sweep" else GreedyTeam(
-            env, **greedy_kw, helicopter_waits=helicopter_waits, buoy_drop=buoy_drop)
+            env, **greedy_kw, helicopter_waits=helicopter_waits, buoy_drop=buoy_drop, late_buoys=late_buoys)
         # a trained actor plays the later steps
         self.policy = None if base in ("greedy", "sweep") else PolicyBase(base, env)
         super().__init__(env, seed)
