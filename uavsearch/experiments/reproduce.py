@@ -72,6 +72,12 @@ PLAN4_KEEP = PLAN_KEEP[:2] + ("distill.teacher_kwargs={path: surveillance-1-4buo
 # (docs/results.md, "the student's false alarms")
 PLAN4_REPORTS = tuple(v for v in PLAN4_KEEP if v != "distill.episodes=80") + (
     "distill.episodes=240", "env_kwargs.obs_reports=true", "env_kwargs.buoy_reports_known_false=true")
+# the same with the re-searched 4-buoy plan whose helicopter lays its last two buoys as search buoys late (minutes 26
+# and 28), and greedy's advice in the observation, which the plan's team plays after the first report (docs/results.md,
+# "a plan with late search buoys")
+PLAN4_LATE = tuple("distill.teacher_kwargs={path: surveillance-1-4buoys-late, helicopter_waits: uav, buoy_drop: cover, "
+                   "late_buoys: [26, 28]}" if v.startswith("distill.teacher_kwargs=") else v
+                   for v in PLAN4_REPORTS) + ("env_kwargs.obs_advice=true",)
 # Table 8's learned rows, in order: every algorithm of train.py --algo, then the best learned teams so far. A new row
 # is a new line here.
 LEARNERS: tuple[Learner, ...] = (
@@ -94,9 +100,12 @@ LEARNERS: tuple[Learner, ...] = (
     Learner("mappo-plan4-reports", "mappo", "MAPPO (privileged value, discrete), the 4-buoy plan (uav, cover) distilled "
             "with the reports in the observation, then PPO held to it", PLAN4_REPORTS, family="on",
             timesteps=2_000_000),
+    Learner("mappo-plan4-late", "mappo", "MAPPO (privileged value, discrete), the 4-buoy plan with late search buoys "
+            "distilled with the reports and greedy's advice in the observation, then PPO held to it", PLAN4_LATE,
+            family="on", timesteps=2_000_000),
 )
 # the best learned team so far on surveillance level 1 over 5,000 tuning episodes (README, Results)
-BEST = "mappo-plan4-reports"
+BEST = "mappo-plan4-late"
 # The same recipe with greedy with 2 search buoys as the teacher: the best learned team on interception (2M
 # agent-steps) and countermeasures (4M) level 1 (docs/results.md, "Per-mode students")
 GREEDY2_DISTILL = DISTILL[:2] + ("distill.teacher_kwargs={search_buoys: 2}",) + DISTILL[2:]
