@@ -328,8 +328,7 @@ def main(argv: list[str] | None = None) -> int:
             "iterations": args.iterations, "evasion": "exact" if args.alpha is None else f"alpha {args.alpha:g}",
             "seed": args.seed,
             **({"temperature": args.temperature} if args.temperature else {}),
-            **{k: (list(v) if k == "late_buoys" else v) for k, v in team_kw.items()
-               if v != {"helicopter_waits": "centre", "buoy_drop": "peak", "late_buoys": ()}[k]},
+            **{k: list(v) if isinstance(v, tuple) else v for k, v in team_kw.items() if v != p.get_default(k)},
             "particle_seeds": f"{PARTICLE_SEED}..", "held_out_seeds": f"{HELD_OUT_SEED}.."}
 
     def save(p, s):

@@ -277,7 +277,7 @@ class GreedyTeam(Team):
             orders.append((heading_towards(tx - x, ty - y, n_h), [here[k] > self.mad_mass]))
         for k in range(nu, nu + sc.n_helicopters):
             h = k - nu
-            if pic.buoys_left[h] > (self.search_until(pic.t_min) if self.late_buoys else self._search_until):
+            if pic.buoys_left[h] > self.search_until(pic.t_min):
                 chosen = self.next_buoy.get(k)
                 target = chosen[:2] if chosen is not None and chosen[2] == pic.buoys_left[h] else \
                     self._buoy_target(pic, k)

@@ -210,7 +210,7 @@ class RolloutTeam(Team):
         m, b = self.env.model, self.base
         for k in range(m.n_uavs, m.n_uavs + m.sc.n_helicopters):
             left = int(pic.buoys_left[k - m.n_uavs])
-            if left <= b._search_until or self.env.game.fuel[k] <= 0.0:
+            if left <= b.search_until(pic.t_min) or self.env.game.fuel[k] <= 0.0:
                 b.next_buoy.pop(k, None)
                 continue
             heli = copy.copy(b.heli)  # candidates' orders leave the team's contact memory as it is
