@@ -481,6 +481,50 @@ def test_obs_advice_is_the_greedy_order_and_following_it_replays_greedy(mode):
         assert set(np.round(adv[2:], 6)) <= {-0.5, 0.5}
 
 
+def test_the_advisors_helicopter_is_the_scenarios_and_after_a_report_its_orders_are_the_plan_teams():
+    """``advisor`` sets the advising greedy team's helicopter: following the advice replays greedy with those settings
+    (not greedy's defaults), and once the plan team with the same helicopter hands over at a UAV's report, the
+    advice columns are its orders for every unit, the teacher's play a student distilled from it sees."""
+    from uavsearch.evaluation import run_episode
+    from uavsearch.game import actions as act
+    from uavsearch.game import world
+    from uavsearch.teams import make_team
+    from uavsearch.teams.plan import PlanTeam
+
+    heli = dict(helicopter_waits="uav", buoy_drop="cover", late_buoys=[26, 28])
+    advised = uavsearch.parallel_env("surveillance", 1, shared_spaces=True, obs_advice=True,
+                                     advisor=dict(heli, search_buoys=4))
+    assert advised.scenario.advisor.search_buoys == 4
+    plain = uavsearch.parallel_env("surveillance", 1, shared_spaces=True)
+    lo, hi = world.advice_columns(advised.scenario, True)
+
+    class FollowTheAdvice:
+        def predict(self, obs, episode_start=None, deterministic=True, state=None):
+            return {a: o[lo:hi] for a, o in obs.items()}, None
+
+    differs = 0
+    for seed in range(3):
+        followed = run_episode(advised, FollowTheAdvice(), seed)
+        assert followed == run_episode(plain, make_team("greedy", plain, seed=0, search_buoys=4, **heli), seed)
+        differs += followed != run_episode(plain, make_team("greedy", plain, seed=0), seed)
+    assert differs  # the settings are not greedy's defaults
+    teacher = PlanTeam(advised, path="surveillance-1-4buoys-late", **heli)
+    after = 0
+    for seed in range(10000, 10012):
+        obs, _ = advised.reset(seed=seed)
+        teacher.reset()
+        while advised.agents:
+            orders = teacher.plan(advised.picture())
+            if teacher.handed_over:
+                for (h, sw), a in zip(orders, advised.possible_agents):
+                    want = act.encode(h, sw, "continuous", advised.scenario.n_headings, world.ADVICE_DIM)
+                    np.testing.assert_allclose(obs[a][lo:hi], want, atol=1e-6)
+                    after += 1
+            obs, *_ = advised.step({a: advised.encode_action(a, h, sw)
+                                    for (h, sw), a in zip(orders, advised.possible_agents)})
+    assert after > 30  # some of the 12 episodes had a UAV report
+
+
 def test_obs_advice_off_leaves_the_observation_unchanged(small):
     env, ref = small(obs_advice=False), small()
     a, _ = env.reset(seed=4)

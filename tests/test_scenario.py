@@ -7,7 +7,7 @@ import yaml
 
 import uavsearch
 from uavsearch.config import ConfigError, from_dict, parse_assignments, to_dict
-from uavsearch.scenario import MODES, Scenario, UAVSpec, available_scenarios, load_scenario
+from uavsearch.scenario import MODES, AdvisorSpec, Scenario, UAVSpec, available_scenarios, load_scenario
 
 
 def test_available_scenarios_are_the_modes():
@@ -238,3 +238,24 @@ def test_a_partial_nested_override_keeps_the_fields_own_defaults():
     assert (cam.radius_km, cam.pd, cam.pfa) == (UAVSpec().camera.radius_km, UAVSpec().camera.pd, 0.01)
     assert SensorSpec().pd != cam.pd  # the bare default differs, so the test would catch the old merge
     assert load_scenario("countermeasures", 1, uav={"mad": {"pd": 0.9}}).uav.mad.radius_km == UAVSpec().mad.radius_km
+
+
+@pytest.mark.parametrize("advisor, match", [
+    ({"buoy_drop": "centre"}, r"Scenario\.advisor\.buoy_drop = 'centre' is not allowed; allowed values: 'peak', 'cover'"),
+    ({"helicopter_waits": "peak"}, r"Scenario\.advisor\.helicopter_waits .*'centre', 'uav'"),
+    ({"search_buoys": 7}, r"Scenario\.advisor\.search_buoys = 7; allowed: a whole number in \[0, 6\]"),
+    ({"late_buoys": [28, 26]}, r"Scenario\.advisor\.late_buoys = \[28\.0, 26\.0\]; allowed: ascending minutes in \(0, 30\.0\]"),
+    ({"late_buoys": [0]}, r"Scenario\.advisor\.late_buoys .*ascending minutes in \(0, 30\.0\]"),
+    ({"late_buoys": [31]}, r"Scenario\.advisor\.late_buoys .*ascending minutes in \(0, 30\.0\]"),
+    ({"search_buoys": 5, "late_buoys": [26, 28]}, r"at most 1 \(the buoys not laid to search\)"),
+    ({"kept": 2}, r"unknown key\(s\) 'kept' in Scenario\.advisor; allowed keys: search_buoys, helicopter_waits"),
+])
+def test_the_advisors_settings_are_validated(advisor, match):
+    with pytest.raises(ConfigError, match=match):
+        load_scenario("surveillance", 1, obs_advice=True, advisor=advisor)
+
+
+def test_the_advisors_settings_load_typed_and_default_to_greedys():
+    assert load_scenario("surveillance", 1).advisor == AdvisorSpec(0, "centre", "peak", ())
+    sc = load_scenario("surveillance", 1, advisor={"search_buoys": 4, "late_buoys": [26, 28]})
+    assert sc.advisor == AdvisorSpec(4, "centre", "peak", (26.0, 28.0))

@@ -6,6 +6,9 @@
 
 from __future__ import annotations
 
+import dataclasses
+import functools
+
 from pettingzoo.utils.conversions import parallel_to_aec
 
 from uavsearch.parallel import SearchParallelEnv
@@ -17,13 +20,14 @@ __version__ = "0.1.0"
 def parallel_env(scenario="surveillance", level: int = 1, action_mode: str = "continuous", render_mode=None,
                  shared_spaces: bool = False, **overrides) -> SearchParallelEnv:
     """The game as a PettingZoo ParallelEnv; see :class:`SearchParallelEnv` for the arguments. With the scenario's
-    ``obs_advice``, the greedy team's orders fill the advice columns (the env's ``advisor``)."""
+    ``obs_advice``, the greedy team's orders fill the advice columns (the env's ``advisor``), its helicopter set by
+    the scenario's ``advisor`` (:class:`uavsearch.scenario.AdvisorSpec`)."""
     sc = load_scenario(scenario, level, **overrides)
     advisor = None
     if sc.obs_advice:
         from uavsearch.teams.greedy import GreedyTeam  # the teams sit above the env: imported here, not there
 
-        advisor = GreedyTeam
+        advisor = functools.partial(GreedyTeam, **dataclasses.asdict(sc.advisor))
     return SearchParallelEnv(sc, level, action_mode, render_mode, shared_spaces=shared_spaces, advisor=advisor)
 
 

@@ -20,7 +20,7 @@ from uavsearch.config import ConfigError, from_dict, merge, read_yaml
 MODES = ("surveillance", "interception", "countermeasures")
 # Scenario fields that shape the observation: a trained policy needs them as they were in training
 OBSERVATION_FIELDS = ("obs_patch_cells", "obs_context_cells", "obs_context_block_cells", "peak_radius_km", "obs_advice",
-                      "obs_reports", "buoy_reports_known_false")
+                      "advisor", "obs_reports", "buoy_reports_known_false")
 SCENARIO_DIR = Path(__file__).parent / "scenarios"
 
 Prob = {"range": (0.0, 1.0)}
@@ -100,6 +100,18 @@ class RewardSpec:
 
 
 @dataclass(frozen=True)
+class AdvisorSpec:
+    """The greedy team whose orders fill the advice columns (``obs_advice``): its helicopter's settings, as for
+    ``uavsearch.teams.greedy.GreedyTeam`` (the defaults are greedy's own). A student distilled from a team whose
+    helicopter plays otherwise (the plan team's ``uav`` + ``cover``, say) sees that team's orders after a report."""
+
+    search_buoys: int = field(default=0, metadata={"range": (0, 64)})  # buoys laid to search before a contact
+    helicopter_waits: Literal["centre", "uav"] = "centre"  # where it waits for a contact
+    buoy_drop: Literal["peak", "cover"] = "peak"  # where it drops a localization buoy
+    late_buoys: tuple[float, ...] = ()  # minutes at which one more kept buoy becomes a search buoy (ascending)
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str = "custom"
     mode: Literal["surveillance", "interception", "countermeasures"] = "surveillance"
@@ -151,6 +163,7 @@ class Scenario:
     # reads every unit's position whatever d_comm_km says: it assumes the team's positions are shared beyond d_comm,
     # as the fused belief assumes the looks are, where the neighbour columns mask units beyond it.
     obs_advice: bool = False
+    advisor: AdvisorSpec = AdvisorSpec()
     # The reports' memory appended to the observation (off by default): whether a UAV (camera or MAD) has reported
     # in this episode and the time since its first report, and the same for a buoy's latest report, each over T_max.
     # A report is broadcast to the team, so this is team knowledge; the belief keeps only a blurred trace of it, and a
@@ -184,6 +197,16 @@ class Scenario:
                               "the episode; allowed with mode countermeasures: false")
         if self.mode == "interception" and self.protected_point_km is None:
             raise ConfigError("Scenario.protected_point_km is required when mode is 'interception'")
+        adv = self.advisor
+        if adv.search_buoys > self.helicopter.sonar_buoys:
+            raise ConfigError(f"Scenario.advisor.search_buoys = {adv.search_buoys}; allowed: a whole number in "
+                              f"[0, {self.helicopter.sonar_buoys}] (helicopter.sonar_buoys)")
+        if adv.late_buoys and (list(adv.late_buoys) != sorted(adv.late_buoys)
+                               or not all(0 < t <= self.t_max_min for t in adv.late_buoys)
+                               or len(adv.late_buoys) > self.helicopter.sonar_buoys - adv.search_buoys):
+            raise ConfigError(f"Scenario.advisor.late_buoys = {list(adv.late_buoys)}; allowed: ascending minutes in "
+                              f"(0, {self.t_max_min}] (t_max_min), at most {self.helicopter.sonar_buoys - adv.search_buoys}"
+                              " (the buoys not laid to search)")
         if not self.uuv.routes or any(len(r) == 0 for r in self.uuv.routes):
             raise ConfigError("Scenario.uuv.routes must hold at least one route of at least one waypoint")
 
