@@ -78,6 +78,10 @@ PLAN4_REPORTS = tuple(v for v in PLAN4_KEEP if v != "distill.episodes=80") + (
 PLAN4_LATE = tuple("distill.teacher_kwargs={path: surveillance-1-4buoys-late, helicopter_waits: uav, buoy_drop: cover, "
                    "late_buoys: [26, 28]}" if v.startswith("distill.teacher_kwargs=") else v
                    for v in PLAN4_REPORTS) + ("env_kwargs.obs_advice=true",)
+# the same with the advising greedy team given the teacher's helicopter (env_kwargs.advisor): after a UAV's report the
+# advice is then the teacher's order for every unit (docs/results.md, "the advice of the teacher's own greedy")
+PLAN4_ADVISED = PLAN4_LATE + ("env_kwargs.advisor={search_buoys: 4, helicopter_waits: uav, buoy_drop: cover, "
+                              "late_buoys: [26, 28]}",)
 # Table 8's learned rows, in order: every algorithm of train.py --algo, then the best learned teams so far. A new row
 # is a new line here.
 LEARNERS: tuple[Learner, ...] = (
@@ -103,9 +107,12 @@ LEARNERS: tuple[Learner, ...] = (
     Learner("mappo-plan4-late", "mappo", "MAPPO (privileged value, discrete), the 4-buoy plan with late search buoys "
             "distilled with the reports and greedy's advice in the observation, then PPO held to it", PLAN4_LATE,
             family="on", timesteps=2_000_000),
+    Learner("mappo-plan4-advised", "mappo", "MAPPO (privileged value, discrete), the 4-buoy plan with late search "
+            "buoys distilled with the reports and the advice of its own greedy in the observation, then PPO held to it",
+            PLAN4_ADVISED, family="on", timesteps=2_000_000),
 )
 # the best learned team so far on surveillance level 1 over 5,000 tuning episodes (README, Results)
-BEST = "mappo-plan4-late"
+BEST = "mappo-plan4-advised"
 # The same recipe with greedy with 2 search buoys as the teacher: the best learned team on interception (2M
 # agent-steps) and countermeasures (4M) level 1 (docs/results.md, "Per-mode students")
 GREEDY2_DISTILL = DISTILL[:2] + ("distill.teacher_kwargs={search_buoys: 2}",) + DISTILL[2:]
