@@ -9,7 +9,8 @@ torch runs one thread. IPPO and MAPPO run their hparams' rollout (8 copies x 256
 agent samples), timed over whole rollouts and updates; ``ippo-discrete`` / ``mappo-discrete`` are the same with
 ``action_mode: discrete`` (one categorical per action dimension); ``mappo-discrete-keep`` adds ``distill.keep``'s
 imitation term (one batch of 512 labelled states per PPO step; the states from a short greedy distillation, not
-timed). MADSAC's and MADDPG's batch counts joint transitions (each holds n_agents rows); ``--rows``
+timed), and ``mappo-discrete-keep-advised`` plays the game of the shipped student (``models/mappo-plan4-advised``):
+the reports in view and greedy's advice, from a greedy team with the plan's helicopter (``ADVISED``), each step. MADSAC's and MADDPG's batch counts joint transitions (each holds n_agents rows); ``--rows``
 also times them with batch / n_agents joint transitions, the same number of agent rows per update as SAC.
 """
 
@@ -17,6 +18,10 @@ from __future__ import annotations
 
 import argparse
 import time
+
+# the shipped student's observation fields (models/mappo-plan4-advised/config.yml)
+ADVISED = {"obs_reports": True, "obs_advice": True, "buoy_reports_known_false": True,
+           "advisor": {"search_buoys": 4, "helicopter_waits": "uav", "buoy_drop": "cover", "late_buoys": [26, 28]}}
 
 
 def bench(algo: str, scenario: str, steps: int, batch: int, net: list[int], n_envs: int = 4) -> float:
@@ -31,12 +36,13 @@ def bench(algo: str, scenario: str, steps: int, batch: int, net: list[int], n_en
     torch.set_num_threads(1)
     algo, *variant = algo.split("-")
     mode, callback = ("discrete" if "discrete" in variant else "continuous"), None
+    game = ADVISED if "advised" in variant else {}
     if algo in ON_POLICY:  # PPO: the hparams' own rollout and minibatch (its batch counts agent samples anyway)
         cfg = load_hparams(algo, scenario, overrides={"policy": {"net_arch": net}, "action_mode": mode})
         env = make_vec_env(scenario, 1, n_envs=cfg.n_envs, seed=0, with_state=getattr(cfg, "critic_observes", False),
-                           action_mode=cfg.action_mode)
+                           action_mode=cfg.action_mode, **game)
         kwargs = cfg.sb3_kwargs()
-        env, policy = _on_policy(algo, cfg, load_scenario(scenario, 1), env, kwargs)
+        env, policy = _on_policy(algo, cfg, load_scenario(scenario, 1, **game), env, kwargs)
         model = algorithms()[algo](policy, env, seed=0, **kwargs)
         if "keep" in variant:
             import tempfile
@@ -46,7 +52,7 @@ def bench(algo: str, scenario: str, steps: int, batch: int, net: list[int], n_en
             from uavsearch.hparams import DistillConfig
 
             data = Path(tempfile.mkdtemp()) / "distill_data.npz"
-            distill(model, load_scenario(scenario, 1), DistillConfig(teacher="greedy", rounds=1, episodes=4, epochs=1),
+            distill(model, load_scenario(scenario, 1, **game), DistillConfig(teacher="greedy", rounds=1, episodes=4, epochs=1),
                     data_path=data)
             callback = KeepTeacher(data, 1.0)
         model.learn(env.num_envs * cfg.n_steps, callback=callback)  # one rollout and update first (compiles, allocates)
@@ -72,7 +78,8 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=2400)
     p.add_argument("--batch", type=int, default=256)
     p.add_argument("--net", default="256,256")
-    p.add_argument("--algos", default="sac,madsac,maddpg,ippo,mappo,mappo-discrete,mappo-discrete-keep")
+    p.add_argument("--algos", default="sac,madsac,maddpg,ippo,mappo,mappo-discrete,mappo-discrete-keep,"
+                                        "mappo-discrete-keep-advised")
     p.add_argument("--rows", action="store_true", help="also time the multi-agent ones at batch / n_agents")
     args = p.parse_args()
     net = [int(x) for x in args.net.split(",")]
