@@ -112,6 +112,24 @@ def test_no_shipped_team_detects_more_than_the_bound(mode, level):
     assert rates["greedy"] > 0.1  # the teams do detect: the check has something to bound
 
 
+@pytest.mark.usefixtures("one_torch_thread")
+def test_the_best_shipped_student_detects_less_than_the_bound():
+    """The shipped learned team that detects most (the student of the 4-buoy plan with late buoys, 77% success over
+    5,000 tuning episodes) on its own observation fields: the bound holds for it as for the non-learned teams."""
+    from pathlib import Path
+
+    from uavsearch import evaluation
+
+    run = Path(__file__).resolve().parents[1] / "models" / "mappo-plan4-advised"
+    _, _, model = evaluation.load_run(run)
+    sc = evaluation.trained_scenario(run)
+    env = evaluation.model_env(model, sc, sc.level)
+    team = evaluation.TrainedTeam(model, env)
+    detected = [evaluation.run_episode(env, team, seed).detected for seed in range(10000, 10200)]
+    rate, bound = sum(detected) / len(detected), detection_bound(sc)["bound"]
+    assert 0.7 < rate <= bound, (rate, bound)
+
+
 def test_cli_prints_a_markdown_table(capsys):
     assert main(["--scenario", "surveillance", "--level", "2"]) == 0
     out = capsys.readouterr().out.splitlines()
