@@ -10,8 +10,9 @@ agent samples), timed over whole rollouts and updates; ``ippo-discrete`` / ``map
 ``action_mode: discrete`` (one categorical per action dimension); ``mappo-discrete-keep`` adds ``distill.keep``'s
 imitation term (one batch of 512 labelled states per PPO step; the states from a short greedy distillation, not
 timed), and ``mappo-discrete-keep-advised`` plays the game of the shipped student (``models/mappo-plan4-advised``):
-the reports in view and greedy's advice, from a greedy team with the plan's helicopter (``ADVISED``), each step. MADSAC's and MADDPG's batch counts joint transitions (each holds n_agents rows); ``--rows``
-also times them with batch / n_agents joint transitions, the same number of agent rows per update as SAC.
+the reports in view and greedy's advice, from a greedy team with the plan's helicopter (``ADVISED``), each step.
+MADSAC's and MADDPG's batch counts joint transitions (each holds n_agents rows); ``--rows`` also times them with
+batch / n_agents joint transitions, the same number of agent rows per update as SAC.
 """
 
 from __future__ import annotations
@@ -52,8 +53,8 @@ def bench(algo: str, scenario: str, steps: int, batch: int, net: list[int], n_en
             from uavsearch.hparams import DistillConfig
 
             data = Path(tempfile.mkdtemp()) / "distill_data.npz"
-            distill(model, load_scenario(scenario, 1, **game), DistillConfig(teacher="greedy", rounds=1, episodes=4, epochs=1),
-                    data_path=data)
+            distill(model, load_scenario(scenario, 1, **game),
+                    DistillConfig(teacher="greedy", rounds=1, episodes=4, epochs=1), data_path=data)
             callback = KeepTeacher(data, 1.0)
         model.learn(env.num_envs * cfg.n_steps, callback=callback)  # one rollout and update first (compiles, allocates)
     else:
