@@ -13,7 +13,7 @@ import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import Literal, get_args
 
 from uavsearch.config import ConfigError, from_dict, merge, read_yaml
 
@@ -99,6 +99,23 @@ class RewardSpec:
     team_share: float = field(default=0.0, metadata={"range": (0.0, 1.0)})
 
 
+HelicopterWaits = Literal["centre", "uav"]  # where a greedy helicopter waits for a contact
+BuoyDrop = Literal["peak", "cover"]  # where it drops a localization buoy
+HELICOPTER_WAITS, BUOY_DROPS = get_args(HelicopterWaits), get_args(BuoyDrop)
+
+
+def late_buoys_most(sc: Scenario, search_buoys: int) -> int:
+    """How many ``late_buoys`` a greedy helicopter can have: the buoys its ``search_buoys`` leave (none without one)."""
+    return max((sc.helicopter.sonar_buoys if sc.n_helicopters else 0) - search_buoys, 0)
+
+
+def late_buoys_fit(minutes: tuple[float, ...], sc: Scenario, search_buoys: int) -> bool:
+    """Whether ``late_buoys`` minutes are allowed: finite, ascending, each in (0, T_max], and at most
+    ``late_buoys_most``. The greedy team and ``AdvisorSpec`` share this rule."""
+    return (all(math.isfinite(v) and 0.0 < v <= sc.t_max_min for v in minutes) and list(minutes) == sorted(minutes)
+            and len(minutes) <= late_buoys_most(sc, search_buoys))
+
+
 @dataclass(frozen=True)
 class AdvisorSpec:
     """The greedy team whose orders fill the advice columns (``obs_advice``): its helicopter's settings, as for
@@ -106,8 +123,8 @@ class AdvisorSpec:
     helicopter plays otherwise (the plan team's ``uav`` + ``cover``, say) sees that team's orders after a report."""
 
     search_buoys: int = field(default=0, metadata={"range": (0, 64)})  # buoys laid to search before a contact
-    helicopter_waits: Literal["centre", "uav"] = "centre"  # where it waits for a contact
-    buoy_drop: Literal["peak", "cover"] = "peak"  # where it drops a localization buoy
+    helicopter_waits: HelicopterWaits = "centre"  # where it waits for a contact
+    buoy_drop: BuoyDrop = "peak"  # where it drops a localization buoy
     late_buoys: tuple[float, ...] = ()  # minutes at which one more kept buoy becomes a search buoy (ascending)
 
 
@@ -201,11 +218,9 @@ class Scenario:
         if adv.search_buoys > self.helicopter.sonar_buoys:
             raise ConfigError(f"Scenario.advisor.search_buoys = {adv.search_buoys}; allowed: a whole number in "
                               f"[0, {self.helicopter.sonar_buoys}] (helicopter.sonar_buoys)")
-        if adv.late_buoys and (list(adv.late_buoys) != sorted(adv.late_buoys)
-                               or not all(0 < t <= self.t_max_min for t in adv.late_buoys)
-                               or len(adv.late_buoys) > self.helicopter.sonar_buoys - adv.search_buoys):
+        if not late_buoys_fit(adv.late_buoys, self, adv.search_buoys):
             raise ConfigError(f"Scenario.advisor.late_buoys = {list(adv.late_buoys)}; allowed: ascending minutes in "
-                              f"(0, {self.t_max_min}] (t_max_min), at most {self.helicopter.sonar_buoys - adv.search_buoys}"
+                              f"(0, {self.t_max_min}] (t_max_min), at most {late_buoys_most(self, adv.search_buoys)}"
                               " (the buoys not laid to search)")
         if not self.uuv.routes or any(len(r) == 0 for r in self.uuv.routes):
             raise ConfigError("Scenario.uuv.routes must hold at least one route of at least one waypoint")

@@ -46,8 +46,7 @@ import numpy as np
 import yaml
 from numba import njit
 
-from uavsearch.teams.base import BUOY_DROPS
-from uavsearch.teams.greedy import HELICOPTER_WAITS
+from uavsearch.scenario import BUOY_DROPS, HELICOPTER_WAITS
 
 PARTICLE_SEED, HELD_OUT_SEED = 300_000_000, 300_100_000
 STARTS = ("greedy", "sweep", "rollout")  # teams whose path (with no report) can start the search

@@ -16,8 +16,7 @@ from uavsearch.game.belief import box_sum
 from uavsearch.game.motion import clamp, heading_towards
 from uavsearch.game.sensors import cell_of
 from uavsearch.parallel import SearchParallelEnv, TeamPicture
-
-BUOY_DROPS = ("peak", "cover")  # the helicopter's rule for a localization buoy (HelicopterRules' buoy_drop)
+from uavsearch.scenario import BUOY_DROPS  # the helicopter's rule for a localization buoy (HelicopterRules' buoy_drop)
 
 
 @njit(cache=True)

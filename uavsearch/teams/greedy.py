@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import bisect
 import copy
-import math
 
 import numpy as np
 from numba import njit
@@ -28,7 +27,8 @@ from numba import njit
 from uavsearch.game import belief as bf
 from uavsearch.game.motion import heading_towards
 from uavsearch.game.sensors import disk_mask
-from uavsearch.teams.base import BUOY_DROPS, HelicopterRules, Team
+from uavsearch.scenario import BUOY_DROPS, HELICOPTER_WAITS, late_buoys_fit, late_buoys_most
+from uavsearch.teams.base import HelicopterRules, Team
 
 # Relative margin on a squared distance within which the exact hypot decides (hypot and a square root differ by a
 # few ulps, 1e-16 relative): outside it the cheap bound gives the same answer.
@@ -195,21 +195,16 @@ def uav_targets(belief, mask, pd: float, cx, cy, red_pos, n_uavs: int, speed_km_
     return bf.pairwise_sum(wx, 0, wx.size) / total, bf.pairwise_sum(wy, 0, wy.size) / total
 
 
-HELICOPTER_WAITS = ("centre", "uav")  # where the helicopter waits for a contact (GreedyTeam's helicopter_waits)
-
-
 def check_late_buoys(late_buoys, sc, search_buoys: int, team: str = "greedy") -> tuple[float, ...]:
     """``late_buoys`` (minutes, ascending, in (0, T_max], at most the buoys the search buoys leave) as a tuple, or a
     ValueError naming the field and what is allowed."""
-    most = (sc.helicopter.sonar_buoys if sc.n_helicopters else 0) - search_buoys
     try:
         minutes = tuple(float(v) for v in late_buoys)
     except (TypeError, ValueError):
         minutes = None
-    if (minutes is None or any(not math.isfinite(v) or not 0.0 < v <= sc.t_max_min for v in minutes)
-            or list(minutes) != sorted(minutes) or len(minutes) > most):
-        raise ValueError(f"{team} late_buoys must be a list of at most {max(most, 0)} minutes (the buoys the search "
-                         f"buoys leave), ascending, each in (0, {sc.t_max_min:g}]; got {late_buoys!r}")
+    if minutes is None or not late_buoys_fit(minutes, sc, search_buoys):
+        raise ValueError(f"{team} late_buoys must be a list of at most {late_buoys_most(sc, search_buoys)} minutes "
+                         f"(the buoys the search buoys leave), ascending, each in (0, {sc.t_max_min:g}]; got {late_buoys!r}")
     return minutes
 
 
