@@ -260,3 +260,10 @@ def test_the_advisors_settings_load_typed_and_default_to_greedys():
     assert load_scenario("surveillance", 1).advisor == AdvisorSpec(0, "centre", "peak", ())
     sc = load_scenario("surveillance", 1, advisor={"search_buoys": 4, "late_buoys": [26, 28]})
     assert sc.advisor == AdvisorSpec(4, "centre", "peak", (26.0, 28.0))
+
+
+def test_an_advisor_without_a_helicopter_has_no_late_buoys():
+    """The rule GreedyTeam applies when it is built (``late_buoys_fit``) rejects the scenario when it loads."""
+    with pytest.raises(ConfigError, match=r"Scenario\.advisor\.late_buoys = \[26\.0\]; .*at most 0"):
+        load_scenario("surveillance", 1, n_helicopters=0, advisor={"late_buoys": [26]})
+    assert load_scenario("surveillance", 1, n_helicopters=0).advisor.late_buoys == ()
