@@ -10,7 +10,7 @@ agent samples), timed over whole rollouts and updates; ``ippo-discrete`` / ``map
 ``action_mode: discrete`` (one categorical per action dimension); ``mappo-discrete-keep`` adds ``distill.keep``'s
 imitation term (one batch of 512 labelled states per PPO step; the states from a short greedy distillation, not
 timed), and ``mappo-discrete-keep-advised`` plays the game of the shipped student (``models/mappo-plan4-advised``):
-the reports in view and greedy's advice, from a greedy team with the plan's helicopter (``ADVISED``), each step.
+the observation fields of its ``config.yml`` (the reports, and greedy's advice from the plan's helicopter).
 MADSAC's and MADDPG's batch counts joint transitions (each holds n_agents rows); ``--rows`` also times them with
 batch / n_agents joint transitions, the same number of agent rows per update as SAC.
 """
@@ -19,16 +19,16 @@ from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 
-# the shipped student's observation fields (models/mappo-plan4-advised/config.yml)
-ADVISED = {"obs_reports": True, "obs_advice": True, "buoy_reports_known_false": True,
-           "advisor": {"search_buoys": 4, "helicopter_waits": "uav", "buoy_drop": "cover", "late_buoys": [26, 28]}}
+ADVISED = Path(__file__).resolve().parents[1] / "models" / "mappo-plan4-advised"  # the shipped student
 
 
 def bench(algo: str, scenario: str, steps: int, batch: int, net: list[int], n_envs: int = 4) -> float:
     import torch
 
     from uavsearch.algos import ON_POLICY
+    from uavsearch.evaluation import observation_overrides
     from uavsearch.experiment import _maddpg_noise, _on_policy, algorithms
     from uavsearch.scenario import load_scenario
     from uavsearch.hparams import load_hparams
@@ -37,7 +37,8 @@ def bench(algo: str, scenario: str, steps: int, batch: int, net: list[int], n_en
     torch.set_num_threads(1)
     algo, *variant = algo.split("-")
     mode, callback = ("discrete" if "discrete" in variant else "continuous"), None
-    game = ADVISED if "advised" in variant else {}
+    # the student's game: its run's observation fields, read as evaluate.py reads them
+    game = observation_overrides(ADVISED) if "advised" in variant else {}
     if algo in ON_POLICY:  # PPO: the hparams' own rollout and minibatch (its batch counts agent samples anyway)
         cfg = load_hparams(algo, scenario, overrides={"policy": {"net_arch": net}, "action_mode": mode})
         env = make_vec_env(scenario, 1, n_envs=cfg.n_envs, seed=0, with_state=getattr(cfg, "critic_observes", False),
@@ -47,7 +48,6 @@ def bench(algo: str, scenario: str, steps: int, batch: int, net: list[int], n_en
         model = algorithms()[algo](policy, env, seed=0, **kwargs)
         if "keep" in variant:
             import tempfile
-            from pathlib import Path
 
             from uavsearch.algos.distill import KeepTeacher, distill
             from uavsearch.hparams import DistillConfig
