@@ -29,10 +29,10 @@ def bench(algo: str, scenario: str, steps: int, batch: int, net: list[int], n_en
 
     from uavsearch.algos import ON_POLICY
     from uavsearch.evaluation import observation_overrides
-    from uavsearch.experiment import _maddpg_noise, _on_policy, algorithms
+    from uavsearch.training.experiment import _maddpg_noise, _on_policy, algorithms
     from uavsearch.scenario import load_scenario
-    from uavsearch.hparams import load_hparams
-    from uavsearch.vec import make_vec_env
+    from uavsearch.training.hparams import load_hparams
+    from uavsearch.envs.vec import make_vec_env
 
     torch.set_num_threads(1)
     algo, *variant = algo.split("-")
@@ -49,8 +49,8 @@ def bench(algo: str, scenario: str, steps: int, batch: int, net: list[int], n_en
         if "keep" in variant:
             import tempfile
 
-            from uavsearch.algos.distill import KeepTeacher, distill
-            from uavsearch.hparams import DistillConfig
+            from uavsearch.training.distill import KeepTeacher, distill
+            from uavsearch.training.hparams import DistillConfig
 
             data = Path(tempfile.mkdtemp()) / "distill_data.npz"
             distill(model, load_scenario(scenario, 1, **game),

@@ -3,7 +3,7 @@
     python docs/make_game_picture.py                      # greedy, surveillance level 1, episode 5
     python docs/make_game_picture.py --team rule --scenario interception --level 2 --seed 3 --out /tmp/rule.png
 
-Each frame is ``env.render()`` (``uavsearch.render.Renderer``): the belief map with every unit's track, the buoys
+Each frame is ``env.render()`` (``uavsearch.envs.render.Renderer``): the belief map with every unit's track, the buoys
 with their range, the datum and the true UUV track (which the team never sees); the side panel is the pheromone
 (visited ground). The first frame shows the knowledge prior before the search, the last the belief when the episode
 ended. Everything comes from the seeded episode, so a rerun draws the same picture.
@@ -15,7 +15,7 @@ import argparse
 from pathlib import Path
 
 import uavsearch
-from uavsearch.render import write_strip
+from uavsearch.envs.render import write_strip
 from uavsearch.teams import TEAMS, make_team
 
 HERE = Path(__file__).resolve().parent

@@ -9,8 +9,8 @@ import pytest
 import uavsearch
 from uavsearch.algos import MADSAC
 from uavsearch.config import ConfigError
-from uavsearch.experiment import TrainArgs, train
-from uavsearch.hparams import load_hparams
+from uavsearch.training.experiment import TrainArgs, train
+from uavsearch.training.hparams import load_hparams
 from conftest import TINY_LEARNING
 
 

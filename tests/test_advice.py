@@ -16,7 +16,7 @@ from uavsearch.evaluation import TrainedTeam, run_episode
 from uavsearch.game import actions as act
 from uavsearch.game.world import advice_columns
 from uavsearch.teams import make_team
-from uavsearch.vec import make_vec_env
+from uavsearch.envs.vec import make_vec_env
 from conftest import TINY_LEARNING
 
 ADVISED = dict(TINY_LEARNING, obs_advice=True)

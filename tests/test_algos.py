@@ -2,7 +2,7 @@
 
 A "scout" agent with a 2-dim observation and a Box(1) action and a "carrier" with a 4-dim observation and a Box(3)
 action: SuperSuit's ``pad_observations_v0`` and ``pad_action_space_v0`` give them one space, ``agent_indicator_v0``
-tells them apart, and ``uavsearch.vec.vectorize`` makes the VecEnv of rows.
+tells them apart, and ``uavsearch.envs.vec.vectorize`` makes the VecEnv of rows.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from pettingzoo import ParallelEnv
 from stable_baselines3.common.noise import NormalActionNoise
 
 from uavsearch.algos import ALGOS
-from uavsearch.vec import vectorize
+from uavsearch.envs.vec import vectorize
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 

@@ -10,7 +10,7 @@ from gymnasium import spaces
 from stable_baselines3.common.buffers import NStepReplayBuffer
 
 from uavsearch.algos import MADSAC, JointReplayBuffer
-from uavsearch.vec import make_vec_env
+from uavsearch.envs.vec import make_vec_env
 from conftest import TINY_LEARNING
 
 OBS = spaces.Box(-np.inf, np.inf, (1,), np.float32)

@@ -8,7 +8,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import uavsearch
-from uavsearch.centralized import CentralizedSearchEnv
+from uavsearch.envs.centralized import CentralizedSearchEnv
 
 ACTION_MODES = ("continuous", "discrete")
 

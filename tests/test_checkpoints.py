@@ -15,8 +15,8 @@ import numpy as np
 import pytest
 import yaml
 
-from uavsearch import checkpoints
-from uavsearch.checkpoints import CHECKPOINTS, newest_complete, save_checkpoint, save_final
+from uavsearch.training import checkpoints
+from uavsearch.training.checkpoints import CHECKPOINTS, newest_complete, save_checkpoint, save_final
 from uavsearch.cli import train_main
 from uavsearch.config import ConfigError
 
@@ -262,7 +262,7 @@ def test_a_run_killed_in_its_final_save_is_finished_from_its_last_checkpoint(tmp
 
 
 def test_each_part_of_a_run_plays_games_of_its_own():
-    from uavsearch.vec import TRAIN_SEED_BASE, TRAIN_SEED_STRIDE
+    from uavsearch.envs.vec import TRAIN_SEED_BASE, TRAIN_SEED_STRIDE
 
     n_envs = 8
     assert checkpoints.part_seed_base(0, n_envs) == TRAIN_SEED_BASE  # a run never resumed is as before

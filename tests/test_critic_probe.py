@@ -9,11 +9,11 @@ import pytest
 import torch as th
 from conftest import exit_status
 
-from uavsearch import critic_probe as cp
+from uavsearch.analysis import critic_probe as cp
 from uavsearch.cli import train_main
 from uavsearch.evaluation import TrainedTeam, load_run, run_episode, trained_scenario
 from uavsearch.game.actions import decode
-from uavsearch.parallel import SearchParallelEnv
+from uavsearch.envs.parallel import SearchParallelEnv
 from uavsearch.teams import TEAMS
 
 TINY = ["--set", "learning_starts=60", "--set", "batch_size=16", "--set", "policy.net_arch=[16,16]",

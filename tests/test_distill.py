@@ -10,14 +10,14 @@ import pytest
 import torch as th
 from stable_baselines3 import PPO
 
-from uavsearch.algos.distill import KeepTeacher, _heading_agreement, _play, distill, keep_teacher, warm_value
+from uavsearch.training.distill import KeepTeacher, _heading_agreement, _play, distill, keep_teacher, warm_value
 from uavsearch.algos.ppo import MaskedActorCriticPolicy
-from uavsearch.experiment import type_action_masks
-from uavsearch.hparams import DistillConfig
-from uavsearch.parallel import SearchParallelEnv
+from uavsearch.training.experiment import type_action_masks
+from uavsearch.training.hparams import DistillConfig
+from uavsearch.envs.parallel import SearchParallelEnv
 from uavsearch.scenario import load_scenario
 from uavsearch.teams import make_team
-from uavsearch.vec import make_vec_env
+from uavsearch.envs.vec import make_vec_env
 from conftest import TINY_LEARNING
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")

@@ -17,7 +17,7 @@ import uavsearch
 from uavsearch import evaluation
 from uavsearch.cli import evaluate_main
 from uavsearch.evaluation import COLUMNS, REFERENCE_COLUMNS, Episode
-from uavsearch.stats import mcnemar_exact, t_interval, wilson_interval
+from uavsearch.evaluation.stats import mcnemar_exact, t_interval, wilson_interval
 from uavsearch.teams import make_team
 
 ROOT = Path(__file__).resolve().parents[1]

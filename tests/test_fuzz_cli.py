@@ -32,13 +32,14 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from uavsearch import cli, critic_probe, search_bound
+from uavsearch import cli
+from uavsearch.analysis import critic_probe, search_bound
 from uavsearch.experiments import reproduce
 from uavsearch.config import ConfigError, to_dict
-from uavsearch.hparams import CONFIGS, load_hparams
+from uavsearch.training.hparams import CONFIGS, load_hparams
 from uavsearch.scenario import Scenario, available_scenarios, load_scenario
 from uavsearch.teams import TEAMS
-from uavsearch.tune.space import load_space
+from uavsearch.training.tune.space import load_space
 
 EXPLORE = os.environ.get("UAVSEARCH_FUZZ") == "explore"
 settings.register_profile("fuzz", deadline=None, database=None, derandomize=not EXPLORE,
@@ -276,9 +277,9 @@ ENTRIES = {  # name: (check stage, parser, prog, base arguments)
     "evaluate_team_set": (cli.prepare_evaluate, cli.evaluate_parser, "evaluate.py",
                           ["--episodes", "1", "--no-progress", "--baselines", "greedy,rollout", "--team-set",
                            "rollout.horizon=2"]),
-    "critic_probe": (critic_probe.prepare, critic_probe.parser, "python -m uavsearch.critic_probe",
+    "critic_probe": (critic_probe.prepare, critic_probe.parser, "python -m uavsearch.analysis.critic_probe",
                      ["--no-progress"]),
-    "search_bound": (search_bound.main, search_bound.parser, "python -m uavsearch.search_bound", []),
+    "search_bound": (search_bound.main, search_bound.parser, "python -m uavsearch.analysis.search_bound", []),
     # --dry-run first: a drawn command line prints the plan at most, it never trains
     "reproduce": (reproduce.main, reproduce.parser, "python -m uavsearch.reproduce", ["table8", "--dry-run",
                                                                                       "--no-progress"]),
@@ -449,14 +450,14 @@ ISSUE_TABLE = [  # issue 11's table: each was a traceback, or a run folder with 
     ("train.py", ["--episodes", "-1"], "argument --episodes: -1 is out of range; allowed: an integer >= 1"),
 ]
 MAINS = {"train.py": cli.train_main, "evaluate.py": cli.evaluate_main,
-         "-m uavsearch.search_bound": search_bound.main, "-m uavsearch.critic_probe": critic_probe.main}
+         "-m uavsearch.analysis.search_bound": search_bound.main, "-m uavsearch.analysis.critic_probe": critic_probe.main}
 
 
 def _table_call(tmp_path: Path, script: str, argv: list[str], message: str):
     broken = tmp_path / "broken.yml"
     broken.write_text(": : :\n")
     where = {"train.py": ["--log-dir", "out", "--no-progress"], "evaluate.py": ["--out", "out", "--no-progress"],
-             "-m uavsearch.critic_probe": ["--out", "out", "--no-progress"]}.get(script, [])
+             "-m uavsearch.analysis.critic_probe": ["--out", "out", "--no-progress"]}.get(script, [])
     argv = [str(broken) if a == "BROKEN" else a for a in argv] + where
     prog = f"python {script}" if script.startswith("-m") else script
     return argv, message.replace("BROKEN", str(broken)), prog
@@ -481,7 +482,7 @@ def test_the_issues_table(tmp_path, monkeypatch, script, argv, message):
 @pytest.mark.slow
 @pytest.mark.parametrize("script, argv, message", [
     ISSUE_TABLE[1], ISSUE_TABLE[2], ISSUE_TABLE[4],
-    ("-m uavsearch.search_bound", ["--level", "0"], "argument --level: 0 is out of range"),
+    ("-m uavsearch.analysis.search_bound", ["--level", "0"], "argument --level: 0 is out of range"),
 ])
 def test_the_issues_table_as_a_user_runs_it(tmp_path, script, argv, message):
     """The scripts themselves in a fresh interpreter (a few rows: each start costs seconds)."""

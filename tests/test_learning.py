@@ -10,7 +10,7 @@ import uavsearch
 from uavsearch import evaluation
 from uavsearch.algos import MADSAC
 from uavsearch.teams import make_team
-from uavsearch.vec import make_vec_env
+from uavsearch.envs.vec import make_vec_env
 
 # 20 x 10 km, the datum 5 km east of the team, a tight prior and a 5-minute mission (10 steps).
 TINY = dict(width_km=20.0, height_km=10.0, datum_km=[10.0, 5.0], red_start_km=[5.0, 5.0], prior_sigma_km=1.5,

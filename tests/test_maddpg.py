@@ -12,7 +12,7 @@ from test_madsac import Rendezvous  # the tiny cooperative ParallelEnv unrelated
 
 from uavsearch.algos import ALGOS, MADDPG, JointReplayBuffer, MADDPGPolicy
 from uavsearch.algos.madsac.policies import CentralizedCritic
-from uavsearch.vec import make_vec_env, vectorize
+from uavsearch.envs.vec import make_vec_env, vectorize
 from conftest import check_actor_uses_own_observation
 
 TINY = dict(width_km=20.0, height_km=10.0, datum_km=[10.0, 5.0], red_start_km=[5.0, 5.0])

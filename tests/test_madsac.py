@@ -10,7 +10,7 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
 from uavsearch.algos import ALGOS, MADSAC, JointReplayBuffer, MADSACPolicy
-from uavsearch.vec import make_vec_env, vectorize
+from uavsearch.envs.vec import make_vec_env, vectorize
 from conftest import TINY_LEARNING, check_actor_uses_own_observation
 
 TINY = TINY_LEARNING  # 20 x 10 km, T_max = 10 min = 20 steps

@@ -8,8 +8,8 @@ import torch as th
 
 from uavsearch.algos import MADDPG, MADSAC, SAC
 from uavsearch.algos.advice import AdvisedSACPolicy, MaskedActor
-from uavsearch.experiment import TrainArgs, train, type_action_masks
-from uavsearch.vec import make_vec_env
+from uavsearch.training.experiment import TrainArgs, train, type_action_masks
+from uavsearch.envs.vec import make_vec_env
 from conftest import TINY_LEARNING
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")

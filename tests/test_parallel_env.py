@@ -542,11 +542,11 @@ def test_the_env_knows_no_team_its_advisor_is_given():
     import ast
     from pathlib import Path
 
-    from uavsearch.parallel import SearchParallelEnv
+    from uavsearch.envs.parallel import SearchParallelEnv
     from uavsearch.teams.greedy import GreedyTeam
 
     root = Path(uavsearch.__file__).parent
-    for path in [root / "parallel.py", *sorted((root / "game").glob("*.py"))]:
+    for path in [root / "envs" / "parallel.py", *sorted((root / "game").glob("*.py"))]:
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, (ast.Import, ast.ImportFrom)):
                 names = [node.module or ""] if isinstance(node, ast.ImportFrom) else [a.name for a in node.names]

@@ -9,8 +9,8 @@ from stable_baselines3 import PPO
 
 import uavsearch
 from uavsearch.algos.ppo import MAPPOPolicy, MaskedActorCriticPolicy
-from uavsearch.experiment import type_action_masks
-from uavsearch.vec import StateObservation, make_vec_env
+from uavsearch.training.experiment import type_action_masks
+from uavsearch.envs.vec import StateObservation, make_vec_env
 from conftest import TINY_LEARNING
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")

@@ -9,7 +9,8 @@ import pytest
 from PIL import Image
 
 import uavsearch
-from uavsearch import render
+from uavsearch.envs import render
+from uavsearch.evaluation import recording
 
 
 def _random_steps(env, n, seed=0):
@@ -121,7 +122,7 @@ def test_writers_reject_bad_frames(tmp_path):
 @pytest.mark.parametrize("suffix", [".gif", ".png"])
 def test_record_episode(tmp_path, suffix):
     env = uavsearch.parallel_env("surveillance", render_mode="rgb_array", t_max_min=4.0)  # 8 steps
-    out = render.record_episode(env, seed=1, path=tmp_path / f"ep{suffix}")
+    out = recording.record_episode(env, seed=1, path=tmp_path / f"ep{suffix}")
     assert out.exists() and out.suffix == suffix
     with Image.open(out) as im:
         if suffix == ".gif":
@@ -140,20 +141,20 @@ def test_record_episode_with_policy_and_centralized(tmp_path):
         calls.append(sorted(obs))
         return {a: env.encode_action(a, 1, []) for a in obs}
 
-    render.record_episode(env, policy=policy, seed=0, path=tmp_path / "p.gif")
+    recording.record_episode(env, policy=policy, seed=0, path=tmp_path / "p.gif")
     assert len(calls) == 4 and calls[0] == sorted(env.possible_agents)
-    from uavsearch.centralized import CentralizedSearchEnv
+    from uavsearch.envs.centralized import CentralizedSearchEnv
 
     cenv = CentralizedSearchEnv("surveillance", render_mode="rgb_array", t_max_min=2.0)
-    with Image.open(render.record_episode(cenv, seed=0, path=tmp_path / "c.gif")) as im:
+    with Image.open(recording.record_episode(cenv, seed=0, path=tmp_path / "c.gif")) as im:
         assert im.n_frames == 5
 
 
 def test_record_episode_rejects(tmp_path):
     with pytest.raises(ValueError, match="rgb_array"):
-        render.record_episode(uavsearch.parallel_env("surveillance"), path=tmp_path / "a.gif")
+        recording.record_episode(uavsearch.parallel_env("surveillance"), path=tmp_path / "a.gif")
     with pytest.raises(ValueError, match=".gif or .png"):
-        render.record_episode(uavsearch.parallel_env("surveillance", render_mode="rgb_array"), path=tmp_path / "a.mp4")
+        recording.record_episode(uavsearch.parallel_env("surveillance", render_mode="rgb_array"), path=tmp_path / "a.mp4")
 
 
 def test_record_episode_takes_a_team_or_a_model(tmp_path):
@@ -172,7 +173,7 @@ def test_record_episode_takes_a_team_or_a_model(tmp_path):
         return plan(obs, state, episode_start, deterministic)
 
     team.predict = spy
-    with Image.open(render.record_episode(env, policy=team, seed=0, path=tmp_path / "g.gif")) as im:
+    with Image.open(recording.record_episode(env, policy=team, seed=0, path=tmp_path / "g.gif")) as im:
         assert im.n_frames == 5
     assert starts == [True, False, False, False]
 
@@ -191,6 +192,6 @@ def test_record_episode_takes_a_team_or_a_model(tmp_path):
 
     agent = env.possible_agents[0]
     model = FakeModel(env.observation_space(agent), env.action_space(agent))
-    render.record_episode(env, policy=model, seed=0, path=tmp_path / "m.gif")
+    recording.record_episode(env, policy=model, seed=0, path=tmp_path / "m.gif")
     xs = [pos[0][:, 0] for pos in env.trails]
     assert np.all(np.diff(np.array(xs), axis=0) > 0)  # heading 0 (east) every step: every unit moved east

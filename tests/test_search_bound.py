@@ -1,4 +1,4 @@
-"""The search-theory upper bound (uavsearch/search_bound.py): sweep widths against hand counts of the game's
+"""The search-theory upper bound (uavsearch/analysis/search_bound.py): sweep widths against hand counts of the game's
 footprints, and the bound against the detection rate the shipped teams measure."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import uavsearch
 from uavsearch.evaluation import run_episode
 from uavsearch.game import sensors
 from uavsearch.scenario import load_scenario
-from uavsearch.search_bound import (best_sweep_width_km, covered_area_km2, detection_bound, footprint_breadth_km,
+from uavsearch.analysis.search_bound import (best_sweep_width_km, covered_area_km2, detection_bound, footprint_breadth_km,
                                     glimpse_ceiling_km, main, sweep_width_km, track_cells)
 from uavsearch.teams import TEAMS, make_team
 from uavsearch.teams.plan import PLANS

@@ -8,7 +8,7 @@ from statistics import NormalDist
 import numpy as np
 import pytest
 
-from uavsearch.stats import mcnemar_exact, paired_bootstrap_diff, t_halfwidth, t_interval, wilson_interval
+from uavsearch.evaluation.stats import mcnemar_exact, paired_bootstrap_diff, t_halfwidth, t_interval, wilson_interval
 
 Z = NormalDist().inv_cdf(0.975)  # the standard library's normal quantile, not scipy's
 

@@ -12,7 +12,7 @@ from conftest import exit_status
 
 from uavsearch.cli import evaluate_main, train_main
 from uavsearch.config import ConfigError
-from uavsearch.hparams import load_hparams
+from uavsearch.training.hparams import load_hparams
 
 TINY = ["--set", "learning_starts=60", "--set", "batch_size=16", "--set", "policy.net_arch=[16,16]",
         "--set", "env_kwargs.width_km=20.0", "--set", "env_kwargs.height_km=10.0",
@@ -173,7 +173,7 @@ def test_ctrl_c_saves_a_checkpoint(tmp_path):
     assert list((run / "checkpoints").glob("interrupted_*_steps.zip")), err
     assert list((run / "checkpoints").glob("interrupted_replay_buffer_*_steps.pkl"))
     assert f"--resume {run}" in err
-    from uavsearch.checkpoints import newest_complete
+    from uavsearch.training.checkpoints import newest_complete
 
     assert newest_complete(run).model.name.startswith("interrupted_")  # what --resume RUN continues from
 

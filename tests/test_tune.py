@@ -1,4 +1,4 @@
-"""Optuna studies (uavsearch.tune): search spaces and their errors, sampler and pruner choices, and real studies on a
+"""Optuna studies (uavsearch.training.tune): search spaces and their errors, sampler and pruner choices, and real studies on a
 tiny game (a 20 x 10 km sea, 5-minute missions, a few hundred agent-steps per trial)."""
 
 from __future__ import annotations
@@ -15,10 +15,10 @@ from optuna.trial import TrialState
 
 from uavsearch.cli import train_main
 from uavsearch.config import ConfigError, parse_assignments
-from uavsearch.hparams import CONFIGS, load_hparams
+from uavsearch.training.hparams import CONFIGS, load_hparams
 from uavsearch.scenario import RewardSpec, load_scenario
-from uavsearch.tune.space import SEARCH_DIR, check_values, load_space, parse_space, set_items
-from uavsearch.tune.study import PRUNERS, SAMPLERS, StudySpec, check_spec, make_pruner, make_sampler
+from uavsearch.training.tune.space import SEARCH_DIR, check_values, load_space, parse_space, set_items
+from uavsearch.training.tune.study import PRUNERS, SAMPLERS, StudySpec, check_spec, make_pruner, make_sampler
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
@@ -116,8 +116,8 @@ def test_bad_values_in_a_space_fail_before_the_first_trial(tmp_path, capsys):
 # ------------------------------------------------------------------------------------------- samplers, pruners, flags
 
 def _spec(**kw) -> StudySpec:
-    from uavsearch.experiment import TrainArgs
-    from uavsearch.tune.objective import TrialSetup
+    from uavsearch.training.experiment import TrainArgs
+    from uavsearch.training.tune.objective import TrialSetup
 
     space = parse_space({"target_entropy": {"choices": [-2.0, -1.0]}, "batch_size": {"low": 16, "high": 32,
                                                                                       "step": 16}}, "madsac")

@@ -1,4 +1,4 @@
-"""The SB3 training path (uavsearch.vec): the SuperSuit traps it closes, row layout, team-episode statistics."""
+"""The SB3 training path (uavsearch.envs.vec): the SuperSuit traps it closes, row layout, team-episode statistics."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from stable_baselines3 import SAC
 
 import uavsearch
 from uavsearch.game import world
-from uavsearch.vec import TeamMonitor, TeamVecEnv, make_vec_env, vectorize
+from uavsearch.envs.vec import TeamMonitor, TeamVecEnv, make_vec_env, vectorize
 from conftest import TINY_LEARNING
 
 TINY = TINY_LEARNING  # 20 x 10 km, T_max = 10 min = 20 steps
@@ -230,8 +230,8 @@ def test_with_state_puts_each_steps_states_in_the_first_rows_info():
 def test_training_episodes_are_disjoint_from_evaluation_and_tuning(monkeypatch, tmp_path):
     """train() seeds copy c of run seed s with TRAIN_SEED_BASE + s * TRAIN_SEED_STRIDE + c: never an evaluation
     episode (0..), a tuning one (10,000..), or another run's."""
-    import uavsearch.vec as vec
-    from uavsearch.experiment import TrainArgs, train
+    import uavsearch.envs.vec as vec
+    from uavsearch.training.experiment import TrainArgs, train
 
     seen = []
 

@@ -11,7 +11,7 @@ import functools
 
 from pettingzoo.utils.conversions import parallel_to_aec
 
-from uavsearch.parallel import SearchParallelEnv
+from uavsearch.envs.parallel import SearchParallelEnv
 from uavsearch.scenario import MODES, Scenario, available_scenarios, load_scenario
 
 __version__ = "0.1.0"
@@ -42,7 +42,7 @@ def _register() -> None:
     for mode in MODES:
         env_id = f"uavsearch/{mode.capitalize()}-v0"
         if env_id not in gymnasium.registry:
-            gymnasium.register(id=env_id, entry_point="uavsearch.centralized:CentralizedSearchEnv",
+            gymnasium.register(id=env_id, entry_point="uavsearch.envs.centralized:CentralizedSearchEnv",
                                kwargs={"scenario": mode})
 
 

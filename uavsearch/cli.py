@@ -264,7 +264,7 @@ def prepare_evaluate(argv: list[str]) -> Job | int:
             make_team(kinds[name], uavsearch.parallel_env(sc, sc.level), **params)
         except (ValueError, TypeError, ConfigError) as err:
             return fail("evaluate.py", f"--team-set {name}: {err}")
-    from uavsearch.checkpoints import check_model_file
+    from uavsearch.training.checkpoints import check_model_file
 
     run_scenarios = []  # the evaluation scenario with the observation each run's policy trained on
     for _, run in runs:
@@ -344,7 +344,7 @@ def _evaluate(args: argparse.Namespace, argv: list[str], sc, kinds: dict, team_p
 
 
 def train_parser() -> argparse.ArgumentParser:
-    from uavsearch.hparams import CONFIGS
+    from uavsearch.training.hparams import CONFIGS
 
     p = ArgumentParser(prog="train.py", description="Train a Red team on a scenario; writes a run folder "
                                 "(model.zip, config.yml, monitor.csv, tb/, checkpoints/).")
@@ -386,14 +386,14 @@ TUNE_EPISODES = 100  # tuning episodes per evaluation (see halfwidth_note)
 
 
 def halfwidth_note(episodes: int) -> str:
-    from uavsearch.tune import success_halfwidth
+    from uavsearch.training.tune import success_halfwidth
 
     return f"one trial's success rate is within +-{100 * success_halfwidth(episodes):.1f} points (95%%, Wilson, at 50%%)"
 
 
 def _optimize_arguments(p: argparse.ArgumentParser) -> None:
-    from uavsearch.tune import OBJECTIVES, TUNE_SEED
-    from uavsearch.tune.study import PRUNERS, SAMPLERS
+    from uavsearch.training.tune import OBJECTIVES, TUNE_SEED
+    from uavsearch.training.tune.study import PRUNERS, SAMPLERS
 
     g = p.add_argument_group(
         "Optuna studies (--optimize)",
@@ -435,7 +435,7 @@ def _optimize_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _train_args(a: argparse.Namespace, **changes):
-    from uavsearch.experiment import TrainArgs
+    from uavsearch.training.experiment import TrainArgs
 
     fields = dict(algo=a.algo, scenario=a.scenario, level=a.level, timesteps=a.timesteps, episodes=a.episodes,
                   seed=a.seed, log_dir=a.log_dir, hparams=a.hparams, set=tuple(a.set), n_envs=a.n_envs,
@@ -445,13 +445,13 @@ def _train_args(a: argparse.Namespace, **changes):
 
 
 def study_spec(a: argparse.Namespace, argv: list[str]):
-    """The checked :class:`uavsearch.tune.study.StudySpec` of ``train.py --optimize ...`` (ConfigError otherwise):
+    """The checked :class:`uavsearch.training.tune.study.StudySpec` of ``train.py --optimize ...`` (ConfigError otherwise):
     objectives, hparams, the search space at every range end and choice, and the study's flags."""
-    from uavsearch.hparams import load_hparams
-    from uavsearch.tune import OBJECTIVES
-    from uavsearch.tune.objective import TrialSetup
-    from uavsearch.tune.space import check_values, load_space
-    from uavsearch.tune.study import StudySpec, check_spec
+    from uavsearch.training.hparams import load_hparams
+    from uavsearch.training.tune import OBJECTIVES
+    from uavsearch.training.tune.objective import TrialSetup
+    from uavsearch.training.tune.space import check_values, load_space
+    from uavsearch.training.tune.study import StudySpec, check_spec
 
     objectives = tuple(_parse_list(a.objectives))
     if not objectives or any(o not in OBJECTIVES for o in objectives) or len(set(objectives)) != len(objectives):
@@ -478,7 +478,7 @@ def study_spec(a: argparse.Namespace, argv: list[str]):
                      heartbeat_interval=a.heartbeat_interval, threads=a.threads, seed=a.seed,
                      command=" ".join(shlex.quote(x) for x in ["python", "train.py", *argv]))
     check_spec(spec)
-    from uavsearch.experiment import prepare
+    from uavsearch.training.experiment import prepare
 
     prepare(args)  # what every trial trains, besides the search space's values (device, combinations ...)
     return spec
@@ -518,7 +518,7 @@ def prepare_train(argv: list[str]) -> Job | int:
     a = p.parse_args(argv)
     try:
         if a.resume:  # the run's own arguments are the defaults: `train.py --resume RUN` is the same run, continued
-            from uavsearch.checkpoints import saved_train_args
+            from uavsearch.training.checkpoints import saved_train_args
 
             p.set_defaults(**_saved_defaults(p, saved_train_args(a.resume), f"--resume {a.resume!r}: config.yml"))
             a = p.parse_args(argv)
@@ -529,7 +529,7 @@ def prepare_train(argv: list[str]) -> Job | int:
         if a.optimize:
             spec = study_spec(a, argv)
         else:
-            from uavsearch.experiment import prepare
+            from uavsearch.training.experiment import prepare
 
             plan = prepare(_train_args(a))
     except (ConfigError, OSError) as err:  # OSError: a path the system refuses (a name too long, say)
@@ -538,8 +538,8 @@ def prepare_train(argv: list[str]) -> Job | int:
     def job() -> int:
         import torch
 
-        from uavsearch.experiment import run
-        from uavsearch.tune.study import optimize
+        from uavsearch.training.experiment import run
+        from uavsearch.training.tune.study import optimize
 
         torch.set_num_threads(a.threads)
         try:

@@ -1,4 +1,4 @@
-# IPPO search space for `train.py --algo ippo --optimize` (uavsearch/tune/space.py): each key a dotted hparams
+# IPPO search space for `train.py --algo ippo --optimize` (uavsearch/training/tune/space.py): each key a dotted hparams
 # path as --set takes it, each value {low, high[, log, step]} or {choices: [...]}.
 # PPO has no entropy target: its counterpart is the entropy bonus's coefficient (default 0.005).
 ent_coef: {low: 0.0001, high: 0.05, log: true}

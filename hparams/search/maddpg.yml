@@ -1,4 +1,4 @@
-# MADDPG search space for `train.py --algo maddpg --optimize` (uavsearch/tune/space.py): each key a dotted hparams
+# MADDPG search space for `train.py --algo maddpg --optimize` (uavsearch/training/tune/space.py): each key a dotted hparams
 # path as --set takes it, each value {low, high[, log, step]} or {choices: [...]}.
 # MADDPG has no entropy target: its exploration is the Gaussian noise on the actions (default 0.1).
 exploration_noise: {low: 0.02, high: 0.5, log: true}

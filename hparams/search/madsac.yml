@@ -1,4 +1,4 @@
-# MADSAC search space for `train.py --algo madsac --optimize` (uavsearch/tune/space.py): each key a dotted hparams
+# MADSAC search space for `train.py --algo madsac --optimize` (uavsearch/training/tune/space.py): each key a dotted hparams
 # path as --set takes it, each value {low, high[, log, step]} or {choices: [...]}.
 # The entropy target: the actions are 4-dimensional (shared spaces), so -4 is SB3's -dim(A) and -0.5 a policy kept
 # far from deterministic; the default is -2.

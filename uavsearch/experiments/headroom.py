@@ -50,7 +50,7 @@ def play(env, team, seed: int) -> dict:
 
 
 def _row(label: str, results: list[dict], **extra) -> dict:
-    from uavsearch.stats import wilson_interval
+    from uavsearch.evaluation.stats import wilson_interval
 
     n = len(results)
     s = sum(r["success"] for r in results)

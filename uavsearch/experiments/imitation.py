@@ -8,7 +8,7 @@ greedy's heading. An MLP the size of the PPO actor is fitted on one set of episo
 - **regret**: the mean over held-out states of (best heading's score - the chosen heading's score), the teacher's
   simulated P(detected within the horizon); greedy's heading and the teacher's own (0) are scored the same way.
 
-Two losses, as the two action modes train the actor in :mod:`uavsearch.algos.distill`: ``regression`` (squared
+Two losses, as the two action modes train the actor in :mod:`uavsearch.training.distill`: ``regression`` (squared
 error of a 2-vector against the teacher's (cos, sin): the continuous actor's mean) and ``classification`` (the
 cross-entropy of 8 logits against the teacher's heading: the discrete actor's categorical). ``advice`` adds greedy's
 heading (one-hot) to the features, as ``obs_advice`` adds greedy's order to the observation.
@@ -239,7 +239,7 @@ def main(argv: list[str] | None = None) -> int:
         advice = {True: "yes", False: "no"}.get(r["advice"], "")
         lines.append(f"| {r['loss']} | {advice} | {train} | {r['test_agreement']:.3f} | {r['test_regret']:.4f} |")
     if a.students:
-        from uavsearch.tune import TUNE_SEED
+        from uavsearch.training.tune import TUNE_SEED
 
         with tqdm(total=len(found) * a.student_episodes, desc="student episodes", unit="ep",
                   disable=a.no_progress) as bar:

@@ -301,7 +301,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=plan_file, default="out/openloop/plan.yml", help="the plan file to write")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     args = p.parse_args(argv)
-    from uavsearch.parallel import SearchParallelEnv
+    from uavsearch.envs.parallel import SearchParallelEnv
     from uavsearch.teams.greedy import check_late_buoys
 
     team_kw = {"helicopter_waits": args.helicopter_waits, "buoy_drop": args.buoy_drop, "late_buoys": args.late_buoys}

@@ -240,10 +240,10 @@ def escalation_heatmap(cells: dict[str, dict[str, float]], path: str | Path,
 
 
 def play_episode(env, policy, seed: int) -> dict:
-    """One episode of ``policy`` (anything :func:`uavsearch.render.as_policy` takes) on ``env`` with ``seed``;
+    """One episode of ``policy`` (anything :func:`uavsearch.evaluation.recording.as_policy` takes) on ``env`` with ``seed``;
     returns what :func:`episode_panels` draws: ``red`` (steps + 1, n, 2) km, ``uuv`` (steps + 1, 2) km,
     ``reports`` [(kind, x, y)], ``buoys`` (k, 2) km, ``belief`` (nx, ny) at the end, ``info`` (the last infos)."""
-    from uavsearch.render import as_policy
+    from uavsearch.evaluation.recording import as_policy
 
     act = as_policy(policy, env)
     obs, infos = env.reset(seed=seed)

@@ -94,7 +94,7 @@ def run_identity(spec: RunSpec) -> dict:
 def _identity(spec: RunSpec) -> dict:
     """:func:`run_identity`, resolved once per spec (it reads the hparams and scenario YAML files)."""
     from uavsearch.config import parse_assignments
-    from uavsearch.hparams import load_hparams
+    from uavsearch.training.hparams import load_hparams
     from uavsearch.scenario import load_scenario
 
     base = load_scenario(spec.scenario, spec.level)
@@ -121,7 +121,7 @@ def config_identity(run_dir: Path) -> dict | None:
 
 def _defaults(algo: str) -> dict:
     """Every field's default (hparams of ``algo``, scenario): the value of a field a run's config predates."""
-    from uavsearch.hparams import CONFIGS
+    from uavsearch.training.hparams import CONFIGS
     from uavsearch.scenario import Scenario
 
     return _normal({"hparams": to_dict(CONFIGS[algo]()), "scenario": to_dict(Scenario())})
@@ -148,7 +148,7 @@ def same_run(spec_identity: dict, found: dict | None, algo: str) -> bool:
 
 def budget_met(run_dir: Path, identity: dict) -> bool:
     """Whether the run's final model met its budget (agent-steps, or team episodes where it has a limit)."""
-    from uavsearch.checkpoints import final_progress
+    from uavsearch.training.checkpoints import final_progress
 
     got = final_progress(run_dir)
     if got is None:
@@ -354,7 +354,7 @@ def train_one(spec: RunSpec, runs_dir: Path, found: list[tuple[Path, dict]] = ()
             rc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
                                 pass_fds=(fd,), check=False).returncode
         seconds = time.monotonic() - start
-        from uavsearch.checkpoints import final_progress
+        from uavsearch.training.checkpoints import final_progress
 
         got = final_progress(own)
         note = "" if rc == 0 else f"train.py exited {rc}; see {own / LOG_NAME}"

@@ -15,7 +15,7 @@ from numba import njit
 from uavsearch.game.belief import box_sum
 from uavsearch.game.motion import clamp, heading_towards
 from uavsearch.game.sensors import cell_of
-from uavsearch.parallel import SearchParallelEnv, TeamPicture
+from uavsearch.envs.parallel import SearchParallelEnv, TeamPicture
 from uavsearch.scenario import BUOY_DROPS  # the helicopter's rule for a localization buoy (HelicopterRules' buoy_drop)
 
 

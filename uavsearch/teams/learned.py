@@ -36,7 +36,7 @@ class PolicyBase:
     """
 
     def __init__(self, run_dir: str | Path, env):
-        from uavsearch.evaluation import load_run  # the learners load lazily: the teams need no SB3 otherwise
+        from uavsearch.algos.run_folder import load_run  # the learners load lazily: the teams need no SB3 otherwise
 
         run_dir = Path(run_dir)
         if not (run_dir / "model.zip").is_file():

@@ -30,7 +30,7 @@ import numpy as np
 from uavsearch.config import ConfigError, read_yaml
 from uavsearch.game import world
 from uavsearch.game.motion import heading_towards
-from uavsearch.parallel import team_picture
+from uavsearch.envs.parallel import team_picture
 from uavsearch.teams.base import Team
 from uavsearch.teams.greedy import GreedyTeam
 

@@ -44,7 +44,7 @@ import numpy as np
 from uavsearch.game import world
 from uavsearch.game.determinize import HIDDEN, determinize
 from uavsearch.game.evasion import UUVState
-from uavsearch.parallel import TeamPicture, team_picture
+from uavsearch.envs.parallel import TeamPicture, team_picture
 from uavsearch.teams.base import Team
 from uavsearch.game.motion import heading_towards
 from uavsearch.teams.greedy import GreedyTeam, footprint_sum

@@ -30,11 +30,11 @@ from pathlib import Path
 import yaml
 
 from uavsearch.config import ConfigError, merge, parse_assignments, to_dict
-from uavsearch.tune import OBJECTIVES, TUNE_SEED
-from uavsearch.tune.space import nested
+from uavsearch.training.tune import OBJECTIVES, TUNE_SEED
+from uavsearch.training.tune.space import nested
 
 if typing.TYPE_CHECKING:
-    from uavsearch.tune.objective import TrialSetup
+    from uavsearch.training.tune.objective import TrialSetup
 
 SAMPLERS = ("tpe", "random", "nsgaii", "grid")
 PRUNERS = ("median", "halving", "hyperband", "none")
@@ -159,7 +159,7 @@ def make_sampler(spec: StudySpec, worker: int = 0):
     if spec.sampler == "nsgaii":
         # Optuna's default generation of 50 would leave a study of a few dozen trials at its random first one
         return optuna.samplers.NSGAIISampler(population_size=nsga_population(spec), seed=seed)
-    from uavsearch.tune.space import encode_choice
+    from uavsearch.training.tune.space import encode_choice
 
     grid = {p.path: [encode_choice(v) for v in p.values()] for p in spec.setup.space.params}
     return optuna.samplers.GridSampler(grid, seed=seed)
@@ -228,7 +228,7 @@ def run_worker(spec: StudySpec, worker: int = 0, callbacks=()) -> int:
     import optuna
     import torch
 
-    from uavsearch.tune.objective import Objective
+    from uavsearch.training.tune.objective import Objective
 
     torch.set_num_threads(spec.threads)
     optuna.logging.set_verbosity(optuna.logging.WARNING)  # the parent prints one line per trial
@@ -390,9 +390,9 @@ def best_trial(study, objectives):
 
 def best_hparams(spec: StudySpec, trial) -> dict:
     """The complete hparams file (``hparams/<algo>.yml``'s format) that trains ``trial`` as it was tuned."""
-    from uavsearch.hparams import load_hparams
+    from uavsearch.training.hparams import load_hparams
     from uavsearch.scenario import load_scenario
-    from uavsearch.tune.space import decode_choice
+    from uavsearch.training.tune.space import decode_choice
 
     tr = spec.setup.train
     base = load_scenario(tr.scenario, tr.level)

@@ -3,7 +3,7 @@
 The run folder (``<log_dir>/<algo>/<scenario>-<level>_s<seed>/``) holds:
 
 - ``model.zip`` (SB3's ``save``) and ``replay_buffer.pkl`` (for ``--resume``), then ``model.json`` naming both
-  (``uavsearch.checkpoints``: every file written atomically, a model and its buffer a consistent pair);
+  (``uavsearch.training.checkpoints``: every file written atomically, a model and its buffer a consistent pair);
 - ``config.yml``: the command line, the arguments, the resolved hyperparameters and the resolved scenario;
 - ``monitor.csv``: one row per team episode (team return r, length l, time t, detected, localized, neutralized,
   success, completion_min), SB3's monitor format (``resumed-<steps>.monitor.csv`` for a resumed part);
@@ -28,7 +28,7 @@ from typing import Any
 import yaml
 
 from uavsearch.config import ConfigError, to_dict
-from uavsearch.hparams import load_hparams
+from uavsearch.training.hparams import load_hparams
 from uavsearch.scenario import load_scenario
 
 
@@ -88,19 +88,19 @@ class TrainPlan:
     """A training run whose input is checked (:func:`prepare`): nothing of it is written yet."""
 
     args: TrainArgs
-    cfg: Any  # the resolved hparams dataclass (uavsearch.hparams.CONFIGS[algo])
+    cfg: Any  # the resolved hparams dataclass (uavsearch.training.hparams.CONFIGS[algo])
     scenario: Any  # the resolved Scenario (env_kwargs applied)
     device: str
     run_dir: Path
     resumed_dir: Path | None = None  # the run that --resume names (None without --resume)
-    resume: Any = None  # its checkpoint (uavsearch.checkpoints.Checkpoint), None to train it from the start
+    resume: Any = None  # its checkpoint (uavsearch.training.checkpoints.Checkpoint), None to train it from the start
     previous: dict = dataclasses.field(default_factory=dict)  # the resumed run's config.yml
 
 
 def prepare(args: TrainArgs) -> TrainPlan:
     """Check everything a run needs before anything is written (ConfigError naming the argument, key or file):
     the algorithm, scenario, hparams and overrides, their combination, the device and the run to resume."""
-    from uavsearch import checkpoints
+    from uavsearch.training import checkpoints
     from uavsearch.config import _check_range, merge, parse_assignments, read_yaml
 
     algos = algorithms()
@@ -175,14 +175,14 @@ def run(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
     agent-steps and ``episodes`` team episodes in all, counting what it had done; a run whose budget is met is left
     as it is.
 
-    :param callbacks: more SB3 callbacks for ``learn`` (an Optuna trial's evaluations, ``uavsearch.tune``); one that
+    :param callbacks: more SB3 callbacks for ``learn`` (an Optuna trial's evaluations, ``uavsearch.training.tune``); one that
         returns False stops training, and the run is saved as it stands
     """
     from stable_baselines3.common.callbacks import CallbackList, StopTrainingOnMaxEpisodes
 
-    from uavsearch import checkpoints
+    from uavsearch.training import checkpoints
     from uavsearch.algos import ON_POLICY
-    from uavsearch.vec import TRAIN_SEED_STRIDE, make_vec_env
+    from uavsearch.envs.vec import TRAIN_SEED_STRIDE, make_vec_env
 
     args, cfg, scenario, device, run_dir = plan.args, plan.cfg, plan.scenario, plan.device, plan.run_dir
     resumed_dir, resume = plan.resumed_dir, plan.resume
@@ -252,7 +252,7 @@ def run(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
         if resume.replay_buffer is not None:
             model.load_replay_buffer(resume.replay_buffer)
     if resume is None and getattr(cfg, "distill", None) is not None and cfg.distill.teacher != "none":
-        from uavsearch.algos.distill import distill, warm_value
+        from uavsearch.training.distill import distill, warm_value
 
         for row in distill(model, scenario, cfg.distill, args.seed, run_dir / "distill.csv",
                            run_dir / DISTILL_DATA):
@@ -303,7 +303,7 @@ def run(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
         callbacks.append(StopTrainingOnMaxEpisodes(math.ceil((args.episodes - done) / cfg.n_envs), verbose=0))
     distill_cfg = getattr(cfg, "distill", None)
     if distill_cfg is not None and distill_cfg.teacher != "none" and distill_cfg.keep > 0.0:
-        from uavsearch.algos.distill import keep_teacher
+        from uavsearch.training.distill import keep_teacher
 
         callbacks.append(keep_teacher(distill_cfg, scenario, run_dir / DISTILL_DATA,
                                       getattr(cfg, "action_mode", "continuous"), seed=args.seed))
@@ -364,7 +364,7 @@ def _on_policy(algo: str, cfg, scenario, env, kwargs: dict):
     from stable_baselines3.common.vec_env import VecNormalize
 
     from uavsearch.algos.ppo import MAPPOPolicy, MaskedActorCriticPolicy
-    from uavsearch.vec import StateObservation
+    from uavsearch.envs.vec import StateObservation
 
     extra = ({"action_masks": type_action_masks(env.action_space.shape[0], cfg.action_mode)}
              if cfg.mask_unused_actions else {})

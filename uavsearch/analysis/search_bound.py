@@ -1,7 +1,7 @@
 """How much can any team detect? A search-theory upper bound for a scenario (Koopman; Stone, *Theory of Optimal
 Search*), to tell a learner's shortfall from the game's own limit.
 
-    python -m uavsearch.search_bound [--scenario NAME|YAML] [--level N] [--all]
+    python -m uavsearch.analysis.search_bound [--scenario NAME|YAML] [--level N] [--all]
 
 The bound conditions only on the scenario: the force, T_max, the units' and the UUV's speeds, the sensors'
 footprints and per-look pd, and the true spread of the UUV's start (``intel_error_km``, the truth's distribution,
@@ -192,7 +192,7 @@ _COLUMNS = ("sweep_width_km", "glimpse_ceiling_km", "buoy_breadth_km", "search_m
 def parser():
     from uavsearch.cli import ArgumentParser, add_scenario_arguments
 
-    p = ArgumentParser(prog="python -m uavsearch.search_bound", description=__doc__.splitlines()[0])
+    p = ArgumentParser(prog="python -m uavsearch.analysis.search_bound", description=__doc__.splitlines()[0])
     add_scenario_arguments(p)
     p.add_argument("--all", action="store_true", help="every shipped mode at levels 1, 2 and 3")
     return p

@@ -8,7 +8,7 @@ A space file is a flat mapping. Each key is a dotted hyperparameter path as ``--
   (an integer field gives integers);
 - ``{choices: [a, b, ...]}``: one of the values (lists such as ``[64, 64]`` allowed).
 
-A key is checked against the algorithm's config dataclass (``uavsearch.hparams.CONFIGS[algo]``), field by field, and
+A key is checked against the algorithm's config dataclass (``uavsearch.training.hparams.CONFIGS[algo]``), field by field, and
 under ``env_kwargs`` against :class:`uavsearch.scenario.Scenario`: nothing here names an algorithm, so a new learner's
 space needs only its YAML file. Under ``env_kwargs`` only the reward (``reward.*``) and the observation fields may be
 searched: every trial is scored on its own game, and a search over the game itself (sea size, T_max, UUV ...) would
@@ -28,7 +28,7 @@ from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 import yaml
 
 from uavsearch.config import ConfigError, _check_range, read_yaml
-from uavsearch.hparams import CONFIGS, HPARAMS_DIR
+from uavsearch.training.hparams import CONFIGS, HPARAMS_DIR
 from uavsearch.scenario import OBSERVATION_FIELDS, Scenario
 
 SEARCH_DIR = HPARAMS_DIR / "search"

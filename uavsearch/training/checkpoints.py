@@ -36,6 +36,7 @@ from typing import BinaryIO
 
 from stable_baselines3.common.callbacks import CheckpointCallback
 
+from uavsearch.algos.run_folder import check_model_file, load_model  # noqa: F401 (re-exported: training loads through here)
 from uavsearch.config import ConfigError
 
 MANIFEST_VERSION = 1
@@ -161,28 +162,6 @@ def read_manifest(manifest: Path) -> Checkpoint | None:
                       Path(manifest), int(data.get("part", 0)))
 
 
-def check_model_file(path: Path) -> Path:
-    """``path`` if it can be an SB3 model (a zip archive), else ConfigError naming it: a cut or foreign file is refused
-    before anything is trained or written, not found by the loader half-way."""
-    import zipfile
-
-    if not zipfile.is_zipfile(path):
-        raise ConfigError(f"{path}: not a model (SB3 saves a zip archive; this file is not one)")
-    return Path(path)
-
-
-def load_model(algo_cls, path: Path, device: str = "cpu"):
-    """``algo_cls.load(path)``; a file that does not load as that algorithm's model is a ConfigError naming it."""
-    import zipfile
-
-    check_model_file(path)
-    try:
-        return algo_cls.load(path, device=device)
-    except (KeyError, ValueError, OSError, EOFError, RuntimeError, zipfile.BadZipFile, pickle.UnpicklingError) as err:
-        raise ConfigError(f"{path}: does not load as a {algo_cls.__name__} model ({type(err).__name__}: "
-                          f"{' '.join(str(err).split())})") from None
-
-
 def _run_dir_of(path: Path) -> Path:
     """The run folder of a file in it or in its ``checkpoints/``."""
     return path.parent.parent if path.parent.name == CHECKPOINTS else path.parent
@@ -277,10 +256,10 @@ def _legacy_part(run_dir: Path) -> int:
 
 
 def part_seed_base(part: int, n_envs: int) -> int:
-    """``seed_base`` of training part ``part`` (:class:`uavsearch.vec.TeamVecEnv`): its copies start on seeds of the
+    """``seed_base`` of training part ``part`` (:class:`uavsearch.envs.vec.TeamVecEnv`): its copies start on seeds of the
     run's band that the earlier parts did not (a resumed part would otherwise replay the run's first games); the
     band holds ``TRAIN_SEED_STRIDE // n_envs`` parts, then they wrap around."""
-    from uavsearch.vec import TRAIN_SEED_BASE, TRAIN_SEED_STRIDE
+    from uavsearch.envs.vec import TRAIN_SEED_BASE, TRAIN_SEED_STRIDE
 
     return TRAIN_SEED_BASE + (part % (TRAIN_SEED_STRIDE // n_envs)) * n_envs
 
@@ -433,8 +412,8 @@ def finish_from(ckpt: Checkpoint, run_dir: Path) -> Checkpoint:
 
 
 def team_monitor(env):
-    """The :class:`uavsearch.vec.TeamMonitor` inside a (wrapped) VecEnv, or None."""
-    from uavsearch.vec import TeamMonitor
+    """The :class:`uavsearch.envs.vec.TeamMonitor` inside a (wrapped) VecEnv, or None."""
+    from uavsearch.envs.vec import TeamMonitor
 
     while env is not None and not isinstance(env, TeamMonitor):
         env = getattr(env, "venv", None)

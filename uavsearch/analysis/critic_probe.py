@@ -1,7 +1,7 @@
 """Does a trained critic know which actions are better? Its Q-values against Monte Carlo returns of the game as the
 team knows it.
 
-    python -m uavsearch.critic_probe RUN|TEAM [--episodes 20] [--every 6] [--rollouts 6] [--seed 20000] [--out DIR]
+    python -m uavsearch.analysis.critic_probe RUN|TEAM [--episodes 20] [--every 6] [--rollouts 6] [--seed 20000] [--out DIR]
 
 A policy-gradient learner improves on its policy only where its critic ranks actions the way the game does. This
 probe measures that ranking directly. It plays the run's deterministic policy on probe episodes; every ``every``
@@ -48,8 +48,8 @@ import numpy as np
 import uavsearch
 from uavsearch.evaluation import TrainedTeam, load_run, scenario_for_run, trained_scenario
 from uavsearch.game.determinize import determinized_env
-from uavsearch.parallel import SearchParallelEnv
-from uavsearch.stats import t_halfwidth
+from uavsearch.envs.parallel import SearchParallelEnv
+from uavsearch.evaluation.stats import t_halfwidth
 
 
 @dataclass
@@ -314,7 +314,7 @@ def parser():
     from uavsearch.cli import ArgumentParser, bounded_float, output_dir, positive_int, seed_int
     from uavsearch.teams import TEAMS
 
-    p = ArgumentParser(prog="python -m uavsearch.critic_probe", description=__doc__.splitlines()[0])
+    p = ArgumentParser(prog="python -m uavsearch.analysis.critic_probe", description=__doc__.splitlines()[0])
     p.add_argument("run", help=f"a run folder written by train.py (madsac, sac or maddpg), or a team: "
                                f"{', '.join(TEAMS)}")
     p.add_argument("--scenario", default=None,

@@ -35,7 +35,7 @@ import torch as th
 from stable_baselines3.common.callbacks import BaseCallback
 
 from uavsearch.game.actions import mode_of
-from uavsearch.hparams import DistillConfig
+from uavsearch.training.hparams import DistillConfig
 
 DISTILL_SEED_BASE = 200_000_000  # + run seed x 100,000 + episode
 
@@ -172,7 +172,7 @@ class KeepTeacher(BaseCallback):
     action dimensions the agent's type uses). PPO's gradient is clipped as SB3 clips it; this term is not (its scale
     is ``weight``'s). Logged as ``train/keep_loss`` (the mean over the rollout's steps, unweighted).
 
-    ``relabel`` = (env, team), a shared-spaces :class:`~uavsearch.parallel.SearchParallelEnv` in the run's action
+    ``relabel`` = (env, team), a shared-spaces :class:`~uavsearch.envs.parallel.SearchParallelEnv` in the run's action
     mode and the teacher bound to it: every ``relabel_every`` rollouts the learner plays ``relabel_episodes``
     episodes (deterministic) and the teacher labels the states it visits, added to the labelled states (DAgger
     going on during PPO, on the states the current policy reaches); saved to ``data_path`` when training ends."""

@@ -11,7 +11,7 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from uavsearch.parallel import SearchParallelEnv
+from uavsearch.envs.parallel import SearchParallelEnv
 from uavsearch.scenario import Scenario
 
 
@@ -28,7 +28,7 @@ class CentralizedSearchEnv(gymnasium.Env):
 
     In general agent k's observation occupies ``obs_slices[agent]`` and its action ``action_slices[agent]``; a UAV
     observation has ``3 + m^2 + 3 (n - 1)`` entries, a helicopter's ``2 n_uavs + 2`` more (see
-    :class:`uavsearch.parallel.SearchParallelEnv` for their meaning, ``uavsearch.game.actions`` for the actions).
+    :class:`uavsearch.envs.parallel.SearchParallelEnv` for their meaning, ``uavsearch.game.actions`` for the actions).
 
     ## Reward, episode end, info
     The team reward is the sum of the agents' rewards. ``terminated`` / ``truncated`` are the agents' (all agents end

@@ -211,7 +211,7 @@ class SearchParallelEnv(ParallelEnv):
 
             gymnasium.logger.warn("render() called without a render_mode; pass render_mode='rgb_array' or 'human'")
             return None
-        from uavsearch import render
+        from uavsearch.envs import render
 
         if self._renderer is None:
             self._renderer = render.Renderer(self)

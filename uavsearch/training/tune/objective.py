@@ -4,7 +4,7 @@
 with ``uavsearch.evaluation.evaluate`` (``TrainedTeam``: each agent from its own observation, deterministic), reports
 each success rate to the trial and stops training when the pruner says so. The tuning episodes are seeds
 ``TUNE_SEED, TUNE_SEED + 1, ...``: disjoint from the final table's (0..199), from training's
-(``uavsearch.vec.TRAIN_SEED_BASE`` on) and from ``--eval-freq``'s (``--seed`` + 1,000,000); every trial plays the
+(``uavsearch.envs.vec.TRAIN_SEED_BASE`` on) and from ``--eval-freq``'s (``--seed`` + 1,000,000); every trial plays the
 same ones, so two trials' rates are a paired comparison. A trial whose losses or weights go non-finite is pruned, its reason in the user attribute
 ``pruned_reason``.
 
@@ -24,9 +24,9 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from uavsearch.experiment import TrainArgs
-from uavsearch.tune import TUNE_SEED, wilson_halfwidth
-from uavsearch.tune.space import SearchSpace, set_items
+from uavsearch.training.experiment import TrainArgs
+from uavsearch.training.tune import TUNE_SEED, wilson_halfwidth
+from uavsearch.training.tune.space import SearchSpace, set_items
 
 
 @dataclass
@@ -107,7 +107,7 @@ class TrialEvalCallback(BaseCallback):
     def evaluate(self) -> Evaluation | None:
         """One evaluation of the current policy (None, with ``diverged`` set, when its weights are not finite)."""
         from uavsearch import evaluation
-        from uavsearch.parallel import SearchParallelEnv
+        from uavsearch.envs.parallel import SearchParallelEnv
 
         self.diverged = self._nonfinite_parameters()
         if self.diverged:
@@ -198,7 +198,7 @@ class Objective:
     def __call__(self, trial):
         import optuna
 
-        from uavsearch.experiment import train
+        from uavsearch.training.experiment import train
 
         s = self.setup
         values = s.space.suggest(trial)

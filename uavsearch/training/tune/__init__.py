@@ -4,7 +4,7 @@ line's help needs, without importing torch or SB3."""
 
 from __future__ import annotations
 
-from uavsearch.stats import wilson_interval
+from uavsearch.evaluation.stats import wilson_interval
 
 TUNE_SEED = 10_000  # first tuning episode; the final table uses 0..199
 OBJECTIVES = {"success": "maximize", "completion": "minimize"}  # the paper's two metrics

@@ -15,7 +15,7 @@ from typing import Literal
 
 from uavsearch.config import ConfigError, from_dict, merge, read_yaml
 
-HPARAMS_DIR = Path(__file__).resolve().parents[1] / "hparams"
+HPARAMS_DIR = Path(__file__).resolve().parents[2] / "hparams"
 ACTIVATIONS = ("relu", "tanh", "elu")
 
 
@@ -141,7 +141,7 @@ class DistillConfig:
     learning_rate: float = field(default=1e-3, metadata={"range": (0.0, 1.0), "open": (True, False)})
     value_timesteps: int = field(default=0, metadata={"range": (0, None)})  # agent-steps of value-only PPO after
     # during PPO, this weight x the distillation loss on the labelled states beside PPO's loss (0: PPO alone), on
-    # batches of keep_batch_size states (uavsearch.algos.distill.KeepTeacher)
+    # batches of keep_batch_size states (uavsearch.training.distill.KeepTeacher)
     keep: float = field(default=0.0, metadata={"range": (0.0, None)})
     keep_batch_size: int = field(default=512, metadata={"range": (1, None)})
     # every keep_relabel_every rollouts (0: never) the learner plays keep_relabel_episodes episodes and the teacher
