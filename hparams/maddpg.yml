@@ -11,7 +11,8 @@ default:
   learning_starts: 3000
   train_freq: 1
   gradient_steps: 1
-  exploration_noise: 0.1    # Gaussian std on the actions while collecting
+  action_mode: continuous   # or discrete: a Gumbel-softmax actor (uavsearch.algos.maddpg.DiscreteMADDPG)
+  exploration_noise: 0.1    # continuous: Gaussian std on the actions while collecting (discrete samples its actor)
   policy_delay: 1
   policy:
     net_arch: [256, 256]

@@ -7,17 +7,18 @@ import warnings
 import numpy as np
 
 from uavsearch.algos.buffers import JointReplayBuffer
+from uavsearch.algos.categorical import saved_class
 
 
 def n_agents_of(env, n_agents: int | None, algo: str) -> int | None:
-    """``n_agents`` if given, else ``env.n_agents`` (set by :func:`uavsearch.vec.make_vec_env` and ``vectorize``);
+    """``n_agents`` if given, else ``env.n_agents`` (set by :func:`uavsearch.envs.vec.make_vec_env` and ``vectorize``);
     None when there is no env (SB3's ``load`` sets it from the saved data)."""
     if n_agents is None and env is not None:
         try:
             n_agents = int(env.n_agents)
         except AttributeError:
             raise ValueError(f"{algo} needs n_agents (agents per copy): pass n_agents=, or build the env with "
-                             "uavsearch.vec.make_vec_env / vectorize") from None
+                             "uavsearch.envs.vec.make_vec_env / vectorize") from None
     return n_agents
 
 
@@ -54,10 +55,24 @@ class JointTransitions:
             warnings.filterwarnings("ignore", message=r"`n_steps=\d+` is ignored")
             super()._setup_model()
 
+    @staticmethod
+    def _optimize(optimizer, loss) -> None:
+        """One optimizer step on ``loss``: zero the gradients, back-propagate, step."""
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+
+    @classmethod
+    def load(cls, path, *args, **kwargs):
+        """SB3's ``load``, as the class of the model's action mode: a model saved with discrete actions loads as
+        the discrete twin (``MADSAC.load`` of a discrete MADSAC gives a DiscreteMADSAC), and the reverse."""
+        own = saved_class(cls, path)
+        return own.load(path, *args, **kwargs) if own is not cls else super().load(path, *args, **kwargs)
+
     def _env_state_dim(self) -> int:
         try:
             space = self.env.get_attr("state_space", [0])[0]
         except AttributeError:
             raise ValueError("critic_observes='state' needs an env with a state_space (a PettingZoo env with state(), "
-                             "vectorized by uavsearch.vec.make_vec_env / vectorize with with_state=True)") from None
+                             "vectorized by uavsearch.envs.vec.make_vec_env / vectorize with with_state=True)") from None
         return int(np.prod(space.shape))

@@ -7,7 +7,7 @@ from __future__ import annotations
 import pickle
 from pathlib import Path
 
-from uavsearch.algos import ALGOS
+from uavsearch.algos import ALGOS, saved_class
 from uavsearch.config import ConfigError, read_yaml
 
 
@@ -26,6 +26,7 @@ def load_model(algo_cls, path: Path, device: str = "cpu"):
     import zipfile
 
     check_model_file(path)
+    algo_cls = saved_class(algo_cls, path)  # the class of the model's own action mode (SAC -> DiscreteSAC ...)
     try:
         return algo_cls.load(path, device=device)
     except (KeyError, ValueError, OSError, EOFError, RuntimeError, zipfile.BadZipFile, pickle.UnpicklingError) as err:

@@ -125,6 +125,12 @@ def prepare(args: TrainArgs) -> TrainPlan:
     run_dir = Path(args.run_dir) if args.run_dir else resumed_dir
     config = run_dir / "config.yml"
     previous = read_yaml(config, "a run's config: the mapping train.py writes") if config.is_file() else {}
+    if resume is not None and "action_mode" not in overrides:
+        # the checkpoint's own action mode, not the hparams file's default of today (madsac's became discrete; a
+        # run saved before action_mode was an off-policy field is continuous)
+        saved = (previous.get("hparams") or {}).get("action_mode", "continuous")
+        if saved != cfg.action_mode and saved in ("continuous", "discrete"):
+            cfg = dataclasses.replace(cfg, action_mode=saved)
     return TrainPlan(args, cfg, scenario, device, run_dir, resumed_dir, resume, previous)
 
 
@@ -133,6 +139,9 @@ def _check_combination(algo: str, cfg, scenario) -> None:
     if cfg.policy.advice_gain and algo not in ("sac", "madsac"):
         raise ConfigError(f"policy.advice_gain = {cfg.policy.advice_gain}: the advised actor is for sac and madsac "
                           f"(a stochastic SAC actor), not {algo!r}; allowed: 0 for {algo}")
+    if cfg.policy.advice_gain and cfg.action_mode == "discrete":
+        raise ConfigError(f"policy.advice_gain = {cfg.policy.advice_gain}: the advised actor is continuous; allowed "
+                          "with action_mode discrete: 0")
     if cfg.policy.advice_gain and not scenario.obs_advice:
         raise ConfigError(f"policy.advice_gain = {cfg.policy.advice_gain} needs the advice in the observation: "
                           "set env_kwargs.obs_advice=true")
@@ -181,7 +190,7 @@ def run(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
     from stable_baselines3.common.callbacks import CallbackList, StopTrainingOnMaxEpisodes
 
     from uavsearch.training import checkpoints
-    from uavsearch.algos import ON_POLICY
+    from uavsearch.algos import ON_POLICY, algo_class
     from uavsearch.envs.vec import TRAIN_SEED_STRIDE, make_vec_env
 
     args, cfg, scenario, device, run_dir = plan.args, plan.cfg, plan.scenario, plan.device, plan.run_dir
@@ -192,7 +201,7 @@ def run(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
     run_dir.mkdir(parents=True, exist_ok=True)
     total = args.timesteps if args.timesteps is not None else cfg.n_timesteps
 
-    algo_cls = algorithms()[args.algo]
+    algo_cls = algo_class(args.algo, cfg.action_mode)  # with discrete actions the SAC family's discrete twins
     n_agents = scenario.n_uavs + scenario.n_helicopters
     model, start, done, part = None, 0, 0, 0  # done: team episodes before this part; part: 0 for the run's first
     if resume is not None:
@@ -224,7 +233,7 @@ def run(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
                        with_state=with_state, seed_base=checkpoints.part_seed_base(part, cfg.n_envs),
                        seed_stride=TRAIN_SEED_STRIDE, action_mode=getattr(cfg, "action_mode", "continuous"))
     kwargs = cfg.sb3_kwargs()
-    if args.algo == "maddpg":
+    if args.algo == "maddpg" and cfg.action_mode == "continuous":  # discrete MADDPG explores by sampling its actor
         kwargs.update(_maddpg_noise(cfg, env))
     policy = "MlpPolicy"
     if args.algo in ON_POLICY:
@@ -235,8 +244,8 @@ def run(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
         kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], "critic_observes": "state",
                                    "state_dim": int(env.get_attr("privileged_state_space", [0])[0].shape[0])}
     if args.algo not in ON_POLICY and cfg.mask_unused_actions:
-        _mask_off_policy(args.algo, scenario, env, kwargs)
-        if args.algo == "sac" and policy == "MlpPolicy":
+        _mask_off_policy(args.algo, scenario, env, kwargs, cfg.action_mode)
+        if args.algo == "sac" and policy == "MlpPolicy" and cfg.action_mode == "continuous":
             from uavsearch.algos.advice import AdvisedSACPolicy
 
             policy = AdvisedSACPolicy  # SB3's SACPolicy with the masked actor and critic
@@ -346,13 +355,14 @@ def type_action_masks(action_dim: int, action_mode: str = "continuous") -> list[
     return [[1.0 if d < heading + n_switches(is_uav) else 0.0 for d in range(action_dim)] for is_uav in (True, False)]
 
 
-def _mask_off_policy(algo: str, scenario, env, kwargs: dict) -> None:
-    """The SAC family with the unused action dimensions masked: the policy's ``action_masks``, and (SAC, MADSAC) a
-    target entropy over the dimensions used, ``target_entropy x mean used dims / dim(A)`` over a copy's agents."""
+def _mask_off_policy(algo: str, scenario, env, kwargs: dict, action_mode: str = "continuous") -> None:
+    """The SAC family with the unused action dimensions masked: the policy's ``action_masks``, and (SAC, MADSAC,
+    continuous actions) a target entropy over the dimensions used, ``target_entropy x mean used dims / dim(A)`` over a
+    copy's agents (with discrete actions the target is per row already: a fraction of log |A_i|, its valid actions)."""
     dim = env.action_space.shape[0]
-    masks = type_action_masks(dim)
+    masks = type_action_masks(dim, action_mode)
     kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], "action_masks": masks}
-    if algo in ("sac", "madsac"):
+    if algo in ("sac", "madsac") and action_mode == "continuous":
         target = kwargs.get("target_entropy", "auto")
         target = -float(dim) if target == "auto" else float(target)
         used = [sum(masks[0]) if i < scenario.n_uavs else sum(masks[1]) for i in range(len(scenario.agents))]

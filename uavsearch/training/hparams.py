@@ -49,6 +49,10 @@ class OffPolicyConfig:
     train_freq: int = field(default=1, metadata={"range": (1, None)})  # vec steps between updates
     gradient_steps: int = field(default=1, metadata={"range": (-1, None)})
     n_steps: int = field(default=1, metadata={"range": (1, None)})  # n-step returns (SB3's n_steps; 1 = one-step TD)
+    # continuous: the relaxation of uavsearch.game.actions (a Box decoded to the nearest heading and the switches'
+    # signs); discrete: the game's own MultiDiscrete actions, one categorical over the unit's joint own action
+    # (DiscreteSAC, DiscreteMADSAC, DiscreteMADDPG in uavsearch.algos)
+    action_mode: Literal["continuous", "discrete"] = "continuous"
     # mask the action dimensions an agent type does not use (a UAV's a3) out of the log-probability, the entropy
     # target and the critic's input
     mask_unused_actions: bool = True
@@ -76,7 +80,10 @@ def _auto_init(text: str) -> float | None:
 @dataclass(frozen=True)
 class SACConfig(OffPolicyConfig):
     ent_coef: str | float = "auto"  # "auto", "auto_<init>" or a fixed float
-    target_entropy: str | float = "auto"  # "auto" = -dim(A)
+    target_entropy: str | float = "auto"  # continuous actions: "auto" = -dim(A), or a number (nats)
+    # discrete actions: the target entropy as a fraction of log |A_i|, the row's valid joint actions (log 16 for a
+    # UAV, log 32 for the helicopter); see uavsearch.algos.madsac.discrete
+    target_entropy_ratio: float = field(default=0.5, metadata={"range": (0.0, 1.0)})
     n_critics: int = field(default=2, metadata={"range": (1, 8)})  # Q networks, the min of which is the target (twin)
 
     def validate(self) -> None:
@@ -92,6 +99,8 @@ class SACConfig(OffPolicyConfig):
     def sb3_kwargs(self) -> dict:
         kw = super().sb3_kwargs()
         kw["policy_kwargs"] = {**kw["policy_kwargs"], "n_critics": self.n_critics}
+        if self.action_mode == "discrete":
+            return {**kw, "ent_coef": self.ent_coef, "target_entropy_ratio": self.target_entropy_ratio}
         return {**kw, "ent_coef": self.ent_coef, "target_entropy": self.target_entropy}
 
 
@@ -106,6 +115,13 @@ class MADSACConfig(SACConfig):
     advice_weight: float = field(default=0.0, metadata={"range": (0.0, None)})  # penalty on leaving the advice
     advice_weight_per_agent: tuple[float, ...] = ()  # one per agent of a copy (e.g. [0.1, 0.1, 0]); overrides it
 
+    def validate(self) -> None:
+        super().validate()
+        if self.action_mode == "discrete" and self.policy_gradient != "own":
+            raise ConfigError(f"{type(self).__name__}.policy_gradient = {self.policy_gradient!r} with action_mode "
+                              "discrete; allowed: 'own' (the actor's expectation is over its own action, the others' "
+                              "from the buffer)")
+
     def sb3_kwargs(self) -> dict:
         kw = super().sb3_kwargs()
         kw["policy_kwargs"] = {**kw["policy_kwargs"], "critic_observes": self.critic_observes}
@@ -116,7 +132,8 @@ class MADSACConfig(SACConfig):
 
 @dataclass(frozen=True)
 class MADDPGConfig(OffPolicyConfig):
-    exploration_noise: float = field(default=0.1, metadata={"range": (0.0, None)})  # Gaussian std on actions
+    # Gaussian std on continuous actions; discrete actions explore by sampling the categorical actor instead
+    exploration_noise: float = field(default=0.1, metadata={"range": (0.0, None)})
     policy_delay: int = field(default=1, metadata={"range": (1, None)})
     # the critic's inputs besides the joint action, as MADSAC's (no "own": MADDPG's critic sees the joint view)
     critic_observes: Literal["joint", "state", "privileged"] = "joint"

@@ -29,6 +29,7 @@ class MADDPGPolicy(TD3Policy):
 
     critic: CentralizedCritic
     critic_target: CentralizedCritic
+    critic_class: type[CentralizedCritic] = CentralizedCritic  # the discrete policy's gives one Q per own action
 
     def __init__(self, *args, n_agents: int = 1, n_critics: int = 1, critic_observes: str = "joint",
                  state_dim: int = 0, action_masks: list[list[float]] | None = None, **kwargs):
@@ -38,7 +39,7 @@ class MADDPGPolicy(TD3Policy):
 
     def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> CentralizedCritic:
         critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)
-        return CentralizedCritic(n_agents=self.n_agents, observe=self.critic_observes, state_dim=self.state_dim,
+        return self.critic_class(n_agents=self.n_agents, observe=self.critic_observes, state_dim=self.state_dim,
                                  action_masks=self.action_masks, **critic_kwargs).to(self.device)
 
     def _get_constructor_parameters(self) -> dict[str, Any]:

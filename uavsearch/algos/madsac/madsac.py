@@ -16,7 +16,7 @@ Differences from SB3's SAC, and nothing else:
 - with an :class:`~uavsearch.algos.advice.AdvisedActor`, ``advice_weight`` adds advice_weight * mean(mu(o)^2), the
   squared departure from the advice before the squash, to the actor loss.
 
-The VecEnv is one of agent rows (:func:`uavsearch.vec.make_vec_env`): timesteps count agent-steps, as for SAC on the
+The VecEnv is one of agent rows (:func:`uavsearch.envs.vec.make_vec_env`): timesteps count agent-steps, as for SAC on the
 same VecEnv, and ``batch_size`` counts joint transitions (each holds n_agents rows).
 """
 
@@ -41,7 +41,7 @@ class MADSAC(JointTransitions, SAC):
     """Multi-agent SAC with a centralized critic; takes SB3 SAC's arguments, plus:
 
     :param n_agents: agents per game copy (rows per copy in the VecEnv); read from ``env.n_agents`` when None
-        (:func:`uavsearch.vec.make_vec_env` and :func:`uavsearch.vec.vectorize` set it)
+        (:func:`uavsearch.envs.vec.make_vec_env` and :func:`uavsearch.envs.vec.vectorize` set it)
     :param policy_delay: the actor and the entropy temperature update once every ``policy_delay`` gradient steps
         (1, the SAC default, updates them at every step)
     :param policy_gradient: ``"own"`` (default): the actor loss evaluates min_j Q_j^i(s, a_1..a~_i..a_n) with
@@ -106,15 +106,11 @@ class MADSAC(JointTransitions, SAC):
             optimizers += [self.ent_coef_optimizer]
         self._update_learning_rate(optimizers)
 
-        ent_coef_losses, ent_coefs = [], []
-        actor_losses, critic_losses = [], []
-
+        logs: dict[str, list[float]] = {key: [] for key in self.logged}
         for gradient_step in range(gradient_steps):
             self._n_updates += 1
             # Joint transitions: observations (B, n, *obs_shape), actions (B, n, A), rewards and dones (B, n)
             replay_data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
-            states = getattr(replay_data, "states", None)  # (B, state_dim) for a critic on state(), else None
-            next_states = getattr(replay_data, "next_states", None)
             if self.use_sde:
                 self.actor.reset_noise()
 
@@ -122,51 +118,8 @@ class MADSAC(JointTransitions, SAC):
                 ent_coef = th.exp(self.log_ent_coef.detach())
             else:
                 ent_coef = self.ent_coef_tensor
-            ent_coefs.append(ent_coef.item())
-
-            with th.no_grad():
-                # a'_k ~ pi(.|o'_k) for every agent, each from its own observation only
-                next_actions, next_log_prob = self._actor_action_log_prob(replay_data.next_observations)
-                next_q_values = th.stack(self.critic_target(replay_data.next_observations, next_actions,
-                                                            states=next_states))
-                next_q_values = next_q_values.min(dim=0).values - ent_coef * next_log_prob  # (B, n)
-                discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma  # n-step
-                target_q_values = replay_data.rewards + (1 - replay_data.dones) * discounts * next_q_values
-
-            current_q_values = self.critic(replay_data.observations, replay_data.actions, states=states)
-            critic_loss = 0.5 * sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
-            assert isinstance(critic_loss, th.Tensor)  # for type checker
-            critic_losses.append(critic_loss.item())
-            self.critic.optimizer.zero_grad()
-            critic_loss.backward()
-            self.critic.optimizer.step()
-
-            # Delayed actor and temperature updates
-            if self._n_updates % self.policy_delay == 0 and self._n_updates > self.actor_starts:
-                actions_pi, log_prob = self._actor_action_log_prob(replay_data.observations)
-                if self.ent_coef_optimizer is not None and self.log_ent_coef is not None:
-                    # As SB3: detach log_prob, so that only alpha moves with this loss
-                    ent_coef_loss = -(self.log_ent_coef * (log_prob + self.target_entropy).detach()).mean()
-                    ent_coef_losses.append(ent_coef_loss.item())
-                    self.ent_coef_optimizer.zero_grad()
-                    ent_coef_loss.backward()
-                    self.ent_coef_optimizer.step()
-
-                if self.policy_gradient == "joint":  # every agent acts from pi: one critic pass (as FACMAC)
-                    min_qf_pi = th.stack(self.critic(replay_data.observations, actions_pi, states=states))
-                    min_qf_pi = min_qf_pi.min(dim=0).values
-                else:  # only agent i's action from pi, the others' from the buffer (as MADDPG)
-                    min_qf_pi = self._q_own_action_replaced(replay_data.observations, replay_data.actions, actions_pi,
-                                                            states)
-                actor_loss = (ent_coef * log_prob - min_qf_pi).mean()
-                weights = self.advice_weights
-                if weights:
-                    departure = self.actor.last_correction.reshape(*actions_pi.shape).pow(2).mean(dim=2)  # (B, n)
-                    actor_loss = actor_loss + (departure * departure.new_tensor(weights)).mean()
-                actor_losses.append(actor_loss.item())
-                self.actor.optimizer.zero_grad()
-                actor_loss.backward()
-                self.actor.optimizer.step()
+            logs["ent_coef"].append(ent_coef.item())
+            self._update(replay_data, ent_coef, logs)
 
             # Update target networks
             if gradient_step % self.target_update_interval == 0:
@@ -175,9 +128,56 @@ class MADSAC(JointTransitions, SAC):
                 polyak_update(self.batch_norm_stats, self.batch_norm_stats_target, 1.0)
 
         self.logger.record("train/n_updates", self._n_updates, exclude="tensorboard")
-        self.logger.record("train/ent_coef", np.mean(ent_coefs))
-        self.logger.record("train/critic_loss", np.mean(critic_losses))
-        if len(actor_losses) > 0:
-            self.logger.record("train/actor_loss", np.mean(actor_losses))
-        if len(ent_coef_losses) > 0:
-            self.logger.record("train/ent_coef_loss", np.mean(ent_coef_losses))
+        for key, values in logs.items():
+            if values:  # the actor's and the temperature's only on the steps they update
+                self.logger.record(f"train/{key}", np.mean(values))
+
+    # what train() logs (means over its gradient steps), in this order
+    logged: ClassVar[tuple[str, ...]] = ("ent_coef", "critic_loss", "actor_loss", "ent_coef_loss")
+
+    def _actor_due(self) -> bool:
+        """The delayed actor and temperature update on this gradient step (every ``policy_delay``, after
+        ``actor_starts``)."""
+        return self._n_updates % self.policy_delay == 0 and self._n_updates > self.actor_starts
+
+    def _update(self, replay_data, ent_coef: th.Tensor, logs: dict[str, list[float]]) -> None:
+        """One gradient step's losses on one batch: the critic's, then (delayed) the temperature's and the actor's."""
+        states = getattr(replay_data, "states", None)  # (B, state_dim) for a critic on state(), else None
+        next_states = getattr(replay_data, "next_states", None)
+        with th.no_grad():
+            # a'_k ~ pi(.|o'_k) for every agent, each from its own observation only
+            next_actions, next_log_prob = self._actor_action_log_prob(replay_data.next_observations)
+            next_q_values = th.stack(self.critic_target(replay_data.next_observations, next_actions,
+                                                        states=next_states))
+            next_q_values = next_q_values.min(dim=0).values - ent_coef * next_log_prob  # (B, n)
+            discounts = replay_data.discounts if replay_data.discounts is not None else self.gamma  # n-step
+            target_q_values = replay_data.rewards + (1 - replay_data.dones) * discounts * next_q_values
+
+        current_q_values = self.critic(replay_data.observations, replay_data.actions, states=states)
+        critic_loss = 0.5 * sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
+        assert isinstance(critic_loss, th.Tensor)  # for type checker
+        logs["critic_loss"].append(critic_loss.item())
+        self._optimize(self.critic.optimizer, critic_loss)
+
+        # Delayed actor and temperature updates
+        if not self._actor_due():
+            return
+        actions_pi, log_prob = self._actor_action_log_prob(replay_data.observations)
+        if self.ent_coef_optimizer is not None and self.log_ent_coef is not None:
+            # As SB3: detach log_prob, so that only alpha moves with this loss
+            ent_coef_loss = -(self.log_ent_coef * (log_prob + self.target_entropy).detach()).mean()
+            logs["ent_coef_loss"].append(ent_coef_loss.item())
+            self._optimize(self.ent_coef_optimizer, ent_coef_loss)
+
+        if self.policy_gradient == "joint":  # every agent acts from pi: one critic pass (as FACMAC)
+            min_qf_pi = th.stack(self.critic(replay_data.observations, actions_pi, states=states))
+            min_qf_pi = min_qf_pi.min(dim=0).values
+        else:  # only agent i's action from pi, the others' from the buffer (as MADDPG)
+            min_qf_pi = self._q_own_action_replaced(replay_data.observations, replay_data.actions, actions_pi, states)
+        actor_loss = (ent_coef * log_prob - min_qf_pi).mean()
+        weights = self.advice_weights
+        if weights:
+            departure = self.actor.last_correction.reshape(*actions_pi.shape).pow(2).mean(dim=2)  # (B, n)
+            actor_loss = actor_loss + (departure * departure.new_tensor(weights)).mean()
+        logs["actor_loss"].append(actor_loss.item())
+        self._optimize(self.actor.optimizer, actor_loss)

@@ -65,22 +65,29 @@ class CentralizedCritic(ContinuousCritic):
         self.action_masks = action_masks  # each agent's ignored action dimensions enter as zeros (see used_dims)
         if action_masks is not None:
             self.register_buffer("_masks", th.as_tensor(action_masks, dtype=th.float32))
-        action_dim = get_action_dim(action_space)
         seen = n_agents if observe == "joint" else 1
-        in_dim = seen * features_dim + state_dim + n_agents * action_dim
+        in_dim = seen * features_dim + state_dim + self._actions_input_dim(action_space, n_agents)
         # row i: agent i first, then the others in row order
         order = [[i] + [k for k in range(n_agents) if k != i] for i in range(n_agents)]
         self.register_buffer("agent_order", th.tensor(order, dtype=th.long), persistent=False)
         for idx in range(n_critics):
-            q_net = nn.Sequential(*create_mlp(in_dim, 1, net_arch, activation_fn))
+            q_net = nn.Sequential(*create_mlp(in_dim, self._q_outputs(action_space), net_arch, activation_fn))
             self.add_module(f"qf{idx}", q_net)
             self.q_networks.append(q_net)
 
-    def _joint_input(self, obs: th.Tensor, actions: th.Tensor, grad: bool, own_actions: th.Tensor | None = None,
-                     states: th.Tensor | None = None) -> th.Tensor:
-        """(B, n, *obs_shape), (B, n, A) -> (B, n, in_dim): row i holds agent i's input, agent i first.
-        ``own_actions`` (B, n, A), if given, replaces each agent's own action in its row (the others' stay);
-        ``states`` (B, state_dim) is required with ``observe="state"``."""
+    @staticmethod
+    def _actions_input_dim(action_space: spaces.Space, n_agents: int) -> int:
+        """The Q network's action inputs: every agent's action (a subclass may take others)."""
+        return n_agents * get_action_dim(action_space)
+
+    @staticmethod
+    def _q_outputs(action_space: spaces.Space) -> int:
+        """Outputs of each Q network: one value (a subclass may give one per own action)."""
+        return 1
+
+    def _seen(self, obs: th.Tensor, grad: bool, states: th.Tensor | None = None) -> th.Tensor:
+        """What agent i's row sees besides the actions: (B, n, *obs_shape) -> (B, n, seen_dim), agent i first
+        (``observe``: every agent's features, its own, or its own and ``states`` (B, state_dim))."""
         batch, n = obs.shape[:2]
         with th.set_grad_enabled(grad):
             features = self.extract_features(obs.flatten(0, 1), self.features_extractor).reshape(batch, n, -1)
@@ -93,6 +100,14 @@ class CentralizedCritic(ContinuousCritic):
             seen = th.cat([features, states.unsqueeze(1).expand(batch, n, -1)], dim=2)
         else:
             seen = features
+        return seen
+
+    def _joint_input(self, obs: th.Tensor, actions: th.Tensor, grad: bool, own_actions: th.Tensor | None = None,
+                     states: th.Tensor | None = None) -> th.Tensor:
+        """(B, n, *obs_shape), (B, n, A) -> (B, n, in_dim): row i holds agent i's input, agent i first.
+        ``own_actions`` (B, n, A), if given, replaces each agent's own action in its row (the others' stay);
+        ``states`` (B, state_dim) is required with ``observe="state"``."""
+        seen = self._seen(obs, grad, states)
         if self.action_masks is not None:
             used = used_dims(obs, self._masks)  # (B, n, A)
             actions = actions * used
@@ -127,6 +142,7 @@ class MADSACPolicy(AdvisedSACPolicy):
 
     critic: CentralizedCritic
     critic_target: CentralizedCritic
+    critic_class: type[CentralizedCritic] = CentralizedCritic  # the discrete policy's gives one Q per own action
 
     def __init__(self, *args, n_agents: int = 1, critic_observes: str = "joint", state_dim: int = 0, **kwargs):
         self.n_agents = n_agents  # before SACPolicy.__init__, whose _build calls make_critic
@@ -135,7 +151,7 @@ class MADSACPolicy(AdvisedSACPolicy):
 
     def make_critic(self, features_extractor: BaseFeaturesExtractor | None = None) -> CentralizedCritic:
         critic_kwargs = self._update_features_extractor(self.critic_kwargs, features_extractor)
-        return CentralizedCritic(n_agents=self.n_agents, observe=self.critic_observes, state_dim=self.state_dim,
+        return self.critic_class(n_agents=self.n_agents, observe=self.critic_observes, state_dim=self.state_dim,
                                  action_masks=self.action_masks, **critic_kwargs).to(self.device)
 
     def _get_constructor_parameters(self) -> dict[str, Any]:
