@@ -12,7 +12,10 @@ imitation term (one batch of 512 labelled states per PPO step; the states from a
 timed), and ``mappo-discrete-keep-advised`` plays the game of the shipped student (``models/mappo-plan4-advised``):
 the observation fields of its ``config.yml`` (the reports, and greedy's advice from the plan's helicopter).
 MADSAC's and MADDPG's batch counts joint transitions (each holds n_agents rows); ``--rows`` also times them with
-batch / n_agents joint transitions, the same number of agent rows per update as SAC.
+batch / n_agents joint transitions, the same number of agent rows per update as SAC. ``sac``, ``madsac`` and
+``maddpg`` act on the continuous relaxation (``action_mode: continuous``, SB3's unmasked actors, as these rows have
+always been timed); ``-discrete`` is the game's own actions (DiscreteSAC, DiscreteMADSAC, DiscreteMADDPG, the UAV's
+dead switch masked as ``train.py`` does).
 """
 
 from __future__ import annotations
@@ -27,9 +30,9 @@ ADVISED = Path(__file__).resolve().parents[1] / "models" / "mappo-plan4-advised"
 def bench(algo: str, scenario: str, steps: int, batch: int, net: list[int], n_envs: int = 4) -> float:
     import torch
 
-    from uavsearch.algos import ON_POLICY
+    from uavsearch.algos import ON_POLICY, algo_class
     from uavsearch.evaluation import observation_overrides
-    from uavsearch.training.experiment import _maddpg_noise, _on_policy, algorithms
+    from uavsearch.training.experiment import _maddpg_noise, _mask_off_policy, _on_policy, algorithms
     from uavsearch.scenario import load_scenario
     from uavsearch.training.hparams import load_hparams
     from uavsearch.envs.vec import make_vec_env
@@ -58,13 +61,16 @@ def bench(algo: str, scenario: str, steps: int, batch: int, net: list[int], n_en
             callback = KeepTeacher(data, 1.0)
         model.learn(env.num_envs * cfg.n_steps, callback=callback)  # one rollout and update first (compiles, allocates)
     else:
-        env = make_vec_env(scenario, 1, n_envs=n_envs, seed=0)
-        cfg = load_hparams(algo, scenario, overrides={"batch_size": batch, "policy": {"net_arch": net}})
+        env = make_vec_env(scenario, 1, n_envs=n_envs, seed=0, action_mode=mode)
+        cfg = load_hparams(algo, scenario, overrides={"batch_size": batch, "policy": {"net_arch": net},
+                                                      "action_mode": mode})
         kwargs = cfg.sb3_kwargs()
         kwargs["learning_starts"] = 20 * env.num_envs
-        if algo == "maddpg":
+        if algo == "maddpg" and mode == "continuous":
             kwargs.update(_maddpg_noise(cfg, env))
-        model = algorithms()[algo]("MlpPolicy", env, seed=0, **kwargs)
+        if mode == "discrete":  # as train.py: the UAV's dead switch masked (the continuous rows time SB3's actor)
+            _mask_off_policy(algo, load_scenario(scenario, 1), env, kwargs, mode)
+        model = algo_class(algo, mode)("MlpPolicy", env, seed=0, **kwargs)
         model.learn(kwargs["learning_starts"] + env.num_envs)
     t0 = time.perf_counter()
     model.learn(steps, reset_num_timesteps=False, callback=callback)
@@ -79,8 +85,8 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=2400)
     p.add_argument("--batch", type=int, default=256)
     p.add_argument("--net", default="256,256")
-    p.add_argument("--algos", default="sac,madsac,maddpg,ippo,mappo,mappo-discrete,mappo-discrete-keep,"
-                                        "mappo-discrete-keep-advised")
+    p.add_argument("--algos", default="sac,madsac,madsac-discrete,sac-discrete,maddpg,maddpg-discrete,ippo,mappo,"
+                                        "mappo-discrete,mappo-discrete-keep,mappo-discrete-keep-advised")
     p.add_argument("--rows", action="store_true", help="also time the multi-agent ones at batch / n_agents")
     args = p.parse_args()
     net = [int(x) for x in args.net.split(",")]

@@ -80,3 +80,31 @@ def with_truth_moved(env):
     moved.game.uuv = moved.game.uuv._replace(x=3.0, y=47.0, heading=2.0)
     moved.game.route = np.array([[90.0, 5.0]])
     return moved
+
+
+# 20 x 10 km, the datum 5 km east of the team, a tight prior and a 5-minute mission (10 steps): the learning tests' sea
+TINY_SEA = dict(width_km=20.0, height_km=10.0, datum_km=[10.0, 5.0], red_start_km=[5.0, 5.0], prior_sigma_km=1.5,
+                intel_error_km=1.5, t_max_min=5.0)
+
+
+def tiny_sea_success(policy_factory, action_mode: str = "continuous", episodes: int = 60) -> float:
+    """Success rate of ``policy_factory(env, seed)`` on the tiny sea, episodes 1000.. (the same for every team)."""
+    import numpy as np
+
+    from uavsearch.evaluation import evaluate
+
+    eps = evaluate(lambda: uavsearch.parallel_env("surveillance", 1, action_mode, shared_spaces=True, **TINY_SEA),
+                   policy_factory, episodes, seed=1000)
+    return float(np.mean([e.success for e in eps]))
+
+
+def team_return(venv, act, episodes: int = 20) -> float:
+    """Mean team return of ``act`` (rows of observations -> rows of actions) over ``episodes`` team episodes of a
+    VecEnv of agent rows (``uavsearch.envs.vec.vectorize``)."""
+    import numpy as np
+
+    obs, returns = venv.reset(), []
+    while len(returns) < episodes:
+        obs, _, _, infos = venv.step(act(obs))
+        returns += [info["episode"]["r"] for info in infos if "episode" in info]
+    return float(np.mean(returns[:episodes]))

@@ -83,7 +83,7 @@ def test_advice_columns_hold_the_encoded_greedy_order():
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--algo", "madsac", "--set", "policy.advice_gain=2"], "obs_advice"),
+    (["--algo", "madsac", "--set", "policy.advice_gain=2", "--set", "action_mode=continuous"], "obs_advice"),
     (["--algo", "maddpg", "--set", "policy.advice_gain=2", "--set", "env_kwargs.obs_advice=true"], "sac and madsac"),
     (["--algo", "sac", "--set", "policy.advice_gain=-1"], "advice_gain"),
 ])

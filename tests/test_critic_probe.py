@@ -29,6 +29,8 @@ def run(request, tmp_path_factory):
     tmp = tmp_path_factory.mktemp(request.param)
     algo, *state = request.param.split("-")
     extra = ["--set", f"critic_observes={state[0]}"] if state else []
+    if algo == "madsac":  # the probe reads a critic of continuous actions (madsac's default is discrete)
+        extra += ["--set", "action_mode=continuous"]
     assert train_main(["--algo", algo, "--timesteps", "240", "--seed", "0", "--log-dir", str(tmp), *TINY, *extra]) == 0
     return tmp / algo / "surveillance-1_s0"
 

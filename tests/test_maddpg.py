@@ -13,7 +13,7 @@ from test_madsac import Rendezvous  # the tiny cooperative ParallelEnv unrelated
 from uavsearch.algos import ALGOS, MADDPG, JointReplayBuffer, MADDPGPolicy
 from uavsearch.algos.madsac.policies import CentralizedCritic
 from uavsearch.envs.vec import make_vec_env, vectorize
-from conftest import check_actor_uses_own_observation
+from conftest import check_actor_uses_own_observation, team_return
 
 TINY = dict(width_km=20.0, height_km=10.0, datum_km=[10.0, 5.0], red_start_km=[5.0, 5.0])
 N_AGENTS = 3
@@ -174,15 +174,6 @@ def test_runs_on_another_parallel_env():
     m.learn(total_timesteps=300)
     assert m._n_updates > 0 and m.replay_buffer.timeouts.sum() > 0
     assert len(m.ep_info_buffer) == venv.episode_count > 0
-
-
-def team_return(venv, act, episodes: int = 20) -> float:
-    """Mean team return of ``act`` (rows of observations -> rows of actions) over ``episodes`` team episodes."""
-    obs, returns = venv.reset(), []
-    while len(returns) < episodes:
-        obs, _, _, infos = venv.step(act(obs))
-        returns += [info["episode"]["r"] for info in infos if "episode" in info]
-    return float(np.mean(returns[:episodes]))
 
 
 def test_learns_rendezvous():

@@ -59,8 +59,10 @@ def test_centralized_q_ignores_uav_a3(algo):
 
 
 def test_train_masks_and_scales_the_entropy_target(tmp_path):
+    # the continuous relaxation's rule (madsac's default is discrete: tests/test_madsac_discrete.py)
     run = train(TrainArgs(algo="madsac", timesteps=30, log_dir=str(tmp_path), progress=False,
-                          set=("learning_starts=10", "env_kwargs.t_max_min=2", "target_entropy=-2")))
+                          set=("learning_starts=10", "env_kwargs.t_max_min=2", "target_entropy=-2",
+                               "action_mode=continuous")))
     from uavsearch.algos import MADSAC as M
 
     model = M.load(run / "model.zip")
@@ -68,6 +70,6 @@ def test_train_masks_and_scales_the_entropy_target(tmp_path):
     assert model.target_entropy == pytest.approx(-2.0 * (3 + 3 + 4) / 3 / 4)  # over the dimensions used
     run = train(TrainArgs(algo="madsac", timesteps=30, log_dir=str(tmp_path / "off"), progress=False,
                           set=("learning_starts=10", "env_kwargs.t_max_min=2", "target_entropy=-2",
-                               "mask_unused_actions=false")))
+                               "mask_unused_actions=false", "action_mode=continuous")))
     model = M.load(run / "model.zip")
     assert model.policy.action_masks is None and model.target_entropy == -2.0
