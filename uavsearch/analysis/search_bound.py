@@ -1,51 +1,73 @@
 """How much can any team detect? A search-theory upper bound for a scenario (Koopman; Stone, *Theory of Optimal
-Search*), to tell a learner's shortfall from the game's own limit.
+Search*), and the cases it does not cover.
 
     python -m uavsearch.analysis.search_bound [--scenario NAME|YAML] [--level N] [--all]
 
-The bound conditions only on the scenario: the force, T_max, the units' and the UUV's speeds, the sensors'
-footprints and per-look pd, and the true spread of the UUV's start (``intel_error_km``, the truth's distribution,
-which the team's own prior may understate). It knows nothing of an episode. Every input is taken in the team's favour:
+The bound conditions only on the scenario: the force, T_max, the units' and the UUV's speeds and routes, the sensors'
+footprints and per-look pd, the weapons, and the true spread of the UUV's start (``intel_error_km``, the truth's
+distribution, which the team's own prior may understate). It knows nothing of an episode. It is a relaxation: each
+step below gives the team at least what the game gives it, and says why.
 
-- *Time.* All of T_max is search time, the transit included (the area a UAV sweeps on its way counts wherever it
-  lies; the best place for it would be the densest ground).
-- *Sensors.* The UAVs' sweep width W is measured in the game itself: a UAV flies a long track with the game's motion
-  (``motion.move``) at the game's step length, its cells come from ``sensors.cell_of`` and its footprints from
-  ``sensors.make_footprint`` (camera 9 cells, MAD 5 at the shipped radii), and every cell is detected with
-  1 - prod (1 - pd) over the looks that cover it; W is the covered area per km of track. The MAD is always on. The
-  track is the best of the straight tracks on the N_h headings and the periodic heading patterns of up to three
-  steps (along the grid, on the shipped scenarios). That is the lateral-range integral of a real track, with
-  its own overlaps between successive looks; :func:`glimpse_ceiling_km` gives the path-free ceiling (every look on
-  fresh ground, which the 1.5 km step cannot give a 3 km footprint).
-- *No overlap, best allocation.* Tracks never overlap each other, and their area lies where the target's
-  distribution is densest. By the union bound and the bathtub principle, a swept area A (km^2, each part counted
-  with its detection probability) then detects at most the mass of the disc of area A around the mean of a circular
-  normal of sigma: 1 - exp(-A / (2 pi sigma^2)). The mass that the game clips onto the edges of the sea area (a
-  start drawn outside it) is added whole.
-- *Target motion in the team's favour.* In the frame of the UUV's start, a unit's footprint moves at most at the sum
-  of its speed and the UUV's top speed (its sprint speed when it evades), so a UAV sweeps W (v_uav + v_uuv) per hour.
-  Every buoy is laid at the start, on the densest ground, and keeps its footprint's area (13 cells at the shipped
-  radius) plus the band that its widest extent (:func:`footprint_breadth_km`) sweeps at the UUV's top speed.
+1. *The team's looks do not depend on the UUV before the first true detection.* A report is a true detection or
+   an independent false alarm (``sensors.look``), so until a true detection a team, learned or not, flies one fixed
+   path per history of false alarms and of its own draws (tested in ``tests/test_parallel_env.py::
+   test_before_a_true_detection_the_team_sees_nothing_of_the_uuv``). The steps below hold for every fixed path,
+   so for their average.
+2. *The UUV's track is its start translated, on the starts that the argument keeps.* Without evasion the UUV
+   follows its route, waypoint offsets from its start, at a constant speed (``evasion.move``), so its position after
+   step k is x0 + d_r(k), with d_r the same for every start x0 (up to rounding) on route r. That fails where the
+   sea's edge clips the start, a waypoint it steers by or its track (within the cue's age and T_max), and, with a
+   protected point, from the step a route's UUV turns for that fixed point. The mass of those starts
+   (``edge_mass``, ``protected_mass``, from :func:`route_masses`: the game's own ``move`` replayed on every route)
+   is counted as detected.
+3. *Every UAV look on fresh ground (the path-free sweep width).* A look detects a UUV in cell c with
+   1 - (1 - pd_camera) (1 - pd_MAD) (0 outside the footprints, the MAD always on). By the union bound over looks,
+   a UUV start's detection probability is at most the sum of its looks', and in the frame of the start (step 2) each
+   look's sum over starts is the footprint's (:func:`glimpse_ceiling_km` x step), wherever the UAV flies and however
+   its looks overlap. So n_UAV x n_steps looks sweep at most that many footprints, the transit included. The UUV's
+   speed adds nothing here: the count is per look, not per km of relative track (an earlier version credited
+   W (v_UAV + v_UUV), more than needed). No real track reaches this: along the grid a UAV's successive footprints
+   overlap (:func:`best_sweep_width_km`, the best heading pattern of up to three steps, gives the real track's width
+   for comparison).
+4. *Every buoy at minute 0 and sure.* A buoy looks at the same cells each step; in the start's frame its footprint
+   moves along -d_r, so the starts it can ever detect lie in the footprint's convex hull swept along a path of the
+   UUV's length: at most the hull's area (:func:`footprint_hull_km2`) plus its widest extent
+   (:func:`footprint_breadth_km`) x the UUV's travel, each counted with pd 1.
+5. *Best allocation.* A swept area A (km^2, each part counted with its detection probability, at most 1 per start)
+   detects at most the mass of the densest region of area A of the start's circular normal (the bathtub principle):
+   the disc around the datum, 1 - exp(-A / (2 pi sigma^2)). Adding steps 2-4: ``bound`` = that + edge_mass +
+   protected_mass.
+6. *Success.* In surveillance and interception success is a buoy's true detection, so ``success_bound`` =
+   ``bound``. In countermeasures success is a kill, and a weapon released without any detection can kill
+   (``world._helicopter_stores`` needs none): each of the helicopters' T releases made before a detection is at a
+   point fixed by step 1, and kills with E[pk] <= pk_max s^2 / (s^2 + sigma^2) (the game's pk_max exp(-d^2 / 2 s^2)
+   averaged over the UUV's normal, largest at its mean), so ``success_bound`` adds ``blind_release``, T times that.
 
-What it does not bound: the UUV's evasion depends on where the Red units are, which a frame argument cannot follow
-(an evading UUV flees, so in the game evasion lowers detection; the bound credits it as speed). Koopman's
-random-search law on the same area, 1 - (1 + sqrt(A / (pi sigma^2))) exp(-sqrt(...)), is what an uncoordinated
-search of that area gets, for comparison.
+Not covered, listed per scenario in ``excluded``: the UUV's *evasion* (it runs from the Red units it hears, so its
+track depends on the team's path, and step 2 fails). With evasion on, every figure here is the bound for the same
+scenario with ``uuv.evasion: false``, not for the scenario. The shipped scenarios all evade.
+
+The bound is loose on purpose, and on the shipped scenarios it is near 99% or 100%: it constrains no team there.
+To inform, it would need the real tracks' overlaps (a track cannot put every look on fresh ground), the buoys' laying
+times and pd, the UAVs' transit to the datum, and evasion. Koopman's random-search law on the same area,
+1 - (1 + sqrt(A / (pi sigma^2))) exp(-sqrt(...)), is what an uncoordinated search of that area gets, for comparison.
 """
 
 from __future__ import annotations
 
-import functools
 import itertools
 import math
 
 import numpy as np
+from scipy.spatial import ConvexHull
 from scipy.stats import norm
 
-from uavsearch.game import motion, sensors
+from uavsearch.game import evasion, motion, sensors
 from uavsearch.scenario import MODES, Scenario
 
 _FAR_KM = 1e6  # the simulated tracks fly in the middle of a sea area this wide: no edge
+_ROUTE_ORIGIN_KM = 1e4  # a UUV's route replayed from here in a sea twice as wide: no edge, rounding below 1e-11 km
+_NO_RED = np.zeros((0, 2))  # the replayed UUV hears no Red unit
 
 
 def track_cells(step_km: float, pattern: tuple[int, ...], n_steps: int, start_km: tuple[float, float],
@@ -110,15 +132,6 @@ def best_sweep_width_km(step_km: float, footprints: list[sensors.Footprint], cel
     return sweep_width_km(step_km, footprints, cell_km, arg, n_headings), arg
 
 
-@functools.lru_cache(maxsize=64)
-def _uav_sweep(step_km: float, camera_km: float, camera_pd: float, mad_km: float, mad_pd: float, cell_km: float,
-               n_headings: int) -> tuple[float, tuple[int, ...]]:
-    """:func:`best_sweep_width_km` of a UAV's camera and MAD, remembered by their numbers (a pure function of them,
-    and the costly part of a bound: the levels of a mode share it)."""
-    footprints = [sensors.make_footprint(r, cell_km, pd, 0.0) for r, pd in ((camera_km, camera_pd), (mad_km, mad_pd))]
-    return best_sweep_width_km(step_km, footprints, cell_km, n_headings)
-
-
 def glimpse_ceiling_km(step_km: float, footprints: list[sensors.Footprint], cell_km: float) -> float:
     """The path-free ceiling of the sweep width: every look on fresh ground, each cell of the combined footprint
     detected with 1 - prod (1 - pd) of the sensors that cover it, per km flown."""
@@ -149,44 +162,145 @@ def outside_mass(sc: Scenario) -> float:
     return float(min(1.0, norm.cdf(-x / s) + norm.sf((w - x) / s) + norm.cdf(-y / s) + norm.sf((h - y) / s)))
 
 
+def footprint_hull_km2(fp: sensors.Footprint, cell_km: float) -> float:
+    """Area (km^2) of the convex hull of the footprint's cells' squares: the swept set of step 4 holds the hull
+    moved along the UUV's path, not just the cells (the 13-cell diamond's hull is 17 cells)."""
+    di, dj = np.nonzero(fp.mask)
+    corners = np.array([(i + a, j + b) for i, j in zip(di, dj) for a in (0.0, 1.0) for b in (0.0, 1.0)]) * cell_km
+    return float(ConvexHull(corners).volume)  # a 2-d hull's "volume" is its area
+
+
+def route_track(sc: Scenario, offsets) -> tuple[np.ndarray, int, int | None]:
+    """The UUV's displacement (km, shape (steps + 1, 2), row 0 the start) after each step of the cue's age and of
+    T_max on the route of waypoint ``offsets`` (km from its start), with no Red unit heard, replayed by the game's
+    own ``evasion.move`` far from any edge; how many of the route's waypoints it steers by in that time (the first
+    ones: a waypoint beyond them is never looked at, so the edge clipping it changes nothing); and the first step
+    (0-based) at which it has passed its last waypoint, or None. From that step the game's UUV turns for the
+    protected point where there is one."""
+    o = _ROUTE_ORIGIN_KM
+    route = np.array([[o + dx, o + dy] for dx, dy in offsets], dtype=np.float64).reshape(-1, 2)
+    n_cue = int(round(sc.cue_age_min / sc.step_min))  # as world.new_game counts the cue's steps
+    x, y, waypoint, until, cx, cy, direction = o, o, 0, -math.inf, 0.0, 0.0, 0
+    heading = math.atan2(route[0, 1] - y, route[0, 0] - x)  # world.new_game's first heading: at waypoint 0
+    track, used, ended = [(0.0, 0.0)], 1, None
+    for k in range(n_cue + sc.n_steps):
+        x, y, heading, waypoint, until, cx, cy, direction = evasion.move(
+            x, y, heading, waypoint, until, cx, cy, direction, route, _NO_RED, 0.0, sc.step_min,
+            sc.uuv.speed_kmh, sc.uuv.evasion_speed_kmh, False, 0.0, sc.uuv.evasion_radius_km, 0.0, 2 * o, 2 * o)
+        track.append((x - o, y - o))
+        used = max(used, min(waypoint + 1, route.shape[0]))  # route_heading looked at waypoints 0 .. waypoint
+        if ended is None and waypoint >= route.shape[0]:
+            ended = k
+    return np.array(track), used, ended
+
+
+def _interval_mass(lo: float, hi: float, mean: float, sigma: float) -> float:
+    """P(lo <= X <= hi) for X ~ N(mean, sigma^2) (sigma 0: a point)."""
+    if hi < lo:
+        return 0.0
+    if sigma <= 0.0:
+        return float(lo <= mean <= hi)
+    return float(norm.cdf((hi - mean) / sigma) - norm.cdf((lo - mean) / sigma))
+
+
+def route_masses(sc: Scenario) -> tuple[float, float]:
+    """``(edge_mass, protected_mass)``: the probabilities (over the start's normal and the route drawn uniformly, as
+    ``world.new_game`` draws them) that the UUV's track is not its start translated (step 2 of the module's
+    docstring). *edge*: the start, a waypoint that the UUV steers by or its track within the cue's age and T_max
+    leaves the sea area (the game clips each onto the edge); *protected*: on a start that the edge keeps, the route
+    passes its last waypoint within that time and turns for the protected point."""
+    (mx, my), w, h, s = sc.datum_km, sc.width_km, sc.height_km, sc.intel_error_km
+    kept = protected = 0.0
+    for offsets in sc.uuv.routes:
+        track, used, ended = route_track(sc, offsets)
+        ext = np.vstack([track, np.asarray(offsets, dtype=np.float64).reshape(-1, 2)[:used]])  # row 0: the start
+        inside = (_interval_mass(-ext[:, 0].min(), w - ext[:, 0].max(), mx, s)
+                  * _interval_mass(-ext[:, 1].min(), h - ext[:, 1].max(), my, s))
+        kept += inside
+        if sc.protected_point_km is not None and ended is not None:
+            protected += inside
+    n = len(sc.uuv.routes)
+    return 1.0 - kept / n, protected / n
+
+
+def blind_release(sc: Scenario) -> float:
+    """The most that weapons released before any detection can add to success (step 6 of the module's docstring): the
+    helicopters' T releases x pk_max s^2 / (s^2 + sigma^2), with s the weapon's sigma and sigma the start's spread
+    (km). 0 outside countermeasures, where a kill is not success."""
+    if sc.mode != "countermeasures":
+        return 0.0
+    s2, sigma2 = sc.helicopter.weapon_sigma_km**2, sc.intel_error_km**2
+    return sc.n_helicopters * sc.helicopter.torpedoes * sc.helicopter.weapon_pk_max * s2 / (s2 + sigma2)
+
+
+def excluded_cases(sc: Scenario) -> list[str]:
+    """The cases of ``sc`` that the bound does not cover (where they hold its figures are not bounds), one line each."""
+    out = []
+    if sc.uuv.evasion and sc.uuv.detect_radius_km > 0.0:  # nearest_threat hears nothing at radius 0
+        out.append(f"evasion: the UUV runs from a Red unit within uuv.detect_radius_km = {sc.uuv.detect_radius_km:g}, "
+                   "so its track depends on the team's path; the figures bound this scenario with uuv.evasion: false")
+    return out
+
+
+def conceded_cases(b: dict) -> list[str]:
+    """What the bound ``b`` (of :func:`detection_bound`) counts as found without a search, one line each."""
+    out = []
+    if b["edge_mass"] > 0.0:
+        out.append(f"sea's edge: {b['edge_mass']:.4f} of the starts (a start, waypoint or track that the edge clips "
+                   "within the cue's age and T_max) counted as detected")
+    if b["protected_mass"] > 0.0:
+        out.append(f"protected point: {b['protected_mass']:.4f} of the starts (a route that turns for it within the "
+                   "cue's age and T_max) counted as detected")
+    if b["blind_release"] > 0.0:
+        out.append(f"blind release: success_bound adds {b['blind_release']:.4f} for weapons released before any "
+                   "detection (a kill needs none)")
+    return out
+
+
 def detection_bound(sc: Scenario) -> dict:
-    """The upper bound for ``sc`` (see the module's docstring). Returns the UAVs' sweep width and the pattern that
-    gives it, the glimpse ceiling, the buoy's breadth (km), the search time (min), the swept areas (km^2, UAVs and
-    buoys), sigma (km), and as probabilities of detection within T_max: ``bound`` (every input generous),
-    ``bound_transit_speed`` (the same with the UUV at its transit speed throughout: a UUV that never sprints) and
-    ``random_search`` (Koopman's law on the bound's area)."""
+    """The upper bound for ``sc`` (see the module's docstring). Returns:
+
+    - ``sweep_width_km``: the UAV's path-free sweep width (km, :func:`glimpse_ceiling_km`), ``look_area_km2`` one
+      look's (km^2), ``looks`` per UAV;
+    - ``buoy_hull_km2``, ``buoy_breadth_km`` (km), ``uuv_travel_km`` (the UUV's travel after the first step, km);
+    - ``search_min`` (min), ``uav_area_km2``, ``buoy_area_km2`` (km^2), ``sigma_km`` (km);
+    - as probabilities: ``outside_mass`` (a start outside the sea area, part of ``edge_mass``), ``edge_mass``,
+      ``protected_mass`` (:func:`route_masses`), ``blind_release`` (:func:`blind_release`), ``bound`` (of a true
+      detection within T_max), ``success_bound`` (of success; each a bound only where ``excluded`` is empty) and
+      ``random_search`` (Koopman's law on the bound's area, not a bound);
+    - ``excluded``: the cases not covered (:func:`excluded_cases`; an empty list: the figures are bounds), and
+      ``conceded``: what is counted as found (:func:`conceded_cases`)."""
     c = sc.cell_km
     camera = sensors.make_footprint(sc.uav.camera.radius_km, c, sc.uav.camera.pd, sc.uav.camera.pfa)
     mad = sensors.make_footprint(sc.uav.mad.radius_km, c, sc.uav.mad.pd, sc.uav.mad.pfa)
     buoy = sensors.make_footprint(sc.helicopter.buoy.radius_km, c, sc.helicopter.buoy.pd, sc.helicopter.buoy.pfa)
     step_km = sc.uav.speed_kmh * sc.step_min / 60.0
-    width, pattern = _uav_sweep(step_km, sc.uav.camera.radius_km, sc.uav.camera.pd, sc.uav.mad.radius_km, sc.uav.mad.pd,
-                                c, sc.n_headings)
-    breadth = footprint_breadth_km(buoy, c)
-    n_buoys = sc.n_helicopters * sc.helicopter.sonar_buoys
+    width = glimpse_ceiling_km(step_km, [camera, mad], c)
+    looks = sc.n_steps  # one look per step, after the move (world.advance); none at minute 0
+    uav_area = sc.n_uavs * looks * width * step_km
+    # a buoy laid at the earliest after the first step's move looks on from there: the UUV moves n_steps - 1 steps
+    travel = sc.uuv.speed_kmh * sc.step_min / 60.0 * max(looks - 1, 0)
+    hull, breadth = footprint_hull_km2(buoy, c), footprint_breadth_km(buoy, c)
+    buoy_area = sc.n_helicopters * sc.helicopter.sonar_buoys * (hull + breadth * travel)
     sigma = max(sc.intel_error_km, 1e-9)
-    edge = outside_mass(sc)
-    top = max(sc.uuv.speed_kmh, sc.uuv.evasion_speed_kmh) if sc.uuv.evasion else sc.uuv.speed_kmh
-
-    def areas(uuv_kmh: float) -> tuple[float, float]:
-        uav = sc.n_uavs * width * (sc.uav.speed_kmh + uuv_kmh) / 60.0 * sc.t_max_min
-        return uav, n_buoys * (buoy.n_cells * c**2 + breadth * uuv_kmh / 60.0 * sc.t_max_min)
-
-    def disc_mass(area: float) -> float:
-        return min(1.0, 1.0 - math.exp(-area / (2.0 * math.pi * sigma**2)) + edge)
-
-    uav_area, buoy_area = areas(top)
-    ratio = (uav_area + buoy_area) / (math.pi * sigma**2)
-    ceiling = glimpse_ceiling_km(step_km, [camera, mad], c)
-    return {"sweep_width_km": width, "sweep_pattern": pattern, "glimpse_ceiling_km": ceiling,
-            "buoy_breadth_km": breadth, "search_min": sc.t_max_min, "uuv_top_kmh": top, "uav_area_km2": uav_area,
-            "buoy_area_km2": buoy_area, "sigma_km": sigma, "outside_mass": edge,
-            "bound": disc_mass(uav_area + buoy_area), "bound_transit_speed": disc_mass(sum(areas(sc.uuv.speed_kmh))),
-            "random_search": 1.0 - (1.0 + math.sqrt(ratio)) * math.exp(-math.sqrt(ratio))}
+    edge, protected = route_masses(sc)
+    blind = blind_release(sc)
+    area = uav_area + buoy_area
+    bound = min(1.0, 1.0 - math.exp(-area / (2.0 * math.pi * sigma**2)) + edge + protected)
+    ratio = area / (math.pi * sigma**2)
+    out = {"sweep_width_km": width, "look_area_km2": width * step_km, "looks": looks, "buoy_hull_km2": hull,
+           "buoy_breadth_km": breadth, "uuv_travel_km": travel, "search_min": sc.t_max_min, "uav_area_km2": uav_area,
+           "buoy_area_km2": buoy_area, "sigma_km": sigma, "outside_mass": outside_mass(sc), "edge_mass": edge,
+           "protected_mass": protected, "blind_release": blind, "bound": bound,
+           "success_bound": min(1.0, bound + blind),
+           "random_search": 1.0 - (1.0 + math.sqrt(ratio)) * math.exp(-math.sqrt(ratio)),
+           "excluded": excluded_cases(sc)}
+    out["conceded"] = conceded_cases(out)
+    return out
 
 
-_COLUMNS = ("sweep_width_km", "glimpse_ceiling_km", "buoy_breadth_km", "search_min", "uuv_top_kmh", "uav_area_km2",
-            "buoy_area_km2", "sigma_km", "bound", "bound_transit_speed", "random_search")
+_COLUMNS = ("sweep_width_km", "search_min", "uav_area_km2", "buoy_area_km2", "sigma_km", "edge_mass",
+            "protected_mass", "blind_release", "bound", "success_bound", "random_search")
 
 
 def parser():
@@ -199,7 +313,8 @@ def parser():
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Print the bound as Markdown: one scenario (default), or ``--all`` shipped modes x levels 1-3."""
+    """Print the bound as Markdown: one scenario (default), or ``--all`` shipped modes x levels 1-3; then, per
+    scenario, the cases it does not cover and what it counts as found."""
     from uavsearch.cli import fail
     from uavsearch.config import ConfigError
     from uavsearch.scenario import load_scenario
@@ -211,11 +326,20 @@ def main(argv: list[str] | None = None) -> int:
                      else [load_scenario(args.scenario, args.level)])
     except (ConfigError, OSError) as err:  # OSError: a path the system refuses (a name too long, say)
         return fail(p.prog, err)
+    bounds = [(sc, detection_bound(sc)) for sc in scenarios]
     print("| scenario | level | " + " | ".join(_COLUMNS) + " |")
     print("|---|---|" + "---|" * len(_COLUMNS))
-    for sc in scenarios:
-        b = detection_bound(sc)
+    for sc, b in bounds:
         print(f"| {sc.name} | {sc.level} | " + " | ".join(f"{b[k]:.3f}" for k in _COLUMNS) + " |")
+    print()
+    for sc, b in bounds:
+        print(f"{sc.name} {sc.level}:")
+        for line in b["excluded"]:
+            print(f"- not covered, {line}")
+        for line in b["conceded"]:
+            print(f"- {line}")
+        if not b["excluded"]:
+            print("- every case covered: the figures are bounds")
     return 0
 
 
