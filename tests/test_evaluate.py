@@ -16,6 +16,7 @@ from conftest import exit_status
 import uavsearch
 from uavsearch import evaluation
 from uavsearch.cli import evaluate_main
+from uavsearch.config import ConfigError
 from uavsearch.evaluation import COLUMNS, REFERENCE_COLUMNS, Episode
 from uavsearch.evaluation.stats import mcnemar_exact, t_interval, wilson_interval
 from uavsearch.teams import make_team
@@ -145,7 +146,7 @@ def test_reference_columns_end_to_end(tmp_path):
     assert list(next(iter(rows.values()))) == COLUMNS
     ref = rows["greedy"]
     assert ref["reference"] == "greedy"
-    assert [float(ref[c]) for c in REFERENCE_COLUMNS[1:]] == [0.0, 0.0, 0.0, 1.0]
+    assert [ref[c] for c in REFERENCE_COLUMNS[1:]] == ["0.0000", "0.0000", "0.0000", "", "1", ""]
 
     def outcomes(name):
         eps = evaluation.evaluate(lambda: uavsearch.parallel_env(str(yml)),
@@ -195,12 +196,12 @@ def test_episodes_are_paired_by_their_seed_not_their_order():
         evaluation.paired_difference({0: _episodes(team, first_seed=1)}, {0: _episodes(ref)})
 
 
-def test_trained_rows_take_the_t_interval_over_seeds_as_primary():
+def test_trained_rows_take_the_wider_of_t_over_seeds_and_the_crossed_bootstrap():
     per_seed = [[1, 1, 1, 0, 1, 1, 1, 0], [0, 1, 0, 0, 1, 0, 1, 1], [1, 0, 1, 1, 0, 1, 0, 1]]
     runs = {(s, f"run{s}"): _episodes(o, times=[float(s + 1)] * 8) for s, o in enumerate(per_seed)}
     row = evaluation.summarize("madsac", "surveillance", 1, runs)
     rates = [np.mean(o) for o in per_seed]
-    low, high = t_interval(rates)
+    low, high = t_interval(rates)  # seeds this far apart (0.75, 0.5, 0.625 on 8 episodes): t is the wider
     assert row["ci95_method"] == "t_seeds" and row["seeds"] == 3 and row["episodes"] == 24
     assert row["detection_rate"] == pytest.approx(np.mean(rates))
     assert (row["detection_rate_ci95_low"], row["detection_rate_ci95_high"]) == pytest.approx((low, high))
@@ -225,14 +226,20 @@ def test_reference_row_reads_zero_zero_zero_one_and_seed_rows_pair_each_seed():
     episodes = {"greedy": ref_eps, "madsac": runs}
     rows = [evaluation.summarize(name, "surveillance", 1, e) for name, e in episodes.items()]
     evaluation.compare_to_reference(rows, episodes, "greedy")
-    assert [rows[0][c] for c in REFERENCE_COLUMNS] == ["greedy", 0.0, 0.0, 0.0, 1.0]
+    assert [rows[0][c] for c in REFERENCE_COLUMNS] == ["greedy", 0.0, 0.0, 0.0, "", 1.0, ""]
     assert rows[1]["diff_vs_reference"] == pytest.approx((4 + 6) / 12 - 0.5)
-    assert rows[1]["mcnemar_p"] == pytest.approx(mcnemar_exact([[1, 1, 1, 0, 1, 0], [1] * 6], [1, 0, 1, 0, 1, 0]))
+    # McNemar per seed, the median of the seeds' p-values; never on the two seeds' episodes concatenated
+    per_seed = [mcnemar_exact([1, 1, 1, 0, 1, 0], [1, 0, 1, 0, 1, 0]), mcnemar_exact([1] * 6, [1, 0, 1, 0, 1, 0])]
+    assert rows[1]["mcnemar_p"] == pytest.approx(np.median(per_seed))
+    assert rows[1]["mcnemar_method"] == "median_over_seeds"
     seeds = evaluation.seed_rows("madsac", runs, ref_eps, "greedy")
     assert [r["seed"] for r in seeds] == [0, 1, "mean"]
     diffs = [1 / 6, 0.5]
     assert [r["diff_vs_reference"] for r in seeds[:2]] == pytest.approx(diffs)
+    # the mean row: the summary's difference and interval (here t over the two seeds' differences, the wider)
+    assert seeds[2]["diff_ci95_method"] == rows[1]["diff_ci95_method"] == "t_seeds"
     assert (seeds[2]["diff_ci95_low"], seeds[2]["diff_ci95_high"]) == pytest.approx(t_interval(diffs))
+    assert (rows[1]["diff_ci95_low"], rows[1]["diff_ci95_high"]) == pytest.approx(t_interval(diffs))
     with pytest.raises(ValueError, match="allowed: greedy, madsac"):
         evaluation.compare_to_reference(rows, episodes, "rule")
 
@@ -242,3 +249,85 @@ def test_script_runs(tmp_path):
                           "--out", str(tmp_path), "--no-progress"], capture_output=True, text=True, cwd=ROOT)
     assert res.returncode == 0, res.stderr
     assert (tmp_path / "table.md").exists()
+
+
+def test_runs_share_a_row_only_when_they_are_seeds_of_one_recipe(tmp_path):
+    """Two different models of one algorithm (the shipped interception and countermeasures students, both MAPPO)
+    are two rows named after their folders; seeds of one recipe (a copy with another seed) are one row; a LABEL= over
+    two recipes is refused, naming the keys that differ."""
+    a, b = ROOT / "models" / "mappo-greedy-distill-interception", ROOT / "models" / "mappo-greedy-distill-countermeasures"
+    assert evaluation.row_names([(None, a), (None, b)]) == ["mappo-greedy-distill-interception",
+                                                             "mappo-greedy-distill-countermeasures"]
+    assert evaluation.row_names([(None, a)]) == ["mappo"]  # one recipe of the algorithm: its name
+    seeds = []
+    for s in (0, 1):  # train.py's folder names: <scenario>-<level>_s<seed>
+        run = tmp_path / "runs" / "mappo" / f"interception-1_s{s}"
+        run.mkdir(parents=True)
+        cfg = (a / "config.yml").read_text().replace("\nseed: 0\n", f"\nseed: {s}\n")
+        assert f"\nseed: {s}\n" in cfg
+        (run / "config.yml").write_text(cfg)
+        seeds.append(run)
+    assert evaluation.row_names([(None, seeds[0]), (None, seeds[1]), (None, b)]) == [
+        "interception-1", "interception-1", "mappo-greedy-distill-countermeasures"]
+    assert evaluation.row_names([("x", seeds[0]), ("x", seeds[1])]) == ["x", "x"]
+    with pytest.raises(ConfigError, match=r"not seeds of one recipe \(they differ in .*scenario"):
+        evaluation.row_names([("x", a), ("x", b)])
+
+
+def test_evaluate_gives_each_shipped_model_its_own_row(tmp_path):
+    """`--runs models/*/`: one row per shipped model (they are all MAPPO, of different recipes), each named after
+    its folder; the check runs before any episode is played, so an error would cost nothing."""
+    out = tmp_path / "out"
+    models = sorted(str(p) for p in (ROOT / "models").iterdir() if (p / "model.zip").is_file())
+    rc = evaluate_main(["--baselines", "", "--runs", *models[:2], "--episodes", "2", "--seed", "10000", "--out",
+                        str(out), "--no-progress", "--scenario", "surveillance"])
+    assert rc == 0
+    rows = list(csv.DictReader(open(out / "table.csv")))
+    assert [r["algorithm"] for r in rows] == [Path(m).name for m in models[:2]]
+    assert all(r["seeds"] == "1" for r in rows)
+
+
+def test_three_identical_seeds_give_an_interval_as_wide_as_their_episodes(tmp_path):
+    """Three training seeds that play alike: not a zero-width row, and McNemar no smaller than one seed's."""
+    rng = np.random.default_rng(0)
+    one = (rng.random(120) < 0.7).astype(int).tolist()
+    ref_out = (rng.random(120) < 0.5).astype(int).tolist()
+    runs = {(s, f"run{s}"): _episodes(one) for s in range(3)}
+    ref = {0: _episodes(ref_out)}
+    row = evaluation.summarize("mappo", "surveillance", 1, runs)
+    assert row["ci95_method"] == "crossed_bootstrap"
+    assert row["detection_rate_ci95_high"] - row["detection_rate_ci95_low"] > 0.1
+    diff = evaluation.paired_difference(runs, ref)
+    single = evaluation.paired_difference({0: _episodes(one)}, ref)
+    assert diff["mcnemar_p"] == pytest.approx(single["mcnemar_p"])
+    assert diff["diff_ci95_high"] - diff["diff_ci95_low"] > 0.1
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--episodes-block", "confirmation", "--seed", "3"], "give one of them"),
+    (["--episodes-block", "confirmation", "--episodes", "5001"], "leave the confirmation block"),
+    (["--episodes-block", "table8", "--episodes", "201"], "leave the table8 block"),
+    (["--episodes-block", "final"], "invalid choice"),
+])
+def test_episodes_block_refusals(tmp_path, capsys, argv, message):
+    rc = exit_status(evaluate_main, ["--baselines", "greedy", "--out", str(tmp_path / "o"), *argv])
+    assert rc == 2 and message in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_confirmation_block_plays_from_90000(tmp_path):
+    out = tmp_path / "out"
+    assert evaluate_main(["--baselines", "greedy", "--episodes-block", "confirmation", "--episodes", "3", "--out",
+                          str(out), "--no-progress"]) == 0
+    seeds = sorted(int(r["episode_seed"]) for r in csv.DictReader(open(out / "episodes.csv")))
+    assert seeds == [90000, 90001, 90002]
+
+
+@pytest.mark.parametrize("argv", [
+    [sys.executable, "-m", "uavsearch.experiments.misses", "--seed", "90000", "--episodes", "2"],
+    [sys.executable, "-m", "uavsearch.analysis.critic_probe", "greedy", "--seed", "89999", "--episodes", "2"],
+    [sys.executable, "-m", "uavsearch.experiments.headroom", "buoys", "--seed", "0", "--episodes", "2"],
+])
+def test_probes_stay_inside_the_tuning_block(tmp_path, argv):
+    res = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True)
+    assert res.returncode == 2 and "leave the tuning block" in res.stderr and not list(tmp_path.iterdir())

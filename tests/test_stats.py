@@ -8,7 +8,8 @@ from statistics import NormalDist
 import numpy as np
 import pytest
 
-from uavsearch.evaluation.stats import mcnemar_exact, paired_bootstrap_diff, t_halfwidth, t_interval, wilson_interval
+from uavsearch.evaluation.stats import (diff_interval, mcnemar_exact, mcnemar_per_seed, paired_bootstrap_diff, rate_interval,
+                                        t_halfwidth, t_interval, wilson_interval)
 
 Z = NormalDist().inv_cdf(0.975)  # the standard library's normal quantile, not scipy's
 
@@ -53,9 +54,44 @@ def test_mcnemar_is_the_exact_binomial_on_the_discordant_pairs():
     assert mcnemar_exact(team, ref) == pytest.approx(2 * 56 / 1024, rel=1e-12)
     assert mcnemar_exact(ref, team) == pytest.approx(2 * 56 / 1024, rel=1e-12)  # symmetric
     assert mcnemar_exact(team, team) == 1.0  # no discordant pair
-    # pooled over seeds: each seed's episode k with the reference's episode k
-    assert mcnemar_exact([[1, 1, 0], [1, 0, 0]], [0, 1, 0]) == pytest.approx(1.0)  # b = 2, c = 1: p = 1
-    assert mcnemar_exact([[1, 1, 0], [1, 1, 0]], [0, 1, 0]) == pytest.approx(0.5)  # b = 2, c = 0
+    assert mcnemar_exact([[1, 1, 0]], [0, 1, 0]) == pytest.approx(1.0)  # one row is one seed: b = 1, c = 0
+
+
+def test_mcnemar_is_never_run_on_concatenated_copies():
+    """Three seeds that play alike are one outcome vector, not three times the evidence: the test refuses several
+    seeds, and per seed each pair gives the one seed's p (pooling them gave p**3-like figures)."""
+    rng = np.random.default_rng(3)
+    team, ref = _correlated_pair(rng, 200, 0.75, 0.65)
+    one = mcnemar_exact(team, ref)
+    with pytest.raises(ValueError, match="one seed a side"):
+        mcnemar_exact(np.tile(team, (3, 1)), ref)
+    assert mcnemar_per_seed(np.tile(team, (3, 1)), ref) == pytest.approx([one] * 3)
+    # each (team seed, reference seed) pair, team seed by team seed
+    assert mcnemar_per_seed([[1, 1, 0], [0, 0, 0]], [[0, 1, 0], [1, 1, 1]]) == pytest.approx(
+        [mcnemar_exact([1, 1, 0], [0, 1, 0]), mcnemar_exact([1, 1, 0], [1, 1, 1]),
+         mcnemar_exact([0, 0, 0], [0, 1, 0]), mcnemar_exact([0, 0, 0], [1, 1, 1])])
+
+
+def test_identical_seeds_keep_the_width_the_episodes_support():
+    """Three seeds that play the same 200 episodes alike: Student t over their rates has zero width; the primary
+    interval is the crossed bootstrap's, about as wide as one seed's Wilson interval."""
+    rng = np.random.default_rng(4)
+    one = (rng.random(200) < 0.7).astype(float)
+    three = np.tile(one, (3, 1))
+    assert t_interval(three.mean(axis=1)) == pytest.approx((one.mean(), one.mean()))  # zero width
+    low, high, method = rate_interval(three)
+    assert method == "crossed_bootstrap"
+    w_low, w_high = wilson_interval(int(one.sum()), 200)
+    assert low < one.mean() < high and 0.8 * (w_high - w_low) < high - low < 1.2 * (w_high - w_low)
+    assert rate_interval(one) == pytest.approx((w_low, w_high, "wilson"))
+    # seeds far apart: t over seeds is the wider, and it is named
+    spread = np.stack([np.ones(200), np.zeros(200), one])
+    assert rate_interval(spread)[2] == "t_seeds"
+    # a difference: the same rule, the paired bootstrap where seeds agree
+    ref = (rng.random(200) < 0.5).astype(float)
+    d_low, d_high, d_method = diff_interval(three, ref)
+    assert d_method == "crossed_bootstrap" and d_high - d_low > 0.05
+    assert diff_interval(one, ref)[2] == "bootstrap"
 
 
 def test_mcnemar_rejects_unpaired_input():

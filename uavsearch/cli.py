@@ -16,10 +16,12 @@ import math
 import os
 import shlex
 import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 
 from uavsearch.config import ConfigError, merge, parse_assignments
+from uavsearch.evaluation.blocks import BLOCKS, check_inside
 from uavsearch.scenario import load_scenario
 
 Job = Callable[[], int]  # the work of a checked command line; returns the exit status
@@ -185,8 +187,9 @@ def evaluate_parser() -> argparse.ArgumentParser:
                         f"LABEL=TEAM names the row (two settings of one team: planner=rollout,joint=rollout, each "
                         f"set with --team-set LABEL.PARAM=VALUE) (default: %(default)s)")
     p.add_argument("--runs", nargs="+", default=[], metavar="[LABEL=]DIR",
-                   help="trained run folders (or folders holding them); one row per algorithm, seeds pooled; "
-                        "LABEL=DIR names the row (to tell variants of one algorithm apart)")
+                   help="trained run folders (or folders holding them); runs share a row only when they are seeds "
+                        "of one recipe (the same config.yml but the seed), else each run folder is its own row, "
+                        "named after its folder; LABEL=DIR names the row")
     p.add_argument("--reference", default=None, metavar="NAME",
                    help="a row of this call (a --baselines team, or a --runs label or algorithm) that every row is "
                         "compared with on the same episodes: the difference in success, its 95%% paired bootstrap "
@@ -194,9 +197,17 @@ def evaluate_parser() -> argparse.ArgumentParser:
     p.add_argument("--team-set", nargs="+", default=[], metavar="TEAM.PARAM=VALUE",
                    help="a --baselines row's constructor parameter, e.g. rollout.horizon=40 rollout.samples=16 "
                         "(TEAM is the row's name, its LABEL if it has one; values as YAML scalars)")
-    add_scenario_arguments(p)
-    p.add_argument("--episodes", type=positive_int, default=200, help="episodes per team (and per seed)")
-    p.add_argument("--seed", type=seed_int, default=0, help="episode k runs with seed SEED + k")
+    p.add_argument("--scenario", default=None,
+                   help="a shipped scenario name or a YAML path (default: the game the --runs trained on, all of them "
+                        "the same; surveillance without runs)")
+    p.add_argument("--level", type=positive_int, default=None, help="(default: the runs' own level; 1 without runs)")
+    p.add_argument("--episodes", type=positive_int, default=None,
+                   help="episodes per team (and per seed); default 200, or the whole --episodes-block")
+    p.add_argument("--seed", type=seed_int, default=None, help="episode k runs with seed SEED + k (default 0)")
+    p.add_argument("--episodes-block", choices=list(BLOCKS), default=None,
+                   help="play episodes of one block from its first seed: table8 (0..199), tuning (10,000..89,999: "
+                        "for choosing), confirmation (90,000..94,999: final claims only, all 5,000 by default); "
+                        "instead of --seed")
     p.add_argument("--action-mode", default="continuous", choices=["continuous", "discrete"])
     p.add_argument("--out", type=output_dir, default="out/eval", help="output folder")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -207,6 +218,26 @@ def evaluate_parser() -> argparse.ArgumentParser:
                         "at --level, not --scenario with only its observation fields; for ablations that change the "
                         "game (the baselines still play --scenario)")
     return p
+
+
+def _resolve_episodes(args: argparse.Namespace) -> str | None:
+    """Fill ``args.seed`` and ``args.episodes`` from ``--episodes-block`` (or their defaults, 0 and 200); the error
+    text when they conflict or leave the block."""
+    block = args.episodes_block
+    if block is None:
+        args.seed = 0 if args.seed is None else args.seed
+        args.episodes = 200 if args.episodes is None else args.episodes
+        return None
+    if args.seed is not None:
+        return f"--seed {args.seed} with --episodes-block {block}: give one of them (the block starts at its own seed)"
+    r = BLOCKS[block]
+    args.seed = r.start
+    args.episodes = (200 if block == "tuning" else len(r)) if args.episodes is None else args.episodes
+    try:
+        check_inside(block, args.seed, args.episodes, "--episodes")
+    except ValueError as err:
+        return str(err)
+    return None
 
 
 def evaluate_main(argv: list[str]) -> int:
@@ -222,6 +253,8 @@ def prepare_evaluate(argv: list[str]) -> Job | int:
     from uavsearch.teams import TEAMS, make_team, team_parameters
 
     args = evaluate_parser().parse_args(argv)
+    if (err := _resolve_episodes(args)) is not None:
+        return fail("evaluate.py", err)
     # LABEL=TEAM rows (two settings of one team, compared on the same episodes); a bare TEAM is its own label
     kinds = {}
     for item in _parse_list(args.baselines):
@@ -237,10 +270,15 @@ def prepare_evaluate(argv: list[str]) -> Job | int:
         return fail("evaluate.py", f"--baselines: unknown team(s) {bad}; allowed: {', '.join(TEAMS)} "
                                    f"(each as TEAM or LABEL=TEAM)")
     try:
-        sc = load_scenario(args.scenario, args.level)
         runs = [(label, run) for label, paths in _labelled(args.runs) for run in evaluation.find_runs(paths)]
         # each run's row name, from its config.yml alone: --reference is checked before anything is evaluated
-        run_rows = [label or evaluation.run_algorithm(run)[0] for label, run in runs]
+        for _, run in runs:
+            evaluation.run_algorithm(run)
+        run_rows = evaluation.row_names(runs)
+        if args.scenario is None and runs:  # by default the game the runs trained on (the baselines play it too)
+            sc = evaluation.evaluation_scenario([run for _, run in runs], args.level)
+        else:
+            sc = load_scenario(args.scenario or "surveillance", args.level or 1)
     except (ConfigError, OSError) as err:  # OSError: a path the system refuses, a folder that cannot be listed
         return fail("evaluate.py", err)
     try:
@@ -275,6 +313,14 @@ def prepare_evaluate(argv: list[str]) -> Job | int:
                                  else evaluation.scenario_for_run(run, sc, sc.level))
         except (ConfigError, OSError, ValueError) as err:
             return fail("evaluate.py", f"{run}: {err}")
+    models = []  # every model loaded and checked against its env before any episode is played
+    for (_, run), run_sc in zip(runs, run_scenarios):
+        try:
+            _, seed, model = evaluation.load_run(run)
+            evaluation.TrainedTeam(model, evaluation.model_env(model, run_sc, sc.level))
+        except (ConfigError, ValueError) as err:
+            return fail("evaluate.py", f"{run}: {err}")
+        models.append((seed, model))
     if clash := sorted(set(teams) & set(run_rows)):
         return fail("evaluate.py", f"--runs: the row name(s) {clash} are also --baselines teams; give the runs "
                                    "another LABEL=")
@@ -282,11 +328,11 @@ def prepare_evaluate(argv: list[str]) -> Job | int:
     if args.reference is not None and args.reference not in row_names:
         return fail("evaluate.py", f"--reference: unknown team {args.reference!r}; allowed (the rows of this call): "
                                    f"{', '.join(row_names)}")
-    return lambda: _evaluate(args, argv, sc, kinds, team_params, runs, run_rows, run_scenarios)
+    return lambda: _evaluate(args, argv, sc, kinds, team_params, runs, run_rows, run_scenarios, models)
 
 
 def _evaluate(args: argparse.Namespace, argv: list[str], sc, kinds: dict, team_params: dict, runs: list,
-              run_rows: list[str], run_scenarios: list) -> int:
+              run_rows: list[str], run_scenarios: list, models: list) -> int:
     from tqdm.auto import tqdm
 
     import uavsearch
@@ -311,9 +357,8 @@ def _evaluate(args: argparse.Namespace, argv: list[str], sc, kinds: dict, team_p
                                                                             **team_params.get(name, {})),
                 args.episodes, args.seed,
                 progress=bar)}
-        for (label, run), row, run_sc in zip(runs, run_rows, run_scenarios):
+        for (label, run), row, run_sc, (seed, model) in zip(runs, run_rows, run_scenarios, models):
             try:
-                _, seed, model = evaluation.load_run(run)
                 bar.set_postfix_str(f"{row} s{seed}")
                 eps = evaluation.evaluate(lambda run_sc=run_sc, model=model: evaluation.model_env(model, run_sc,
                                                                                                    sc.level),
@@ -373,7 +418,14 @@ def train_parser() -> argparse.ArgumentParser:
                    help="continue a run: from its newest complete checkpoint (model.zip or checkpoints/, model and "
                         "replay buffer as one pair), with the arguments in its config.yml unless given again, up to "
                         "its budget: --timesteps and --episodes count the whole run. A checkpoint .zip resumes "
-                        "from that one. A run whose budget is met is left as it is (exit 0)")
+                        "from that one. A run whose budget is met is left as it is (exit 0). The algorithm, "
+                        "hyperparameters and scenario must be the run's (its config.yml). Unsafe on a folder you did "
+                        "not write: the model's data, its replay buffer and VecNormalize statistics are pickles, "
+                        "which can run any code when loaded")
+    p.add_argument("--overwrite", action="store_true",
+                   help="a run folder that already holds a run (config.yml, a model or checkpoints) is moved aside "
+                        "to RUN.old-TIME (nothing is deleted) and a new run trains there; without it such a folder "
+                        "is refused")
     p.add_argument("--device", type=device_name, default="cpu", help="cpu (default), cuda, cuda:N or auto")
     p.add_argument("--threads", type=threads_int, default=1,
                    help="torch CPU threads (default 1: small nets on a few cores run fastest single-threaded)")
@@ -439,7 +491,8 @@ def _train_args(a: argparse.Namespace, **changes):
 
     fields = dict(algo=a.algo, scenario=a.scenario, level=a.level, timesteps=a.timesteps, episodes=a.episodes,
                   seed=a.seed, log_dir=a.log_dir, hparams=a.hparams, set=tuple(a.set), n_envs=a.n_envs,
-                  save_freq=a.save_freq, resume=a.resume, device=a.device, progress=not a.no_progress,
+                  save_freq=a.save_freq, resume=a.resume, overwrite=a.overwrite, device=a.device,
+                  progress=not a.no_progress,
                   run_dir=a.run_dir, eval_freq=a.eval_freq, eval_episodes=a.eval_episodes or 20)
     return TrainArgs(**{**fields, **changes})
 
@@ -458,6 +511,10 @@ def study_spec(a: argparse.Namespace, argv: list[str]):
         raise ConfigError(f"--objectives {a.objectives!r}; allowed: distinct names from {', '.join(OBJECTIVES)}")
     multi = len(objectives) > 1
     episodes = a.eval_episodes or TUNE_EPISODES
+    try:  # trials choose: they are scored on tuning episodes only, never on the confirmation block
+        check_inside("tuning", TUNE_SEED, episodes, "--eval-episodes")
+    except ValueError as err:
+        raise ConfigError(str(err)) from None
     args = _train_args(a, progress=False, eval_episodes=episodes)
     name = a.study_name or f"{a.algo}-{Path(str(a.scenario)).stem}-{a.level}"
     base = load_scenario(a.scenario, a.level)
@@ -482,6 +539,27 @@ def study_spec(a: argparse.Namespace, argv: list[str]):
 
     prepare(args)  # what every trial trains, besides the search space's values (device, combinations ...)
     return spec
+
+
+def training_summary(run_dir: Path, seconds: float, start: int = 0, last: int = 100) -> str:
+    """One line on what a finished run did: its agent-steps, the minutes this call took and its agent-steps per
+    second (those past ``start``, where a resumed run began), and its training success over its last ``last`` team
+    episodes (``monitor.csv``)."""
+    import csv
+
+    from uavsearch.training.checkpoints import final_progress
+
+    steps, episodes = final_progress(run_dir) or (0, 0)
+    success = []
+    for monitor in sorted(Path(run_dir).glob("*monitor.csv")):
+        with open(monitor, newline="") as fh:
+            next(fh, None)  # SB3's '#{...}' header line
+            success += [r.get("success") == "True" for r in csv.DictReader(fh)]
+    tail = success[-last:]
+    rate = f"{100 * sum(tail) / len(tail):.1f}% over its last {len(tail)}" if tail else "no team episode logged"
+    return (f"trained {steps:,} agent-steps ({episodes:,} team episodes), {steps - start:,} of them in "
+            f"{seconds / 60:.1f} min, {(steps - start) / max(seconds, 1e-9):,.0f} agent-steps/s; training success "
+            f"{rate} team episodes")
 
 
 def train_main(argv: list[str]) -> int:
@@ -542,12 +620,16 @@ def prepare_train(argv: list[str]) -> Job | int:
         from uavsearch.training.tune.study import optimize
 
         torch.set_num_threads(a.threads)
+        started = time.monotonic()
         try:
             out = optimize(spec, progress=not a.no_progress) if a.optimize else run(plan, argv)
         except ConfigError as err:  # found only on the way (a study's storage, say)
             return fail("train.py", err)
         except KeyboardInterrupt:
             return 130
+        if not a.optimize:
+            start = plan.resume.num_timesteps if getattr(plan.resume, "num_timesteps", None) else 0
+            print(training_summary(out, time.monotonic() - started, start))
         print(f"wrote {out}")
         return 0
 

@@ -31,7 +31,7 @@ class JointReplayBuffer(ReplayBuffer):
 
     Storage, ``add``, ``optimize_memory_usage``, timeout handling and pickling are SB3's: arrays of shape
     (buffer_size, n_envs, ...) where the VecEnv's ``n_envs`` rows are ``n_envs // n_agents`` copies of the game,
-    copy ``c`` in rows ``c * n_agents .. (c + 1) * n_agents - 1`` (as :func:`uavsearch.vec.vectorize` lays them out).
+    copy ``c`` in rows ``c * n_agents .. (c + 1) * n_agents - 1`` (as :func:`uavsearch.envs.vec.vectorize` lays them out).
     Only the choice of what to return changes: a sample is a (time, copy) pair.
 
     Sample shapes (B = batch size, n = n_agents): ``observations``, ``next_observations`` (B, n, *obs_shape);
@@ -42,7 +42,7 @@ class JointReplayBuffer(ReplayBuffer):
     bootstrap, as SB3's :class:`~stable_baselines3.common.buffers.NStepReplayBuffer` does for one row.
 
     With ``state_dim`` > 0 it also keeps each copy's global state before and after every step, read from the
-    infos of the copy's first row (``prev_state`` and ``state``, which :func:`uavsearch.vec.vectorize` puts there
+    infos of the copy's first row (``prev_state`` and ``state``, which :func:`uavsearch.envs.vec.vectorize` puts there
     with ``with_state=True``; from ``final_info`` on an episode's last step), and samples carry ``states`` and
     ``next_states`` (B, state_dim).
 
@@ -87,7 +87,7 @@ class JointReplayBuffer(ReplayBuffer):
                 info = info.get("final_info", info)  # the last step's own info survives SuperSuit's auto-reset there
                 if "prev_state" not in info or "state" not in info:
                     raise KeyError("a replay buffer with state_dim > 0 needs each step's states in the infos: build "
-                                   "the VecEnv with uavsearch.vec.vectorize(..., with_state=True)")
+                                   "the VecEnv with uavsearch.envs.vec.vectorize(..., with_state=True)")
                 self.states[self.pos, c] = info["prev_state"]
                 self.next_states[self.pos, c] = info["state"]
         super().add(obs, next_obs, action, reward, done, infos)

@@ -339,9 +339,14 @@ def prepare(argv: list[str] | None = None):
     2 after a one-line error, or the job that probes and writes ``probe.csv`` and ``summary.md``."""
     from uavsearch.cli import fail
     from uavsearch.config import ConfigError
+    from uavsearch.evaluation.blocks import check_inside
 
     p = parser()
     a = p.parse_args(argv)
+    try:  # a probe informs choices: tuning episodes only
+        check_inside("tuning", a.seed, a.episodes, "--seed/--episodes")
+    except ValueError as err:
+        return fail(p.prog, err)
     try:
         return _prepare(a)
     except (ConfigError, OSError) as err:  # OSError: a path the system refuses (a name too long, say)

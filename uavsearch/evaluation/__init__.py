@@ -5,15 +5,23 @@ episodes (:mod:`~uavsearch.evaluation.recording`).
 Above training (a run folder is loaded through :mod:`uavsearch.training.checkpoints`), the teams and the envs.
 """
 
-from uavsearch.evaluation.play import (Episode, TrainedTeam, action_mode_of, evaluate, find_runs, load_run,
-                                       model_env, observation_overrides, run_algorithm, run_config, run_episode,
-                                       scenario_for_run, trained_scenario)
-from uavsearch.evaluation.table import (COLUMNS, EPISODE_COLUMNS, REFERENCE_COLUMNS, SEED_COLUMNS,
-                                        compare_to_reference, format_summary, outcome_matrix, paired_difference,
-                                        seed_rows, summarize, write_episodes, write_table)
+import importlib
 
-__all__ = ["Episode", "TrainedTeam", "action_mode_of", "evaluate", "find_runs", "load_run", "model_env",
-           "observation_overrides", "run_algorithm", "run_config", "run_episode", "scenario_for_run",
-           "trained_scenario", "COLUMNS", "EPISODE_COLUMNS", "REFERENCE_COLUMNS", "SEED_COLUMNS",
-           "compare_to_reference", "format_summary", "outcome_matrix", "paired_difference", "seed_rows", "summarize",
-           "write_episodes", "write_table"]
+# Names load lazily (PEP 562): the light submodules (blocks, stats) are imported by command lines that need no torch
+_PLAY = ["Episode", "TrainedTeam", "action_mode_of", "evaluate", "evaluation_scenario", "find_runs", "load_run", "model_env",
+         "observation_overrides", "recipe_of", "row_names", "run_algorithm", "run_config", "run_episode",
+         "scenario_for_run", "trained_scenario"]
+_TABLE = ["COLUMNS", "EPISODE_COLUMNS", "REFERENCE_COLUMNS", "SEED_COLUMNS", "compare_to_reference", "format_summary",
+          "outcome_matrix", "paired_difference", "seed_rows", "summarize", "write_episodes", "write_table"]
+_WHERE = dict.fromkeys(_PLAY, "play") | dict.fromkeys(_TABLE, "table")
+__all__ = _PLAY + _TABLE
+
+
+def __getattr__(name: str):
+    if name in _WHERE:
+        return getattr(importlib.import_module(f"uavsearch.evaluation.{_WHERE[name]}"), name)
+    raise AttributeError(f"module 'uavsearch.evaluation' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(list(globals()) + __all__)

@@ -7,7 +7,10 @@ the paper's table.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import os
+import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,9 +18,10 @@ from pathlib import Path
 import numpy as np
 
 import uavsearch
-from uavsearch.config import ConfigError, read_yaml
+from uavsearch.config import ConfigError, from_dict, read_yaml
 from uavsearch.algos.run_folder import _run_scenario, load_run, run_algorithm, run_config  # noqa: F401 (re-exported)
 from uavsearch.envs.parallel import SearchParallelEnv
+from uavsearch.scenario import Scenario, available_scenarios
 
 
 @dataclass
@@ -121,11 +125,46 @@ def trained_scenario(run_dir: Path, level: int | None = None):
     if not isinstance(name, str) or isinstance(trained_level, bool) or not isinstance(trained_level, int):
         raise ConfigError(f"{run_dir}: config.yml's scenario has name = {name!r}, level = {trained_level!r}; allowed: "
                           "a scenario name and an integer level (as train.py writes them)")
-    trained.pop("mode", None)  # the shipped scenario's name fixes it
     if level is not None and level != trained_level:
         raise ValueError(f"{run_dir}: trained on level {trained_level}; --on-trained-scenario plays the run's own "
                          f"scenario, so --level must be {trained_level}")
-    return load_scenario(name, trained_level, **trained)
+    if name in available_scenarios():
+        trained.pop("mode", None)  # the shipped scenario's name fixes it
+        return load_scenario(name, trained_level, **trained)
+    # a user's scenario file: config.yml holds every field as resolved (its file need not be at hand)
+    return from_dict(Scenario, {**trained, "name": name, "level": trained_level}, f"{run_dir}: config.yml's scenario")
+
+
+def evaluation_scenario(runs: list[Path], level: int | None = None):
+    """The game to play ``runs`` on when no scenario is asked: the one they trained on (at ``level``, by default
+    theirs). Its observation fields are the shipped scenario's (a user's scenario: the first run's, without the
+    advice columns, which only a policy reads): the non-learned teams play it so, and each run with its own
+    observation fields (:func:`scenario_for_run`). ConfigError naming what differs when the runs trained on
+    different games (the reward weights and the observation fields may differ)."""
+    from uavsearch.scenario import OBSERVATION_FIELDS, load_scenario
+
+    games = [trained_scenario(run) for run in runs]
+
+    def game(sc) -> dict:
+        return {k: v for k, v in dataclasses.asdict(sc).items() if k not in OBSERVATION_FIELDS + ("reward",)}
+
+    first = game(games[0])
+    for run, sc in zip(runs[1:], games[1:]):
+        if (other := game(sc)) != first:
+            keys = [k for k in first if first[k] != other.get(k)]
+            raise ConfigError(f"{runs[0]} and {run} trained on different games (they differ in {', '.join(keys[:5])}): "
+                              "give --scenario (and --level) to play them all on one")
+    sc = games[0]
+    shipped = sc.name in available_scenarios()
+    if level is not None and level != sc.level:
+        if not shipped or first != game(load_scenario(sc.name, sc.level)):
+            raise ConfigError(f"{runs[0]}: trained on a game of its own ({sc.name!r} level {sc.level}); give "
+                              f"--scenario NAME|FILE to play it at level {level}")
+        return load_scenario(sc.name, level)
+    if shipped:
+        view = load_scenario(sc.name, sc.level)
+        return dataclasses.replace(sc, **{k: getattr(view, k) for k in OBSERVATION_FIELDS})
+    return dataclasses.replace(sc, obs_advice=False)
 
 
 def run_episode(env: SearchParallelEnv, policy, seed: int) -> Episode:
@@ -162,3 +201,76 @@ def evaluate(make_env: Callable[[], SearchParallelEnv], make_policy: Callable, e
             progress.update(1)
     env.close()
     return out
+
+
+# What differs between seeds of one recipe: the seed and the record of how this one run went
+RUN_ONLY_KEYS = ("seed", "command", "args", "resumed_from", "start_timesteps", "resumes", "versions", "device")
+
+
+def recipe_of(run_dir: Path) -> dict:
+    """A run's recipe: its resolved ``config.yml`` (algorithm, scenario, hparams and env_kwargs, level, agents) less
+    :data:`RUN_ONLY_KEYS`. Two runs are seeds of one recipe when their recipes are equal."""
+    return {k: v for k, v in run_config(run_dir).items() if k not in RUN_ONLY_KEYS}
+
+
+def _recipe_difference(a: dict, b: dict, prefix: str = "") -> list[str]:
+    """The dotted keys where two recipes differ (the first few)."""
+    out = []
+    for k in sorted(set(a) | set(b), key=str):
+        va, vb = a.get(k), b.get(k)
+        if isinstance(va, dict) and isinstance(vb, dict):
+            out += _recipe_difference(va, vb, f"{prefix}{k}.")
+        elif va != vb:
+            out.append(f"{prefix}{k}")
+    return out[:5]
+
+
+def _seedless_name(runs: list[Path]) -> str:
+    """A row name for seeds of one recipe: their folder name without its ``_s<seed>`` (train.py's) if they share it,
+    else the name of their common parent folder."""
+    stems = {re.sub(r"_s\d+$", "", r.name) for r in runs}
+    if len(stems) == 1:
+        return stems.pop()
+    return Path(os.path.commonpath([str(r.resolve()) for r in runs])).name
+
+
+def row_names(runs: list[tuple[str | None, Path]]) -> list[str]:
+    """The table row of each run (``runs``: (label or None, run folder) as ``--runs`` gives them).
+
+    Runs share a row only when they are seeds of one recipe (:func:`recipe_of`), so that a row is one team trained
+    several times, never several teams averaged. A ``LABEL=`` names its runs' row, and its runs must be seeds of one
+    recipe (ConfigError naming the keys that differ otherwise). Unlabelled runs are grouped by recipe: an algorithm
+    with one recipe in the call takes the algorithm's name (``mappo``); where an algorithm has several, each group is
+    named after its folder (``models/mappo-plan4-advised`` -> ``mappo-plan4-advised``; seeds ``..._s0``, ``_s1`` ->
+    the name without ``_s<seed>``), made unique with its parent folders where two would read the same."""
+    recipes = [recipe_of(run) for _, run in runs]
+    labelled: dict[str, int] = {}
+    for k, (label, run) in enumerate(runs):
+        if label is None:
+            continue
+        first = labelled.setdefault(label, k)
+        if recipes[k] != recipes[first]:
+            raise ConfigError(f"--runs {label}=: {runs[first][1]} and {run} are not seeds of one recipe (they differ "
+                              f"in {', '.join(_recipe_difference(recipes[first], recipes[k]))}); one row is one "
+                              f"recipe's seeds: give each its own LABEL=")
+    groups: dict[str, list[int]] = {}  # the recipe (as text) of unlabelled runs -> their indices
+    for k, (label, _) in enumerate(runs):
+        if label is None:
+            groups.setdefault(repr(sorted(recipes[k].items(), key=str)), []).append(k)
+    by_algo: dict[str, list[list[int]]] = {}
+    for members in groups.values():
+        by_algo.setdefault(str(recipes[members[0]].get("algo")), []).append(members)
+    names: list[str | None] = [label for label, _ in runs]
+    for algo, recipe_groups in by_algo.items():
+        if len(recipe_groups) == 1:
+            for k in recipe_groups[0]:
+                names[k] = algo
+            continue
+        folder_names = {id(g): _seedless_name([runs[k][1] for k in g]) for g in recipe_groups}
+        for g in recipe_groups:
+            name = folder_names[id(g)]
+            if list(folder_names.values()).count(name) > 1:  # two groups read the same: add the parent folders
+                name = str(Path(os.path.commonpath([str(runs[k][1]) for k in g])))
+            for k in g:
+                names[k] = name
+    return [str(n) for n in names]

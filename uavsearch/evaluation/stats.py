@@ -7,9 +7,13 @@ are the same games). The functions here take that layout:
 
 - :func:`wilson_interval`: a proportion's interval over independent episodes (one seed);
 - :func:`t_interval`: a mean's Student t interval, e.g. over the per-seed success rates (the seed-level interval);
-- :func:`paired_bootstrap_diff`: the difference in success rate to a reference team, resampling episodes jointly
-  for both teams and all seeds, and resampling the seeds too;
-- :func:`mcnemar_exact`: McNemar's exact test on the discordant (team, reference) pairs of each episode.
+- :func:`crossed_bootstrap_rate` and :func:`paired_bootstrap_diff`: a rate, and the difference in success rate to a
+  reference team, resampling episodes (jointly for both teams and all seeds) and the seeds, independently;
+- :func:`rate_interval` and :func:`diff_interval`: a row's primary interval, never narrower than its episodes support:
+  Wilson for one seed; for several, the wider of the crossed bootstrap and Student t over the seeds (seeds that play
+  alike give a t interval of zero width, the bootstrap still counts the episodes' own sampling error);
+- :func:`mcnemar_exact`: McNemar's exact test on the discordant (team, reference) pairs of one seed each;
+  :func:`mcnemar_per_seed` runs it per pair of seeds, never on concatenated copies of one episode.
 """
 
 from __future__ import annotations
@@ -66,6 +70,43 @@ def _paired(team, reference) -> tuple[np.ndarray, np.ndarray]:
     return t, r
 
 
+def _crossed_bootstrap(sides: dict[str, tuple[float, np.ndarray]], n_resamples: int, confidence: float, seed: int,
+                       method: str, batch: int | None) -> tuple[float, float]:
+    """Percentile (or ``method``) interval of sum over sides of sign * mean over the drawn cells of its matrix; the
+    episode indices are one draw shared by every side, each side's seeds its own draw (Owen 2007's crossed bootstrap).
+    ``sides``: name -> (sign, (seeds, episodes) matrix), all with the same episodes."""
+    n_eps = next(iter(sides.values()))[1].shape[1]
+    if n_eps < 2:
+        raise ValueError(f"the bootstrap needs at least 2 episodes, got {n_eps}")
+    sizes = {"episodes": n_eps} | {k: m.shape[0] for k, (_, m) in sides.items()}
+    resampled = [k for k, n in sizes.items() if n >= 2]  # a factor with one level has nothing to resample
+
+    def statistic(*idx, axis=-1):
+        draw = dict(zip(resampled, (np.asarray(i).astype(np.intp) for i in idx)))
+        ep = draw["episodes"]
+        batch_shape = ep.shape[:-1]
+        out = np.zeros(batch_shape)
+        for key, (sign, m) in sides.items():
+            s = draw.get(key, np.zeros(batch_shape + (1,), dtype=np.intp))
+            out += sign * m[s[..., :, None], ep[..., None, :]].mean(axis=(-2, -1))
+        return out
+
+    data = tuple(np.arange(sizes[k]) for k in resampled)
+    res = stats.bootstrap(data, statistic, n_resamples=n_resamples, batch=batch, vectorized=True, paired=False,
+                          confidence_level=confidence, method=method, rng=np.random.default_rng(seed))
+    return float(res.confidence_interval.low), float(res.confidence_interval.high)
+
+
+def crossed_bootstrap_rate(outcomes, n_resamples: int = 9999, confidence: float = 0.95, seed: int = 0,
+                           method: str = "percentile", batch: int | None = 1000) -> tuple[float, float]:
+    """Bootstrap interval ``(low, high)`` of a success rate from a (seeds, episodes) 0/1 matrix: episodes and seeds
+    drawn independently, with replacement (the crossed bootstrap of :func:`paired_bootstrap_diff`, one side). With
+    seeds that play alike it is about as wide as one seed's episodes allow; with seeds that differ it also spreads
+    over them (with 3 seeds, from only 10 distinct seed draws)."""
+    return _crossed_bootstrap({"team": (1.0, _as_matrix(outcomes, "outcomes"))}, n_resamples, confidence, seed,
+                              method, batch)
+
+
 def paired_bootstrap_diff(team, reference, n_resamples: int = 9999, confidence: float = 0.95, seed: int = 0,
                           method: str = "percentile", batch: int | None = 1000) -> tuple[float, float]:
     """Bootstrap interval ``(low, high)`` of ``mean(team) - mean(reference)``, the difference in success rate.
@@ -92,42 +133,64 @@ def paired_bootstrap_diff(team, reference, n_resamples: int = 9999, confidence: 
     :param batch: bootstrap samples computed at once (bounds memory: ``batch * seeds * episodes`` floats)
     """
     t, r = _paired(team, reference)
-    n_eps = t.shape[1]
-    if n_eps < 2:
-        raise ValueError(f"the paired bootstrap needs at least 2 episodes, got {n_eps}")
-    sizes = {"episodes": n_eps, "team": t.shape[0], "reference": r.shape[0]}
-    resampled = [k for k, n in sizes.items() if n >= 2]  # a factor with one level has nothing to resample
+    return _crossed_bootstrap({"team": (1.0, t), "reference": (-1.0, r)}, n_resamples, confidence, seed, method, batch)
 
-    def statistic(*idx, axis=-1):
-        draw = dict(zip(resampled, (np.asarray(i).astype(np.intp) for i in idx)))
-        ep = draw["episodes"]
-        batch_shape = ep.shape[:-1]
-        out = np.zeros(batch_shape)
-        for sign, m, key in ((1.0, t, "team"), (-1.0, r, "reference")):
-            s = draw.get(key, np.zeros(batch_shape + (1,), dtype=np.intp))
-            out += sign * m[s[..., :, None], ep[..., None, :]].mean(axis=(-2, -1))
-        return out
 
-    data = tuple(np.arange(sizes[k]) for k in resampled)
-    res = stats.bootstrap(data, statistic, n_resamples=n_resamples, batch=batch, vectorized=True, paired=False,
-                          confidence_level=confidence, method=method, rng=np.random.default_rng(seed))
-    return float(res.confidence_interval.low), float(res.confidence_interval.high)
+def _wider(a: tuple[float, float], b: tuple[float, float]) -> bool:
+    """Whether interval ``a`` is wider than ``b`` (a NaN interval is never the wider)."""
+    return not math.isnan(a[0]) and (math.isnan(b[0]) or a[1] - a[0] > b[1] - b[0])
+
+
+def rate_interval(outcomes, confidence: float = 0.95, seed: int = 0,
+                  n_resamples: int = 9999) -> tuple[float, float, str]:
+    """A row's primary interval ``(low, high, method)`` of its success rate, from a (seeds, episodes) 0/1 matrix
+    whose columns are the same episodes for every seed: one seed, ``"wilson"`` over its episodes; several, the wider
+    of ``"t_seeds"`` (Student t over the seeds' rates, clipped to [0, 1]) and ``"crossed_bootstrap"``
+    (:func:`crossed_bootstrap_rate`), so that seeds that play alike never give a zero-width interval."""
+    m = _as_matrix(outcomes, "outcomes")
+    if m.shape[0] == 1:
+        return (*wilson_interval(int(m.sum()), m.shape[1], confidence), "wilson")
+    low, high = t_interval(m.mean(axis=1), confidence)
+    t_iv = (max(0.0, low), min(1.0, high))
+    boot = crossed_bootstrap_rate(m, n_resamples, confidence, seed) if m.shape[1] >= 2 else (math.nan, math.nan)
+    return (*boot, "crossed_bootstrap") if _wider(boot, t_iv) else (*t_iv, "t_seeds")
+
+
+def diff_interval(team, reference, confidence: float = 0.95, seed: int = 0,
+                  n_resamples: int = 9999) -> tuple[float, float, str]:
+    """The primary interval ``(low, high, method)`` of ``mean(team) - mean(reference)`` on the same episodes:
+    the crossed bootstrap (:func:`paired_bootstrap_diff`, ``"crossed_bootstrap"``), or, where the team has several
+    seeds and that is wider, Student t over the seeds' own differences to the reference's mean (``"t_seeds"``)."""
+    t, r = _paired(team, reference)
+    boot = (paired_bootstrap_diff(t, r, n_resamples, confidence, seed) if t.shape[1] >= 2
+            else (math.nan, math.nan))
+    if t.shape[0] < 2:
+        return (*boot, "bootstrap" if r.shape[0] < 2 else "crossed_bootstrap")
+    t_iv = t_interval(t.mean(axis=1) - r.mean(), confidence)
+    return (*t_iv, "t_seeds") if _wider(t_iv, boot) else (*boot, "crossed_bootstrap")
 
 
 def mcnemar_exact(team, reference) -> float:
-    """Two-sided exact McNemar p-value of ``team`` against ``reference`` (outcome matrices as in
-    :func:`paired_bootstrap_diff`): a binomial test at 1/2 of the discordant pairs, b (team succeeds, reference
-    fails) out of b + c (either one alone succeeds); 1 when no pair is discordant.
+    """Two-sided exact McNemar p-value of one seed of ``team`` against one seed of ``reference`` (outcome vectors over
+    the same episodes, 1 success, 0 not, or matrices of one row): a binomial test at 1/2 of the discordant pairs, b
+    (team succeeds, reference fails) out of b + c (either one alone succeeds); 1 when no pair is discordant.
 
-    The pairs are pooled over seeds: every team seed's episode k is paired with every reference seed's episode k
-    (with a one-seed reference, each seed's episode k with the reference's episode k). Pooled pairs of one episode
-    are not independent, so with several seeds the p-value is optimistic; the bootstrap interval accounts for that,
-    this test does not.
+    Several seeds are refused: the copies of one episode played by several seeds are not independent pairs, so
+    pooling them would make the p-value as small as the number of copies allows. Use :func:`mcnemar_per_seed`.
     """
     t, r = _paired(team, reference)
-    wins_t, wins_r = t.sum(axis=0), r.sum(axis=0)  # successes per episode over each side's seeds
-    b = int(round(float((wins_t * (r.shape[0] - wins_r)).sum())))
-    c = int(round(float(((t.shape[0] - wins_t) * wins_r).sum())))
+    if t.shape[0] != 1 or r.shape[0] != 1:
+        raise ValueError(f"McNemar's test takes one seed a side, got {t.shape[0]} and {r.shape[0]}: pairs of one "
+                         "episode's copies are not independent; use mcnemar_per_seed")
+    b = int(((t[0] == 1) & (r[0] == 0)).sum())
+    c = int(((t[0] == 0) & (r[0] == 1)).sum())
     if b + c == 0:
         return 1.0
     return float(stats.binomtest(b, b + c, 0.5).pvalue)
+
+
+def mcnemar_per_seed(team, reference) -> list[float]:
+    """:func:`mcnemar_exact` for every (team seed, reference seed) pair, team seed by team seed: each p-value is on
+    independent episodes. A table reports the one p-value (one seed each) or their median."""
+    t, r = _paired(team, reference)
+    return [mcnemar_exact(ti, ri) for ti in t for ri in r]

@@ -3,26 +3,29 @@
 Rates are fractions in [0, 1]; detection_rate is the fraction of episodes whose mode goal is met within T_max
 (localized; neutralized in countermeasures); completion_min is over successful episodes. Every team plays the same
 evaluation episodes (seeds SEED .. SEED + K - 1) and a trained algorithm plays them once per training seed, so its
-K episodes x S seeds are not S x K independent episodes: the primary interval of a row with several seeds is the
-Student t interval over its seeds' values, and the pooled Wilson interval is kept as a secondary column. (The t
-interval does not count the shared episodes' own sampling error: when the seeds agree it is too narrow; see
-docs/evaluation_statistics.md.)
+K episodes x S seeds are not S x K independent episodes. The primary interval of a row with several seeds is the
+wider of the Student t interval over its seeds' values and the crossed bootstrap over seeds and episodes: t alone
+leaves out the shared episodes' own sampling error, and is of zero width when the seeds play alike. The pooled
+Wilson interval is kept as a secondary column (too narrow for several seeds). See docs/evaluation_statistics.md.
 
 Columns of ``table.csv`` / ``table.md`` (:data:`COLUMNS`):
 
 - ``algorithm, scenario, level, seeds, episodes`` (``episodes`` counts all seeds' episodes);
 - ``detection_rate`` (over all episodes), ``detection_rate_ci95_low``, ``detection_rate_ci95_high``: its primary
-  95% interval, of the kind ``ci95_method`` names: ``wilson`` (one seed: Wilson over the episodes) or ``t_seeds``
-  (several seeds: Student t over the per-seed rates, clipped to [0, 1]);
+  95% interval, of the kind ``ci95_method`` names: ``wilson`` (one seed: Wilson over the episodes); for several
+  seeds ``t_seeds`` (Student t over the per-seed rates, clipped to [0, 1]) or ``crossed_bootstrap`` (episodes and
+  seeds resampled independently), whichever is wider (:func:`uavsearch.evaluation.stats.rate_interval`);
 - ``detection_rate_wilson_low``, ``detection_rate_wilson_high``: Wilson over all episodes pooled (for one seed, the
   primary interval again; for several, too narrow, shown for comparison);
 - ``completion_min_mean``, ``completion_min_ci95`` (minutes; Student t half-width: one seed, the mean and interval
   over its successful episodes; several seeds, the mean of the seeds' means and t over them);
 - ``neutralization_rate``, ``neutralization_rate_ci95_low``, ``neutralization_rate_ci95_high`` (as detection);
-- ``reference, diff_vs_reference, diff_ci95_low, diff_ci95_high, mcnemar_p``: with a reference team, the difference
-  in detection rate to it on the same episodes, its 95% paired bootstrap interval over episodes and seeds
-  (:func:`uavsearch.evaluation.stats.paired_bootstrap_diff`) and McNemar's exact p-value
-  (:func:`uavsearch.evaluation.stats.mcnemar_exact`); the reference's own row reads 0, 0, 0, 1; empty without a reference.
+- ``reference, diff_vs_reference, diff_ci95_low, diff_ci95_high, diff_ci95_method, mcnemar_p, mcnemar_method``:
+  with a reference team, the difference in detection rate to it on the same episodes, its 95% interval
+  (:func:`uavsearch.evaluation.stats.diff_interval`: the paired bootstrap over episodes and seeds, or Student t over
+  the team's seeds where that is wider; the method named) and McNemar's exact p-value
+  (:func:`uavsearch.evaluation.stats.mcnemar_exact`: ``exact`` with one seed a side, ``median_over_seeds`` the
+  median of each pair of seeds' p-values); the reference's own row reads 0, 0, 0, 1; empty without a reference.
 
 ``episodes.csv`` (:func:`write_episodes`) keeps every episode's outcome, for pairing rows of different calls.
 """
@@ -36,14 +39,15 @@ from pathlib import Path
 import numpy as np
 
 from uavsearch.evaluation.play import Episode
-from uavsearch.evaluation.stats import mcnemar_exact, paired_bootstrap_diff, t_halfwidth, t_interval, wilson_interval
+from uavsearch.evaluation.stats import diff_interval, mcnemar_per_seed, rate_interval, t_halfwidth, t_interval, wilson_interval
 
 COLUMNS = ["algorithm", "scenario", "level", "seeds", "episodes",
            "detection_rate", "detection_rate_ci95_low", "detection_rate_ci95_high", "ci95_method",
            "detection_rate_wilson_low", "detection_rate_wilson_high", "completion_min_mean", "completion_min_ci95",
            "neutralization_rate", "neutralization_rate_ci95_low", "neutralization_rate_ci95_high",
-           "reference", "diff_vs_reference", "diff_ci95_low", "diff_ci95_high", "mcnemar_p"]
-REFERENCE_COLUMNS = COLUMNS[-5:]
+           "reference", "diff_vs_reference", "diff_ci95_low", "diff_ci95_high", "diff_ci95_method", "mcnemar_p",
+           "mcnemar_method"]
+REFERENCE_COLUMNS = COLUMNS[COLUMNS.index("reference"):]
 
 
 def outcome_matrix(runs: dict, field: str = "success") -> tuple[list[int], np.ndarray]:
@@ -61,15 +65,6 @@ def outcome_matrix(runs: dict, field: str = "success") -> tuple[list[int], np.nd
     return seeds, m
 
 
-def _rate_interval(m: np.ndarray) -> tuple[float, float]:
-    """Primary 95% interval of the rate of a (seeds, episodes) 0/1 matrix: Wilson for one seed, else Student t
-    over the seeds' rates (clipped to [0, 1], where a rate lies)."""
-    if m.shape[0] == 1:
-        return wilson_interval(int(m.sum()), m.shape[1])
-    low, high = t_interval(m.mean(axis=1))
-    return max(0.0, low), min(1.0, high)
-
-
 def _completion_times(eps: list[Episode]) -> list[float]:
     return [e.completion_min for e in eps if e.success and not math.isnan(e.completion_min)]
 
@@ -83,13 +78,13 @@ def summarize(algorithm: str, scenario: str, level: int, runs: dict[int, list[Ep
         times = _completion_times(next(iter(runs.values())))
     else:  # one mean per seed (a seed with no success has none)
         times = [float(np.mean(t)) for t in map(_completion_times, runs.values()) if t]
-    low, high = _rate_interval(succ)
+    low, high, method = rate_interval(succ)
     w_low, w_high = wilson_interval(int(succ.sum()), succ.size)
-    n_low, n_high = _rate_interval(neut)
+    n_low, n_high, _ = rate_interval(neut)
     row = {
         "algorithm": algorithm, "scenario": scenario, "level": level, "seeds": len(runs), "episodes": succ.size,
         "detection_rate": float(succ.mean()), "detection_rate_ci95_low": low, "detection_rate_ci95_high": high,
-        "ci95_method": "wilson" if len(runs) == 1 else "t_seeds",
+        "ci95_method": method,
         "detection_rate_wilson_low": w_low, "detection_rate_wilson_high": w_high,
         "completion_min_mean": float(np.mean(times)) if times else math.nan, "completion_min_ci95": t_halfwidth(times),
         "neutralization_rate": float(neut.mean()), "neutralization_rate_ci95_low": n_low,
@@ -99,17 +94,21 @@ def summarize(algorithm: str, scenario: str, level: int, runs: dict[int, list[Ep
 
 
 def paired_difference(team: dict, reference: dict, seed: int = 0, n_resamples: int = 9999) -> dict:
-    """``diff_vs_reference, diff_ci95_low, diff_ci95_high, mcnemar_p`` of a team's episodes against a reference's
-    (each: seed key -> episodes), paired by episode seed: the difference in success rate, its paired bootstrap
-    interval over episodes and seeds, and McNemar's exact p-value (:mod:`uavsearch.evaluation.stats`)."""
+    """``diff_vs_reference, diff_ci95_low, diff_ci95_high, diff_ci95_method, mcnemar_p, mcnemar_method`` of a team's
+    episodes against a reference's (each: seed key -> episodes), paired by episode seed: the difference in success
+    rate, its primary interval (:func:`uavsearch.evaluation.stats.diff_interval`: the crossed bootstrap over episodes
+    and seeds, or Student t over the team's seeds where wider) and McNemar's exact p-value, per pair of seeds
+    (``exact`` for one seed a side, else ``median_over_seeds``: the median of the pairs' p-values; never a test on
+    concatenated copies of one episode)."""
     eps_t, t = outcome_matrix(team)
     eps_r, r = outcome_matrix(reference)
     if eps_t != eps_r:
         raise ValueError(f"the team and the reference played different episodes ({eps_t[:3]}... vs {eps_r[:3]}...)")
-    low, high = (paired_bootstrap_diff(t, r, n_resamples=n_resamples, seed=seed) if len(eps_t) >= 2
-                 else (math.nan, math.nan))
+    low, high, method = diff_interval(t, r, seed=seed, n_resamples=n_resamples)
+    ps = mcnemar_per_seed(t, r)
     return {"diff_vs_reference": float(t.mean() - r.mean()), "diff_ci95_low": low, "diff_ci95_high": high,
-            "mcnemar_p": mcnemar_exact(t, r)}
+            "diff_ci95_method": method, "mcnemar_p": float(np.median(ps)),
+            "mcnemar_method": "exact" if len(ps) == 1 else "median_over_seeds"}
 
 
 def compare_to_reference(rows: list[dict], episodes: dict[str, dict], reference: str, seed: int = 0) -> None:
@@ -121,7 +120,8 @@ def compare_to_reference(rows: list[dict], episodes: dict[str, dict], reference:
         name = row["algorithm"]
         row["reference"] = reference
         if name == reference:
-            row.update(diff_vs_reference=0.0, diff_ci95_low=0.0, diff_ci95_high=0.0, mcnemar_p=1.0)
+            row.update(diff_vs_reference=0.0, diff_ci95_low=0.0, diff_ci95_high=0.0, diff_ci95_method="",
+                       mcnemar_p=1.0, mcnemar_method="")
         else:
             row.update(paired_difference(episodes[name], episodes[reference], seed))
 
@@ -133,12 +133,12 @@ SEED_COLUMNS = ["algorithm", "seed", "run", "episodes", "detection_rate", "detec
 def seed_rows(algorithm: str, runs: dict, reference: dict | None = None, reference_name: str = "",
               seed: int = 0) -> list[dict]:
     """One row per trained run (``runs``: (seed, run folder) -> episodes) with its Wilson interval, then, for two
-    runs or more, a row ``seed = "mean"`` whose rate is the mean of the runs' rates with the Student t interval over
-    them: the spread between seeds that the pooled Wilson interval leaves out.
+    runs or more, a row ``seed = "mean"`` with the row's primary interval (:func:`uavsearch.evaluation.stats.
+    rate_interval`: the wider of Student t over the seeds and the crossed bootstrap; its ``run`` names which).
 
     With ``reference`` (its seed key -> episodes), each run's row also holds its own paired difference to it
     (:func:`paired_difference`: a bootstrap over episodes only, and McNemar over independent episodes), and the
-    mean row the mean difference with the Student t interval over the runs' differences."""
+    mean row the difference of all seeds with its primary interval and the median of the seeds' McNemar p."""
     rows = []
     for (train_seed, run), eps in runs.items():
         times = _completion_times(eps)
@@ -152,18 +152,15 @@ def seed_rows(algorithm: str, runs: dict, reference: dict | None = None, referen
         rows.append(row)
     if len(rows) < 2:  # one seed: no spread to report
         return rows
-    rates = [r["detection_rate"] for r in rows]
+    _, succ = outcome_matrix(runs)
+    low, high, method = rate_interval(succ)
     times = [r["completion_min_mean"] for r in rows if not math.isnan(r["completion_min_mean"])]
-    low, high = t_interval(rates)
-    mean = {"algorithm": algorithm, "seed": "mean", "run": "t interval over the seeds",
-            "episodes": sum(r["episodes"] for r in rows), "detection_rate": float(np.mean(rates)),
-            "detection_rate_ci95_low": max(0.0, low), "detection_rate_ci95_high": min(1.0, high),
+    mean = {"algorithm": algorithm, "seed": "mean", "run": f"all seeds ({method})",
+            "episodes": sum(r["episodes"] for r in rows), "detection_rate": float(succ.mean()),
+            "detection_rate_ci95_low": low, "detection_rate_ci95_high": high,
             "completion_min_mean": float(np.mean(times)) if times else math.nan} | dict.fromkeys(REFERENCE_COLUMNS)
     if reference is not None:
-        diffs = [r["diff_vs_reference"] for r in rows]
-        d_low, d_high = t_interval(diffs)
-        mean |= {"reference": reference_name, "diff_vs_reference": float(np.mean(diffs)), "diff_ci95_low": d_low,
-                 "diff_ci95_high": d_high, "mcnemar_p": None}
+        mean |= {"reference": reference_name} | paired_difference(runs, reference, seed)
     return rows + [mean]
 
 
@@ -221,25 +218,35 @@ def write_episodes(episodes: dict[str, dict], out_dir: str | Path) -> Path:
 
 
 def _readable(rows: list[dict]) -> tuple[list[str], list[list[str]]]:
-    """The team table's Markdown: success with its primary 95% interval (t over training seeds, or Wilson), the
-    completion time, and the paired difference to the reference with its interval and McNemar's p."""
+    """The team table's Markdown: success with its primary 95% interval and its method, the completion time (over
+    successful episodes only), and the paired difference to the reference with its interval and McNemar's p (the
+    median over seeds marked as such)."""
     ref = next((r["reference"] for r in rows if r.get("reference")), "")
-    header = ["team", "scenario", "level", "seeds x episodes", "success [95%]", "interval", "completion (min)",
+    header = ["team", "scenario", "level", "seeds x episodes", "success [95%]", "interval",
+              "completion (min, successful episodes)",
               "neutralized [95%]"] + ([f"vs {ref} [95%]", "McNemar p"] if ref else [])
     cells = []
     for r in rows:
         n = int(r["seeds"])
         row = [str(r["algorithm"]), str(r["scenario"]), str(r["level"]), f"{n} x {int(r['episodes']) // max(n, 1)}",
                f"{100 * r['detection_rate']:.1f}% {_pct_interval(r['detection_rate_ci95_low'], r['detection_rate_ci95_high'])}",
-               "t over seeds" if r["ci95_method"] == "t_seeds" else "Wilson",
+               _METHOD_NAMES.get(r["ci95_method"], r["ci95_method"]),
                f"{r['completion_min_mean']:.1f} +- {r['completion_min_ci95']:.1f}",
                f"{100 * r['neutralization_rate']:.1f}% "
                f"{_pct_interval(r['neutralization_rate_ci95_low'], r['neutralization_rate_ci95_high'])}"]
         if ref:
             row += [f"{100 * r['diff_vs_reference']:+.1f} {_pct_interval(r['diff_ci95_low'], r['diff_ci95_high'])}",
-                    f"{r['mcnemar_p']:.3g}"] if r.get("reference") else ["", ""]
+                    _mcnemar_cell(r)] if r.get("reference") else ["", ""]
         cells.append(row)
     return header, cells
+
+
+def _mcnemar_cell(r: dict) -> str:
+    return f"{r['mcnemar_p']:.3g}" + (" (median over seeds)" if r.get("mcnemar_method") == "median_over_seeds" else "")
+
+
+_METHOD_NAMES = {"wilson": "Wilson", "t_seeds": "t over seeds", "crossed_bootstrap": "bootstrap, seeds x episodes",
+                 "bootstrap": "bootstrap"}
 
 
 def _pct_interval(low: float, high: float) -> str:
@@ -257,6 +264,7 @@ def format_summary(rows: list[dict]) -> str:
                 f" | neutralized {100 * r['neutralization_rate']:5.1f}% ({r['episodes']} episodes, {r['seeds']} seeds)")
         if r["reference"] and r["algorithm"] != r["reference"]:
             line += (f" | vs {r['reference']} {100 * r['diff_vs_reference']:+.1f} points "
-                     f"{_pct_interval(r['diff_ci95_low'], r['diff_ci95_high'])}, McNemar p {r['mcnemar_p']:.3g}")
+                     f"{_pct_interval(r['diff_ci95_low'], r['diff_ci95_high'])} ({r['diff_ci95_method']}), "
+                     f"McNemar p {_mcnemar_cell(r)}")
         out.append(line)
     return "\n".join(out)

@@ -131,6 +131,7 @@ def write(rows: list[dict], out: Path) -> None:
 def main(argv: list[str] | None = None) -> int:
     from tqdm.auto import tqdm
 
+    from uavsearch.evaluation.blocks import check_inside
     from uavsearch.scenario import load_scenario
 
     p = argparse.ArgumentParser(prog="python -m uavsearch.experiments.headroom", description=__doc__.split("\n")[0])
@@ -145,6 +146,10 @@ def main(argv: list[str] | None = None) -> int:
     a = p.parse_args(argv)
     if a.episodes < 1:
         p.error(f"--episodes = {a.episodes}; allowed: a whole number >= 1")
+    try:  # a screen chooses: tuning episodes only
+        check_inside("tuning", a.seed, a.episodes, "--seed/--episodes")
+    except ValueError as err:
+        p.error(str(err))
     sc = load_scenario(a.scenario, a.level)
     n_rows = {"course": 2 * len(sc.uuv.routes), "buoys": len(SEARCH_BUOYS),
               "sweep": 1 + len(SPACINGS_KM) * len(HALF_WIDTHS_KM)}[a.screen]

@@ -70,6 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     import uavsearch
     from uavsearch.cli import ArgumentParser, add_scenario_arguments, fail, output_dir, positive_int, seed_int
     from uavsearch.config import ConfigError
+    from uavsearch.evaluation.blocks import check_inside
     from uavsearch.teams import make_team
 
     p = ArgumentParser(prog="python -m uavsearch.experiments.misses", description=__doc__.splitlines()[0])
@@ -80,7 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=output_dir, default="out/misses", help="output folder")
     p.add_argument("--no-progress", action="store_true")
     args = p.parse_args(argv)
-    try:
+    try:  # a diagnosis informs choices: tuning episodes only
+        check_inside("tuning", args.seed, args.episodes, "--seed/--episodes")
         env = uavsearch.parallel_env(args.scenario, args.level)
         teams = [(name, make_team(name, env)) for name in args.teams.split(",")]
     except (ConfigError, OSError, ValueError) as err:

@@ -109,7 +109,7 @@ class SplitMlpExtractor(nn.Module):
 
 class MAPPOPolicy(MaskedActorCriticPolicy):
     """The actor reads a row's first ``actor_obs_dim`` columns (the agent's own observation); the value function
-    reads the whole row (own observation + the copy's state, see :class:`uavsearch.vec.StateObservation`).
+    reads the whole row (own observation + the copy's state, see :class:`uavsearch.envs.vec.StateObservation`).
 
     At execution the state columns are never read (a test checks it); :meth:`pad` fills them with zeros so that a
     team can act from its own observations alone.
