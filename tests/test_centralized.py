@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import gymnasium
 import numpy as np
 import pytest
@@ -151,3 +154,14 @@ def test_metadata_and_render_forwarding():
         assert env.render() is None
     env.close()
     assert "CentralizedSearchEnv" in repr(env)
+
+
+def test_gymnasium_makes_it_in_a_fresh_interpreter_without_an_import():
+    """Gymnasium 1.x dropped the `gymnasium.envs` entry-point plugins; its `module:id` form imports the package
+    that registers the ids, so no `import uavsearch` is needed (as `ale_py:ALE/Pong-v5`)."""
+    code = ("import sys, gymnasium; env = gymnasium.make('uavsearch:uavsearch/Interception-v0'); "
+            "obs, _ = env.reset(seed=0); assert env.observation_space.contains(obs); "
+            "print(type(env.unwrapped).__name__)")
+    res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.strip() == "CentralizedSearchEnv"

@@ -220,12 +220,22 @@ def test_two_processes_never_train_one_run_twice(tmp_path, fakes, monkeypatch):
 def test_pieces_share_runs_and_the_cli_checks_its_input(capsys):
     c = rp.Choice(rp.FULL)
     table8, escalation, ablations = rp.table8_plan(c), rp.escalation_plan(c), rp.ablation_plan(c)
-    assert len(table8.runs) == 3 * len(rp.LEARNERS) and len(table8.evals) == 1
+    assert len(table8.runs) == 3 * len(rp.LEARNERS) and [ev.name for ev in table8.evals] == ["table8",
+                                                                                         "table8-confirmation"]
+    # the same rows on Table 8's episodes and on the confirmation block (final claims only)
+    (first, confirm) = table8.evals
+    assert (first.seed, first.episodes, confirm.seed, confirm.episodes) == (0, 200, 90_000, 5_000)
+    assert confirm.runs == first.runs and confirm.baselines == first.baselines
     madsac = [s for s in table8.runs if s.label == "madsac"]
     assert set(madsac) <= set(escalation.runs) and set(madsac) <= set(ablations.runs)
     assert madsac[0].timesteps == 1_000_000 and madsac[0].episodes == 2000
     distill = next(s for s in table8.runs if s.label == "mappo-distill")
-    assert distill.algo == "mappo" and "distill.teacher=greedy" in distill.sets and distill.timesteps == 3_000_000
+    # a row is its recipe file, which train.py reads as reproduce does
+    assert distill.algo == "mappo" and distill.hparams == "hparams/recipes/mappo-distill.yml"
+    assert distill.timesteps == 3_000_000 and "--hparams" in distill.train_argv("RUN")
+    from uavsearch.training.hparams import load_hparams
+
+    assert load_hparams("mappo", "surveillance", rp.REPO / distill.hparams).distill.teacher == "greedy"
     assert {(ev.scenario, ev.level) for ev in escalation.evals} == {(m, lv) for m in rp.MODES for lv in (1, 2, 3)}
     assert {s.scenario for s in escalation.runs} == set(rp.MODES) and {s.level for s in escalation.runs} == {1}
     for ev in escalation.evals:  # each mode's best-learned row is the student trained on that very mode
@@ -233,7 +243,8 @@ def test_pieces_share_runs_and_the_cli_checks_its_input(capsys):
         assert len(best) == 3 and {spec.scenario for spec in best} == {ev.scenario}
     best = {s.scenario: s for s in escalation.runs if s.label != "madsac" and s.seed == 0}
     assert best["surveillance"].label == rp.BEST and best["surveillance"].timesteps == 2_000_000
-    assert "distill.teacher_kwargs={search_buoys: 2}" in best["countermeasures"].sets
+    assert load_hparams("mappo", "countermeasures", rp.REPO / best["countermeasures"].hparams).distill.teacher_kwargs \
+        == {"search_buoys": 2}
     assert best["countermeasures"].timesteps == 4_000_000 and best["interception"].timesteps == 2_000_000
     assert rp.learner_run(rp.MODE_BEST["countermeasures"], rp.QUICK, 0).timesteps == rp.QUICK.on_policy
     assert len(ablations.runs) == 3 * (1 + len(rp.ABLATIONS)) and ablations.evals[0].reference == "full"

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import re
+import warnings
+
 import pytest
 import yaml
 
@@ -267,3 +270,50 @@ def test_an_advisor_without_a_helicopter_has_no_late_buoys():
     with pytest.raises(ConfigError, match=r"Scenario\.advisor\.late_buoys = \[26\.0\]; .*at most 0"):
         load_scenario("surveillance", 1, n_helicopters=0, advisor={"late_buoys": [26]})
     assert load_scenario("surveillance", 1, n_helicopters=0).advisor.late_buoys == ()
+
+
+def test_a_six_line_file_starts_from_a_shipped_scenario(tmp_path):
+    """`base: surveillance`: only the changed fields, every other field (and each level) the shipped scenario's,
+    not the code's defaults (prior_sigma_km 5.8, not 4.0)."""
+    yml = tmp_path / "harbour.yml"
+    yml.write_text("base: surveillance\nwidth_km: 60.0\nheight_km: 40.0\ndatum_km: [30.0, 20.0]\n"
+                   "red_start_km: [20.0, 20.0]\nuav: {speed_kmh: 150.0}\n")
+    for level in (1, 2, 3):
+        mine, shipped = load_scenario(yml, level), load_scenario("surveillance", level)
+        assert (mine.name, mine.width_km, mine.uav.speed_kmh) == ("harbour", 60.0, 150.0)
+        assert mine.uav.camera == shipped.uav.camera and mine.uuv == shipped.uuv  # merged, not replaced
+        assert (mine.prior_sigma_km, mine.intel_error_km) == (shipped.prior_sigma_km, shipped.intel_error_km)
+    at = tmp_path / "at.yml"
+    at.write_text("base: {scenario: surveillance, level: 3}\nt_max_min: 20.0\n")
+    three = load_scenario("surveillance", 3)
+    got = load_scenario(at)
+    assert got.prior_sigma_km == three.prior_sigma_km and got.t_max_min == 20.0
+    with pytest.raises(ConfigError, match="defines no levels"):
+        load_scenario(at, 2)  # its base's levels are not its own
+
+
+@pytest.mark.parametrize("text, message", [
+    ("base: harbour\n", "base 'harbour' is not a shipped scenario; allowed: countermeasures, interception"),
+    ("base: {scenario: surveillance, level: 7}\n", "base level = 7; allowed: [1, 2, 3]"),
+    ("base: {name: surveillance}\n", "allowed: a shipped scenario name or a YAML path"),
+    ("base: me.yml\n", "leads back to itself"),
+])
+def test_a_bad_base_is_named(tmp_path, text, message):
+    yml = tmp_path / "me.yml"
+    yml.write_text(text)
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        load_scenario(yml)
+
+
+def test_routes_that_leave_the_sea_are_said(tmp_path):
+    yml = tmp_path / "small.yml"
+    yml.write_text("base: surveillance\nwidth_km: 8.0\nheight_km: 8.0\ndatum_km: [4.0, 4.0]\n"
+                   "red_start_km: [2.0, 4.0]\n")
+    # route 0 heads east: 4 km + 9.26 km/h x 0.5 h = 8.6 km, past the 8 km edge
+    with pytest.warns(UserWarning, match=r"routes leave the sea: .* route 0 to \(8.6, 4.0\) km, route 1 to"):
+        load_scenario(yml)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the shipped scenarios keep their UUV on the sea
+        for name in ("surveillance", "interception", "countermeasures"):
+            for level in (1, 2, 3):
+                load_scenario(name, level)

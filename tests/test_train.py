@@ -216,3 +216,27 @@ def test_eval_freq_writes_sb3_evaluations_per_team_episode(tmp_path):
     plain = _train(tmp_path / "b", "madsac", 360, 0)
     rows = lambda r: [row[:2] + row[3:] for row in csv.reader(open(r / "monitor.csv"))][2:]  # without the clock
     assert rows(run) == rows(plain)
+
+
+def test_a_run_on_a_users_scenario_is_evaluated_on_it_by_default(tmp_path, monkeypatch):
+    """A 6-line scenario file with `base: surveillance` trains; evaluate.py without --scenario plays the run, and the
+    baselines, on the game it trained on; asked for another game whose observation does not fit, it fails before
+    any episode is played."""
+    scen = tmp_path / "harbour.yml"
+    scen.write_text("base: surveillance\nwidth_km: 20.0\nheight_km: 10.0\ndatum_km: [10.0, 5.0]\n"
+                    "red_start_km: [5.0, 5.0]\nn_uavs: 3\n")
+    rc = train_main(["--algo", "sac", "--scenario", str(scen), "--timesteps", "120", "--seed", "0", "--log-dir",
+                     str(tmp_path / "runs"), "--set", "learning_starts=60", "--set", "batch_size=16", "--set",
+                     "policy.net_arch=[16,16]", "--n-envs", "2", "--no-progress"])
+    assert rc == 0
+    run = next((tmp_path / "runs").rglob("model.zip")).parent
+    out = tmp_path / "eval"
+    assert evaluate_main(["--baselines", "greedy", "--runs", str(run), "--episodes", "2", "--out", str(out),
+                          "--no-progress"]) == 0
+    rows = list(csv.DictReader(open(out / "table.csv")))
+    assert [(r["algorithm"], r["scenario"]) for r in rows] == [("greedy", "harbour"), ("sac", "harbour")]
+    played = []
+    monkeypatch.setattr("uavsearch.evaluation.evaluate", lambda *a, **k: played.append(a) or [])
+    rc = exit_status(evaluate_main, ["--baselines", "greedy", "--runs", str(run), "--scenario", "surveillance",
+                                     "--episodes", "2", "--out", str(tmp_path / "bad"), "--no-progress"])
+    assert rc == 2 and not played and not (tmp_path / "bad").exists()

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal, get_args
@@ -224,6 +225,31 @@ class Scenario:
                               " (the buoys not laid to search)")
         if not self.uuv.routes or any(len(r) == 0 for r in self.uuv.routes):
             raise ConfigError("Scenario.uuv.routes must hold at least one route of at least one waypoint")
+        off = [(k, x, y) for k, (x, y) in enumerate(self._route_reach())
+               if not (0.0 <= x <= self.width_km and 0.0 <= y <= self.height_km)]
+        if off:
+            where = ", ".join(f"route {k} to ({x:.1f}, {y:.1f}) km" for k, x, y in off)
+            warnings.warn(f"Scenario.uuv.routes leave the sea: from the datum at {self.uuv.speed_kmh} km/h within "
+                          f"t_max_min = {self.t_max_min} the UUV gets on {where}, outside the {self.width_km} x "
+                          f"{self.height_km} km sea, where the game holds it at the edge; shorten the routes or move "
+                          "the datum", UserWarning, stacklevel=2)
+
+    def _route_reach(self) -> list[tuple[float, float]]:
+        """Where the UUV gets to on each route, in km, starting at the datum and cruising for T_max (the routes'
+        waypoints are offsets from the start; the intelligence error and evasion are left out)."""
+        out = []
+        for route in self.uuv.routes:
+            x, y = self.datum_km
+            budget = self.uuv.speed_kmh * self.t_max_min / 60.0
+            for dx, dy in route:
+                tx, ty = self.datum_km[0] + dx, self.datum_km[1] + dy
+                leg = math.hypot(tx - x, ty - y)
+                if leg >= budget:
+                    x, y = (x + (tx - x) * budget / leg, y + (ty - y) * budget / leg) if leg > 0 else (x, y)
+                    break
+                x, y, budget = tx, ty, budget - leg
+            out.append((x, y))
+        return out
 
     # Derived quantities (cheap, so not stored)
     @property
@@ -264,6 +290,53 @@ def _levels(levels, path: Path) -> dict[int, dict]:
     return out
 
 
+def _shipped_or_path(name: str, where: Path) -> Path:
+    """A scenario file by shipped name, or by a path (relative to the file ``where`` that names it)."""
+    if name.endswith((".yml", ".yaml")):
+        path = (where.parent / name) if not Path(name).is_absolute() else Path(name)
+        if not path.exists():
+            raise ConfigError(f"{where}: base {name!r} does not exist")
+        return path
+    path = SCENARIO_DIR / f"{name}.yml"
+    if not path.exists():
+        raise ConfigError(f"{where}: base {name!r} is not a shipped scenario; allowed: "
+                          f"{', '.join(available_scenarios())}, or a path to a YAML file")
+    return path
+
+
+def _scenario_file(path: Path, seen: tuple[Path, ...] = ()) -> tuple[dict, dict[int, dict]]:
+    """A scenario file's fields and levels, with its ``base`` resolved: ``base: surveillance`` starts from that
+    scenario (its fields and its levels; the file's own fields merge over them, its own ``levels`` over the base's),
+    ``base: {scenario: surveillance, level: 2}`` from that scenario at that level (its levels dropped)."""
+    data = read_yaml(path, "a scenario: a mapping of Scenario fields (and 'levels', 'base')")
+    levels = _levels(data.pop("levels", None) or {}, path)
+    base = data.pop("base", None)
+    if base is not None:
+        spec = {"scenario": base} if isinstance(base, str) else base
+        if not isinstance(spec, dict) or set(spec) - {"scenario", "level"} or not isinstance(spec.get("scenario"), str):
+            raise ConfigError(f"{path}: base = {_short(base)}; allowed: a shipped scenario name or a YAML path, or "
+                              "{scenario: NAME, level: N}")
+        base_path = _shipped_or_path(spec["scenario"], path)
+        if base_path.resolve() in seen:
+            raise ConfigError(f"{path}: base {spec['scenario']!r} leads back to itself")
+        base_data, base_levels = _scenario_file(base_path, seen + (path.resolve(),))
+        base_data.pop("name", None)  # the file's own name (or its stem) names it
+        if "level" in spec:
+            at = spec["level"]
+            if isinstance(at, bool) or not isinstance(at, int) or (base_levels and at not in base_levels):
+                raise ConfigError(f"{path}: base level = {_short(at)}; allowed: {sorted(base_levels) or [1]}")
+            base_data, base_levels = merge(base_data, base_levels.get(at, {})), {}
+        data = merge(base_data, data)
+        levels = {k: merge(base_levels.get(k, {}), levels.get(k, {})) for k in sorted(set(base_levels) | set(levels))}
+    data.setdefault("name", path.stem)
+    return data, levels
+
+
+def _short(value, limit: int = 80) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
 def load_scenario(scenario: str | Path | Scenario = "surveillance", level: int = 1, **overrides) -> Scenario:
     """Load a shipped scenario by name (``surveillance``, ``interception``, ``countermeasures``) or a YAML by path.
 
@@ -289,9 +362,7 @@ def load_scenario(scenario: str | Path | Scenario = "surveillance", level: int =
                 raise ConfigError(
                     f"unknown scenario {text!r}; allowed: {', '.join(available_scenarios())}, or a path to a YAML file"
                 )
-        data = read_yaml(path, "a scenario: a mapping of Scenario fields (and 'levels')")
-        data.setdefault("name", path.stem)
-        levels = _levels(data.pop("levels", None) or {}, path)
+        data, levels = _scenario_file(path)
     if not isinstance(level, int) or isinstance(level, bool):
         raise ConfigError(f"level must be an integer, got {level!r}")
     if levels:

@@ -3,7 +3,8 @@
 Pieces (each a :class:`~uavsearch.experiments.runs.Plan`, then its tables and figures):
 
 - ``table8``: rule, greedy, random and every learner of :data:`LEARNERS` (3 seeds each) on surveillance level 1,
-  evaluated on episodes 0..199 against greedy on the same episodes (``evaluate.py --reference greedy``);
+  evaluated on episodes 0..199 against greedy on the same episodes (``evaluate.py --reference greedy``), and again on
+  the confirmation block (90,000..94,999, ``table8-confirmation``): the figures a final claim is made on;
 - ``figures``: table8's runs, then Fig. 3 (MADSAC's completion time and success over training), Fig. 4 (the return
   of MADSAC, MADDPG and SAC over training, convergence marked), Table 8 as bars, and one episode per team;
 - ``escalation``: rule, greedy and random on all 9 (mode, level) cells; MADSAC and each mode's best learned team
@@ -30,7 +31,8 @@ from pathlib import Path
 
 from uavsearch import cli
 from uavsearch.config import ConfigError
-from uavsearch.experiments.runs import EvalSpec, Plan, RunSpec, execute, format_plan, plan_status, write_timings
+from uavsearch.evaluation.blocks import BLOCKS
+from uavsearch.experiments.runs import REPO, EvalSpec, Plan, RunSpec, execute, format_plan, plan_status, write_timings
 from uavsearch.scenario import MODES
 
 PIECES = ("table8", "figures", "escalation", "ablations", "all")
@@ -40,11 +42,13 @@ LEVELS = (1, 2, 3)
 
 @dataclass(frozen=True)
 class Learner:
-    """A learned row: ``train.py --algo ALGO`` with its ``--set`` overrides.
+    """A learned row: ``train.py --algo ALGO --hparams hparams/recipes/RECIPE.yml`` (the recipe file that every
+    shipped model and Table 8 row has: :func:`recipe_learner`), and ``--set`` overrides.
 
     :param family: ``off`` (the SAC family and MADDPG: the paper's 2,000 episodes) or ``on`` (PPO: 3M agent-steps)
-    :param timesteps: this row's own on-policy budget (agent-steps) in the full budget; ``--quick`` gives every row
-        its own tiny one
+    :param timesteps: this row's own on-policy budget (agent-steps) in the full budget, where its recipe gives none
+        (a recipe's ``n_timesteps`` for the run's scenario is its budget); ``--quick`` gives every row a tiny one
+    :param recipe: the name of its file in ``hparams/recipes/``
     """
 
     label: str
@@ -53,78 +57,41 @@ class Learner:
     sets: tuple[str, ...] = ()
     family: str = "off"
     timesteps: int | None = None
+    recipe: str | None = None
+
+    @property
+    def hparams(self) -> str | None:
+        """Its recipe file, relative to the repository (``train.py --hparams``)."""
+        return None if self.recipe is None else f"hparams/recipes/{self.recipe}.yml"
 
 
-DISTILL = ("critic_observes=privileged", "distill.teacher=greedy", "distill.rounds=4", "distill.episodes=100",
-           "distill.value_timesteps=150000", "learning_rate=0.0001", "ent_coef=0.0", "log_std_init=-1.0",
-           "clip_range=0.1")
-# the rollout planner as the teacher (80 episodes a round: each of its episodes takes ~2 s of planning)
-ROLLOUT_DISTILL = DISTILL[:1] + ("distill.teacher=rollout", "distill.teacher_kwargs={horizon: 40, search_buoys: 2}",
-                                 "distill.rounds=4", "distill.episodes=80") + DISTILL[4:]
-PLAN_KEEP = ("critic_observes=privileged", "distill.teacher=plan", "distill.rounds=4", "distill.episodes=80",
-             "distill.value_timesteps=150000", "learning_rate=0.0001", "ent_coef=0.0", "clip_range=0.1",
-             "action_mode=discrete", "distill.keep=1.0")
-# the same with the 4-search-buoy plan, its helicopter dropping where its buoy lands over the most belief and waiting
-# by a UAV (docs/results.md, "localizing with fewer buoys")
-PLAN4_KEEP = PLAN_KEEP[:2] + ("distill.teacher_kwargs={path: surveillance-1-4buoys, helicopter_waits: uav, "
-                              "buoy_drop: cover}",) + PLAN_KEEP[2:]
-# the same with the reports in the observation, a buoy's report weighed as a miss, and 240 episodes a DAgger round
-# (docs/results.md, "the student's false alarms")
-PLAN4_REPORTS = tuple(v for v in PLAN4_KEEP if v != "distill.episodes=80") + (
-    "distill.episodes=240", "env_kwargs.obs_reports=true", "env_kwargs.buoy_reports_known_false=true")
-# the same with the re-searched 4-buoy plan whose helicopter lays its last two buoys as search buoys late (minutes 26
-# and 28), and greedy's advice in the observation, which the plan's team plays after the first report (docs/results.md,
-# "a plan with late search buoys")
-PLAN4_LATE = tuple("distill.teacher_kwargs={path: surveillance-1-4buoys-late, helicopter_waits: uav, buoy_drop: cover, "
-                   "late_buoys: [26, 28]}" if v.startswith("distill.teacher_kwargs=") else v
-                   for v in PLAN4_REPORTS) + ("env_kwargs.obs_advice=true",)
-# the same with the advising greedy team given the teacher's helicopter (env_kwargs.advisor): after a UAV's report the
-# advice is then the teacher's order for every unit (docs/results.md, "the advice of the teacher's own greedy")
-PLAN4_ADVISED = PLAN4_LATE + ("env_kwargs.advisor={search_buoys: 4, helicopter_waits: uav, buoy_drop: cover, "
-                              "late_buoys: [26, 28]}",)
-# Table 8's learned rows, in order: every algorithm of train.py --algo, then the best learned teams so far. A new row
-# is a new line here.
-LEARNERS: tuple[Learner, ...] = (
-    Learner("madsac", "madsac", "MADSAC, as the paper specifies it"),
-    Learner("sac", "sac", "SAC, parameter shared"),
-    Learner("maddpg", "maddpg", "MADDPG"),
-    Learner("ippo", "ippo", "IPPO", family="on"),
-    Learner("mappo", "mappo", "MAPPO (value on the state)", family="on"),
-    Learner("mappo-distill", "mappo", "MAPPO (privileged value), greedy distilled, then PPO", DISTILL, family="on"),
-    Learner("mappo-rollout-distill", "mappo", "MAPPO (privileged value), rollout distilled, then PPO", ROLLOUT_DISTILL,
-            family="on", timesteps=2_000_000),
-    # the same, discrete actions and the teacher's labels kept beside PPO's loss (distill.keep)
-    Learner("mappo-rollout-keep", "mappo", "MAPPO (privileged value, discrete), rollout distilled, then PPO held to it",
-            ROLLOUT_DISTILL + ("action_mode=discrete", "distill.keep=1.0"), family="on", timesteps=2_000_000),
-    # the same held recipe, the open-loop plan (uavsearch/teams/plans/surveillance-1.yml) as the teacher
-    Learner("mappo-plan-keep", "mappo", "MAPPO (privileged value, discrete), the open-loop plan distilled, then PPO "
-            "held to it", PLAN_KEEP, family="on", timesteps=2_000_000),
-    Learner("mappo-plan4-keep", "mappo", "MAPPO (privileged value, discrete), the 4-buoy plan (uav, cover) distilled, "
-            "then PPO held to it", PLAN4_KEEP, family="on", timesteps=2_000_000),
-    Learner("mappo-plan4-reports", "mappo", "MAPPO (privileged value, discrete), the 4-buoy plan (uav, cover) distilled "
-            "with the reports in the observation, then PPO held to it", PLAN4_REPORTS, family="on",
-            timesteps=2_000_000),
-    Learner("mappo-plan4-late", "mappo", "MAPPO (privileged value, discrete), the 4-buoy plan with late search buoys "
-            "distilled with the reports and greedy's advice in the observation, then PPO held to it", PLAN4_LATE,
-            family="on", timesteps=2_000_000),
-    Learner("mappo-plan4-advised", "mappo", "MAPPO (privileged value, discrete), the 4-buoy plan with late search "
-            "buoys distilled with the reports and the advice of its own greedy in the observation, then PPO held to it",
-            PLAN4_ADVISED, family="on", timesteps=2_000_000),
-)
-# the best learned team so far on surveillance level 1 over 5,000 tuning episodes (README, Results)
+def recipe_learner(name: str, family: str = "off") -> Learner:
+    """The learned row of ``hparams/recipes/<name>.yml``: its ``algo``, and its ``about`` as the title."""
+    from uavsearch.config import read_yaml
+    from uavsearch.training.hparams import recipe_path
+
+    data = read_yaml(recipe_path(name), "a recipe: algo, about and hparams entries")
+    return Learner(name, data["algo"], data.get("about", name), family=family, recipe=name)
+
+
+# Table 8's learned rows, in order: every algorithm of train.py --algo, then the best learned teams so far; each row's
+# recipe is its file in hparams/recipes/ (docs/training.md says what each adds). A new row is a new recipe and a name
+# here.
+LEARNERS: tuple[Learner, ...] = tuple(recipe_learner(name, family) for name, family in (
+    ("madsac", "off"), ("sac-discrete", "off"), ("maddpg-discrete", "off"), ("madsac-continuous", "off"),
+    ("sac", "off"), ("maddpg", "off"), ("ippo", "on"), ("mappo", "on"), ("mappo-distill", "on"),
+    ("mappo-rollout-distill", "on"), ("mappo-rollout-keep", "on"), ("mappo-plan-keep", "on"),
+    ("mappo-plan4-keep", "on"), ("mappo-plan4-reports", "on"), ("mappo-plan4-late", "on"),
+    ("mappo-plan4-advised", "on")))
+# the best learned team so far on surveillance level 1 (README, Results): a distilled copy of the plan team
 BEST = "mappo-plan4-advised"
-# The same recipe with greedy with 2 search buoys as the teacher: the best learned team on interception (2M
-# agent-steps) and countermeasures (4M) level 1 (docs/results.md, "Per-mode students")
-GREEDY2_DISTILL = DISTILL[:2] + ("distill.teacher_kwargs={search_buoys: 2}",) + DISTILL[2:]
-_GREEDY2 = Learner("mappo-greedy2-distill", "mappo", "MAPPO (privileged value), greedy (2 search buoys) distilled, "
-                   "then PPO", GREEDY2_DISTILL, family="on", timesteps=2_000_000)
-MODE_BEST: dict[str, Learner] = {
-    "interception": _GREEDY2,
-    "countermeasures": replace(_GREEDY2, label="mappo-greedy2-distill-4m", title=_GREEDY2.title + " (4M agent-steps)",
-                               timesteps=4_000_000),
-}
+# Greedy with 2 search buoys as the teacher: the best learned team on interception (2M agent-steps) and
+# countermeasures (4M, the recipe's countermeasures entry) level 1 (docs/results.md, "Per-mode students")
+_GREEDY2 = recipe_learner("mappo-greedy2-distill", "on")
+MODE_BEST: dict[str, Learner] = {"interception": _GREEDY2,
+                                 "countermeasures": replace(_GREEDY2, label="mappo-greedy2-distill-4m")}
 BEST_LABEL = "best-learned"  # escalation's row of each mode's own best learned team
-FIG4 = ("madsac", "maddpg", "sac")  # the paper's Fig. 4
+FIG4 = ("madsac", "maddpg-discrete", "sac-discrete")  # the paper's Fig. 4: its three learners, on its actions
 
 
 @dataclass(frozen=True)
@@ -153,6 +120,7 @@ class Budget:
 
     :param seeds: training seeds of every learned row
     :param eval_episodes: evaluation episodes per team and cell (seeds 0..eval_episodes - 1)
+    :param confirm_episodes: Table 8's episodes on the confirmation block (seeds 90,000.., for final claims only)
     :param off_policy: (``--timesteps``, ``--episodes``) of the off-policy learners
     :param on_policy: ``--timesteps`` of PPO
     :param save_freq: ``--save-freq`` (agent-steps between crash-safe checkpoints)
@@ -162,6 +130,7 @@ class Budget:
 
     seeds: tuple[int, ...]
     eval_episodes: int
+    confirm_episodes: int
     off_policy: tuple[int | None, int | None]
     on_policy: int
     save_freq: int
@@ -174,10 +143,12 @@ class Budget:
 
 
 # The paper's budget: 2,000 episodes for its learners (capped at 1M agent-steps), 3M agent-steps for PPO (README)
-FULL = Budget(seeds=(0, 1, 2), eval_episodes=200, off_policy=(1_000_000, 2000), on_policy=3_000_000, save_freq=100_000)
+FULL = Budget(seeds=(0, 1, 2), eval_episodes=200, confirm_episodes=5000, off_policy=(1_000_000, 2000),
+              on_policy=3_000_000, save_freq=100_000)
 # Minutes in all: a few thousand agent-steps, learning from the first few hundred, a short PPO rollout, one round
 # of distillation on a few episodes, 10 evaluation episodes
-QUICK = Budget(seeds=(0, 1), eval_episodes=10, off_policy=(3000, None), on_policy=3072, save_freq=0, window=5,
+QUICK = Budget(seeds=(0, 1), eval_episodes=10, confirm_episodes=10, off_policy=(3000, None), on_policy=3072,
+               save_freq=0, window=5,
                row_budgets=False, extra=(
     ("off", ("learning_starts=300", "buffer_size=5000")), ("on", ("n_steps=32",)),
     ("distill", ("distill.rounds=1", "distill.episodes=3", "distill.epochs=2", "distill.value_timesteps=0"))))
@@ -186,18 +157,26 @@ QUICK = Budget(seeds=(0, 1), eval_episodes=10, off_policy=(3000, None), on_polic
 def learner_run(learner: Learner, budget: Budget, seed: int, scenario: str = "surveillance", level: int = 1,
                 sets: tuple[str, ...] = (), label: str | None = None) -> RunSpec:
     """The run of ``learner`` with ``seed`` on ``scenario`` level ``level`` under ``budget``."""
+    from uavsearch.config import parse_assignments
+    from uavsearch.training.hparams import load_hparams
+
     extra = budget.sets(learner.family)
-    if any(s.startswith("distill.teacher=") and not s.endswith("=none") for s in learner.sets):
+    cfg = load_hparams(learner.algo, scenario, None if learner.hparams is None else REPO / learner.hparams,
+                       parse_assignments(list(learner.sets)))
+    if getattr(getattr(cfg, "distill", None), "teacher", "none") != "none":
         extra += budget.sets("distill")
     steps, episodes = budget.off_policy if learner.family == "off" else (budget.on_policy, None)
-    if learner.family == "on" and learner.timesteps is not None and budget.row_budgets:
-        steps = learner.timesteps
+    if learner.family == "on" and budget.row_budgets:
+        if learner.timesteps is not None:
+            steps = learner.timesteps
+        elif learner.recipe is not None and cfg.n_timesteps != load_hparams(learner.algo, scenario).n_timesteps:
+            steps = cfg.n_timesteps  # the recipe's own budget for this scenario
     merged: dict[str, str] = {}  # one --set per key, the last one's value (train.py would take the last anyway)
     for s in learner.sets + sets + extra:
         key, _, value = s.partition("=")
         merged[key] = value
     return RunSpec(label or learner.label, learner.algo, scenario, level, seed,
-                   tuple(f"{k}={v}" for k, v in merged.items()), steps, episodes, budget.save_freq)
+                   tuple(f"{k}={v}" for k, v in merged.items()), steps, episodes, budget.save_freq, learner.hparams)
 
 
 def _learner(label: str) -> Learner:
@@ -215,9 +194,12 @@ class Choice:
 
 def table8_plan(c: Choice) -> Plan:
     runs = {lr.label: [learner_run(lr, c.budget, s) for s in c.budget.seeds] for lr in c.learners}
-    ev = EvalSpec("table8", BASELINES, tuple((label, r) for label, rs in runs.items() for r in rs),
-                  episodes=c.budget.eval_episodes)
-    return Plan([r for rs in runs.values() for r in rs], [ev])
+    rows = tuple((label, r) for label, rs in runs.items() for r in rs)
+    ev = EvalSpec("table8", BASELINES, rows, episodes=c.budget.eval_episodes)
+    # the same rows on the confirmation block: the figures a claim is made on, never used to choose anything
+    confirm = EvalSpec("table8-confirmation", BASELINES, rows, episodes=c.budget.confirm_episodes,
+                       seed=BLOCKS["confirmation"].start)
+    return Plan([r for rs in runs.values() for r in rs], [ev, confirm])
 
 
 def best_learner(mode: str) -> Learner:
@@ -289,20 +271,24 @@ def _commands(specs) -> str:
         first.setdefault((s.label, s.scenario, s.level), s)
     lines = []
     for key, s in first.items():
-        argv = [a for a in s.train_argv("RUN") if a not in ("--run-dir", "RUN")]
+        # the recipe as the repository names it (train.py runs from anywhere with the absolute path)
+        argv = [a.removeprefix(f"{REPO}/") for a in s.train_argv("RUN") if a not in ("--run-dir", "RUN")]
         seeds = ", ".join(str(x.seed) for x in specs if (x.label, x.scenario, x.level) == key)
         lines.append(f"- `{s.label}`: `python train.py {' '.join(argv)}` (seeds {seeds})")
     return "\n".join(lines)
 
 
 def report_table8(out: Path, c: Choice, folders: dict) -> list[Path]:
-    written = _copy_table(out, "table8", "table8")
-    md = out / "table8.md"
-    if md.is_file():
-        plan = table8_plan(c)
-        md.write_text(f"# Table 8 on surveillance level 1 ({c.budget.eval_episodes} evaluation episodes per team "
-                      f"and seed, seeds 0..{c.budget.eval_episodes - 1}; each row against greedy on the same "
-                      "episodes)\n\n" + md.read_text() + "\nRuns:\n\n" + _commands(plan.runs) + "\n")
+    written = _copy_table(out, "table8", "table8") + _copy_table(out, "table8-confirmation", "table8-confirmation")
+    plan = table8_plan(c)
+    for stem, first, n in (("table8", 0, c.budget.eval_episodes),
+                           ("table8-confirmation", BLOCKS["confirmation"].start, c.budget.confirm_episodes)):
+        md = out / f"{stem}.md"
+        if md.is_file():
+            block = "" if first == 0 else ", the confirmation block"
+            md.write_text(f"# Table 8 on surveillance level 1 ({n} evaluation episodes per team and seed, seeds "
+                          f"{first}..{first + n - 1}{block}; each row against greedy on the same episodes)\n\n"
+                          + md.read_text() + "\nRuns:\n\n" + _commands(plan.runs) + "\n")
     return written
 
 

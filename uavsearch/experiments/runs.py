@@ -9,17 +9,15 @@
   ``conflict`` (its folder holds another command's run: an error, nothing is overwritten).
 - :func:`execute` trains, resumes or skips every run on ``workers`` threads, each waiting on a ``train.py``
   subprocess (one run per subprocess: a crash of one does not kill the rest; the threads only wait, so the GIL does
-  not matter), then runs the evaluations the same way. A run is trained under an exclusive ``flock`` of
-  ``<run folder>/.train.lock``, inherited by its ``train.py``, so two ``reproduce`` processes on one runs folder never
-  train the same run twice: the second skips a locked run, trains the others, then waits for the lock and takes
-  the run as the first left it (done, or resumed if the first died).
+  not matter), then runs the evaluations the same way. A run is trained under the run folder's exclusive lock
+  (:func:`uavsearch.training.checkpoints.take_lock`, the one ``train.py`` takes), handed to its ``train.py``, so two
+  ``reproduce`` processes on one runs folder never train the same run twice: the second skips a locked run, trains
+  the others, then waits for the lock and takes the run as the first left it (done, or resumed if the first died).
 """
 
 from __future__ import annotations
 
-import fcntl
 import functools
-import json
 import os
 import shlex
 import subprocess
@@ -37,7 +35,6 @@ from uavsearch.config import ConfigError, to_dict
 REPO = Path(__file__).resolve().parents[2]
 TRAIN_SCRIPT = REPO / "train.py"
 EVAL_SCRIPT = REPO / "evaluate.py"
-LOCK_NAME = ".train.lock"
 LOG_NAME = "train.log"  # train.py's stdout and stderr (SB3's progress bar included), appended per part
 STATUSES = ("done", "reuse", "resume", "train", "busy", "conflict")
 
@@ -61,6 +58,7 @@ class RunSpec:
     timesteps: int | None = None
     episodes: int | None = None
     save_freq: int = 0
+    hparams: str | None = None  # ``--hparams``: a recipe file (``hparams/recipes/<name>.yml``), relative to the repo
 
     def run_dir(self, runs_dir: str | Path) -> Path:
         return Path(runs_dir) / self.label / f"{self.scenario}-{self.level}_s{self.seed}"
@@ -68,6 +66,8 @@ class RunSpec:
     def train_argv(self, run_dir: str | Path) -> list[str]:
         """``train.py``'s arguments for this run in ``run_dir``."""
         argv = ["--algo", self.algo, "--scenario", self.scenario, "--level", str(self.level), "--seed", str(self.seed)]
+        if self.hparams is not None:
+            argv += ["--hparams", str(REPO / self.hparams)]
         if self.timesteps is not None:
             argv += ["--timesteps", str(self.timesteps)]
         if self.episodes is not None:
@@ -80,8 +80,9 @@ class RunSpec:
 
 
 def _normal(data):
-    """A config as YAML would give it back (tuples as lists)."""
-    return json.loads(json.dumps(data))
+    from uavsearch.training.checkpoints import as_recorded  # lazily: SB3 loads only when a run is looked at
+
+    return as_recorded(data)
 
 
 def run_identity(spec: RunSpec) -> dict:
@@ -98,7 +99,8 @@ def _identity(spec: RunSpec) -> dict:
     from uavsearch.scenario import load_scenario
 
     base = load_scenario(spec.scenario, spec.level)
-    cfg = load_hparams(spec.algo, base.name, None, parse_assignments(list(spec.sets)))
+    cfg = load_hparams(spec.algo, base.name, None if spec.hparams is None else REPO / spec.hparams,
+                       parse_assignments(list(spec.sets)))
     sc = load_scenario(base, spec.level, **cfg.env_kwargs) if cfg.env_kwargs else base
     return _normal({"algo": spec.algo, "level": spec.level, "seed": spec.seed,
                     "timesteps": spec.timesteps if spec.timesteps is not None else cfg.n_timesteps,
@@ -119,31 +121,14 @@ def config_identity(run_dir: Path) -> dict | None:
         return None
 
 
-def _defaults(algo: str) -> dict:
-    """Every field's default (hparams of ``algo``, scenario): the value of a field a run's config predates."""
-    from uavsearch.training.hparams import CONFIGS
-    from uavsearch.scenario import Scenario
-
-    return _normal({"hparams": to_dict(CONFIGS[algo]()), "scenario": to_dict(Scenario())})
-
-
-def _same(ours, theirs, default) -> bool:
-    """``ours == theirs``, where a key that ``theirs`` lacks (a field added since that run) matches its default."""
-    if isinstance(ours, dict) and isinstance(theirs, dict):
-        if set(theirs) - set(ours):
-            return False  # a field that no longer exists: that run was another game
-        default = default if isinstance(default, dict) else {}
-        return all(_same(v, theirs[k], default.get(k)) if k in theirs else v == default.get(k, object())
-                   for k, v in ours.items())
-    return ours == theirs
-
-
 def same_run(spec_identity: dict, found: dict | None, algo: str) -> bool:
     """Whether a run folder's identity (:func:`config_identity`) is the run ``spec_identity`` describes."""
     if found is None:
         return False
-    defaults = _defaults(algo)
-    return all(_same(v, found.get(k), defaults.get(k)) if k in found else False for k, v in spec_identity.items())
+    from uavsearch.training.checkpoints import recorded_defaults, recorded_difference
+
+    defaults = recorded_defaults(algo)
+    return all(k in found and not recorded_difference(v, found[k], defaults.get(k)) for k, v in spec_identity.items())
 
 
 def budget_met(run_dir: Path, identity: dict) -> bool:
@@ -183,27 +168,15 @@ class Status:
     note: str = ""
 
 
-def _locked_elsewhere(run_dir: Path) -> bool:
-    lock = run_dir / LOCK_NAME
-    if not lock.exists():
-        return False
-    fd = os.open(lock, os.O_RDWR)
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        return True
-    finally:
-        os.close(fd)  # closing releases a lock taken just now
-    return False
-
-
 def run_status(spec: RunSpec, runs_dir: str | Path, found: list[tuple[Path, dict]] = (),
                identity: dict | None = None, check_lock: bool = True) -> Status:
     """What ``spec`` needs in ``runs_dir`` (see the module's docstring); ``found``: :func:`index_runs` of the
     folders to reuse finished runs from."""
+    from uavsearch.training.checkpoints import locked_elsewhere
+
     own = spec.run_dir(runs_dir)
     identity = identity if identity is not None else run_identity(spec)
-    if check_lock and _locked_elsewhere(own):
+    if check_lock and locked_elsewhere(own):
         return Status("busy", own, "another process is training it")
     if (own / "config.yml").is_file():
         if not same_run(identity, config_identity(own), spec.algo):
@@ -328,18 +301,17 @@ def train_one(spec: RunSpec, runs_dir: Path, found: list[tuple[Path, dict]] = ()
     :param train_cmd: the command before ``train.py``'s arguments (default: this Python and the repository's
         ``train.py``; tests put a fake trainer there)
     """
+    from uavsearch.training.checkpoints import LOCK_FD_ENV, final_progress, take_lock
+
     identity = run_identity(spec)
     own = spec.run_dir(runs_dir)
     st = run_status(spec, runs_dir, found, identity, check_lock=False)
     if st.kind in ("done", "reuse", "conflict"):  # nothing to train: no lock, and no folder made for a reused run
         return Outcome(spec, spec.label, st.kind, st.run_dir, 1 if st.kind == "conflict" else 0, note=st.note)
-    own.mkdir(parents=True, exist_ok=True)
-    fd = os.open(own / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
+    fd = take_lock(own, blocking)
+    if fd is None:
+        return Outcome(spec, spec.label, "busy", own, note="locked by another process")
     try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
-        except BlockingIOError:
-            return Outcome(spec, spec.label, "busy", own, note="locked by another process")
         # under the lock: the run as whoever held it last left it
         st = run_status(spec, runs_dir, found, identity, check_lock=False)
         if st.kind in ("done", "reuse", "conflict"):
@@ -350,12 +322,11 @@ def train_one(spec: RunSpec, runs_dir: Path, found: list[tuple[Path, dict]] = ()
         with open(own / LOG_NAME, "ab") as log:
             log.write(f"\n$ {' '.join(shlex.quote(c) for c in cmd)}\n".encode())
             log.flush()
-            # the lock's descriptor goes to train.py too: the lock holds while it trains, even if we die
+            # the lock's descriptor goes to train.py too: the lock holds while it trains, even if we die, and
+            # train.py knows it as the lock of its run folder (LOCK_FD_ENV), not another process's
             rc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                pass_fds=(fd,), check=False).returncode
+                                pass_fds=(fd,), env={**os.environ, LOCK_FD_ENV: str(fd)}, check=False).returncode
         seconds = time.monotonic() - start
-        from uavsearch.training.checkpoints import final_progress
-
         got = final_progress(own)
         note = "" if rc == 0 else f"train.py exited {rc}; see {own / LOG_NAME}"
         return Outcome(spec, spec.label, st.kind, own, rc, seconds, got[0] if got else None, note)

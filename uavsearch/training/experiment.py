@@ -319,7 +319,8 @@ def run(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
     callbacks += extra
     monitor_env = checkpoints.team_monitor(env)
     try:
-        model.learn(total_timesteps=total - start, callback=CallbackList(callbacks), progress_bar=args.progress,
+        model.learn(total_timesteps=_whole_chunks(model, env, total - start), callback=CallbackList(callbacks),
+                    progress_bar=args.progress,
                     reset_num_timesteps=resume is None, tb_log_name="run")
     except KeyboardInterrupt:
         ckpt = checkpoints.save_checkpoint(model, run_dir / checkpoints.CHECKPOINTS, "interrupted",
@@ -333,6 +334,19 @@ def run(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
     if eval_env is not None:
         eval_env.close()
     return run_dir
+
+
+def _whole_chunks(model, env, steps: int) -> int:
+    """``steps`` rounded up to what SB3 collects at once (PPO: a rollout of ``n_steps`` on every row; off-policy: a
+    step of every row, ``train_freq`` steps at a time): SB3 stops only after such a chunk, so this is the number it
+    trains, and its progress bar then ends at its total (not 30,720 of 30,000)."""
+    from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
+    from stable_baselines3.common.type_aliases import TrainFrequencyUnit
+
+    per = model.n_steps if isinstance(model, OnPolicyAlgorithm) else (
+        model.train_freq.frequency if model.train_freq.unit == TrainFrequencyUnit.STEP else 1)
+    chunk = env.num_envs * per
+    return -(-steps // chunk) * chunk
 
 
 def _advised(algo: str, cfg, scenario, kwargs: dict):

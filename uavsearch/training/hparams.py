@@ -53,6 +53,10 @@ class OffPolicyConfig:
     # signs); discrete: the game's own MultiDiscrete actions, one categorical over the unit's joint own action
     # (DiscreteSAC, DiscreteMADSAC, DiscreteMADDPG in uavsearch.algos)
     action_mode: Literal["continuous", "discrete"] = "continuous"
+    # discrete actions: the fraction of each agent's collection steps played uniformly at random instead of the
+    # policy's draw, so that a switch the policy gave up (the helicopter's buoy) is still tried (see
+    # uavsearch.algos.categorical.DiscreteActionSpaces)
+    uniform_exploration: float = field(default=0.0, metadata={"range": (0.0, 1.0)})
     # mask the action dimensions an agent type does not use (a UAV's a3) out of the log-probability, the entropy
     # target and the critic's input
     mask_unused_actions: bool = True
@@ -60,10 +64,11 @@ class OffPolicyConfig:
     env_kwargs: dict = field(default_factory=dict)  # scenario overrides (reward weights, sizes ...), validated there
 
     def sb3_kwargs(self) -> dict:
-        return {"learning_rate": self.learning_rate, "buffer_size": self.buffer_size, "batch_size": self.batch_size,
-                "gamma": self.gamma, "tau": self.tau, "learning_starts": self.learning_starts,
-                "train_freq": self.train_freq, "gradient_steps": self.gradient_steps, "n_steps": self.n_steps,
-                "policy_kwargs": self.policy.to_kwargs()}
+        kw = {"learning_rate": self.learning_rate, "buffer_size": self.buffer_size, "batch_size": self.batch_size,
+              "gamma": self.gamma, "tau": self.tau, "learning_starts": self.learning_starts,
+              "train_freq": self.train_freq, "gradient_steps": self.gradient_steps, "n_steps": self.n_steps,
+              "policy_kwargs": self.policy.to_kwargs()}
+        return {**kw, "uniform_exploration": self.uniform_exploration} if self.action_mode == "discrete" else kw
 
 
 def _auto_init(text: str) -> float | None:
@@ -220,21 +225,47 @@ def hparams_path(algo: str) -> Path:
     return HPARAMS_DIR / f"{algo}.yml"
 
 
-def load_hparams(algo: str, scenario: str, path: str | Path | None = None, overrides: dict | None = None):
-    """The typed config of ``algo`` for ``scenario`` from ``path`` (default ``hparams/<algo>.yml``): its
-    ``default`` entry, merged with the ``scenario`` entry if any, merged with ``overrides``."""
-    if algo not in CONFIGS:
-        raise ConfigError(f"unknown algorithm {algo!r}; allowed: {', '.join(CONFIGS)}")
-    file = Path(path) if path is not None else hparams_path(algo)
-    data: dict = {}
-    what = f"hyperparameters: scenario names (and 'default') mapped to mappings of {CONFIGS[algo].__name__} fields"
-    if file.exists():
-        data = read_yaml(file, what)
-    elif path is not None:
-        raise ConfigError(f"hparams file {str(file)!r} does not exist")
+RECIPES_DIR = HPARAMS_DIR / "recipes"
+RECIPE_KEYS = ("algo", "about")  # a recipe's own keys beside its entries
+
+
+def recipe_path(name: str) -> Path:
+    """``hparams/recipes/<name>.yml``: a named recipe (a shipped model's, a Table 8 row's)."""
+    return RECIPES_DIR / f"{name}.yml"
+
+
+def _entries(algo: str, file: Path, required: bool) -> dict:
+    """A hyperparameter file's entries (scenario names and ``default`` -> field mappings). A recipe (a file with an
+    ``algo`` key, as in ``hparams/recipes/``) holds only what differs from ``hparams/<algo>.yml``: its entries merge
+    over that file's, and its ``algo`` must be the run's."""
+    what = (f"hyperparameters: scenario names (and 'default') mapped to mappings of {CONFIGS[algo].__name__} fields, "
+            "and in a recipe 'algo' and 'about'")
+    if not file.exists():
+        if required:
+            raise ConfigError(f"hparams file {str(file)!r} does not exist")
+        return {}
+    data = read_yaml(file, what)
+    recipe_algo = data.pop("algo", None)
+    data.pop("about", None)
     if bad := [k for k, v in data.items() if not isinstance(v, dict) and v is not None]:
         raise ConfigError(f"{file}: {bad[0]!r} holds {data[bad[0]]!r}, not a mapping; allowed: {what}")
     data = {k: v or {} for k, v in data.items()}
+    if recipe_algo is None:
+        return data
+    if recipe_algo != algo:
+        raise ConfigError(f"{file}: a recipe for --algo {recipe_algo!r}, not {algo!r}; allowed: --algo {recipe_algo}")
+    base = _entries(algo, hparams_path(algo), False)
+    return {k: merge(base.get(k, {}), data.get(k, {})) for k in dict.fromkeys([*base, *data])}
+
+
+def load_hparams(algo: str, scenario: str, path: str | Path | None = None, overrides: dict | None = None):
+    """The typed config of ``algo`` for ``scenario`` from ``path`` (default ``hparams/<algo>.yml``; a recipe merges
+    over that file, :func:`_entries`): its ``default`` entry, merged with the ``scenario`` entry if any, merged with
+    ``overrides``."""
+    if algo not in CONFIGS:
+        raise ConfigError(f"unknown algorithm {algo!r}; allowed: {', '.join(CONFIGS)}")
+    file = Path(path) if path is not None else hparams_path(algo)
+    data = _entries(algo, file, path is not None)
     merged = merge(data.get("default", {}), data.get(scenario, {}))
     merged = merge(merged, overrides or {})
     return from_dict(CONFIGS[algo], merged, f"{file}[{scenario}]")

@@ -1,0 +1,25 @@
+# MAPPO (privileged value, discrete), the 4-buoy plan (uav, cover) distilled with the reports in the observation, then PPO held to it
+# train.py --algo mappo --hparams hparams/recipes/mappo-plan4-reports.yml --seed 0 (python -m uavsearch.reproduce reads this file too)
+algo: mappo
+about: MAPPO (privileged value, discrete), the 4-buoy plan (uav, cover) distilled with the reports in the observation,
+  then PPO held to it
+default:
+  n_timesteps: 2000000
+  critic_observes: privileged
+  distill:
+    teacher: plan
+    teacher_kwargs:
+      path: surveillance-1-4buoys
+      helicopter_waits: uav
+      buoy_drop: cover
+    rounds: 4
+    value_timesteps: 150000
+    keep: 1.0
+    episodes: 240
+  learning_rate: 0.0001
+  ent_coef: 0.0
+  clip_range: 0.1
+  action_mode: discrete
+  env_kwargs:
+    obs_reports: true
+    buoy_reports_known_false: true
