@@ -288,3 +288,112 @@ def test_resuming_one_checkpoint_twice_gives_the_same_model(tmp_path):
     pa, pb = (MADSAC.load(r / "model.zip").policy.state_dict() for r in (a, b))
     assert all(torch.equal(pa[k], pb[k]) for k in pa)
     assert newest_complete(a).part == 1 and yaml.safe_load(open(a / "config.yml"))["resumes"][0]["part"] == 1
+
+
+# Run folders (issue 30, item 1): a rerun never writes over a run, one process trains a folder at a time, and a
+# resume continues the run its config.yml records.
+
+def _files(run: Path) -> dict:
+    """Every file of a run folder but its lock: name -> (bytes, mtime)."""
+    return {str(p.relative_to(run)): (p.read_bytes(), p.stat().st_mtime_ns) for p in sorted(run.rglob("*"))
+            if p.is_file() and p.name != checkpoints.LOCK_NAME}
+
+
+def _tiny_run(tmp_path, *extra) -> tuple[list[str], Path]:
+    run = tmp_path / "run"
+    argv = ["--algo", "madsac", "--timesteps", "120", "--save-freq", "60", "--run-dir", str(run), *TINY, *extra]
+    assert train_main(argv) == 0
+    return argv, run
+
+
+def test_a_rerun_into_a_finished_run_is_refused_and_overwrites_nothing(tmp_path, capsys):
+    argv, run = _tiny_run(tmp_path)
+    before = _files(run)
+    assert {"model.zip", "config.yml", "monitor.csv"} <= set(before)
+    capsys.readouterr()
+    assert train_main(argv) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "already holds a run" in err
+    assert f"--resume {run}" in err and "--overwrite" in err, err
+    assert _files(run) == before
+    # --run-dir at a copy of a shipped model: refused before anything is read or written
+    import shutil
+
+    shipped = tmp_path / "shipped"
+    shutil.copytree(next(p.parent for p in sorted((Path(__file__).resolve().parents[1] / "models").glob("*/model.zip"))),
+                    shipped)
+    copy = _files(shipped)
+    assert train_main(["--algo", "mappo", "--timesteps", "96", "--run-dir", str(shipped), "--no-progress"]) == 2
+    assert "already holds a run" in capsys.readouterr().err and _files(shipped) == copy
+
+
+def test_overwrite_moves_the_old_run_aside(tmp_path, capsys):
+    argv, run = _tiny_run(tmp_path)
+    before = _files(run)
+    assert train_main([*argv, "--seed", "1", "--overwrite"]) == 0
+    aside = [p for p in tmp_path.iterdir() if p.name.startswith("run.old-")]
+    assert len(aside) == 1 and f"moved the run that was in {run} to {aside[0]}" in capsys.readouterr().err
+    assert _files(aside[0]) == {k: v for k, v in before.items()}  # every file as it was, renamed not copied
+    assert yaml.safe_load(open(run / "config.yml"))["seed"] == 1 and (run / "model.zip").is_file()
+    assert train_main([*argv, "--overwrite", "--resume", str(run)]) == 2  # a resume has nothing to move aside
+    assert "--overwrite with --resume" in capsys.readouterr().err
+
+
+def test_a_second_process_on_a_run_folder_is_refused_with_the_holders_pid(tmp_path, capsys):
+    """train.py holds its run folder's lock while it trains: a second train.py on the folder is refused (naming the
+    holder's pid) and writes nothing; once the holder is killed (-9) the lock is gone with it."""
+    run = tmp_path / "run"
+    argv = ["--algo", "madsac", "--timesteps", "120", "--run-dir", str(run), *TINY]
+    root = Path(__file__).resolve().parents[1]
+    env = {**os.environ, checkpoints.PAUSE_ENV: "config.yml", "UAVSEARCH_TEST_PAUSE_S": "120"}
+    proc = subprocess.Popen([sys.executable, str(root / "train.py"), *argv], cwd=root, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.time() + 300
+        while not list(run.glob(".config.yml.*.tmp")):  # the first is inside its run, writing config.yml
+            assert proc.poll() is None, proc.stderr.read()
+            assert time.time() < deadline, "train.py never started writing config.yml"
+            time.sleep(0.05)
+        before = _files(run)
+        capsys.readouterr()
+        assert train_main(argv) == 2
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and f"process {proc.pid} is training it" in err, err
+        assert _files(run) == before
+    finally:
+        proc.kill()
+        proc.communicate(timeout=30)
+    assert train_main(argv) == 0 and (run / "model.zip").is_file()  # the killed holder's lock died with it
+
+
+def test_a_resume_must_be_the_run_it_continues(tmp_path, capsys):
+    """--resume with another algorithm, scenario or hyperparameter than the run's config.yml records is one line
+    naming the keys, and the run stays as it was (it was a traceback, or a PPO model trained on as another run)."""
+    run = tmp_path / "run"
+    # --set keys that madsac has too: its config then loads, and the old code loaded the PPO model as MADSAC's
+    tiny = ["--algo", "ippo", "--set", "n_steps=16", "--set", "batch_size=48", "--set", "policy.net_arch=[16,16]",
+            *TINY[6:]]
+    assert train_main([*tiny, "--timesteps", "96", "--save-freq", "48", "--run-dir", str(run)]) == 0
+    before = _files(run)
+    for extra, keys in ((["--algo", "madsac"], "algo: run 'ippo', now 'madsac'"),
+                        (["--level", "2"], "level: run 1, now 2"),
+                        (["--scenario", "countermeasures"], "scenario."),
+                        (["--set", "gamma=0.5"], "hparams.gamma: run 0.99, now 0.5")):
+        capsys.readouterr()
+        assert train_main(["--resume", str(run), "--timesteps", "192", "--no-progress", *extra]) == 2, extra
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and "is not the run it resumes" in err and keys in err, err
+        assert _files(run) == before
+    assert train_main(["--resume", str(run), "--timesteps", "192", "--no-progress"]) == 0  # the run itself goes on
+
+
+def test_reproduce_trains_a_real_run_under_the_lock_it_hands_to_train_py(tmp_path):
+    """reproduce holds a run's lock and hands it to its train.py, which knows it for its own (not refused as
+    another process's lock); the run is then done, and the lock free."""
+    from uavsearch.experiments.runs import RunSpec, train_one
+
+    sets = tuple(s for s in TINY if s != "--set" and "=" in s) + ("n_envs=2",)
+    spec = RunSpec("madsac-tiny", "madsac", sets=sets, timesteps=120)
+    got = train_one(spec, tmp_path)
+    assert (got.status, got.returncode) == ("train", 0), (spec.run_dir(tmp_path) / "train.log").read_text()
+    assert train_one(spec, tmp_path).status == "done" and not checkpoints.locked_elsewhere(spec.run_dir(tmp_path))

@@ -21,8 +21,11 @@ LAYERS = [
     ["uavsearch.teams"],
     ["uavsearch"],
     ["uavsearch.envs.vec", "uavsearch.envs.centralized"],
-    ["uavsearch.evaluation"],
+    # one run's training (hparams, experiment, checkpoints, distill) below evaluation, which rebuilds a trained
+    # model as training builds it (uavsearch.training.rebuild); tuning, which evaluates its trials, above it
     ["uavsearch.training"],
+    ["uavsearch.evaluation"],
+    ["uavsearch.training.tune"],
     ["uavsearch.analysis", "uavsearch.experiments", "uavsearch.cli", "uavsearch.reproduce"],
 ]
 

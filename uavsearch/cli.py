@@ -217,6 +217,10 @@ def evaluate_parser() -> argparse.ArgumentParser:
                    help="each run plays the scenario it trained on (its config.yml: prior, belief update, reward ...) "
                         "at --level, not --scenario with only its observation fields; for ablations that change the "
                         "game (the baselines still play --scenario)")
+    p.add_argument("--trust-model", action="store_true",
+                   help="load the --runs' models with SB3's full load, which unpickles each model.zip's data and so "
+                        "runs any code put there: UNSAFE on a model you did not train yourself. By default a model "
+                        "is rebuilt from its config.yml and only its weights are read, as tensors")
     return p
 
 
@@ -316,7 +320,7 @@ def prepare_evaluate(argv: list[str]) -> Job | int:
     models = []  # every model loaded and checked against its env before any episode is played
     for (_, run), run_sc in zip(runs, run_scenarios):
         try:
-            _, seed, model = evaluation.load_run(run)
+            _, seed, model = evaluation.load_run(run, trust=args.trust_model)
             evaluation.TrainedTeam(model, evaluation.model_env(model, run_sc, sc.level))
         except (ConfigError, ValueError) as err:
             return fail("evaluate.py", f"{run}: {err}")

@@ -21,8 +21,40 @@ def check_model_file(path: Path) -> Path:
     return Path(path)
 
 
+POLICY_FILE = "policy.pth"  # in SB3's model.zip: the policy's state dict, tensors only (torch.save)
+
+
+def read_policy_state(path: Path, device: str = "cpu") -> dict:
+    """The policy's weights in an SB3 ``model.zip`` (its ``policy.pth``), read as tensors only: ``torch.load``'s
+    ``weights_only`` unpickler builds tensors and plain containers and refuses any other object, so a model from
+    elsewhere runs no code here. The zip's ``data`` entry, whose pickled parts SB3's ``load`` would run, is never
+    read. ConfigError naming the file when it has no such entry or the entry holds anything but tensors."""
+    import io
+    import zipfile
+
+    import torch
+
+    check_model_file(path)
+    try:
+        with zipfile.ZipFile(path) as archive:
+            raw = archive.read(POLICY_FILE)
+        state = torch.load(io.BytesIO(raw), map_location=device, weights_only=True)
+    except KeyError:
+        raise ConfigError(f"{path}: no {POLICY_FILE} in it (SB3 saves the policy's weights there)") from None
+    except (OSError, EOFError, RuntimeError, ValueError, zipfile.BadZipFile, pickle.UnpicklingError) as err:
+        raise ConfigError(f"{path}: its {POLICY_FILE} does not load as tensors alone ({type(err).__name__}: "
+                          f"{' '.join(str(err).split())[:300]})") from None
+    if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
+        raise ConfigError(f"{path}: its {POLICY_FILE} is not a state dict (names -> tensors)")
+    return state
+
+
 def load_model(algo_cls, path: Path, device: str = "cpu"):
-    """``algo_cls.load(path)``; a file that does not load as that algorithm's model is a ConfigError naming it."""
+    """``algo_cls.load(path)``; a file that does not load as that algorithm's model is a ConfigError naming it.
+
+    Unsafe on a file from elsewhere: SB3's load unpickles the zip's ``data`` (and so runs any code put there). For
+    one's own runs only (``train.py --resume``, ``evaluate.py --trust-model``); :func:`read_policy_state` reads the
+    weights alone."""
     import zipfile
 
     check_model_file(path)
@@ -59,7 +91,9 @@ def _run_scenario(run_dir: Path) -> dict:
 
 
 def load_run(run_dir: Path, device: str = "cpu"):
-    """(algorithm name, seed, model) of a run folder written by ``train.py``."""
+    """(algorithm name, seed, model) of a run folder written by ``train.py``, by SB3's full load: unsafe on a folder
+    from elsewhere (:func:`load_model`). ``uavsearch.evaluation.load_run`` rebuilds the model from ``config.yml``
+    and reads its weights alone."""
 
     algo, seed = run_algorithm(run_dir)
     return algo, seed, load_model(ALGOS[algo], Path(run_dir) / "model.zip", device)

@@ -46,7 +46,7 @@ from pathlib import Path
 import numpy as np
 
 import uavsearch
-from uavsearch.evaluation import TrainedTeam, load_run, scenario_for_run, trained_scenario
+from uavsearch.evaluation import TrainedTeam, load_run, run_algorithm, scenario_for_run, trained_scenario
 from uavsearch.game.determinize import determinized_env
 from uavsearch.envs.parallel import SearchParallelEnv
 from uavsearch.evaluation.stats import t_halfwidth
@@ -375,10 +375,13 @@ def _prepare(a):
         if not (run / "model.zip").is_file() or not (run / "config.yml").is_file():
             raise ConfigError(f"{str(run)!r} is not a run folder (model.zip and config.yml, as train.py writes) nor "
                               f"a team ({', '.join(TEAMS)})")
-        algo, run_seed, model = load_run(run)
-        if not hasattr(model, "critic"):  # PPO's value function takes no action
+        from uavsearch.algos import ON_POLICY
+
+        algo, run_seed = run_algorithm(run)  # from config.yml: refused before a model is built
+        if algo in ON_POLICY:  # PPO's value function takes no action
             raise ConfigError(f"{run}: {algo} has no Q critic to probe; allowed: madsac, sac, maddpg (or a team, for "
                               "the returns alone)")
+        _, _, model = load_run(run)
         if a.scenario is None:  # the run's own game, reward weights included (the units its critic learned)
             sc = trained_scenario(run)
             level = sc.level

@@ -2,7 +2,8 @@
 table with its intervals (:mod:`~uavsearch.evaluation.table`, :mod:`~uavsearch.evaluation.stats`) and recorded
 episodes (:mod:`~uavsearch.evaluation.recording`).
 
-Above training (a run folder is loaded through :mod:`uavsearch.training.checkpoints`), the teams and the envs.
+Above training (a run's model is rebuilt as training builds it, :mod:`uavsearch.training.rebuild`), the teams and the
+envs.
 """
 
 import importlib

@@ -19,7 +19,7 @@ import numpy as np
 
 import uavsearch
 from uavsearch.config import ConfigError, from_dict, read_yaml
-from uavsearch.algos.run_folder import _run_scenario, load_run, run_algorithm, run_config  # noqa: F401 (re-exported)
+from uavsearch.algos.run_folder import _run_scenario, run_algorithm, run_config
 from uavsearch.envs.parallel import SearchParallelEnv
 from uavsearch.scenario import Scenario, available_scenarios
 
@@ -133,6 +133,20 @@ def trained_scenario(run_dir: Path, level: int | None = None):
         return load_scenario(name, trained_level, **trained)
     # a user's scenario file: config.yml holds every field as resolved (its file need not be at hand)
     return from_dict(Scenario, {**trained, "name": name, "level": trained_level}, f"{run_dir}: config.yml's scenario")
+
+
+def load_run(run_dir: Path, device: str = "cpu", trust: bool = False):
+    """(algorithm name, seed, model) of a run folder written by ``train.py``: the model rebuilt from its
+    ``config.yml`` on the scenario it trained on, its policy's weights read as tensors only, no pickle of the zip
+    run (:mod:`uavsearch.training.rebuild`). ``trust``: SB3's full load instead, which unpickles the model's
+    ``data`` and so runs any code put there (``evaluate.py --trust-model``: for a model one trained oneself)."""
+    from uavsearch.algos.run_folder import load_run as unpickle_run
+    from uavsearch.training.rebuild import rebuild_model
+
+    if trust:
+        return unpickle_run(run_dir, device)
+    algo, seed = run_algorithm(run_dir)
+    return algo, seed, rebuild_model(run_dir, trained_scenario(run_dir), device)
 
 
 def evaluation_scenario(runs: list[Path], level: int | None = None):

@@ -20,7 +20,9 @@ import numpy as np
 from uavsearch.game import actions as act
 from uavsearch.game import world
 
-_ACTIVATIONS = {"Tanh": np.tanh, "ReLU": lambda x: np.maximum(x, 0.0)}
+# hparams' policy.activation (PolicyConfig) as numpy
+_ACTIVATIONS = {"tanh": np.tanh, "relu": lambda x: np.maximum(x, 0.0),
+                "elu": lambda x: np.where(x > 0.0, x, np.expm1(np.minimum(x, 0.0)))}
 
 
 class PolicyBase:
@@ -36,37 +38,51 @@ class PolicyBase:
     """
 
     def __init__(self, run_dir: str | Path, env):
-        from uavsearch.algos.run_folder import load_run  # the learners load lazily: the teams need no SB3 otherwise
+        # the learners load lazily: the teams need no SB3 otherwise
+        from uavsearch.algos.run_folder import read_policy_state, run_algorithm, run_config
+        from uavsearch.config import ConfigError
 
         run_dir = Path(run_dir)
         if not (run_dir / "model.zip").is_file():
             raise ValueError(f"rollout base {str(run_dir)!r}: no model.zip there; allowed: greedy, or a run folder "
                              f"of train.py --algo ippo|mappo (or a models/<name> folder)")
-        algo, _, model = load_run(run_dir)
-        pol = model.policy
-        if algo not in ("ippo", "mappo") or not hasattr(pol, "mlp_extractor"):
+        # the actor's weights as tensors alone (no pickle of the zip is run: a base from elsewhere runs no code),
+        # its activation and action mode from config.yml
+        try:
+            algo, _ = run_algorithm(run_dir)
+            state = read_policy_state(run_dir / "model.zip")
+        except ConfigError as err:
+            raise ValueError(f"rollout base {str(run_dir)!r}: {err}") from None
+        if algo not in ("ippo", "mappo") or "action_net.weight" not in state:
             raise ValueError(f"rollout base {str(run_dir)!r} is a {algo} model; allowed: ippo, mappo (a PPO actor)")
+        hparams = run_config(run_dir).get("hparams") or {}
+        fn = (hparams.get("policy") or {}).get("activation", "relu")
+        self.mode = hparams.get("action_mode", "continuous")
+        if fn not in _ACTIVATIONS or self.mode not in ("continuous", "discrete"):
+            raise ValueError(f"rollout base {str(run_dir)!r}: config.yml's policy.activation = {fn!r}, action_mode = "
+                             f"{self.mode!r}; allowed: {', '.join(_ACTIVATIONS)}, and continuous or discrete")
+        # SB3's policy_net: Linear, activation, Linear, ... (state dict keys policy_net.0, .2, ...)
+        n_layers = sum(1 for k in state if k.startswith("mlp_extractor.policy_net.") and k.endswith(".weight"))
+        weights = [(state[f"mlp_extractor.policy_net.{2 * i}.weight"], state[f"mlp_extractor.policy_net.{2 * i}.bias"])
+                   for i in range(n_layers)] + [(state["action_net.weight"], state["action_net.bias"])]
+        self.layers = [(w.numpy().T.copy(), b.numpy().copy(), _ACTIVATIONS[fn]) for w, b in weights[:-1]]
+        self.out_w, self.out_b = weights[-1][0].numpy().T.copy(), weights[-1][1].numpy().copy()
         self.m = env.model
-        self.actor_dim = int(getattr(pol, "actor_obs_dim", model.observation_space.shape[0]))
+        self.actor_dim = int(weights[0][0].shape[1])  # MAPPO's actor reads the row's first actor_obs_dim columns
         got = world.observe(self.m, world.new_game(self.m, np.random.default_rng(0)), True).shape[1]
         if got != self.actor_dim:
             raise ValueError(f"rollout base {str(run_dir)!r} reads observations of length {self.actor_dim}, this "
                              f"scenario gives {got}: use a model trained on this scenario")
-        layers = list(pol.mlp_extractor.policy_net)
-        self.layers = []
-        for k in range(0, len(layers), 2):
-            lin, fn = layers[k], type(layers[k + 1]).__name__
-            if fn not in _ACTIVATIONS:
-                raise ValueError(f"rollout base {str(run_dir)!r}: activation {fn}; allowed: {', '.join(_ACTIVATIONS)}")
-            self.layers.append((lin.weight.detach().numpy().T.copy(), lin.bias.detach().numpy().copy(),
-                                _ACTIVATIONS[fn]))
-        self.out_w = pol.action_net.weight.detach().numpy().T.copy()
-        self.out_b = pol.action_net.bias.detach().numpy().copy()
-        self.mode = act.mode_of(model.action_space)
+        # the shared action space (the helicopter's, the longest) the actor was trained on
+        space = act.make_action_space(self.mode, self.m.sc.n_headings, act.n_switches(False))
+        width = int(sum(space.nvec)) if self.mode == "discrete" else space.shape[0]
+        if self.out_w.shape[1] != width:
+            raise ValueError(f"rollout base {str(run_dir)!r}: an actor of {self.out_w.shape[1]} outputs, this "
+                             f"scenario's {self.mode} actions need {width}: use a model trained on this scenario")
         # the discrete action's sub-spaces (heading, switches) as column splits of the logits
-        self._splits = np.cumsum(model.action_space.nvec)[:-1] if self.mode == "discrete" else None
+        self._splits = np.cumsum(space.nvec)[:-1] if self.mode == "discrete" else None
         # act.decode_orders' plan: the rows' indices as agent keys, each row's length, and whether it is a UAV's
-        self._plan = [(k, model.action_space.shape[0], k < self.m.n_uavs) for k in range(self.m.n_units)]
+        self._plan = [(k, space.shape[0], k < self.m.n_uavs) for k in range(self.m.n_units)]
 
     def actions(self, rows: np.ndarray) -> np.ndarray:
         """Deterministic actions (one row per agent) for observation ``rows`` (n, obs length)."""

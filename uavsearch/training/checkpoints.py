@@ -22,6 +22,8 @@ then incomplete, which is what it is: a model without the buffer it was trained 
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import json
 import os
 import pickle
@@ -37,7 +39,7 @@ from typing import BinaryIO
 from stable_baselines3.common.callbacks import CheckpointCallback
 
 from uavsearch.algos.run_folder import check_model_file, load_model  # noqa: F401 (re-exported: training loads through here)
-from uavsearch.config import ConfigError
+from uavsearch.config import ConfigError, to_dict
 
 MANIFEST_VERSION = 1
 FINAL_MANIFEST = "model.json"
@@ -443,3 +445,173 @@ class AtomicCheckpointCallback(CheckpointCallback):
             if self.verbose >= 2:
                 print(f"Saving checkpoint {ckpt.manifest}")
         return True
+
+
+# The run folder as a whole: who trains it (its lock), whether it already holds a run, and whether a resume is the
+# run its config.yml records. train.py and reproduce's workers share these, so that they agree on all three.
+
+LOCK_NAME = ".train.lock"  # an exclusive flock for as long as a process trains the run (train.py, reproduce)
+# A descriptor of the run folder's lock that a parent process took and handed to its train.py (reproduce: it
+# holds the lock from its check of the folder to train.py's end, so no other process slips in between)
+LOCK_FD_ENV = "UAVSEARCH_RUN_LOCK_FD"
+# What a started run leaves: a folder holding any of these is another run's, never trained into again unasked
+RUN_FILES = ("config.yml", "model.zip", FINAL_MANIFEST, "replay_buffer.pkl", "best_model.zip")
+
+
+def take_lock(run_dir: Path, blocking: bool = False) -> int | None:
+    """Take a run folder's exclusive lock (``flock`` of its :data:`LOCK_NAME`; the folder is made): its descriptor,
+    or None when another process holds it. Closing the descriptor releases the lock, and so does the death of every
+    process that holds it (the kernel drops a flock with its last descriptor): ``kill -9`` leaves no stale lock.
+    The holder's pid goes into the file, for the message of whoever is refused."""
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    fd = os.open(run_dir / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
+    except BlockingIOError:
+        os.close(fd)
+        return None
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+    return fd
+
+
+def locked_elsewhere(run_dir: Path) -> bool:
+    """Whether another process holds the run folder's lock (made by nothing: a folder without a lock file is free)."""
+    lock = Path(run_dir) / LOCK_NAME
+    if not lock.exists():
+        return False
+    fd = os.open(lock, os.O_RDWR)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return True
+    finally:
+        os.close(fd)  # closing releases a lock taken just now
+    return False
+
+
+def _inherited_lock(run_dir: Path) -> int | None:
+    """The descriptor of ``run_dir``'s lock that the parent handed over (:data:`LOCK_FD_ENV`), or None: another
+    folder's, closed, or none. It is the parent's own open file, so its flock is already this process's too."""
+    try:
+        fd = int(os.environ[LOCK_FD_ENV])
+        ours, lock = os.fstat(fd), os.stat(Path(run_dir) / LOCK_NAME)
+    except (KeyError, ValueError, OSError):
+        return None
+    return fd if (ours.st_dev, ours.st_ino) == (lock.st_dev, lock.st_ino) else None
+
+
+@contextlib.contextmanager
+def run_lock(run_dir: Path):
+    """Hold ``run_dir``'s lock for the block (ConfigError naming the holder's pid when another process has it)."""
+    if _inherited_lock(run_dir) is not None:
+        yield  # the parent's lock, released by the parent
+        return
+    fd = take_lock(run_dir)
+    if fd is None:
+        try:
+            pid = (Path(run_dir) / LOCK_NAME).read_text().strip()
+        except OSError:
+            pid = ""
+        holder = f"process {pid}" if pid.isdigit() else "another process"
+        raise ConfigError(f"run folder {str(run_dir)!r} is in use: {holder} is training it (it holds "
+                          f"{LOCK_NAME} there); wait for it to end, or give another --run-dir")
+    try:
+        yield
+    finally:
+        os.close(fd)
+
+
+def run_contents(run_dir: Path) -> list[str]:
+    """What of a started run ``run_dir`` holds (:data:`RUN_FILES`, ``checkpoints/``); empty for a folder that a run
+    may start in. A run killed before its config.yml (its first seconds) left nothing to keep, and is started again
+    by its own command (``checkpoint_to_resume`` says so)."""
+    run_dir = Path(run_dir)
+    found = [n for n in RUN_FILES if (run_dir / n).exists()]
+    if (run_dir / CHECKPOINTS).is_dir() and any((run_dir / CHECKPOINTS).iterdir()):
+        found.append(f"{CHECKPOINTS}/")
+    return found
+
+
+def check_fresh(run_dir: Path, overwrite: bool) -> None:
+    """ConfigError when ``run_dir`` holds a run (:func:`run_contents`) and ``overwrite`` is not given: a rerun
+    never writes over a run (its model, its config.yml, its logs)."""
+    if (held := run_contents(run_dir)) and not overwrite:
+        raise ConfigError(f"run folder {str(run_dir)!r} already holds a run ({', '.join(held)}): continue it with "
+                          f"--resume {run_dir}, or give --overwrite to move it aside to {Path(run_dir).name}"
+                          f"{ASIDE}<time> and train a new one")
+
+
+ASIDE = ".old-"  # an overwritten run folder moves to <run>.old-<time>, beside it
+
+
+def move_aside(run_dir: Path) -> Path | None:
+    """Move everything in ``run_dir`` but its lock into ``<run_dir>.old-<time>`` beside it (nothing is deleted);
+    returns that folder, or None when there was nothing to move. The lock file stays, held by this process, so no
+    other process can start in the folder meanwhile."""
+    run_dir = Path(run_dir)
+    entries = [p for p in run_dir.iterdir() if p.name != LOCK_NAME] if run_dir.is_dir() else []
+    if not entries:
+        return None
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    aside = run_dir.with_name(f"{run_dir.name}{ASIDE}{stamp}")
+    k = 1
+    while aside.exists():  # two overwrites within a second
+        aside, k = run_dir.with_name(f"{run_dir.name}{ASIDE}{stamp}-{k}"), k + 1
+    aside.mkdir()
+    for p in entries:
+        os.replace(p, aside / p.name)  # one file system: a rename, nothing copied
+    _fsync_dir(run_dir)
+    return aside
+
+
+def recorded_defaults(algo: str) -> dict:
+    """Every field's default (``hparams`` of ``algo``, ``scenario``), as a config.yml records them: the value of a
+    field that a run's config predates."""
+    from uavsearch.scenario import Scenario
+    from uavsearch.training.hparams import CONFIGS
+
+    return as_recorded({"hparams": to_dict(CONFIGS[algo]()), "scenario": to_dict(Scenario())})
+
+
+def as_recorded(data):
+    """A config as its YAML gives it back (tuples as lists)."""
+    return json.loads(json.dumps(data))
+
+
+def recorded_difference(ours, theirs, default, prefix: str = "") -> list[str]:
+    """The dotted keys where ``theirs`` (a run's recorded config) differs from ``ours``: a key that ``theirs``
+    lacks (a field added since that run) matches its default; one that ``ours`` lacks (a field that no longer
+    exists) differs."""
+    if not (isinstance(ours, dict) and isinstance(theirs, dict)):
+        return [] if ours == theirs else [prefix.rstrip(".") or "(all)"]
+    default = default if isinstance(default, dict) else {}
+    out = [f"{prefix}{k}" for k in theirs if k not in ours]
+    for k, v in ours.items():
+        if k in theirs:
+            out += recorded_difference(v, theirs[k], default.get(k), f"{prefix}{k}.")
+        elif v != default.get(k, object()):
+            out.append(f"{prefix}{k}")
+    return out
+
+
+def check_same_run(previous: dict, algo: str, level: int, cfg, scenario, where: str) -> None:
+    """ConfigError naming the differing keys when the run that ``previous`` (its config.yml) records is not the one
+    this command resumes: another algorithm, level, hyperparameter or scenario field. A checkpoint is that run's
+    model and replay buffer; continued under another config it would be another run under the old one's name."""
+    ours = as_recorded({"algo": algo, "level": level, "hparams": to_dict(cfg), "scenario": to_dict(scenario)})
+    theirs = {k: previous[k] for k in ours if k in previous}  # what a config.yml of train.py records
+    diff = recorded_difference({k: ours[k] for k in theirs}, theirs, recorded_defaults(algo))
+    if not diff:
+        return
+
+    def value(data, key):
+        for part in key.split("."):
+            data = data.get(part, "(unset)") if isinstance(data, dict) else "(unset)"
+        return data
+
+    shown = "; ".join(f"{k}: run {value(theirs, k)!r}, now {value(ours, k)!r}" for k in diff[:4])
+    more = f"; and {len(diff) - 4} more" if len(diff) > 4 else ""
+    raise ConfigError(f"{where}: this command is not the run it resumes ({shown}{more}): resume without those "
+                      "arguments, or train a new run in another --run-dir")

@@ -48,6 +48,7 @@ class TrainArgs:
     n_envs: int | None = None
     save_freq: int = 0  # agent-steps between checkpoints; 0 for none
     resume: str | None = None
+    overwrite: bool = False  # a run folder that holds a run is moved aside (<run>.old-<time>), not refused
     device: str = "cpu"
     progress: bool = True
     run_dir: str | None = None  # explicit run folder (else derived from algo, scenario, level, seed)
@@ -118,19 +119,30 @@ def prepare(args: TrainArgs) -> TrainPlan:
     device = resolve_device(args.device)
     run_dir = Path(args.run_dir) if args.run_dir else run_name(args, base.name)
     if not args.resume:
+        checkpoints.check_fresh(run_dir, args.overwrite)
         return TrainPlan(args, cfg, scenario, device, run_dir)
     resumed_dir, resume = checkpoints.checkpoint_to_resume(Path(args.resume))
     if resume is not None:
         checkpoints.check_model_file(resume.model)
     run_dir = Path(args.run_dir) if args.run_dir else resumed_dir
-    config = run_dir / "config.yml"
-    previous = read_yaml(config, "a run's config: the mapping train.py writes") if config.is_file() else {}
+    config = resumed_dir / "config.yml"
+    recorded = read_yaml(config, "a run's config: the mapping train.py writes") if config.is_file() else {}
+    if run_dir.resolve() == resumed_dir.resolve():
+        if args.overwrite:
+            raise ConfigError(f"--overwrite with --resume {args.resume}: a resume continues the run in its own "
+                              "folder; give one of them")
+        previous = recorded  # the run's own history goes on
+    else:  # a checkpoint continued into another folder: that one must not hold a run either
+        checkpoints.check_fresh(run_dir, args.overwrite)
+        previous = {}
     if resume is not None and "action_mode" not in overrides:
         # the checkpoint's own action mode, not the hparams file's default of today (madsac's became discrete; a
         # run saved before action_mode was an off-policy field is continuous)
-        saved = (previous.get("hparams") or {}).get("action_mode", "continuous")
+        saved = (recorded.get("hparams") or {}).get("action_mode", "continuous")
         if saved != cfg.action_mode and saved in ("continuous", "discrete"):
             cfg = dataclasses.replace(cfg, action_mode=saved)
+    if recorded:  # the checkpoint is the model of the run its config.yml records: continue that run, not another
+        checkpoints.check_same_run(recorded, args.algo, args.level, cfg, scenario, f"--resume {args.resume}")
     return TrainPlan(args, cfg, scenario, device, run_dir, resumed_dir, resume, previous)
 
 
@@ -177,6 +189,20 @@ def train(args: TrainArgs, argv: list[str] | None = None, callbacks=()) -> Path:
 
 
 def run(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
+    """Train the run that :func:`prepare` checked (:func:`_train`) under its run folder's exclusive lock; returns
+    its folder. ConfigError when another process holds the lock (its pid named), or when the folder came to hold
+    a run since :func:`prepare` looked (``--overwrite``: it is moved aside first)."""
+    from uavsearch.training import checkpoints
+
+    with checkpoints.run_lock(plan.run_dir):
+        if plan.resumed_dir is None or plan.run_dir.resolve() != plan.resumed_dir.resolve():
+            checkpoints.check_fresh(plan.run_dir, plan.args.overwrite)  # again, now that no one else can write
+            if plan.args.overwrite and (aside := checkpoints.move_aside(plan.run_dir)) is not None:
+                print(f"moved the run that was in {plan.run_dir} to {aside}", file=sys.stderr)
+        return _train(plan, argv, callbacks)
+
+
+def _train(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
     """Train the run that :func:`prepare` checked; returns its folder. Ctrl-C saves a checkpoint (model and replay
     buffer) and re-raises.
 
@@ -190,7 +216,7 @@ def run(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
     from stable_baselines3.common.callbacks import CallbackList, StopTrainingOnMaxEpisodes
 
     from uavsearch.training import checkpoints
-    from uavsearch.algos import ON_POLICY, algo_class
+    from uavsearch.algos import algo_class
     from uavsearch.envs.vec import TRAIN_SEED_STRIDE, make_vec_env
 
     args, cfg, scenario, device, run_dir = plan.args, plan.cfg, plan.scenario, plan.device, plan.run_dir
@@ -224,31 +250,12 @@ def run(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
         part = resume.part + 1
     # SB3's ResultsWriter appends ".monitor.csv" unless the name ends so; a resumed run keeps the first log
     monitor = run_dir / ("monitor.csv" if start == 0 else f"resumed-{start}.monitor.csv")
-    # a critic (or MAPPO's value) on state() or the privileged state: the states travel in the infos
-    observes = getattr(cfg, "critic_observes", None)
-    with_state = observes if observes in ("state", "privileged") else False
     # the episodes of training are disjoint from evaluation's (0..) and tuning's (10,000..): TRAIN_SEED_BASE; a
     # resumed part starts its copies on seeds of their own, not on the run's first games again
     env = make_vec_env(scenario, args.level, n_envs=cfg.n_envs, seed=args.seed, monitor_file=str(monitor),
-                       with_state=with_state, seed_base=checkpoints.part_seed_base(part, cfg.n_envs),
+                       with_state=state_in_infos(cfg), seed_base=checkpoints.part_seed_base(part, cfg.n_envs),
                        seed_stride=TRAIN_SEED_STRIDE, action_mode=getattr(cfg, "action_mode", "continuous"))
-    kwargs = cfg.sb3_kwargs()
-    if args.algo == "maddpg" and cfg.action_mode == "continuous":  # discrete MADDPG explores by sampling its actor
-        kwargs.update(_maddpg_noise(cfg, env))
-    policy = "MlpPolicy"
-    if args.algo in ON_POLICY:
-        env, policy = _on_policy(args.algo, cfg, scenario, env, kwargs)
-    elif cfg.policy.advice_gain:
-        policy = _advised(args.algo, cfg, scenario, kwargs)
-    if observes == "privileged" and args.algo not in ON_POLICY:  # the critic module reads a state; the privileged one
-        kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], "critic_observes": "state",
-                                   "state_dim": int(env.get_attr("privileged_state_space", [0])[0].shape[0])}
-    if args.algo not in ON_POLICY and cfg.mask_unused_actions:
-        _mask_off_policy(args.algo, scenario, env, kwargs, cfg.action_mode)
-        if args.algo == "sac" and policy == "MlpPolicy" and cfg.action_mode == "continuous":
-            from uavsearch.algos.advice import AdvisedSACPolicy
-
-            policy = AdvisedSACPolicy  # SB3's SACPolicy with the masked actor and critic
+    env, policy, kwargs = model_setup(args.algo, cfg, scenario, env)
     if model is None:
         model = algo_cls(policy, env, seed=args.seed, device=device, verbose=0,
                          tensorboard_log=str(run_dir / "tb"), **kwargs)
@@ -334,6 +341,41 @@ def run(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
     if eval_env is not None:
         eval_env.close()
     return run_dir
+
+
+def state_in_infos(cfg) -> str | bool:
+    """``make_vec_env``'s ``with_state`` for a config: a critic (or MAPPO's value) on ``state()`` or the privileged
+    state needs the states in the infos."""
+    observes = getattr(cfg, "critic_observes", None)
+    return observes if observes in ("state", "privileged") else False
+
+
+def model_setup(algo: str, cfg, scenario, env) -> tuple[Any, Any, dict]:
+    """(env, policy, constructor kwargs) of ``algo``'s model on ``env`` (a VecEnv of agent rows from
+    ``make_vec_env``): the env wrapped as the algorithm trains on it (MAPPO's state columns, PPO's VecNormalize),
+    the policy class and its kwargs (masks, advice, the critic's state). Training builds its model from these, and
+    :func:`uavsearch.training.rebuild.rebuild_model` a trained one's, so both have the same networks."""
+    from uavsearch.algos import ON_POLICY
+
+    kwargs = cfg.sb3_kwargs()
+    if algo == "maddpg" and cfg.action_mode == "continuous":  # discrete MADDPG explores by sampling its actor
+        kwargs.update(_maddpg_noise(cfg, env))
+    policy = "MlpPolicy"
+    if algo in ON_POLICY:
+        env, policy = _on_policy(algo, cfg, scenario, env, kwargs)
+    elif cfg.policy.advice_gain:
+        policy = _advised(algo, cfg, scenario, kwargs)
+    if getattr(cfg, "critic_observes", None) == "privileged" and algo not in ON_POLICY:
+        # the critic module reads a state; the privileged one
+        kwargs["policy_kwargs"] = {**kwargs["policy_kwargs"], "critic_observes": "state",
+                                   "state_dim": int(env.get_attr("privileged_state_space", [0])[0].shape[0])}
+    if algo not in ON_POLICY and cfg.mask_unused_actions:
+        _mask_off_policy(algo, scenario, env, kwargs, cfg.action_mode)
+        if algo == "sac" and policy == "MlpPolicy" and cfg.action_mode == "continuous":
+            from uavsearch.algos.advice import AdvisedSACPolicy
+
+            policy = AdvisedSACPolicy  # SB3's SACPolicy with the masked actor and critic
+    return env, policy, kwargs
 
 
 def _whole_chunks(model, env, steps: int) -> int:
