@@ -32,3 +32,44 @@ def test_shipped_model_plays_its_scenario(run):
 
 def test_models_are_shipped():
     assert MODELS, "models/ holds no shipped model"
+
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("run", MODELS, ids=[p.name for p in MODELS])
+def test_every_shipped_model_has_a_card_whose_recipe_retrains_it(run):
+    """The card's `train.py --algo A --hparams RECIPE` command resolves to the hyperparameters the model was trained
+    with (its config.yml), its budget included; fields added since then take their defaults."""
+    import re
+
+    import yaml
+
+    from uavsearch.config import to_dict
+    from uavsearch.training.hparams import load_hparams
+
+    card = (run / "README.md").read_text()
+    algo, recipe = re.search(r"python train\.py --algo (\w+) --hparams (hparams/recipes/[\w-]+\.yml)", card).groups()
+    cfg = yaml.safe_load((run / "config.yml").read_text())
+    assert algo == cfg["algo"]
+    got = to_dict(load_hparams(algo, cfg["scenario"]["name"], ROOT / recipe))
+    budget = cfg["args"]["timesteps"] or cfg["hparams"]["n_timesteps"]
+    assert got.pop("n_timesteps") == budget
+    trained = {k: v for k, v in cfg["hparams"].items() if k != "n_timesteps"}
+    if trained.get("action_mode") == "discrete":
+        got.pop("log_std_init", None), trained.pop("log_std_init", None)  # a Gaussian's width: unused by discrete
+    for key, value in trained.items():  # every recorded field as the recipe resolves it (nested: the recorded keys)
+        if isinstance(value, dict):
+            assert {k: got[key].get(k) for k in value} == value, key
+        elif value is not None:
+            assert got[key] == value, key
+    assert f"]({run.name}/README.md)" in (ROOT / "models" / "README.md").read_text()  # listed
+
+
+def test_a_recipe_is_for_its_own_algorithm():
+    from uavsearch.config import ConfigError
+    from uavsearch.training.hparams import load_hparams, recipe_path
+
+    assert load_hparams("madsac", "surveillance", recipe_path("madsac-continuous")).action_mode == "continuous"
+    with pytest.raises(ConfigError, match=r"a recipe for --algo 'mappo', not 'sac'; allowed: --algo mappo"):
+        load_hparams("sac", "surveillance", recipe_path("mappo-plan4-advised"))
