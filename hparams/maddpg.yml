@@ -13,6 +13,7 @@ default:
   gradient_steps: 1
   action_mode: continuous   # or discrete: a Gumbel-softmax actor (uavsearch.algos.maddpg.DiscreteMADDPG)
   exploration_noise: 0.1    # continuous: Gaussian std on the actions while collecting (discrete samples its actor)
+  uniform_exploration: 0.05 # discrete: 5% of an agent's steps at random, as madsac's
   policy_delay: 1
   policy:
     net_arch: [256, 256]

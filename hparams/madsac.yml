@@ -16,8 +16,10 @@ default:
                             # its switches; uavsearch.algos.madsac.discrete); continuous: the relaxation (a Box)
   ent_coef: auto_0.02       # start alpha at 0.02, not 1: rewards are ~0.05 per step, so alpha = 1 keeps the policy
                             # random for ~25k steps (measured: SAC 22% vs 11% success in its first 100 episodes)
-  target_entropy_ratio: 0.5 # discrete: the entropy target, a fraction of log |A| (16 actions a UAV, 32 the
-                            # helicopter)
+  target_entropy_ratio: 0.7 # discrete: the entropy target, a fraction of log |A| (16 actions a UAV, 32 the
+                            # helicopter); at 60k agent-steps 0.3 collapsed, 0.5 and 0.7 learned on one seed of two
+  uniform_exploration: 0.05 # discrete: 5% of an agent's steps at random, so that the helicopter's buoy is still
+                            # tried once the policy gave it up (without: 0% success on one seed of two; with: 39-62%)
   target_entropy: -2.0      # continuous: -dim(A) / 2; at -dim(A) = -4 the policy turned near-deterministic within
                             # ~20k steps, before the critic knew anything (alpha fell to 0.001)
   n_critics: 2              # the twin critic (the min of the two is the target); 1 for the ablation

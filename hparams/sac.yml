@@ -16,8 +16,9 @@ default:
   ent_coef: auto_0.02       # start alpha at 0.02, not 1: rewards are ~0.05 per step, so alpha = 1 keeps the policy
                             # random for ~25k steps (measured: SAC 22% vs 11% success in its first 100 episodes)
   action_mode: continuous   # or discrete: SAC-Discrete (uavsearch.algos.madsac.DiscreteSAC), the paper's actions
-  target_entropy_ratio: 0.5 # discrete: the entropy target, a fraction of log |A| (16 actions a UAV, 32 the
-                            # helicopter)
+  target_entropy_ratio: 0.7 # discrete: the entropy target, a fraction of log |A| (16 actions a UAV, 32 the
+                            # helicopter), as madsac's
+  uniform_exploration: 0.05 # discrete: 5% of an agent's steps at random, as madsac's
   target_entropy: -2.0      # continuous: -dim(A) / 2; at -dim(A) = -4 the policy turned near-deterministic within
                             # ~20k steps, before the critic knew anything (alpha fell to 0.001)
   n_critics: 2              # the twin critic (the min of the two is the target); 1 for the ablation

@@ -63,7 +63,7 @@ def test_uav_puts_no_probability_or_entropy_on_its_dead_switch(model):
     entropy = -(probs * log_probs).sum(-1)
     assert th.all(entropy[is_uav] <= math.log(16) + 1e-5) and th.all(entropy[~is_uav] > math.log(16))
     assert th.allclose(model._target_entropy(model.actor.joint.valid(obs)),
-                       th.where(is_uav, 0.5 * math.log(16), 0.5 * math.log(32)))
+                       model.target_entropy_ratio * th.where(is_uav, math.log(16), math.log(32)))
     th.manual_seed(0)
     drawn = model.actor(obs.repeat(200, 1), deterministic=False)
     assert drawn[is_uav.repeat(200)][:, 2].eq(0).all() and drawn[~is_uav.repeat(200)][:, 2].eq(1).any()
@@ -217,6 +217,21 @@ def test_save_load_round_trip_plays_the_same_ints(cls, model, tmp_path):
     assert all(team.env.action_space(a).contains(actions[a]) for a in team.env.possible_agents)
 
 
+def test_uniform_exploration_plays_that_fraction_at_random(model, monkeypatch):
+    """With uniform_exploration = 0.3, 30% of the rows play a uniformly random joint action instead of the policy's
+    (here always (0, 0, 0)): 0.3 x 31/32 of them differ from it; the buffer keeps what was played."""
+    n = 20_000
+    monkeypatch.setattr(model, "predict", lambda obs, deterministic=False: (np.zeros((n, 3), dtype=np.int64), None))
+    monkeypatch.setattr(model, "uniform_exploration", 0.3)
+    np.random.seed(0)
+    action, stored = model._sample_action(learning_starts=0, n_envs=n)
+    assert stored is action and (action.any(axis=1).mean() == pytest.approx(0.3 * 31 / 32, abs=0.015))
+    monkeypatch.setattr(model, "uniform_exploration", 0.0)
+    assert not model._sample_action(learning_starts=0, n_envs=n)[0].any()  # the policy's own draws
+    with pytest.raises(ValueError, match=r"uniform_exploration = 1.5; allowed: a fraction of steps in \[0, 1\]"):
+        DiscreteMADSAC("MlpPolicy", discrete_env(), uniform_exploration=1.5)
+
+
 # --- train.py ------------------------------------------------------------------------------------------------------
 
 TRAIN = ["--set", "learning_starts=60", "--set", "batch_size=16", "--set", "policy.net_arch=[16,16]",
@@ -253,6 +268,17 @@ def test_train_py_sac_discrete_plays_in_evaluate(tmp_path):
 
     algo, _, loaded = load_run(run)
     assert algo == "sac" and type(loaded) is DiscreteSAC and loaded.actor.joint.action_masks == MASKS
+
+
+def test_hparams_pass_each_modes_own_entropy_settings():
+    from uavsearch.training.hparams import load_hparams
+
+    discrete = load_hparams("madsac", "surveillance").sb3_kwargs()
+    assert {"target_entropy_ratio", "uniform_exploration"} <= set(discrete) and "target_entropy" not in discrete
+    continuous = load_hparams("madsac", "surveillance", overrides={"action_mode": "continuous"}).sb3_kwargs()
+    assert continuous["target_entropy"] == -2.0 and not {"target_entropy_ratio", "uniform_exploration"} & set(continuous)
+    assert load_hparams("sac", "surveillance").action_mode == "continuous"  # sac and maddpg stay continuous
+    assert load_hparams("maddpg", "surveillance").action_mode == "continuous"
 
 
 @pytest.mark.parametrize("sets, message", [

@@ -190,9 +190,18 @@ class DiscreteActionSpaces(OffPolicyAlgorithm):
 
     A subclass names the algorithm of continuous actions it is the twin of in ``continuous_class``; the pairs are
     kept in :data:`TWINS` (continuous -> discrete), for :func:`saved_class`.
+
+    Collection: with ``uniform_exploration`` = eps > 0, each agent row plays, on a fraction eps of its steps after
+    ``learning_starts``, a uniformly random action instead of the policy's draw, and that is what the buffer keeps.
+    Why: the entropy bonus is over the *joint* own action, so the policy can meet its target with the heading alone
+    while a switch whose first uses cost more than they pay (the helicopter's buoy: a price per buoy, a reward only
+    where one localizes the UUV) goes to probability 0 for good; its value is then never learned (measured on
+    surveillance level 1: one training seed of two never dropped a buoy again). The losses need no correction: the
+    critic's target is an expectation under pi itself, whatever played the step.
     """
 
     continuous_class: ClassVar[type | None] = None
+    uniform_exploration: float = 0.0  # a class default: a model saved before the option loads without it
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
@@ -201,6 +210,21 @@ class DiscreteActionSpaces(OffPolicyAlgorithm):
 
     def __init__(self, *args, supported_action_spaces=None, **kwargs):
         super().__init__(*args, supported_action_spaces=DISCRETE_SPACES, **kwargs)
+
+    def _set_uniform_exploration(self, fraction: float) -> None:
+        if not 0.0 <= fraction <= 1.0:
+            raise ValueError(f"uniform_exploration = {fraction}; allowed: a fraction of steps in [0, 1]")
+        self.uniform_exploration = float(fraction)
+
+    def _sample_action(self, learning_starts: int, action_noise=None, n_envs: int = 1) -> tuple[np.ndarray, np.ndarray]:
+        action, buffer_action = super()._sample_action(learning_starts, action_noise, n_envs)
+        if self.uniform_exploration > 0.0 and self.num_timesteps >= learning_starts:
+            rows = np.flatnonzero(np.random.random(n_envs) < self.uniform_exploration)
+            if len(rows):
+                action = np.array(action, copy=True)
+                action[rows] = [self.action_space.sample() for _ in rows]
+                buffer_action = action  # discrete actions are stored as played (SB3 scales only Box ones)
+        return action, buffer_action
 
 
 TWINS: dict[type, type] = {}  # algorithm of continuous actions -> its discrete twin (filled by DiscreteActionSpaces)

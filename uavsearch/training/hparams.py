@@ -88,7 +88,7 @@ class SACConfig(OffPolicyConfig):
     target_entropy: str | float = "auto"  # continuous actions: "auto" = -dim(A), or a number (nats)
     # discrete actions: the target entropy as a fraction of log |A_i|, the row's valid joint actions (log 16 for a
     # UAV, log 32 for the helicopter); see uavsearch.algos.madsac.discrete
-    target_entropy_ratio: float = field(default=0.5, metadata={"range": (0.0, 1.0)})
+    target_entropy_ratio: float = field(default=0.7, metadata={"range": (0.0, 1.0)})
     n_critics: int = field(default=2, metadata={"range": (1, 8)})  # Q networks, the min of which is the target (twin)
 
     def validate(self) -> None:

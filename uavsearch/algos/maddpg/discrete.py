@@ -72,6 +72,8 @@ class DiscreteMADDPG(MADDPG, DiscreteActionSpaces):
 
     :param gumbel_temperature: the relaxed softmax's temperature in the actor's gradient (> 0; 1: Lowe et al.)
     :param logits_penalty: weight of mean(logits^2) in the actor loss (>= 0; 1e-3: Lowe et al.'s code)
+    :param uniform_exploration: fraction of an agent's collection steps played uniformly at random (see
+        :class:`~uavsearch.algos.categorical.DiscreteActionSpaces`); in [0, 1]
     :param action_noise, target_policy_noise: None and 0 only (the actor explores by sampling)
     """
 
@@ -80,7 +82,8 @@ class DiscreteMADDPG(MADDPG, DiscreteActionSpaces):
     policy: DiscreteMADDPGPolicy
     continuous_class = MADDPG  # the twin a continuous model loads as
 
-    def __init__(self, policy, env, *args, gumbel_temperature: float = 1.0, logits_penalty: float = 1e-3, **kwargs):
+    def __init__(self, policy, env, *args, gumbel_temperature: float = 1.0, logits_penalty: float = 1e-3,
+                 uniform_exploration: float = 0.0, **kwargs):
         if kwargs.get("action_noise") is not None or kwargs.get("target_policy_noise", 0.0):
             raise ValueError("DiscreteMADDPG explores by sampling its categorical actor; allowed: action_noise=None, "
                              "target_policy_noise=0")
@@ -88,6 +91,7 @@ class DiscreteMADDPG(MADDPG, DiscreteActionSpaces):
             raise ValueError(f"gumbel_temperature = {gumbel_temperature}, logits_penalty = {logits_penalty}; allowed: "
                              "a temperature > 0 and a penalty >= 0")
         self.gumbel_temperature, self.logits_penalty = float(gumbel_temperature), float(logits_penalty)
+        self._set_uniform_exploration(uniform_exploration)
         super().__init__(policy, env, *args, **kwargs)
 
     @staticmethod

@@ -18,16 +18,21 @@ Differences from :class:`~uavsearch.algos.madsac.MADSAC` (SB3's SAC with a centr
   the critic's update (one critic pass less per step; the values differ by one critic step);
   alpha loss = mean_i log(alpha) [H(pi(.|o_i)) - ratio * log |A_i|]: the target entropy is a fraction
   ``target_entropy_ratio`` of the uniform policy's over the row's *valid* actions (log 16 for a UAV, log 32 for
-  the helicopter), not the continuous rule -dim(A). The default 0.5 keeps about sqrt(|A|) actions' worth of
-  entropy (~4 of a UAV's 16): Christodoulou's 0.98 holds the policy near uniform, which on this game (rewards of
-  ~0.05 a step) drives alpha up once the policy sharpens, the failure the issue measured;
+  the helicopter), not the continuous rule -dim(A). Christodoulou's 0.98 holds the policy near uniform, which on
+  this game (rewards of ~0.05 a step) drives alpha up once the policy sharpens, the failure the issue measured; at
+  60,000 agent-steps on surveillance level 1 (success on 100 tuning episodes from 10,000) 0.3 collapsed (1%, training
+  seed 0), 0.5 gave 42% and 0% (seeds 0 and 1), 0.7 58% and 0%, 0.9 39% (seed 1): the default is 0.7;
 - the actor and alpha update every ``policy_delay`` gradient steps (after ``actor_starts``), the targets by polyak
-  averaging (``tau``) every ``target_update_interval`` steps, as MADSAC's.
+  averaging (``tau``) every ``target_update_interval`` steps, as MADSAC's;
+- collection may play a fraction ``uniform_exploration`` of the steps uniformly at random (hparams: 5%): the 0% runs
+  above are a helicopter that never drops a buoy again, the entropy being spent on the heading (see
+  :class:`~uavsearch.algos.categorical.DiscreteActionSpaces`); with 5% the seed that had collapsed gave 54% (0.5)
+  and 62% (0.7), and 0.7 gave 39 to 62% on three seeds.
 
 Of the fixes of Zhou et al. 2022 ("Revisiting Discrete SAC") none is built in: their entropy penalty needs the
 behaviour policy's entropy stored with every transition (SB3's buffer keeps none), and their double *average*
-Q target replaces the twin-min this algorithm keeps by design; the target entropy relative to log|A_i|, below
-Christodoulou's 0.98, is what addresses the measured failure (entropy held high, then alpha rising).
+Q target replaces the twin-min this algorithm keeps by design; the failure measured here was a switch given up
+(entropy spent elsewhere), which uniform exploration answers and neither of their fixes does.
 
 :class:`DiscreteSAC` is the same with one agent per copy (``n_agents=1``): independent learners, the critic on the
 agent's own observation and nothing of the others (the paper's SAC row). The VecEnv is one of agent rows
@@ -82,6 +87,8 @@ class DiscreteMADSAC(MADSAC, DiscreteActionSpaces):
 
     :param target_entropy_ratio: the entropy target of automatic alpha, as a fraction of log |A_i| (nats), |A_i|
         the row's valid joint actions; in [0, 1]
+    :param uniform_exploration: fraction of an agent's collection steps played uniformly at random (see
+        :class:`~uavsearch.algos.categorical.DiscreteActionSpaces`); in [0, 1]
     :param policy_gradient: ``"own"`` only (the others' actions from the buffer)
     :param target_entropy: ``"auto"`` only (set by ``target_entropy_ratio``; a number is the continuous rule)
     :param advice_weight: 0 only (the advised actor is continuous)
@@ -92,7 +99,8 @@ class DiscreteMADSAC(MADSAC, DiscreteActionSpaces):
     policy: DiscreteMADSACPolicy
     continuous_class = MADSAC  # the twin a continuous model loads as
 
-    def __init__(self, policy, env, *args, target_entropy_ratio: float = 0.5, **kwargs):
+    def __init__(self, policy, env, *args, target_entropy_ratio: float = 0.7, uniform_exploration: float = 0.0,
+                 **kwargs):
         for name, allowed in (("policy_gradient", "own"), ("target_entropy", "auto")):
             if kwargs.get(name, allowed) != allowed:
                 raise ValueError(f"{type(self).__name__}: {name} = {kwargs[name]!r}; allowed with discrete actions: "
@@ -100,6 +108,7 @@ class DiscreteMADSAC(MADSAC, DiscreteActionSpaces):
         if not 0.0 <= target_entropy_ratio <= 1.0:
             raise ValueError(f"target_entropy_ratio = {target_entropy_ratio}; allowed: a number in [0, 1]")
         self.target_entropy_ratio = float(target_entropy_ratio)
+        self._set_uniform_exploration(uniform_exploration)
         super().__init__(policy, env, *args, **kwargs)
 
     def _target_entropy(self, valid: th.Tensor | None) -> th.Tensor | float:
