@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import typing
+from pathlib import Path
 
 import optuna
 import pytest
@@ -263,3 +264,136 @@ def test_two_objectives_give_a_pareto_front(tmp_path):
         ev = t.user_attrs["evaluations"][-1]
         assert t.values == [ev["success"], ev["completion_min"]] and 0 < ev["completion_min"] <= GAME["t_max_min"]
     assert (folder / "pareto_front.png").exists() and (folder / "best.yml").exists()
+
+
+# ------------------------------------------------------------------- worker faults on the journal (issue 30, item 4)
+
+ROOT = Path(__file__).resolve().parents[1]
+SPACE = {"target_entropy": {"low": -3.0, "high": -1.0}}
+FAST = ["--timesteps", "120", "--n-evaluations", "1", "--eval-episodes", "2", "--sampler", "random"]
+
+
+def _study_process(tmp_path, name: str, *extra):
+    """train.py --optimize in a process of its own, each trial pausing 2 s while it writes its config.yml (a
+    trial to catch RUNNING)."""
+    import os
+    import subprocess
+    import sys
+
+    from uavsearch.training.checkpoints import PAUSE_ENV
+
+    (tmp_path / "space.yml").write_text(yaml.safe_dump(SPACE))
+    env = {**os.environ, PAUSE_ENV: "config.yml", "UAVSEARCH_TEST_PAUSE_S": "2"}
+    argv = [sys.executable, str(ROOT / "train.py"), "--algo", "madsac", "--optimize", "--study-name", name,
+            "--log-dir", str(tmp_path), *TINY, *FAST, "--search-space", str(tmp_path / "space.yml"), *extra]
+    return subprocess.Popen(argv, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
+def _journal(folder, name: str):
+    storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(str(folder / "journal.log")))
+    return optuna.load_study(study_name=name, storage=storage)
+
+
+def _running_worker(folder, name: str, proc, timeout_s: float = 240.0):
+    """(trial, pid of its worker) of a trial that is RUNNING inside its training (writing its config.yml)."""
+    import time
+
+    deadline = time.time() + timeout_s
+    while time.time() < deadline:
+        assert proc.poll() is None, proc.stderr.read()
+        if (folder / "journal.log").exists():
+            try:
+                running = _journal(folder, name).get_trials(states=(TrialState.RUNNING,))
+            except KeyError:  # the study is not in the journal yet
+                running = []
+            for t in running:
+                run_dir = t.user_attrs.get("run_dir")
+                if run_dir and list(Path(run_dir).glob(".config.yml.*.tmp")):
+                    return t, int(t.user_attrs["worker"].rpartition(":")[2])
+        time.sleep(0.1)
+    raise AssertionError("no trial ran")
+
+
+def _alive(pid: int) -> bool:
+    import os
+
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_a_killed_worker_is_replaced_and_its_trial_run_again(tmp_path):
+    """kill -9 of a journal-storage worker mid-trial: its trial is failed (not RUNNING for ever) and run again with
+    its parameters by a worker started in its place, the study reaches --max-total-trials, and the parent writes
+    trials.csv, best.yml and the plots (it raised and wrote none)."""
+    import os
+    import signal
+
+    proc = _study_process(tmp_path, "k", "--n-jobs", "2", "--max-total-trials", "3")
+    folder = tmp_path / "optuna" / "k"
+    try:
+        killed, pid = _running_worker(folder, "k", proc)
+        os.kill(pid, signal.SIGKILL)
+        _, err = proc.communicate(timeout=300)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, err
+    study = _journal(folder, "k")
+    by_number = {t.number: t for t in study.trials}
+    assert by_number[killed.number].state == TrialState.FAIL
+    assert f"its worker (pid {pid}) died (exit code -9)" in by_number[killed.number].user_attrs["fail_reason"]
+    (again,) = [t for t in study.trials if t.system_attrs.get("failed_trial") == killed.number]
+    assert again.state == TrialState.COMPLETE and again.params == killed.params
+    assert len(study.get_trials(states=(TrialState.COMPLETE,))) >= 3
+    assert not study.get_trials(states=(TrialState.RUNNING, TrialState.WAITING))
+    rows = {int(r["number"]): r for r in csv.DictReader((folder / "trials.csv").read_text().splitlines())}
+    assert rows[again.number]["retried_from"] == str(killed.number)
+    assert yaml.safe_load((folder / "best.yml").read_text())["default"]["target_entropy"] == \
+        study.best_trial.params["target_entropy"]
+    assert (folder / "optimization_history.png").is_file()
+
+
+@pytest.mark.slow
+def test_a_stopped_study_fails_its_running_trials_and_its_workers_end(tmp_path):
+    """SIGTERM (as Ctrl-C) of the study's parent: its workers end, their trials failed, not RUNNING, and it writes
+    its files. kill -9 of the parent: the workers stop themselves, and the next run leaves no trial RUNNING."""
+    import signal
+    import time
+
+    proc = _study_process(tmp_path, "t", "--n-jobs", "2", "--max-total-trials", "6")
+    folder = tmp_path / "optuna" / "t"
+    try:
+        _, pid = _running_worker(folder, "t", proc)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    assert not _alive(pid) and (folder / "trials.csv").is_file()
+    study = _journal(folder, "t")
+    assert not study.get_trials(states=(TrialState.RUNNING,))
+    assert any(t.user_attrs.get("fail_reason") == "stopped (Ctrl-C or SIGTERM)" for t in study.trials)
+
+    proc = _study_process(tmp_path, "t", "--n-jobs", "2", "--max-total-trials", "6")
+    try:
+        _, pid = _running_worker(folder, "t", proc)
+        proc.kill()  # SIGKILL: nothing of the parent runs
+        proc.communicate(timeout=60)
+        deadline = time.time() + 60
+        while _alive(pid) and time.time() < deadline:
+            time.sleep(0.2)
+        assert not _alive(pid)  # the orphan noticed and stopped
+    finally:
+        proc.kill()
+    rc, _, study = _study(tmp_path, "--n-trials", "1", *FAST, name="t", space=SPACE)
+    assert rc == 0 and not study.get_trials(states=(TrialState.RUNNING,))
+
+
+def test_a_rerun_of_a_study_draws_new_parameters(tmp_path):
+    """The same command again continues the study with new draws, not the first run's (its sampler's seed)."""
+    first = _study(tmp_path, "--n-trials", "2", *FAST, space=SPACE)[2].trials
+    again = _study(tmp_path, "--n-trials", "2", *FAST, space=SPACE)[2].trials
+    assert len(again) == 4 and [t.params for t in again[:2]] == [t.params for t in first]
+    assert not {t.params["target_entropy"] for t in again[2:]} & {t.params["target_entropy"] for t in first}

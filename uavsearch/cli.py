@@ -505,7 +505,7 @@ def study_spec(a: argparse.Namespace, argv: list[str]):
     """The checked :class:`uavsearch.training.tune.study.StudySpec` of ``train.py --optimize ...`` (ConfigError otherwise):
     objectives, hparams, the search space at every range end and choice, and the study's flags."""
     from uavsearch.training.hparams import load_hparams
-    from uavsearch.training.tune import OBJECTIVES
+    from uavsearch.training.tune import OBJECTIVES, TUNE_SEED
     from uavsearch.training.tune.objective import TrialSetup
     from uavsearch.training.tune.space import check_values, load_space
     from uavsearch.training.tune.study import StudySpec, check_spec

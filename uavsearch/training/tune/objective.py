@@ -16,8 +16,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import os
-import socket
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -199,6 +197,7 @@ class Objective:
         import optuna
 
         from uavsearch.training.experiment import train
+        from uavsearch.training.tune.study import worker_name
 
         s = self.setup
         values = s.space.suggest(trial)
@@ -209,13 +208,16 @@ class Objective:
         argv = train_argv(args)
         for key, value in (("set", items), ("run_dir", str(run_dir)), ("train_seed", args.seed),
                            ("tune_seeds", f"{TUNE_SEED}..{TUNE_SEED + s.eval_episodes - 1}"),
-                           ("worker", f"{socket.gethostname()}:{os.getpid()}"), ("command", "python train.py " +
+                           ("worker", worker_name()), ("command", "python train.py " +
                                                                                    " ".join(argv))):
             trial.set_user_attr(key, value)
         cb = TrialEvalCallback(trial, run_dir, s.n_evaluations, s.eval_episodes, s.train.episodes,
                                prune=len(s.objectives) == 1)
         try:
             train(args, argv, callbacks=[cb])
+        except KeyboardInterrupt:  # Optuna fails the trial; the reason says it was stopped, not broken
+            trial.set_user_attr("fail_reason", "stopped (Ctrl-C or SIGTERM)")
+            raise
         except (ValueError, RuntimeError, FloatingPointError) as err:
             # a NaN action reaches the env (which refuses it) before any callback sees the NaN loss behind it
             reason = cb.divergence()

@@ -13,14 +13,28 @@ Storage:
 
 Workers (``--n-jobs``) are processes, each running its own ``optimize`` loop against the storage; the parent draws
 the progress bar and prints one line per finished trial, from the storage (so trials of other machines show too).
+
+Faults, on a storage without heartbeats (the journal file, SQLite): every trial records its worker
+(``host:pid``). When a worker process dies (``kill -9``, out of memory), the parent fails its RUNNING trials, queues
+each again with the same parameters (the heartbeat's retry callback, at most ``MAX_RETRY`` times) and starts
+a worker in its place; a study opened again fails and queues the RUNNING trials of this machine whose worker is gone
+(its parent was killed too). Ctrl-C, or SIGTERM, stops the workers with their trials failed, not left RUNNING; a
+worker whose parent dies stops itself. Whatever ends the run, the parent writes ``trials.csv``, ``best.yml`` and
+the plots for what completed. A study opened again draws from a sampler seeded anew (the seed, the worker and the
+trials already there), so that it does not replay an earlier run's draws.
 """
 
 from __future__ import annotations
 
 import csv
+import dataclasses
 import math
 import multiprocessing
+import os
+import signal
+import socket
 import sys
+import threading
 import time
 import typing
 import warnings
@@ -146,11 +160,15 @@ def make_storage(spec: StudySpec):
         raise ConfigError(f"--storage {url!r}: cannot open it ({reason})") from None
 
 
-def make_sampler(spec: StudySpec, worker: int = 0):
+def make_sampler(spec: StudySpec, worker: int = 0, previous: int = 0):
+    """The sampler of worker ``worker``, on a study that already holds ``previous`` trials."""
+    import numpy as np
     import optuna
 
-    # machines sharing a storage must not draw the same trials; numpy's seeds lie below 2**32
-    seed = None if spec.remote else (spec.seed + worker) % 2**32
+    # machines sharing a storage must not draw the same trials; numpy's seeds lie below 2**32. A study opened
+    # again (previous > 0) seeds anew: the first run's seed would draw the first run's trials again
+    seed = None if spec.remote else (spec.seed + worker) % 2**32 if not previous else \
+        int(np.random.SeedSequence([spec.seed, worker, previous]).generate_state(1)[0])
     if spec.sampler == "random":
         return optuna.samplers.RandomSampler(seed=seed)
     if spec.sampler == "tpe":
@@ -199,7 +217,54 @@ def open_study(spec: StudySpec, worker: int = 0):
         raise ConfigError(f"study {spec.study_name!r} in this storage has directions "
                           f"{[d.name.lower() for d in study.directions]}, not {spec.directions} (--objectives "
                           f"{','.join(spec.setup.objectives)}); use another --study-name")
+    if previous := len(study.get_trials(deepcopy=False)):
+        study.sampler = make_sampler(spec, worker, previous)
     return study
+
+
+def worker_name(pid: int | None = None) -> str:
+    """What a trial records of the process that runs it (its user attribute ``worker``): ``host:pid``."""
+    return f"{socket.gethostname()}:{os.getpid() if pid is None else pid}"
+
+
+def _gone(worker: str) -> bool:
+    """Whether ``worker`` (:func:`worker_name`) is a process of this machine that no longer exists (one of another
+    machine may be alive: it is not ours to judge)."""
+    host, _, pid = worker.rpartition(":")
+    if host != socket.gethostname() or not pid.isdigit():
+        return False
+    try:
+        os.kill(int(pid), 0)
+    except ProcessLookupError:
+        return True
+    except PermissionError:  # another user's process of that pid
+        return False
+    return False
+
+
+def recover_trials(study, dead, reason: str, retry: bool = True) -> list[int]:
+    """Fail the RUNNING trials whose worker ``dead(worker)`` says is gone, their ``fail_reason`` ``reason``, and
+    (``retry``) queue each again with its parameters (``RetryFailedTrialCallback``, the heartbeat's retry on the
+    RDB storage); returns their numbers. What a heartbeat does where the storage has none."""
+    import optuna
+    from optuna.trial import TrialState
+
+    storage, out = study._storage, []  # Optuna's public API cannot fail another process's trial
+    retry_class = getattr(optuna.storages, "RetryHeartbeatStaleTrialCallback", None)  # optuna >= 4.9
+    again = (retry_class or optuna.storages.RetryFailedTrialCallback)(max_retry=MAX_RETRY)
+    for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+        if not dead(t.user_attrs.get("worker", "")):
+            continue
+        try:  # the reason first: a finished trial takes no more attributes
+            storage.set_trial_user_attr(t._trial_id, "fail_reason", reason)
+            if not storage.set_trial_state_values(t._trial_id, state=TrialState.FAIL):
+                continue
+        except optuna.exceptions.UpdateFinishedTrialError:  # it finished meanwhile
+            continue
+        if retry:
+            again(study, storage.get_trial(t._trial_id))
+        out.append(t.number)
+    return out
 
 
 class TrialBudget:
@@ -253,12 +318,35 @@ def run_worker(spec: StudySpec, worker: int = 0, callbacks=()) -> int:
     return ran
 
 
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt  # SIGTERM as Ctrl-C: Optuna fails the running trial instead of leaving it RUNNING
+
+
+def _stop_with_parent(poll_s: float = 1.0) -> None:
+    """End this worker (as SIGTERM does) once its parent is gone: a killed parent leaves no worker training on for a
+    study whose outputs no one will write."""
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(poll_s)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    threading.Thread(target=watch, name="stop-with-parent", daemon=True).start()
+
+
 def _worker_process(spec: StudySpec, worker: int) -> None:
     import optuna
 
+    signal.signal(signal.SIGTERM, _interrupt)
+    signal.signal(signal.SIGINT, _interrupt)
+    _stop_with_parent()
     # heartbeats, their retry callback and the plots are marked experimental: one warning per worker is noise
     warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
-    run_worker(spec, worker)
+    try:
+        run_worker(spec, worker)
+    except KeyboardInterrupt:
+        sys.exit(130)  # stopped: its trial is failed already, a traceback would be noise
 
 
 class Reporter:
@@ -323,6 +411,9 @@ def _optimize(spec: StudySpec, progress: bool) -> Path:
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = open_study(spec)  # first: a storage that cannot be opened leaves no study folder behind
+    if not spec.remote:  # a run killed before (parent and workers): its trials are RUNNING for ever otherwise
+        for n in recover_trials(study, _gone, "its worker was gone when the study was opened again (killed)"):
+            print(f"trial {n}: its worker is gone; failed, and queued again with its parameters", file=sys.stderr)
     study_dir = Path(spec.study_dir)
     study_dir.mkdir(parents=True, exist_ok=True)
     for key, value in (("command", spec.command), ("search_space", spec.setup.space.to_dict()),
@@ -333,41 +424,76 @@ def _optimize(spec: StudySpec, progress: bool) -> Path:
     total = spec.max_total_trials or (spec.n_trials * spec.n_jobs)
     reporter = Reporter(spec, total, progress)
     reporter(study)
+    main = threading.current_thread() is threading.main_thread()  # where Python lets a signal handler be set
+    previous = signal.signal(signal.SIGTERM, _interrupt) if main else None  # SIGTERM stops it as Ctrl-C does
     try:
         if spec.n_jobs == 1:
             run_worker(spec, 0, callbacks=[reporter])
         else:
             _run_processes(spec, study, reporter)
-    except KeyboardInterrupt:  # Ctrl-C: the trials so far are still a study worth its files
+    finally:  # Ctrl-C, a worker's error: the trials so far are still a study worth its files
+        if main:
+            signal.signal(signal.SIGTERM, previous)
         reporter.close()
         write_outputs(spec, study)
-        raise
-    reporter.close()
-    write_outputs(spec, study)
     return study_dir
 
 
+STOP_WAIT_S = 30.0  # how long stopped workers may take to fail their trials and save (a Ctrl-C checkpoint)
+
+
 def _run_processes(spec: StudySpec, study, reporter: Reporter) -> None:
+    """The workers, watched: one killed is replaced (its trials failed and queued again, :func:`recover_trials`),
+    at most ``MAX_RETRY`` times a worker; one that fails with an error is a RuntimeError once all have ended."""
     # spawn, not fork: a forked child would inherit the parent's torch threads and storage connections
     ctx = multiprocessing.get_context("spawn")
-    procs = [ctx.Process(target=_worker_process, args=(spec, k), name=f"optuna-worker-{k}") for k in
-             range(spec.n_jobs)]
-    for p in procs:
+    started = 0
+
+    def start(worker_spec: StudySpec):
+        nonlocal started
+        # a new worker index for a replacement: its sampler does not replay the dead worker's draws
+        p = ctx.Process(target=_worker_process, args=(worker_spec, started), name=f"optuna-worker-{started}")
+        started += 1
         p.start()
+        return p
+
+    procs, errors, replaced = [start(spec) for _ in range(spec.n_jobs)], [], 0
     try:
-        while any(p.is_alive() for p in procs):
+        while procs:
             reporter(study)
             time.sleep(1.0)
-    finally:
-        for p in procs:  # Ctrl-C or an error here: no orphan workers
+            for p in [p for p in procs if not p.is_alive()]:
+                procs.remove(p)
+                if p.exitcode == 0:
+                    continue
+                name = worker_name(p.pid)
+                lost = recover_trials(study, lambda w, name=name: w == name,
+                                      f"its worker (pid {p.pid}) died (exit code {p.exitcode})")
+                if p.exitcode > 0:  # an error of its own, printed by it: not a fault that another try mends
+                    errors.append(p.exitcode)
+                elif replaced < MAX_RETRY * spec.n_jobs:
+                    done = len([t for t in study.get_trials(deepcopy=False) if t.user_attrs.get("worker") == name
+                                and t.state.is_finished() and t.number not in lost])
+                    rest = None if spec.n_trials is None else max(1, spec.n_trials - done)
+                    print(f"worker pid {p.pid} died (exit code {p.exitcode}); trial(s) {lost} failed and queued "
+                          "again; a new worker takes its place", file=sys.stderr)
+                    procs.append(start(dataclasses.replace(spec, n_trials=rest)))
+                    replaced += 1
+    finally:  # Ctrl-C or an error here: the workers stop, their trials failed (not RUNNING), no orphans
+        for p in procs:
             if p.is_alive():
-                p.terminate()
-            p.join()
+                p.terminate()  # SIGTERM: a KeyboardInterrupt in the worker, which fails its trial
+        deadline = time.monotonic() + STOP_WAIT_S
+        for p in procs:
+            p.join(max(0.0, deadline - time.monotonic()))
+            if p.is_alive():
+                p.kill()
+                p.join()
+        names = {worker_name(p.pid) for p in procs}
+        recover_trials(study, lambda w: w in names, "stopped (Ctrl-C or SIGTERM)", retry=False)
     reporter(study)
-    bad = [p.exitcode for p in procs if p.exitcode]
-    if bad:
-        raise RuntimeError(f"{len(bad)} worker process(es) of {spec.n_jobs} exited with codes {bad}; see their "
-                           f"errors above")
+    if errors:
+        raise RuntimeError(f"{len(errors)} worker process(es) exited with codes {errors}; see their errors above")
 
 
 # ---------------------------------------------------------------------------------------------------------------------
