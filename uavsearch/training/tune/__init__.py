@@ -20,3 +20,12 @@ def success_halfwidth(episodes: int) -> float:
     """The 95% half-width (Wilson) of one trial's success rate at 50% over ``episodes`` tuning episodes: the noise
     of one evaluation, at its largest."""
     return wilson_halfwidth(episodes // 2, episodes)
+
+
+def worker_name(pid: int | None = None) -> str:
+    """What a trial records of the process that runs it (its user attribute ``worker``): ``host:pid``, by which a
+    study tells a dead worker's trials from those of live ones (:func:`uavsearch.training.tune.study.recover_trials`)."""
+    import os
+    import socket
+
+    return f"{socket.gethostname()}:{os.getpid() if pid is None else pid}"

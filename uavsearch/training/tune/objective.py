@@ -23,7 +23,7 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from uavsearch.training.experiment import TrainArgs
-from uavsearch.training.tune import TUNE_SEED, wilson_halfwidth
+from uavsearch.training.tune import TUNE_SEED, wilson_halfwidth, worker_name
 from uavsearch.training.tune.space import SearchSpace, set_items
 
 
@@ -197,7 +197,6 @@ class Objective:
         import optuna
 
         from uavsearch.training.experiment import train
-        from uavsearch.training.tune.study import worker_name
 
         s = self.setup
         values = s.space.suggest(trial)

@@ -44,7 +44,7 @@ from pathlib import Path
 import yaml
 
 from uavsearch.config import ConfigError, merge, parse_assignments, to_dict
-from uavsearch.training.tune import OBJECTIVES, TUNE_SEED
+from uavsearch.training.tune import OBJECTIVES, TUNE_SEED, worker_name
 from uavsearch.training.tune.space import nested
 
 if typing.TYPE_CHECKING:
@@ -220,11 +220,6 @@ def open_study(spec: StudySpec, worker: int = 0):
     if previous := len(study.get_trials(deepcopy=False)):
         study.sampler = make_sampler(spec, worker, previous)
     return study
-
-
-def worker_name(pid: int | None = None) -> str:
-    """What a trial records of the process that runs it (its user attribute ``worker``): ``host:pid``."""
-    return f"{socket.gethostname()}:{os.getpid() if pid is None else pid}"
 
 
 def _gone(worker: str) -> bool:
