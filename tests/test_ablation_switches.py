@@ -77,7 +77,9 @@ def _evaluates_on_its_own_scenario(run, tmp_path, monkeypatch):
 
     monkeypatch.setattr(evaluation, "evaluate", spy)
     common = ["--baselines", "", "--runs", str(run), "--episodes", "1", "--no-progress"]
-    assert evaluate_main([*common, "--out", str(tmp_path / "a")]) == 0
-    assert evaluate_main([*common, "--out", str(tmp_path / "b"), "--on-trained-scenario"]) == 0
+    assert evaluate_main([*common, "--scenario", "surveillance", "--out", str(tmp_path / "a")]) == 0
+    assert evaluate_main([*common, "--out", str(tmp_path / "d")]) == 0  # by default: the game it trained on
+    assert evaluate_main([*common, "--scenario", "surveillance", "--out", str(tmp_path / "b"),
+                          "--on-trained-scenario"]) == 0
     assert evaluate_main([*common, "--out", str(tmp_path / "c"), "--on-trained-scenario", "--level", "2"]) == 2
-    assert seen == [100.0, 20.0]
+    assert seen == [100.0, 20.0, 20.0]

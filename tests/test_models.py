@@ -73,3 +73,15 @@ def test_a_recipe_is_for_its_own_algorithm():
     assert load_hparams("madsac", "surveillance", recipe_path("madsac-continuous")).action_mode == "continuous"
     with pytest.raises(ConfigError, match=r"a recipe for --algo 'mappo', not 'sac'; allowed: --algo mappo"):
         load_hparams("sac", "surveillance", recipe_path("mappo-plan4-advised"))
+
+
+def test_every_recipe_loads_for_every_mode():
+    from uavsearch.config import read_yaml
+    from uavsearch.training.hparams import RECIPES_DIR, load_hparams
+
+    recipes = sorted(RECIPES_DIR.glob("*.yml"))
+    assert len(recipes) >= 17
+    for path in recipes:
+        algo = read_yaml(path, "a recipe")["algo"]
+        for mode in ("surveillance", "interception", "countermeasures"):
+            load_hparams(algo, mode, path)  # a ConfigError naming the file and field otherwise
