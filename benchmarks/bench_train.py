@@ -100,7 +100,7 @@ def main() -> None:
         base = results.get("sac")
         print(f"| {algo} | {args.batch} | {sps:,.0f} | {sps / 3:,.0f} | {sps / base:.2f} |" if base else
               f"| {algo} | {args.batch} | {sps:,.0f} | {sps / 3:,.0f} | |", flush=True)
-        if args.rows and algo != "sac":
+        if args.rows and not algo.startswith("sac"):  # SAC (either mode) batches rows, not joint transitions
             b = max(1, args.batch // 3)
             sps = bench(algo, args.scenario, args.steps, b, net)
             print(f"| {algo} | {b} joint (= {3 * b} rows) | {sps:,.0f} | {sps / 3:,.0f} | "
