@@ -8,7 +8,9 @@ helicopter's space, MultiDiscrete([8, 2, 2]), and a UAV's last switch does nothi
 keeps the 16 whose dead digit is 0). Why joint, not factored (8 + 2 + 2 logits): K is small here, the critic then
 gives one value per own action, so the expectations over the own action in the SAC target and actor loss are exact
 sums over K terms, and the greedy action is the best joint action (a factored argmax takes each dimension's best on
-its own, which need not be the best combination, e.g. of release and buoy).
+its own, which need not be the best combination, e.g. of release and buoy). Its price: one entropy for the whole
+action, which the heading alone can meet while a switch goes deterministic; ``uniform_exploration``
+(:class:`DiscreteActionSpaces`) keeps such a switch tried.
 
 - :class:`JointActions`: digits <-> joint index, the type masks, the one-hot input of the critic;
 - :class:`CategoricalActor`: pi(a | o) over the K joint actions, shared by all agents;
