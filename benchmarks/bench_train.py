@@ -1,6 +1,6 @@
 """Training throughput: agent-steps (and game steps) per second for every learner, same nets (and batch, off-policy).
 
-    python benchmarks/bench_train.py [--scenario surveillance] [--steps 2400] [--batch 256] [--net 256,256]
+    python benchmarks/bench_train.py [--scenario surveillance] [--steps 2400] [--batch 256] [--net 256,256] [--repeat 3]
 
 Each algorithm trains on the same VecEnv (4 game copies x 3 agents = 12 rows) with the hparams file's settings,
 except the nets, the batch and learning_starts, which the flags set for all alike. It first fills the buffer past
@@ -15,7 +15,8 @@ MADSAC's and MADDPG's batch counts joint transitions (each holds n_agents rows);
 batch / n_agents joint transitions, the same number of agent rows per update as SAC. ``sac``, ``madsac`` and
 ``maddpg`` act on the continuous relaxation (``action_mode: continuous``, SB3's unmasked actors, as these rows have
 always been timed); ``-discrete`` is the game's own actions (DiscreteSAC, DiscreteMADSAC, DiscreteMADDPG, the UAV's
-dead switch masked as ``train.py`` does).
+dead switch masked as ``train.py`` does). Every row is built first, then timed ``--repeat`` times in turns, so that
+a machine busy with other work slows all rows alike; the table shows each row's median.
 """
 
 from __future__ import annotations
@@ -24,10 +25,13 @@ import argparse
 import time
 from pathlib import Path
 
+import numpy as np
+
 ADVISED = Path(__file__).resolve().parents[1] / "models" / "mappo-plan4-advised"  # the shipped student
 
 
-def bench(algo: str, scenario: str, steps: int, batch: int, net: list[int], n_envs: int = 4) -> float:
+def setup(algo: str, scenario: str, batch: int, net: list[int], n_envs: int = 4):
+    """(model, callback, env) of ``algo`` (a name of ``--algos``), past its warm-up: ready to be timed."""
     import torch
 
     from uavsearch.algos import ON_POLICY, algo_class
@@ -72,11 +76,15 @@ def bench(algo: str, scenario: str, steps: int, batch: int, net: list[int], n_en
             _mask_off_policy(algo, load_scenario(scenario, 1), env, kwargs, mode)
         model = algo_class(algo, mode)("MlpPolicy", env, seed=0, **kwargs)
         model.learn(kwargs["learning_starts"] + env.num_envs)
-    t0 = time.perf_counter()
+    return model, callback, env
+
+
+def timed(model, callback, steps: int) -> float:
+    """Agent-steps per second of at least ``steps`` more agent-steps of collection and updates (PPO collects whole
+    rollouts: the steps it took are counted, not those asked for)."""
+    start, t0 = model.num_timesteps, time.perf_counter()
     model.learn(steps, reset_num_timesteps=False, callback=callback)
-    dt = time.perf_counter() - t0
-    env.close()
-    return steps / dt
+    return (model.num_timesteps - start) / (time.perf_counter() - t0)
 
 
 def main() -> None:
@@ -88,23 +96,32 @@ def main() -> None:
     p.add_argument("--algos", default="sac,madsac,madsac-discrete,sac-discrete,maddpg,maddpg-discrete,ippo,mappo,"
                                         "mappo-discrete,mappo-discrete-keep,mappo-discrete-keep-advised")
     p.add_argument("--rows", action="store_true", help="also time the multi-agent ones at batch / n_agents")
+    p.add_argument("--repeat", type=int, default=3,
+                   help="timings of each row, taken in turns over all rows (a busy machine slows them alike); the "
+                        "median is shown")
     args = p.parse_args()
     net = [int(x) for x in args.net.split(",")]
-    print(f"# bench_train: {args.scenario}, nets {net}, batch {args.batch}, {args.steps} agent-steps, 1 torch thread\n")
-    print("| algorithm | batch | agent-steps/s | game steps/s | vs sac |")
-    print("|---|---|---|---|---|")
-    results = {}
+    rows = []  # (algorithm, batch, label of the batch)
     for algo in args.algos.split(","):
-        sps = bench(algo, args.scenario, args.steps, args.batch, net)
-        results[algo] = sps
-        base = results.get("sac")
-        print(f"| {algo} | {args.batch} | {sps:,.0f} | {sps / 3:,.0f} | {sps / base:.2f} |" if base else
-              f"| {algo} | {args.batch} | {sps:,.0f} | {sps / 3:,.0f} | |", flush=True)
+        rows.append((algo, args.batch, str(args.batch)))
         if args.rows and not algo.startswith("sac"):  # SAC (either mode) batches rows, not joint transitions
             b = max(1, args.batch // 3)
-            sps = bench(algo, args.scenario, args.steps, b, net)
-            print(f"| {algo} | {b} joint (= {3 * b} rows) | {sps:,.0f} | {sps / 3:,.0f} | "
-                  f"{sps / base:.2f} |" if base else f"| {algo} | {b} | {sps:,.0f} | |", flush=True)
+            rows.append((algo, b, f"{b} joint (= {3 * b} rows)"))
+    print(f"# bench_train: {args.scenario}, nets {net}, batch {args.batch}, {args.steps} agent-steps, 1 torch thread, "
+          f"median of {args.repeat} timings taken in turns\n")
+    built = [setup(algo, args.scenario, batch, net) for algo, batch, _ in rows]
+    times = [[] for _ in rows]
+    for _ in range(args.repeat):
+        for k, (model, callback, _) in enumerate(built):
+            times[k].append(timed(model, callback, args.steps))
+    for _, _, env in built:
+        env.close()
+    print("| algorithm | batch | agent-steps/s | game steps/s | vs sac |")
+    print("|---|---|---|---|---|")
+    sps = [float(np.median(t)) for t in times]
+    base = next((v for (algo, _, _), v in zip(rows, sps) if algo == "sac"), None)
+    for (algo, _, label), v in zip(rows, sps):
+        print(f"| {algo} | {label} | {v:,.0f} | {v / 3:,.0f} | {f'{v / base:.2f}' if base else ''} |")
 
 
 if __name__ == "__main__":
