@@ -50,7 +50,8 @@ def test_shipped_spaces_cover_the_entropy_target_and_every_reward_weight():
     for algo in CONFIGS:
         paths = {p.path for p in load_space(algo).params}
         assert {f"env_kwargs.reward.{w}" for w in weights} <= paths, algo
-        assert ("target_entropy" in paths) == (algo in ("sac", "madsac"))
+        # the entropy target of each one's default action mode: sac's continuous, madsac's discrete (a ratio of log|A|)
+        assert ("target_entropy" in paths) == (algo == "sac") and ("target_entropy_ratio" in paths) == (algo == "madsac")
         # every range end builds a valid config and scenario
         check_values(load_space(algo), lambda o, algo=algo: load_scenario(
             "surveillance", 1, **load_hparams(algo, "surveillance", overrides=o).env_kwargs))

@@ -1,8 +1,18 @@
 # MADSAC search space for `train.py --algo madsac --optimize` (uavsearch/training/tune/space.py): each key a dotted hparams
 # path as --set takes it, each value {low, high[, log, step]} or {choices: [...]}.
-# The entropy target: the actions are 4-dimensional (shared spaces), so -4 is SB3's -dim(A) and -0.5 a policy kept
-# far from deterministic; the default is -2.
-target_entropy: {low: -4.0, high: -0.5}
+# MADSAC acts on discrete actions by default (hparams/madsac.yml): its entropy target is target_entropy_ratio x
+# log|A| (16 actions a UAV, 32 the helicopter; 0.7 by default, 0.3 collapsed and 0.9 stayed near-uniform at 60k
+# agent-steps), target_entropy being the continuous relaxation's. Then the learner's own settings (issue 33: a study
+# able to find a better one searches more than the entropy target and the reward weights).
+target_entropy_ratio: {low: 0.4, high: 0.95}
+uniform_exploration: {low: 0.0, high: 0.2}                          # share of collection steps played at random
+learning_rate: {low: 0.0001, high: 0.003, log: true}               # Table 7: 0.001
+tau: {low: 0.002, high: 0.05, log: true}                            # polyak rate of the target critics
+batch_size: {choices: [43, 86, 171]}                                # joint transitions (x 3 agents: 128, 256, 512)
+gamma: {low: 0.9, high: 0.995}
+n_steps: {choices: [1, 3]}                                          # n-step returns
+gradient_steps: {choices: [1, 2]}                                   # per collection step of every row
+policy.net_arch: {choices: [[128, 128], [256, 256], [256, 256, 256]]}
 # The reward weights (uavsearch/scenario.py RewardSpec; defaults 5, 0.02, 1, 1, 1, 0, 1, 1, 0), log-uniform where
 # a weight spans decades. neutralize_bonus pays only where a kill can happen (countermeasures: surveillance and
 # interception end at localization), so there it should come out unimportant.
