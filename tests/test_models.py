@@ -54,7 +54,11 @@ def test_every_shipped_model_has_a_card_whose_recipe_retrains_it(run):
     assert algo == cfg["algo"]
     got = to_dict(load_hparams(algo, cfg["scenario"]["name"], ROOT / recipe))
     budget = cfg["args"]["timesteps"] or cfg["hparams"]["n_timesteps"]
-    assert got.pop("n_timesteps") == budget
+    given = re.search(r"python train\.py [^\n]*--timesteps (\d+)", card)  # the command's own budget, if it names one
+    assert (int(given.group(1)) if given else got["n_timesteps"]) == budget
+    got.pop("n_timesteps")
+    if re.search(r"python train\.py [^\n]*--episodes (\d+)", card):
+        assert int(re.search(r"--episodes (\d+)", card).group(1)) == cfg["args"]["episodes"]
     trained = {k: v for k, v in cfg["hparams"].items() if k != "n_timesteps"}
     if trained.get("action_mode") == "discrete":
         got.pop("log_std_init", None), trained.pop("log_std_init", None)  # a Gaussian's width: unused by discrete
