@@ -397,3 +397,164 @@ def test_reproduce_trains_a_real_run_under_the_lock_it_hands_to_train_py(tmp_pat
     got = train_one(spec, tmp_path)
     assert (got.status, got.returncode) == ("train", 0), (spec.run_dir(tmp_path) / "train.log").read_text()
     assert train_one(spec, tmp_path).status == "done" and not checkpoints.locked_elsewhere(spec.run_dir(tmp_path))
+
+
+# Faults at a run's start, in its saves and on its signals (issue 30, items 6 and 7): one line, exit status 2 (130 for
+# a signal), nothing of the run overwritten, and no trace of a run that never started.
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory) -> Path:
+    """A finished tiny run (120 agent-steps, a small replay buffer), copied by the tests that damage it."""
+    run = tmp_path_factory.mktemp("finished") / "run"
+    assert train_main(["--algo", "madsac", "--timesteps", "120", "--run-dir", str(run), *TINY,
+                       "--set", "buffer_size=2000"]) == 0
+    return run
+
+
+def _copy(run: Path, tmp_path: Path) -> Path:
+    import shutil
+
+    shutil.copytree(run, tmp_path / "run")
+    return tmp_path / "run"
+
+
+def _full_disk(monkeypatch, name: str) -> None:
+    """Writes of the file ``name`` run out of space half-way (what a write on a full disk raises)."""
+    import errno
+
+    stage = checkpoints.stage
+
+    def full(path, write):
+        def half_then_full(fh):
+            fh.write(b"half of it")
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+        return stage(path, half_then_full if Path(path).name == name else write)
+
+    monkeypatch.setattr(checkpoints, "stage", full)
+
+
+def test_a_full_disk_in_a_resumes_final_save_overwrites_nothing(finished, tmp_path, monkeypatch, capsys):
+    """No space for model.zip at the end of a resume: one line, and the run's final pair (model.zip, its buffer,
+    model.json) as it was, so the run still resumes from it (on 556e07b: a traceback, and model.json left pending)."""
+    run = _copy(finished, tmp_path)
+    kept = {name: (run / name).read_bytes() for name in ("model.zip", "replay_buffer.pkl", "model.json")}
+    _full_disk(monkeypatch, "model.zip")
+    capsys.readouterr()
+    assert train_main(["--resume", str(run), "--timesteps", "180", "--no-progress"]) == 2
+    err = capsys.readouterr().err  # after its line 'resuming RUN from ...'
+    assert err.strip().splitlines()[-1] == (f"train.py: error: no space left on the device of {run / 'model.zip'} (No "
+                                            "space left on device; nothing was overwritten): free some space and "
+                                            f"continue with --resume {run}"), err
+    assert {name: (run / name).read_bytes() for name in kept} == kept and not list(run.rglob(".*.tmp"))
+    monkeypatch.undo()
+    assert train_main(["--resume", str(run), "--timesteps", "180", "--no-progress"]) == 0
+    assert f"from {run / 'model.zip'} (120 agent-steps" in capsys.readouterr().err
+    assert newest_complete(run).num_timesteps == 180
+
+
+def test_a_run_that_fails_to_start_leaves_no_folder(tmp_path, monkeypatch, capsys):
+    """A full disk as the run writes its config.yml (its first file): one line, and no run folder, no empty
+    monitor.csv, no lock file left (556e07b left all three, after a traceback)."""
+    import errno
+
+    def full(path, text):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(checkpoints, "atomic_write_text", full)
+    run = tmp_path / "runs" / "madsac" / "run"
+    assert train_main(["--algo", "madsac", "--timesteps", "120", "--run-dir", str(run), *TINY]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == (f"train.py: error: no space left on the device of {run} (No space left on device; nothing "
+                           "was overwritten): free some space and run it again"), err
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_damaged_replay_buffer_is_one_line_and_the_run_stays(finished, tmp_path, capsys):
+    """--resume on a run whose replay buffer is damaged: its bytes changed (the size its manifest records), one line
+    naming it, where 556e07b gave a traceback and left an empty resumed-120.monitor.csv; cut short (another size),
+    one line too, where 556e07b trained the run again from the start over its model.zip."""
+    run = _copy(finished, tmp_path)
+    buffer = run / "replay_buffer.pkl"
+    raw = buffer.read_bytes()
+    buffer.write_bytes(b"\0" * 64 + raw[64:])
+    before = _files(run)
+    capsys.readouterr()
+    assert train_main(["--resume", str(run), "--timesteps", "180", "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()  # after its line 'resuming RUN from ...'
+    assert len(err) == 2 and err[0].startswith("resuming "), err
+    assert err[1].startswith(f"train.py: error: --resume: {buffer}: the replay buffer does not load (UnpicklingError: ")
+    assert _files(run) == before  # and no resumed-*.monitor.csv
+    buffer.write_bytes(raw[:len(raw) // 2])
+    before = _files(run)
+    assert train_main(["--resume", str(run), "--timesteps", "180", "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"train.py: error: --resume {str(run)!r}: no complete checkpoint: {buffer} is "
+                          f"{len(raw) // 2:,} bytes, model.json says {len(raw):,} (cut short or changed"), err
+    assert _files(run) == before
+
+
+class _Saved(StubModel):
+    """A checkpoint of a real model: its bytes, its steps, and a stand-in replay buffer (copied, never loaded)."""
+
+    def __init__(self, model_zip: Path, num_timesteps: int):
+        super().__init__(num_timesteps)
+        self.raw = model_zip.read_bytes()
+
+    def save(self, fh):
+        fh.write(self.raw)
+
+
+def test_model_zip_copied_is_said_once_it_is(finished, tmp_path, monkeypatch, capsys):
+    """A run killed in its final save after a checkpoint had met its budget: the resume copies that checkpoint to
+    model.zip and says so only once it is done (556e07b said "model.zip copied" first, then failed on a full disk)."""
+    import errno
+
+    run = _copy(finished, tmp_path)
+    save_checkpoint(_Saved(run / "model.zip", 120), run / CHECKPOINTS, "rl_model", episodes=4)
+    checkpoints.atomic_write_text(run / "model.json", '{"version": 1, "pending": true}\n')  # as the kill left it
+
+    def full(ckpt, run_dir):
+        raise OSError(errno.ENOSPC, "No space left on device", str(Path(run_dir) / "model.zip"))
+
+    monkeypatch.setattr(checkpoints, "finish_from", full)
+    capsys.readouterr()
+    assert train_main(["--resume", str(run), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert "model.zip copied" not in err and f"no space left on the device of {run / 'model.zip'}" in err, err
+    monkeypatch.undo()
+    assert train_main(["--resume", str(run), "--no-progress"]) == 0
+    assert f"model.zip copied from {run / CHECKPOINTS / 'rl_model_120_steps.zip'}" in capsys.readouterr().err
+    assert newest_complete(run).model == run / "model.zip"
+
+
+def test_sigterm_saves_a_checkpoint_as_ctrl_c_does(tmp_path, monkeypatch, capsys):
+    """SIGTERM (a scheduler's kill, a timeout) in the middle of training: the interrupted checkpoint is saved and
+    train.py exits 130, as on Ctrl-C. On 556e07b it reached the handler this test installs (in place of dying)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from uavsearch.training import experiment
+
+    class Terminated(Exception):
+        pass
+
+    def terminated(signum, frame):
+        raise Terminated
+
+    class SendSigterm(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.n_calls == 5:
+                os.kill(os.getpid(), signal.SIGTERM)
+            return True
+
+    run_, run = experiment.run, tmp_path / "run"
+    monkeypatch.setattr(experiment, "run", lambda plan, argv=None, callbacks=(): run_(plan, argv, [SendSigterm()]))
+    previous = signal.signal(signal.SIGTERM, terminated)
+    try:
+        rc = train_main(["--algo", "madsac", "--timesteps", "100000", "--run-dir", str(run), *TINY,
+                         "--set", "buffer_size=2000"])
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    assert rc == 130 and signal.getsignal(signal.SIGTERM) is previous
+    assert newest_complete(run).model.name.startswith("interrupted_")
+    assert f"continue with --resume {run}" in capsys.readouterr().err

@@ -331,3 +331,63 @@ def test_the_confirmation_block_plays_from_90000(tmp_path):
 def test_probes_stay_inside_the_tuning_block(tmp_path, argv):
     res = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True)
     assert res.returncode == 2 and "leave the tuning block" in res.stderr and not list(tmp_path.iterdir())
+
+
+def _old_outputs(out: Path) -> dict:
+    """An output folder that a previous call filled: name -> bytes."""
+    out.mkdir(parents=True)
+    names = ("table.csv", "table.md", "episodes.csv", "command.txt", "args.json")
+    for name in names:
+        (out / name).write_text(f"the previous call's {name}\n")
+    return {name: (out / name).read_bytes() for name in names}
+
+
+def test_ctrl_c_is_one_line_and_writes_nothing(tmp_path, monkeypatch, capsys):
+    """Ctrl-C while the episodes play: exit status 130, one line, and the output folder as it was (a traceback on
+    556e07b). The files are written all at once at the end, so there is nothing half-written to leave."""
+    out = tmp_path / "out"
+    old = _old_outputs(out)
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("uavsearch.evaluation.play.evaluate", interrupted)
+    try:
+        rc = evaluate_main(["--baselines", "random", "--episodes", "2", "--out", str(out), "--no-progress"])
+    except KeyboardInterrupt:
+        pytest.fail("Ctrl-C left evaluate.py as a traceback")
+    assert rc == 130
+    err = capsys.readouterr().err
+    assert err.strip() == f"evaluate.py: interrupted: nothing written to {out} (its files are as they were)", err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == old
+
+
+def test_a_full_disk_overwrites_nothing(tmp_path, monkeypatch, capsys):
+    """No space left while the outputs are written (here the third of five): one line saying so, exit status 2, and
+    every file of the previous call as it was, no temporary file left (on 556e07b table.csv and table.md were new
+    and the rest old, after a traceback)."""
+    import errno
+
+    from uavsearch.training import checkpoints
+
+    out = tmp_path / "out"
+    old = _old_outputs(out)
+    stage = checkpoints.stage
+
+    def full_disk(path, write):
+        def half_then_full(fh):
+            fh.write(b"half of it")
+            raise OSError(errno.ENOSPC, "No space left on device")
+
+        return stage(path, half_then_full if Path(path).name == "episodes.csv" else write)
+
+    monkeypatch.setattr(checkpoints, "stage", full_disk)
+    assert evaluate_main(["--baselines", "random", "--episodes", "2", "--out", str(out), "--no-progress"]) == 2
+    err = capsys.readouterr().err
+    assert err.strip() == (f"evaluate.py: error: no space left on the device of {out / 'episodes.csv'} (No space left "
+                           "on device; nothing was overwritten): free some space and run it again"), err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == old
+    monkeypatch.undo()
+    assert evaluate_main(["--baselines", "random", "--episodes", "2", "--out", str(out), "--no-progress"]) == 0
+    assert sorted(p.name for p in out.iterdir()) == sorted(old)
+    assert all((out / name).read_bytes() != data for name, data in old.items())

@@ -121,7 +121,7 @@ class Sandbox:
                  "hparams": None, "set": [f"env_kwargs.{k}={v}" for k, v in TINY.items()], "n_envs": 1,
                  "save_freq": 0, "eval_freq": 0, "eval_episodes": 20, "device": "cpu", **(args or {})}
         config = {"command": "python train.py", "args": saved, "algo": algo, "level": 1, "seed": 0, "n_agents": 3,
-                  "hparams": {}, "scenario": to_dict(sc)}
+                  "hparams": {}, "scenario": to_dict(sc), "device": "cpu"}  # device: train.py's last key
         (run / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
         with zipfile.ZipFile(run / "model.zip", "w") as archive:  # a zip, as SB3 saves: prepare reads no further
             archive.writestr("data", json.dumps({"num_timesteps": 5}))
@@ -449,6 +449,18 @@ ISSUE_TABLE = [  # issue 11's table: each was a traceback, or a run folder with 
     ("train.py", ["--timesteps", "-3"], "argument --timesteps: -3 is out of range; allowed: an integer >= 1"),
     ("train.py", ["--episodes", "-1"], "argument --episodes: -1 is out of range; allowed: an integer >= 1"),
 ]
+ISSUE_30 = [  # issue 30, items 6 and 7: each was a traceback from inside torch, numpy or SB3, or (net_arch=[0]) trained
+    ("train.py", ["--set", "policy.net_arch=[-1]"], "policy.net_arch[0] = -1 is out of range; allowed: [1, 65536]"),
+    ("train.py", ["--set", "policy.net_arch=[0]"], "policy.net_arch[0] = 0 is out of range; allowed: [1, 65536]"),
+    ("train.py", ["--set", "buffer_size=1000000000000"],
+     "buffer_size = 1,000,000,000,000: the replay buffer of 1,000,000,000,000 transitions would take ~"),
+    ("train.py", ["--algo", "ippo", "--set", "batch_size=1"], "batch_size = 1 is out of range; allowed: [2, inf]"),
+    ("train.py", ["--set", "env_kwargs.uuv.speed_kmh=1.0e+200"],
+     "Scenario.uuv.speed_kmh = 1e+200 is out of range; allowed: (0.0, 10000.0]"),
+    ("train.py", ["--set", "policy.net_arch=" + "[" * 5000 + "]" * 5000], "the value nests too deeply to read"),
+    ("train.py", ["--set", "env_kwargs.width_km=100000.0", "--set", "env_kwargs.height_km=100000.0"],
+     "Scenario.cell_km = 1 makes 10,000,000,000 cells of the 100000 x 100000 km sea"),
+]
 MAINS = {"train.py": cli.train_main, "evaluate.py": cli.evaluate_main,
          "-m uavsearch.analysis.search_bound": search_bound.main, "-m uavsearch.analysis.critic_probe": critic_probe.main}
 
@@ -475,6 +487,17 @@ def test_the_issues_table(tmp_path, monkeypatch, script, argv, message):
     """The table through the real main functions: one line on stderr, exit status 2, no run or output folder."""
     monkeypatch.chdir(tmp_path)
     argv, message, prog = _table_call(tmp_path, script, argv, message)
+    rc, text = outcome(MAINS[script], argv)
+    _check_table_result(tmp_path, rc, text, message, prog)
+
+
+@pytest.mark.parametrize("script, argv, message", ISSUE_30)
+def test_issue_30s_tracebacks_are_one_line(tmp_path, monkeypatch, script, argv, message):
+    """The values that reached torch, numpy or SB3 (a negative layer, a petabyte buffer, a batch of one, a speed
+    whose square overflows, a value nested 5000 deep) through train.py's real main: one line, exit status 2, and no
+    run folder (a budget, in case one trained)."""
+    monkeypatch.chdir(tmp_path)
+    argv, message, prog = _table_call(tmp_path, script, [*argv, "--timesteps", "60"], message)
     rc, text = outcome(MAINS[script], argv)
     _check_table_result(tmp_path, rc, text, message, prog)
 

@@ -163,3 +163,45 @@ def test_a_config_that_is_not_its_models_is_one_line(tmp_path):
     (run / "config.yml").write_text(yaml.safe_dump(cfg, sort_keys=False))
     with pytest.raises(ConfigError, match="config.yml's hparams"):
         evaluation.load_run(run)
+
+
+@pytest.mark.parametrize("kept", [0.1, 0.3, 0.5, 0.97])
+def test_a_model_cut_inside_its_weights_is_one_line(tmp_path, capsys, kept):
+    """A model.zip whose policy.pth (a zip of its own, torch's) holds a pickle cut short while both zips still open:
+    one line naming the run, exit status 2, no table (on 556e07b, depending on where the pickle ends, an IndexError
+    or a struct.error traceback from the unpickler)."""
+    run = tmp_path / "run"
+    shutil.copytree(SHIPPED[0], run)
+
+    def cut_pickle(raw: bytes) -> bytes:
+        out = io.BytesIO()
+        with zipfile.ZipFile(io.BytesIO(raw)) as a, zipfile.ZipFile(out, "w") as b:
+            for item in a.infolist():
+                data = a.read(item)
+                b.writestr(item, data[:int(len(data) * kept)] if item.filename.endswith("data.pkl") else data)
+        return out.getvalue()
+
+    _with_entry(SHIPPED[0] / "model.zip", run / "model.zip", POLICY_FILE, cut_pickle)
+    rc = evaluate_main(["--baselines", "", "--runs", str(run), "--episodes", "1", "--out", str(tmp_path / "out"),
+                        "--no-progress"])
+    err = capsys.readouterr().err
+    assert rc == 2 and len(err.strip().splitlines()) == 1, err
+    assert err.startswith(f"evaluate.py: error: {run}: {run / 'model.zip'}: its policy.pth does not load as tensors "
+                          "alone"), err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("cut", ["versions:", "  obs_patch_cells:"])
+def test_a_config_yml_cut_short_is_one_line_naming_it(tmp_path, capsys, cut):
+    """A run's config.yml cut at the start of a line is valid YAML: on 556e07b the run loaded without a word, its
+    missing fields (here the versions, or half the scenario) at their defaults. train.py writes 'device' last."""
+    run = tmp_path / "run"
+    shutil.copytree(SHIPPED[0], run)
+    text = (run / "config.yml").read_text()
+    (run / "config.yml").write_text(text[:text.index(f"\n{cut}") + 1])
+    rc = evaluate_main(["--baselines", "", "--runs", str(run), "--episodes", "1", "--out", str(tmp_path / "out"),
+                        "--no-progress"])
+    err = capsys.readouterr().err
+    assert rc == 2 and len(err.strip().splitlines()) == 1, err
+    assert f"{run / 'config.yml'}: cut short: it ends at line " in err and "without 'device', the key train.py " \
+                                                                           "writes last" in err, err

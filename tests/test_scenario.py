@@ -7,6 +7,8 @@ import warnings
 
 import pytest
 import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import uavsearch
 from uavsearch.config import ConfigError, from_dict, parse_assignments, to_dict
@@ -85,8 +87,9 @@ def test_bad_literal():
 @pytest.mark.parametrize(
     "kw, key, allowed",
     [({"uav": {"camera": {"pd": 1.5}}}, "Scenario.uav.camera.pd", "[0.0, 1.0]"),
-     ({"uav": {"speed_kmh": -5.0}}, "Scenario.uav.speed_kmh", "(0.0, inf]"),
-     ({"helicopter": {"speed_kmh": 0.0}}, "Scenario.helicopter.speed_kmh", "(0.0, inf]"),
+     ({"uav": {"speed_kmh": -5.0}}, "Scenario.uav.speed_kmh", "(0.0, 10000.0]"),
+     ({"helicopter": {"speed_kmh": 0.0}}, "Scenario.helicopter.speed_kmh", "(0.0, 10000.0]"),
+     ({"uuv": {"speed_kmh": 1e200}}, "Scenario.uuv.speed_kmh", "(0.0, 10000.0]"),
      ({"n_uavs": 99}, "Scenario.n_uavs", "[0, 16]"),
      ({"reward": {"pheromone_evaporation_per_min": 1.0}}, "Scenario.reward.pheromone_evaporation_per_min", "[0.0, 1.0)"),
      ({"helicopter": {"buoy": {"pfa": -0.1}}}, "Scenario.helicopter.buoy.pfa", "[0.0, 1.0]")],
@@ -317,3 +320,147 @@ def test_routes_that_leave_the_sea_are_said(tmp_path):
         for name in ("surveillance", "interception", "countermeasures"):
             for level in (1, 2, 3):
                 load_scenario(name, level)
+
+
+# -- limits (issue 30, item 3): what a game would cost, and derived quantities, refused when the scenario loads --------
+@pytest.mark.parametrize("kw, message", [
+    # 5.4 GB in 42 s before a MemoryError, on 556e07b
+    ({"width_km": 10000.0, "height_km": 10000.0},
+     ("Scenario.cell_km = 1 makes 100,000,000 cells of the 10000 x 10000 km sea (width_km / cell_km x height_km / "
+      "cell_km); allowed: at most 1,000,000 cells: cell_km in [10, 10000] here")),
+    ({"width_km": 100000.0, "height_km": 100000.0}, "allowed: at most 1,000,000 cells: cell_km in [100, 100000]"),
+    ({"cell_km": 1e-5}, "Scenario.cell_km = 1e-05 makes 50,000,000,000,000 cells"),  # tracebacks
+    ({"step_min": 1e-7},  # hung
+     ("Scenario.step_min = 1e-07 makes 300,000,000 steps an episode (t_max_min / step_min = 30 / 1e-07); allowed: "
+      "at most 100,000 steps: step_min in [0.0003, 30]")),
+    ({"t_max_min": 1e5, "step_min": 1e6},  # hung
+     "Scenario.step_min = 1e+06 is longer than an episode; allowed: (0, 100000] (t_max_min)"),
+    ({"t_max_min": 1e5, "step_min": 1e5},  # 10^9 sub-steps of the prediction
+     ("Scenario.t_max_min = 100000 with uuv.speed_kmh = 9.26 and cell_km = 1 makes an episode update the belief's "
+      "cells ~8.3e+12 times")),
+    ({"width_km": 1.0, "height_km": 1.0, "cell_km": 0.001, "datum_km": [0.5, 0.5], "red_start_km": [0.5, 0.5]},
+     "Scenario.cell_km = 0.001 with helicopter.buoy.radius_km = 2 makes one game take ~1,718 MiB"),
+    ({"cell_km": 1000.0},
+     "Scenario.cell_km = 1000 is larger than the 100 x 50 km sea (width_km x height_km); allowed: (0, 50]"),
+    # 147 NaNs an agent from reset(), then a crash inside torch
+    ({"prior_sigma_km": 1e-6},
+     ("Scenario.prior_sigma_km = 1e-06 puts no prior mass on the sea: the cell centre nearest the datum (datum_km = "
+      "[50.0, 25.0], cell_km = 1) is 0.707 km from it")),
+    ({"cell_km": 50.0, "prior_sigma_km": 0.1}, "allowed: prior_sigma_km >= 0.676 here, or a datum nearer a cell centre"),
+])
+def test_a_game_too_large_or_without_prior_mass_is_refused_naming_the_field(kw, message):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # routes leaving a small sea
+        msg = _error(**kw)
+    assert message in msg and len(msg.splitlines()) == 1, msg
+
+
+def _alias_bomb(levels: int) -> str:
+    """A YAML "billion laughs" inside the real field ``red_start_km`` (a 400-byte file): item k of the list is 9
+    aliases of item k - 1, so the list expands to 9 + 9^2 + ... + 9^levels values."""
+    items = [f"  - &l1 [{', '.join(['1.0'] * 9)}]"]
+    items += [f"  - &l{k} [{', '.join([f'*l{k - 1}'] * 9)}]" for k in range(2, levels + 1)]
+    return "red_start_km:\n" + "\n".join(items) + "\n"
+
+
+def test_an_alias_bomb_is_refused_at_once_and_messages_cut_long_values(tmp_path):
+    """9^7 values through aliases: refused before anything walks them, naming the file and the line; on 556e07b the
+    error message repr()ed the expanded value (here 30 MB; the issue's 9^9 took 2.9 GB and 45 s)."""
+    import time
+
+    path = tmp_path / "bomb.yml"
+    path.write_text(_alias_bomb(7))
+    started = time.monotonic()
+    msg = _file_error(path)
+    assert time.monotonic() - started < 2.0 and len(msg) < 400, msg[:400]
+    assert msg.startswith(f"{path}:8: it holds more than 1,000,000 values once its aliases (*name) are expanded; "
+                          "allowed: a scenario"), msg
+    path.write_text(_alias_bomb(5))  # 66,429 values: within the bound, and the message shows their start only
+    msg = _file_error(path)
+    assert msg.startswith(f"{path}: Scenario.red_start_km must have 2 entries, got 5: [[1.0, 1.0, 1.0, "), msg
+    assert len(msg) - len(str(path)) < 150, msg
+    path.write_text(f"red_start_km: {list(range(5000))}\n")  # a long value that is no bomb
+    msg = _file_error(path)
+    assert msg.startswith(f"{path}: Scenario.red_start_km must have 2 entries, got 5000: [0, 1, 2, 3, 4, 5, 6, 7, ...]")
+    assert len(msg) - len(str(path)) < 150, msg
+
+
+def _file_error(path) -> str:
+    with pytest.raises(ConfigError) as info:
+        load_scenario(path)
+    return str(info.value)
+
+
+def test_a_key_given_twice_is_refused_with_the_key_and_line(tmp_path):
+    """PyYAML keeps the last of a key given twice, without a word (556e07b loaded a 20 km sea here)."""
+    path = tmp_path / "twice.yml"
+    path.write_text("width_km: 30.0\nheight_km: 20.0\nuav:\n  speed_kmh: 100.0\n  speed_kmh: 200.0\n")
+    assert _file_error(path).startswith(f"{path}:5: the key 'speed_kmh' appears twice in one mapping (first on line "
+                                        "4); allowed: a scenario")
+    with pytest.raises(ConfigError, match="the key 'a' appears twice"):
+        parse_assignments(["uav={a: 1, a: 2}"])
+
+
+FIELDS = {f.name for f in __import__("dataclasses").fields(Scenario)}
+
+
+@pytest.fixture(scope="module")
+def warm_game():
+    """The game's compiled kernels, loaded (compiled on a cold cache) before the timed examples."""
+    env = uavsearch.parallel_env("surveillance", 1, width_km=20.0, height_km=10.0, datum_km=[10.0, 5.0],
+                                 red_start_km=[5.0, 5.0])
+    env.reset(seed=0)
+    env.step({a: env.action_space(a).sample() for a in env.agents})
+
+
+# A scenario of sizes that play, with up to two fields set to an absurd or edge value (the issue's among them)
+TYPICAL = {"width": st.floats(2.0, 120.0), "height": st.floats(2.0, 60.0), "cell": st.floats(0.25, 4.0),
+           "step": st.sampled_from([0.25, 0.5, 1.0, 2.0]), "t_max": st.sampled_from([1.0, 3.0, 5.0]),
+           "sigma": st.floats(0.05, 20.0), "fx": st.floats(0.0, 1.0), "fy": st.floats(0.0, 1.0)}
+ABSURD = {"width": [1e-3, 0.3, 1e4, 1e5, 1e300], "height": [1e-3, 0.3, 1e4, 1e300], "cell": [1e-5, 1e-3, 0.05, 1e3, 1e6],
+          "step": [1e-7, 1e-4, 5.0, 1e5, 1e6], "t_max": [1e-3, 1e5], "sigma": [1e-9, 1e-6, 1e-3, 1e9],
+          "fx": [-0.1, 0.0, 1.0, 1.2], "fy": [-1e-3, 0.0, 1.0, 1.5]}  # fx, fy: the datum in fractions of the sea
+
+
+@st.composite
+def scenario_fields(draw) -> dict:
+    values = {k: draw(s) for k, s in TYPICAL.items()}
+    for k in draw(st.lists(st.sampled_from(list(ABSURD)), max_size=2, unique=True)):
+        values[k] = draw(st.sampled_from(ABSURD[k]))
+    return values
+
+
+@settings(max_examples=40, deadline=5000, derandomize=True, database=None,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(mode=st.sampled_from(MODES), f=scenario_fields())
+def test_any_scenario_is_a_named_error_or_plays_finite(warm_game, mode, f):
+    """Sizes, cell, step, prior and datum drawn (absurd ones among them): the scenario is refused with a one-line
+    ConfigError naming a Scenario field, or its observations and rewards are finite from reset() and a few steps
+    (on 556e07b a 1e-6 km prior gave NaN observations or no belief mass at all)."""
+    import numpy as np
+
+    w, h = f["width"], f["height"]
+    kw = {"width_km": w, "height_km": h, "cell_km": f["cell"], "step_min": f["step"], "t_max_min": f["t_max"],
+          "prior_sigma_km": f["sigma"], "datum_km": [f["fx"] * w, f["fy"] * h], "red_start_km": [w / 2, h / 2]}
+    if mode == "interception":
+        kw["protected_point_km"] = [0.8 * w, h / 2]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)  # routes leaving a small sea
+        try:
+            env = uavsearch.parallel_env(mode, 1, **kw)
+        except ConfigError as err:
+            text = str(err)
+            named = re.match(r"Scenario\.(\w+)", text) or re.search(r"Scenario\.(\w+)", text)
+            assert len(text.splitlines()) == 1 and named and named.group(1) in FIELDS, text
+            return
+    obs, _ = env.reset(seed=0)
+    assert all(np.isfinite(o).all() for o in obs.values()), kw
+    for k in range(3):
+        if not env.agents:
+            break
+        actions = {}
+        for i, a in enumerate(env.agents):
+            env.action_space(a).seed(k * 10 + i)
+            actions[a] = env.action_space(a).sample()
+        obs, rewards, *_ = env.step(actions)
+        assert all(np.isfinite(o).all() for o in obs.values()) and np.isfinite(list(rewards.values())).all(), kw

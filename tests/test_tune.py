@@ -398,3 +398,51 @@ def test_a_rerun_of_a_study_draws_new_parameters(tmp_path):
     again = _study(tmp_path, "--n-trials", "2", *FAST, space=SPACE)[2].trials
     assert len(again) == 4 and [t.params for t in again[:2]] == [t.params for t in first]
     assert not {t.params["target_entropy"] for t in again[2:]} & {t.params["target_entropy"] for t in first}
+
+
+def test_a_full_disk_leaves_a_studys_outputs_as_they_were(tmp_path, monkeypatch, capsys):
+    """trials.csv, best.yml and the plots are written all at once: no space left for best.yml, and the previous
+    trials.csv and best.yml are as they were, no temporary file left (on 556e07b trials.csv was new, best.yml cut);
+    through train.py --optimize that is one line."""
+    import errno
+
+    from uavsearch.training import checkpoints
+    from uavsearch.training.tune import study as tune_study
+
+    spec = dataclasses.replace(_spec(), study_dir=str(tmp_path))
+    study = optuna.create_study(direction="maximize")
+    dists = {"target_entropy": optuna.distributions.CategoricalDistribution([-2.0, -1.0]),
+             "batch_size": optuna.distributions.IntDistribution(16, 32, step=16)}
+    for value, params in ((0.4, {"target_entropy": -2.0, "batch_size": 16}), (0.6, {"target_entropy": -1.0,
+                                                                                     "batch_size": 32})):
+        study.add_trial(optuna.trial.create_trial(params=params, distributions=dists, value=value))
+    old = {name: f"the previous study's {name}\n".encode() for name in ("trials.csv", "best.yml")}
+    for name, data in old.items():
+        (tmp_path / name).write_bytes(data)
+    stage = checkpoints.stage
+
+    def full(path, write):
+        if Path(path).name == "best.yml":
+            raise OSError(errno.ENOSPC, "No space left on device", str(path))
+        return stage(path, write)
+
+    monkeypatch.setattr(checkpoints, "stage", full)
+    with pytest.raises(OSError) as info:
+        tune_study.write_outputs(spec, study)
+    assert info.value.errno == errno.ENOSPC
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == old
+    monkeypatch.undo()
+    tune_study.write_outputs(spec, study)
+    assert "batch_size: 32" in (tmp_path / "best.yml").read_text()
+    assert (tmp_path / "trials.csv").read_bytes() != old["trials.csv"]
+
+    def no_space(spec, progress=True):
+        raise OSError(errno.ENOSPC, "No space left on device", str(Path(spec.study_dir) / "trials.csv"))
+
+    monkeypatch.setattr(tune_study, "optimize", no_space)
+    capsys.readouterr()
+    assert train_main(["--algo", "madsac", "--optimize", "--study-name", "s", "--log-dir", str(tmp_path), *TINY,
+                       "--n-trials", "1"]) == 2
+    assert capsys.readouterr().err.strip() == (
+        f"train.py: error: no space left on the device of {tmp_path / 'optuna' / 's' / 'trials.csv'} (No space left "
+        "on device; nothing was overwritten): free some space and run it again")

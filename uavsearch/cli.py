@@ -11,6 +11,8 @@ to an output or run folder before the input is known to be good.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import errno
 import json
 import math
 import os
@@ -40,6 +42,36 @@ def fail(prog: str, message: object) -> int:
     """Print ``PROG: error: MESSAGE`` on stderr, on one line; returns exit status 2."""
     print(f"{prog}: error: {' '.join(str(message).splitlines())}", file=sys.stderr)
     return 2
+
+
+def no_space(err: OSError, where: object, then: str = "free some space and run it again") -> str | None:
+    """The one-line message for a full disk (``err`` ENOSPC or EDQUOT; None for any other OSError): the outputs are
+    written to temporary names and renamed, so what was there is as it was."""
+    if err.errno not in (errno.ENOSPC, errno.EDQUOT):
+        return None
+    return (f"no space left on the device of {err.filename or where} ({err.strerror or os.strerror(err.errno)}; "
+            f"nothing was overwritten): {then}")
+
+
+@contextlib.contextmanager
+def sigterm_as_interrupt():
+    """SIGTERM raises KeyboardInterrupt in the main thread for the block, so that a ``kill`` (a scheduler's, a
+    timeout's) stops the work as Ctrl-C does: training saves its checkpoint, evaluation writes nothing half."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():  # where Python lets a handler be set
+        yield
+        return
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
 
 
 def bounded_int(low: int, high: int | None = None) -> Callable[[str], int]:
@@ -246,7 +278,10 @@ def _resolve_episodes(args: argparse.Namespace) -> str | None:
 
 def evaluate_main(argv: list[str]) -> int:
     job = prepare_evaluate(argv)
-    return job if isinstance(job, int) else job()
+    if isinstance(job, int):
+        return job
+    with sigterm_as_interrupt():  # a kill as Ctrl-C: one line, exit status 130, no file half written
+        return job()
 
 
 def prepare_evaluate(argv: list[str]) -> Job | int:
@@ -335,8 +370,18 @@ def prepare_evaluate(argv: list[str]) -> Job | int:
     return lambda: _evaluate(args, argv, sc, kinds, team_params, runs, run_rows, run_scenarios, models)
 
 
-def _evaluate(args: argparse.Namespace, argv: list[str], sc, kinds: dict, team_params: dict, runs: list,
-              run_rows: list[str], run_scenarios: list, models: list) -> int:
+def _evaluate(args: argparse.Namespace, *rest) -> int:
+    """Play every row's episodes, then write the tables (:func:`_play_and_write`); Ctrl-C (or SIGTERM) is one line and
+    exit status 130, and leaves the output folder as it was: its files are written all at once at the end."""
+    try:
+        return _play_and_write(args, *rest)
+    except KeyboardInterrupt:
+        print(f"evaluate.py: interrupted: nothing written to {args.out} (its files are as they were)", file=sys.stderr)
+        return 130
+
+
+def _play_and_write(args: argparse.Namespace, argv: list[str], sc, kinds: dict, team_params: dict, runs: list,
+                    run_rows: list[str], run_scenarios: list, models: list) -> int:
     from tqdm.auto import tqdm
 
     import uavsearch
@@ -377,18 +422,27 @@ def _evaluate(args: argparse.Namespace, argv: list[str], sc, kinds: dict, team_p
         evaluation.compare_to_reference(rows, episodes, args.reference)
     per_seed = [r for name in dict.fromkeys(run_rows)
                 for r in evaluation.seed_rows(name, episodes[name], reference, args.reference or "")]
-    csv_path, md_path = evaluation.write_table(rows, args.out)
-    evaluation.write_episodes(episodes, args.out)
+    from uavsearch.training.checkpoints import atomic_write_files
+
+    out = Path(args.out)
+    files = {**evaluation.table_files(rows, out), **evaluation.episodes_file(episodes, out)}
     if per_seed:  # trained runs: each seed's rate, and the t interval over seeds
-        evaluation.write_table(per_seed, args.out, evaluation.SEED_COLUMNS, "seeds")
+        files.update(evaluation.table_files(per_seed, out, evaluation.SEED_COLUMNS, "seeds"))
+    files[out / "command.txt"] = " ".join(shlex.quote(a) for a in ["python", "evaluate.py", *argv]) + "\n"
+    files[out / "args.json"] = json.dumps(vars(args), indent=2) + "\n"
+    try:  # all or none: staged under temporary names, then renamed (Ctrl-C held until they are)
+        atomic_write_files(files)
+    except KeyboardInterrupt:
+        print(f"evaluate.py: interrupted once the table was written to {out}", file=sys.stderr)
+        return 130
+    except OSError as err:
+        return fail("evaluate.py", no_space(err, out) or f"{out}: cannot write ({err.strerror or err})")
+    if per_seed:
         print("\n".join(f"{r['algorithm']:>8} seed {r['seed']}: success {100 * r['detection_rate']:5.1f}% "
                         f"[{100 * r['detection_rate_ci95_low']:.1f}, {100 * r['detection_rate_ci95_high']:.1f}]"
                         + (" (t over seeds)" if r["seed"] == "mean" else " (Wilson)") for r in per_seed))
-    out = Path(args.out)
-    (out / "command.txt").write_text(" ".join(shlex.quote(a) for a in ["python", "evaluate.py", *argv]) + "\n")
-    (out / "args.json").write_text(json.dumps(vars(args), indent=2) + "\n")
     print(evaluation.format_summary(rows))
-    print(f"wrote {md_path} and {csv_path}")
+    print(f"wrote {out / 'table.md'} and {out / 'table.csv'}")
     return 0
 
 
@@ -625,12 +679,25 @@ def prepare_train(argv: list[str]) -> Job | int:
 
         torch.set_num_threads(a.threads)
         started = time.monotonic()
+        where = spec.study_dir if a.optimize else plan.run_dir
         try:
-            out = optimize(spec, progress=not a.no_progress) if a.optimize else run(plan, argv)
-        except ConfigError as err:  # found only on the way (a study's storage, say)
+            with sigterm_as_interrupt():  # a kill saves a checkpoint as Ctrl-C does
+                out = optimize(spec, progress=not a.no_progress) if a.optimize else run(plan, argv)
+        except ConfigError as err:  # found only on the way (a study's storage, a damaged replay buffer, say)
             return fail("train.py", err)
         except KeyboardInterrupt:
             return 130
+        except MemoryError:
+            return fail("train.py", f"{where}: out of memory (the replay buffer, the networks or the games do not fit "
+                                    "in this machine's memory); allowed: a smaller buffer_size, policy.net_arch, "
+                                    "n_envs or scenario")
+        except OSError as err:
+            started_run = not a.optimize and (plan.run_dir / "config.yml").is_file()
+            then = f"free some space and continue with --resume {plan.run_dir}" if started_run else \
+                "free some space and run it again"
+            if (message := no_space(err, where, then)) is None:
+                raise
+            return fail("train.py", message)
         if not a.optimize:
             start = plan.resume.num_timesteps if getattr(plan.resume, "num_timesteps", None) else 0
             print(training_summary(out, time.monotonic() - started, start))

@@ -9,6 +9,7 @@ a ``Literal[...]`` annotation gives the allowed values.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import types
 import typing
@@ -16,6 +17,19 @@ from pathlib import Path
 from typing import Any, Literal, TypeVar, Union, get_args, get_origin, get_type_hints
 
 T = TypeVar("T")
+SHORT = 80  # characters of a value that an error message shows
+
+
+def short(value: Any, limit: int = SHORT) -> str:
+    """``repr(value)`` cut to about ``limit`` characters, without building the whole repr first: a value a YAML
+    alias bomb expanded (lists of lists sharing their items) would take gigabytes to repr in full."""
+    import reprlib
+
+    r = reprlib.Repr()
+    r.maxlevel, r.maxstring, r.maxother, r.maxlong = 3, limit, limit, limit
+    r.maxlist = r.maxtuple = r.maxdict = r.maxset = r.maxfrozenset = r.maxdeque = r.maxarray = 8
+    text = r.repr(value)
+    return text if len(text) <= limit else text[:limit] + "..."
 
 
 class ConfigError(ValueError):
@@ -37,7 +51,7 @@ def _check_range(value: float, meta: dict, where: str) -> None:
         hi is not None and (value > hi or (hi_open and value == hi))
     )
     if bad or (isinstance(value, float) and math.isnan(value)):
-        raise ConfigError(f"{where} = {value!r} is out of range; allowed: {_describe_range(lo, hi, lo_open, hi_open)}")
+        raise ConfigError(f"{where} = {short(value)} is out of range; allowed: {_describe_range(lo, hi, lo_open, hi_open)}")
 
 
 def _convert(value: Any, tp: Any, where: str, meta: dict) -> Any:
@@ -60,52 +74,52 @@ def _convert(value: Any, tp: Any, where: str, meta: dict) -> Any:
     if origin is Literal:
         allowed = get_args(tp)
         if value not in allowed:
-            raise ConfigError(f"{where} = {value!r} is not allowed; allowed values: {', '.join(map(repr, allowed))}")
+            raise ConfigError(f"{where} = {short(value)} is not allowed; allowed values: {', '.join(map(repr, allowed))}")
         return value
     if origin is tuple:
         args = get_args(tp)
         if not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{where} must be a list, got {type(value).__name__} {value!r}")
+            raise ConfigError(f"{where} must be a list, got {type(value).__name__} {short(value)}")
         if len(args) == 2 and args[1] is Ellipsis:
             return tuple(_convert(v, args[0], f"{where}[{i}]", meta) for i, v in enumerate(value))
         if len(value) != len(args):
-            raise ConfigError(f"{where} must have {len(args)} entries, got {len(value)}: {value!r}")
+            raise ConfigError(f"{where} must have {len(args)} entries, got {len(value)}: {short(value)}")
         return tuple(_convert(v, a, f"{where}[{i}]", meta) for i, (v, a) in enumerate(zip(value, args)))
     if dataclasses.is_dataclass(tp):
         if isinstance(value, tp):
             return value
         if not isinstance(value, dict):
-            raise ConfigError(f"{where} must be a mapping of {tp.__name__} fields, got {value!r}")
+            raise ConfigError(f"{where} must be a mapping of {tp.__name__} fields, got {short(value)}")
         return from_dict(tp, value, where)
     if tp is dict or origin is dict:  # a free mapping, validated by whoever consumes it (e.g. Scenario overrides)
         if not isinstance(value, dict):
-            raise ConfigError(f"{where} must be a mapping, got {value!r}")
+            raise ConfigError(f"{where} must be a mapping, got {short(value)}")
         if bad := [k for k in value if not isinstance(k, str)]:  # its keys become keyword arguments
-            raise ConfigError(f"{where}: the key(s) {', '.join(map(repr, bad))} are not field names")
+            raise ConfigError(f"{where}: the key(s) {', '.join(map(short, bad))} are not field names")
         return dict(value)
     if tp is bool:
         if not isinstance(value, bool):
-            raise ConfigError(f"{where} must be true or false, got {value!r}")
+            raise ConfigError(f"{where} must be true or false, got {short(value)}")
         return value
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             if isinstance(value, float) and value.is_integer():
                 value = int(value)
             else:
-                raise ConfigError(f"{where} must be an integer, got {value!r}")
+                raise ConfigError(f"{where} must be an integer, got {short(value)}")
         _check_range(value, meta, where)
         return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{where} must be a number, got {value!r}")
+            raise ConfigError(f"{where} must be a number, got {short(value)}")
         value = float(value)
         if not math.isfinite(value):
-            raise ConfigError(f"{where} must be finite, got {value!r}")
+            raise ConfigError(f"{where} must be finite, got {short(value)}")
         _check_range(value, meta, where)
         return value
     if tp is str:
         if not isinstance(value, str):
-            raise ConfigError(f"{where} must be a string, got {value!r}")
+            raise ConfigError(f"{where} must be a string, got {short(value)}")
         return value
     raise TypeError(f"unsupported config type {tp!r} at {where}")  # a bug in our dataclasses, not in the user's input
 
@@ -129,7 +143,7 @@ def from_dict(cls: type[T], data: dict, where: str | None = None) -> T:
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
     unknown = [k for k in data if k not in fields]
     if unknown:
-        raise ConfigError(f"unknown key(s) {', '.join(map(repr, unknown))} in {where}; allowed keys: {', '.join(fields)}")
+        raise ConfigError(f"unknown key(s) {', '.join(map(short, unknown))} in {where}; allowed keys: {', '.join(fields)}")
     kwargs = {k: _convert(_onto_default(fields[k], hints[k], v), hints[k], f"{where}.{k}", dict(fields[k].metadata))
               for k, v in data.items()}
     obj = cls(**kwargs)
@@ -171,24 +185,29 @@ def parse_assignments(items: typing.Iterable[str], where: str = "--set") -> dict
     out: dict = {}
     for item in items:
         if "=" not in item:
-            raise ConfigError(f"{where} expects key=value, got {item!r}")
+            raise ConfigError(f"{where} expects key=value, got {short(item)}")
         key, raw = item.split("=", 1)
         parts = key.strip().split(".")
         if not all(parts):
-            raise ConfigError(f"{where} {item!r}: the key must be dotted field names (e.g. policy.net_arch), "
-                              f"got {key!r}")
+            raise ConfigError(f"{where} {short(item)}: the key must be dotted field names (e.g. policy.net_arch), "
+                              f"got {short(key)}")
+        allowed = "allowed: a YAML value such as 64, 0.5, true, [64, 64]"
         try:
-            value = yaml.safe_load(raw)
+            value = load_yaml_text(raw)
         except yaml.YAMLError as err:
-            raise ConfigError(f"{where} {item!r}: the value is not YAML ({_yaml_problem(err)}, column "
-                              f"{_yaml_position(err, raw)[1]}); allowed: a YAML value such as 64, 0.5, true, "
-                              "[64, 64]") from None
+            raise ConfigError(f"{where} {short(item)}: the value is not YAML ({_yaml_problem(err)}, column "
+                              f"{_yaml_position(err, raw)[1]}); {allowed}") from None
+        except YAMLLimitError as err:
+            raise ConfigError(f"{where} {short(item)}: {err}; {allowed}, {err.allowed}") from None
+        except RecursionError:
+            raise ConfigError(f"{where} {short(item)}: the value nests too deeply to read; {allowed}, nested at "
+                              f"most {MAX_YAML_DEPTH} deep") from None
         node = out
         for i, p in enumerate(parts[:-1]):
             node = node.setdefault(p, {})
             if not isinstance(node, dict):
-                raise ConfigError(f"{where} {item!r}: {'.'.join(parts[:i + 1])} is set to a value elsewhere, so it "
-                                  "has no fields to set")
+                raise ConfigError(f"{where} {short(item)}: {'.'.join(parts[:i + 1])} is set to a value elsewhere, so "
+                                  "it has no fields to set")
         node[parts[-1]] = value
     return out
 
@@ -215,6 +234,94 @@ def _yaml_problem(err: Exception) -> str:
 
 
 MAX_YAML_BYTES = 8 * 2**20  # a config is a few KB; a file this big is something else
+# Values (scalars, lists and mappings) a YAML document may hold once its aliases are expanded: a 347-byte "billion
+# laughs" (&a [x, x, ...], &b [*a, *a, ...], ...) loads as a small graph of shared lists, but whatever walks it (a
+# conversion, a merge, an error message's repr) walks the expansion, 9^9 values and gigabytes
+MAX_YAML_VALUES = 1_000_000
+MAX_YAML_DEPTH = 64  # nesting of lists and mappings (a config nests 6 deep: Scenario.uuv.routes' waypoints)
+
+
+class YAMLLimitError(ValueError):
+    """A YAML document over :data:`MAX_YAML_VALUES` or :data:`MAX_YAML_DEPTH`, with a recursive alias, or with a key
+    twice in one mapping: ``str(err)`` says what is wrong, ``allowed`` what would do, ``line`` (1-based) where."""
+
+    def __init__(self, problem: str, allowed: str, line: int):
+        super().__init__(problem)
+        self.allowed, self.line = allowed, line
+
+
+def _check_nodes(root) -> None:
+    """:class:`YAMLLimitError` unless the composed document ``root`` is within the bounds, each mapping's keys
+    distinct. The walk is over the node graph (an alias is the anchored node itself, met again), each node once: its
+    expanded size and depth are memoized, so the check costs what the file holds, not what it expands to."""
+    import yaml
+
+    merge_tag = "tag:yaml.org,2002:merge"
+    size: dict[int, int] = {}
+    depth: dict[int, int] = {}
+    open_: set[int] = set()  # nodes whose children are being walked: meeting one again is a cycle
+    stack = [(root, False)]
+    while stack:
+        node, closing = stack.pop()
+        key = id(node)
+        if isinstance(node, yaml.MappingNode):
+            children = [n for pair in node.value for n in pair]
+        elif isinstance(node, yaml.SequenceNode):
+            children = list(node.value)
+        else:
+            children = []
+        if closing:
+            open_.discard(key)
+            size[key] = 1 + sum(size[id(c)] for c in children)
+            depth[key] = 1 + max((depth[id(c)] for c in children), default=0)
+            if size[key] > MAX_YAML_VALUES:
+                raise YAMLLimitError(f"it holds more than {MAX_YAML_VALUES:,} values once its aliases (*name) are "
+                                     "expanded", f"at most {MAX_YAML_VALUES:,} values, aliases expanded",
+                                     node.start_mark.line + 1)
+            if depth[key] > MAX_YAML_DEPTH:
+                raise YAMLLimitError(f"its lists and mappings nest more than {MAX_YAML_DEPTH} deep",
+                                     f"nested at most {MAX_YAML_DEPTH} deep", node.start_mark.line + 1)
+            continue
+        if key in size:
+            continue
+        if key in open_:
+            raise YAMLLimitError("an alias (*name) inside the value it names (a recursive alias)",
+                                 "aliases of values complete before them", node.start_mark.line + 1)
+        if isinstance(node, yaml.MappingNode):
+            first_line: dict[tuple, int] = {}  # PyYAML keeps the last of a key given twice, without a word
+            for k, _ in node.value:
+                if isinstance(k, yaml.ScalarNode) and k.tag != merge_tag:
+                    line = k.start_mark.line + 1
+                    if (k.tag, k.value) in first_line:
+                        raise YAMLLimitError(f"the key {short(k.value)} appears twice in one mapping (first on line "
+                                             f"{first_line[k.tag, k.value]})", "each key once in a mapping", line)
+                    first_line[k.tag, k.value] = line
+        open_.add(key)
+        stack.append((node, True))
+        stack.extend((c, False) for c in children if id(c) not in size)
+
+
+@functools.lru_cache(maxsize=1)
+def _bounded_loader():
+    """PyYAML's SafeLoader that refuses what :func:`_check_nodes` refuses, before anything is built from it."""
+    import yaml
+
+    class BoundedSafeLoader(yaml.SafeLoader):
+        def compose_document(self):
+            node = super().compose_document()
+            if node is not None:
+                _check_nodes(node)
+            return node
+
+    return BoundedSafeLoader
+
+
+def load_yaml_text(text: str):
+    """``yaml.safe_load(text)`` within the bounds (:class:`YAMLLimitError`): every user's YAML, files and ``--set``
+    values, is read through here. RecursionError for a document nested past what PyYAML's composer can recurse."""
+    import yaml
+
+    return yaml.load(text, Loader=_bounded_loader())  # a SafeLoader's subclass
 
 
 def read_yaml(path: str | Path, what: str) -> dict:
@@ -241,10 +348,12 @@ def read_yaml(path: str | Path, what: str) -> dict:
         raise ConfigError(f"{path}: cannot be read ({err.strerror or err}); allowed: a readable YAML file holding "
                           f"{what}") from None
     try:
-        data = yaml.safe_load(text)
+        data = load_yaml_text(text)
     except yaml.YAMLError as err:
         line, column = _yaml_position(err, text)
         raise ConfigError(f"{path}:{line}:{column}: not valid YAML ({_yaml_problem(err)}); allowed: {what}") from None
+    except YAMLLimitError as err:
+        raise ConfigError(f"{path}:{err.line}: {err}; allowed: {what}, {err.allowed}") from None
     except RecursionError:
         raise ConfigError(f"{path}: nested too deeply to read; allowed: {what}") from None
     if data is None:
@@ -252,5 +361,5 @@ def read_yaml(path: str | Path, what: str) -> dict:
     if not isinstance(data, dict):
         raise ConfigError(f"{path}: holds a {type(data).__name__}, not a mapping; allowed: {what}")
     if bad := [k for k in data if not isinstance(k, str)]:
-        raise ConfigError(f"{path}: the key(s) {', '.join(map(repr, bad))} are not names; allowed: {what}")
+        raise ConfigError(f"{path}: the key(s) {', '.join(map(short, bad))} are not names; allowed: {what}")
     return data

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal, get_args
 
-from uavsearch.config import ConfigError, from_dict, merge, read_yaml
+from uavsearch.config import ConfigError, from_dict, merge, read_yaml, short
 
 MODES = ("surveillance", "interception", "countermeasures")
 # Scenario fields that shape the observation: a trained policy needs them as they were in training
@@ -27,6 +27,17 @@ SCENARIO_DIR = Path(__file__).parent / "scenarios"
 Prob = {"range": (0.0, 1.0)}
 Positive = {"range": (0.0, None), "open": (True, False)}
 NonNegative = {"range": (0.0, None)}
+MAX_SPEED_KMH = 10_000.0  # Mach 8: a faster unit is a typo (1e200 overflowed the belief's prediction)
+Speed = {"range": (0.0, MAX_SPEED_KMH), "open": (True, False)}
+
+# What one game may cost, checked when a scenario loads (Scenario._check_sizes), so that a sea too large or a clock too
+# fine is one error naming the field instead of gigabytes and minutes before a MemoryError, or a hang. The shipped
+# levels use 5,000 cells, 60 to 80 steps, ~1 MB and ~10^6 cell updates an episode.
+MAX_CELLS = 1_000_000  # sea cells, nx x ny
+MAX_STEPS = 100_000  # steps an episode, the cue's age (simulated at reset) included
+MAX_GAME_BYTES = 512 * 2**20  # one game's arrays, estimated (a training run holds n_envs games, and one to evaluate)
+MAX_CELL_UPDATES = 2e10  # belief cell updates an episode, estimated (prediction sub-steps and looks): ~10 s
+PRIOR_SIGMAS = 37.0  # exp(-37^2 / 2) ~ 1e-297: the prior is 0 in floating point on a cell centre further out
 
 
 @dataclass(frozen=True)
@@ -40,7 +51,7 @@ class SensorSpec:
 
 @dataclass(frozen=True)
 class UAVSpec:
-    speed_kmh: float = field(default=180.0, metadata=Positive)
+    speed_kmh: float = field(default=180.0, metadata=Speed)
     endurance_min: float = field(default=120.0, metadata=Positive)  # on-station fuel at cruise, minutes
     mad_extra_burn: float = field(default=0.25, metadata=NonNegative)  # MAD on: extra fuel, fraction of cruise burn
     camera: SensorSpec = SensorSpec(radius_km=1.5, pd=0.3, pfa=0.002)
@@ -49,7 +60,7 @@ class UAVSpec:
 
 @dataclass(frozen=True)
 class HelicopterSpec:
-    speed_kmh: float = field(default=220.0, metadata=Positive)
+    speed_kmh: float = field(default=220.0, metadata=Speed)
     endurance_min: float = field(default=120.0, metadata=Positive)
     sonar_buoys: int = field(default=6, metadata={"range": (0, 64)})  # B at the start
     torpedoes: int = field(default=2, metadata={"range": (0, 16)})  # T at the start
@@ -60,8 +71,8 @@ class HelicopterSpec:
 
 @dataclass(frozen=True)
 class UUVSpec:
-    speed_kmh: float = field(default=9.26, metadata=Positive)  # 5 kn transit
-    evasion_speed_kmh: float = field(default=18.5, metadata=Positive)  # 10 kn sprint
+    speed_kmh: float = field(default=9.26, metadata=Speed)  # 5 kn transit
+    evasion_speed_kmh: float = field(default=18.5, metadata=Speed)  # 10 kn sprint
     evasion: bool = True
     detect_radius_km: float = field(default=2.0, metadata=NonNegative)  # its sonar hears a Red unit within this
     evasion_radius_km: float = field(default=3.0, metadata=Positive)  # circle around the threat's last position
@@ -223,6 +234,7 @@ class Scenario:
             raise ConfigError(f"Scenario.advisor.late_buoys = {list(adv.late_buoys)}; allowed: ascending minutes in "
                               f"(0, {self.t_max_min}] (t_max_min), at most {late_buoys_most(self, adv.search_buoys)}"
                               " (the buoys not laid to search)")
+        self._check_sizes()
         if not self.uuv.routes or any(len(r) == 0 for r in self.uuv.routes):
             raise ConfigError("Scenario.uuv.routes must hold at least one route of at least one waypoint")
         off = [(k, x, y) for k, (x, y) in enumerate(self._route_reach())
@@ -233,6 +245,87 @@ class Scenario:
                           f"t_max_min = {self.t_max_min} the UUV gets on {where}, outside the {self.width_km} x "
                           f"{self.height_km} km sea, where the game holds it at the edge; shorten the routes or move "
                           "the datum", UserWarning, stacklevel=2)
+
+    def _check_sizes(self) -> None:
+        """ConfigError naming the field to change when the game would be too large or too slow to play (the
+        ``MAX_*`` limits above), or when a derived quantity would break it: a cell larger than the sea, a step longer
+        than the episode, a prior with no mass on any cell centre (its Gaussian underflows to 0 everywhere, and the
+        belief to NaN). Estimates in floating point: a value near the top of a field's range gives inf, never an
+        OverflowError. Runs before anything reads ``nx``, ``ny`` or ``n_steps``."""
+        w, h, c, step, t_max, cue = (self.width_km, self.height_km, self.cell_km, self.step_min, self.t_max_min,
+                                     self.cue_age_min)
+        if c > min(w, h):
+            raise ConfigError(f"Scenario.cell_km = {c:g} is larger than the {w:g} x {h:g} km sea (width_km x "
+                              f"height_km); allowed: (0, {min(w, h):g}]")
+        if step > t_max:
+            raise ConfigError(f"Scenario.step_min = {step:g} is longer than an episode; allowed: (0, {t_max:g}] "
+                              "(t_max_min)")
+        cells = (w / c) * (h / c)
+        if not cells <= 1.01 * MAX_CELLS or self.nx * self.ny > MAX_CELLS:
+            low = math.sqrt(w * h / MAX_CELLS)
+            raise ConfigError(f"Scenario.cell_km = {c:g} makes {cells:,.0f} cells of the {w:g} x {h:g} km sea "
+                              f"(width_km / cell_km x height_km / cell_km); allowed: at most {MAX_CELLS:,} cells: "
+                              f"cell_km in [{low:.3g}, {min(w, h):g}] here, or a smaller sea")
+        span = (f"(cue_age_min + t_max_min) / step_min = ({cue:g} + {t_max:g}) / {step:g}" if cue
+                else f"t_max_min / step_min = {t_max:g} / {step:g}")
+        if not (cue + t_max) / step <= MAX_STEPS:
+            raise ConfigError(f"Scenario.step_min = {step:g} makes {(cue + t_max) / step:,.0f} steps an episode "
+                              f"({span}); allowed: at most {MAX_STEPS:,} steps: step_min in "
+                              f"[{(cue + t_max) / MAX_STEPS:.3g}, {t_max:g}]")
+        nx, ny, n, k0 = self.nx, self.ny, self.n_steps, round(cue / step)
+        sensors = {"uav.camera.radius_km": self.uav.camera.radius_km, "uav.mad.radius_km": self.uav.mad.radius_km,
+                   "helicopter.buoy.radius_km": self.helicopter.buoy.radius_km, "peak_radius_km": self.peak_radius_km}
+        halves = {k: r / c for k, r in sensors.items()}  # the footprints' half-widths in cells (world.build_model)
+        widest = max(halves, key=halves.get)
+        pad = max(self.obs_patch_cells // 2, halves[widest]) + 1
+        padded = (nx + 2 * pad) * (ny + 2 * pad)
+        boxes = sum((2 * v + 1) * (2 * v + 1) for k, v in halves.items() if k != "peak_radius_km")
+        # belief, spare, buoy field (float32), pheromone (float64), prior copy (float32) over the padded grid; the
+        # float64 prior and its construction's temporaries over the sea; the footprints' boxes (mask, miss, detect,
+        # their stack); the prediction's per-step stencils
+        game_bytes = 24 * padded + 40 * nx * ny + 40 * boxes + 300 * (n + 1)
+        if not game_bytes <= MAX_GAME_BYTES:
+            scale = math.sqrt(game_bytes / MAX_GAME_BYTES)
+            raise ConfigError(f"Scenario.cell_km = {c:g} with {widest} = {sensors[widest]:g} makes one game take "
+                              f"~{game_bytes / 2**20:,.0f} MiB (a belief map padded by {pad:,.0f} cells each side, "
+                              f"sensor boxes of (2 radius / cell_km + 1)^2 cells); allowed: at most "
+                              f"{MAX_GAME_BYTES // 2**20} MiB: cell_km >= ~{c * scale:.3g} here, or smaller radii")
+        # the prediction's sub-steps (belief.prediction_substeps): step k's per-axis variance grows with 2 k + 1 and
+        # each sub-step takes at most 0.4 cell^2 of second moment
+        move = self.uuv.speed_kmh * step / 60.0 / c  # cells a step
+        if self.reported_course_deg is None:
+            var, drift = 0.5 * move * move, 0.0
+        else:
+            th = math.radians(self.reported_course_deg)
+            var, drift = (0.25 * move) * (0.25 * move), move * max(abs(math.cos(th)), abs(math.sin(th)))
+        growth = (k0 + n + 1) * (k0 + n + 1) - k0 * k0  # sum of 2 k + 1 over the episode's steps
+        substeps = (n + 1) + (var * growth + (n + 1) * (drift * drift + drift)) / 0.4
+        updates = (substeps + 3 * (n + 1)) * padded
+        if not updates <= MAX_CELL_UPDATES:
+            t_ok = t_max * math.sqrt(MAX_CELL_UPDATES / updates) if math.isfinite(updates) else 0.0
+            raise ConfigError(f"Scenario.t_max_min = {t_max:g} with uuv.speed_kmh = {self.uuv.speed_kmh:g} and "
+                              f"cell_km = {c:g} makes an episode update the belief's cells ~{updates:.2g} times (the "
+                              f"UUV's spread predicted over {self.uuv.speed_kmh * (cue + t_max) / 60.0 / c:,.0f} "
+                              f"cells, in {substeps:,.0f} sub-steps of {padded:,.0f} cells); allowed: at most "
+                              f"{MAX_CELL_UPDATES:.0e} (seconds an episode): t_max_min <= ~{t_ok:.3g} here, or "
+                              "a larger cell_km or a slower uuv.speed_kmh")
+        self._check_prior_mass()
+
+    def _check_prior_mass(self) -> None:
+        """ConfigError when the prior's Gaussian is 0 in floating point on every cell centre (world.build_model:
+        ``furthest_on_circle_prior``, normalized by its sum): the cell centre nearest the datum must lie within
+        ``PRIOR_SIGMAS`` sigmas of it (of the furthest-on circle, in interception)."""
+        c, (x, y) = self.cell_km, self.datum_km
+        cx = (min(max(math.floor(x / c), 0), self.nx - 1) + 0.5) * c
+        cy = (min(max(math.floor(y / c), 0), self.ny - 1) + 0.5) * c
+        radius = self.uuv.speed_kmh * self.cue_age_min / 60.0 if self.mode == "interception" else 0.0
+        gap = max(math.hypot(cx - x, cy - y) - radius, 0.0)
+        if gap > PRIOR_SIGMAS * self.prior_sigma_km:
+            raise ConfigError(f"Scenario.prior_sigma_km = {self.prior_sigma_km:g} puts no prior mass on the sea: the "
+                              f"cell centre nearest the datum (datum_km = {list(self.datum_km)}, cell_km = {c:g}) is "
+                              f"{gap:.3g} km from it, {gap / self.prior_sigma_km:.3g} sigmas, where the Gaussian is 0 "
+                              f"in floating point; allowed: prior_sigma_km >= {gap / PRIOR_SIGMAS:.3g} here, or a "
+                              "datum nearer a cell centre")
 
     def _route_reach(self) -> list[tuple[float, float]]:
         """Where the UUV gets to on each route, in km, starting at the datum and cruising for T_max (the routes'
@@ -333,8 +426,7 @@ def _scenario_file(path: Path, seen: tuple[Path, ...] = ()) -> tuple[dict, dict[
 
 
 def _short(value, limit: int = 80) -> str:
-    text = repr(value)
-    return text if len(text) <= limit else text[:limit] + "..."
+    return short(value, limit)
 
 
 def load_scenario(scenario: str | Path | Scenario = "surveillance", level: int = 1, **overrides) -> Scenario:

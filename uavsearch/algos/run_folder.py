@@ -4,7 +4,6 @@ without training anything. Below the teams (a team may play a trained actor), ev
 
 from __future__ import annotations
 
-import pickle
 from pathlib import Path
 
 from uavsearch.algos import ALGOS, saved_class
@@ -41,7 +40,7 @@ def read_policy_state(path: Path, device: str = "cpu") -> dict:
         state = torch.load(io.BytesIO(raw), map_location=device, weights_only=True)
     except KeyError:
         raise ConfigError(f"{path}: no {POLICY_FILE} in it (SB3 saves the policy's weights there)") from None
-    except (OSError, EOFError, RuntimeError, ValueError, zipfile.BadZipFile, pickle.UnpicklingError) as err:
+    except Exception as err:  # noqa: BLE001 (a cut or changed file: RuntimeError, IndexError, UnpicklingError ...)
         raise ConfigError(f"{path}: its {POLICY_FILE} does not load as tensors alone ({type(err).__name__}: "
                           f"{' '.join(str(err).split())[:300]})") from None
     if not isinstance(state, dict) or not all(isinstance(v, torch.Tensor) for v in state.values()):
@@ -55,15 +54,13 @@ def load_model(algo_cls, path: Path, device: str = "cpu"):
     Unsafe on a file from elsewhere: SB3's load unpickles the zip's ``data`` (and so runs any code put there). For
     one's own runs only (``train.py --resume``, ``evaluate.py --trust-model``); :func:`read_policy_state` reads the
     weights alone."""
-    import zipfile
-
     check_model_file(path)
     algo_cls = saved_class(algo_cls, path)  # the class of the model's own action mode (SAC -> DiscreteSAC ...)
     try:
         return algo_cls.load(path, device=device)
-    except (KeyError, ValueError, OSError, EOFError, RuntimeError, zipfile.BadZipFile, pickle.UnpicklingError) as err:
+    except Exception as err:  # noqa: BLE001 (a cut or changed file: any error of the unpickling is the file's)
         raise ConfigError(f"{path}: does not load as a {algo_cls.__name__} model ({type(err).__name__}: "
-                          f"{' '.join(str(err).split())})") from None
+                          f"{' '.join(str(err).split())[:300]})") from None
 
 
 def run_algorithm(run_dir: Path) -> tuple[str, int]:
@@ -80,7 +77,24 @@ def run_algorithm(run_dir: Path) -> tuple[str, int]:
 
 def run_config(run_dir: Path) -> dict:
     """A run folder's ``config.yml`` (ConfigError naming the file when it is missing, broken or not a mapping)."""
-    return read_yaml(Path(run_dir) / "config.yml", "a run's config: the mapping train.py writes")
+    return read_run_config(Path(run_dir) / "config.yml")
+
+
+LAST_KEY = "device"  # the key train.py writes last into a run's config.yml (uavsearch.training.experiment)
+
+
+def read_run_config(path: Path) -> dict:
+    """The mapping in the run config ``path``; ConfigError naming it when it is missing, broken or not a mapping, or
+    cut short: one that train.py wrote (it has a ``command``) ends in a newline after its last key, ``device``. A file
+    cut at a line's end is valid YAML, and its missing fields would silently take their defaults."""
+    data = read_yaml(path, "a run's config: the mapping train.py writes")
+    if "command" in data:
+        raw = Path(path).read_bytes()
+        if not raw.endswith(b"\n") or LAST_KEY not in data:
+            lines = raw.count(b"\n") + (not raw.endswith(b"\n"))
+            raise ConfigError(f"{path}: cut short: it ends at line {lines} without {LAST_KEY!r}, the key train.py "
+                              "writes last; allowed: a run's config.yml whole, as train.py writes it")
+    return data
 
 
 def _run_scenario(run_dir: Path) -> dict:

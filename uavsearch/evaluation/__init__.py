@@ -13,7 +13,8 @@ _PLAY = ["Episode", "TrainedTeam", "action_mode_of", "evaluate", "evaluation_sce
          "observation_overrides", "recipe_of", "row_names", "run_algorithm", "run_config", "run_episode",
          "scenario_for_run", "trained_scenario"]
 _TABLE = ["COLUMNS", "EPISODE_COLUMNS", "REFERENCE_COLUMNS", "SEED_COLUMNS", "compare_to_reference", "format_summary",
-          "outcome_matrix", "paired_difference", "seed_rows", "summarize", "write_episodes", "write_table"]
+          "episodes_file", "outcome_matrix", "paired_difference", "seed_rows", "summarize", "table_files",
+          "write_episodes", "write_table"]
 _WHERE = dict.fromkeys(_PLAY, "play") | dict.fromkeys(_TABLE, "table")
 __all__ = _PLAY + _TABLE
 

@@ -33,6 +33,7 @@ Columns of ``table.csv`` / ``table.md`` (:data:`COLUMNS`):
 from __future__ import annotations
 
 import csv
+import io
 import math
 from pathlib import Path
 
@@ -174,24 +175,34 @@ def _fmt(v, column: str = "") -> str:
     return str(v)
 
 
-def write_table(rows: list[dict], out_dir: str | Path, columns: list[str] = COLUMNS,
-                stem: str = "table") -> tuple[Path, Path]:
-    """Write ``<stem>.csv`` and ``<stem>.md`` (``columns`` of ``rows``) into ``out_dir``; returns their paths."""
+def table_files(rows: list[dict], out_dir: str | Path, columns: list[str] = COLUMNS,
+                stem: str = "table") -> dict[Path, str]:
+    """``<stem>.csv`` and ``<stem>.md`` (``columns`` of ``rows``) in ``out_dir``: {path: text}, written by
+    :func:`write_table` (or with the other outputs of a call, all at once)."""
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    csv_path, md_path = out / f"{stem}.csv", out / f"{stem}.md"
     cells = [[_fmt(r[k], k) for k in columns] for r in rows]
-    with open(csv_path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(columns)
-        w.writerows(cells)
+    text = io.StringIO(newline="")
+    w = csv.writer(text)
+    w.writerow(columns)
+    w.writerows(cells)
     if columns is COLUMNS:  # the team table: readable, intervals as [low, high] (the CSV keeps every column)
         header, cells = _readable(rows)
     else:
         header = columns
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(c) + " |" for c in cells]
-    md_path.write_text("\n".join(lines) + "\n")
+    return {out / f"{stem}.csv": text.getvalue(), out / f"{stem}.md": "\n".join(lines) + "\n"}
+
+
+def write_table(rows: list[dict], out_dir: str | Path, columns: list[str] = COLUMNS,
+                stem: str = "table") -> tuple[Path, Path]:
+    """Write ``<stem>.csv`` and ``<stem>.md`` (``columns`` of ``rows``) into ``out_dir``, both or neither (a full disk
+    leaves the old ones); returns their paths."""
+    from uavsearch.training.checkpoints import atomic_write_files
+
+    files = table_files(rows, out_dir, columns, stem)
+    atomic_write_files(files)
+    csv_path, md_path = files
     return csv_path, md_path
 
 
@@ -199,22 +210,31 @@ EPISODE_COLUMNS = ["algorithm", "run", "seed", "episode_seed", "success", "detec
                    "completion_min", "first_detection_min", "team_return", "steps"]
 
 
+def episodes_file(episodes: dict[str, dict], out_dir: str | Path) -> dict[Path, str]:
+    """``episodes.csv`` in ``out_dir``: {path: text} (:func:`write_episodes`)."""
+    text = io.StringIO(newline="")
+    w = csv.writer(text)
+    w.writerow(EPISODE_COLUMNS)
+    for name, per_seed in episodes.items():
+        for key, eps in per_seed.items():
+            seed, run = key if isinstance(key, tuple) else ("", "")
+            for e in eps:
+                w.writerow([name, run, seed, e.seed, int(e.success), int(e.detected), int(e.localized),
+                            int(e.neutralized), _fmt(e.completion_min), _fmt(e.first_detection_min),
+                            _fmt(float(e.team_return)), e.steps])
+    return {Path(out_dir) / "episodes.csv": text.getvalue()}
+
+
 def write_episodes(episodes: dict[str, dict], out_dir: str | Path) -> Path:
-    """Write ``episodes.csv``: one line per row, training seed and episode (:data:`EPISODE_COLUMNS`; ``seed`` and
-    ``run`` are empty for a non-learned team), so that rows of different calls on the same episode seeds can be
-    paired afterwards. ``episodes``: row name -> {seed key: episodes}, the seed key ``(seed, run)`` for a trained run."""
-    path = Path(out_dir) / "episodes.csv"
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(EPISODE_COLUMNS)
-        for name, per_seed in episodes.items():
-            for key, eps in per_seed.items():
-                seed, run = key if isinstance(key, tuple) else ("", "")
-                for e in eps:
-                    w.writerow([name, run, seed, e.seed, int(e.success), int(e.detected), int(e.localized),
-                                int(e.neutralized), _fmt(e.completion_min), _fmt(e.first_detection_min),
-                                _fmt(float(e.team_return)), e.steps])
-    return path
+    """Write ``episodes.csv`` (atomically): one line per row, training seed and episode (:data:`EPISODE_COLUMNS`;
+    ``seed`` and ``run`` are empty for a non-learned team), so that rows of different calls on the same episode seeds
+    can be paired afterwards. ``episodes``: row name -> {seed key: episodes}, the seed key ``(seed, run)`` for a
+    trained run."""
+    from uavsearch.training.checkpoints import atomic_write_files
+
+    files = episodes_file(episodes, out_dir)
+    atomic_write_files(files)
+    return next(iter(files))
 
 
 def _readable(rows: list[dict]) -> tuple[list[str], list[list[str]]]:

@@ -5,15 +5,16 @@ wrapped in SB3's ``VecNormalize``, its running statistics (``.pkl``), followed b
 written last that names those files with their sizes in bytes, the agent-steps and the team episodes done. Every file
 is written to a temporary file in the same folder, flushed to disk and renamed over its name (``os.replace``), so a
 killed process leaves either the old file or the new one, never a truncated one; at worst a ``.*.tmp`` file, which the
-next resume removes. A checkpoint is *complete* when its manifest parses and every file it names exists with the size
-it records. The layout, in a run folder:
+next resume removes. A checkpoint's files (its manifest too) are all on disk under temporary names before the first is
+renamed, so a full disk leaves every old file as it was. A checkpoint is *complete* when its manifest parses and every
+file it names exists with the size it records. The layout, in a run folder:
 
 - ``checkpoints/<prefix>_<N>_steps.zip``, ``<prefix>_replay_buffer_<N>_steps.pkl`` (SB3's ``CheckpointCallback``
   names), ``<prefix>_vecnormalize_<N>_steps.pkl``, then ``<prefix>_<N>_steps.json``; the prefix is ``rl_model`` every
   ``--save-freq`` agent-steps, ``interrupted`` on Ctrl-C;
 - ``replay_buffer.pkl``, ``vecnormalize.pkl``, ``model.zip``, then ``model.json``: the run's latest final save. Before
   they are rewritten ``model.json`` is made *pending* (it names no files), so a kill while saving them cannot pass an
-  old model off with a new buffer.
+  old model off with a new buffer; when they cannot be written (a full disk), the old ``model.json`` is put back.
 
 Only the newest complete checkpoint keeps its replay buffer (~136 MB at 100k transitions): once a new one is complete,
 the older buffers in the run folder are deleted. Older models and manifests stay (they are small); their checkpoint is
@@ -23,6 +24,7 @@ then incomplete, which is what it is: a model without the buffer it was trained 
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import json
 import os
@@ -73,15 +75,19 @@ def _fsync_dir(folder: Path) -> None:
         os.close(fd)
 
 
-def atomic_write(path: Path, write: Callable[[BinaryIO], None]) -> int:
-    """Write ``path`` through ``write(binary file)`` so that it appears whole or not at all; returns its size in bytes.
+NO_SPACE = (errno.ENOSPC, errno.EDQUOT)  # a full disk, or a full quota
 
-    The data goes to a hidden temporary file in the same folder (a rename is atomic within one file system), which is
-    fsynced, then renamed over ``path``; on an exception the temporary file is removed.
-    """
+
+def stage(path: Path, write: Callable[[BinaryIO], None]) -> Path:
+    """Write ``write(binary file)``'s data to a hidden temporary file beside ``path`` (fsynced) and return its name,
+    for :func:`commit` to rename over ``path``; on an exception the temporary file is removed. A full disk is an
+    OSError (``errno`` ENOSPC or EDQUOT) whose ``filename`` is ``path``."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=TMP_SUFFIX)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=TMP_SUFFIX)
+    except OSError as err:
+        raise _named(err, path) from None
     try:
         os.fchmod(fd, _FILE_MODE)  # mkstemp's 0600 otherwise: run folders stay readable as open() leaves them
         with os.fdopen(fd, "wb") as fh:
@@ -90,16 +96,75 @@ def atomic_write(path: Path, write: Callable[[BinaryIO], None]) -> int:
             if os.environ.get(PAUSE_ENV) == path.name:
                 time.sleep(float(os.environ.get("UAVSEARCH_TEST_PAUSE_S", "600")))
             os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:  # KeyboardInterrupt too: no stray temporary file from a clean exit
+    except BaseException as err:  # KeyboardInterrupt too: no stray temporary file from a clean exit
+        Path(tmp).unlink(missing_ok=True)
+        if isinstance(err, OSError):
+            raise _named(err, path) from None
+        raise
+    return Path(tmp)
+
+
+def _named(err: OSError, path: Path) -> OSError:
+    """``err`` with ``path`` as its file name when it is a full disk that names none (a write's ENOSPC)."""
+    if err.errno in NO_SPACE and not err.filename:
+        return OSError(err.errno, err.strerror or os.strerror(err.errno), str(path))
+    return err
+
+
+def commit(tmp: Path, path: Path) -> int:
+    """Rename ``tmp``, a file :func:`stage` wrote, over ``path`` (atomic within one file system); its size in bytes."""
+    os.replace(tmp, path)
+    _fsync_dir(Path(path).parent)
+    return Path(path).stat().st_size
+
+
+def atomic_write(path: Path, write: Callable[[BinaryIO], None]) -> int:
+    """Write ``path`` through ``write(binary file)`` so that it appears whole or not at all; returns its size in bytes.
+
+    The data goes to a hidden temporary file in the same folder (a rename is atomic within one file system), which is
+    fsynced, then renamed over ``path``; on an exception the temporary file is removed (:func:`stage`,
+    :func:`commit`).
+    """
+    tmp = stage(path, write)
+    try:
+        return commit(tmp, path)
+    except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-    _fsync_dir(path.parent)
-    return path.stat().st_size
 
 
 def atomic_write_text(path: Path, text: str) -> int:
     return atomic_write(path, lambda fh: fh.write(text.encode()))
+
+
+def atomic_write_files(files: dict[Path, str | bytes]) -> None:
+    """Write a set of files (path -> text or bytes) all or nothing as far as a full disk goes: every one is staged
+    first (:func:`stage`), and only when all are on disk are they renamed over their paths, so a full disk or an
+    error leaves every old file as it was. Ctrl-C and SIGTERM are held until the set is written, then delivered as
+    they would have been: the set is never half new, half old."""
+    import signal
+    import threading
+
+    held: list[int] = []
+    main = threading.current_thread() is threading.main_thread()  # where Python lets a handler be set
+    previous = {sig: signal.signal(sig, lambda signum, _: held.append(signum))
+                for sig in (signal.SIGINT, signal.SIGTERM)} if main else {}
+    staged: list[tuple[Path, Path]] = []
+    try:
+        for path, content in files.items():
+            data = content.encode() if isinstance(content, str) else content
+            staged.append((stage(path, lambda fh, data=data: fh.write(data)), Path(path)))
+        for tmp, path in staged:
+            os.replace(tmp, path)
+        for folder in {path.parent for _, path in staged}:
+            _fsync_dir(folder)
+    finally:
+        for tmp, _ in staged:
+            tmp.unlink(missing_ok=True)  # those not renamed (after an error)
+        for sig, handler in previous.items():
+            signal.signal(sig, signal.SIG_DFL if handler is None else handler)
+        for sig in dict.fromkeys(held):
+            signal.raise_signal(sig)  # to the handler it would have met: Ctrl-C's KeyboardInterrupt, say
 
 
 def remove_partial_files(run_dir: Path) -> list[Path]:
@@ -230,6 +295,12 @@ def checkpoint_to_resume(path: Path) -> tuple[Path, Checkpoint | None]:
     path = Path(path)
     if path.is_dir():
         ckpt = newest_complete(path)
+        if ckpt is None and (damaged := _damaged_files(path)):
+            # not a run killed before its first checkpoint: one whose files were cut or changed since (training it
+            # from the start would write over its model)
+            raise ConfigError(f"--resume {str(path)!r}: no complete checkpoint: {damaged[0]} (cut short or changed "
+                              "since it was written); allowed: a run whose checkpoint files are as train.py wrote "
+                              "them (put the file back from a copy), or a new run (--overwrite moves this one aside)")
         if ckpt is None and not (path / "config.yml").is_file():
             # train.py writes config.yml before it trains: without it the run's arguments are unknown
             hint = "; train.py was killed before it wrote config.yml: run its own command again, without --resume" \
@@ -250,6 +321,23 @@ def checkpoint_to_resume(path: Path) -> tuple[Path, Checkpoint | None]:
         return run_dir, ckpt
     buffer = _sb3_buffer_beside(path)
     return run_dir, Checkpoint(path, buffer, None, None, None, part=_legacy_part(run_dir))
+
+
+def _damaged_files(run_dir: Path) -> list[str]:
+    """The files that a run's manifests (``model.json``, ``checkpoints/*.json``) name and that exist with another size
+    than recorded, described ("FILE is N bytes, its manifest M says R"). A file that is missing is not damaged: only
+    the newest checkpoint keeps its replay buffer."""
+    out = []
+    run_dir = Path(run_dir)
+    for manifest in [run_dir / FINAL_MANIFEST, *sorted((run_dir / CHECKPOINTS).glob("*.json"))]:
+        try:
+            files = json.loads(manifest.read_text()).get("files") or {}
+            named = [(manifest.parent / e["name"], int(e["bytes"])) for e in files.values()]
+        except (OSError, ValueError, AttributeError, KeyError, TypeError):
+            continue
+        out += [f"{p} is {p.stat().st_size:,} bytes, {manifest.name} says {size:,}" for p, size in named
+                if p.is_file() and p.stat().st_size != size]
+    return out
 
 
 def _legacy_part(run_dir: Path) -> int:
@@ -282,14 +370,14 @@ RESUMED_ARGS = ("algo", "scenario", "level", "timesteps", "episodes", "seed", "h
 
 def saved_train_args(path: str | Path) -> dict:
     """The :data:`RESUMED_ARGS` of the run that ``--resume PATH`` names, from its ``config.yml`` (``{}`` without one)."""
-    from uavsearch.config import read_yaml
+    from uavsearch.algos.run_folder import read_run_config
 
     path = Path(path)
     config = (path if path.is_dir() else _run_dir_of(path)) / "config.yml"
     if not config.is_file():
         return {}
     try:
-        saved = read_yaml(config, "a run's config: the mapping train.py writes").get("args") or {}
+        saved = read_run_config(config).get("args") or {}
     except ConfigError as err:
         raise ConfigError(f"--resume {str(path)!r}: {err}") from None
     if not isinstance(saved, dict):
@@ -329,21 +417,64 @@ FINAL_NAMES = {"model": "model.zip", "replay_buffer": "replay_buffer.pkl", "vecn
 
 
 def _write_pair(manifest: Path, parts: dict[str, tuple[str, Callable[[BinaryIO], None]]], num_timesteps: int,
-                episodes: int, monitor: str | None, monitor_rows: int | None, part: int) -> Checkpoint:
+                episodes: int, monitor: str | None, monitor_rows: int | None, part: int,
+                pending: bool = False) -> Checkpoint:
     """Write ``parts`` (kind -> (file name, writer), in order) beside ``manifest``, then the manifest naming them;
-    then delete the run's older replay buffers."""
+    then delete the run's older replay buffers.
+
+    Every file is staged first (:func:`stage`) and renamed only once all are on disk, so a full disk (or any error)
+    while writing them replaces nothing. ``pending``: ``manifest`` (the final ``model.json``) is made pending while
+    they are written, and put back as it was when they fail before the first rename."""
     manifest = Path(manifest)
-    files = {kind: {"name": name, "bytes": atomic_write(manifest.parent / name, write)}
-             for kind, (name, write) in parts.items()}
-    data = {"version": MANIFEST_VERSION, "num_timesteps": int(num_timesteps), "episodes": int(episodes),
-            "files": files, "monitor": monitor, "monitor_rows": monitor_rows, "part": int(part)}
-    atomic_write_text(manifest, json.dumps(data, indent=1) + "\n")
+    folder = manifest.parent
+    kept = _keep_aside(manifest) if pending else None
+    staged: list[tuple[Path, Path]] = []  # (path, its staged file), the manifest last
+    renaming = False
+    try:
+        if pending:
+            _mark_pending(folder)
+        for name, write in parts.values():
+            staged.append((folder / name, stage(folder / name, write)))
+        files = {kind: {"name": name, "bytes": tmp.stat().st_size}
+                 for (kind, (name, _)), (_, tmp) in zip(parts.items(), staged)}
+        data = {"version": MANIFEST_VERSION, "num_timesteps": int(num_timesteps), "episodes": int(episodes),
+                "files": files, "monitor": monitor, "monitor_rows": monitor_rows, "part": int(part)}
+        text = json.dumps(data, indent=1) + "\n"
+        staged.append((manifest, stage(manifest, lambda fh: fh.write(text.encode()))))
+        renaming = True
+        for path, tmp in staged:
+            os.replace(tmp, path)
+        _fsync_dir(folder)
+    except BaseException:
+        if kept is not None and not renaming:
+            os.replace(kept, manifest)  # the old final pair is the run's again: nothing was overwritten
+        raise
+    finally:
+        for _, tmp in staged:
+            tmp.unlink(missing_ok=True)  # those not renamed
+        if kept is not None:
+            kept.unlink(missing_ok=True)
     ckpt = read_manifest(manifest)
     _delete_older_buffers(_run_dir_of(manifest), keep=ckpt.replay_buffer)
     return ckpt
 
 
-def save_pair(model, manifest: Path, names: dict[str, str], episodes: int, monitor=None, part: int = 0) -> Checkpoint:
+def _keep_aside(manifest: Path) -> Path | None:
+    """A hard link to ``manifest`` under a temporary name (None when there is none, or links are not supported):
+    the old manifest, to put back without writing a byte (a full disk) if its pair's replacement fails."""
+    if not manifest.is_file():
+        return None
+    aside = manifest.with_name(f".{manifest.name}.kept{TMP_SUFFIX}")
+    try:
+        aside.unlink(missing_ok=True)
+        os.link(manifest, aside)
+    except OSError:
+        return None
+    return aside
+
+
+def save_pair(model, manifest: Path, names: dict[str, str], episodes: int, monitor=None, part: int = 0,
+              pending: bool = False) -> Checkpoint:
     """Write a model with its replay buffer (and VecNormalize statistics) beside ``manifest``, then the manifest.
 
     :param manifest: the manifest's path, written last
@@ -351,6 +482,7 @@ def save_pair(model, manifest: Path, names: dict[str, str], episodes: int, monit
     :param episodes: team episodes of the run so far (all parts)
     :param monitor: the TeamMonitor of the part being trained (its log file and episodes), or None
     :param part: the part being trained (0: the run's first)
+    :param pending: the manifest is the final ``model.json``, pending while the files are replaced (:func:`_write_pair`)
     """
     parts = {}
     # the large buffer first: a kill then leaves at most a buffer without a model or a manifest
@@ -363,7 +495,7 @@ def save_pair(model, manifest: Path, names: dict[str, str], episodes: int, monit
     parts["model"] = (names["model"], model.save)
     log = getattr(getattr(monitor, "results_writer", None), "file_handler", None)
     return _write_pair(manifest, parts, model.num_timesteps, episodes, Path(log.name).name if log else None,
-                       int(monitor.episode_count) if monitor is not None else None, part)
+                       int(monitor.episode_count) if monitor is not None else None, part, pending)
 
 
 def _delete_older_buffers(run_dir: Path, keep: Path | None) -> None:
@@ -389,9 +521,9 @@ def _mark_pending(run_dir: Path) -> None:
 
 def save_final(model, run_dir: Path, episodes: int, monitor=None, part: int = 0) -> Checkpoint:
     """``replay_buffer.pkl`` (``vecnormalize.pkl``), ``model.zip``, then ``model.json``; pending while they are
-    being replaced. Checkpoint buffers are then deleted: the final pair is the newest."""
-    _mark_pending(run_dir)
-    return save_pair(model, Path(run_dir) / FINAL_MANIFEST, FINAL_NAMES, episodes, monitor, part)
+    being replaced (as it was if they could not be written). Checkpoint buffers are then deleted: the final pair is
+    the newest."""
+    return save_pair(model, Path(run_dir) / FINAL_MANIFEST, FINAL_NAMES, episodes, monitor, part, pending=True)
 
 
 def _copy_of(src: Path) -> Callable[[BinaryIO], None]:
@@ -408,9 +540,8 @@ def finish_from(ckpt: Checkpoint, run_dir: Path) -> Checkpoint:
     parts = {kind: (FINAL_NAMES[kind], _copy_of(src)) for kind, src in
              (("replay_buffer", ckpt.replay_buffer), ("vecnormalize", ckpt.vecnormalize), ("model", ckpt.model))
              if src is not None}
-    _mark_pending(run_dir)
     return _write_pair(Path(run_dir) / FINAL_MANIFEST, parts, ckpt.num_timesteps, ckpt.episodes,
-                       ckpt.monitor.name if ckpt.monitor else None, ckpt.monitor_rows, ckpt.part)
+                       ckpt.monitor.name if ckpt.monitor else None, ckpt.monitor_rows, ckpt.part, pending=True)
 
 
 def team_monitor(env):

@@ -15,6 +15,7 @@ The run folder (``<log_dir>/<algo>/<scenario>-<level>_s<seed>/``) holds:
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
@@ -101,8 +102,9 @@ class TrainPlan:
 def prepare(args: TrainArgs) -> TrainPlan:
     """Check everything a run needs before anything is written (ConfigError naming the argument, key or file):
     the algorithm, scenario, hparams and overrides, their combination, the device and the run to resume."""
+    from uavsearch.algos.run_folder import read_run_config
+    from uavsearch.config import _check_range, merge, parse_assignments
     from uavsearch.training import checkpoints
-    from uavsearch.config import _check_range, merge, parse_assignments, read_yaml
 
     algos = algorithms()
     if args.algo not in algos:
@@ -126,7 +128,7 @@ def prepare(args: TrainArgs) -> TrainPlan:
         checkpoints.check_model_file(resume.model)
     run_dir = Path(args.run_dir) if args.run_dir else resumed_dir
     config = resumed_dir / "config.yml"
-    recorded = read_yaml(config, "a run's config: the mapping train.py writes") if config.is_file() else {}
+    recorded = read_run_config(config) if config.is_file() else {}
     if run_dir.resolve() == resumed_dir.resolve():
         if args.overwrite:
             raise ConfigError(f"--overwrite with --resume {args.resume}: a resume continues the run in its own "
@@ -165,6 +167,7 @@ def _check_combination(algo: str, cfg, scenario) -> None:
     if (getattr(cfg, "advice_weight", 0) or any(per_agent)) and not cfg.policy.advice_gain:
         raise ConfigError("advice_weight > 0 needs the advised actor: set policy.advice_gain > 0 (and "
                           "env_kwargs.obs_advice=true); allowed without it: 0")
+    _check_memory(algo, cfg, scenario)
     distill_cfg = getattr(cfg, "distill", None)
     if distill_cfg is not None and distill_cfg.teacher == "none" and distill_cfg.keep > 0.0:
         raise ConfigError(f"distill.keep = {distill_cfg.keep} keeps a teacher's labels during PPO, but distill.teacher "
@@ -183,6 +186,53 @@ def _check_combination(algo: str, cfg, scenario) -> None:
             raise ConfigError(f"distill.teacher_kwargs: {err}") from None
 
 
+def physical_memory() -> int | None:
+    """This machine's memory in bytes (POSIX), or None where it cannot be read."""
+    import os
+
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def _check_memory(algo: str, cfg, scenario) -> None:
+    """ConfigError when the learner's buffer alone would not fit in this machine's memory: the replay buffer of
+    ``buffer_size`` transitions (off-policy), PPO's rollout of ``n_steps`` x rows. Estimated as SB3 stores them (float32
+    observations, twice in a replay buffer, actions, rewards and flags; ``state()`` beside them for a critic on it),
+    so that ``buffer_size=1000000000000`` is refused here rather than a MemoryError (or the OOM killer) later."""
+    import uavsearch
+    from uavsearch.algos import ON_POLICY
+
+    mem = physical_memory()
+    if mem is None:
+        return
+    env = uavsearch.parallel_env(scenario, scenario.level, getattr(cfg, "action_mode", "continuous"))
+    n_agents = len(env.possible_agents)
+    obs = 2 + max(env.observation_space(a).shape[0] for a in env.possible_agents)  # + the type flags (vec rows)
+    act = max(math.prod(env.action_space(a).shape) for a in env.possible_agents)
+    observes = getattr(cfg, "critic_observes", None)
+    state = 0
+    if observes in ("state", "privileged"):
+        space = env.privileged_state_space if observes == "privileged" else env.state_space
+        state = int(space.shape[0]) / n_agents  # one state a copy, its n_agents rows share it
+    if algo in ON_POLICY:
+        field, value = "n_steps", cfg.n_steps
+        count = cfg.n_steps * cfg.n_envs * n_agents  # the rollout's agent samples
+        per = 4 * (obs + act + 6 + state)  # observation, action, reward, start, value, log-prob, advantage, return
+        what = f"PPO's rollout of n_steps x n_envs x {n_agents} agents = {count:,} samples"
+    else:
+        field, value, count = "buffer_size", cfg.buffer_size, cfg.buffer_size
+        per = 4 * (2 * obs + act + 3 + 2 * state)  # observation and next, action, reward, done, timeout
+        what = f"the replay buffer of {count:,} transitions"
+    need = count * per
+    if need > mem:
+        most = mem // per // (1 if algo not in ON_POLICY else cfg.n_envs * n_agents)
+        raise ConfigError(f"{field} = {value:,}: {what} would take ~{need / 2**30:,.0f} GiB ({per:,.0f} bytes each), "
+                          f"more than this machine's {mem / 2**30:,.0f} GiB of memory; allowed: {field} at most "
+                          f"{most:,} here")
+
+
 def train(args: TrainArgs, argv: list[str] | None = None, callbacks=()) -> Path:
     """Train one run (:func:`prepare`, then :func:`run`); returns its folder."""
     return run(prepare(args), argv, callbacks)
@@ -194,12 +244,47 @@ def run(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
     a run since :func:`prepare` looked (``--overwrite``: it is moved aside first)."""
     from uavsearch.training import checkpoints
 
-    with checkpoints.run_lock(plan.run_dir):
-        if plan.resumed_dir is None or plan.run_dir.resolve() != plan.resumed_dir.resolve():
-            checkpoints.check_fresh(plan.run_dir, plan.args.overwrite)  # again, now that no one else can write
-            if plan.args.overwrite and (aside := checkpoints.move_aside(plan.run_dir)) is not None:
-                print(f"moved the run that was in {plan.run_dir} to {aside}", file=sys.stderr)
-        return _train(plan, argv, callbacks)
+    run_dir = Path(plan.run_dir)
+    made = [p for p in (run_dir, *run_dir.parents) if not p.exists()]  # the folders this call creates
+    monitors, config = set(run_dir.glob("*monitor.csv")), _stat(run_dir / "config.yml")
+    try:
+        with checkpoints.run_lock(run_dir):
+            if plan.resumed_dir is None or run_dir.resolve() != plan.resumed_dir.resolve():
+                checkpoints.check_fresh(run_dir, plan.args.overwrite)  # again, now that no one else can write
+                if plan.args.overwrite and (aside := checkpoints.move_aside(run_dir)) is not None:
+                    print(f"moved the run that was in {run_dir} to {aside}", file=sys.stderr)
+            try:
+                return _train(plan, argv, callbacks)
+            except BaseException:
+                if _stat(run_dir / "config.yml") == config:  # it failed before it began: leave no trace of it
+                    for log in set(run_dir.glob("*monitor.csv")) - monitors:
+                        if checkpoints.monitor_rows(log) == 0:
+                            log.unlink()
+                raise
+    except BaseException:
+        if made and _stat(run_dir / "config.yml") is None:  # a run folder this call made, and nothing in it
+            _remove_empty(made, run_dir / checkpoints.LOCK_NAME)
+        raise
+
+
+def _stat(path: Path) -> tuple | None:
+    """(size, modification time) of a file, None when there is none: whether a run wrote it since."""
+    try:
+        st = path.stat()
+    except OSError:
+        return None
+    return st.st_size, st.st_mtime_ns
+
+
+def _remove_empty(made: list[Path], lock: Path) -> None:
+    """Remove the folders in ``made`` (deepest first) that hold nothing but, in the run folder, its lock file."""
+    if lock.parent.is_dir() and [p.name for p in lock.parent.iterdir()] == [lock.name]:
+        lock.unlink(missing_ok=True)
+    for folder in made:
+        try:
+            folder.rmdir()  # only when empty
+        except OSError:
+            return
 
 
 def _train(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path:
@@ -240,11 +325,11 @@ def _train(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path
         if start >= total or (args.episodes and done >= args.episodes):
             # killed in its final save: the checkpoint that met the budget becomes model.zip
             finish = run_dir == resumed_dir and resume.manifest is not None and resume.model.name != "model.zip"
+            if finish:  # said once it is done (a full disk leaves the run as it was)
+                checkpoints.finish_from(resume, run_dir)
             print(f"{run_dir}: budget met ({start} of {total} agent-steps, {done} of {args.episodes or '-'} team "
                   f"episodes); nothing to train" + (f"; model.zip copied from {resume.model}" if finish else ""),
                   file=sys.stderr)
-            if finish:
-                checkpoints.finish_from(resume, run_dir)
             return run_dir
         print(f"resuming {run_dir} from {resume.model} ({start} agent-steps, {done} team episodes)", file=sys.stderr)
         part = resume.part + 1
@@ -263,10 +348,12 @@ def _train(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path
         if resume.vecnormalize is not None:
             from stable_baselines3.common.vec_env import VecNormalize
 
-            env = VecNormalize.load(str(resume.vecnormalize), env.venv)  # the run's running return scale
+            with _damaged_file(resume.vecnormalize, "VecNormalize statistics"):
+                env = VecNormalize.load(str(resume.vecnormalize), env.venv)  # the run's running return scale
         model.set_env(env)
         if resume.replay_buffer is not None:
-            model.load_replay_buffer(resume.replay_buffer)
+            with _damaged_file(resume.replay_buffer, "replay buffer"):
+                model.load_replay_buffer(resume.replay_buffer)
     if resume is None and getattr(cfg, "distill", None) is not None and cfg.distill.teacher != "none":
         from uavsearch.training.distill import distill, warm_value
 
@@ -341,6 +428,18 @@ def _train(plan: TrainPlan, argv: list[str] | None = None, callbacks=()) -> Path
     if eval_env is not None:
         eval_env.close()
     return run_dir
+
+
+@contextlib.contextmanager
+def _damaged_file(path: Path, what: str):
+    """A pickle of the run that does not load (cut, changed, another program's) as a ConfigError naming it; any
+    error of the unpickling is the file's, so all are caught."""
+    try:
+        yield
+    except Exception as err:  # noqa: BLE001 (UnpicklingError, EOFError, AttributeError, AssertionError ...)
+        raise ConfigError(f"--resume: {path}: the {what} does not load ({type(err).__name__}: "
+                          f"{' '.join(str(err).split())[:200]}): the file is damaged; allowed: the file as train.py "
+                          "wrote it (put it back from a copy), or a new run (--overwrite moves this one aside)") from None
 
 
 def state_in_infos(cfg) -> str | bool:

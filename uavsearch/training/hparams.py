@@ -17,11 +17,13 @@ from uavsearch.config import ConfigError, from_dict, merge, read_yaml
 
 HPARAMS_DIR = Path(__file__).resolve().parents[2] / "hparams"
 ACTIVATIONS = ("relu", "tanh", "elu")
+MAX_LAYER_WIDTH = 65_536  # units of one hidden layer
 
 
 @dataclass(frozen=True)
 class PolicyConfig:
-    net_arch: tuple[int, ...] = (256, 256)  # hidden layers of the actor and of each critic
+    # hidden layers of the actor and of each critic, each of 1 to MAX_LAYER_WIDTH units (torch refuses 0 or fewer)
+    net_arch: tuple[int, ...] = field(default=(256, 256), metadata={"range": (1, MAX_LAYER_WIDTH)})
     activation: Literal["relu", "tanh", "elu"] = "relu"
     # > 0: the actor's pre-squash mean is advice_gain x the observation's advice + the network (sac, madsac; needs
     # env_kwargs.obs_advice: true); see uavsearch.algos.advice
@@ -180,7 +182,8 @@ class PPOConfig:
     n_envs: int = field(default=8, metadata={"range": (1, 256)})  # game copies
     learning_rate: float = field(default=3e-4, metadata={"range": (0.0, 1.0), "open": (True, False)})
     n_steps: int = field(default=256, metadata={"range": (1, None)})  # vec steps per rollout (x rows = samples)
-    batch_size: int = field(default=512, metadata={"range": (1, None)})  # agent samples per minibatch
+    # agent samples per minibatch; SB3 normalizes the advantages over one, and one sample has no spread to divide by
+    batch_size: int = field(default=512, metadata={"range": (2, None)})
     n_epochs: int = field(default=5, metadata={"range": (1, None)})
     gamma: float = field(default=0.99, metadata={"range": (0.0, 1.0)})
     gae_lambda: float = field(default=0.95, metadata={"range": (0.0, 1.0)})

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import io
 import math
 import multiprocessing
 import os
@@ -528,6 +529,18 @@ def best_hparams(spec: StudySpec, trial) -> dict:
 
 
 def write_best(spec: StudySpec, study, path: Path) -> Path | None:
+    """``best.yml`` (atomically): the best trial's hparams file; None (nothing written) when no trial completed."""
+    from uavsearch.training.checkpoints import atomic_write_text
+
+    text = best_text(spec, study, path)
+    if text is None:
+        return None
+    atomic_write_text(path, text)
+    return path
+
+
+def best_text(spec: StudySpec, study, path: Path) -> str | None:
+    """The text of ``best.yml`` at ``path`` (its retrain command names it), or None when no trial completed."""
     trial = best_trial(study, spec.setup.objectives)
     if trial is None:
         return None
@@ -540,16 +553,23 @@ def write_best(spec: StudySpec, study, path: Path) -> Path | None:
             f"--hparams {path}" + (f" --episodes {tr.episodes}" if tr.episodes else "") + " --seed SEED",
             f"# study command: {spec.command}"]
     body = yaml.safe_dump(best_hparams(spec, trial), sort_keys=False, default_flow_style=None)
-    path.write_text("\n".join(head) + "\n" + body)
-    return path
+    return "\n".join(head) + "\n" + body
 
 
 def write_trials_csv(spec: StudySpec, study, path: Path) -> Path:
+    """``trials.csv`` (atomically): one row per trial."""
+    from uavsearch.training.checkpoints import atomic_write_text
+
+    atomic_write_text(path, trials_csv_text(spec, study))
+    return path
+
+
+def trials_csv_text(spec: StudySpec, study) -> str:
     trials = study.get_trials(deepcopy=False)
     params = list(dict.fromkeys(k for p in spec.setup.space.params for k in [p.path]))
     cols = ["number", "state", *spec.setup.objectives, "duration_s", "datetime_start", "retried_from", *params,
             *CSV_ATTRS, "evaluations"]
-    with open(path, "w", newline="") as fh:
+    with io.StringIO(newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=cols)
         w.writeheader()
         for t in trials:
@@ -563,11 +583,20 @@ def write_trials_csv(spec: StudySpec, study, path: Path) -> Path:
             row.update({k: t.params.get(k, "") for k in params})
             row.update({k: t.user_attrs.get(k, "") for k in CSV_ATTRS})
             w.writerow({k: ("" if v is None else v) for k, v in row.items()})
-    return path
+        return fh.getvalue()
 
 
 def write_plots(spec: StudySpec, study, out: Path) -> dict[str, str]:
-    """PNG plots with Optuna's matplotlib backend; returns {file: 'written' or why not}."""
+    """PNG plots with Optuna's matplotlib backend, each written atomically; returns {file: 'written' or why not}."""
+    from uavsearch.training.checkpoints import atomic_write_files
+
+    done, images = plot_images(spec, study)
+    atomic_write_files({Path(out) / name: data for name, data in images.items()})
+    return done
+
+
+def plot_images(spec: StudySpec, study) -> tuple[dict[str, str], dict[str, bytes]]:
+    """The PNG plots ({file: its bytes}) and what became of each ({file: 'written' or why not})."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -588,9 +617,9 @@ def write_plots(spec: StudySpec, study, out: Path) -> dict[str, str]:
              "parallel_coordinate.png": lambda: ovm.plot_parallel_coordinate(study, **target)}
     if len(objectives) == 2:
         plots["pareto_front.png"] = lambda: ovm.plot_pareto_front(study, target_names=list(objectives))
-    done = {}
+    done, images = {}, {}
     if best_trial(study, objectives) is None:
-        return {name: "skipped: no trial completed" for name in plots}
+        return {name: "skipped: no trial completed" for name in plots}, {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         warnings.simplefilter("ignore", UserWarning)
@@ -600,12 +629,13 @@ def write_plots(spec: StudySpec, study, out: Path) -> dict[str, str]:
                 fig = ax.figure if hasattr(ax, "figure") else ax.flat[0].figure
                 fig.set_size_inches(10, 6)
                 fig.tight_layout()
-                fig.savefig(out / name, dpi=100)
+                png = io.BytesIO()
+                fig.savefig(png, format="png", dpi=100)
                 plt.close(fig)
-                done[name] = "written"
+                images[name], done[name] = png.getvalue(), "written"
             except (ValueError, RuntimeError, ZeroDivisionError, IndexError) as err:
                 done[name] = f"skipped: {err}"
-    return done
+    return done, images
 
 
 def _short_names(study):
@@ -629,12 +659,21 @@ def _short_names(study):
 
 
 def write_outputs(spec: StudySpec, study) -> dict[str, str]:
-    """trials.csv, best.yml and the plots into the study folder; prints where they are."""
+    """trials.csv, best.yml and the plots into the study folder, all at once (a full disk leaves the old ones as they
+    were: OSError ENOSPC); prints where they are."""
+    from uavsearch.training.checkpoints import atomic_write_files
+
     out = Path(spec.study_dir)
-    written = {"trials.csv": str(write_trials_csv(spec, study, out / "trials.csv"))}
-    best = write_best(spec, study, out / "best.yml")
-    written["best.yml"] = str(best) if best else "skipped: no trial completed"
-    written.update(write_plots(spec, study, out))
+    files: dict[Path, str | bytes] = {out / "trials.csv": trials_csv_text(spec, study)}
+    written = {"trials.csv": str(out / "trials.csv")}
+    best = best_text(spec, study, out / "best.yml")
+    if best is not None:
+        files[out / "best.yml"] = best
+    written["best.yml"] = str(out / "best.yml") if best is not None else "skipped: no trial completed"
+    done, images = plot_images(spec, study)
+    files.update({out / name: data for name, data in images.items()})
+    written.update(done)
+    atomic_write_files(files)
     from optuna.trial import TrialState
 
     counts = {s.name: len(study.get_trials(deepcopy=False, states=(s,))) for s in TrialState}
