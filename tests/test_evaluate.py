@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from conftest import exit_status
 
 import uavsearch
@@ -274,16 +275,25 @@ def test_runs_share_a_row_only_when_they_are_seeds_of_one_recipe(tmp_path):
         evaluation.row_names([("x", a), ("x", b)])
 
 
-def test_evaluate_gives_each_shipped_model_its_own_row(tmp_path):
+def test_evaluate_gives_each_shipped_model_its_own_row(tmp_path, capsys):
     """`--runs models/*/`: one row per shipped model (they are all MAPPO, of different recipes), each named after
     its folder; the check runs before any episode is played, so an error would cost nothing."""
     out = tmp_path / "out"
     models = sorted(str(p) for p in (ROOT / "models").iterdir() if (p / "model.zip").is_file())
-    rc = evaluate_main(["--baselines", "", "--runs", *models[:2], "--episodes", "2", "--seed", "10000", "--out",
-                        str(out), "--no-progress", "--scenario", "surveillance"])
+    surveillance = [m for m in models if "interception" not in m and "countermeasures" not in m]
+    assert len(surveillance) >= 2 and {"madsac", "mappo"} <= {yaml.safe_load(open(Path(m) / "config.yml"))["algo"]
+                                                                 for m in surveillance}
+    rc = evaluate_main(["--baselines", "", "--runs", *surveillance, "--episodes", "2", "--seed", "10000", "--out",
+                        str(out), "--no-progress"])
     assert rc == 0
     rows = list(csv.DictReader(open(out / "table.csv")))
-    assert [r["algorithm"] for r in rows] == [Path(m).name for m in models[:2]]
+    assert [r["algorithm"] for r in rows] == [Path(m).name for m in surveillance]
+    # models of several games (the per-mode students): one scenario for all, said
+    rc = evaluate_main(["--runs", *models, "--reference", "greedy", "--episodes", "1", "--seed", "10000", "--out",
+                        str(tmp_path / "all"), "--no-progress"])
+    assert rc == 0 and "playing them all on surveillance level 1" in capsys.readouterr().err
+    rows = list(csv.DictReader(open(tmp_path / "all" / "table.csv")))
+    assert [r["algorithm"] for r in rows] == ["rule", "greedy", "random", *[Path(m).name for m in models]]
     assert all(r["seeds"] == "1" for r in rows)
 
 

@@ -315,7 +315,13 @@ def prepare_evaluate(argv: list[str]) -> Job | int:
             evaluation.run_algorithm(run)
         run_rows = evaluation.row_names(runs)
         if args.scenario is None and runs:  # by default the game the runs trained on (the baselines play it too)
-            sc = evaluation.evaluation_scenario([run for _, run in runs], args.level)
+            try:
+                sc = evaluation.evaluation_scenario([run for _, run in runs], args.level)
+            except ConfigError as err:  # runs of several games: one scenario for all, said (--scenario to choose)
+                if "trained on different games" not in str(err):
+                    raise
+                sc = load_scenario("surveillance", args.level or 1)
+                print(f"evaluate.py: {err}; playing them all on {sc.name} level {sc.level}", file=sys.stderr)
         else:
             sc = load_scenario(args.scenario or "surveillance", args.level or 1)
     except (ConfigError, OSError) as err:  # OSError: a path the system refuses, a folder that cannot be listed

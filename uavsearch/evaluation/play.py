@@ -253,10 +253,10 @@ def row_names(runs: list[tuple[str | None, Path]]) -> list[str]:
 
     Runs share a row only when they are seeds of one recipe (:func:`recipe_of`), so that a row is one team trained
     several times, never several teams averaged. A ``LABEL=`` names its runs' row, and its runs must be seeds of one
-    recipe (ConfigError naming the keys that differ otherwise). Unlabelled runs are grouped by recipe: an algorithm
-    with one recipe in the call takes the algorithm's name (``mappo``); where an algorithm has several, each group is
-    named after its folder (``models/mappo-plan4-advised`` -> ``mappo-plan4-advised``; seeds ``..._s0``, ``_s1`` ->
-    the name without ``_s<seed>``), made unique with its parent folders where two would read the same."""
+    recipe (ConfigError naming the keys that differ otherwise). Unlabelled runs are grouped by recipe: when they are
+    all of one recipe, their row takes the algorithm's name (``madsac``); otherwise each group is named after its
+    folder (``models/mappo-plan4-advised`` -> ``mappo-plan4-advised``; seeds ``..._s0``, ``_s1`` -> the name without
+    ``_s<seed>``), made unique with its parent folders where two would read the same."""
     recipes = [recipe_of(run) for _, run in runs]
     labelled: dict[str, int] = {}
     for k, (label, run) in enumerate(runs):
@@ -271,15 +271,12 @@ def row_names(runs: list[tuple[str | None, Path]]) -> list[str]:
     for k, (label, _) in enumerate(runs):
         if label is None:
             groups.setdefault(repr(sorted(recipes[k].items(), key=str)), []).append(k)
-    by_algo: dict[str, list[list[int]]] = {}
-    for members in groups.values():
-        by_algo.setdefault(str(recipes[members[0]].get("algo")), []).append(members)
     names: list[str | None] = [label for label, _ in runs]
-    for algo, recipe_groups in by_algo.items():
-        if len(recipe_groups) == 1:
-            for k in recipe_groups[0]:
-                names[k] = algo
-            continue
+    recipe_groups = list(groups.values())
+    if len(recipe_groups) == 1:  # one recipe in the call: its algorithm names it
+        for k in recipe_groups[0]:
+            names[k] = str(recipes[k].get("algo"))
+    else:
         folder_names = {id(g): _seedless_name([runs[k][1] for k in g]) for g in recipe_groups}
         for g in recipe_groups:
             name = folder_names[id(g)]
