@@ -1,6 +1,6 @@
 """uavsearch: multi-agent reinforcement learning on a maritime search-and-neutralize game.
 
-``parallel_env(...)`` is the PettingZoo ParallelEnv, ``env(...)`` its AEC form; ``gymnasium.make("uavsearch/Surveillance-v0")``
+``parallel_env(...)`` is the PettingZoo ParallelEnv, ``env(...)`` its AEC form; ``gymnasium.make("uavsearch:uavsearch/Surveillance-v0")``
 (and ``Interception-v0``, ``Countermeasures-v0``) gives a centralized single-agent view.
 """
 

@@ -2,7 +2,7 @@
 
 Registered as ``uavsearch/Surveillance-v0``, ``uavsearch/Interception-v0`` and ``uavsearch/Countermeasures-v0``::
 
-    env = gymnasium.make("uavsearch/Surveillance-v0", level=2, action_mode="discrete")
+    env = gymnasium.make("uavsearch:uavsearch/Surveillance-v0", level=2, action_mode="discrete")
 """
 
 from __future__ import annotations
