@@ -281,3 +281,36 @@ def test_quick_end_to_end(tmp_path, capsys):
     assert (run / "model.zip").is_file() and "3,000/3,000" in (run / "train.log").read_text()
     assert rp.main(args[:-1] + ["--no-progress", "--dry-run"]) == 0
     assert "1 runs: 1 done" in capsys.readouterr().out
+
+
+def test_a_full_disk_leaves_a_pieces_old_tables(tmp_path, monkeypatch):
+    """The outputs of a piece are written all at once: a full disk on one of them leaves every old one as it was."""
+    import errno
+
+    from uavsearch.training import checkpoints
+
+    c = rp.Choice(rp.QUICK)
+    for name in ("table8", "table8-confirmation"):
+        (tmp_path / "evals" / name).mkdir(parents=True)
+        for stem in ("table", "seeds"):
+            for ext in ("md", "csv"):
+                (tmp_path / "evals" / name / f"{stem}.{ext}").write_text(f"new {name} {stem}.{ext}\n")
+    old = {p: p.write_text(f"old {p.name}\n") and p.read_text()
+           for p in (tmp_path / "table8.md", tmp_path / "table8-confirmation_seeds.csv")}
+    real, calls = checkpoints.stage, []
+
+    def stage(path, write):
+        calls.append(path)
+        if len(calls) == 5:  # a few files in: the disk fills up
+            raise OSError(errno.ENOSPC, "No space left on device", str(path))
+        return real(path, write)
+
+    monkeypatch.setattr(checkpoints, "stage", stage)
+    with pytest.raises(OSError) as err:
+        rp.report_table8(tmp_path, c, {})
+    assert {p: p.read_text() for p in old} == old  # nothing overwritten, the first staged files included
+    assert not [p for p in tmp_path.glob(".*") if p.is_file()]  # no temporary file left
+    assert "nothing was overwritten" in rp.cli.no_space(err.value, tmp_path)
+    monkeypatch.setattr(checkpoints, "stage", real)
+    written = rp.report_table8(tmp_path, c, {})
+    assert (tmp_path / "table8.md").read_text().startswith("# Table 8") and len(written) == 8

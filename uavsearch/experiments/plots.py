@@ -107,9 +107,15 @@ def _figure(width: float, height: float):
 
 
 def _save(fig, path: str | Path) -> Path:
+    """Write ``fig`` as a PNG at ``path`` whole or not at all (a full disk leaves the old picture)."""
+    import io
+
+    from uavsearch.training.checkpoints import atomic_write
+
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, format="png")
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    atomic_write(path, lambda fh: fh.write(buf.getvalue()))
     return path
 
 

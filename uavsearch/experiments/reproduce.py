@@ -23,8 +23,8 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import math
-import shutil
 import sys
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -253,15 +253,32 @@ def _eval_dir(out: Path, name: str) -> Path:
     return out / "evals" / name
 
 
-def _copy_table(out: Path, name: str, stem: str) -> list[Path]:
-    """``evals/NAME/{table,seeds}.{md,csv}`` -> ``OUT/STEM{,_seeds}.{md,csv}``."""
-    written = []
+def _write(files: dict[Path, str | bytes]) -> list[Path]:
+    """Write a piece's outputs all at once (:func:`uavsearch.training.checkpoints.atomic_write_files`): a full disk
+    or Ctrl-C leaves every old file as it was, never a partial set."""
+    from uavsearch.training.checkpoints import atomic_write_files
+
+    atomic_write_files(files)
+    return list(files)
+
+
+def _csv_text(header: list, rows: list) -> str:
+    fh = io.StringIO(newline="")
+    w = csv.writer(fh)
+    w.writerow(header)
+    w.writerows(rows)
+    return fh.getvalue()
+
+
+def _table_files(out: Path, name: str, stem: str) -> dict[Path, bytes]:
+    """``evals/NAME/{table,seeds}.{md,csv}`` -> ``OUT/STEM{,_seeds}.{md,csv}``: the files to write, by path."""
+    files = {}
     for src_stem, dst_stem in (("table", stem), ("seeds", f"{stem}_seeds")):
         for ext in ("md", "csv"):
             src = _eval_dir(out, name) / f"{src_stem}.{ext}"
             if src.is_file():
-                written.append(Path(shutil.copyfile(src, out / f"{dst_stem}.{ext}")))
-    return written
+                files[out / f"{dst_stem}.{ext}"] = src.read_bytes()
+    return files
 
 
 def _commands(specs) -> str:
@@ -279,17 +296,18 @@ def _commands(specs) -> str:
 
 
 def report_table8(out: Path, c: Choice, folders: dict) -> list[Path]:
-    written = _copy_table(out, "table8", "table8") + _copy_table(out, "table8-confirmation", "table8-confirmation")
     plan = table8_plan(c)
+    files = {}
     for stem, first, n in (("table8", 0, c.budget.eval_episodes),
                            ("table8-confirmation", BLOCKS["confirmation"].start, c.budget.confirm_episodes)):
+        files |= _table_files(out, stem, stem)
         md = out / f"{stem}.md"
-        if md.is_file():
+        if md in files:
             block = "" if first == 0 else ", the confirmation block"
-            md.write_text(f"# Table 8 on surveillance level 1 ({n} evaluation episodes per team and seed, seeds "
-                          f"{first}..{first + n - 1}{block}; each row against greedy on the same episodes)\n\n"
-                          + md.read_text() + "\nRuns:\n\n" + _commands(plan.runs) + "\n")
-    return written
+            files[md] = (f"# Table 8 on surveillance level 1 ({n} evaluation episodes per team and seed, seeds "
+                         f"{first}..{first + n - 1}{block}; each row against greedy on the same episodes)\n\n"
+                         + files[md].decode() + "\nRuns:\n\n" + _commands(plan.runs) + "\n")
+    return _write(files)
 
 
 def report_figures(out: Path, c: Choice, folders: dict) -> list[Path]:
@@ -313,11 +331,11 @@ def report_figures(out: Path, c: Choice, folders: dict) -> list[Path]:
     if table.is_file():
         written.append(plots.table_bars(plots.read_table(table), out / "table8_bars.png"))
     written.append(episode_figure(out / "episode_teams.png", {lab: fs[0] for lab, fs in by_label.items()}))
-    (out / "figures.md").write_text(
+    _write({out / "figures.md":
         "# Figures\n\n" + "\n".join(f"- `{p.name}`" for p in written if p.suffix == ".png") + "\n\n"
         f"Training curves: rolling mean over {window} team episodes, band = range over seeds. Convergence episode: "
         f"the first episode from which the seed-mean curve stays within {100 * plots.CONVERGENCE_TOL:g}% of its final "
-        "value (uavsearch.experiments.plots.convergence_episode).\n\n" + "\n".join(notes) + "\n")
+        "value (uavsearch.experiments.plots.convergence_episode).\n\n" + "\n".join(notes) + "\n"})
     return written + [out / "figures.md"]
 
 
@@ -359,10 +377,7 @@ def report_escalation(out: Path, c: Choice, folders: dict) -> list[Path]:
     columns = ["team", "mode", "level", "seeds", "episodes", "detection_rate", "detection_rate_ci95_low",
                "detection_rate_ci95_high", "ci95_method", "completion_min_mean", "diff_vs_reference", "diff_ci95_low",
                "diff_ci95_high", "mcnemar_p"]
-    with open(out / "escalation.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(columns)
-        w.writerows([[r.get(k, "") for k in columns] for r in rows])
+    table_csv = _csv_text(columns, [[r.get(k, "") for k in columns] for r in rows])
     names = list(dict.fromkeys(f"{m}-{lv}" for m in MODES for lv in LEVELS))
     title = (f"# Escalation: success (%) [95%] per (mode, level); learners trained on level 1 of each mode; "
              f"{c.budget.eval_episodes} episodes per cell")
@@ -376,7 +391,7 @@ def report_escalation(out: Path, c: Choice, folders: dict) -> list[Path]:
                              f"{100 * r['detection_rate_ci95_high']:.0f}]")
         lines.append(f"| {team} | " + " | ".join(cell_text) + " |")
     lines += ["", "Runs:", "", _commands(escalation_plan(c).runs)]
-    (out / "escalation.md").write_text("\n".join(lines) + "\n")
+    _write({out / "escalation.csv": table_csv, out / "escalation.md": "\n".join(lines) + "\n"})
     return [out / "escalation.csv", out / "escalation.md", plots.escalation_heatmap(cells, out / "escalation.png")]
 
 
@@ -392,11 +407,8 @@ def report_ablations(out: Path, c: Choice, folders: dict) -> list[Path]:
     columns = ["ablation", "change", "seeds", "episodes", "detection_rate", "detection_rate_ci95_low",
                "detection_rate_ci95_high", "completion_min_mean", "diff_vs_reference", "diff_ci95_low",
                "diff_ci95_high", "mcnemar_p"]
-    with open(out / "ablations.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(columns)
-        for r in rows:
-            w.writerow([r["algorithm"], titles.get(r["algorithm"], ("", ""))[1]] + [r[k] for k in columns[2:]])
+    table_csv = _csv_text(columns, [[r["algorithm"], titles.get(r["algorithm"], ("", ""))[1]] + [r[k] for k in columns[2:]]
+                                    for r in rows])
     title = (f"# Ablations: MADSAC on surveillance level 1, {len(c.budget.seeds)} seeds, {c.budget.eval_episodes} "
              "episodes each; each row against the full method on the same episodes")
     lines = [title, "", "| ablation | success [95%] | completion (min) | vs full [95%] | McNemar p | change |",
@@ -409,8 +421,8 @@ def report_ablations(out: Path, c: Choice, folders: dict) -> list[Path]:
         lines.append(f"| {title} | {100 * r['detection_rate']:.1f}% [{100 * r['detection_rate_ci95_low']:.1f}, "
                      f"{100 * r['detection_rate_ci95_high']:.1f}] | {r['completion_min_mean']:.1f} | {diff} | {p} | "
                      f"`{change}` |")
-    (out / "ablations.md").write_text("\n".join(lines) + "\n")
-    return [out / "ablations.csv", out / "ablations.md"] + _copy_table(out, "ablations", "ablations_eval")
+    files = {out / "ablations.csv": table_csv, out / "ablations.md": "\n".join(lines) + "\n"}
+    return _write(files | _table_files(out, "ablations", "ablations_eval"))
 
 
 REPORTS = {"table8": report_table8, "figures": report_figures, "escalation": report_escalation,
@@ -486,17 +498,22 @@ def main(argv: list[str] | None = None) -> int:
         runs, evals = execute(plan, runs_dir, out, args.workers, reuse, progress=not args.no_progress)
     except ConfigError as err:
         return cli.fail("python -m uavsearch.reproduce", err)
-    write_timings(runs + evals, out / f"timings-{args.piece}.csv")
     failed = [o for o in runs + evals if o.returncode != 0]
     for o in failed:
         print(f"reproduce: {o.name} ({o.folder}): {o.status}: {o.note}", file=sys.stderr)
     written = []
     pieces = [p for p in PIECES if p != "all"] if args.piece == "all" else [args.piece]
     ok_evals = {o.spec.name for o in evals if o.returncode == 0}
-    for p in pieces:
-        needed = {ev.name for ev in PLANS[p](c).evals}
-        if needed <= ok_evals:
-            written += REPORTS[p](out, c, {o.spec: o.folder for o in runs})
+    try:  # every output is written whole or not at all: a full disk leaves the old ones, said in one line
+        write_timings(runs + evals, out / f"timings-{args.piece}.csv")
+        for p in pieces:
+            needed = {ev.name for ev in PLANS[p](c).evals}
+            if needed <= ok_evals:
+                written += REPORTS[p](out, c, {o.spec: o.folder for o in runs})
+    except OSError as err:
+        if (message := cli.no_space(err, out, "free some space and run it again: finished runs are kept")) is None:
+            raise
+        return cli.fail("python -m uavsearch.reproduce", message)
     written = list(dict.fromkeys(written))  # all: table8 and figures both write Table 8
     seconds = sum(o.seconds for o in runs + evals)
     print(f"{len(runs)} runs ({sum(o.status in ('train', 'resume') for o in runs)} trained or resumed), "

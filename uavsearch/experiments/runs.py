@@ -400,14 +400,17 @@ def execute(plan: Plan, runs_dir: str | Path, out: str | Path, workers: int = 1,
 def write_timings(outcomes: Sequence[Outcome], path: Path) -> Path:
     """One CSV row per run or evaluation: name, status before, exit code, seconds, agent-steps, folder."""
     import csv
+    import io
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["name", "status", "returncode", "seconds", "timesteps", "folder"])
-        for o in outcomes:
-            w.writerow([o.name, o.status, o.returncode, f"{o.seconds:.1f}", "" if o.timesteps is None else o.timesteps,
-                        o.folder])
+    from uavsearch.training.checkpoints import atomic_write_text
+
+    fh = io.StringIO(newline="")
+    w = csv.writer(fh)
+    w.writerow(["name", "status", "returncode", "seconds", "timesteps", "folder"])
+    for o in outcomes:
+        w.writerow([o.name, o.status, o.returncode, f"{o.seconds:.1f}", "" if o.timesteps is None else o.timesteps,
+                    o.folder])
+    atomic_write_text(path, fh.getvalue())  # whole or not at all: a full disk leaves the old file
     return path
 
 
