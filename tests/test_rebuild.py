@@ -26,6 +26,7 @@ pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = sorted(p.parent for p in (ROOT / "models").glob("*/model.zip"))
+STUDENT = ROOT / "models" / "mappo-plan4-advised"  # a shipped PPO model (the tests below rely on its kind)
 
 
 class Touch:
@@ -113,7 +114,7 @@ def test_a_malicious_model_runs_no_code_unless_trusted(tmp_path, capsys):
     model's) and no file appears, and so for a rollout team's base; with --trust-model, SB3's full load, the pickle
     runs (the help says so: that flag is for one's own models)."""
     marker = tmp_path / "pwned"
-    bad = _malicious_copy(SHIPPED[0], tmp_path / "bad", marker)
+    bad = _malicious_copy(STUDENT, tmp_path / "bad", marker)
     with pytest.raises(FileNotFoundError):
         marker.stat()
     out = tmp_path / "eval"
@@ -134,7 +135,7 @@ def test_a_malicious_model_runs_no_code_unless_trusted(tmp_path, capsys):
 def test_weights_that_are_not_tensors_are_refused(tmp_path):
     """policy.pth itself is a pickle (torch.save): torch.load(weights_only=True) refuses any object but tensors."""
     marker = tmp_path / "pwned"
-    src = SHIPPED[0] / "model.zip"
+    src = STUDENT / "model.zip"
 
     def poison(raw: bytes) -> bytes:
         state = torch.load(io.BytesIO(raw), weights_only=True)
@@ -153,7 +154,7 @@ def test_a_config_that_is_not_its_models_is_one_line(tmp_path):
     """config.yml saying madsac for a PPO model (or other sizes): a ConfigError naming the folder, not a traceback
     half-way through a load."""
     run = tmp_path / "run"
-    shutil.copytree(SHIPPED[0], run)
+    shutil.copytree(STUDENT, run)
     cfg = yaml.safe_load((run / "config.yml").read_text())
     cfg["hparams"]["policy"]["net_arch"] = [7]
     (run / "config.yml").write_text(yaml.safe_dump(cfg, sort_keys=False))
@@ -171,7 +172,7 @@ def test_a_model_cut_inside_its_weights_is_one_line(tmp_path, capsys, kept):
     one line naming the run, exit status 2, no table (on 556e07b, depending on where the pickle ends, an IndexError
     or a struct.error traceback from the unpickler)."""
     run = tmp_path / "run"
-    shutil.copytree(SHIPPED[0], run)
+    shutil.copytree(STUDENT, run)
 
     def cut_pickle(raw: bytes) -> bytes:
         out = io.BytesIO()
@@ -181,7 +182,7 @@ def test_a_model_cut_inside_its_weights_is_one_line(tmp_path, capsys, kept):
                 b.writestr(item, data[:int(len(data) * kept)] if item.filename.endswith("data.pkl") else data)
         return out.getvalue()
 
-    _with_entry(SHIPPED[0] / "model.zip", run / "model.zip", POLICY_FILE, cut_pickle)
+    _with_entry(STUDENT / "model.zip", run / "model.zip", POLICY_FILE, cut_pickle)
     rc = evaluate_main(["--baselines", "", "--runs", str(run), "--episodes", "1", "--out", str(tmp_path / "out"),
                         "--no-progress"])
     err = capsys.readouterr().err
@@ -196,7 +197,7 @@ def test_a_config_yml_cut_short_is_one_line_naming_it(tmp_path, capsys, cut):
     """A run's config.yml cut at the start of a line is valid YAML: on 556e07b the run loaded without a word, its
     missing fields (here the versions, or half the scenario) at their defaults. train.py writes 'device' last."""
     run = tmp_path / "run"
-    shutil.copytree(SHIPPED[0], run)
+    shutil.copytree(STUDENT, run)
     text = (run / "config.yml").read_text()
     (run / "config.yml").write_text(text[:text.index(f"\n{cut}") + 1])
     rc = evaluate_main(["--baselines", "", "--runs", str(run), "--episodes", "1", "--out", str(tmp_path / "out"),
