@@ -26,7 +26,7 @@ pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = sorted(p.parent for p in (ROOT / "models").glob("*/model.zip"))
-STUDENT = ROOT / "models" / "mappo-plan4-advised"  # a shipped PPO model (the tests below rely on its kind)
+STUDENT = ROOT / "models" / "mappo-greedy-distill-countermeasures"  # a shipped PPO model of the plain observation
 
 
 class Touch:

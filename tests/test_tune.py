@@ -187,7 +187,7 @@ def test_a_study_leaves_its_folder_and_best_yml_trains(tmp_path, capsys):
         assert (folder / f"{png}.png").stat().st_size > 1000
     best = yaml.safe_load((folder / "best.yml").read_text())["default"]
     winner = study.best_trial.params
-    assert best["target_entropy"] == winner["target_entropy"]
+    assert best["target_entropy_ratio"] == winner["target_entropy_ratio"]
     assert best["env_kwargs"]["reward"]["target"] == winner["env_kwargs.reward.target"]
     assert best["env_kwargs"]["width_km"] == GAME["width_km"] and best["n_timesteps"] == 240
     rc = train_main(["--algo", "madsac", "--hparams", str(folder / "best.yml"), "--log-dir", str(tmp_path / "re"),
