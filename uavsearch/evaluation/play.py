@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 import uavsearch
-from uavsearch.config import ConfigError, from_dict, read_yaml
+from uavsearch.config import ConfigError, from_dict
 from uavsearch.algos.run_folder import _run_scenario, run_algorithm, run_config
 from uavsearch.envs.parallel import SearchParallelEnv
 from uavsearch.scenario import Scenario, available_scenarios

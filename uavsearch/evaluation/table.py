@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from uavsearch.evaluation.play import Episode
-from uavsearch.evaluation.stats import diff_interval, mcnemar_per_seed, rate_interval, t_halfwidth, t_interval, wilson_interval
+from uavsearch.evaluation.stats import diff_interval, mcnemar_per_seed, rate_interval, t_halfwidth, wilson_interval
 
 COLUMNS = ["algorithm", "scenario", "level", "seeds", "episodes",
            "detection_rate", "detection_rate_ci95_low", "detection_rate_ci95_high", "ci95_method",
