@@ -289,6 +289,7 @@ def prepare_evaluate(argv: list[str]) -> Job | int:
     after a one-line error, or the job that evaluates and writes the table."""
     import uavsearch
     from uavsearch import evaluation
+    from uavsearch.evaluation.play import DifferentGames
     from uavsearch.teams import TEAMS, make_team, team_parameters
 
     args = evaluate_parser().parse_args(argv)
@@ -317,9 +318,7 @@ def prepare_evaluate(argv: list[str]) -> Job | int:
         if args.scenario is None and runs:  # by default the game the runs trained on (the baselines play it too)
             try:
                 sc = evaluation.evaluation_scenario([run for _, run in runs], args.level)
-            except ConfigError as err:  # runs of several games: one scenario for all, said (--scenario to choose)
-                if "trained on different games" not in str(err):
-                    raise
+            except DifferentGames as err:  # runs of several games: one scenario for all, said (--scenario to choose)
                 sc = load_scenario("surveillance", args.level or 1)
                 print(f"evaluate.py: {err}; playing them all on {sc.name} level {sc.level}", file=sys.stderr)
         else:

@@ -149,6 +149,10 @@ def load_run(run_dir: Path, device: str = "cpu", trust: bool = False):
     return algo, seed, rebuild_model(run_dir, trained_scenario(run_dir), device)
 
 
+class DifferentGames(ConfigError):
+    """Runs that trained on different games (:func:`evaluation_scenario`): no one game is theirs."""
+
+
 def evaluation_scenario(runs: list[Path], level: int | None = None):
     """The game to play ``runs`` on when no scenario is asked: the one they trained on (at ``level``, by default
     theirs). Its observation fields are the shipped scenario's (a user's scenario: the first run's, without the
@@ -166,7 +170,7 @@ def evaluation_scenario(runs: list[Path], level: int | None = None):
     for run, sc in zip(runs[1:], games[1:]):
         if (other := game(sc)) != first:
             keys = [k for k in first if first[k] != other.get(k)]
-            raise ConfigError(f"{runs[0]} and {run} trained on different games (they differ in {', '.join(keys[:5])}): "
+            raise DifferentGames(f"{runs[0]} and {run} trained on different games (they differ in {', '.join(keys[:5])}): "
                               "give --scenario (and --level) to play them all on one")
     sc = games[0]
     shipped = sc.name in available_scenarios()
