@@ -11,7 +11,7 @@ from conftest import exit_status
 
 from uavsearch.analysis import critic_probe as cp
 from uavsearch.cli import train_main
-from uavsearch.evaluation import TrainedTeam, load_run, run_episode, trained_scenario
+from uavsearch.evaluation import TrainedTeam, action_mode_of, load_run, model_env, run_episode, trained_scenario
 from uavsearch.game.actions import decode
 from uavsearch.envs.parallel import SearchParallelEnv
 from uavsearch.teams import TEAMS
@@ -24,13 +24,16 @@ TINY = ["--set", "learning_starts=60", "--set", "batch_size=16", "--set", "polic
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
-@pytest.fixture(scope="module", params=["madsac", "sac", "maddpg", "madsac-state", "madsac-privileged"])
+@pytest.fixture(scope="module", params=["madsac", "sac", "maddpg", "madsac-state", "madsac-privileged",
+                                        "madsac-discrete", "sac-discrete"])
 def run(request, tmp_path_factory):
     tmp = tmp_path_factory.mktemp(request.param)
-    algo, *state = request.param.split("-")
-    extra = ["--set", f"critic_observes={state[0]}"] if state else []
-    if algo == "madsac":  # the probe reads a critic of continuous actions (madsac's default is discrete)
-        extra += ["--set", "action_mode=continuous"]
+    algo, *variant = request.param.split("-")
+    extra = []
+    if variant and variant[0] != "discrete":
+        extra += ["--set", f"critic_observes={variant[0]}"]
+    # madsac's default is discrete; the others' continuous: every run names its mode
+    extra += ["--set", f"action_mode={'discrete' if 'discrete' in variant else 'continuous'}"]
     assert train_main(["--algo", algo, "--timesteps", "240", "--seed", "0", "--log-dir", str(tmp), *TINY, *extra]) == 0
     return tmp / algo / "surveillance-1_s0"
 
@@ -51,26 +54,38 @@ def test_candidates_decode_to_every_heading_then_the_own_action():
     assert np.array_equal(cands[-1], own)
     assert np.all(cands[:, 2:] == own[2:])  # the switches stay the policy's
     assert np.all(np.abs(cands) <= 1.0)
+    digits = np.array([3, 1, 0])
+    cands = cp.candidate_actions(digits, 8, "discrete")
+    assert cands.dtype == np.int64 and cands.shape == (9, 3)
+    assert [decode("h", c, "discrete", 8, 3)[0] for c in cands[:8]] == list(range(8))
+    assert np.array_equal(cands[-1], digits) and np.all(cands[:, 1:] == digits[1:])
 
 
-def _env_for(run_dir):
+def _env_for(run_dir, model):
     sc = trained_scenario(run_dir)
     assert (sc.width_km, sc.t_max_min) == (20.0, 5.0)  # the run's own --set values, not the shipped scenario's
-    return SearchParallelEnv(sc, sc.level, "continuous", shared_spaces=True)
+    return model_env(model, sc, sc.level)
 
 
 def test_critic_values_are_the_critics_min_for_that_agent(run):
     algo, _, model = load_run(run)
-    env = _env_for(run)
+    env = _env_for(run, model)
     obs, _ = env.reset(seed=4)
     rows = np.stack([obs[a] for a in env.possible_agents])
-    actions = np.stack([model.predict(rows, deterministic=True)[0]]).reshape(len(rows), -1).astype(np.float32)
-    cands = cp.candidate_actions(actions[1], env.scenario.n_headings)
+    mode = action_mode_of(model)
+    actions = np.stack([model.predict(rows, deterministic=True)[0]]).reshape(len(rows), -1)
+    actions = actions.astype(np.int64 if mode == "discrete" else np.float32)
+    cands = cp.candidate_actions(actions[1], env.scenario.n_headings, mode)
     state = cp.critic_state(model, env)
     q = cp.critic_values(model, rows, actions, 1, cands, state)
     assert q.shape == (len(cands),) and np.all(np.isfinite(q))
     with th.no_grad():
-        if algo in ("madsac", "maddpg"):  # the own action as candidate: the centralized critic as it is
+        if mode == "discrete":  # one Q per own joint action: the own action's is at its joint index
+            own = int(np.ravel_multi_index(tuple(actions[1]), model.action_space.nvec))
+            seen = (rows[None], actions[None]) if algo in ("madsac", "maddpg") else (rows[None, 1:2], actions[None, 1:2])
+            row = 1 if algo in ("madsac", "maddpg") else 0
+            direct = th.stack(model.critic(*map(th.as_tensor, seen))).min(0).values[0, row, own]
+        elif algo in ("madsac", "maddpg"):  # the own action as candidate: the centralized critic as it is
             states = th.as_tensor(state[None]) if state is not None else None
             direct = th.stack(model.critic(th.as_tensor(rows[None]), th.as_tensor(actions[None]),
                                            states=states)).min(0).values[0, 1]
@@ -88,7 +103,7 @@ def _same_heading_as_own(state: cp.ProbedState, own_heading: int) -> None:
 
 def test_probing_leaves_the_episode_unchanged_and_candidates_share_their_draws(run):
     _, _, model = load_run(run)
-    env = _env_for(run)
+    env = _env_for(run, model)
     plain = run_episode(env, TrainedTeam(model, env), seed=7)
     states = cp.probe_episode(env, model, seed=7, every=3, rollouts=2, gamma=0.95)
     g = env.game
@@ -104,7 +119,8 @@ def test_probing_leaves_the_episode_unchanged_and_candidates_share_their_draws(r
         if probed:
             s = probed[0]
             assert s.q.shape == (n,) and s.returns.shape == (n,) and np.all(np.isfinite(s.returns))
-            own = decode("a", acts[env.possible_agents[s.agent]], "continuous", n - 1, 4)[0]
+            own = decode("a", acts[env.possible_agents[s.agent]], env.action_mode, n - 1, 4 if
+                         env.action_mode == "continuous" else 3)[0]
             _same_heading_as_own(s, own)
         obs, *_ = env.step(acts)
 
@@ -178,7 +194,7 @@ def test_moving_the_true_uuv_mid_episode_changes_no_probe_outcome(keep_truth):
 
 def test_a_trained_runs_probe_reads_no_truth(run):
     _, _, model = load_run(run)
-    env = _env_for(run)
+    env = _env_for(run, model)
     team = TrainedTeam(model, env)
     obs, _ = env.reset(seed=20002)
     for _ in range(3):
@@ -207,6 +223,42 @@ def test_main_probes_a_team_without_a_critic(tmp_path):
     assert rows and all(r.split(",")[3] == "nan" for r in rows)  # no rank correlation without a critic
 
 
+def test_a_critic_that_knows_the_rollouts_ranks_them_perfectly(run, monkeypatch):
+    """A discrete critic whose Q at each candidate's joint action is that candidate's mean return (its other
+    actions random) has rank correlation 1 and regret 0: the probe reads Q where the candidates are."""
+    _, _, model = load_run(run)
+    if action_mode_of(model) != "discrete":
+        pytest.skip("the joint-index reading is discrete critics' only")
+    env = _env_for(run, model)
+    team = TrainedTeam(model, env)
+    obs, _ = env.reset(seed=20003)
+    rng, step = np.random.default_rng(0), 0
+    while env.agents:  # the first state whose candidates' returns differ
+        acts = team.predict(obs)[0]
+        agent = step % 3
+        q, returns = cp.probe_state(env, team, model, obs, acts, agent, (3, step), 2, 0.95)
+        mean = returns.mean(axis=0)
+        if mean.std() > 0:
+            break
+        obs, *_ = env.step(acts)
+        step += 1
+    else:
+        raise AssertionError("no probed state whose candidates' returns differ")
+    assert np.all(np.isfinite(q)) and math.isfinite(cp.spearman(q, mean))
+    critic, digits = model.critic, cp.candidate_actions(acts[env.possible_agents[agent]], env.scenario.n_headings,
+                                                        "discrete")
+    table = rng.normal(size=critic.joint.n).astype(np.float32)
+    table[[int(np.ravel_multi_index(tuple(d), model.action_space.nvec)) for d in digits]] = mean
+
+    def knows(obs_, actions_, states=None):  # every agent row, every twin: the table
+        return tuple(th.as_tensor(table).expand(*obs_.shape[:2], -1) for _ in critic.q_networks)
+
+    monkeypatch.setattr(critic, "forward", knows)
+    s = cp.ProbedState(3, step, agent, *cp.probe_state(env, team, model, obs, acts, agent, (3, step), 2, 0.95))
+    assert np.array_equal(s.returns, mean)  # common random numbers: the same rollouts again
+    assert s.rank_corr == pytest.approx(1.0) and s.gain_critic == pytest.approx(s.gain_best)
+
+
 def test_main_writes_the_summary(run, tmp_path):
     out = tmp_path / "probe"
     assert cp.main([str(run), "--episodes", "1", "--every", "4", "--rollouts", "2", "--out", str(out),
@@ -214,6 +266,8 @@ def test_main_writes_the_summary(run, tmp_path):
     assert (out / "summary.md").read_text().startswith("# critic probe:")
     lines = (out / "probe.csv").read_text().splitlines()
     assert lines[0].startswith("seed,step,agent,rank_corr") and len(lines) > 1
+    corr = [float(r.split(",")[3]) for r in lines[1:]]
+    assert any(math.isfinite(c) for c in corr)  # some state's candidates differ, in Q and in return
 
 
 @pytest.mark.parametrize("argv, message", [

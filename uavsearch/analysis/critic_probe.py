@@ -19,7 +19,10 @@ clairvoyant, for comparison only).
 critic, so only the return columns (``gain_best``, ``gain_best_holdout``, ``se_diff``) are defined.
 
 Per probed state it compares the critic's min_j Q_j(s, a) (MADSAC and MADDPG: the centralized critic with the other
-agents' actions fixed, MADDPG's single Q as it is; SAC: the agent's own critic) with those returns:
+agents' actions fixed, MADDPG's single Q as it is; SAC: the agent's own critic) with those returns. A run of
+discrete actions (``action_mode: discrete``: DiscreteMADSAC, DiscreteSAC, DiscreteMADDPG) plays in the discrete
+game, and its candidates are the same: each heading with the policy's own switches (digits), then the policy's own
+action; its critic gives Q for every own joint action at once (one pass), read at each candidate's joint index.
 
 - ``rank_corr``: Spearman correlation of Q and the return over the candidates;
 - ``gain_critic``: return of the critic's favourite candidate minus the policy's own (what following the critic's
@@ -46,7 +49,7 @@ from pathlib import Path
 import numpy as np
 
 import uavsearch
-from uavsearch.evaluation import TrainedTeam, load_run, run_algorithm, scenario_for_run, trained_scenario
+from uavsearch.evaluation import TrainedTeam, load_run, model_env, run_algorithm, scenario_for_run, trained_scenario
 from uavsearch.game.determinize import determinized_env
 from uavsearch.envs.parallel import SearchParallelEnv
 from uavsearch.evaluation.stats import t_halfwidth
@@ -125,9 +128,14 @@ def _ranks(x: np.ndarray) -> np.ndarray:
     return ranks
 
 
-def candidate_actions(own: np.ndarray, n_headings: int) -> np.ndarray:
+def candidate_actions(own: np.ndarray, n_headings: int, mode: str = "continuous") -> np.ndarray:
     """(N_h + 1, A): the agent's own continuous action with its direction turned to each heading (the direction's
-    length kept, at least 0.5 so that the heading decodes), then the own action itself."""
+    length kept, at least 0.5 so that the heading decodes), then the own action itself. ``mode`` ``discrete``: own
+    digits (heading, switches...) with the heading digit set to each heading, then own (ints)."""
+    if mode == "discrete":
+        out = np.repeat(np.asarray(own, dtype=np.int64)[None, :], n_headings + 1, axis=0)
+        out[:n_headings, 0] = np.arange(n_headings)
+        return out
     radius = max(float(np.hypot(own[0], own[1])), 0.5)
     out = np.repeat(own[None, :], n_headings + 1, axis=0).astype(np.float32)
     angles = 2.0 * math.pi * np.arange(n_headings) / n_headings
@@ -142,10 +150,13 @@ def critic_values(model, rows: np.ndarray, actions: np.ndarray, agent: int, cand
     (n, A), candidates (C, A) -> (C,). ``state`` (state_dim,), the env's ``state()``, for a critic on it."""
     import torch as th
 
+    from uavsearch.algos.madsac.discrete_policies import DiscreteCentralizedCritic
     from uavsearch.algos.madsac.policies import CentralizedCritic
 
     critic = model.critic
     with th.no_grad():
+        if isinstance(critic, DiscreteCentralizedCritic):
+            return discrete_critic_values(model, rows, actions, agent, candidates, state)
         if isinstance(critic, CentralizedCritic):
             joint = np.repeat(actions[None], len(candidates), axis=0)
             joint[:, agent] = candidates
@@ -161,6 +172,32 @@ def critic_values(model, rows: np.ndarray, actions: np.ndarray, agent: int, cand
         obs = th.as_tensor(np.repeat(rows[agent][None], len(candidates), axis=0), device=model.device)
         qs = critic(obs, th.as_tensor(candidates, device=model.device))
         return th.cat(qs, dim=1).min(dim=1).values.cpu().numpy()
+
+
+def discrete_critic_values(model, rows: np.ndarray, actions: np.ndarray, agent: int, candidates: np.ndarray,
+                           state: np.ndarray | None = None) -> np.ndarray:
+    """:func:`critic_values` of a critic of discrete actions: one pass gives min_j Q_j^i(s, a_-i, .) over agent i's
+    K own joint actions (the others' actions, digits, fixed), read at each candidate's joint index (a UAV's dead
+    switch set to 0, as training stores it). rows (n, obs_dim), actions (n, D), candidates (C, D) digits -> (C,).
+    With one agent per copy (DiscreteSAC) the critic reads agent i's row alone."""
+    import torch as th
+
+    critic = model.critic
+    if critic.n_agents == 1:
+        rows, actions = rows[agent:agent + 1], actions[agent:agent + 1]
+        agent = 0
+    obs = th.as_tensor(rows[None], device=model.device)
+    states = None
+    if critic.observe == "state":
+        if state is None:
+            raise ValueError("this critic observes state(): pass the env's state")
+        states = th.as_tensor(np.asarray(state, np.float32)[None], device=model.device)
+    with th.no_grad():
+        qs = critic(obs, th.as_tensor(actions[None], device=model.device), states=states)
+        q = th.stack(qs).min(dim=0).values[0, agent]  # (K,)
+        own_obs = obs[0, agent].expand(len(candidates), *obs.shape[2:])
+        index = critic.joint.index(critic.joint.canonical(th.as_tensor(candidates, device=model.device), own_obs))
+        return q[index].cpu().numpy()
 
 
 def critic_state(model, env: SearchParallelEnv) -> np.ndarray | None:
@@ -217,8 +254,9 @@ def probe_state(env: SearchParallelEnv, team, model, obs: dict, act_dict: dict, 
     :func:`rollout_start` with the generator seeded ``[*key, r]``, the same for every candidate; ``env`` is not
     changed. ``model``: the SB3 model whose critic is probed, or None (a team without one: NaN values)."""
     agents = env.possible_agents
-    actions = np.stack([act_dict[a] for a in agents]).astype(np.float32)
-    cands = candidate_actions(actions[agent], env.scenario.n_headings)
+    discrete = env.action_mode == "discrete"
+    actions = np.stack([act_dict[a] for a in agents]).astype(np.int64 if discrete else np.float32)
+    cands = candidate_actions(actions[agent], env.scenario.n_headings, env.action_mode)
     if model is None:
         q = np.full(len(cands), math.nan)
     else:
@@ -315,7 +353,8 @@ def parser():
     from uavsearch.teams import TEAMS
 
     p = ArgumentParser(prog="python -m uavsearch.analysis.critic_probe", description=__doc__.splitlines()[0])
-    p.add_argument("run", help=f"a run folder written by train.py (madsac, sac or maddpg), or a team: "
+    p.add_argument("run", help=f"a run folder written by train.py (madsac, sac or maddpg, continuous or discrete "
+                               f"actions), or a team: "
                                f"{', '.join(TEAMS)}")
     p.add_argument("--scenario", default=None,
                    help="a scenario name or YAML (default: a run's own, as trained; surveillance for a team)")
@@ -379,8 +418,8 @@ def _prepare(a):
 
         algo, run_seed = run_algorithm(run)  # from config.yml: refused before a model is built
         if algo in ON_POLICY:  # PPO's value function takes no action
-            raise ConfigError(f"{run}: {algo} has no Q critic to probe; allowed: madsac, sac, maddpg (or a team, for "
-                              "the returns alone)")
+            raise ConfigError(f"{run}: {algo} has no Q critic to probe; allowed: madsac, sac, maddpg (continuous or "
+                              "discrete actions), or a team, for the returns alone")
         _, _, model = load_run(run)
         if a.scenario is None:  # the run's own game, reward weights included (the units its critic learned)
             sc = trained_scenario(run)
@@ -389,7 +428,7 @@ def _prepare(a):
             level = a.level if a.level is not None else 1
             sc = scenario_for_run(run, a.scenario, level)
         gamma = a.gamma if a.gamma is not None else float(model.gamma)
-        env = uavsearch.parallel_env(sc, level, "continuous", shared_spaces=True)
+        env = model_env(model, sc, level)  # the model's own action mode
         try:
             TrainedTeam(model, env)  # the observation must be the one the run trained on
         except ValueError as err:
