@@ -532,6 +532,12 @@ def _optimize_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--n-evaluations", type=positive_int, default=5,
                    help="evaluations per trial, evenly over the budget (agent-steps, or --episodes if given); each is "
                         "reported to the pruner, the last is the objective, the best is kept beside it (default 5)")
+    g.add_argument("--trial-seeds", type=positive_int, default=None,
+                   help="training seeds per trial (--seed, --seed + 1, ...), trained in lockstep; every evaluation "
+                        "and the score are their mean (default 1; 2 or more to score a configuration, not a seed)")
+    g.add_argument("--min-resource", type=positive_int, default=None,
+                   help="the first evaluation at which a trial may be pruned (median: its warm-up; halving, "
+                        "hyperband: the smallest rung); default and least: the first at or past a third of the budget")
     g.add_argument("--objectives", default="success",
                    help=f"comma-separated, from: {', '.join(f'{k} ({v})' for k, v in OBJECTIVES.items())}; "
                         "success,completion is the paper's pair, multi-objective with NSGA-II and no pruning "
@@ -590,11 +596,13 @@ def study_spec(a: argparse.Namespace, argv: list[str]):
     space = load_space(a.algo, a.search_space)
     check_values(space, build)
     setup = TrialSetup(train=args, space=space, trials_dir=str(Path(a.log_dir) / "optuna" / name / "trials"),
-                       n_evaluations=a.n_evaluations, eval_episodes=episodes, objectives=objectives)
+                       n_evaluations=a.n_evaluations, eval_episodes=episodes, objectives=objectives,
+                       trial_seeds=a.trial_seeds or 1)
     spec = StudySpec(setup=setup, study_name=name, study_dir=str(Path(a.log_dir) / "optuna" / name),
                      storage=a.storage, n_trials=a.n_trials, max_total_trials=a.max_total_trials, n_jobs=a.n_jobs,
                      sampler=a.sampler or ("nsgaii" if multi else "tpe"),
                      pruner=a.pruner or ("none" if multi else "median"), n_startup_trials=a.n_startup_trials,
+                     min_resource=a.min_resource,
                      heartbeat_interval=a.heartbeat_interval, threads=a.threads, seed=a.seed,
                      command=" ".join(shlex.quote(x) for x in ["python", "train.py", *argv]))
     check_spec(spec)
@@ -664,7 +672,7 @@ def prepare_train(argv: list[str]) -> Job | int:
             p.set_defaults(**_saved_defaults(p, saved_train_args(a.resume), f"--resume {a.resume!r}: config.yml"))
             a = p.parse_args(argv)
         optimize_only = [f for f in ("n_trials", "max_total_trials", "search_space", "study_name", "storage",
-                                     "sampler", "pruner") if getattr(a, f) is not None]
+                                     "sampler", "pruner", "trial_seeds", "min_resource") if getattr(a, f) is not None]
         if optimize_only and not a.optimize:
             raise ConfigError(f"--{optimize_only[0].replace('_', '-')} needs --optimize")
         if a.optimize:

@@ -1,4 +1,5 @@
-"""One Optuna trial = one ``experiment.train()`` run in the trial's folder, scored on tuning episodes.
+"""One Optuna trial = ``--trial-seeds`` K ``experiment.train()`` runs (training seeds ``--seed``, ``--seed`` + 1, ...),
+trained in lockstep (:class:`Lockstep`) and scored on tuning episodes by the mean over the K seeds.
 
 :class:`TrialEvalCallback` (after rl-baselines3-zoo's) evaluates the policy ``n_evaluations`` times over the budget
 with ``uavsearch.evaluation.evaluate`` (``TrainedTeam``: each agent from its own observation, deterministic), reports
@@ -8,14 +9,18 @@ each success rate to the trial and stops training when the pruner says so. The t
 same ones, so two trials' rates are a paired comparison. A trial whose losses or weights go non-finite is pruned, its reason in the user attribute
 ``pruned_reason``.
 
-The objective is the last evaluation; the best one is stored beside it (user attributes ``best_success``,
-``best_evaluation``), with every evaluation under ``evaluations``.
+The objective is the last evaluation (the mean over the seeds); the best one is stored beside it (user attributes
+``best_success``, ``best_evaluation``), with every evaluation under ``evaluations`` and each seed's under
+``seed_evaluations`` (``seed_success``: each seed's last success; ``seed_sd``: their standard deviation).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
+import random
+import threading
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -48,12 +53,14 @@ class TrialEvalCallback(BaseCallback):
     :param episodes: the run's team-episode budget (``--episodes``), or None to schedule on agent-steps
     :param prune: report each evaluation to the trial and ask its pruner (Optuna takes neither for a
         multi-objective trial: there the evaluations are only kept in the user attributes)
+    :param seat: this seed's place in a :class:`Lockstep` (then ``trial`` is None: the lockstep's coordinator
+        reports the mean over the seeds); at each evaluation the seed waits there for the others
     """
 
     def __init__(self, trial, run_dir: str | Path, n_evaluations: int, eval_episodes: int, episodes: int | None = None,
-                 prune: bool = True):
+                 prune: bool = True, seat: Seat | None = None):
         super().__init__(verbose=0)
-        self.trial, self.run_dir = trial, Path(run_dir)
+        self.trial, self.run_dir, self.seat = trial, Path(run_dir), seat
         self.n_evaluations, self.eval_episodes, self.episodes, self.prune = n_evaluations, eval_episodes, episodes, prune
         self.evaluations: list[Evaluation] = []
         self.is_pruned = False
@@ -72,6 +79,8 @@ class TrialEvalCallback(BaseCallback):
         return self.team_episodes if self.episodes else self.num_timesteps
 
     def _on_step(self) -> bool:
+        if self.seat is not None:
+            self.seat.check()  # Ctrl-C or SIGTERM reached the coordinator: KeyboardInterrupt here too
         dones = self.locals.get("dones")
         if dones is not None:  # a team episode finishes all its agents' rows together
             self.team_episodes += int(np.sum(dones)) // self.n_agents
@@ -93,6 +102,11 @@ class TrialEvalCallback(BaseCallback):
         ev = self.evaluate()
         if ev is None:
             return False
+        if self.seat is not None:  # the others' turn; False: the trial is pruned (or another seed failed)
+            if ask_pruner and not self.seat.arrive():
+                self.is_pruned = True
+                return False
+            return True
         if self.trial is not None:
             self.trial.set_user_attr("evaluations", [dataclasses.asdict(e) for e in self.evaluations])
             if self.prune:
@@ -166,16 +180,146 @@ def train_argv(args: TrainArgs) -> list[str]:
     return out
 
 
+STOP_WAIT_S = 30.0  # how long the seeds may take to save their checkpoints once the trial is stopped (Ctrl-C)
+
+
+class Seat:
+    """One seed's place in a :class:`Lockstep` (what its :class:`TrialEvalCallback` calls, in that seed's thread)."""
+
+    def __init__(self, lockstep: Lockstep, k: int):
+        self.lockstep, self.k = lockstep, k
+
+    def arrive(self) -> bool:
+        """At an evaluation: hand over to the next seed and wait for this one's next turn; False when the trial
+        stops there (pruned, or another seed failed)."""
+        self.lockstep.hand_back(self.k)
+        return self.lockstep.wait_turn(self.k)
+
+    def check(self) -> None:
+        if self.lockstep.stop == "interrupt":
+            raise KeyboardInterrupt
+
+
+class Lockstep:
+    """The K training seeds of one trial, trained in lockstep: each from one evaluation to the next in turn, so that
+    what is reported to the pruner at evaluation ``r`` is the mean over the K seeds at the same point of the budget.
+
+    Each seed is a whole ``experiment.train()`` run (its folder, config.yml, monitor, checkpoints, final save) in a
+    thread of its own, and one baton passes between them: only the seed holding it runs, from one evaluation to the
+    next, then waits (in its :class:`TrialEvalCallback`) while the others catch up; the coordinator (the trial's
+    thread) reports the round's mean and asks the pruner. Threads rather than K models stepped by
+    ``model.learn(chunk, reset_num_timesteps=False)``: ``train()`` owns a run from its folder to its final save and
+    its Ctrl-C checkpoint, and a learn() stopped and called again would restart its callbacks' schedules, its
+    episode budget and its TensorBoard log; the baton keeps a worker on one core, as a 1-seed trial is. Torch's,
+    numpy's and Python's global random states are saved when a seed hands the baton back and restored when it takes
+    it again, so a seed trains as it would alone (``tests/test_tune.py`` compares the weights)."""
+
+    def __init__(self, n_seeds: int):
+        self.n = n_seeds
+        self.cond = threading.Condition()
+        self.turn: int | None = None  # the seed holding the baton
+        self.stop: str | None = None  # None, "prune", "stop" (a seed failed) or "interrupt" (Ctrl-C, SIGTERM)
+        self.done = [False] * n_seeds
+        self.errors: list[BaseException | None] = [None] * n_seeds
+        self._rng: list[tuple | None] = [None] * n_seeds
+
+    def seat(self, k: int) -> Seat:
+        return Seat(self, k)
+
+    # the seeds' side (their threads)
+
+    def wait_turn(self, k: int) -> bool:
+        with self.cond:
+            while self.turn != k and self.stop != "interrupt":
+                self.cond.wait()
+        if self.stop == "interrupt":
+            raise KeyboardInterrupt
+        if self._rng[k] is not None:
+            import torch
+
+            torch_state, np_state, py_state = self._rng[k]
+            torch.set_rng_state(torch_state)
+            np.random.set_state(np_state)
+            random.setstate(py_state)
+        return self.stop is None
+
+    def hand_back(self, k: int) -> None:
+        import torch
+
+        self._rng[k] = (torch.get_rng_state(), np.random.get_state(), random.getstate())
+        with self.cond:
+            self.turn = None
+            self.cond.notify_all()
+
+    def _seed(self, k: int, job: Callable[[], object]) -> None:
+        try:
+            if self.wait_turn(k):  # not stopped before it began
+                job()
+        except BaseException as err:  # noqa: BLE001 (handed to the coordinator, which raises or reports it)
+            self.errors[k] = err
+        finally:
+            with self.cond:
+                self.done[k] = True
+                self.turn = None
+                self.cond.notify_all()
+
+    # the coordinator's side (the trial's thread)
+
+    def _give(self, k: int) -> None:
+        with self.cond:
+            self.turn = k
+            self.cond.notify_all()
+            while self.turn == k:
+                self.cond.wait(timeout=1.0)  # a timeout: Ctrl-C and SIGTERM reach this thread without delay
+
+    def run(self, jobs: list[Callable[[], object]], decide: Callable[[int, bool], str | None]) -> None:
+        """Run the seeds' ``jobs`` in lockstep; after round ``r`` (every seed at its ``r``-th evaluation, or done),
+        ``decide(r, all_done)`` returns None to go on, or "prune" / "stop" to stop every seed at its next turn.
+        KeyboardInterrupt (Ctrl-C, SIGTERM) stops every seed as Ctrl-C stops a run (a checkpoint saved) and is
+        raised again here."""
+        threads = [threading.Thread(target=self._seed, args=(k, job), name=f"trial-seed-{k}", daemon=True)
+                   for k, job in enumerate(jobs)]
+        for t in threads:
+            t.start()
+        try:
+            r = 0
+            while not all(self.done):
+                r += 1
+                for k in range(self.n):
+                    if not self.done[k]:
+                        self._give(k)
+                if self.stop is None:
+                    self.stop = decide(r, all(self.done))
+        except KeyboardInterrupt:
+            with self.cond:
+                self.stop = "interrupt"
+                self.cond.notify_all()
+            for t in threads:
+                t.join(STOP_WAIT_S)
+            raise
+        for t in threads:
+            t.join()
+
+
+def mean_evaluation(index: int, evs: list[Evaluation]) -> Evaluation:
+    """The mean over the seeds of one round's evaluations (successes and episodes summed)."""
+    return Evaluation(index, int(round(float(np.mean([e.timesteps for e in evs])))),
+                      float(np.mean([e.success for e in evs])), float(np.mean([e.completion_min for e in evs])),
+                      sum(e.successes for e in evs), sum(e.episodes for e in evs))
+
+
 @dataclass(frozen=True)
 class TrialSetup:
     """What every trial of a study shares.
 
     :param train: the base training arguments (every train.py flag of the study's command)
     :param space: the search space
-    :param trials_dir: trial ``k`` trains in ``trials_dir/trial_<k>``
+    :param trials_dir: trial ``k`` trains in ``trials_dir/trial_<k>`` (with several seeds, seed ``s`` in
+        ``trial_<k>/seed_<s>``)
     :param n_evaluations: evaluations per trial (reported to the pruner)
     :param eval_episodes: tuning episodes per evaluation
     :param objectives: names from ``OBJECTIVES`` (one: the success rate; two: success and completion time)
+    :param trial_seeds: training seeds per trial (``train.seed``, ``train.seed`` + 1, ...), scored by their mean
     """
 
     train: TrainArgs
@@ -184,11 +328,16 @@ class TrialSetup:
     n_evaluations: int = 5
     eval_episodes: int = 100
     objectives: tuple[str, ...] = ("success",)
+    trial_seeds: int = 1
+
+    @property
+    def seeds(self) -> list[int]:
+        return [self.train.seed + k for k in range(self.trial_seeds)]
 
 
 class Objective:
     """``Objective(setup)(trial)`` trains and scores one trial: the last evaluation's success rate (and completion
-    minutes, for two objectives)."""
+    minutes, for two objectives), each the mean over the trial's training seeds."""
 
     def __init__(self, setup: TrialSetup):
         self.setup = setup
@@ -201,41 +350,79 @@ class Objective:
         s = self.setup
         values = s.space.suggest(trial)
         items = set_items(values)
-        run_dir = Path(s.trials_dir) / f"trial_{trial.number:04d}"
-        args = dataclasses.replace(s.train, set=tuple(s.train.set) + tuple(items), run_dir=str(run_dir),
-                                   progress=False, resume=None)
-        argv = train_argv(args)
-        for key, value in (("set", items), ("run_dir", str(run_dir)), ("train_seed", args.seed),
+        trial_dir = Path(s.trials_dir) / f"trial_{trial.number:04d}"
+        runs = [dataclasses.replace(s.train, seed=seed, set=tuple(s.train.set) + tuple(items),
+                                    run_dir=str(trial_dir if s.trial_seeds == 1 else trial_dir / f"seed_{seed}"),
+                                    progress=False, resume=None) for seed in s.seeds]
+        argvs = [train_argv(a) for a in runs]
+        commands = ["python train.py " + " ".join(argv) for argv in argvs]
+        for key, value in (("set", items), ("run_dir", str(trial_dir)), ("run_dirs", [a.run_dir for a in runs]),
+                           ("train_seeds", s.seeds),
                            ("tune_seeds", f"{TUNE_SEED}..{TUNE_SEED + s.eval_episodes - 1}"),
-                           ("worker", worker_name()), ("command", "python train.py " +
-                                                                                   " ".join(argv))):
+                           ("worker", worker_name()), ("command", commands[0]), ("commands", commands)):
             trial.set_user_attr(key, value)
-        cb = TrialEvalCallback(trial, run_dir, s.n_evaluations, s.eval_episodes, s.train.episodes,
-                               prune=len(s.objectives) == 1)
+        lockstep = Lockstep(s.trial_seeds)
+        prune = len(s.objectives) == 1
+        cbs = [TrialEvalCallback(None, a.run_dir, s.n_evaluations, s.eval_episodes, s.train.episodes, prune=prune,
+                                 seat=lockstep.seat(k)) for k, a in enumerate(runs)]
+        rounds: list[Evaluation] = []
+
+        def decide(r: int, done: bool) -> str | None:
+            if any(cb.diverged for cb in cbs) or any(lockstep.errors):
+                return "stop"
+            if not all(len(cb.evaluations) >= min(r, 1) for cb in cbs) or \
+                    not any(len(cb.evaluations) >= r for cb in cbs):
+                return None  # nothing new this round (the seeds only finished)
+            # a seed that ended by its other budget (agent-steps or episodes) before this round counts its last one
+            ev = mean_evaluation(r, [cb.evaluations[min(r, len(cb.evaluations)) - 1] for cb in cbs])
+            rounds.append(ev)
+            trial.set_user_attr("evaluations", [dataclasses.asdict(e) for e in rounds])
+            trial.set_user_attr("seed_evaluations", [[dataclasses.asdict(e) for e in cb.evaluations] for cb in cbs])
+            if prune:
+                trial.report(ev.success, r)
+                # a trial that trained its whole budget is complete: the pruner is asked only before the last one
+                if not done and r < s.n_evaluations and trial.should_prune():
+                    return "prune"
+            return None
+
         try:
-            train(args, argv, callbacks=[cb])
+            lockstep.run([lambda a=a, argv=argv, cb=cb: train(a, argv, callbacks=[cb])
+                          for a, argv, cb in zip(runs, argvs, cbs)], decide)
         except KeyboardInterrupt:  # Optuna fails the trial; the reason says it was stopped, not broken
             trial.set_user_attr("fail_reason", "stopped (Ctrl-C or SIGTERM)")
             raise
-        except (ValueError, RuntimeError, FloatingPointError) as err:
+        for seed, cb, err in zip(s.seeds, cbs, lockstep.errors):
+            if err is None:
+                continue
+            if isinstance(err, KeyboardInterrupt):
+                trial.set_user_attr("fail_reason", "stopped (Ctrl-C or SIGTERM)")
+                raise err
             # a NaN action reaches the env (which refuses it) before any callback sees the NaN loss behind it
-            reason = cb.divergence()
+            reason = cb.divergence() if isinstance(err, (ValueError, RuntimeError, FloatingPointError)) else None
             if reason is None:
-                trial.set_user_attr("fail_reason", f"{type(err).__name__}: {err}")
-                raise
+                trial.set_user_attr("fail_reason", f"{type(err).__name__}: {err}"
+                                    + (f" (seed {seed})" if s.trial_seeds > 1 else ""))
+                raise err
             cb.diverged = f"{reason} ({type(err).__name__}: {err})"
-        if cb.diverged:
-            trial.set_user_attr("pruned_reason", f"diverged: {cb.diverged}")
-            raise optuna.TrialPruned(f"diverged: {cb.diverged}")
-        if cb.is_pruned:
-            ev = cb.evaluations[-1]
-            trial.set_user_attr("pruned_reason", f"pruner at evaluation {ev.index}: success {ev.success:.3f}")
+        for seed, cb in zip(s.seeds, cbs):
+            if cb.diverged:
+                reason = f"diverged: {f'seed {seed}: ' if s.trial_seeds > 1 else ''}{cb.diverged}"
+                trial.set_user_attr("pruned_reason", reason)
+                raise optuna.TrialPruned(reason)
+        if lockstep.stop == "prune":
+            ev = rounds[-1]
+            trial.set_user_attr("pruned_reason", f"pruner at evaluation {ev.index}: success {ev.success:.3f}"
+                                + (f" (mean of {s.trial_seeds} seeds)" if s.trial_seeds > 1 else ""))
             raise optuna.TrialPruned()
-        last = cb.evaluations[-1]
-        best = max(cb.evaluations, key=lambda e: (e.success, -e.completion_min))
+        lasts = [cb.evaluations[-1] for cb in cbs]
+        last = mean_evaluation(len(rounds), lasts)
+        best = max(rounds, key=lambda e: (e.success, -e.completion_min))
+        seed_success = [e.success for e in lasts]
         for key, value in (("last_success", last.success), ("success_ci95", wilson_halfwidth(last.successes,
                            last.episodes)), ("last_completion_min", last.completion_min),
-                           ("best_success", best.success), ("best_evaluation", best.index)):
+                           ("best_success", best.success), ("best_evaluation", best.index),
+                           ("seed_success", seed_success),
+                           ("seed_sd", float(np.std(seed_success, ddof=1)) if len(lasts) > 1 else None)):
             trial.set_user_attr(key, value)
         scores = {"success": last.success, "completion": last.completion_min}
         out = tuple(scores[o] for o in s.objectives)

@@ -54,8 +54,8 @@ if typing.TYPE_CHECKING:
 SAMPLERS = ("tpe", "random", "nsgaii", "grid")
 PRUNERS = ("median", "halving", "hyperband", "none")
 MAX_RETRY = 3  # a trial that keeps killing its worker (out of memory, say) is not retried forever
-CSV_ATTRS = ("best_success", "best_evaluation", "last_success", "success_ci95", "last_completion_min", "train_seed",
-             "tune_seeds", "run_dir", "worker", "pruned_reason", "fail_reason")
+CSV_ATTRS = ("best_success", "best_evaluation", "last_success", "success_ci95", "seed_success", "seed_sd",
+             "last_completion_min", "train_seeds", "tune_seeds", "run_dir", "worker", "pruned_reason", "fail_reason")
 
 
 @dataclass(frozen=True)
@@ -72,6 +72,9 @@ class StudySpec:
     :param sampler: one of SAMPLERS
     :param pruner: one of PRUNERS
     :param n_startup_trials: random trials before TPE models, and trials the pruners wait for
+    :param min_resource: the first evaluation at which a trial may be pruned (the median pruner's warm-up, the
+        smallest rung of halving and Hyperband); None: :func:`first_rung`'s default, the first at or past a third of
+        the budget
     :param heartbeat_interval: seconds between an RDB trial's heartbeats
     :param threads: torch CPU threads per worker
     :param seed: the sampler's seed (worker k uses seed + k; on a shared RDB storage each process its own)
@@ -88,6 +91,7 @@ class StudySpec:
     sampler: str = "tpe"
     pruner: str = "median"
     n_startup_trials: int = 5
+    min_resource: int | None = None
     heartbeat_interval: int = 60
     threads: int = 1
     seed: int = 0
@@ -122,6 +126,13 @@ def check_spec(spec: StudySpec) -> None:
             raise ConfigError(f"--{name.replace('_', '-')} must be at least {low}, got {getattr(spec, name)}")
     if spec.setup.n_evaluations < 1 or spec.setup.eval_episodes < 1:
         raise ConfigError("--n-evaluations and --eval-episodes must be at least 1")
+    if spec.setup.trial_seeds < 1:
+        raise ConfigError(f"--trial-seeds must be at least 1, got {spec.setup.trial_seeds}")
+    n, low = spec.setup.n_evaluations, earliest_rung(spec.setup.n_evaluations)
+    if spec.min_resource is not None and not low <= spec.min_resource <= n:
+        raise ConfigError(f"--min-resource {spec.min_resource} with --n-evaluations {n}: nothing may be pruned "
+                          f"before a third of the budget (MADSAC's early dip), and evaluation {spec.min_resource} of "
+                          f"{n} is {'before it' if spec.min_resource < low else 'past the last'}; allowed: {low}..{n}")
     if spec.storage and spec.storage.startswith("sqlite") and spec.n_jobs > 1:
         raise ConfigError(f"--storage {spec.storage} with --n-jobs {spec.n_jobs}: SQLite is not safe for parallel "
                           f"workers; allowed: --n-jobs 1 on sqlite, or the default journal file, or postgresql://")
@@ -189,17 +200,32 @@ def nsga_population(spec: StudySpec) -> int:
     return max(10, 2 * spec.n_startup_trials)
 
 
+def earliest_rung(n_evaluations: int) -> int:
+    """The first of ``n_evaluations`` evenly spaced evaluations (1, 2, ...) at or past a third of the budget: the
+    earliest a trial may be pruned. MADSAC dips early (docs/tuning.md: trials at 0% after a third of 600 episodes
+    ended at 29-33%), so a rate from before that says little about the end."""
+    return math.ceil(n_evaluations / 3)
+
+
+def first_rung(spec: StudySpec) -> int:
+    """The evaluation from which the study's pruner may prune (``--min-resource``, by default :func:`earliest_rung`)."""
+    return spec.min_resource if spec.min_resource is not None else earliest_rung(spec.setup.n_evaluations)
+
+
 def make_pruner(spec: StudySpec):
+    """The pruner, none of whose pruning points comes before :func:`first_rung` (the step reported is the
+    evaluation's number, 1..n): the median pruner's warm-up is that many steps (Optuna prunes from
+    ``step == n_warmup_steps`` on), halving's and Hyperband's ``min_resource`` is their smallest rung. The last
+    evaluation is never put to the pruner (objective.py): a trial that trained its whole budget is complete."""
     import optuna
 
-    n_eval = spec.setup.n_evaluations
+    n_eval, first = spec.setup.n_evaluations, first_rung(spec)
     if spec.pruner == "median":
-        # no pruning before a third of the budget (as the zoo): the earliest success rates say little about the end
-        return optuna.pruners.MedianPruner(n_startup_trials=spec.n_startup_trials, n_warmup_steps=n_eval // 3)
+        return optuna.pruners.MedianPruner(n_startup_trials=spec.n_startup_trials, n_warmup_steps=first)
     if spec.pruner == "halving":
-        return optuna.pruners.SuccessiveHalvingPruner(min_resource=1)
+        return optuna.pruners.SuccessiveHalvingPruner(min_resource=first)
     if spec.pruner == "hyperband":
-        return optuna.pruners.HyperbandPruner(min_resource=1, max_resource=n_eval)
+        return optuna.pruners.HyperbandPruner(min_resource=first, max_resource=n_eval)
     return optuna.pruners.NopPruner()
 
 
@@ -221,6 +247,27 @@ def open_study(spec: StudySpec, worker: int = 0):
     if previous := len(study.get_trials(deepcopy=False)):
         study.sampler = make_sampler(spec, worker, previous)
     return study
+
+
+def scoring(spec: StudySpec) -> dict:
+    """What makes two trials' values comparable: the flags that set a trial's budget and score."""
+    s, tr = spec.setup, spec.setup.train
+    return {"--trial-seeds": s.trial_seeds, "--eval-episodes": s.eval_episodes, "--n-evaluations": s.n_evaluations,
+            "--timesteps": tr.timesteps, "--episodes": tr.episodes, "--seed": tr.seed}
+
+
+def check_scoring(spec: StudySpec, study) -> None:
+    """A study resumed in pieces must score every piece's trials alike: the first run's :func:`scoring` is a study
+    user attribute, and a later command that differs is refused (naming the flag) before any trial starts."""
+    now, was = scoring(spec), study.user_attrs.get("scoring")
+    if was is None:
+        study.set_user_attr("scoring", now)
+        return
+    for flag, value in now.items():
+        if flag in was and was[flag] != value:
+            raise ConfigError(f"{flag} {value}: study {spec.study_name!r} scores its trials with {flag} {was[flag]} "
+                              f"(its first command: {study.user_attrs.get('command', '?')}); allowed: {flag} "
+                              f"{was[flag]}, or another --study-name")
 
 
 def _gone(worker: str) -> bool:
@@ -407,6 +454,7 @@ def _optimize(spec: StudySpec, progress: bool) -> Path:
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     study = open_study(spec)  # first: a storage that cannot be opened leaves no study folder behind
+    check_scoring(spec, study)
     if not spec.remote:  # a run killed before (parent and workers): its trials are RUNNING for ever otherwise
         for n in recover_trials(study, _gone, "its worker was gone when the study was opened again (killed)"):
             print(f"trial {n}: its worker is gone; failed, and queued again with its parameters", file=sys.stderr)
@@ -581,9 +629,16 @@ def trials_csv_text(spec: StudySpec, study) -> str:
                                            t.user_attrs.get("evaluations", []))}
             row.update({o: v for o, v in zip(spec.setup.objectives, t.values or ())})
             row.update({k: t.params.get(k, "") for k in params})
-            row.update({k: t.user_attrs.get(k, "") for k in CSV_ATTRS})
+            row.update({k: _cell(t.user_attrs.get(k, "")) for k in CSV_ATTRS})
             w.writerow({k: ("" if v is None else v) for k, v in row.items()})
         return fh.getvalue()
+
+
+def _cell(value):
+    """A user attribute as one CSV cell: a list (each seed's) joined by ';'."""
+    if isinstance(value, list):
+        return ";".join(f"{v:.4f}" if isinstance(v, float) else str(v) for v in value)
+    return value
 
 
 def write_plots(spec: StudySpec, study, out: Path) -> dict[str, str]:
