@@ -140,6 +140,8 @@ def test_gains_and_summary_from_hand_made_states():
     summary = cp.summarize([s, other])
     assert summary["gain_critic"][0] == pytest.approx((0.5 + 0.0) / 2)
     assert summary["critic_prefers_own"] == pytest.approx(0.5)
+    tie = cp.ProbedState(0, 12, 2, np.array([0.5, 0.1, 0.5]), rollouts)  # a candidate is the own action again
+    assert cp.summarize([s, tie])["critic_prefers_own"] == pytest.approx(0.5)
     no_critic = cp.ProbedState(0, 0, 0, np.full(3, np.nan), rollouts)
     assert math.isnan(no_critic.gain_critic) and math.isnan(no_critic.rank_corr)
     assert no_critic.gain_best == s.gain_best

@@ -316,8 +316,9 @@ def summarize(states: list[ProbedState]) -> dict:
         "gain_best": mean_ci([s.gain_best for s in states]),
         "gain_best_holdout": mean_ci([s.gain_best_holdout for s in states]),
         "se_diff": mean_ci([s.se_diff for s in states]),
+        # the own action's Q is the highest, ties included (a discrete own action is also its heading's candidate)
         "critic_prefers_own": (math.nan if np.isnan(q_own).any() else
-                               float(np.mean([int(np.argmax(s.q)) == len(s.q) - 1 for s in states]))),
+                               float(np.mean([s.q[-1] >= s.q.max() for s in states]))),
         "q_own_mean": float(q_own.mean()), "return_own_mean": float(ret_own.mean()), "q_return_corr": fit,
     }
 
