@@ -15,7 +15,8 @@ MADSAC's and MADDPG's batch counts joint transitions (each holds n_agents rows);
 batch / n_agents joint transitions, the same number of agent rows per update as SAC. ``sac``, ``madsac`` and
 ``maddpg`` act on the continuous relaxation (``action_mode: continuous``, SB3's unmasked actors, as these rows have
 always been timed); ``-discrete`` is the game's own actions (DiscreteSAC, DiscreteMADSAC, DiscreteMADDPG, the UAV's
-dead switch masked as ``train.py`` does). Every row is built first, then timed ``--repeat`` times in turns, so that
+dead switch masked as ``train.py`` does); the last column is a MADSAC row's rate over the continuous ``madsac``'s
+at the same batch, in the same run. Every row is built first, then timed ``--repeat`` times in turns, so that
 a machine busy with other work slows all rows alike; the table shows each row's median.
 """
 
@@ -116,12 +117,15 @@ def main() -> None:
             times[k].append(timed(model, callback, args.steps))
     for _, _, env in built:
         env.close()
-    print("| algorithm | batch | agent-steps/s | game steps/s | vs sac |")
-    print("|---|---|---|---|---|")
+    print("| algorithm | batch | agent-steps/s | game steps/s | vs sac | vs madsac (same batch) |")
+    print("|---|---|---|---|---|---|")
     sps = [float(np.median(t)) for t in times]
     base = next((v for (algo, _, _), v in zip(rows, sps) if algo == "sac"), None)
-    for (algo, _, label), v in zip(rows, sps):
-        print(f"| {algo} | {label} | {v:,.0f} | {v / 3:,.0f} | {f'{v / base:.2f}' if base else ''} |")
+    # the continuous relaxation's MADSAC at each batch: discrete MADSAC's goal is at least 1.0x it (issue 33)
+    madsac = {batch: v for (algo, batch, _), v in zip(rows, sps) if algo == "madsac"}
+    for (algo, batch, label), v in zip(rows, sps):
+        vs_madsac = f"{v / madsac[batch]:.2f}" if algo.startswith("madsac") and batch in madsac else ""
+        print(f"| {algo} | {label} | {v:,.0f} | {v / 3:,.0f} | {f'{v / base:.2f}' if base else ''} | {vs_madsac} |")
 
 
 if __name__ == "__main__":
