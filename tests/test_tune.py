@@ -198,6 +198,97 @@ def test_a_study_leaves_its_folder_and_best_yml_trains(tmp_path, capsys):
     assert cfg["hparams"]["n_timesteps"] == 240
 
 
+def test_a_trial_is_scored_by_the_mean_over_its_seeds(tmp_path, monkeypatch):
+    """--trial-seeds 2: each seed in its own folder (a config.yml that reruns it), every evaluation reported and
+    stored as the mean over the seeds at the same point, each seed's values kept; and a seed trained in lockstep
+    with another ends with the same weights as when it is a trial's only seed (--seed 1)."""
+    import statistics
+
+    import torch
+
+    from uavsearch.algos import MADSAC
+    from uavsearch.training.tune.objective import TrialEvalCallback
+
+    real = TrialEvalCallback.evaluate
+
+    def rates(self):  # the tiny game's rates are all 0: seed s scores (s + 1) x evaluation / 4 instead
+        ev = real(self)
+        ev.success = (1 + self.model.seed) * ev.index / 4
+        ev.successes = round(ev.success * ev.episodes)
+        return ev
+
+    monkeypatch.setattr(TrialEvalCallback, "evaluate", rates)
+    one = {"target_entropy_ratio": {"choices": [0.7]}}
+    small = ["--timesteps", "120", "--eval-episodes", "4", "--n-trials", "1", "--pruner", "none"]
+    rc, folder, study = _study(tmp_path, *small, "--trial-seeds", "2", space=one)
+    assert rc == 0
+    (t,) = study.trials
+    per_seed = [[e["success"] for e in evs] for evs in t.user_attrs["seed_evaluations"]]
+    assert per_seed == [[0.25, 0.5], [0.5, 1.0]]
+    assert t.value == 0.75 and t.intermediate_values == {1: 0.375, 2: 0.75}
+    assert [e["success"] for e in t.user_attrs["evaluations"]] == [0.375, 0.75]
+    assert t.user_attrs["seed_success"] == [0.5, 1.0] and t.user_attrs["train_seeds"] == [0, 1]
+    assert t.user_attrs["seed_sd"] == pytest.approx(statistics.stdev([0.5, 1.0]))
+    assert t.user_attrs["evaluations"][-1]["episodes"] == 8  # 4 tuning episodes, each seed
+    for seed in (0, 1):
+        run = folder / "trials" / "trial_0000" / f"seed_{seed}"
+        cfg = yaml.safe_load((run / "config.yml").read_text())
+        assert cfg["seed"] == seed and f"--seed {seed} " in cfg["command"] and f"--run-dir {run}" in cfg["command"]
+    (row,) = csv.DictReader((folder / "trials.csv").read_text().splitlines())
+    assert (row["success"], row["seed_success"], row["train_seeds"]) == ("0.75", "0.5000;1.0000", "0;1")
+    assert float(row["seed_sd"]) == pytest.approx(statistics.stdev([0.5, 1.0]))
+
+    rc, alone, _ = _study(tmp_path, *small, "--seed", "1", space=one, name="alone")
+    assert rc == 0
+    both = MADSAC.load(folder / "trials" / "trial_0000" / "seed_1" / "model.zip").policy.state_dict()
+    solo = MADSAC.load(alone / "trials" / "trial_0000" / "model.zip").policy.state_dict()
+    assert both.keys() == solo.keys() and all(torch.equal(both[k], solo[k]) for k in both)
+
+
+@pytest.mark.parametrize("pruner", ["median", "halving", "hyperband"])
+def test_no_trial_is_pruned_before_a_third_of_its_budget(pruner):
+    """Against finished trials that scored 1 at every evaluation (and at every rung: halving's and Hyperband's
+    system attributes), a trial scoring 0 is pruned, at the earliest at the first evaluation at or past a third of
+    the budget; the last is never put to the pruner (objective.py). --min-resource moves that point later, never
+    earlier."""
+    import math
+
+    from uavsearch.training.tune.study import first_rung
+
+    pruned_at = {}
+    for n in range(2, 10):
+        for min_resource in (None, *range(math.ceil(n / 3), n + 1)):
+            spec = _spec(pruner=pruner, n_startup_trials=1, min_resource=min_resource)
+            spec = dataclasses.replace(spec, setup=dataclasses.replace(spec.setup, n_evaluations=n))
+            check_spec(spec)
+            study = optuna.create_study(direction="maximize", pruner=make_pruner(spec))
+            for _ in range(12):
+                study.add_trial(optuna.trial.create_trial(
+                    value=1.0, intermediate_values={r: 1.0 for r in range(1, n + 1)},
+                    system_attrs={f"completed_rung_{k}": 1.0 for k in range(n)}))
+            trial = study.ask()
+            pruned = next((r for r in range(1, n) if (trial.report(0.0, r), trial.should_prune())[1]), None)
+            first = first_rung(spec)
+            assert first / n >= 1 / 3 and (min_resource is None or first == min_resource)
+            assert pruned is None or pruned >= first, (n, min_resource, pruned)
+            pruned_at[n, min_resource] = pruned
+    if pruner != "hyperband":  # Hyperband's later brackets start past the first rung: it prunes there or later
+        assert all(pruned_at[n, m] == (m or math.ceil(n / 3)) for n, m in pruned_at if (m or math.ceil(n / 3)) < n)
+    assert sum(p is not None for p in pruned_at.values()) >= 10  # the rule does not just prune never
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--n-evaluations", "6", "--min-resource", "1"], "--min-resource 1 with --n-evaluations 6: nothing may be "
+     "pruned before a third of the budget (MADSAC's early dip), and evaluation 1 of 6 is before it; allowed: 2..6"),
+    (["--n-evaluations", "3", "--min-resource", "4"],
+     "--min-resource 4 with --n-evaluations 3: evaluation 4 of 3 is past the last; allowed: 1..3"),
+])
+def test_an_early_first_rung_is_refused(tmp_path, capsys, argv, message):
+    rc, folder, _ = _study(tmp_path, "--n-trials", "1", *argv)
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and not folder.exists() and err == f"train.py: error: {message}"
+
+
 def test_evaluations_follow_the_episode_budget(tmp_path):
     # with --episodes the evaluations are spread over team episodes: 8 episodes of 2 copies, evaluations at 4 and 8
     rc, folder, study = _study(tmp_path, "--n-trials", "1", "--timesteps", "100000", "--episodes", "8",
@@ -309,7 +400,7 @@ def _running_worker(folder, name: str, proc, timeout_s: float = 240.0):
                 running = []
             for t in running:
                 run_dir = t.user_attrs.get("run_dir")
-                if run_dir and list(Path(run_dir).glob(".config.yml.*.tmp")):
+                if run_dir and list(Path(run_dir).rglob(".config.yml.*.tmp")):  # a seed_<s>/ of it too
                     return t, int(t.user_attrs["worker"].rpartition(":")[2])
         time.sleep(0.1)
     raise AssertionError("no trial ran")
@@ -390,6 +481,36 @@ def test_a_stopped_study_fails_its_running_trials_and_its_workers_end(tmp_path):
         proc.kill()
     rc, _, study = _study(tmp_path, "--n-trials", "1", *FAST, name="t", space=SPACE)
     assert rc == 0 and not study.get_trials(states=(TrialState.RUNNING,))
+
+
+def test_a_killed_session_resumes_from_its_journal(tmp_path, capsys):
+    """kill -9 of the whole study (the session ends) mid-trial, a 2-seed one: the same command again fails the dead
+    worker's RUNNING trial, runs it again with its parameters and reaches --max-total-trials completed trials; the
+    same study with another scoring flag is refused before anything changes."""
+    args = ["--trial-seeds", "2", "--max-total-trials", "2"]
+    proc = _study_process(tmp_path, "r", *args)
+    folder = tmp_path / "optuna" / "r"
+    try:
+        killed, _ = _running_worker(folder, "r", proc)  # --n-jobs 1: the worker is the study's only process
+        proc.kill()
+        proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert _journal(folder, "r").trials[killed.number].state == TrialState.RUNNING
+    rc, _, _ = _study(tmp_path, *FAST, "--trial-seeds", "1", "--max-total-trials", "2", name="r", space=SPACE)
+    assert rc == 2 and "--trial-seeds 1: study 'r' scores its trials with --trial-seeds 2" in capsys.readouterr().err
+    assert _journal(folder, "r").trials[killed.number].state == TrialState.RUNNING  # refused before any change
+    rc, _, study = _study(tmp_path, *FAST, *args, name="r", space=SPACE)
+    assert rc == 0
+    dead = study.trials[killed.number]
+    assert dead.state == TrialState.FAIL and "its worker was gone" in dead.user_attrs["fail_reason"]
+    (again,) = [t for t in study.trials if t.system_attrs.get("failed_trial") == killed.number]
+    assert again.state == TrialState.COMPLETE and again.params == killed.params
+    complete = study.get_trials(states=(TrialState.COMPLETE,))
+    assert len(complete) == 2 and not study.get_trials(states=(TrialState.RUNNING, TrialState.WAITING))
+    for t in complete:
+        assert [Path(d).name for d in t.user_attrs["run_dirs"]] == ["seed_0", "seed_1"]
+        assert all((Path(d) / "model.zip").is_file() for d in t.user_attrs["run_dirs"])
 
 
 def test_a_rerun_of_a_study_draws_new_parameters(tmp_path):

@@ -20,6 +20,7 @@ import dataclasses
 import math
 import random
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -286,6 +287,8 @@ class Lockstep:
             while not all(self.done):
                 r += 1
                 for k in range(self.n):
+                    if self.stop is None and any(self.errors):  # one seed failed: the others stop at their turn
+                        self.stop = "stop"
                     if not self.done[k]:
                         self._give(k)
                 if self.stop is None:
@@ -294,8 +297,9 @@ class Lockstep:
             with self.cond:
                 self.stop = "interrupt"
                 self.cond.notify_all()
+            deadline = time.monotonic() + STOP_WAIT_S  # the study's parent waits as long for the whole worker
             for t in threads:
-                t.join(STOP_WAIT_S)
+                t.join(max(0.0, deadline - time.monotonic()))
             raise
         for t in threads:
             t.join()
