@@ -130,9 +130,10 @@ def check_spec(spec: StudySpec) -> None:
         raise ConfigError(f"--trial-seeds must be at least 1, got {spec.setup.trial_seeds}")
     n, low = spec.setup.n_evaluations, earliest_rung(spec.setup.n_evaluations)
     if spec.min_resource is not None and not low <= spec.min_resource <= n:
-        raise ConfigError(f"--min-resource {spec.min_resource} with --n-evaluations {n}: nothing may be pruned "
-                          f"before a third of the budget (MADSAC's early dip), and evaluation {spec.min_resource} of "
-                          f"{n} is {'before it' if spec.min_resource < low else 'past the last'}; allowed: {low}..{n}")
+        why = ("nothing may be pruned before a third of the budget (MADSAC's early dip), and evaluation "
+               f"{spec.min_resource} of {n} is before it") if spec.min_resource < low else \
+            f"evaluation {spec.min_resource} of {n} is past the last"
+        raise ConfigError(f"--min-resource {spec.min_resource} with --n-evaluations {n}: {why}; allowed: {low}..{n}")
     if spec.storage and spec.storage.startswith("sqlite") and spec.n_jobs > 1:
         raise ConfigError(f"--storage {spec.storage} with --n-jobs {spec.n_jobs}: SQLite is not safe for parallel "
                           f"workers; allowed: --n-jobs 1 on sqlite, or the default journal file, or postgresql://")
