@@ -23,6 +23,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from uavsearch.config import ConfigError, merge, parse_assignments
+from uavsearch.evaluation import executors
 from uavsearch.evaluation.blocks import BLOCKS, check_inside
 from uavsearch.scenario import load_scenario
 
@@ -253,6 +254,9 @@ def evaluate_parser() -> argparse.ArgumentParser:
                    help="load the --runs' models with SB3's full load, which unpickles each model.zip's data and so "
                         "runs any code put there: UNSAFE on a model you did not train yourself. By default a model "
                         "is rebuilt from its config.yml and only its weights are read, as tensors")
+    p.add_argument("--workers", type=bounded_int(1, 256), default=1,
+                   help="local processes playing blocks of episodes (default 1: all here; the tables are the same)")
+    executors.add_arguments(p)
     return p
 
 
@@ -294,6 +298,10 @@ def prepare_evaluate(argv: list[str]) -> Job | int:
 
     args = evaluate_parser().parse_args(argv)
     if (err := _resolve_episodes(args)) is not None:
+        return fail("evaluate.py", err)
+    try:
+        executors.check_executor(args.executor)
+    except ConfigError as err:
         return fail("evaluate.py", err)
     # LABEL=TEAM rows (two settings of one team, compared on the same episodes); a bare TEAM is its own label
     kinds = {}
@@ -404,23 +412,29 @@ def _play_and_write(args: argparse.Namespace, argv: list[str], sc, kinds: dict, 
     episodes: dict[str, dict] = {}  # row name -> {seed key: episodes}, for the paired comparison
     total = args.episodes * (len(kinds) + len(runs))
     with tqdm(total=total, desc="evaluate", unit="ep", disable=args.no_progress) as bar:
-        for name, kind in kinds.items():
-            bar.set_postfix_str(name)
-            episodes[name] = {args.seed: evaluation.evaluate(
-                make_env, lambda env, seed, name=name, kind=kind: make_team(kind, env, seed,
-                                                                            **team_params.get(name, {})),
-                args.episodes, args.seed,
-                progress=bar)}
-        for (label, run), row, run_sc, (seed, model) in zip(runs, run_rows, run_scenarios, models):
+        if args.executor != "local" or args.workers > 1:  # blocks of episodes on a pool or a cluster, same tables
             try:
-                bar.set_postfix_str(f"{row} s{seed}")
-                eps = evaluation.evaluate(lambda run_sc=run_sc, model=model: evaluation.model_env(model, run_sc,
-                                                                                                   sc.level),
-                                          lambda env, _seed, model=model: evaluation.TrainedTeam(model, env),
-                                          args.episodes, args.seed, progress=bar)
-            except (ValueError, ConfigError) as err:
-                return fail("evaluate.py", f"{run}: {err}")
-            episodes.setdefault(row, {})[(seed, str(run))] = eps
+                episodes = _play_spread(args, sc, kinds, team_params, runs, run_rows, run_scenarios, models, bar)
+            except ConfigError as err:
+                return fail("evaluate.py", err)
+        else:
+            for name, kind in kinds.items():
+                bar.set_postfix_str(name)
+                episodes[name] = {args.seed: evaluation.evaluate(
+                    make_env, lambda env, seed, name=name, kind=kind: make_team(kind, env, seed,
+                                                                                **team_params.get(name, {})),
+                    args.episodes, args.seed,
+                    progress=bar)}
+            for (label, run), row, run_sc, (seed, model) in zip(runs, run_rows, run_scenarios, models):
+                try:
+                    bar.set_postfix_str(f"{row} s{seed}")
+                    eps = evaluation.evaluate(lambda run_sc=run_sc, model=model: evaluation.model_env(model, run_sc,
+                                                                                                       sc.level),
+                                              lambda env, _seed, model=model: evaluation.TrainedTeam(model, env),
+                                              args.episodes, args.seed, progress=bar)
+                except (ValueError, ConfigError) as err:
+                    return fail("evaluate.py", f"{run}: {err}")
+                episodes.setdefault(row, {})[(seed, str(run))] = eps
     rows = [evaluation.summarize(name, sc.name, sc.level, per_seed) for name, per_seed in episodes.items()]
     reference = episodes.get(args.reference)
     if reference is not None:
@@ -449,6 +463,27 @@ def _play_and_write(args: argparse.Namespace, argv: list[str], sc, kinds: dict, 
     print(evaluation.format_summary(rows))
     print(f"wrote {out / 'table.md'} and {out / 'table.csv'}")
     return 0
+
+
+def _play_spread(args: argparse.Namespace, sc, kinds: dict, team_params: dict, runs: list, run_rows: list[str],
+                 run_scenarios: list, models: list, bar) -> dict[str, dict]:
+    """:func:`_play_and_write`'s episodes, played in blocks on ``--workers`` processes or a Ray cluster
+    (:mod:`uavsearch.evaluation.spread`): the same rows, keys and order."""
+    from uavsearch.evaluation.spread import Row, play_rows
+
+    rows = [Row(sc, sc.level, team=kind, params=tuple(sorted(team_params.get(name, {}).items())),
+                action_mode=args.action_mode) for name, kind in kinds.items()]
+    rows += [Row(run_sc, sc.level, run=str(run), trust=args.trust_model, threads=args.threads)
+             for (_, run), run_sc in zip(runs, run_scenarios)]
+    ex = executors.make_executor(args.executor, args.workers, args.ray_address, processes=True)
+    try:
+        played = play_rows(rows, args.seed, args.episodes, ex, bar)
+    finally:
+        ex.close()
+    episodes: dict[str, dict] = {name: {args.seed: eps} for name, eps in zip(kinds, played)}
+    for (_, run), row, (seed, _), eps in zip(runs, run_rows, models, played[len(kinds):]):
+        episodes.setdefault(row, {})[(seed, str(run))] = eps
+    return episodes
 
 
 def train_parser() -> argparse.ArgumentParser:

@@ -31,6 +31,7 @@ from pathlib import Path
 
 from uavsearch import cli
 from uavsearch.config import ConfigError
+from uavsearch.evaluation import executors
 from uavsearch.evaluation.blocks import BLOCKS
 from uavsearch.experiments.runs import REPO, EvalSpec, Plan, RunSpec, execute, format_plan, plan_status, write_timings
 from uavsearch.scenario import MODES
@@ -446,7 +447,8 @@ def parser() -> argparse.ArgumentParser:
                     "and evaluate.py calls: a finished run is skipped, an unfinished one resumed. See docs/reproduce.md.")
     p.add_argument("piece", choices=PIECES, help="what to reproduce")
     p.add_argument("--workers", type=cli.bounded_int(1, 256), default=1,
-                   help="runs (train.py processes) at a time (default 1)")
+                   help="runs (train.py processes) at a time (default 1; with --executor ray: the cluster's CPUs)")
+    executors.add_arguments(p)
     p.add_argument("--out", type=cli.output_dir, default=None,
                    help="tables and figures (default out/reproduce, out/reproduce-quick with --quick)")
     p.add_argument("--runs-dir", type=cli.output_dir, default=None, help="run folders (default OUT/runs)")
@@ -495,8 +497,13 @@ def main(argv: list[str] | None = None) -> int:
         print(format_plan(plan, plan_status(plan, runs_dir, reuse), out))
         return 0
     try:
-        runs, evals = execute(plan, runs_dir, out, args.workers, reuse, progress=not args.no_progress)
-    except ConfigError as err:
+        ex = executors.make_executor(args.executor, args.workers, args.ray_address)
+        where = ex.describe()
+        try:
+            runs, evals = execute(plan, runs_dir, out, args.workers, reuse, progress=not args.no_progress, executor=ex)
+        finally:
+            ex.close()
+    except (ConfigError, executors.TaskLost) as err:
         return cli.fail("python -m uavsearch.reproduce", err)
     failed = [o for o in runs + evals if o.returncode != 0]
     for o in failed:
@@ -517,6 +524,6 @@ def main(argv: list[str] | None = None) -> int:
     written = list(dict.fromkeys(written))  # all: table8 and figures both write Table 8
     seconds = sum(o.seconds for o in runs + evals)
     print(f"{len(runs)} runs ({sum(o.status in ('train', 'resume') for o in runs)} trained or resumed), "
-          f"{len(evals)} evaluations; {seconds / 60:.1f} min of work on {args.workers} worker(s)")
+          f"{len(evals)} evaluations; {seconds / 60:.1f} min of work on {where}")
     print("wrote " + ", ".join(str(p) for p in written) if written else "wrote no tables (see the errors above)")
     return 1 if failed else 0

@@ -24,7 +24,6 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -350,14 +349,17 @@ def evaluate_one(ev: EvalSpec, argv: list[str], folders: Sequence[Path],
                    note="" if rc == 0 else f"evaluate.py exited {rc}; see {out / 'evaluate.log'}")
 
 
-def _pool(jobs: list[Callable[[], Outcome]], workers: int, desc: str, progress: bool) -> list[Outcome]:
+# what a task of train_one or evaluate_one imports: a Ray worker imports it once, ahead (RayExecutor.run's warm)
+TASK_IMPORTS = ("uavsearch.training.checkpoints",)
+
+
+def _pool(executor, fn: Callable[..., Outcome], arglist: list[tuple], desc: str, progress: bool) -> list[Outcome]:
+    """``fn(*args)`` for every ``args`` of ``arglist`` on ``executor``, with a progress bar; outcomes as they finish."""
     from tqdm.auto import tqdm
 
     out = []
-    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool, \
-            tqdm(total=len(jobs), desc=desc, unit="job", disable=not progress or not jobs) as bar:
-        for fut in as_completed([pool.submit(job) for job in jobs]):
-            res = fut.result()
+    with tqdm(total=len(arglist), desc=desc, unit="job", disable=not progress or not arglist) as bar:
+        for _, res in executor.run(fn, arglist, warm=TASK_IMPORTS):
             bar.set_postfix_str(f"{res.name}: {res.status}")
             bar.update(1)
             out.append(res)
@@ -366,21 +368,29 @@ def _pool(jobs: list[Callable[[], Outcome]], workers: int, desc: str, progress: 
 
 def execute(plan: Plan, runs_dir: str | Path, out: str | Path, workers: int = 1, reuse: Sequence[Path] = (),
             progress: bool = True, train_cmd: Sequence[str] | None = None,
-            eval_cmd: Sequence[str] | None = None) -> tuple[list[Outcome], list[Outcome]]:
+            eval_cmd: Sequence[str] | None = None, executor=None) -> tuple[list[Outcome], list[Outcome]]:
     """Every run of ``plan`` (trained, resumed, skipped or reused), then every evaluation whose runs all finished.
     Returns (run outcomes, evaluation outcomes); a run that failed has a non-zero ``returncode``, and the
-    evaluations that need it are left out (status ``skipped``)."""
+    evaluations that need it are left out (status ``skipped``).
+
+    :param executor: where each run and evaluation runs, one task each
+        (:mod:`uavsearch.evaluation.executors`; default: ``workers`` local threads). On a Ray cluster a task whose
+        worker died is run again: its run, found unfinished, is resumed (or, while an orphaned ``train.py`` still
+        holds the run's lock, waited for as a run of another process is)."""
+    from uavsearch.evaluation.executors import LocalExecutor
+
+    executor = executor or LocalExecutor(workers)
     runs_dir, out = Path(runs_dir), Path(out)
     found = index_runs([runs_dir, *reuse])
     statuses = {spec: run_status(spec, runs_dir, found) for spec in plan.runs}
     if conflicts := [s for s in statuses.values() if s.kind == "conflict"]:
         raise ConfigError("; ".join(f"{s.run_dir}: {s.note}" for s in conflicts))
-    by_spec = {r.spec: r for r in _pool([lambda spec=spec: train_one(spec, runs_dir, found, False, train_cmd)
-                                         for spec in plan.runs], workers, "runs", progress)}
+    by_spec = {r.spec: r for r in _pool(executor, train_one, [(spec, runs_dir, found, False, train_cmd)
+                                                              for spec in plan.runs], "runs", progress)}
     if busy := [spec for spec, r in by_spec.items() if r.status == "busy"]:
         # trained by another process: wait for its lock, then take the run as it was left (done, or resumed here)
-        for r in _pool([lambda spec=spec: train_one(spec, runs_dir, found, True, train_cmd) for spec in busy],
-                       workers, "runs of other processes", progress):
+        for r in _pool(executor, train_one, [(spec, runs_dir, found, True, train_cmd) for spec in busy],
+                       "runs of other processes", progress):
             by_spec[r.spec] = r
     folders = {spec: r.folder for spec, r in by_spec.items()}
     ok = {spec for spec, r in by_spec.items() if r.returncode == 0}
@@ -388,12 +398,10 @@ def execute(plan: Plan, runs_dir: str | Path, out: str | Path, workers: int = 1,
     for ev in plan.evals:
         needs = [spec for _, spec in ev.runs]
         if all(spec in ok for spec in needs):
-            argv = ev.argv(folders, out)
-            jobs.append(lambda ev=ev, argv=argv, needs=needs: evaluate_one(ev, argv, [folders[s] for s in needs],
-                                                                           eval_cmd))
+            jobs.append((ev, ev.argv(folders, out), [folders[s] for s in needs], eval_cmd))
         else:
             skipped.append(Outcome(ev, ev.name, "skipped", out / "evals" / ev.name, 1, note="a run it needs failed"))
-    evals = {r.spec: r for r in _pool(jobs, workers, "evaluations", progress) + skipped}
+    evals = {r.spec: r for r in _pool(executor, evaluate_one, jobs, "evaluations", progress) + skipped}
     return [by_spec[spec] for spec in plan.runs], [evals[ev] for ev in plan.evals]
 
 

@@ -55,6 +55,9 @@ class Team:
     """Base class. Subclasses implement :meth:`plan` returning, per unit, (heading index, switches)."""
 
     name = "team"
+    # False: an episode plays the same whatever came before it (``reset`` on ``episode_start``), so an evaluation may
+    # play its episodes in blocks on several workers (uavsearch.evaluation.spread)
+    episodes_carry_over = False
 
     def __init__(self, env: SearchParallelEnv, seed: int | None = None):
         self.env = env.unwrapped if hasattr(env, "unwrapped") else env

@@ -7,6 +7,9 @@ from uavsearch.teams.base import Team
 
 class RandomTeam(Team):
     name = "random"
+    # its action spaces are seeded once per call (reset at construction), not per episode: episode k's actions follow
+    # from the samples of the episodes before it, so an evaluation plays its episodes in one block, in order
+    episodes_carry_over = True
 
     def reset(self) -> None:
         for k, a in enumerate(self.env.possible_agents):
