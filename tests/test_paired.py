@@ -1,0 +1,98 @@
+"""Rows of separate evaluate.py calls, paired on their shared episodes (uavsearch.analysis.paired)."""
+
+from __future__ import annotations
+
+import csv
+import math
+from statistics import mean, stdev
+
+import numpy as np
+import pytest
+
+from uavsearch.analysis import paired
+from uavsearch.config import ConfigError
+
+EPISODE_COLUMNS = ["algorithm", "run", "seed", "episode_seed", "success"]
+
+
+def _write(path, rows: dict[str, dict[str, list[int]]], first_episode: int = 0):
+    """An episodes.csv as evaluate.py writes it: {row: {seed: outcomes}}."""
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(EPISODE_COLUMNS)
+        for name, seeds in rows.items():
+            for seed, outcomes in seeds.items():
+                for k, s in enumerate(outcomes):
+                    w.writerow([name, "", seed, first_episode + k, s])
+    return path
+
+
+def _outcomes(rate: float, n: int = 20) -> list[int]:
+    k = round(rate * n)
+    return [1] * k + [0] * (n - k)
+
+
+def test_a_team_met_in_two_files_is_one_row_and_a_disagreeing_one_is_refused(tmp_path):
+    greedy = {"": _outcomes(0.7)}
+    a = _write(tmp_path / "a.csv", {"greedy": greedy, "x": {"0": _outcomes(0.5)}})
+    b = _write(tmp_path / "b.csv", {"greedy": greedy, "y": {"0": _outcomes(0.3)}})
+    assert set(paired.read_rows([a, b])) == {"greedy", "x", "y"}
+    c = _write(tmp_path / "c.csv", {"greedy": {"": _outcomes(0.2)}})
+    with pytest.raises(ConfigError, match="row 'greedy' differs"):
+        paired.read_rows([a, c])
+
+
+def test_two_learners_get_welch_t_over_their_seeds(tmp_path):
+    """Per-seed rates 50/60/70% against 20/30/40%: the seed term is Welch's t computed here by hand, and it is wider
+    than the bootstrap (the episodes are few and each seed's outcomes are sorted alike)."""
+    team = {str(s): _outcomes(r) for s, r in enumerate((0.5, 0.6, 0.7))}
+    ref = {str(s): _outcomes(r) for s, r in enumerate((0.2, 0.3, 0.4))}
+    rows = paired.read_rows([_write(tmp_path / "e.csv", {"team": team, "ref": ref})])
+    table = paired.compare(rows, "ref", n_resamples=999)
+    row = next(r for r in table if r["row"] == "team")
+    assert row["diff"] == pytest.approx(0.3)
+    a, b = [0.5, 0.6, 0.7], [0.2, 0.3, 0.4]
+    se = math.sqrt(stdev(a) ** 2 / 3 + stdev(b) ** 2 / 3)
+    df = se ** 4 / ((stdev(a) ** 2 / 3) ** 2 / 2 + (stdev(b) ** 2 / 3) ** 2 / 2)  # Welch-Satterthwaite: 4
+    from scipy.stats import t
+    half = t.ppf(0.975, df) * se
+    assert row["diff_ci95_method"] == "welch_t_seeds"
+    assert (row["diff_ci95_low"], row["diff_ci95_high"]) == pytest.approx((0.3 - half, 0.3 + half))
+    assert row["mcnemar_method"] == "median_over_seed_pairs"
+    assert table[0]["row"] == "ref" and table[0]["diff"] == 0.0
+
+
+def test_a_single_seed_row_against_a_multi_seed_reference_counts_the_reference_seeds(tmp_path):
+    ref = {str(s): _outcomes(r) for s, r in enumerate((0.2, 0.5, 0.8))}
+    rows = paired.read_rows([_write(tmp_path / "e.csv", {"rule": {"": _outcomes(0.5)}, "madsac": ref})])
+    row = next(r for r in paired.compare(rows, "madsac", n_resamples=999) if r["row"] == "rule")
+    spread = np.array([0.5 - v for v in (0.2, 0.5, 0.8)])
+    from scipy.stats import t
+    half = t.ppf(0.975, 2) * spread.std(ddof=1) / math.sqrt(3)
+    assert row["diff_ci95_method"] == "t_seeds"
+    assert row["diff_ci95_high"] - row["diff_ci95_low"] == pytest.approx(2 * half)
+    assert row["diff"] == pytest.approx(0.5 - mean([0.2, 0.5, 0.8]))
+
+
+def test_rows_of_other_episodes_and_unknown_names_are_refused(tmp_path):
+    a = _write(tmp_path / "a.csv", {"greedy": {"": _outcomes(0.7)}})
+    b = _write(tmp_path / "b.csv", {"x": {"0": _outcomes(0.5)}}, first_episode=90_000)
+    rows = paired.read_rows([a, b])
+    with pytest.raises(ConfigError, match="played other episodes"):
+        paired.compare(rows, "greedy")
+    with pytest.raises(ConfigError, match="--reference 'nope'.*allowed: greedy, x"):
+        paired.compare(rows, "nope")
+
+
+def test_the_command_writes_both_tables_and_never_overwrites(tmp_path, capsys):
+    e = _write(tmp_path / "e.csv", {"greedy": {"": _outcomes(0.7)}, "x": {"0": _outcomes(0.5), "1": _outcomes(0.4)}})
+    out = tmp_path / "out"
+    assert paired.main([str(e), "--reference", "greedy", "--out", str(out)]) == 0
+    assert (out / "paired.md").read_text().count("\n| ") == 3
+    with open(out / "paired.csv") as fh:
+        assert [r["row"] for r in csv.DictReader(fh)] == ["greedy", "x"]
+    before = (out / "paired.md").read_text()
+    assert paired.main([str(e), "--reference", "x", "--out", str(out)]) == 2
+    assert "nothing was overwritten" in capsys.readouterr().err
+    assert (out / "paired.md").read_text() == before
+    assert paired.main([str(e), "--reference", "x", "--out", str(out), "--overwrite"]) == 0
