@@ -5,11 +5,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import with_truth_moved
 
 import uavsearch
 from uavsearch import evaluation
+from uavsearch.config import ConfigError
 from uavsearch.game import actions as act
 from uavsearch.game import world
 from uavsearch.teams import make_team
@@ -101,5 +103,56 @@ def test_bad_bases_name_the_field(kw, match, discrete):
 
 def test_a_base_trained_on_another_observation_is_refused(discrete):
     env = uavsearch.parallel_env("surveillance", 1, obs_patch_cells=5)
-    with pytest.raises(ValueError, match="reads observations of length 167, this scenario gives"):
+    with pytest.raises(ValueError, match="rollout.base .*: trained with obs_patch_cells = 11, this scenario has 5"):
         RolloutTeam(env, base=str(discrete))
+
+
+def test_a_base_trained_on_another_observation_field_of_the_same_length_is_refused(discrete):
+    """The same row length is not the same columns: a field that shapes the row, other than in training, is named."""
+    env = uavsearch.parallel_env("surveillance", 1, peak_radius_km=3.0)
+    with pytest.raises(ConfigError, match="trained with peak_radius_km = 2.0, this scenario has 3.0"):
+        RolloutTeam(env, base=str(discrete))
+
+
+def test_an_advised_base_plays_the_students_actions_in_the_rollouts_simulation(monkeypatch):
+    """models/mappo-plan4-advised reads advice and report columns. On the live game the base orders what the
+    student, played as evaluate.py plays it (TrainedTeam), orders; in the rollout's own simulation (``_simulate`` on
+    the team's known copy, every look a miss) it orders, step by step, what the student orders on an env copied onto
+    that same copy (its advisor copied with it). Before the advice was given the base's rows lacked it, and its
+    headings differed from the student's on most decisions."""
+    from uavsearch.analysis.operator_probe import known_start
+    from uavsearch.teams import rollout as rollout_module
+
+    run, steps = Path("models/mappo-plan4-advised"), 5
+    _, _, model = evaluation.load_run(run)
+    env = evaluation.model_env(model, evaluation.scenario_for_run(run, "surveillance", 1), 1)
+    student = evaluation.TrainedTeam(model, env)
+    team = RolloutTeam(env, horizon=steps, base=str(run))
+
+    def played(actions):
+        return act.decode_orders(actions, env._decode_plan, env.action_mode, env.scenario.n_headings)
+
+    obs, _ = env.reset(seed=10000)
+    team.reset()
+    for _ in range(4):  # a few steps on, so that the advisor's memory and the belief are not the first step's
+        actions, _ = student.predict(obs)
+        assert world.order_array(team.policy.orders(env.game, env.advice)).ravel().tolist() == played(actions)
+        obs, *_ = env.step(actions)
+    # the student on an env copy of the team's known game, from the same first orders
+    first = team.policy.orders(env.game, env.advice)
+    sim, sim_student = known_start(env, student)
+    want, acts = [], env.encode_orders(first)
+    for _ in range(steps):
+        want.append(played(acts))
+        sim_obs, *_ = sim.step(acts)
+        acts, _ = sim_student.predict(sim_obs)
+    # the rollout's simulation of the same first orders: what it plays at each step
+    got, advance = [], world.advance
+
+    def spy(m, g, orders, rng):
+        got.append(np.asarray(orders).ravel().tolist())
+        return advance(m, g, orders, rng)
+
+    monkeypatch.setattr(rollout_module.world, "advance", spy)
+    team._simulate(rollout_module.known_copy(env.model, env.game), list(first), rollout_module._NO_REPORTS)
+    assert len(got) == steps and got == want

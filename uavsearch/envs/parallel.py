@@ -45,6 +45,12 @@ def team_picture(m: world.Model, g: world.Game) -> TeamPicture:
                        tuple(g.reports))
 
 
+def encode_advice(orders: list, n_headings: int) -> list:
+    """A team's orders ``[(heading, switches), ...]`` as the observation's advice: per unit a continuous action of
+    ``world.ADVICE_DIM`` floats (whatever the env's action mode: it is an observation)."""
+    return [act.encode(h, sw, "continuous", n_headings, world.ADVICE_DIM).tolist() for h, sw in orders]
+
+
 class SearchParallelEnv(ParallelEnv):
     """Red team (UAVs and helicopters) searching a grid sea area for a Blue UUV.
 
@@ -139,6 +145,8 @@ class SearchParallelEnv(ParallelEnv):
         self.np_random, self.np_random_seed = seeding.np_random(None)
         self.game: world.Game | None = None
         self._advisor = None  # the greedy team whose orders are the observation's advice (obs_advice)
+        # the last observation's advice (obs_advice; else None): a simulation of a student starts from it
+        self.advice: list | None = None
         self._encoded: dict = {}  # (agent, heading, switches) -> encode_action's array
         self.trails: list = []
         self._renderer = None
@@ -237,9 +245,14 @@ class SearchParallelEnv(ParallelEnv):
     def _advice(self) -> list:
         """Per unit, the advisor's order for this step as a continuous action of ``world.ADVICE_DIM`` floats
         (whatever the env's action mode: it is an observation)."""
-        n_h = self.scenario.n_headings
-        return [act.encode(h, sw, "continuous", n_h, world.ADVICE_DIM).tolist()
-                for h, sw in self._advisor.plan(self.picture())]
+        self.advice = encode_advice(self._advisor.plan(self.picture()), self.scenario.n_headings)
+        return self.advice
+
+    @property
+    def advisor(self):
+        """The team whose orders fill the advice columns (``obs_advice``; None without, or before the first reset),
+        its memory as of the last observation."""
+        return self._advisor
 
     def _infos(self, collisions, overrides: int) -> dict:
         g = self.game

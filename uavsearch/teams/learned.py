@@ -8,17 +8,26 @@ agent's most likely action, as ``evaluate.py`` plays it) on a simulated game, fr
 gives the agents, with the actor's weights copied to numpy once: a simulated step costs the observation and three
 small matrix products, not SB3's ``predict`` (about 1 ms a call, 30 times the game's step).
 
-Only the observation is read, as in play: the agents' own rows, never the game's hidden UUV.
+Only the observation is read, as in play: the agents' own rows, never the game's hidden UUV. They are the rows the
+student sees in the env, advice and report columns included: a student trained with ``obs_advice`` is given, on
+the live game, the env's own advice, and on a simulated copy that of a fork of the env's advisor
+(:meth:`PolicyBase.simulated_advisor`) planning on the copy's picture at every step, as the env's advisor plans on
+the game's (the report columns come from the copy's game, as the env computes them). A base trained on other
+observation fields than the env's is refused.
 """
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 
+from uavsearch.envs.parallel import encode_advice, team_picture
 from uavsearch.game import actions as act
 from uavsearch.game import world
+from uavsearch.scenario import OBSERVATION_FIELDS
 
 # hparams' policy.activation (PolicyConfig) as numpy
 _ACTIVATIONS = {"tanh": np.tanh, "relu": lambda x: np.maximum(x, 0.0),
@@ -34,12 +43,13 @@ class PolicyBase:
     :param env: the team's env (its model and scenario)
 
     Raises ValueError naming the folder and what is wrong (no such folder, not an on-policy actor, another
-    observation length).
+    observation length, another observation field than the env's: the advice columns would not be the ones the
+    actor read in training).
     """
 
     def __init__(self, run_dir: str | Path, env):
         # the learners load lazily: the teams need no SB3 otherwise
-        from uavsearch.algos.run_folder import read_policy_state, run_algorithm, run_config
+        from uavsearch.algos.run_folder import _run_scenario, read_policy_state, run_algorithm, run_config
         from uavsearch.config import ConfigError
 
         run_dir = Path(run_dir)
@@ -67,7 +77,17 @@ class PolicyBase:
                    for i in range(n_layers)] + [(state["action_net.weight"], state["action_net.bias"])]
         self.layers = [(w.numpy().T.copy(), b.numpy().copy(), _ACTIVATIONS[fn]) for w, b in weights[:-1]]
         self.out_w, self.out_b = weights[-1][0].numpy().T.copy(), weights[-1][1].numpy().copy()
-        self.m = env.model
+        self.env = env.unwrapped if hasattr(env, "unwrapped") else env
+        self.m = self.env.model
+        self.advised = bool(self.m.sc.obs_advice)
+        # the same length is not the same columns (obs_advice and obs_reports both add 4): every field that shapes
+        # the row must be the one the actor trained with
+        trained = _run_scenario(run_dir)
+        for key in OBSERVATION_FIELDS:
+            if key in trained and _plain(trained[key]) != _plain(getattr(self.m.sc, key)):
+                raise ConfigError(f"rollout.base {str(run_dir)!r}: trained with {key} = {trained[key]!r}, this "
+                                  f"scenario has {_plain(getattr(self.m.sc, key))!r}; allowed: a base trained on "
+                                  f"this scenario's observation fields (evaluation.scenario_for_run gives a run's)")
         self.actor_dim = int(weights[0][0].shape[1])  # MAPPO's actor reads the row's first actor_obs_dim columns
         got = world.observe(self.m, world.new_game(self.m, np.random.default_rng(0)), True).shape[1]
         if got != self.actor_dim:
@@ -94,11 +114,48 @@ class PolicyBase:
             return np.clip(out, -1.0, 1.0)
         return np.stack([part.argmax(axis=1) for part in np.split(out, self._splits, axis=1)], axis=1)
 
-    def orders(self, g: world.Game) -> list:
-        """Every unit's order ``(heading, switches)`` on game ``g``, as a team's :meth:`plan` gives them (decoded as
-        the env decodes an action)."""
-        a = self.actions(world.observe(self.m, g, True))
+    def simulated_advisor(self):
+        """For a simulation that starts from the env's present game: a fork of the env's advisor, its memory as of
+        the env's last observation, to give :meth:`advice` on the copy at each later step (None without
+        ``obs_advice``). A team with ``fork()`` (the greedy team) forks so; another is deep-copied."""
+        advisor = self.env.advisor if self.advised else None
+        if advisor is None:
+            return None
+        fork = getattr(advisor, "fork", None)
+        return fork() if fork is not None else copy.deepcopy(advisor, {id(self.env): self.env, id(self.m): self.m})
+
+    def advice(self, advisor, g: world.Game) -> list | None:
+        """The advice columns of game ``g`` (a simulated copy, one step on since ``advisor`` last planned): the
+        orders of ``advisor`` (:meth:`simulated_advisor`, moved on by this call, as the env's advisor moves on each
+        step) on ``g``'s picture; None without ``obs_advice``."""
+        if not self.advised:
+            return None
+        return encode_advice(advisor.plan(team_picture(self.m, g)), self.m.sc.n_headings)
+
+    def rows(self, g: world.Game, advice: list | None = None) -> np.ndarray:
+        """The agents' observation rows of game ``g`` with shared spaces, as the env builds them; ``advice``: the
+        advice columns (``obs_advice``: required, the env's ``advice`` on the live game, :meth:`advice` on a copy)."""
+        if self.advised and advice is None:
+            raise ValueError("PolicyBase.rows: this scenario has obs_advice, so the rows need the advice columns "
+                             "(env.advice on the live game, PolicyBase.advice on a simulated copy)")
+        return world.observe(self.m, g, True, advice)
+
+    def orders(self, g: world.Game, advice: list | None = None) -> list:
+        """Every unit's order ``(heading, switches)`` on game ``g`` (``advice``: see :meth:`rows`), as a team's
+        :meth:`plan` gives them (decoded as the env decodes an action)."""
+        a = self.actions(self.rows(g, advice))
         flat = act.decode_orders(dict(enumerate(a)), self._plan, self.mode, self.m.sc.n_headings)
         # three entries a unit (heading, two switches); a UAV's second switch is decode_orders' padding
         return [(flat[3 * k], [flat[3 * k + 1]] if is_uav else [flat[3 * k + 1], flat[3 * k + 2]])
                 for k, (_, _, is_uav) in enumerate(self._plan)]
+
+
+def _plain(value):
+    """A scenario field's value as config.yml holds it (dataclasses as dicts, tuples as lists): comparable."""
+    if dataclasses.is_dataclass(value):
+        value = dataclasses.asdict(value)
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value

@@ -30,7 +30,9 @@ and as many of most belief, each simulated with greedy playing on (the buoy laid
 ``passes`` > 1 goes over the UAVs again, each now against the others' improved orders. ``base: sweep`` plays the
 sweep team (``teams/sweep.py``: fixed lanes from the datum outwards, then greedy) as the base. ``base`` = the folder of a
 trained IPPO / MAPPO actor replaces greedy as the base policy (``teams/learned.py``): the rollout then improves on
-the trained team, from the same common picture (the actor reads the agents' observations of the simulated game).
+the trained team, from the same common picture (the actor reads the agents' observations of the simulated game, the
+rows the env would give them there: a student trained with ``obs_advice`` reads the advice of a fork of the env's
+advisor moved on with the copy).
 """
 
 from __future__ import annotations
@@ -161,6 +163,8 @@ class RolloutTeam(Team):
         (x, y, buoys left)): where its next search buoy goes."""
         m = self.env.model
         base = self.base.fork()  # its memory (contacts, the sweep's lanes) moves on with the copy, not the team's
+        # a trained base's advice columns (obs_advice): the env's advisor, forked, plans on the copy as on the game
+        advisor = self.policy.simulated_advisor() if self.policy is not None else None
         if buoys:
             base.next_buoy.update(buoys)
         steps = min(self.horizon, m.n_steps - g.t)
@@ -168,7 +172,8 @@ class RolloutTeam(Team):
         commit = dict(commit or {})
         for k in range(steps):
             if k:
-                orders = self.policy.orders(g) if self.policy is not None else base.plan(team_picture(m, g))
+                orders = (self.policy.orders(g, self.policy.advice(advisor, g)) if self.policy is not None
+                          else base.plan(team_picture(m, g)))
             for u, (tx, ty) in list(commit.items()):
                 x, y = g.red_xy[u]
                 if math.hypot(tx - x, ty - y) <= self._step_km[u]:
@@ -252,8 +257,9 @@ class RolloutTeam(Team):
     # -- the team ------------------------------------------------------------------------------------------------
     def plan(self, pic: TeamPicture) -> list:
         env, m = self.env, self.env.model
-        # the base's orders: the trained actor's read the agents' observations (their rows of the live game: no truth)
-        orders = self.policy.orders(env.game) if self.policy is not None else self.base.plan(pic)
+        # the base's orders: the trained actor's read the agents' observations (the env's rows of the live game, its
+        # advice included: no truth)
+        orders = self.policy.orders(env.game, env.advice) if self.policy is not None else self.base.plan(pic)
         worlds = []
         if self.samples:
             worlds = [(determinize(m, env.game, self.rng), int(self.rng.integers(2**63))) for _ in range(self.samples)]
