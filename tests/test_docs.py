@@ -10,7 +10,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-README_MAX_CHARS = 14_000  # Table 8 now holds both episode blocks side by side
+README_MAX_CHARS = 14_500  # Table 8 holds both episode blocks side by side, and the paper's three learners twice
 # Pages that another branch of issue 12 writes (the reproduction's own page, beside uavsearch/reproduce.py). A link to
 # one is allowed while it is absent on this branch, and checked like any other once it exists: drop the entry then.
 PENDING = {ROOT / "docs" / "reproduce.md"}
