@@ -264,6 +264,41 @@ def test_pieces_share_runs_and_the_cli_checks_its_input(capsys):
     assert "allowed: 1 to 2" in capsys.readouterr().err
 
 
+
+@pytest.mark.parametrize("name", ["madsac", "sac-discrete", "maddpg-discrete"])
+def test_off_policy_rows_at_ppos_budget(name, tmp_path, capsys):
+    """The paper's discrete learners at PPO's budget (issue 33): each -3m row is its 2,000-episode recipe but for
+    n_timesteps, and trains PPO's agent-steps with no episode cap; --quick gives it the tiny budget of every row."""
+    import dataclasses
+
+    from uavsearch.training.hparams import load_hparams
+
+    episodes, steps = rp._learner(name), rp._learner(f"{name}-3m")
+    assert rp.LEARNERS.index(steps) > rp.LEARNERS.index(rp._learner("maddpg-discrete"))
+    assert steps.algo == episodes.algo and steps.family == episodes.family == "off"
+    cfg, cfg3m = (load_hparams(lr.algo, "surveillance", rp.REPO / lr.hparams) for lr in (episodes, steps))
+    assert cfg3m.n_timesteps == rp.FULL.on_policy and dataclasses.replace(cfg3m, n_timesteps=cfg.n_timesteps) == cfg
+    full, full3m = (rp.learner_run(lr, rp.FULL, 0) for lr in (episodes, steps))
+    assert (full.timesteps, full.episodes) == rp.FULL.off_policy  # the 2,000-episode row as it was
+    assert (full3m.timesteps, full3m.episodes) == (rp.FULL.on_policy, None) and full3m.sets == full.sets
+    argv = full3m.train_argv("RUN")
+    assert argv[argv.index("--timesteps") + 1] == str(rp.FULL.on_policy) and "--episodes" not in argv
+    for lr in (episodes, steps):  # --quick: the same tiny budget for both
+        quick = rp.learner_run(lr, rp.QUICK, 0)
+        assert (quick.timesteps, quick.episodes) == rp.QUICK.off_policy and quick.sets == rp.QUICK.sets("off")
+    # a Learner's own timesteps counts for an off-policy row too, and drops the episode cap
+    own = rp.learner_run(dataclasses.replace(episodes, timesteps=12_345), rp.FULL, 0)
+    assert (own.timesteps, own.episodes) == (12_345, None)
+
+    for quick in (False, True):  # the CLI: --only NAME-3m plans that row alone, with its budget
+        args = ["table8", "--dry-run", "--only", steps.label, "--out", str(tmp_path)] + ["--quick"] * quick
+        assert rp.main(args) == 0
+        train = [ln.split() for ln in capsys.readouterr().out.splitlines() if "train.py" in ln]
+        budget = rp.QUICK.off_policy[0] if quick else rp.FULL.on_policy
+        assert len(train) == len((rp.QUICK if quick else rp.FULL).seeds)
+        assert all(f"hparams/recipes/{steps.label}.yml" in ln[ln.index("--hparams") + 1] for ln in train)
+        assert all(ln[ln.index("--timesteps") + 1] == str(budget) and "--episodes" not in ln for ln in train)
+
 @pytest.mark.slow
 def test_quick_end_to_end(tmp_path, capsys):
     """figures --quick with one learner and one seed: the run, table8's evaluation, tables and every figure."""

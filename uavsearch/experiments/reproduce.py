@@ -47,8 +47,9 @@ class Learner:
     shipped model and Table 8 row has: :func:`recipe_learner`), and ``--set`` overrides.
 
     :param family: ``off`` (the SAC family and MADDPG: the paper's 2,000 episodes) or ``on`` (PPO: 3M agent-steps)
-    :param timesteps: this row's own on-policy budget (agent-steps) in the full budget, where its recipe gives none
-        (a recipe's ``n_timesteps`` for the run's scenario is its budget); ``--quick`` gives every row a tiny one
+    :param timesteps: this row's own budget (agent-steps, no episode cap) in the full budget, where its recipe gives
+        none (a recipe's ``n_timesteps`` for the run's scenario is its budget, either family's: ``madsac-3m``);
+        ``--quick`` gives every row a tiny one
     :param recipe: the name of its file in ``hparams/recipes/``
     """
 
@@ -79,7 +80,8 @@ def recipe_learner(name: str, family: str = "off") -> Learner:
 # recipe is its file in hparams/recipes/ (docs/training.md says what each adds). A new row is a new recipe and a name
 # here.
 LEARNERS: tuple[Learner, ...] = tuple(recipe_learner(name, family) for name, family in (
-    ("madsac", "off"), ("sac-discrete", "off"), ("maddpg-discrete", "off"), ("madsac-continuous", "off"),
+    ("madsac", "off"), ("sac-discrete", "off"), ("maddpg-discrete", "off"), ("madsac-3m", "off"),
+    ("sac-discrete-3m", "off"), ("maddpg-discrete-3m", "off"), ("madsac-continuous", "off"),
     ("sac", "off"), ("maddpg", "off"), ("ippo", "on"), ("mappo", "on"), ("mappo-distill", "on"),
     ("mappo-rollout-distill", "on"), ("mappo-rollout-keep", "on"), ("mappo-plan-keep", "on"),
     ("mappo-plan4-keep", "on"), ("mappo-plan4-reports", "on"), ("mappo-plan4-late", "on"),
@@ -137,7 +139,7 @@ class Budget:
     save_freq: int
     extra: tuple[tuple[str, tuple[str, ...]], ...] = ()
     window: int = 100
-    row_budgets: bool = True  # a learner's own ``timesteps`` counts (False: every on-policy row gets on_policy)
+    row_budgets: bool = True  # a learner's own budget counts (False: every row gets off_policy or on_policy)
 
     def sets(self, key: str) -> tuple[str, ...]:
         return dict(self.extra).get(key, ())
@@ -167,11 +169,12 @@ def learner_run(learner: Learner, budget: Budget, seed: int, scenario: str = "su
     if getattr(getattr(cfg, "distill", None), "teacher", "none") != "none":
         extra += budget.sets("distill")
     steps, episodes = budget.off_policy if learner.family == "off" else (budget.on_policy, None)
-    if learner.family == "on" and budget.row_budgets:
-        if learner.timesteps is not None:
-            steps = learner.timesteps
-        elif learner.recipe is not None and cfg.n_timesteps != load_hparams(learner.algo, scenario).n_timesteps:
-            steps = cfg.n_timesteps  # the recipe's own budget for this scenario
+    if budget.row_budgets:
+        own = learner.timesteps
+        if own is None and learner.recipe is not None and cfg.n_timesteps != load_hparams(learner.algo, scenario).n_timesteps:
+            own = cfg.n_timesteps  # the recipe's own budget for this scenario
+        if own is not None:  # agent-steps alone: an off-policy row at PPO's budget has no episode cap
+            steps, episodes = own, None
     merged: dict[str, str] = {}  # one --set per key, the last one's value (train.py would take the last anyway)
     for s in learner.sets + sets + extra:
         key, _, value = s.partition("=")
