@@ -91,6 +91,29 @@ def test_a_perfect_operator_scores_perfectly_and_a_reversed_one_does_not(greedy)
     assert d.pick == int(np.argmin(ret))
 
 
+def test_macro_candidates_score_as_the_rollout_teams_and_show_their_spread(greedy):
+    """``targets``: the base's order and a macro-action to each of greedy's targets for H steps; their scores are
+    RolloutTeam's for the same commitment (``candidates: targets``, ``macro_steps``), their realized games differ
+    from the base's, and the spread measures are there."""
+    env, team, obs = greedy
+    rollout = RolloutTeam(env, horizon=10, search_buoys=2, candidates="targets", n_targets=3, macro_steps=3)
+    rollout.base = team.fork()
+    pic = env.picture()
+    targets = rollout._targets(pic, 0)
+    d = op.probe_decision(env, team.fork(), team.fork().predict(obs)[0], 0, (SEED, 2), 10, 3, [],
+                          realized_steps=12, targets=targets, macro_steps=3)
+    orders = team.fork().plan(pic)
+    assert d.incumbent == 0 and d.sim[0] == pytest.approx(rollout._score(orders, []), abs=1e-12)
+    for c, (tx, ty) in enumerate(targets, start=1):
+        trial = list(orders)
+        trial[0] = (int(d.headings[c]), orders[0][1])
+        assert d.sim[c] == pytest.approx(rollout._score(trial, [], {0: ((tx, ty), 3)}), abs=1e-12)
+    assert any(not np.array_equal(d.ret[:, 0], d.ret[:, c]) for c in range(1, 4))
+    m = d.measures()
+    assert m["rms_diff"] >= 0.0 and m["rms_noise"] >= 0.0 and math.isfinite(m["rms_diff"])
+    assert d.hold is None if d.pick == 0 else d.hold == (0, targets[d.pick - 1], 3)
+
+
 def test_cluster_interval_covers_the_mean_and_needs_two_episodes():
     mean, lo, hi, n = op.cluster_mean_ci([0.0, 1.0, 1.0, 0.5, math.nan], [1, 1, 2, 3, 3])
     assert (mean, n) == (pytest.approx(0.625), 4)
@@ -108,6 +131,19 @@ def test_the_student_plays_as_evaluate_plays_it():
         want, _ = reference.predict(obs)
         assert all(np.array_equal(acts[a], want[a]) for a in env.possible_agents)
         obs, *_ = env.step(acts)
+
+
+def test_macro_candidates_run_from_the_command_line_and_need_the_base_to_play(tmp_path, capsys):
+    out = tmp_path / "o"
+    args = ["--base", "greedy", "--episodes", "1", "--every", "50", "--draws", "2", "--max-decisions", "1",
+            "--horizon", "4", "--realized-horizon", "4", "--candidates", "targets", "--n-targets", "2",
+            "--macro-steps", "3", "--out", str(out), "--no-progress"]
+    assert op.main([*args, "--play", "operator"]) == 2
+    assert "--candidates targets: base" in capsys.readouterr().err and not out.exists()
+    assert op.main(args) == 0
+    rows = (out / "decisions.csv").read_text().splitlines()
+    assert len(rows) == 2 and "sim_2" in rows[0] and "sim_3" not in rows[0]  # the base's order and 2 targets
+    assert "rms_diff" in (out / "summary.md").read_text()
 
 
 @pytest.mark.parametrize("seed, episodes", [(0, 1), (9999, 1), (89_999, 2), (90_000, 1)])

@@ -108,6 +108,14 @@ def test_rollout_departs_from_greedy_where_its_simulation_says_so():
                                        ({"passes": 0}, "passes"), ({"buoy_candidates": 0}, "buoy_candidates"),
                                        ({"plan_helicopter": True, "search_buoys": 0}, "needs search_buoys"),
                                        ({"plan_helicopter": "yes", "search_buoys": 2}, "true or false"),
+                                       ({"departure": "sometimes"}, "always, margin, paired"),
+                                       ({"departure": "margin", "margin": -0.1}, "margin must be"),
+                                       ({"margin": 0.05}, "needs departure margin or paired"),
+                                       ({"departure": "paired", "samples": 1}, "needs samples >= 2"),
+                                       ({"departure": "paired", "samples": 2, "confidence": 1.0}, "confidence"),
+                                       ({"macro_steps": -1, "candidates": "targets"}, "macro_steps must be"),
+                                       ({"macro_steps": 3}, "needs candidates targets"),
+                                       ({"after_report": "yes"}, "after_report must be true or false"),
                                        ({"depth": 3}, "allowed: horizon, samples")])
 def test_bad_parameters_name_the_field(kw, match):
     env = uavsearch.parallel_env("surveillance", 1)
@@ -180,3 +188,102 @@ def test_planned_search_buoy_departs_from_greedy_where_its_simulation_says_so():
             break
     assert differ > 0
     assert env.picture().buoys_left[0] <= 4 and not team.base.next_buoy  # both search buoys laid, the plan lapsed
+
+
+# -- issue 34, item 2: the departure rule, macro-actions, after_report -------------------------------------------
+def _orders_alongside(team, others: list, seed: int, steps: int) -> list:
+    """Play ``team`` ``steps`` steps of episode ``seed``; at each step every team of ``others`` plans on the same
+    picture: per step, [team's orders, *others' orders]."""
+    env = team.env
+    env.reset(seed=seed)
+    for t in [team, *others]:
+        t.reset()
+    out = []
+    for _ in range(steps):
+        pic = env.picture()
+        out.append([team.plan(pic), *[o.plan(pic) for o in others]])
+        _step_orders(env, out[-1][0])
+        if not env.agents:
+            break
+    return out
+
+
+@pytest.mark.parametrize("kw", [{}, {"samples": 2}, {"candidates": "targets", "n_targets": 3, "macro_steps": 2}])
+def test_a_zero_margin_departs_as_the_operator_always_did(kw):
+    env = uavsearch.parallel_env("surveillance", 1)
+    today = RolloutTeam(env, seed=3, horizon=6, **kw)
+    margin0 = RolloutTeam(env, seed=3, horizon=6, departure="margin", margin=0.0, **kw)
+    steps = _orders_alongside(today, [margin0], seed=10001, steps=6)
+    assert all(a == b for a, b in steps)
+
+
+@pytest.mark.parametrize("kw", [{"departure": "margin", "margin": 2.0}, {"after_report": True},
+                                {"departure": "paired", "margin": 1.0, "samples": 2}])
+def test_an_operator_that_never_departs_plays_as_its_base(kw):
+    """A margin above any score's reach (scores are probabilities), or no report yet with ``after_report``: the
+    team's orders are greedy's own at every step, where the operator as first built departs from them."""
+    env = uavsearch.parallel_env("surveillance", 1)
+    team = RolloutTeam(env, seed=3, horizon=6, **kw)
+    today = RolloutTeam(env, seed=3, horizon=6, samples=kw.get("samples", 0))
+    greedy = make_team("greedy", env, search_buoys=2)
+    steps = _orders_alongside(team, [greedy, today], seed=10002, steps=6)
+    assert all(mine == base for mine, base, _ in steps)
+    assert any(mine != other for mine, _, other in steps)  # the operator would have departed: the check can fail
+    assert not team.reported  # no report within these steps (after_report's case holds the base for that reason)
+
+
+def test_after_report_plays_the_base_until_the_first_report_and_the_operator_after():
+    """Episode 10001 has a camera report (a false alarm) at step 2: until then the team plays greedy's orders,
+    from then on the operator's."""
+    env = uavsearch.parallel_env("surveillance", 1)
+    team = RolloutTeam(env, seed=3, horizon=6, after_report=True)
+    steps = _orders_alongside(team, [make_team("greedy", env, search_buoys=2), RolloutTeam(env, seed=3, horizon=6)],
+                              seed=10001, steps=6)
+    assert team.reported
+    assert all(mine == base for mine, base, _ in steps[:2]) and all(mine == op for mine, _, op in steps[2:])
+    assert any(mine != base for mine, base, _ in steps[2:])  # the operator departs after the report
+
+
+def test_the_paired_departure_needs_a_clear_gain_over_the_candidates():
+    """``departs`` under ``paired``: a constant gain departs when above the margin; a noisy one when its one-sided
+    t-test rejects at confidence / the candidates tried (Bonferroni), not when its mean is 0."""
+    env = uavsearch.parallel_env("surveillance", 1)
+    team = RolloutTeam(env, samples=2, departure="paired", margin=0.0, confidence=0.95)
+    zero = np.zeros(20)
+    assert team.departs(zero + 0.1, zero, 8) and not team.departs(zero, zero, 8)
+    noisy = np.tile([1.0, 0.0, 0.0, 0.0], 5)  # mean 0.25 over 20 worlds: one-sided p = 0.010 (scipy)
+    assert team.departs(noisy, zero, 1) and not team.departs(noisy, zero, 8)  # 0.010 < 0.05, > 0.05 / 8
+    assert not team.departs(np.tile([1.0, -1.0], 10), zero, 1)
+
+
+def test_a_macro_action_is_followed_for_its_steps():
+    """With ``macro_steps`` H a UAV that picks a target flies towards it for H steps in all (fewer if it arrives),
+    and is not decided again meanwhile (no scores); then it is decided again."""
+    from uavsearch.game.motion import heading_towards
+
+    h = 3
+    env = uavsearch.parallel_env("surveillance", 1)
+    team = RolloutTeam(env, seed=3, horizon=6, candidates="targets", n_targets=3, macro_steps=h)
+    env.reset(seed=10001)
+    team.reset()
+    step_km = env.scenario.uav.speed_kmh * env.scenario.step_min / 60.0
+    picked, followed = 0, 0
+    for _ in range(14):
+        pic, before = env.picture(), dict(team.hold)
+        orders = team.plan(pic)
+        for k, ((tx, ty), n) in before.items():
+            x, y = pic.red_pos[k]
+            if n > 0 and np.hypot(tx - x, ty - y) > step_km:
+                assert orders[k][0] == heading_towards(tx - x, ty - y, env.scenario.n_headings)
+                assert team.hold[k] == ((tx, ty), n - 1) and team.last_scores[k] is None
+                followed += 1
+            else:
+                assert team.last_scores[k] is not None  # the macro-action is over: decided again
+        for k, (target, n) in team.hold.items():
+            if k not in before or before[k][1] == 0:
+                assert n == h - 1  # a new pick: this step is the first of its H
+                picked += 1
+        _step_orders(env, orders)
+        if not env.agents:
+            break
+    assert picked > 0 and followed >= h - 1

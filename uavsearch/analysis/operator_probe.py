@@ -31,6 +31,13 @@ greedy), then plays every candidate out in the true game:
   ``room``, the best candidate picked on half the draws and valued on the other half, minus the base's (no max
   bias); ``se``, the mean standard error of a candidate's realized rate; ``se_diff``, that of a candidate's
   difference to the base's heading (paired over the common draws: the noise a ranking must see through).
+- ``--candidates targets`` probes the macro-actions of ``rollout.candidates: targets`` instead (issue 34, item 2):
+  the base's own order (the incumbent, column 0) against flying towards each of ``--n-targets`` cells of highest
+  greedy rate for ``--macro-steps`` H steps (0: until it arrives), the base after; an earlier UAV's picked
+  macro-action is held in the later UAV's candidates, as the team holds it. ``rms_diff`` (the root mean square of
+  the candidates' realized differences to the incumbent) against ``rms_noise`` (that of their paired standard
+  errors) says whether the candidates' realized spread rises above the probe's noise. ``--margin`` applies the
+  departure rule ``rollout.departure: margin`` to the pick (0: the tie rule).
 - ``--sampled N`` also scores the candidates as ``samples: N`` does (N determinizations of their own, seeded apart
   from the realized draws: the fraction with a true detection within the horizon), the switch that tests the
   expected mode against a sampled model.
@@ -66,12 +73,14 @@ from uavsearch.analysis.critic_probe import _copy, rollout_start
 from uavsearch.evaluation import scenario_for_run
 from uavsearch.algos.run_folder import run_config
 from uavsearch.envs.parallel import SearchParallelEnv
+from uavsearch.game.motion import heading_towards
 from uavsearch.teams.learned import PolicyBase
-from uavsearch.teams.rollout import _NO_REPORTS, known_copy
+from uavsearch.teams.rollout import _NO_REPORTS, RolloutTeam, known_copy
 
 STUDENT = Path("models/mappo-plan4-advised")
 BASES = ("student", "plan", "greedy")
 PLAYERS = ("base", "operator")
+CANDIDATES = ("headings", "targets")
 SAMPLED_SEED = 1_000_003  # the --sampled draws' generator key, apart from the realized draws' (seed, step, agent, j)
 
 
@@ -105,11 +114,13 @@ def known_start(env: SearchParallelEnv, team):
     return start, start_team
 
 
-def expected_score(env: SearchParallelEnv, team, first: dict, horizon: int) -> float:
+def expected_score(env: SearchParallelEnv, team, first: dict, horizon: int, holds=()) -> float:
     """RolloutTeam's ``samples: 0`` score of playing ``first`` now and ``team`` after, on ``env`` (a
-    :func:`known_start` copy, changed): P(detected within ``horizon`` steps) under the filter's model."""
+    :func:`known_start` copy, changed): P(detected within ``horizon`` steps) under the filter's model. ``holds``:
+    macro-actions flown on after the first step (see :func:`held`)."""
     steps = min(horizon, env.model.n_steps - env.game.t)
     acts, undetected, score = first, 1.0, 0.0
+    holds = list(holds)
     for k in range(steps):
         obs, _, _, _, _ = env.step(acts)
         p = min(1.0, float(sum(env.game.work_cover)))  # P(some look detects | none before), under the belief
@@ -118,7 +129,25 @@ def expected_score(env: SearchParallelEnv, team, first: dict, horizon: int) -> f
         if not env.agents:
             break
         acts, _ = team.predict(obs)
+        acts = held(env, acts, holds, k + 1)
     return score
+
+
+def held(env: SearchParallelEnv, acts: dict, holds: list, step: int) -> dict:
+    """``acts`` with each macro-action in ``holds`` ((unit, (x, y) km, steps), steps counted from the decision's,
+    math.inf: until it arrives) flown on at ``step`` (>= 1) of the playout: the unit heads for its point while
+    ``step`` < steps and it is more than a step away (then the base has it; the hold is dropped from ``holds``), as
+    :class:`~uavsearch.teams.rollout.RolloutTeam` flies a committed unit."""
+    sc = env.scenario
+    step_km = sc.uav.speed_kmh * sc.step_min / 60.0
+    for hold in list(holds):
+        k, (tx, ty), n = hold
+        x, y = env.game.red_xy[k]
+        if step >= n or math.hypot(tx - x, ty - y) <= step_km:
+            holds.remove(hold)
+            continue
+        acts = with_heading(acts, env.possible_agents[k], heading_towards(tx - x, ty - y, sc.n_headings))
+    return acts
 
 
 def with_heading(acts: dict, agent: str, heading: int) -> dict:
@@ -128,21 +157,24 @@ def with_heading(acts: dict, agent: str, heading: int) -> dict:
     return out
 
 
-def operator_pick(scores: np.ndarray, incumbent: int) -> int:
-    """RolloutTeam's choice: the incumbent unless a heading, tried in index order, beats the best so far by more
-    than 1e-12."""
+def operator_pick(scores: np.ndarray, incumbent: int, margin: float = 0.0) -> int:
+    """RolloutTeam's choice: the incumbent unless a candidate, tried in index order, beats the best so far by more
+    than 1e-12; with ``margin`` > 0 (``departure: margin``) the incumbent also stays unless that best beats it by
+    more than ``margin``."""
     best, best_score = incumbent, scores[incumbent]
     for h, s in enumerate(scores):
         if h != incumbent and s > best_score + 1e-12:
             best, best_score = h, s
-    return best
+    return best if best_score - scores[incumbent] > margin or best == incumbent else incumbent
 
 
 # -- realized outcomes ------------------------------------------------------------------------------------------
-def playout(env: SearchParallelEnv, team, first: dict, max_steps: int | None = None) -> tuple[float, float, float, float]:
-    """Play ``first``, then ``team``, on ``env`` (changed) to the episode's end or ``max_steps`` steps: (success,
-    completion_min, first_detection_min, team return); minutes NaN where the event did not happen."""
-    acts, total, steps = first, 0.0, 0
+def playout(env: SearchParallelEnv, team, first: dict, max_steps: int | None = None,
+            holds=()) -> tuple[float, float, float, float]:
+    """Play ``first``, then ``team`` (``holds``: macro-actions flown on, see :func:`held`), on ``env`` (changed)
+    to the episode's end or ``max_steps`` steps: (success, completion_min, first_detection_min, team return);
+    minutes NaN where the event did not happen."""
+    acts, total, steps, holds = first, 0.0, 0, list(holds)
     while True:
         obs, rewards, _, _, infos = env.step(acts)
         total += float(sum(rewards.values()))
@@ -150,6 +182,7 @@ def playout(env: SearchParallelEnv, team, first: dict, max_steps: int | None = N
         if not env.agents or (max_steps and steps >= max_steps):
             break
         acts, _ = team.predict(obs)
+        acts = held(env, acts, holds, steps)
     info = next(iter(infos.values()))
     nan = math.nan
     done = nan if info["completion_min"] is None else float(info["completion_min"])
@@ -159,7 +192,8 @@ def playout(env: SearchParallelEnv, team, first: dict, max_steps: int | None = N
 
 @dataclass
 class Decision:
-    """One probed decision: UAV ``agent`` at step ``step`` of episode ``seed``, its C candidates (``headings``).
+    """One probed decision: UAV ``agent`` at step ``step`` of episode ``seed``, its C candidates (``headings``: each
+    one's first heading; ``targets``: a macro-action's point, (NaN, NaN) for the base's own order).
 
     :param sim: (C,) the operator's scores; ``incumbent`` the base's candidate (a column), ``pick`` the operator's
     :param success, completion, detection, ret: (M, C) per draw and candidate: success (0/1), minutes to success
@@ -182,6 +216,8 @@ class Decision:
     detection: np.ndarray
     ret: np.ndarray
     sampled: np.ndarray | None = None
+    targets: np.ndarray | None = None
+    hold: tuple | None = None  # the pick's macro-action (unit, (x, y) km, steps), None for a one-step pick
     reported: bool = False  # a UAV had reported before this step (the plan team's hand-over to greedy)
 
     def rates(self, what: str = "success") -> np.ndarray:
@@ -208,8 +244,12 @@ class Decision:
                "spread": float(rate.max() - rate.min()),
                "se": float(np.mean(self.success.std(axis=0, ddof=1)) / math.sqrt(m)) if m > 1 else math.nan}
         diff = self.success - self.success[:, [self.incumbent]]
-        out["se_diff"] = float(np.mean(np.delete(diff, self.incumbent, axis=1).std(axis=0, ddof=1)) / math.sqrt(m)) \
-            if m > 1 else math.nan
+        others = np.delete(diff, self.incumbent, axis=1)
+        out["se_diff"] = float(np.mean(others.std(axis=0, ddof=1)) / math.sqrt(m)) if m > 1 else math.nan
+        # the candidates' realized spread around the incumbent against the noise of its estimate (both in success)
+        out["rms_diff"] = float(np.sqrt(np.mean(others.mean(axis=0) ** 2))) if others.size else math.nan
+        out["rms_noise"] = (float(np.sqrt(np.mean(others.var(axis=0, ddof=1) / m))) if m > 1 and others.size
+                            else math.nan)
         if self.sampled is not None:
             s = self.sampled.mean(axis=0)
             out["gain_sampled"] = float(rate[operator_pick(s, self.incumbent)] - rate[self.incumbent])
@@ -236,27 +276,39 @@ def holdout_room(outcomes: np.ndarray, incumbent: int) -> float:
 
 
 def probe_decision(env: SearchParallelEnv, team, acts: dict, k: int, key: tuple, horizon: int, draws: int,
-                   red_track, sampled: int = 0, realized_steps: int | None = None, headings=None) -> Decision:
+                   red_track, sampled: int = 0, realized_steps: int | None = None, headings=None, targets=None,
+                   macro_steps: int = 0, holds=(), margin: float = 0.0) -> Decision:
     """UAV ``k``'s decision at ``env``'s present state, ``acts`` the joint action so far (the base's, with the
-    earlier UAVs' picks): the operator's scores, its pick and every candidate's realized outcomes over ``draws``
-    draws seeded ``[*key, k, j]`` (common to the candidates). ``headings``: the candidates (default every heading;
-    one equal to the base's heading is the incumbent). ``env`` and ``team`` are not changed."""
+    earlier UAVs' picks; ``holds`` the earlier UAVs' macro-actions, see :func:`held`): the operator's scores, its
+    pick (``margin``: see :func:`operator_pick`) and every candidate's realized outcomes over ``draws`` draws seeded
+    ``[*key, k, j]`` (common to the candidates). ``headings``: the candidates (default every heading; one equal to
+    the base's heading is the incumbent); or ``targets``, points (x, y) km: the base's order (the incumbent,
+    column 0) and a macro-action to each point for ``macro_steps`` steps (0: until it arrives). ``env`` and
+    ``team`` are not changed."""
     agent = env.possible_agents[k]
     sc = env.scenario
-    headings = list(range(sc.n_headings)) if headings is None else [int(h) for h in headings]
     own = int(acts[agent][0])
-    if own not in headings:
-        raise ValueError(f"headings {headings} leave out the base's own heading {own}: it is the incumbent")
-    incumbent = headings.index(own)
+    if targets is not None:
+        x, y = env.game.red_xy[k]
+        headings = [own, *[heading_towards(tx - x, ty - y, sc.n_headings) for tx, ty in targets]]
+        steps = macro_steps or math.inf
+        cand_holds = [list(holds), *[[*holds, (k, (float(tx), float(ty)), steps)] for tx, ty in targets]]
+        incumbent = 0
+    else:
+        headings = list(range(sc.n_headings)) if headings is None else [int(h) for h in headings]
+        if own not in headings:
+            raise ValueError(f"headings {headings} leave out the base's own heading {own}: it is the incumbent")
+        incumbent = headings.index(own)
+        cand_holds = [list(holds)] * len(headings)
     cands = [with_heading(acts, agent, h) for h in headings]
     known = known_start(env, team)
-    sim = np.array([expected_score(*_copy(*known), c, horizon) for c in cands])
-    pick = operator_pick(sim, incumbent)
+    sim = np.array([expected_score(*_copy(*known), c, horizon, hs) for c, hs in zip(cands, cand_holds)])
+    pick = operator_pick(sim, incumbent, margin)
     out = np.zeros((4, draws, len(cands)))
     for j in range(draws):
         start = rollout_start(env, team, np.random.default_rng([*key, k, j]), red_track)
         for c, cand in enumerate(cands):  # each from the same draw and sensor stream (common random numbers)
-            out[:, j, c] = playout(*_copy(*start), cand, realized_steps)
+            out[:, j, c] = playout(*_copy(*start), cand, realized_steps, cand_holds[c])
     samp = None
     if sampled:
         samp = np.zeros((sampled, len(cands)))
@@ -264,19 +316,27 @@ def probe_decision(env: SearchParallelEnv, team, acts: dict, k: int, key: tuple,
         for j in range(sampled):
             start = rollout_start(env, team, np.random.default_rng([SAMPLED_SEED, *key, k, j]), red_track)
             for c, cand in enumerate(cands):
-                samp[j, c] = float(playout(*_copy(*start), cand, horizon)[2] <= end)
+                samp[j, c] = float(playout(*_copy(*start), cand, horizon, cand_holds[c])[2] <= end)
+    points = None if targets is None else np.array([(math.nan, math.nan), *targets], dtype=float)
+    hold = cand_holds[pick][-1] if targets is not None and pick != incumbent else None
     return Decision(key[0], key[1], k, env.game.t * sc.step_min, horizon * sc.step_min, np.array(headings),
-                    incumbent, pick, sim, *out, sampled=samp)
+                    incumbent, pick, sim, *out, sampled=samp, targets=points, hold=hold)
 
 
 def probe_episode(env: SearchParallelEnv, team, seed: int, every: int, horizon: int, draws: int, sampled: int = 0,
                   play: str = "base", realized_steps: int | None = None, max_decisions: int | None = None,
-                  offset: int = 0) -> list:
+                  offset: int = 0, n_targets: int = 0, macro_steps: int = 0, margin: float = 0.0) -> list:
     """Play episode ``seed`` (``play``: the base, or the operator) and probe every UAV's decision at the steps
     ``offset``, ``offset + every``, ... (one agent at a time, as the operator goes; a UAV with an empty tank is
     skipped). Until its first report the team's picture is the same in every episode, so episodes probed at the same
-    steps would probe the same states there: the command line moves ``offset`` on by one an episode."""
+    steps would probe the same states there: the command line moves ``offset`` on by one an episode. ``n_targets``
+    > 0 probes macro-actions to that many of greedy's targets (``rollout.candidates: targets``'s cells) for
+    ``macro_steps`` steps instead of the headings (``play`` must then be the base)."""
+    if n_targets and play != "base":
+        raise ValueError(f"the probe's operator plays headings only: macro-action candidates need play base, "
+                         f"got {play!r}")
     sc = env.scenario
+    picker = RolloutTeam(env, candidates="targets", n_targets=n_targets) if n_targets else None
     obs, _ = env.reset(seed=seed)
     if hasattr(team, "reset"):
         team.reset()
@@ -288,14 +348,18 @@ def probe_episode(env: SearchParallelEnv, team, seed: int, every: int, horizon: 
         reported = reported or any(r[0] != "buoy" or sc.mode == "countermeasures" for r in env.picture().reports)
         if step % every == offset % every and (max_decisions is None or len(out) < max_decisions):
             joint = {a: np.array(v, copy=True) for a, v in acts.items()}
+            holds = []
             for k in range(sc.n_uavs):
                 if env.game.fuel[k] <= 0.0 or (max_decisions is not None and len(out) >= max_decisions):
                     continue
+                targets = None if picker is None else picker._targets(env.picture(), k)
                 d = probe_decision(env, team, joint, k, (seed, step), horizon, draws, list(track), sampled,
-                                   realized_steps)
+                                   realized_steps, targets=targets, macro_steps=macro_steps, holds=holds,
+                                   margin=margin)
                 d.reported = reported
                 out.append(d)
-                joint = with_heading(joint, env.possible_agents[k], d.pick)
+                joint = with_heading(joint, env.possible_agents[k], int(d.headings[d.pick]))
+                holds = holds + [d.hold] if d.hold is not None else holds
             if play == "operator":
                 acts = joint
         elif play == "operator":
@@ -322,7 +386,7 @@ def operator_acts(env: SearchParallelEnv, team, acts: dict, horizon: int) -> dic
 
 # -- the summary ------------------------------------------------------------------------------------------------
 MEASURES = ("rho", "rho_succ_h", "rho_det_h", "rho_ret", "rho_half", "rho_sampled", "regret", "gain",
-            "gain_sampled", "room", "moved", "spread", "se", "se_diff")
+            "gain_sampled", "room", "moved", "spread", "se", "se_diff", "rms_diff", "rms_noise")
 
 
 def cluster_mean_ci(values: list, clusters: list, level: float = 0.95, seed: int = 0) -> tuple:
@@ -398,7 +462,9 @@ def write(decisions: list, summary: dict, out: Path, header: list) -> None:
                "--sampled scores' rho. regret: best realized minus the pick's; gain: the pick's minus the base's; "
                "gain_sampled: the same for the sampled scores' pick; room: held-out best minus the base's; moved: "
                "the share of decisions where the pick leaves the base; spread: best minus worst realized; se / "
-               "se_diff: standard error of a candidate's rate / of its paired difference to the base's. "
+               "se_diff: standard error of a candidate's rate / of its paired difference to the base's; rms_diff / "
+               "rms_noise: root mean square of the candidates' realized differences to the base's / of their "
+               "standard errors (spread above noise where rms_diff is clearly the larger). "
                "Correlations are NaN (left out) where a side is constant."]
     (out / "summary.md").write_text("\n".join(md) + "\n")
 
@@ -459,6 +525,13 @@ def parser():
     p.add_argument("--realized-horizon", type=non_negative_int, default=0,
                    help="stop the realized playouts after this many steps (0: play to the episode's end)")
     p.add_argument("--play", choices=PLAYERS, default="base", help="who plays the probed episodes")
+    p.add_argument("--candidates", choices=CANDIDATES, default="headings",
+                   help="headings: the 8 one-step headings; targets: macro-actions to greedy's targets (play base)")
+    p.add_argument("--n-targets", type=positive_int, default=8, help="--candidates targets: cells to fly to")
+    p.add_argument("--macro-steps", type=non_negative_int, default=0,
+                   help="--candidates targets: steps a macro-action flies towards its cell (0: until it arrives)")
+    p.add_argument("--margin", type=float, default=0.0,
+                   help="the pick keeps the base unless the best score beats it by more than this (score units)")
     p.add_argument("--max-decisions", type=positive_int, default=None, help="per episode (default: all probed)")
     p.add_argument("--out", type=output_dir, default="out/operator_probe")
     p.add_argument("--overwrite", action="store_true", help="replace the outputs already in --out")
@@ -475,6 +548,10 @@ def refusal(a) -> str | None:
         check_inside("tuning", a.seed, a.episodes, "--seed/--episodes")
     except ValueError as err:
         return str(err)
+    if a.candidates == "targets" and a.play != "base":
+        return f"--play {a.play}: the probe's operator plays headings only; allowed with --candidates targets: base"
+    if not (math.isfinite(a.margin) and a.margin >= 0.0):
+        return f"--margin {a.margin}: allowed: a finite number >= 0"
     there = [f for f in OUTPUTS if (Path(a.out) / f).exists()]
     if there and not a.overwrite:
         return f"--out {a.out}: {', '.join(there)} already there; allowed: a new folder, or --overwrite"
@@ -499,12 +576,19 @@ def main(argv: list[str] | None = None) -> int:
     decisions = []
     for e in tqdm(range(a.episodes), desc="operator probe", unit="ep", disable=a.no_progress):
         decisions += probe_episode(env, team, a.seed + e, a.every, a.horizon, a.draws, a.sampled, a.play,
-                                   a.realized_horizon or None, a.max_decisions, offset=e)
+                                   a.realized_horizon or None, a.max_decisions, offset=e,
+                                   n_targets=a.n_targets if a.candidates == "targets" else 0,
+                                   macro_steps=a.macro_steps, margin=a.margin)
     summary = summarize(decisions)
+    cands = ("the 8 headings" if a.candidates == "headings" else
+             f"the base's order and {a.n_targets} targets, each "
+             f"{f'for {a.macro_steps} steps' if a.macro_steps else 'until it arrives'}")
     header = [f"# operator probe: the rollout operator on {what}",
               "", f"{env.scenario.name} level {a.level}, episodes {a.seed}..{a.seed + a.episodes - 1} played by the "
                   f"{a.play}; each UAV's decision every {a.every} steps (episode e from step e mod {a.every}); horizon {a.horizon}; {a.draws} belief draws "
-                  f"per decision (common to the candidates); sampled scores: {a.sampled or 'off'}; realized to "
+                  f"per decision (common to the candidates); candidates: "
+                  f"{cands}"
+                  f"; margin {a.margin}; sampled scores: {a.sampled or 'off'}; realized to "
                   f"{'the end' if not a.realized_horizon else f'{a.realized_horizon} steps'}"]
     write(decisions, summary, out, header)
     print((out / "summary.md").read_text())

@@ -33,6 +33,16 @@ trained IPPO / MAPPO actor replaces greedy as the base policy (``teams/learned.p
 the trained team, from the same common picture (the actor reads the agents' observations of the simulated game, the
 rows the env would give them there: a student trained with ``obs_advice`` reads the advice of a fork of the env's
 advisor moved on with the copy).
+
+Issue 34's departure rule and macro-actions (``docs/rollout.md``): on a strong base one-step headings hold no
+candidate better than the base's own by more than about a point, and the tie rule departs from the base on simulated
+margins of 1e-4. ``departure`` keeps the base's order unless the best candidate beats it clearly: by more than
+``margin`` in the score's units (``margin``), or in a one-sided paired t-test over the ``samples`` determinized
+worlds (common random numbers) at ``confidence``, Bonferroni-corrected over the candidates tried (``paired``).
+``macro_steps`` H > 0 makes a ``targets`` candidate a macro-action: the UAV flies towards its target for H steps
+(fewer if it arrives), in the simulations and in play, before it is decided again. ``after_report`` plays the base
+alone until the team's first report (a buoy's report counts only where a buoy's true detection would not have ended
+the episode, as the plan team reads it).
 """
 
 from __future__ import annotations
@@ -42,6 +52,7 @@ import dataclasses
 import math
 
 import numpy as np
+from scipy import stats
 
 from uavsearch.game import world
 from uavsearch.game.determinize import HIDDEN, determinize
@@ -63,6 +74,7 @@ class _NoReports:
 
 
 _NO_REPORTS = _NoReports()
+DEPARTURES = ("always", "margin", "paired")
 
 
 def known_copy(m: world.Model, g: world.Game) -> world.Game:
@@ -99,6 +111,17 @@ class RolloutTeam(Team):
     :param helicopter_waits, buoy_drop, late_buoys: the greedy base's (where the helicopter waits for a contact:
         ``centre`` or ``uav``; where it drops a localization buoy: ``peak`` or ``cover``; the minutes at which a
         buoy kept for a contact becomes a search buoy)
+    :param departure: when a UAV leaves the base's order: ``always`` (the best score wins, the base's only ties
+        within 1e-12: the operator as first built), ``margin`` (only if the best beats the base's score by more than
+        ``margin``), ``paired`` (only if a one-sided paired t-test of the best minus the base's over the ``samples``
+        worlds, >= 2, rejects a difference <= ``margin`` at ``confidence``, Bonferroni over the candidates tried)
+    :param margin: the departure's threshold in the score's units (a probability of detection within the horizon,
+        discounted: 0.01 is one point); 0 with ``departure: margin`` gives ``always``'s choices exactly
+    :param confidence: ``paired``'s one-sided confidence, in (0, 1)
+    :param macro_steps: 0: a ``targets`` candidate flies to its target until it arrives in the simulation, and the
+        team decides again next step (as first built); H >= 1: it flies towards it for at most H steps, in the
+        simulation and in play (the chosen UAV is held on its target for H steps, then decided again)
+    :param after_report: play the base alone (no candidates) until the team's first report
 
     After each :meth:`plan`, ``last_scores[k]`` holds UAV ``k``'s score of each heading (an array of N_h, NaN for a
     heading not tried; None for a unit not planned: the helicopter, an empty tank), the earlier UAVs' choices fixed:
@@ -112,7 +135,8 @@ class RolloutTeam(Team):
                  claim_radius_km: float | None = None, mad_mass: float = 1e-3, search_buoys: int = 2,
                  candidates: str = "headings", n_targets: int = 8, plan_helicopter: bool = False,
                  buoy_candidates: int = 4, passes: int = 1, base: str = "greedy", helicopter_waits: str = "centre",
-                 buoy_drop: str = "peak", late_buoys: tuple[float, ...] = ()):
+                 buoy_drop: str = "peak", late_buoys: tuple[float, ...] = (), departure: str = "always",
+                 margin: float = 0.0, confidence: float = 0.95, macro_steps: int = 0, after_report: bool = False):
         if int(horizon) != horizon or horizon < 1:
             raise ValueError(f"rollout horizon must be a whole number of steps >= 1, got {horizon!r}")
         if int(samples) != samples or samples < 0:
@@ -136,6 +160,25 @@ class RolloutTeam(Team):
                              f"got {base!r}")
         if plan_helicopter and base != "greedy":
             raise ValueError(f"rollout plan_helicopter plans greedy's search buoys: it needs base greedy, got {base!r}")
+        if departure not in DEPARTURES:
+            raise ValueError(f"rollout departure must be one of: {', '.join(DEPARTURES)}; got {departure!r}")
+        if not (math.isfinite(margin) and margin >= 0.0):
+            raise ValueError(f"rollout margin must be a finite number >= 0 (score units), got {margin!r}")
+        if margin and departure == "always":
+            raise ValueError("rollout margin needs departure margin or paired, got departure always")
+        if not 0.0 < confidence < 1.0:
+            raise ValueError(f"rollout confidence must lie in (0, 1), got {confidence!r}")
+        if departure == "paired" and samples < 2:
+            raise ValueError(f"rollout departure paired tests over the sampled worlds: it needs samples >= 2, "
+                             f"got {samples!r}")
+        if int(macro_steps) != macro_steps or macro_steps < 0:
+            raise ValueError(f"rollout macro_steps must be a whole number >= 0 (0: to the target), got {macro_steps!r}")
+        if macro_steps and candidates != "targets":
+            raise ValueError(f"rollout macro_steps holds a target: it needs candidates targets, got {candidates!r}")
+        if after_report not in (True, False):
+            raise ValueError(f"rollout after_report must be true or false, got {after_report!r}")
+        self.departure, self.margin, self.confidence = departure, float(margin), float(confidence)
+        self.macro_steps, self.after_report = int(macro_steps), bool(after_report)
         self.plan_helicopter, self.buoy_candidates, self.passes = bool(plan_helicopter), int(buoy_candidates), int(passes)
         self.horizon, self.samples, self.discount = int(horizon), int(samples), float(discount)
         self.candidates, self.n_targets = candidates, int(n_targets)
@@ -155,12 +198,15 @@ class RolloutTeam(Team):
     def reset(self) -> None:
         self.base.reset()
         self.rng = np.random.default_rng(self.seed)
+        self.hold: dict = {}  # UAV -> (x, y) km, steps: a macro-action under way (macro_steps)
+        self.reported = False  # the team has had its first report (after_report)
 
     # -- scoring -------------------------------------------------------------------------------------------------
     def _simulate(self, g: world.Game, first: list, rng, commit: dict | None = None, buoys: dict | None = None) -> float:
         """The score of playing ``first`` (per-unit orders) now and greedy after, from ``g`` (changed); units in
-        ``commit`` (unit -> (x, y) km) fly to their point before greedy takes them over; ``buoys`` (helicopter ->
-        (x, y, buoys left)): where its next search buoy goes."""
+        ``commit`` (unit -> (x, y) km, steps) fly towards their point for that many steps (math.inf: until they
+        arrive) before greedy takes them over; ``buoys`` (helicopter -> (x, y, buoys left)): where its next search
+        buoy goes."""
         m = self.env.model
         base = self.base.fork()  # its memory (contacts, the sweep's lanes) moves on with the copy, not the team's
         # a trained base's advice columns (obs_advice): the env's advisor, forked, plans on the copy as on the game
@@ -174,10 +220,10 @@ class RolloutTeam(Team):
             if k:
                 orders = (self.policy.orders(g, self.policy.advice(advisor, g)) if self.policy is not None
                           else base.plan(team_picture(m, g)))
-            for u, (tx, ty) in list(commit.items()):
+            for u, ((tx, ty), n) in list(commit.items()):
                 x, y = g.red_xy[u]
-                if math.hypot(tx - x, ty - y) <= self._step_km[u]:
-                    del commit[u]  # arrived: greedy from here
+                if k >= n or math.hypot(tx - x, ty - y) <= self._step_km[u]:
+                    del commit[u]  # arrived, or the macro-action's steps are flown: greedy from here
                 else:
                     orders[u] = (heading_towards(tx - x, ty - y, m.sc.n_headings), orders[u][1])
             res = world.advance(m, g, world.order_array(orders), rng)
@@ -192,11 +238,27 @@ class RolloutTeam(Team):
                 break
         return score
 
-    def _score(self, orders: list, worlds: list, commit: dict | None = None, buoys: dict | None = None) -> float:
+    def _values(self, orders: list, worlds: list, commit: dict | None = None, buoys: dict | None = None) -> np.ndarray:
+        """The score in each world (``worlds`` empty: the expected score, one value)."""
         if not worlds:
-            return self._simulate(known_copy(self.env.model, self.env.game), orders, _NO_REPORTS, commit, buoys)
-        return float(np.mean([self._simulate(copy.deepcopy(g), orders, np.random.default_rng(s), commit, buoys)
-                              for g, s in worlds]))
+            return np.array([self._simulate(known_copy(self.env.model, self.env.game), orders, _NO_REPORTS, commit,
+                                            buoys)])
+        return np.array([self._simulate(copy.deepcopy(g), orders, np.random.default_rng(s), commit, buoys)
+                         for g, s in worlds])
+
+    def _score(self, orders: list, worlds: list, commit: dict | None = None, buoys: dict | None = None) -> float:
+        return float(np.mean(self._values(orders, worlds, commit, buoys)))
+
+    def departs(self, best: np.ndarray, base: np.ndarray, tried: int) -> bool:
+        """Whether the best candidate (its values per world) replaces the base's order (its values, the same
+        worlds), ``tried`` candidates tried besides the base's (see ``departure``)."""
+        gain = best - base
+        if self.departure == "always":
+            return True
+        if self.departure == "margin" or np.ptp(gain) == 0.0:  # constant differences: no noise to test against
+            return float(gain.mean()) > self.margin
+        p = stats.ttest_1samp(gain, self.margin, alternative="greater").pvalue
+        return bool(p < (1.0 - self.confidence) / max(1, tried))
 
     def _buoy_cells(self, pic: TeamPicture, unit: int) -> list:
         """Cells for the helicopter's next search buoy: the ``buoy_candidates`` of most belief under a buoy per
@@ -260,17 +322,32 @@ class RolloutTeam(Team):
         # the base's orders: the trained actor's read the agents' observations (the env's rows of the live game, its
         # advice included: no truth)
         orders = self.policy.orders(env.game, env.advice) if self.policy is not None else self.base.plan(pic)
+        self.last_scores = [None] * len(orders)
+        # a buoy's report in a game that goes on is a false alarm where its true detection ends it (the plan team's)
+        known_false = ("buoy",) if m.sc.mode != "countermeasures" else ()
+        self.reported = self.reported or any(r[0] not in known_false for r in pic.reports)
+        if self.after_report and not self.reported:
+            return orders
+        commit: dict = {}
+        for k, ((tx, ty), n) in list(self.hold.items()):  # macro-actions under way: fly on, decide again after
+            x, y = pic.red_pos[k]
+            if n <= 0 or env.game.fuel[k] <= 0.0 or math.hypot(tx - x, ty - y) <= self._step_km[k]:
+                del self.hold[k]
+                continue
+            commit[k] = ((tx, ty), n)
+            orders[k] = (heading_towards(tx - x, ty - y, m.sc.n_headings), orders[k][1])
+            self.hold[k] = ((tx, ty), n - 1)
         worlds = []
         if self.samples:
             worlds = [(determinize(m, env.game, self.rng), int(self.rng.integers(2**63))) for _ in range(self.samples)]
         if self.plan_helicopter:
             self._plan_buoys(pic, orders, worlds)
-        commit: dict = {}
-        self.last_scores = [None] * len(orders)
+        steps = self.macro_steps or math.inf
         for k in [u for _ in range(self.passes) for u in range(m.n_uavs)]:
-            if env.game.fuel[k] <= 0.0:
+            if env.game.fuel[k] <= 0.0 or k in self.hold:
                 continue
-            best, best_score, best_target = orders[k], self._score(orders, worlds, commit), None  # greedy's own
+            own = self._values(orders, worlds, commit)
+            best, best_score, best_target, best_values = orders[k], float(own.mean()), None, own  # greedy's own
             scores = {orders[k][0]: best_score}
             if self.candidates == "headings":
                 trials = [((h, orders[k][1]), None) for h in range(m.sc.n_headings) if h != orders[k][0]]
@@ -281,12 +358,17 @@ class RolloutTeam(Team):
             for order, target in trials:
                 trial = list(orders)
                 trial[k] = order
-                s = self._score(trial, worlds, commit if target is None else {**commit, k: target})
+                values = self._values(trial, worlds, commit if target is None else {**commit, k: (target, steps)})
+                s = float(values.mean())
                 scores[order[0]] = max(s, scores.get(order[0], -math.inf))
                 if s > best_score + 1e-12:  # greedy's own order wins ties
-                    best, best_score, best_target = order, s, target
+                    best, best_score, best_target, best_values = order, s, target, values
+            if best is not orders[k] and not self.departs(best_values, own, len(trials)):
+                best, best_target = orders[k], None  # not clearly better: the base's order stays
             orders[k] = best
             self.last_scores[k] = np.array([scores.get(h, np.nan) for h in range(m.sc.n_headings)])
             if best_target is not None:
-                commit[k] = best_target  # the next UAV's simulations fly this one to its point
+                commit[k] = (best_target, steps)  # the next UAV's simulations fly this one to its point
+                if self.macro_steps:
+                    self.hold[k] = (best_target, self.macro_steps - 1)  # this step is the first of the H
         return orders
