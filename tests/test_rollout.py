@@ -287,3 +287,35 @@ def test_a_macro_action_is_followed_for_its_steps():
         if not env.agents:
             break
     assert picked > 0 and followed >= h - 1
+
+
+def test_a_margin_out_of_reach_on_the_held_student_plays_the_student():
+    """On a learned base (models/mappo-plan4-advised, its advice columns from the env) with macro candidates and a
+    margin no score reaches, the team's actions are the student's as evaluate.py plays it (TrainedTeam)."""
+    from pathlib import Path
+
+    from uavsearch import evaluation
+    from uavsearch.game import actions as act
+
+    run = Path("models/mappo-plan4-advised")
+    _, _, model = evaluation.load_run(run)
+    env = evaluation.model_env(model, evaluation.scenario_for_run(run, "surveillance", 1), 1)
+    student = evaluation.TrainedTeam(model, env)
+    team = RolloutTeam(env, horizon=2, base=str(run), candidates="targets", n_targets=2, macro_steps=3,
+                       departure="margin", margin=2.0)
+    today = RolloutTeam(env, horizon=2, base=str(run), candidates="targets", n_targets=2)
+
+    def played(actions):
+        return act.decode_orders(actions, env._decode_plan, env.action_mode, env.scenario.n_headings)
+
+    obs, _ = env.reset(seed=10000)
+    team.reset()
+    departed = 0
+    for _ in range(3):
+        want, _ = student.predict(obs)
+        pic = env.picture()
+        departed += today.plan(pic)[:2] != team.policy.orders(env.game, env.advice)[:2]
+        mine, _ = team.predict(obs)
+        assert played(mine) == played(want)
+        obs, *_ = env.step(mine)
+    assert departed > 0  # the operator as first built departs here: the check can fail
