@@ -167,7 +167,9 @@ def test_sigkill_while_writing_a_checkpoint_then_resume(tmp_path, capsys):
     _kill_while_writing(["--algo", "madsac", "--timesteps", str(steps), "--save-freq", str(save_freq), "--log-dir",
                          str(tmp_path)], "rl_model_replay_buffer_240_steps.pkl", folder)
     partial = list(folder.glob(".*.tmp"))
-    assert len(partial) == 1 and partial[0].stat().st_size > 0  # killed during the write
+    # killed during the write: its temporary file is there (on a loaded machine the kill can come before its first
+    # byte is flushed, so its size may be 0) and the final name is not
+    assert len(partial) == 1
     assert not (folder / "rl_model_replay_buffer_240_steps.pkl").exists() and not (run / "model.zip").exists()
     first = checkpoints.read_manifest(folder / "rl_model_120_steps.json")
     buffer_at_120 = pickle.loads(first.replay_buffer.read_bytes())
