@@ -352,10 +352,19 @@ def test_a_second_process_on_a_run_folder_is_refused_with_the_holders_pid(tmp_pa
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.time() + 300
-        while not list(run.glob(".config.yml.*.tmp")):  # the first is inside its run, writing config.yml
+        # the first is inside its run, paused while writing config.yml: its temporary file exists from mkstemp on,
+        # so wait until the data is flushed (non-empty, same size and mtime twice) before taking the snapshot
+        seen = None
+        while True:
             assert proc.poll() is None, proc.stderr.read()
-            assert time.time() < deadline, "train.py never started writing config.yml"
-            time.sleep(0.05)
+            assert time.time() < deadline, "train.py never finished writing config.yml's data"
+            tmps = list(run.glob(".config.yml.*.tmp"))
+            stat = tmps[0].stat() if tmps else None
+            now = (stat.st_size, stat.st_mtime_ns) if stat and stat.st_size else None
+            if now is not None and now == seen:
+                break
+            seen = now
+            time.sleep(0.25)
         before = _files(run)
         capsys.readouterr()
         assert train_main(argv) == 2

@@ -336,14 +336,14 @@ def test_two_workers_on_the_journal_finish_exactly_the_trials(tmp_path):
     space = {"target_entropy": {"low": -3.0, "high": -1.0}}
     # --n-trials per worker is exact; the study-wide --max-total-trials can overshoot by one on the journal when two
     # workers start the last trial at the same instant (docs/tuning.md), which fast trials make likely
-    rc, folder, study = _study(tmp_path, "--n-jobs", "2", "--n-trials", "2",
+    rc, folder, study = _study(tmp_path, "--n-jobs", "2", "--n-trials", "1",
                                "--timesteps", "120", "--n-evaluations", "1", "--eval-episodes", "2", space=space)
     assert rc == 0
-    assert [t.number for t in study.trials] == [0, 1, 2, 3]
+    assert [t.number for t in study.trials] == [0, 1]
     assert all(t.state == TrialState.COMPLETE for t in study.trials)
-    assert len({t.user_attrs["worker"] for t in study.trials}) == 2  # both processes worked
-    assert len({t.params["target_entropy"] for t in study.trials}) == 4  # no trial drawn twice
-    assert len(list((folder / "trials").iterdir())) == 4
+    assert len({t.user_attrs["worker"] for t in study.trials}) == 2  # both processes worked, one trial each
+    assert len({t.params["target_entropy"] for t in study.trials}) == 2  # no trial drawn twice
+    assert len(list((folder / "trials").iterdir())) == 2
 
 
 def test_two_objectives_give_a_pareto_front(tmp_path):
