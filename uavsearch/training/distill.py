@@ -72,6 +72,27 @@ def _heading_agreement(policy, obs: th.Tensor, labels: th.Tensor, discrete: bool
     return float((th.minimum(same, 2 * np.pi - same) < np.pi / n_headings).float().mean())
 
 
+def actor_parameters(policy) -> list:
+    """The shared actor's parameters (not the value function's, not a Gaussian's log_std)."""
+    return [p for n, p in policy.named_parameters() if not n.startswith(("value_net", "mlp_extractor.value_net"))
+            and n != "log_std"]
+
+
+def fit_actor(policy, opt, data: tuple, discrete: bool, epochs: int, batch_size: int, rng) -> None:
+    """``epochs`` passes of ``opt`` over ``data`` = (X, Y, mask) of :func:`_tensors` in shuffled minibatches of about
+    ``batch_size`` rows, on the masked row loss; the policy is left in evaluation mode."""
+    X, Y, mask = data
+    policy.set_training_mode(True)
+    for _ in range(epochs):
+        for idx in np.array_split(rng.permutation(len(X)), max(1, len(X) // batch_size)):
+            i = th.as_tensor(idx, device=policy.device)
+            loss = _row_loss(policy, X[i], Y[i], mask[i], discrete).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+    policy.set_training_mode(False)
+
+
 def _play(env, team, policy, episodes: int, seed: int, learner_plays: bool):
     """States and the teacher's labels over ``episodes`` episodes; returns (obs rows, labels, teacher successes)."""
     obs_rows, labels, successes = [], [], 0
@@ -110,9 +131,7 @@ def distill(model, scenario, cfg: DistillConfig, seed: int = 0, log_path: str | 
     discrete = mode == "discrete"
     env = uavsearch.parallel_env(scenario, scenario.level, mode, shared_spaces=True)
     team = make_team(cfg.teacher, env, seed=seed, **cfg.teacher_kwargs)
-    actor_params = [p for n, p in policy.named_parameters() if not n.startswith(("value_net", "mlp_extractor.value_net"))
-                    and n != "log_std"]
-    opt = th.optim.Adam(actor_params, lr=cfg.learning_rate)
+    opt = th.optim.Adam(actor_parameters(policy), lr=cfg.learning_rate)
     rng = np.random.default_rng(seed)
     data_obs, data_lab, log = [], [], []
     for r in range(cfg.rounds):
@@ -122,15 +141,7 @@ def distill(model, scenario, cfg: DistillConfig, seed: int = 0, log_path: str | 
         data_lab.append(lab)
         Xt, Y, mask = _tensors(policy, np.concatenate(data_obs), np.concatenate(data_lab))
         n = len(Xt)
-        policy.set_training_mode(True)
-        for _ in range(cfg.epochs):
-            for idx in np.array_split(rng.permutation(n), max(1, n // cfg.batch_size)):
-                i = th.as_tensor(idx, device=policy.device)
-                loss = _row_loss(policy, Xt[i], Y[i], mask[i], discrete).mean()
-                opt.zero_grad()
-                loss.backward()
-                opt.step()
-        policy.set_training_mode(False)
+        fit_actor(policy, opt, (Xt, Y, mask), discrete, cfg.epochs, cfg.batch_size, rng)
         with th.no_grad():
             loss = float(_row_loss(policy, Xt, Y, mask, discrete, clamp=True).mean())
             agreement = _heading_agreement(policy, Xt, Y, discrete, scenario.n_headings)

@@ -1,0 +1,137 @@
+"""uavsearch.experiments.expert_iteration: the loop labels the states its student reaches with the rollout on that
+student, fits the next student from the last one's weights (it moves towards the labels), evaluates the three
+paired on tuning episodes, stops when a student gains nothing, resumes from what is on disk and refuses another
+recipe in the same folder; labelling on two processes gives the labels of one."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from conftest import TINY_LEARNING
+from uavsearch import evaluation
+from uavsearch.experiments import expert_iteration as ex
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
+
+@pytest.fixture(scope="module")
+def student(tmp_path_factory) -> Path:
+    """A small discrete MAPPO actor on the tiny sea (20 steps an episode): it need not play well."""
+    from uavsearch.cli import train_main
+
+    logs = tmp_path_factory.mktemp("student")
+    sea = "{" + ", ".join(f"{k}: {v}" for k, v in TINY_LEARNING.items()) + "}"
+    assert train_main(["--algo", "mappo", "--timesteps", "512", "--seed", "0", "--log-dir", str(logs), "--set",
+                       "action_mode=discrete", "--set", "n_steps=32", "--set", "n_envs=2", "--set", "batch_size=64",
+                       "--set", "policy.net_arch=[32,32]", "--set", f"env_kwargs={sea}", "--no-progress"]) == 0
+    return logs / "mappo" / "surveillance-1_s0"
+
+
+def _recipe(tmp_path, student, **over) -> Path:
+    recipe = {"start": str(student), "operator": {"horizon": 4}, "label_episodes": 3, "dagger_rounds": 2,
+              "epochs": 40, "learning_rate": 0.003, "eval_episodes": 4, "min_gain": -100.0, **over}
+    path = tmp_path / f"recipe{len(list(tmp_path.glob('recipe*')))}.yml"
+    path.write_text(yaml.safe_dump(recipe))
+    return path
+
+
+def _agreement(run: Path, obs: np.ndarray, labels: np.ndarray) -> float:
+    """The fraction of labelled rows whose deterministic heading is the label's."""
+    from uavsearch.training.distill import _heading_agreement, _tensors
+
+    _, _, model = evaluation.load_run(run)
+    X, Y, _ = _tensors(model.policy, obs, labels)  # padded as the actor reads them (MAPPO's rows carry the state)
+    return _heading_agreement(model.policy, X, Y, True, 8)
+
+
+def test_the_loop_labels_fits_evaluates_and_resumes(tmp_path, student, capsys):
+    out = tmp_path / "loop"
+    argv = ["--recipe", str(_recipe(tmp_path, student)), "--iterations", "2", "--seed", "0", "--out", str(out),
+            "--no-progress"]
+    assert ex.main(argv) == 0
+    lines = list(csv.DictReader((out / "rounds.csv").read_text().splitlines()))
+    assert [int(r["iteration"]) for r in lines] == [0, 1]
+    assert lines[0]["base"] == str(student) and lines[1]["base"] == str(out / "iter_0" / "student")  # student_1
+    for k, r in enumerate(lines):
+        it = out / f"iter_{k}"
+        with np.load(it / "labels_0.npz") as f:
+            obs, labels = f["obs"], f["labels"]
+        with np.load(it / "labels_1.npz") as f:
+            later = len(f["obs"])
+        # 3 episodes of at most 20 steps, 3 agents a step: every state the learner reached is labelled
+        assert obs.shape[0] == labels.shape[0] and obs.shape[0] % 3 == 0 and 3 * 3 * 3 <= obs.shape[0] <= 3 * 20 * 3
+        assert int(r["labels"]) == obs.shape[0] + later
+        # the fit moved the student towards the operator's labels, from its base's weights
+        assert _agreement(it / "student", obs, labels) > _agreement(Path(r["base"]), obs, labels) + 0.05
+        assert (it / "dagger_1" / "model.zip").is_file()  # round 1's learner: the student being fitted
+        table = {row["algorithm"]: row for row in csv.DictReader((it / "table.csv").read_text().splitlines())}
+        assert set(table) == {"operator", "base", "student"} and all(row["episodes"] == "4" for row in table.values())
+        assert float(r["student_gain"]) == pytest.approx(float(r["student_success"]) - float(r["base_success"]))
+        assert float(r["operator_gain"]) == pytest.approx(float(r["operator_success"]) - float(r["base_success"]))
+    printed = capsys.readouterr().out
+    assert "| iteration |" in printed and "--episodes-block confirmation" in printed
+    # the same command again: nothing is played again, the same lines
+    stamps = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file() and p.name != "rounds.md"}
+    assert ex.main(argv) == 0
+    assert {p: p.stat().st_mtime_ns for p in stamps if p.name not in ("rounds.csv",)} == \
+        {p: s for p, s in stamps.items() if p.name not in ("rounds.csv",)}
+    assert list(csv.DictReader((out / "rounds.csv").read_text().splitlines())) == lines
+    # another recipe in the same folder: refused in one line naming the field, nothing changed
+    stamps = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}
+    capsys.readouterr()
+    other = ["--recipe", str(_recipe(tmp_path, student, epochs=5)), *argv[2:]]
+    assert ex.main(other) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "epochs" in err and str(out) in err
+    assert {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()} == stamps
+
+
+def test_a_round_that_gains_nothing_stops_the_loop_and_ppo_fine_tunes(tmp_path, student):
+    """min_gain 100 points: no student gains it, so the loop stops after one iteration and the start stays the
+    loop's student; fine_tune_timesteps: PPO from the fitted weights, held to the labels, gives the student."""
+    import torch as th
+
+    from uavsearch.algos.run_folder import read_policy_state
+    from uavsearch.evaluation.executors import make_executor
+
+    out = tmp_path / "stop"
+    cfg = ex.load_recipe(_recipe(tmp_path, student, min_gain=100.0, dagger_rounds=1, eval_episodes=2,
+                                 fine_tune_timesteps=128))
+    lines, best = ex.expert_iteration(cfg, 3, 0, out, make_executor("local", 1), progress=False)
+    assert len(lines) == 1 and best == Path(student)
+    assert not (out / "iter_1").exists()
+    with np.load(out / "iter_0" / "keep.npz") as f, np.load(out / "iter_0" / "labels_0.npz") as g:
+        np.testing.assert_array_equal(f["labels"], g["labels"])  # PPO was held to the iteration's labels
+    tuned = read_policy_state(out / "iter_0" / "student" / "model.zip")
+    start = read_policy_state(Path(student) / "model.zip")
+    assert set(tuned) == set(start) and not th.equal(tuned["value_net.weight"], start["value_net.weight"])
+
+
+def test_labels_on_two_processes_are_those_of_one(tmp_path, student):
+    from uavsearch.evaluation.executors import make_executor
+
+    cfg = ex.load_recipe(_recipe(tmp_path, student, label_episodes=2))
+    one = ex.label(student, student, cfg, ex.EXIT_SEED_BASE, make_executor("local", 1))
+    two = ex.label(student, student, cfg, ex.EXIT_SEED_BASE, make_executor("local", 2, processes=True))
+    for key in ("obs", "labels", "success"):
+        np.testing.assert_array_equal(one[key], two[key])
+
+
+@pytest.mark.parametrize("over, message", [
+    ({"label_episodes": 0}, "label_episodes"),
+    ({"eval_seed": 5}, "eval_seed"),
+    ({"eval_seed": 89_999, "eval_episodes": 10}, "tuning episodes"),
+    ({"operator": {"base": "greedy"}}, "operator.base"),
+    ({"start": "/nonexistent"}, "start"),
+])
+def test_bad_recipes_are_one_line_naming_the_field(tmp_path, student, capsys, over, message):
+    assert ex.main(["--recipe", str(_recipe(tmp_path, student, **over)), "--out", str(tmp_path / "o"),
+                    "--no-progress"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and message in err, err
+    assert not (tmp_path / "o").exists()

@@ -1,0 +1,430 @@
+"""Expert iteration (issue 34; Anthony et al. 2017, ExIt): a search improves on the current student, the student
+learns the improved policy, and the loop repeats.
+
+Iteration k, from student_k (a trained IPPO / MAPPO run folder; student_0 is the recipe's ``start``):
+
+1. **label** (DAgger, Ross et al. 2011): the operator is the rollout team on student_k (``operator``:
+   :class:`~uavsearch.teams.rollout.RolloutTeam`'s parameters, its ``base`` set to student_k). The learner plays
+   ``label_episodes`` episodes (its deterministic actions) and the operator labels every state it reaches; round 0's
+   learner is student_k itself, each of the ``dagger_rounds`` - 1 later rounds' the student being fitted. Labelling
+   runs in blocks of episodes on ``--workers`` processes (or a Ray cluster), the learner and the operator rebuilt in
+   each worker from their run folders: :func:`label_block`, the distillation's own player
+   (:func:`uavsearch.training.distill._play`).
+2. **fit**: student_{k+1} starts from student_k's weights and fits its actor to all of the iteration's labels (the
+   distillation's loss, :func:`uavsearch.training.distill._row_loss`: per action dimension the cross-entropy of the
+   categorical, or the squared error of the mean, over the dimensions the agent's type uses);
+   ``fine_tune_timesteps`` > 0 then runs PPO on the run's own hparams with ``keep`` x that loss on the labels beside
+   PPO's (:class:`~uavsearch.training.distill.KeepTeacher`).
+3. **evaluate**, paired on the same tuning episodes (``eval_seed`` ..): the operator on student_k, student_k and
+   student_{k+1}; per iteration the operator's gain over its base and the student's gain over student_k, each with
+   the paired 95% interval (:func:`uavsearch.evaluation.table.paired_difference`).
+4. **stop** when the student's gain is ``min_gain`` points or less (the round gained nothing), or after
+   ``--iterations``. The last student that gained is the loop's student.
+
+Everything lands in ``--out``: ``recipe.yml`` (the recipe and the seed: a rerun with another is refused),
+``iter_<k>/`` (``labels_<r>.npz``, ``student/`` a run folder ``evaluate.py --runs`` and ``rollout.base=`` read,
+``table.md|csv`` and ``episodes.csv`` of the iteration's evaluation, ``iteration.json``), and ``rounds.md|csv``, one
+line per iteration with its seconds. The same command resumes: what is on disk is kept, the rest is played.
+Labelling episodes are seeded from :data:`EXIT_SEED_BASE` (apart from training's, tuning's, evaluation's and the
+confirmation block); the evaluations play tuning episodes (10,000..89,999) only: the final student's figures on
+0..199 and on the confirmation block are ``evaluate.py``'s, printed at the end.
+
+    python -m uavsearch.experiments.expert_iteration --recipe hparams/exit/surveillance.yml --iterations 3 \\
+        --seed 0 --workers 2 --out out/exit/surveillance-1_s0
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import csv
+import dataclasses
+import io
+import json
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from uavsearch.config import ConfigError
+
+EXIT_SEED_BASE = 400_000_000  # + seed x 1,000,000 + iteration x 10,000 + DAgger round x 1,000 + episode
+TUNE_FIRST, TUNE_LAST = 10_000, 89_999  # the tuning block: the loop chooses (stops) on these episodes only
+
+
+@dataclass(frozen=True)
+class ExItConfig:
+    """A recipe of the loop (``hparams/exit/*.yml``)."""
+
+    start: str = "models/mappo-plan4-advised"  # student_0: a run folder of train.py --algo ippo|mappo
+    # the operator: RolloutTeam's parameters (uavsearch.teams.rollout); its base is set to the iteration's student
+    operator: dict = field(default_factory=lambda: {"horizon": 40})
+    label_episodes: int = field(default=40, metadata={"range": (1, None)})  # learner episodes per DAgger round
+    dagger_rounds: int = field(default=2, metadata={"range": (1, None)})  # round 0: student_k plays; then the fit
+    epochs: int = field(default=20, metadata={"range": (1, None)})  # passes over the labels after each round
+    batch_size: int = field(default=512, metadata={"range": (1, None)})
+    learning_rate: float = field(default=1e-4, metadata={"range": (0.0, 1.0), "open": (True, False)})
+    fine_tune_timesteps: int = field(default=0, metadata={"range": (0, None)})  # PPO agent-steps after the fit
+    keep: float = field(default=1.0, metadata={"range": (0.0, None), "open": (True, False)})  # the labels' weight
+    eval_episodes: int = field(default=200, metadata={"range": (1, None)})
+    eval_seed: int = field(default=TUNE_FIRST, metadata={"range": (TUNE_FIRST, TUNE_LAST)})
+    min_gain: float = 0.0  # points of success: an iteration whose student gains no more stops the loop
+
+
+def load_recipe(path: str | Path | None) -> ExItConfig:
+    """The recipe at ``path`` (YAML, every key an :class:`ExItConfig` field), or the defaults; ConfigError naming
+    the key and what it allows."""
+    from uavsearch.config import from_dict, read_yaml
+
+    cfg = ExItConfig() if path is None else from_dict(ExItConfig, read_yaml(path, "--recipe") or {}, "--recipe")
+    if cfg.eval_seed + cfg.eval_episodes - 1 > TUNE_LAST:
+        raise ConfigError(f"--recipe: eval_seed + eval_episodes - 1 = {cfg.eval_seed + cfg.eval_episodes - 1}; "
+                          f"allowed: tuning episodes {TUNE_FIRST}..{TUNE_LAST}")
+    if "base" in cfg.operator:
+        raise ConfigError("--recipe: operator.base is the loop's own (each iteration's student); allowed: "
+                          "RolloutTeam's other parameters")
+    return cfg
+
+
+# ------------------------------------------------------------------------------------------------- the steps
+
+
+def _torch_threads(n: int = 1) -> None:
+    import torch
+
+    torch.set_num_threads(n)
+
+
+def operator_params(cfg: ExItConfig, base: str | Path) -> tuple[tuple[str, object], ...]:
+    """The operator's team parameters on ``base`` (sorted pairs: an evaluation Row's ``params``)."""
+    return tuple(sorted({**cfg.operator, "base": str(base)}.items()))
+
+
+def label_block(learner: str, base: str, params: tuple, seed: int, start: int, count: int) -> tuple:
+    """(observation rows, the operator's labels, learner successes) of episodes ``seed + start ..`` of ``count``,
+    the learner (run folder ``learner``) playing and the rollout team on ``base`` labelling every state: in a
+    worker, everything rebuilt from the folders."""
+    from uavsearch import evaluation
+    from uavsearch.teams import make_team
+    from uavsearch.training.distill import _play
+
+    _torch_threads(1)
+    _, _, model = evaluation.load_run(Path(learner))
+    sc = evaluation.trained_scenario(Path(learner))
+    env = evaluation.model_env(model, sc, sc.level)
+    team = make_team("rollout", env, seed=seed + start, **dict(params))
+    try:
+        obs, labels, successes = _play(env, team, model.policy, count, seed + start, learner_plays=True)
+    finally:
+        env.close()
+    return obs.astype(np.float32), labels.astype(np.float32), successes
+
+
+def label(learner: Path, base: Path, cfg: ExItConfig, seed: int, executor, bar=None) -> dict:
+    """The operator's labels on ``cfg.label_episodes`` episodes the learner plays (from ``seed``), in blocks on
+    ``executor``; ``{"obs", "labels", "success"}``."""
+    from uavsearch.evaluation.spread import blocks
+
+    cuts = blocks(cfg.label_episodes, executor.slots)
+    params = operator_params(cfg, base)
+    got = {}
+    for k, result in executor.run(label_block, [(str(learner), str(base), params, seed, s, n) for s, n in cuts]):
+        got[k] = result
+        if bar is not None:
+            bar.update(cuts[k][1])
+    parts = [got[k] for k in range(len(cuts))]  # in episode order, whoever finished first
+    return {"obs": np.concatenate([p[0] for p in parts]), "labels": np.concatenate([p[1] for p in parts]),
+            "success": np.array(sum(p[2] for p in parts) / cfg.label_episodes)}
+
+
+def fit(model, obs: np.ndarray, labels: np.ndarray, cfg: ExItConfig, seed: int, n_headings: int) -> dict:
+    """``model``'s actor fitted to ``labels`` on ``obs`` (``cfg.epochs`` passes of Adam at ``cfg.learning_rate``),
+    from its present weights; the loss and heading agreement after it."""
+    import torch as th
+
+    from uavsearch.game.actions import mode_of
+    from uavsearch.training.distill import _heading_agreement, _row_loss, _tensors, actor_parameters, fit_actor
+
+    policy = model.policy
+    discrete = mode_of(model.action_space) == "discrete"
+    opt = th.optim.Adam(actor_parameters(policy), lr=cfg.learning_rate)
+    X, Y, mask = _tensors(policy, obs, labels)
+    fit_actor(policy, opt, (X, Y, mask), discrete, cfg.epochs, cfg.batch_size, np.random.default_rng(seed))
+    with th.no_grad():
+        loss = float(_row_loss(policy, X, Y, mask, discrete, clamp=True).mean())
+        agreement = _heading_agreement(policy, X, Y, discrete, n_headings)
+    return {"samples": len(X), "loss": loss, "heading_agreement": agreement}
+
+
+def trainable(run_dir: Path, seed: int):
+    """The run's model rebuilt to learn (its own hparams, ``n_envs`` copies on training seeds of the loop's own)."""
+    from uavsearch.algos import algo_class
+    from uavsearch.algos.run_folder import read_policy_state, run_algorithm, run_config
+    from uavsearch.envs.vec import make_vec_env
+    from uavsearch.evaluation import trained_scenario
+    from uavsearch.training.experiment import model_setup, state_in_infos
+    from uavsearch.training.rebuild import recorded_hparams
+
+    algo, _ = run_algorithm(run_dir)
+    hp = recorded_hparams(run_dir, algo, run_config(run_dir))
+    sc = trained_scenario(run_dir)
+    env = make_vec_env(sc, sc.level, n_envs=hp.n_envs, seed=seed, with_state=state_in_infos(hp),
+                       seed_base=EXIT_SEED_BASE + 500_000, action_mode=hp.action_mode)
+    env, policy, kwargs = model_setup(algo, hp, sc, env)
+    model = algo_class(algo, hp.action_mode)(policy, env, seed=seed, device="cpu", verbose=0, **kwargs)
+    model.policy.load_state_dict(read_policy_state(run_dir / "model.zip"))
+    return model
+
+
+def save_student(model, like: Path, dst: Path, exit_info: dict) -> Path:
+    """``model`` as a run folder at ``dst`` (model.zip, and ``like``'s config.yml with an ``exit`` entry), written
+    all at once: ``evaluate.py --runs dst`` and ``rollout.base=dst`` read it."""
+    import yaml
+
+    from uavsearch.algos.run_folder import read_run_config
+    from uavsearch.training.checkpoints import atomic_write_files
+
+    config = read_run_config(like / "config.yml")
+    config["exit"] = exit_info
+    buf = io.BytesIO()
+    model.save(buf)
+    atomic_write_files({dst / "model.zip": buf.getvalue(),
+                        dst / "config.yml": yaml.safe_dump(config, sort_keys=False)})
+    return dst
+
+
+def evaluate_iteration(base: Path, student: Path, cfg: ExItConfig, executor, bar=None) -> tuple[list[dict], dict]:
+    """The operator on ``base``, ``base`` and ``student`` on the same ``cfg.eval_episodes`` tuning episodes: table
+    rows (paired with ``base``) and each row's episodes."""
+    from uavsearch import evaluation
+    from uavsearch.evaluation.spread import Row, play_rows
+
+    sc = evaluation.trained_scenario(base)
+    _, _, model = evaluation.load_run(base)
+    mode = evaluation.action_mode_of(model)
+    rows = {"operator": Row(sc, sc.level, team="rollout", params=operator_params(cfg, base), action_mode=mode),
+            "base": Row(sc, sc.level, run=str(base)), "student": Row(sc, sc.level, run=str(student))}
+    played = play_rows(list(rows.values()), cfg.eval_seed, cfg.eval_episodes, executor, progress=bar)
+    episodes = {name: ({0: eps} if rows[name].run is None else {(0, rows[name].run): eps})
+                for name, eps in zip(rows, played)}
+    table = [evaluation.summarize(name, sc.name, sc.level, per_seed) for name, per_seed in episodes.items()]
+    evaluation.compare_to_reference(table, episodes, "base")
+    return table, episodes
+
+
+# ------------------------------------------------------------------------------------------------------ the loop
+
+ROUND_COLUMNS = ["iteration", "base", "student", "labels", "label_success", "heading_agreement", "operator_success",
+                 "base_success", "operator_gain", "operator_gain_ci95_low", "operator_gain_ci95_high",
+                 "student_success", "student_gain", "student_gain_ci95_low", "student_gain_ci95_high",
+                 "label_s", "fit_s", "eval_s"]
+
+
+def _recipe_record(cfg: ExItConfig, seed: int) -> dict:
+    return {"recipe": dataclasses.asdict(cfg), "seed": seed}
+
+
+def _check_out(out: Path, cfg: ExItConfig, seed: int) -> None:
+    """``out`` is new, or holds this recipe and seed's loop (resumed); ConfigError naming what differs otherwise."""
+    import yaml
+
+    from uavsearch.training.checkpoints import atomic_write_files
+
+    path = out / "recipe.yml"
+    mine = _recipe_record(cfg, seed)
+    if path.is_file():
+        theirs = yaml.safe_load(path.read_text()) or {}
+        if theirs != json.loads(json.dumps(mine)):
+            keys = [k for k in mine["recipe"] if mine["recipe"][k] != (theirs.get("recipe") or {}).get(k)]
+            what = ", ".join(keys) or ("seed" if theirs.get("seed") != seed else "the recipe")
+            raise ConfigError(f"--out {out}: holds a loop of another recipe or seed (it differs in {what}); "
+                              "give another --out, or the same --recipe and --seed to resume it")
+        return
+    if out.exists() and any(out.iterdir()):
+        raise ConfigError(f"--out {out}: not empty and holds no loop (no recipe.yml); give a new folder")
+    atomic_write_files({path: yaml.safe_dump(mine, sort_keys=False)})
+
+
+def run_iteration(k: int, base: Path, cfg: ExItConfig, seed: int, out: Path, executor, progress: bool) -> dict:
+    """Iteration ``k`` on ``base`` (student_k): label, fit, evaluate; its line of ``rounds.csv`` (also written to
+    ``iter_<k>/iteration.json``). Steps already on disk are reused."""
+    from tqdm.auto import tqdm
+
+    from uavsearch import evaluation
+    from uavsearch.training.checkpoints import atomic_write_files
+
+    it = out / f"iter_{k}"
+    done = it / "iteration.json"
+    if done.is_file():
+        return json.loads(done.read_text())
+    student_dir = it / "student"
+    times = {"label_s": 0.0, "fit_s": 0.0}
+    data, fitted = [], {}
+    _torch_threads(1)
+    n_headings = evaluation.trained_scenario(base).n_headings
+    if (student_dir / "model.zip").is_file():  # fitted before a stop: its labels are on disk
+        for r in range(cfg.dagger_rounds):
+            with np.load(it / f"labels_{r}.npz") as f:
+                data.append({key: f[key] for key in f.files})
+    else:
+        _, _, model = evaluation.load_run(base)
+        learner = base
+        for r in range(cfg.dagger_rounds):
+            path = it / f"labels_{r}.npz"
+            if path.is_file():
+                with np.load(path) as f:
+                    got = {key: f[key] for key in f.files}
+            else:
+                start = time.monotonic()
+                with tqdm(total=cfg.label_episodes, desc=f"iteration {k}: labelling, round {r}", unit="ep",
+                          disable=not progress) as bar:
+                    got = label(learner, base, cfg, EXIT_SEED_BASE + seed * 1_000_000 + k * 10_000 + r * 1_000,
+                                executor, bar)
+                buf = io.BytesIO()
+                np.savez_compressed(buf, **got)
+                atomic_write_files({path: buf.getvalue()})
+                times["label_s"] += time.monotonic() - start
+            data.append(got)
+            start = time.monotonic()
+            fitted = fit(model, np.concatenate([d["obs"] for d in data]), np.concatenate([d["labels"] for d in data]),
+                         cfg, seed * 1_000 + k * 10 + r, n_headings)
+            times["fit_s"] += time.monotonic() - start
+            if r + 1 < cfg.dagger_rounds:  # the next round's learner: the student being fitted
+                learner = save_student(model, base, it / f"dagger_{r + 1}", {"iteration": k, "dagger_round": r + 1})
+        if cfg.fine_tune_timesteps > 0:
+            start = time.monotonic()
+            model = _fine_tune(model, base, it, data, cfg, seed + k)
+            times["fit_s"] += time.monotonic() - start
+        save_student(model, base, student_dir, {"iteration": k, "base": str(base), "operator": dict(cfg.operator),
+                                                "labels": int(sum(len(d["obs"]) for d in data)), "seed": seed})
+    start = time.monotonic()
+    with tqdm(total=3 * cfg.eval_episodes, desc=f"iteration {k}: evaluation", unit="ep",
+              disable=not progress) as bar:
+        table, episodes = evaluate_iteration(base, student_dir, cfg, executor, bar)
+    times["eval_s"] = time.monotonic() - start
+    by = {r["algorithm"]: r for r in table}
+    line = {"iteration": k, "base": str(base), "student": str(student_dir),
+            "labels": int(sum(len(d["obs"]) for d in data)) if data else "",
+            "label_success": float(np.mean([float(d["success"]) for d in data])) if data else "",
+            "heading_agreement": fitted.get("heading_agreement", ""),
+            "operator_success": by["operator"]["detection_rate"], "base_success": by["base"]["detection_rate"],
+            "operator_gain": by["operator"]["diff_vs_reference"],
+            "operator_gain_ci95_low": by["operator"]["diff_ci95_low"],
+            "operator_gain_ci95_high": by["operator"]["diff_ci95_high"],
+            "student_success": by["student"]["detection_rate"], "student_gain": by["student"]["diff_vs_reference"],
+            "student_gain_ci95_low": by["student"]["diff_ci95_low"],
+            "student_gain_ci95_high": by["student"]["diff_ci95_high"], **times}
+    files = {**evaluation.table_files(table, it), **evaluation.episodes_file(episodes, it),
+             done: json.dumps(line, indent=2) + "\n"}
+    atomic_write_files(files)  # iteration.json last of none: the iteration is done when all of these are
+    return line
+
+
+def _fine_tune(model, base: Path, it: Path, data: list[dict], cfg: ExItConfig, seed: int):
+    """PPO from the fitted weights for ``cfg.fine_tune_timesteps``, held to the iteration's labels (KeepTeacher)."""
+    from uavsearch.training.distill import KeepTeacher
+
+    path = it / "keep.npz"
+    np.savez_compressed(path, obs=np.concatenate([d["obs"] for d in data]),
+                        labels=np.concatenate([d["labels"] for d in data]))
+    tuned = trainable(base, seed)
+    tuned.policy.load_state_dict(model.policy.state_dict())
+    tuned.learn(cfg.fine_tune_timesteps, callback=KeepTeacher(path, cfg.keep, seed=seed), progress_bar=False)
+    tuned.env.close()
+    tuned.policy.set_training_mode(False)
+    return tuned
+
+
+def rounds_files(lines: list[dict], out: Path) -> dict[Path, str]:
+    """``rounds.csv`` and ``rounds.md``: one line per iteration."""
+    text = io.StringIO(newline="")
+    w = csv.DictWriter(text, fieldnames=ROUND_COLUMNS)
+    w.writeheader()
+    w.writerows(lines)
+
+    def pts(x):
+        return f"{100 * x:+.1f}"
+
+    md = ["| iteration | labels | operator on base | base | operator - base [95%] | student | student - base [95%] | "
+          "label / fit / eval (s) |", "|---|---|---|---|---|---|---|---|"]
+    for r in lines:
+        md.append(f"| {r['iteration']} | {r['labels']} | {100 * r['operator_success']:.1f}% | "
+                  f"{100 * r['base_success']:.1f}% | {pts(r['operator_gain'])} [{pts(r['operator_gain_ci95_low'])}, "
+                  f"{pts(r['operator_gain_ci95_high'])}] | {100 * r['student_success']:.1f}% | "
+                  f"{pts(r['student_gain'])} [{pts(r['student_gain_ci95_low'])}, {pts(r['student_gain_ci95_high'])}]"
+                  f" | {r['label_s']:.0f} / {r['fit_s']:.0f} / {r['eval_s']:.0f} |")
+    return {out / "rounds.csv": text.getvalue(), out / "rounds.md": "\n".join(md) + "\n"}
+
+
+def expert_iteration(cfg: ExItConfig, iterations: int, seed: int, out: Path, executor,
+                     progress: bool = True) -> tuple[list[dict], Path]:
+    """The loop (the module's docstring): its lines of ``rounds.csv`` and the loop's student (the last that
+    gained more than ``cfg.min_gain`` points, or the start)."""
+    from uavsearch.training.checkpoints import atomic_write_files
+
+    _check_out(out, cfg, seed)
+    base, best, lines = Path(cfg.start), Path(cfg.start), []
+    for k in range(iterations):
+        line = run_iteration(k, base, cfg, seed, out, executor, progress)
+        lines.append(line)
+        atomic_write_files(rounds_files(lines, out))
+        if not line["student_gain"] * 100 > cfg.min_gain:
+            break
+        base = best = Path(line["student"])
+    return lines, best
+
+
+def main(argv: list[str] | None = None) -> int:
+    from uavsearch.cli import fail, no_space
+    from uavsearch.evaluation import executors
+
+    p = argparse.ArgumentParser(prog="python -m uavsearch.experiments.expert_iteration",
+                                description=__doc__.split("\n\n")[0])
+    p.add_argument("--recipe", default=None, help="the loop's recipe (YAML, ExItConfig's fields; default: its "
+                                                  "defaults)")
+    p.add_argument("--scenario", default=None, help="checked against the start student's scenario (its own)")
+    p.add_argument("--level", type=int, default=None, help="checked against the start student's level")
+    p.add_argument("--iterations", type=int, default=3, help="iterations at most (default: %(default)s)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--workers", type=int, default=1, help="processes for labelling and evaluation")
+    executors.add_arguments(p)
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--no-progress", action="store_true")
+    a = p.parse_args(argv)
+    for name in ("iterations", "workers"):
+        if getattr(a, name) < 1:
+            return fail("expert_iteration", f"argument --{name}: {getattr(a, name)} is out of range; allowed: an "
+                                            "integer >= 1")
+    if a.seed < 0:
+        return fail("expert_iteration", f"argument --seed: {a.seed} is out of range; allowed: an integer >= 0")
+    try:
+        cfg = load_recipe(a.recipe)
+        start = Path(cfg.start)
+        if not (start / "model.zip").is_file() or not (start / "config.yml").is_file():
+            raise ConfigError(f"--recipe: start = {cfg.start!r} holds no run (config.yml and model.zip); allowed: "
+                              "a run folder of train.py --algo ippo|mappo or a models/<name> folder")
+        from uavsearch import evaluation
+
+        sc = evaluation.trained_scenario(start)
+        if (a.scenario is not None and a.scenario != sc.name) or (a.level is not None and a.level != sc.level):
+            raise ConfigError(f"--scenario {a.scenario} --level {a.level}: the start student {cfg.start} trained on "
+                              f"{sc.name} level {sc.level}; allowed: those (or leave them out)")
+        executor = executors.make_executor(a.executor, a.workers, a.ray_address, processes=True)
+        lines, best = expert_iteration(cfg, a.iterations, a.seed, a.out, executor, progress=not a.no_progress)
+    except ConfigError as err:
+        return fail("expert_iteration", str(err))
+    except OSError as err:
+        return fail("expert_iteration", no_space(err, a.out) or f"{a.out}: {err}")
+    print((a.out / "rounds.md").read_text(), end="")
+    print(f"the loop's student: {best}\nits figures, paired with the start (on 0..199, then the confirmation "
+          f"block, for final claims only):\n  python evaluate.py --runs start={start} student={best} --reference start "
+          f"--episodes-block table8 --out {a.out / 'final-table8'}\n  python evaluate.py --runs start={start} "
+          f"student={best} --reference start --episodes-block confirmation --out "
+          f"{a.out / 'final-confirmation'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
