@@ -1,7 +1,7 @@
 """uavsearch.experiments.expert_iteration: the loop labels the states its student reaches with the rollout on that
 student, fits the next student from the last one's weights (it moves towards the labels), evaluates the three
 paired on tuning episodes, stops when a student gains nothing, resumes from what is on disk and refuses another
-recipe in the same folder; labelling on two processes gives the labels of one."""
+recipe in the same folder; labelling in two blocks gives the labels of one."""
 
 from __future__ import annotations
 
@@ -112,12 +112,17 @@ def test_a_round_that_gains_nothing_stops_the_loop_and_ppo_fine_tunes(tmp_path, 
     assert set(tuned) == set(start) and not th.equal(tuned["value_net.weight"], start["value_net.weight"])
 
 
-def test_labels_on_two_processes_are_those_of_one(tmp_path, student):
+def test_labels_in_two_blocks_are_those_of_one(tmp_path, student):
+    """Two workers label two blocks of episodes, each rebuilt from the folders (threads here: a spawned process
+    costs its imports; evaluate.py's blocks on processes are tests/test_executors.py's): the labels of one call."""
+    import pickle
+
     from uavsearch.evaluation.executors import make_executor
 
     cfg = ex.load_recipe(_recipe(tmp_path, student, label_episodes=2))
     one = ex.label(student, student, cfg, ex.EXIT_SEED_BASE, make_executor("local", 1))
-    two = ex.label(student, student, cfg, ex.EXIT_SEED_BASE, make_executor("local", 2, processes=True))
+    two = ex.label(student, student, cfg, ex.EXIT_SEED_BASE, make_executor("local", 2))
+    pickle.dumps((str(student), str(student), ex.operator_params(cfg, student)))  # a process's task arguments
     for key in ("obs", "labels", "success"):
         np.testing.assert_array_equal(one[key], two[key])
 
