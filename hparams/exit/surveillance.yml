@@ -1,7 +1,8 @@
 # Expert iteration on surveillance level 1 (python -m uavsearch.experiments.expert_iteration --recipe THIS ...;
 # fields: uavsearch/experiments/expert_iteration.py ExItConfig). student_0 is the shipped student of the plan team;
 # the operator is the rollout on the iteration's student with macro-action candidates (each UAV flies to one of 4
-# targets for 6 steps) that leaves the student's order only for a simulated margin of 2 points (docs/rollout.md).
+# targets for 6 steps) that leaves the student's order only for a simulated margin of 1 point, and only after the
+# team's first report (before it, the student's plan: docs/rollout.md, where the probe found the larger stakes).
 start: models/mappo-plan4-advised
 operator:
   horizon: 40
@@ -9,7 +10,8 @@ operator:
   n_targets: 4
   macro_steps: 6
   departure: margin
-  margin: 0.02
+  margin: 0.01
+  after_report: true
 label_episodes: 40      # learner episodes per DAgger round, labelled by the operator (about 5 CPU s each)
 dagger_rounds: 2        # round 0: student_k plays; round 1: the student being fitted
 epochs: 20
