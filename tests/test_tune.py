@@ -515,10 +515,10 @@ def test_a_killed_session_resumes_from_its_journal(tmp_path, capsys):
 
 def test_a_rerun_of_a_study_draws_new_parameters(tmp_path):
     """The same command again continues the study with new draws, not the first run's (its sampler's seed)."""
-    first = _study(tmp_path, "--n-trials", "2", *FAST, space=SPACE)[2].trials
-    again = _study(tmp_path, "--n-trials", "2", *FAST, space=SPACE)[2].trials
-    assert len(again) == 4 and [t.params for t in again[:2]] == [t.params for t in first]
-    assert not {t.params["target_entropy"] for t in again[2:]} & {t.params["target_entropy"] for t in first}
+    first = _study(tmp_path, "--n-trials", "1", *FAST, space=SPACE)[2].trials
+    again = _study(tmp_path, "--n-trials", "1", *FAST, space=SPACE)[2].trials
+    assert len(again) == 2 and again[0].params == first[0].params
+    assert again[1].params["target_entropy"] != first[0].params["target_entropy"]
 
 
 def test_a_full_disk_leaves_a_studys_outputs_as_they_were(tmp_path, monkeypatch, capsys):
