@@ -19,7 +19,7 @@ def test_madsac_beats_random_on_a_tiny_sea():
     model = MADSAC("MlpPolicy", env, seed=0, learning_rate=1e-3, batch_size=64, buffer_size=20_000, gamma=0.95,
                    tau=0.01, learning_starts=300, policy_delay=2, ent_coef="auto_0.02",
                    policy_kwargs={"net_arch": [64, 64]})
-    model.learn(12_000)
+    model.learn(6_000)  # 75% against random's 15% at 6,000 (78% at 12,000): the margin asked is 25 points
     env.close()
     learned = tiny_sea_success(lambda e, s: evaluation.TrainedTeam(model, e))
     random = tiny_sea_success(lambda e, s: make_team("random", e, s))
