@@ -74,7 +74,8 @@ def test_the_loop_labels_fits_evaluates_and_resumes(tmp_path, student, capsys):
         assert float(r["student_gain"]) == pytest.approx(float(r["student_success"]) - float(r["base_success"]))
         assert float(r["operator_gain"]) == pytest.approx(float(r["operator_success"]) - float(r["base_success"]))
     printed = capsys.readouterr().out
-    assert "| iteration |" in printed and "--episodes-block confirmation" in printed
+    assert "| iteration |" in printed
+    assert f"the loop's student: {lines[-1]['student']}" in printed  # min_gain -100: every student gains it and "--episodes-block confirmation" in printed
     # the same command again: nothing is played again, the same lines
     stamps = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file() and p.name != "rounds.md"}
     assert ex.main(argv) == 0
@@ -91,7 +92,7 @@ def test_the_loop_labels_fits_evaluates_and_resumes(tmp_path, student, capsys):
     assert {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()} == stamps
 
 
-def test_a_round_that_gains_nothing_stops_the_loop_and_ppo_fine_tunes(tmp_path, student):
+def test_a_round_that_gains_nothing_stops_the_loop_and_ppo_fine_tunes(tmp_path, student, capsys):
     """min_gain 100 points: no student gains it, so the loop stops after one iteration and the start stays the
     loop's student; fine_tune_timesteps: PPO from the fitted weights, held to the labels, gives the student."""
     import torch as th
@@ -104,6 +105,10 @@ def test_a_round_that_gains_nothing_stops_the_loop_and_ppo_fine_tunes(tmp_path, 
                                  fine_tune_timesteps=128))
     lines, best = ex.expert_iteration(cfg, 3, 0, out, make_executor("local", 1), progress=False)
     assert len(lines) == 1 and best == Path(student)
+    capsys.readouterr()
+    assert ex.main(["--recipe", str(tmp_path / "recipe0.yml"), "--iterations", "3", "--out", str(out),
+                    "--no-progress"]) == 0  # resumed: nothing to play, and it says the start stays
+    assert "the loop's student is the start" in capsys.readouterr().out
     assert not (out / "iter_1").exists()
     with np.load(out / "iter_0" / "keep.npz") as f, np.load(out / "iter_0" / "labels_0.npz") as g:
         np.testing.assert_array_equal(f["labels"], g["labels"])  # PPO was held to the iteration's labels

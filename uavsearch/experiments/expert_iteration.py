@@ -418,6 +418,9 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as err:
         return fail("expert_iteration", no_space(err, a.out) or f"{a.out}: {err}")
     print((a.out / "rounds.md").read_text(), end="")
+    if best == start:
+        print(f"no iteration's student gained more than {cfg.min_gain:g} points: the loop's student is the start, {start}")
+        return 0
     print(f"the loop's student: {best}\nits figures, paired with the start (on 0..199, then the confirmation "
           f"block, for final claims only):\n  python evaluate.py --runs start={start} student={best} --reference start "
           f"--episodes-block table8 --out {a.out / 'final-table8'}\n  python evaluate.py --runs start={start} "
