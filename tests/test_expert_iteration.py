@@ -34,7 +34,8 @@ def student(tmp_path_factory) -> Path:
 
 def _recipe(tmp_path, student, **over) -> Path:
     recipe = {"start": str(student), "operator": {"horizon": 4}, "label_episodes": 3, "dagger_rounds": 2,
-              "epochs": 40, "learning_rate": 0.003, "eval_episodes": 4, "min_gain": -100.0, **over}
+              "epochs": 40, "learning_rate": 0.003, "eval_episodes": 4, "min_gain": -100.0, "departure_weight": 10.0,
+              **over}
     path = tmp_path / f"recipe{len(list(tmp_path.glob('recipe*')))}.yml"
     path.write_text(yaml.safe_dump(recipe))
     return path
@@ -69,6 +70,9 @@ def test_the_loop_labels_fits_evaluates_and_resumes(tmp_path, student, capsys):
         # the fit moved the student towards the operator's labels, from its base's weights
         assert _agreement(it / "student", obs, labels) > _agreement(Path(r["base"]), obs, labels) + 0.05
         assert (it / "dagger_1" / "model.zip").is_file()  # round 1's learner: the student being fitted
+        # the rows where the operator departs from student_k (which plays none of them), weighted 10: the fitted
+        # student plays a good share of them (59% and 72% when written)
+        assert 0.0 < float(r["departures"]) < 1.0 and float(r["departures_learned"]) > 0.3
         table = {row["algorithm"]: row for row in csv.DictReader((it / "table.csv").read_text().splitlines())}
         assert set(table) == {"operator", "base", "student"} and all(row["episodes"] == "4" for row in table.values())
         assert float(r["student_gain"]) == pytest.approx(float(r["student_success"]) - float(r["base_success"]))

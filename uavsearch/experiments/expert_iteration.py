@@ -66,6 +66,9 @@ class ExItConfig:
     epochs: int = field(default=20, metadata={"range": (1, None)})  # passes over the labels after each round
     batch_size: int = field(default=512, metadata={"range": (1, None)})
     learning_rate: float = field(default=1e-4, metadata={"range": (0.0, 1.0), "open": (True, False)})
+    # the loss on a row whose label departs from student_k's own action (the operator's improvements, a few percent of
+    # the rows on a strong base) weighs this much more than on a row where they agree (discrete actions)
+    departure_weight: float = field(default=1.0, metadata={"range": (1.0, None)})
     fine_tune_timesteps: int = field(default=0, metadata={"range": (0, None)})  # PPO agent-steps after the fit
     keep: float = field(default=1.0, metadata={"range": (0.0, None), "open": (True, False)})  # the labels' weight
     eval_episodes: int = field(default=200, metadata={"range": (1, None)})
@@ -139,9 +142,22 @@ def label(learner: Path, base: Path, cfg: ExItConfig, seed: int, executor, bar=N
             "success": np.array(sum(p[2] for p in parts) / cfg.label_episodes)}
 
 
-def fit(model, obs: np.ndarray, labels: np.ndarray, cfg: ExItConfig, seed: int, n_headings: int) -> dict:
+def agrees(policy, X, Y, mask) -> np.ndarray:
+    """(rows,) bool: the policy's deterministic action is the label on every action dimension the row's agent type
+    uses (discrete actions)."""
+    import torch as th
+
+    with th.no_grad():
+        dist = policy.get_distribution(X).distribution
+        same = th.stack([c.probs.argmax(1) for c in dist], dim=1) == Y.long()
+    return (same | (mask == 0)).all(dim=1).cpu().numpy()
+
+
+def fit(model, obs: np.ndarray, labels: np.ndarray, cfg: ExItConfig, seed: int, n_headings: int,
+        base_agrees: np.ndarray | None = None) -> dict:
     """``model``'s actor fitted to ``labels`` on ``obs`` (``cfg.epochs`` passes of Adam at ``cfg.learning_rate``),
-    from its present weights; the loss and heading agreement after it."""
+    from its present weights, the rows where ``base_agrees`` is False (the operator departs from student_k) weighted
+    ``cfg.departure_weight``; the loss, heading agreement, the departures' share and how many the fit now plays."""
     import torch as th
 
     from uavsearch.game.actions import mode_of
@@ -151,11 +167,20 @@ def fit(model, obs: np.ndarray, labels: np.ndarray, cfg: ExItConfig, seed: int, 
     discrete = mode_of(model.action_space) == "discrete"
     opt = th.optim.Adam(actor_parameters(policy), lr=cfg.learning_rate)
     X, Y, mask = _tensors(policy, obs, labels)
-    fit_actor(policy, opt, (X, Y, mask), discrete, cfg.epochs, cfg.batch_size, np.random.default_rng(seed))
+    weights = None
+    if base_agrees is not None and cfg.departure_weight != 1.0:
+        weights = th.as_tensor(np.where(base_agrees, 1.0, cfg.departure_weight), dtype=th.float32, device=X.device)
+    fit_actor(policy, opt, (X, Y, mask), discrete, cfg.epochs, cfg.batch_size, np.random.default_rng(seed), weights)
     with th.no_grad():
         loss = float(_row_loss(policy, X, Y, mask, discrete, clamp=True).mean())
         agreement = _heading_agreement(policy, X, Y, discrete, n_headings)
-    return {"samples": len(X), "loss": loss, "heading_agreement": agreement}
+    out = {"samples": len(X), "loss": loss, "heading_agreement": agreement, "departures": "",
+           "departures_learned": ""}
+    if base_agrees is not None:
+        departed = ~base_agrees
+        out["departures"] = float(departed.mean())
+        out["departures_learned"] = float(agrees(policy, X, Y, mask)[departed].mean()) if departed.any() else ""
+    return out
 
 
 def trainable(run_dir: Path, seed: int):
@@ -216,7 +241,8 @@ def evaluate_iteration(base: Path, student: Path, cfg: ExItConfig, executor, bar
 
 # ------------------------------------------------------------------------------------------------------ the loop
 
-ROUND_COLUMNS = ["iteration", "base", "student", "labels", "label_success", "heading_agreement", "operator_success",
+ROUND_COLUMNS = ["iteration", "base", "student", "labels", "label_success", "heading_agreement", "departures",
+                 "departures_learned", "operator_success",
                  "base_success", "operator_gain", "operator_gain_ci95_low", "operator_gain_ci95_high",
                  "student_success", "student_gain", "student_gain_ci95_low", "student_gain_ci95_high",
                  "label_s", "fit_s", "eval_s"]
@@ -254,6 +280,7 @@ def run_iteration(k: int, base: Path, cfg: ExItConfig, seed: int, out: Path, exe
 
     from uavsearch import evaluation
     from uavsearch.training.checkpoints import atomic_write_files
+    from uavsearch.training.distill import _tensors
 
     it = out / f"iter_{k}"
     done = it / "iteration.json"
@@ -270,6 +297,10 @@ def run_iteration(k: int, base: Path, cfg: ExItConfig, seed: int, out: Path, exe
                 data.append({key: f[key] for key in f.files})
     else:
         _, _, model = evaluation.load_run(base)
+        discrete = evaluation.action_mode_of(model) == "discrete"
+        if cfg.departure_weight != 1.0 and not discrete:
+            raise ConfigError(f"--recipe: departure_weight = {cfg.departure_weight:g} needs a student of discrete "
+                              f"actions; {base} acts on continuous ones (allowed: 1.0 there)")
         learner = base
         for r in range(cfg.dagger_rounds):
             path = it / f"labels_{r}.npz"
@@ -286,10 +317,15 @@ def run_iteration(k: int, base: Path, cfg: ExItConfig, seed: int, out: Path, exe
                 np.savez_compressed(buf, **got)
                 atomic_write_files({path: buf.getvalue()})
                 times["label_s"] += time.monotonic() - start
+            if discrete:  # where the operator departs from student_k (before any fit: student_k's own weights)
+                if r == 0:
+                    _, _, frozen = evaluation.load_run(base)
+                got["base_agrees"] = agrees(frozen.policy, *_tensors(frozen.policy, got["obs"], got["labels"]))
             data.append(got)
             start = time.monotonic()
             fitted = fit(model, np.concatenate([d["obs"] for d in data]), np.concatenate([d["labels"] for d in data]),
-                         cfg, seed * 1_000 + k * 10 + r, n_headings)
+                         cfg, seed * 1_000 + k * 10 + r, n_headings,
+                         np.concatenate([d["base_agrees"] for d in data]) if discrete else None)
             times["fit_s"] += time.monotonic() - start
             if r + 1 < cfg.dagger_rounds:  # the next round's learner: the student being fitted
                 learner = save_student(model, base, it / f"dagger_{r + 1}", {"iteration": k, "dagger_round": r + 1})
@@ -308,7 +344,8 @@ def run_iteration(k: int, base: Path, cfg: ExItConfig, seed: int, out: Path, exe
     line = {"iteration": k, "base": str(base), "student": str(student_dir),
             "labels": int(sum(len(d["obs"]) for d in data)) if data else "",
             "label_success": float(np.mean([float(d["success"]) for d in data])) if data else "",
-            "heading_agreement": fitted.get("heading_agreement", ""),
+            "heading_agreement": fitted.get("heading_agreement", ""), "departures": fitted.get("departures", ""),
+            "departures_learned": fitted.get("departures_learned", ""),
             "operator_success": by["operator"]["detection_rate"], "base_success": by["base"]["detection_rate"],
             "operator_gain": by["operator"]["diff_vs_reference"],
             "operator_gain_ci95_low": by["operator"]["diff_ci95_low"],
@@ -347,10 +384,14 @@ def rounds_files(lines: list[dict], out: Path) -> dict[Path, str]:
     def pts(x):
         return f"{100 * x:+.1f}"
 
-    md = ["| iteration | labels | operator on base | base | operator - base [95%] | student | student - base [95%] | "
-          "label / fit / eval (s) |", "|---|---|---|---|---|---|---|---|"]
+    def share(x):
+        return f"{100 * x:.1f}%" if x != "" else ""
+
+    md = ["| iteration | labels | departures (learned) | operator on base | base | operator - base [95%] | student | "
+          "student - base [95%] | label / fit / eval (s) |", "|---|---|---|---|---|---|---|---|---|"]
     for r in lines:
-        md.append(f"| {r['iteration']} | {r['labels']} | {100 * r['operator_success']:.1f}% | "
+        md.append(f"| {r['iteration']} | {r['labels']} | {share(r.get('departures', ''))} "
+                  f"({share(r.get('departures_learned', ''))}) | {100 * r['operator_success']:.1f}% | "
                   f"{100 * r['base_success']:.1f}% | {pts(r['operator_gain'])} [{pts(r['operator_gain_ci95_low'])}, "
                   f"{pts(r['operator_gain_ci95_high'])}] | {100 * r['student_success']:.1f}% | "
                   f"{pts(r['student_gain'])} [{pts(r['student_gain_ci95_low'])}, {pts(r['student_gain_ci95_high'])}]"

@@ -78,15 +78,18 @@ def actor_parameters(policy) -> list:
             and n != "log_std"]
 
 
-def fit_actor(policy, opt, data: tuple, discrete: bool, epochs: int, batch_size: int, rng) -> None:
+def fit_actor(policy, opt, data: tuple, discrete: bool, epochs: int, batch_size: int, rng,
+              weights: th.Tensor | None = None) -> None:
     """``epochs`` passes of ``opt`` over ``data`` = (X, Y, mask) of :func:`_tensors` in shuffled minibatches of about
-    ``batch_size`` rows, on the masked row loss; the policy is left in evaluation mode."""
+    ``batch_size`` rows, on the masked row loss (its mean, or its ``weights``-weighted mean: one weight a row); the
+    policy is left in evaluation mode."""
     X, Y, mask = data
     policy.set_training_mode(True)
     for _ in range(epochs):
         for idx in np.array_split(rng.permutation(len(X)), max(1, len(X) // batch_size)):
             i = th.as_tensor(idx, device=policy.device)
-            loss = _row_loss(policy, X[i], Y[i], mask[i], discrete).mean()
+            rows = _row_loss(policy, X[i], Y[i], mask[i], discrete)
+            loss = rows.mean() if weights is None else (rows * weights[i]).sum() / weights[i].sum()
             opt.zero_grad()
             loss.backward()
             opt.step()
