@@ -355,7 +355,7 @@ def run_iteration(k: int, base: Path, cfg: ExItConfig, seed: int, out: Path, exe
             "student_gain_ci95_high": by["student"]["diff_ci95_high"], **times}
     files = {**evaluation.table_files(table, it), **evaluation.episodes_file(episodes, it),
              done: json.dumps(line, indent=2) + "\n"}
-    atomic_write_files(files)  # iteration.json last of none: the iteration is done when all of these are
+    atomic_write_files(files)  # all at once: an iteration.json on disk means its tables and episodes are there too
     return line
 
 
