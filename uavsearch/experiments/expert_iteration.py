@@ -183,26 +183,6 @@ def fit(model, obs: np.ndarray, labels: np.ndarray, cfg: ExItConfig, seed: int, 
     return out
 
 
-def trainable(run_dir: Path, seed: int):
-    """The run's model rebuilt to learn (its own hparams, ``n_envs`` copies on training seeds of the loop's own)."""
-    from uavsearch.algos import algo_class
-    from uavsearch.algos.run_folder import read_policy_state, run_algorithm, run_config
-    from uavsearch.envs.vec import make_vec_env
-    from uavsearch.evaluation import trained_scenario
-    from uavsearch.training.experiment import model_setup, state_in_infos
-    from uavsearch.training.rebuild import recorded_hparams
-
-    algo, _ = run_algorithm(run_dir)
-    hp = recorded_hparams(run_dir, algo, run_config(run_dir))
-    sc = trained_scenario(run_dir)
-    env = make_vec_env(sc, sc.level, n_envs=hp.n_envs, seed=seed, with_state=state_in_infos(hp),
-                       seed_base=EXIT_SEED_BASE + 500_000, action_mode=hp.action_mode)
-    env, policy, kwargs = model_setup(algo, hp, sc, env)
-    model = algo_class(algo, hp.action_mode)(policy, env, seed=seed, device="cpu", verbose=0, **kwargs)
-    model.policy.load_state_dict(read_policy_state(run_dir / "model.zip"))
-    return model
-
-
 def save_student(model, like: Path, dst: Path, exit_info: dict) -> Path:
     """``model`` as a run folder at ``dst`` (model.zip, and ``like``'s config.yml with an ``exit`` entry), written
     all at once: ``evaluate.py --runs dst`` and ``rollout.base=dst`` read it."""
@@ -366,7 +346,12 @@ def _fine_tune(model, base: Path, it: Path, data: list[dict], cfg: ExItConfig, s
     path = it / "keep.npz"
     np.savez_compressed(path, obs=np.concatenate([d["obs"] for d in data]),
                         labels=np.concatenate([d["labels"] for d in data]))
-    tuned = trainable(base, seed)
+    from uavsearch.evaluation import trained_scenario
+    from uavsearch.training.rebuild import rebuild_model
+
+    # the run's own hparams and game copies, on training episodes of the loop's own
+    tuned = rebuild_model(base, trained_scenario(base), learn=True,
+                          seed_base=EXIT_SEED_BASE + 500_000 + 1_000 * seed)
     tuned.policy.load_state_dict(model.policy.state_dict())
     tuned.learn(cfg.fine_tune_timesteps, callback=KeepTeacher(path, cfg.keep, seed=seed), progress_bar=False)
     tuned.env.close()

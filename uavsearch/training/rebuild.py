@@ -32,10 +32,14 @@ def recorded_hparams(run_dir: Path, algo: str, config: dict):
     return from_dict(CONFIGS[algo], hparams, f"{run_dir}: config.yml's hparams")
 
 
-def rebuild_model(run_dir: Path, scenario, device: str = "cpu"):
+def rebuild_model(run_dir: Path, scenario, device: str = "cpu", learn: bool = False, seed_base: int = 0):
     """The SB3 model of run folder ``run_dir`` (``config.yml`` + ``model.zip``) on ``scenario`` (the one it trained
     on, :func:`uavsearch.evaluation.trained_scenario`), rebuilt with no code of the zip run (see the module's
-    docstring). ConfigError naming the folder when its config or its weights do not make a model."""
+    docstring). ConfigError naming the folder when its config or its weights do not make a model.
+
+    By default it is built to play (one game copy, no replay buffer worth the name, no env). ``learn``: built to go
+    on learning from its weights, with its recorded hyperparameters as they are, on its ``n_envs`` game copies (their
+    episodes seeded from ``seed_base``; :func:`uavsearch.envs.vec.make_vec_env`), the env kept."""
     from uavsearch.algos import ON_POLICY, algo_class
     from uavsearch.algos.run_folder import read_policy_state, run_algorithm, run_config
     from uavsearch.envs.vec import make_vec_env
@@ -45,18 +49,19 @@ def rebuild_model(run_dir: Path, scenario, device: str = "cpu"):
     algo, seed = run_algorithm(run_dir)
     cfg = recorded_hparams(run_dir, algo, run_config(run_dir))
     state = read_policy_state(run_dir / "model.zip", device)
-    if algo not in ON_POLICY:
+    if algo not in ON_POLICY and not learn:
         # nothing is learned: a replay buffer of the run's size would take memory (~100 MB) for nothing
         cfg = dataclasses.replace(cfg, buffer_size=1, learning_starts=0)
     try:
-        env = make_vec_env(scenario, scenario.level, n_envs=1, seed=seed, with_state=state_in_infos(cfg),
-                           action_mode=cfg.action_mode)
-        if algo in ON_POLICY:  # one rollout of the single copy is a minibatch (SB3 warns of any other size)
+        env = make_vec_env(scenario, scenario.level, n_envs=cfg.n_envs if learn else 1, seed=seed,
+                           with_state=state_in_infos(cfg), seed_base=seed_base, action_mode=cfg.action_mode)
+        if algo in ON_POLICY and not learn:  # one rollout of the single copy is a minibatch (SB3 warns of any other)
             cfg = dataclasses.replace(cfg, batch_size=cfg.n_steps * env.num_envs)
         env, policy, kwargs = model_setup(algo, cfg, scenario, env)
         model = algo_class(algo, cfg.action_mode)(policy, env, seed=seed, device=device, verbose=0, **kwargs)
-        env.close()
-        model.env = None  # as SB3's load without an env: the model plays, it does not learn
+        if not learn:
+            env.close()
+            model.env = None  # as SB3's load without an env: the model plays, it does not learn
     except (ValueError, TypeError, KeyError) as err:
         raise ConfigError(f"{run_dir}: config.yml's {algo} does not build a model on its scenario "
                           f"({type(err).__name__}: {' '.join(str(err).split())[:300]})") from None
