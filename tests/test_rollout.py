@@ -319,3 +319,35 @@ def test_a_margin_out_of_reach_on_the_held_student_plays_the_student():
         assert played(mine) == played(want)
         obs, *_ = env.step(mine)
     assert departed > 0  # the operator as first built departs here: the check can fail
+
+
+def test_until_report_plays_the_operator_until_the_first_report_and_the_base_after():
+    """On episode 10001 the team's first report (a MAD contact on this team's path) comes at step 4: until then the
+    team plays the operator's orders, departing from greedy's, from then on greedy's (its base's) alone."""
+    env = uavsearch.parallel_env("surveillance", 1)
+    team = RolloutTeam(env, seed=3, horizon=6, until_report=True)
+    steps = _orders_alongside(team, [make_team("greedy", env, search_buoys=2), RolloutTeam(env, seed=3, horizon=6)],
+                              seed=10001, steps=6)
+    env.reset(seed=10001)
+    first = next(t for t, (mine, _, _) in enumerate(steps) if (_step_orders(env, mine), env.picture().reports)[1]) + 1
+    assert team.reported and 0 < first < len(steps)
+    assert all(mine == op for mine, _, op in steps[:first]) and all(mine == base for mine, base, _ in steps[first:])
+    assert any(mine != base for mine, base, _ in steps[:first])  # the operator departs before the report
+    assert any(mine != op for mine, _, op in steps[first:])  # and would have departed after it
+
+
+def test_until_report_ends_a_macro_action_under_way_at_the_report():
+    env = uavsearch.parallel_env("surveillance", 1)
+    team = RolloutTeam(env, seed=3, horizon=6, until_report=True, candidates="targets", n_targets=3, macro_steps=4)
+    env.reset(seed=10001)
+    team.reset()
+    greedy = make_team("greedy", env, search_buoys=2)
+    greedy.reset()
+    team.hold, team.reported = {0: ((90.0, 45.0), 3)}, True  # a UAV on its way to a far corner when a report came
+    pic = env.picture()
+    assert team.plan(pic) == greedy.plan(pic) and not team.hold
+
+
+def test_after_report_and_until_report_are_refused_together():
+    with pytest.raises(ValueError, match="after_report and until_report: at most one"):
+        RolloutTeam(uavsearch.parallel_env("surveillance", 1), after_report=True, until_report=True)

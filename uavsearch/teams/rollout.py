@@ -42,7 +42,9 @@ worlds (common random numbers) at ``confidence``, Bonferroni-corrected over the 
 ``macro_steps`` H > 0 makes a ``targets`` candidate a macro-action: the UAV flies towards its target for H steps
 (fewer if it arrives), in the simulations and in play, before it is decided again. ``after_report`` plays the base
 alone until the team's first report (a buoy's report counts only where a buoy's true detection would not have ended
-the episode, as the plan team reads it).
+the episode, as the plan team reads it); ``until_report`` the other way round: the operator until the first report,
+the base alone from then on, since a score of P(detected) is the game's aim only until something is detected (on a
+learned base the operator on every step detected more and localized less: docs/rollout.md).
 """
 
 from __future__ import annotations
@@ -122,6 +124,7 @@ class RolloutTeam(Team):
         team decides again next step (as first built); H >= 1: it flies towards it for at most H steps, in the
         simulation and in play (the chosen UAV is held on its target for H steps, then decided again)
     :param after_report: play the base alone (no candidates) until the team's first report
+    :param until_report: play the base alone from the team's first report on (a macro-action under way ends there)
 
     After each :meth:`plan`, ``last_scores[k]`` holds UAV ``k``'s score of each heading (an array of N_h, NaN for a
     heading not tried; None for a unit not planned: the helicopter, an empty tank), the earlier UAVs' choices fixed:
@@ -136,7 +139,8 @@ class RolloutTeam(Team):
                  candidates: str = "headings", n_targets: int = 8, plan_helicopter: bool = False,
                  buoy_candidates: int = 4, passes: int = 1, base: str = "greedy", helicopter_waits: str = "centre",
                  buoy_drop: str = "peak", late_buoys: tuple[float, ...] = (), departure: str = "always",
-                 margin: float = 0.0, confidence: float = 0.95, macro_steps: int = 0, after_report: bool = False):
+                 margin: float = 0.0, confidence: float = 0.95, macro_steps: int = 0, after_report: bool = False,
+                 until_report: bool = False):
         if int(horizon) != horizon or horizon < 1:
             raise ValueError(f"rollout horizon must be a whole number of steps >= 1, got {horizon!r}")
         if int(samples) != samples or samples < 0:
@@ -177,8 +181,14 @@ class RolloutTeam(Team):
             raise ValueError(f"rollout macro_steps holds a target: it needs candidates targets, got {candidates!r}")
         if after_report not in (True, False):
             raise ValueError(f"rollout after_report must be true or false, got {after_report!r}")
+        if until_report not in (True, False):
+            raise ValueError(f"rollout until_report must be true or false, got {until_report!r}")
+        if after_report and until_report:
+            raise ValueError("rollout after_report and until_report: at most one of them can be true (both: the "
+                             "operator never plays)")
         self.departure, self.margin, self.confidence = departure, float(margin), float(confidence)
-        self.macro_steps, self.after_report = int(macro_steps), bool(after_report)
+        self.macro_steps = int(macro_steps)
+        self.after_report, self.until_report = bool(after_report), bool(until_report)
         self.plan_helicopter, self.buoy_candidates, self.passes = bool(plan_helicopter), int(buoy_candidates), int(passes)
         self.horizon, self.samples, self.discount = int(horizon), int(samples), float(discount)
         self.candidates, self.n_targets = candidates, int(n_targets)
@@ -199,7 +209,7 @@ class RolloutTeam(Team):
         self.base.reset()
         self.rng = np.random.default_rng(self.seed)
         self.hold: dict = {}  # UAV -> (x, y) km, steps: a macro-action under way (macro_steps)
-        self.reported = False  # the team has had its first report (after_report)
+        self.reported = False  # the team has had its first report (after_report, until_report)
 
     # -- scoring -------------------------------------------------------------------------------------------------
     def _simulate(self, g: world.Game, first: list, rng, commit: dict | None = None, buoys: dict | None = None) -> float:
@@ -326,7 +336,8 @@ class RolloutTeam(Team):
         # a buoy's report in a game that goes on is a false alarm where its true detection ends it (the plan team's)
         known_false = ("buoy",) if m.sc.mode != "countermeasures" else ()
         self.reported = self.reported or any(r[0] not in known_false for r in pic.reports)
-        if self.after_report and not self.reported:
+        if (self.after_report and not self.reported) or (self.until_report and self.reported):
+            self.hold.clear()
             return orders
         commit: dict = {}
         for k, ((tx, ty), n) in list(self.hold.items()):  # macro-actions under way: fly on, decide again after

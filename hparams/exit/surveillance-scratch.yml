@@ -1,0 +1,26 @@
+# Expert iteration on surveillance level 1 from a learner trained from scratch (python -m
+# uavsearch.experiments.expert_iteration --recipe THIS ...; fields: uavsearch/experiments/expert_iteration.py
+# ExItConfig). student_0 is MAPPO from scratch (models/mappo-surveillance-1: 3M agent-steps, no teacher, no advice
+# columns). The operator is the rollout on the iteration's student with macro-action candidates (each UAV flies to
+# one of 4 targets for 6 steps), leaving the student's order only for a simulated margin of 1 point, and only until
+# the team's first report: its score, P(detected within the horizon), is the game's aim only until then (on every
+# step it detected more and localized less than its base: docs/rollout.md).
+start: models/mappo-surveillance-1
+operator:
+  horizon: 40
+  candidates: targets
+  n_targets: 4
+  macro_steps: 6
+  departure: margin
+  margin: 0.01
+  until_report: true
+label_episodes: 40      # learner episodes per DAgger round, labelled by the operator
+dagger_rounds: 2        # round 0: student_k plays; round 1: the student being fitted
+epochs: 20
+batch_size: 512
+learning_rate: 0.0001
+fine_tune_timesteps: 0  # PPO agent-steps after the fit, held to the labels by keep
+keep: 1.0
+eval_episodes: 200      # tuning episodes 10,000..10,199: the operator, student_k and student_k+1, paired
+eval_seed: 10000
+min_gain: 0.0           # points: an iteration whose student gains no more stops the loop
