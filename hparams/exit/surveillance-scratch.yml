@@ -2,18 +2,22 @@
 # uavsearch.experiments.expert_iteration --recipe THIS ...; fields: uavsearch/experiments/expert_iteration.py
 # ExItConfig). student_0 is MAPPO from scratch (models/mappo-surveillance-1: 3M agent-steps, no teacher, no advice
 # columns). The operator is the rollout on the iteration's student with macro-action candidates (each UAV flies to
-# one of 4 targets for 6 steps), leaving the student's order only for a simulated margin of 1 point, and only until
-# the team's first report: its score, P(detected within the horizon), is the game's aim only until then (on every
-# step it detected more and localized less than its base: docs/rollout.md).
+# one of 4 targets for 6 steps), scored on 8 sampled worlds by the mission's success within the horizon (a
+# localization), the base playing on through the report and the buoys: scored by detection it detected more and
+# localized less than its base, before the first report as well as after (docs/rollout.md). It leaves the
+# student's order only where a one-sided paired t-test over the worlds says the gain is above 0 at 90%,
+# Bonferroni over the 4 targets.
 start: models/mappo-surveillance-1
 operator:
   horizon: 40
   candidates: targets
   n_targets: 4
   macro_steps: 6
-  departure: margin
-  margin: 0.01
-  until_report: true
+  samples: 8
+  score: success
+  departure: paired
+  confidence: 0.9
+  margin: 0.0
 label_episodes: 40      # learner episodes per DAgger round, labelled by the operator
 dagger_rounds: 2        # round 0: student_k plays; round 1: the student being fitted
 epochs: 20

@@ -21,7 +21,10 @@ on a copy that holds only what the team knows. Two ways to score a candidate ove
   from the belief, its route from the scenario's, its evasion state from the team's own track), the same N for every
   candidate, each with the same sensor draws (common random numbers). The score is the fraction of simulations with a
   true detection (a UAV's or a buoy's) within the horizon. This keeps what the filter's model leaves out (evasion), at
-  the cost of sampling noise.
+  the cost of sampling noise. ``score: success`` counts instead the simulations that reach the mission's success
+  within the horizon (a localization; a kill in countermeasures), played by the base through the report and the
+  helicopter's buoys: on a learned base an operator scored on detection detected more and localized less than its
+  base (docs/rollout.md), since the states it led to were worse ones for the base's localization.
 
 Either way the simulations condition only on the team's common picture. The helicopter plays greedy's rules; with
 ``plan_helicopter`` its next search buoy's cell is planned the same way, before the UAVs plan: greedy's own cell (or
@@ -125,6 +128,8 @@ class RolloutTeam(Team):
         simulation and in play (the chosen UAV is held on its target for H steps, then decided again)
     :param after_report: play the base alone (no candidates) until the team's first report
     :param until_report: play the base alone from the team's first report on (a macro-action under way ends there)
+    :param score: what a sampled simulation counts: ``detection`` (a true detection within the horizon) or
+        ``success`` (the mission's success within it); ``success`` needs ``samples`` >= 1
 
     After each :meth:`plan`, ``last_scores[k]`` holds UAV ``k``'s score of each heading (an array of N_h, NaN for a
     heading not tried; None for a unit not planned: the helicopter, an empty tank), the earlier UAVs' choices fixed:
@@ -140,7 +145,7 @@ class RolloutTeam(Team):
                  buoy_candidates: int = 4, passes: int = 1, base: str = "greedy", helicopter_waits: str = "centre",
                  buoy_drop: str = "peak", late_buoys: tuple[float, ...] = (), departure: str = "always",
                  margin: float = 0.0, confidence: float = 0.95, macro_steps: int = 0, after_report: bool = False,
-                 until_report: bool = False):
+                 until_report: bool = False, score: str = "detection"):
         if int(horizon) != horizon or horizon < 1:
             raise ValueError(f"rollout horizon must be a whole number of steps >= 1, got {horizon!r}")
         if int(samples) != samples or samples < 0:
@@ -183,12 +188,18 @@ class RolloutTeam(Team):
             raise ValueError(f"rollout after_report must be true or false, got {after_report!r}")
         if until_report not in (True, False):
             raise ValueError(f"rollout until_report must be true or false, got {until_report!r}")
+        if score not in ("detection", "success"):
+            raise ValueError(f"rollout score must be one of: detection, success; got {score!r}")
+        if score == "success" and not samples:
+            raise ValueError("rollout score success is counted on sampled worlds: it needs samples >= 1, got 0 (the "
+                             "expected score sees no report)")
         if after_report and until_report:
             raise ValueError("rollout after_report and until_report: at most one of them can be true (both: the "
                              "operator never plays)")
         self.departure, self.margin, self.confidence = departure, float(margin), float(confidence)
         self.macro_steps = int(macro_steps)
         self.after_report, self.until_report = bool(after_report), bool(until_report)
+        self.score_success = score == "success"
         self.plan_helicopter, self.buoy_candidates, self.passes = bool(plan_helicopter), int(buoy_candidates), int(passes)
         self.horizon, self.samples, self.discount = int(horizon), int(samples), float(discount)
         self.candidates, self.n_targets = candidates, int(n_targets)
@@ -241,7 +252,7 @@ class RolloutTeam(Team):
                 p = min(1.0, sum(g.work_cover))  # P(some look detects | none before), under the belief
                 score += w * undetected * p
                 undetected *= 1.0 - p
-            elif g.detected:
+            elif (g.neutralized if m.is_countermeasures else g.localized) if self.score_success else g.detected:
                 return w
             w *= self.discount
             if res.terminated or res.truncated:
