@@ -365,9 +365,9 @@ SPACE = {"target_entropy": {"low": -3.0, "high": -1.0}}
 FAST = ["--timesteps", "120", "--n-evaluations", "1", "--eval-episodes", "2", "--sampler", "random"]
 
 
-def _study_process(tmp_path, name: str, *extra):
+def _study_process(tmp_path, name: str, *extra, pause_on: str = "config.yml"):
     """train.py --optimize in a process of its own, each trial pausing 2 s while it writes its config.yml (a
-    trial to catch RUNNING)."""
+    trial to catch RUNNING), or the file ``pause_on``."""
     import os
     import subprocess
     import sys
@@ -375,7 +375,7 @@ def _study_process(tmp_path, name: str, *extra):
     from uavsearch.training.checkpoints import PAUSE_ENV
 
     (tmp_path / "space.yml").write_text(yaml.safe_dump(SPACE))
-    env = {**os.environ, PAUSE_ENV: "config.yml", "UAVSEARCH_TEST_PAUSE_S": "2"}
+    env = {**os.environ, PAUSE_ENV: pause_on, "UAVSEARCH_TEST_PAUSE_S": "2"}
     argv = [sys.executable, str(ROOT / "train.py"), "--algo", "madsac", "--optimize", "--study-name", name,
             "--log-dir", str(tmp_path), *TINY, *FAST, "--search-space", str(tmp_path / "space.yml"), *extra]
     return subprocess.Popen(argv, cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
@@ -511,6 +511,49 @@ def test_a_killed_session_resumes_from_its_journal(tmp_path, capsys):
     for t in complete:
         assert [Path(d).name for d in t.user_attrs["run_dirs"]] == ["seed_0", "seed_1"]
         assert all((Path(d) / "model.zip").is_file() for d in t.user_attrs["run_dirs"])
+
+
+@pytest.mark.slow
+def test_a_trial_killed_after_an_evaluation_resumes_its_seeds_from_their_checkpoints(tmp_path):
+    """kill -9 of the study once both seeds of its 2-seed trial have a checkpoint at their first evaluation: the
+    same command again runs the trial on from those checkpoints, in its own folders (train.py's resume: each seed's
+    config.yml records it), keeps the first round's evaluations as they were instead of training them again, and
+    completes the trial with every round reported."""
+    import json
+    import time
+
+    from uavsearch.training.tune.objective import EVALUATIONS_FILE
+
+    args = ["--trial-seeds", "2", "--max-total-trials", "1", "--timesteps", "360", "--n-evaluations", "3"]
+    proc = _study_process(tmp_path, "c", *args, pause_on=EVALUATIONS_FILE)  # a 2 s pause at every evaluation
+    folder = tmp_path / "optuna" / "c"
+    try:
+        deadline = time.time() + 240
+        while time.time() < deadline:
+            assert proc.poll() is None, proc.stderr.read()
+            seeds = sorted(folder.parent.parent.rglob("seed_*"))
+            if len(seeds) == 2 and all(list((d / "checkpoints").glob("evaluation_*_steps.json")) for d in seeds):
+                break
+            time.sleep(0.05)
+        proc.kill()  # SIGKILL mid-trial, while a seed writes its second evaluation (the 2 s pause)
+        proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    (killed,) = _journal(folder, "c").get_trials(states=(TrialState.RUNNING,))
+    first = [json.loads((d / EVALUATIONS_FILE).read_text())[0] for d in seeds]
+    rc, _, study = _study(tmp_path, *FAST, *args, name="c", space=SPACE)
+    assert rc == 0
+    (again,) = [t for t in study.trials if t.system_attrs.get("failed_trial") == killed.number]
+    assert again.state == TrialState.COMPLETE and again.params == killed.params
+    assert again.user_attrs["run_dirs"] == [str(d) for d in seeds]  # on in the dead trial's folders
+    for d in seeds:
+        (resume,) = yaml.safe_load((d / "config.yml").read_text())["resumes"]
+        assert resume["start_timesteps"] > 0 and "evaluation_" in resume["from"]
+    round1 = again.user_attrs["evaluations"][0]
+    assert round1["successes"] == sum(e["successes"] for e in first)  # kept, not trained and evaluated again
+    assert round1["timesteps"] == round(sum(e["timesteps"] for e in first) / 2)
+    assert sorted(again.intermediate_values) == [1, 2, 3]
+    assert all((d / "model.zip").is_file() for d in seeds)
 
 
 def test_a_rerun_of_a_study_draws_new_parameters(tmp_path):

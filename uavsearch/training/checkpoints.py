@@ -256,7 +256,7 @@ def newest_complete(run_dir: Path) -> Checkpoint | None:
                                 norm if norm.is_file() else None, None, None, part=_legacy_part(run_dir)))
     if not found:
         return None
-    return max(found, key=lambda c: (_num_timesteps(c), c.model.name == "model.zip"))
+    return max(found, key=lambda c: (num_timesteps(c), c.model.name == "model.zip"))
 
 
 def final_progress(run_dir: Path) -> tuple[int, int] | None:
@@ -269,11 +269,11 @@ def final_progress(run_dir: Path) -> tuple[int, int] | None:
         return None if c is None else (c.num_timesteps, c.episodes)
     if not (run_dir / "model.zip").is_file():
         return None
-    steps = _num_timesteps(Checkpoint(run_dir / "model.zip", None, None, None, None))
+    steps = num_timesteps(Checkpoint(run_dir / "model.zip", None, None, None, None))
     return (steps, episodes_logged(run_dir)) if steps >= 0 else None
 
 
-def _num_timesteps(ckpt: Checkpoint) -> int:
+def num_timesteps(ckpt: Checkpoint) -> int:
     """A checkpoint's agent-steps: its manifest's, else the ``num_timesteps`` SB3 saved in the model's ``data``."""
     if ckpt.num_timesteps is not None:
         return ckpt.num_timesteps

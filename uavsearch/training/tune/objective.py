@@ -12,11 +12,21 @@ same ones, so two trials' rates are a paired comparison. A trial whose losses or
 The objective is the last evaluation (the mean over the seeds); the best one is stored beside it (user attributes
 ``best_success``, ``best_evaluation``), with every evaluation under ``evaluations`` and each seed's under
 ``seed_evaluations`` (``seed_success``: each seed's last success; ``seed_sd``: their standard deviation).
+
+*A trial survives its worker.* At each evaluation but the last a seed writes its evaluations so far
+(``trial_evaluations.json``) and then a checkpoint (model and replay buffer, ``checkpoints/evaluation_<N>_steps.*``)
+into its run folder. A trial run again after its worker died (the study's retry of a failed RUNNING trial, which
+inherits its user attributes) continues each seed from the newest complete checkpoint in the dead trial's folders
+(``train.py --resume``'s own continuation), its evaluations up to that checkpoint kept and the rounds all its seeds
+had reached reported again: a session that ends mid-trial loses at most what a seed trained since its last
+evaluation, where it lost the whole trial. A seed with no checkpoint there starts afresh in the new trial's folder.
+(A resumed seed is not bit for bit the uninterrupted one: its envs start new episodes at the checkpoint.)
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 import random
 import threading
@@ -28,9 +38,14 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from uavsearch.training import checkpoints
 from uavsearch.training.experiment import TrainArgs
 from uavsearch.training.tune import TUNE_SEED, wilson_halfwidth, worker_name
 from uavsearch.training.tune.space import SearchSpace, set_items
+
+
+EVALUATIONS_FILE = "trial_evaluations.json"  # a seed's evaluations so far, beside its checkpoints (a resume reads it)
+CHECKPOINT_PREFIX = "evaluation"  # checkpoints/evaluation_<N>_steps.*: the seed at an evaluation
 
 
 @dataclass
@@ -56,23 +71,33 @@ class TrialEvalCallback(BaseCallback):
         multi-objective trial: there the evaluations are only kept in the user attributes)
     :param seat: this seed's place in a :class:`Lockstep` (then ``trial`` is None: the lockstep's coordinator
         reports the mean over the seeds); at each evaluation the seed waits there for the others
+    :param resumed: the evaluations the run made before the checkpoint it resumes from (:func:`resume_point`)
+    :param checkpoint: at each evaluation but the last, write the evaluations and a checkpoint for a resume
     """
 
     def __init__(self, trial, run_dir: str | Path, n_evaluations: int, eval_episodes: int, episodes: int | None = None,
-                 prune: bool = True, seat: Seat | None = None):
+                 prune: bool = True, seat: Seat | None = None, resumed: list[Evaluation] | None = None,
+                 checkpoint: bool = False):
         super().__init__(verbose=0)
         self.trial, self.run_dir, self.seat = trial, Path(run_dir), seat
         self.n_evaluations, self.eval_episodes, self.episodes, self.prune = n_evaluations, eval_episodes, episodes, prune
-        self.evaluations: list[Evaluation] = []
+        self.evaluations: list[Evaluation] = list(resumed or [])
+        self.checkpoint = checkpoint
         self.is_pruned = False
         self.diverged: str | None = None
         self.team_episodes = 0
 
     def _on_training_start(self) -> None:
+        import yaml
+
         from uavsearch.evaluation import trained_scenario
 
         self.scenario = trained_scenario(self.run_dir)
         self.n_agents = self.scenario.n_uavs + self.scenario.n_helicopters
+        # a resumed part (train.py records it in config.yml before learning): its episodes and steps go on counting
+        resumes = (yaml.safe_load((self.run_dir / "config.yml").read_text()) or {}).get("resumes") or []
+        self.part, self.start_episodes = (resumes[-1]["part"], resumes[-1]["start_episodes"]) if resumes else (0, 0)
+        self.team_episodes = self.start_episodes
         budget = self.episodes if self.episodes else self.model._total_timesteps
         self.marks = [budget * k / self.n_evaluations for k in range(1, self.n_evaluations + 1)]
 
@@ -103,6 +128,8 @@ class TrialEvalCallback(BaseCallback):
         ev = self.evaluate()
         if ev is None:
             return False
+        if self.checkpoint:  # not at the end of training (ask_pruner False): the run's final save follows
+            self._save_for_resume(checkpoint=ask_pruner)
         if self.seat is not None:  # the others' turn; False: the trial is pruned (or another seed failed)
             if ask_pruner and not self.seat.arrive():
                 self.is_pruned = True
@@ -136,6 +163,17 @@ class TrialEvalCallback(BaseCallback):
         self.evaluations.append(ev)
         return ev
 
+    def _save_for_resume(self, checkpoint: bool = True) -> None:
+        """The evaluations, then (not at the last) a checkpoint at them: a resume keeps the evaluations up to its
+        checkpoint, so a kill between the two writes makes it evaluate this point again."""
+        checkpoints.atomic_write_text(self.run_dir / EVALUATIONS_FILE,
+                                      json.dumps([dataclasses.asdict(e) for e in self.evaluations]) + "\n")
+        if checkpoint and len(self.evaluations) < self.n_evaluations:
+            monitor = checkpoints.team_monitor(self.training_env)
+            checkpoints.save_checkpoint(self.model, self.run_dir / checkpoints.CHECKPOINTS, CHECKPOINT_PREFIX,
+                                        self.start_episodes + (monitor.episode_count if monitor else 0), monitor,
+                                        self.part)
+
     def _nonfinite_losses(self) -> str | None:
         for key, value in self.model.logger.name_to_value.items():
             try:
@@ -161,6 +199,23 @@ class TrialEvalCallback(BaseCallback):
         if getattr(self, "model", None) is None:
             return None
         return self._nonfinite_losses() or self._nonfinite_parameters()
+
+
+def resume_point(run_dir: Path) -> tuple[checkpoints.Checkpoint, list[Evaluation]] | None:
+    """(newest complete checkpoint, the evaluations made up to it) of a trial seed's folder, or None when it has no
+    checkpoint to continue from (or is not a seed's folder)."""
+    run_dir = Path(run_dir)
+    if not (run_dir / "config.yml").is_file():
+        return None
+    ckpt = checkpoints.newest_complete(run_dir)
+    if ckpt is None:
+        return None
+    steps = checkpoints.num_timesteps(ckpt)
+    try:
+        rows = json.loads((run_dir / EVALUATIONS_FILE).read_text())
+    except (OSError, ValueError):
+        rows = []
+    return ckpt, [Evaluation(**r) for r in rows if r["timesteps"] <= steps]
 
 
 def train_argv(args: TrainArgs) -> list[str]:
@@ -273,9 +328,12 @@ class Lockstep:
             while self.turn == k:
                 self.cond.wait(timeout=1.0)  # a timeout: Ctrl-C and SIGTERM reach this thread without delay
 
-    def run(self, jobs: list[Callable[[], object]], decide: Callable[[int, bool], str | None]) -> None:
+    def run(self, jobs: list[Callable[[], object]], decide: Callable[[int, bool], str | None], first_round: int = 1,
+            ahead: Callable[[int, int], bool] | None = None) -> None:
         """Run the seeds' ``jobs`` in lockstep; after round ``r`` (every seed at its ``r``-th evaluation, or done),
         ``decide(r, all_done)`` returns None to go on, or "prune" / "stop" to stop every seed at its next turn.
+        A resumed trial starts at ``first_round``; ``ahead(k, r)``: seed ``k`` already has round ``r``'s evaluation
+        (it resumed from a later checkpoint than the others), so it waits that round out.
         KeyboardInterrupt (Ctrl-C, SIGTERM) stops every seed as Ctrl-C stops a run (a checkpoint saved) and is
         raised again here."""
         threads = [threading.Thread(target=self._seed, args=(k, job), name=f"trial-seed-{k}", daemon=True)
@@ -283,13 +341,13 @@ class Lockstep:
         for t in threads:
             t.start()
         try:
-            r = 0
+            r = first_round - 1
             while not all(self.done):
                 r += 1
                 for k in range(self.n):
                     if self.stop is None and any(self.errors):  # one seed failed: the others stop at their turn
                         self.stop = "stop"
-                    if not self.done[k]:
+                    if not self.done[k] and not (ahead is not None and self.stop is None and ahead(k, r)):
                         self._give(k)
                 if self.stop is None:
                     self.stop = decide(r, all(self.done))
@@ -352,15 +410,23 @@ class Objective:
         from uavsearch.training.experiment import train
 
         s = self.setup
+        # a retry of a trial whose worker died inherits its user attributes, its seeds' folders among them
+        inherited = trial.user_attrs.get("run_dirs") or []
         values = s.space.suggest(trial)
         items = set_items(values)
         trial_dir = Path(s.trials_dir) / f"trial_{trial.number:04d}"
         runs = [dataclasses.replace(s.train, seed=seed, set=tuple(s.train.set) + tuple(items),
                                     run_dir=str(trial_dir if s.trial_seeds == 1 else trial_dir / f"seed_{seed}"),
                                     progress=False, resume=None) for seed in s.seeds]
+        points = [resume_point(Path(d)) for d in inherited] if len(inherited) == len(runs) else [None] * len(runs)
+        runs = [a if pt is None else dataclasses.replace(a, run_dir=d, resume=d)  # on in the dead trial's folder
+                for a, pt, d in zip(runs, points, inherited or [None] * len(runs))]
+        if any(pt is not None for pt in points):
+            trial.set_user_attr("resumed_from", [None if pt is None else str(pt[0].model) for pt in points])
         argvs = [train_argv(a) for a in runs]
         commands = ["python train.py " + " ".join(argv) for argv in argvs]
-        for key, value in (("set", items), ("run_dir", str(trial_dir)), ("run_dirs", [a.run_dir for a in runs]),
+        for key, value in (("set", items), ("run_dir", str(Path(runs[0].run_dir).parent if s.trial_seeds > 1
+                                                         else runs[0].run_dir)), ("run_dirs", [a.run_dir for a in runs]),
                            ("train_seeds", s.seeds),
                            ("tune_seeds", f"{TUNE_SEED}..{TUNE_SEED + s.eval_episodes - 1}"),
                            ("worker", worker_name()), ("command", commands[0]), ("commands", commands)):
@@ -368,8 +434,17 @@ class Objective:
         lockstep = Lockstep(s.trial_seeds)
         prune = len(s.objectives) == 1
         cbs = [TrialEvalCallback(None, a.run_dir, s.n_evaluations, s.eval_episodes, s.train.episodes, prune=prune,
-                                 seat=lockstep.seat(k)) for k, a in enumerate(runs)]
+                                 seat=lockstep.seat(k), resumed=None if pt is None else pt[1], checkpoint=True)
+               for k, (a, pt) in enumerate(zip(runs, points))]
+        finished = [len(cb.evaluations) >= s.n_evaluations for cb in cbs]  # a seed that had trained its budget
         rounds: list[Evaluation] = []
+        done_rounds = min(len(cb.evaluations) for cb in cbs)
+        for r in range(1, done_rounds + 1):  # the rounds every seed had reached: reported again, not pruned again
+            rounds.append(mean_evaluation(r, [cb.evaluations[r - 1] for cb in cbs]))
+            if prune:
+                trial.report(rounds[-1].success, r)
+        if rounds:
+            trial.set_user_attr("evaluations", [dataclasses.asdict(e) for e in rounds])
 
         def decide(r: int, done: bool) -> str | None:
             if any(cb.diverged for cb in cbs) or any(lockstep.errors):
@@ -390,8 +465,9 @@ class Objective:
             return None
 
         try:
-            lockstep.run([lambda a=a, argv=argv, cb=cb: train(a, argv, callbacks=[cb])
-                          for a, argv, cb in zip(runs, argvs, cbs)], decide)
+            lockstep.run([(lambda: None) if fin else (lambda a=a, argv=argv, cb=cb: train(a, argv, callbacks=[cb]))
+                          for a, argv, cb, fin in zip(runs, argvs, cbs, finished)], decide, done_rounds + 1,
+                         lambda k, r: not finished[k] and len(cbs[k].evaluations) >= r)
         except KeyboardInterrupt:  # Optuna fails the trial; the reason says it was stopped, not broken
             trial.set_user_attr("fail_reason", "stopped (Ctrl-C or SIGTERM)")
             raise
