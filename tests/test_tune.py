@@ -19,7 +19,8 @@ from uavsearch.config import ConfigError, parse_assignments
 from uavsearch.training.hparams import CONFIGS, load_hparams
 from uavsearch.scenario import RewardSpec, load_scenario
 from uavsearch.training.tune.space import SEARCH_DIR, check_values, load_space, parse_space, set_items
-from uavsearch.training.tune.study import PRUNERS, SAMPLERS, StudySpec, check_spec, make_pruner, make_sampler
+from uavsearch.training.tune.study import (PRUNERS, SAMPLERS, StudySpec, check_spec, format_trial, make_pruner,
+                                          make_sampler)
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
@@ -554,6 +555,8 @@ def test_a_trial_killed_after_an_evaluation_resumes_its_seeds_from_their_checkpo
     assert round1["timesteps"] == round(sum(e["timesteps"] for e in first) / 2)
     assert sorted(again.intermediate_values) == [1, 2, 3]
     assert all((d / "model.zip").is_file() for d in seeds)
+    assert again.user_attrs["fail_reason"] is None  # the dead run's reason, inherited, is not shown as its own
+    assert "[its worker was gone" not in format_trial(again, ("success",))
 
 
 def test_a_rerun_of_a_study_draws_new_parameters(tmp_path):

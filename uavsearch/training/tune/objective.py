@@ -46,6 +46,9 @@ from uavsearch.training.tune.space import SearchSpace, set_items
 
 EVALUATIONS_FILE = "trial_evaluations.json"  # a seed's evaluations so far, beside its checkpoints (a resume reads it)
 CHECKPOINT_PREFIX = "evaluation"  # checkpoints/evaluation_<N>_steps.*: the seed at an evaluation
+# the user attributes that describe one run of a trial (a retry inherits its original's and clears these)
+RUN_ATTRS = ("fail_reason", "pruned_reason", "evaluations", "seed_evaluations", "resumed_from", "last_success",
+             "success_ci95", "last_completion_min", "best_success", "best_evaluation", "seed_success", "seed_sd")
 
 
 @dataclass
@@ -410,8 +413,12 @@ class Objective:
         from uavsearch.training.experiment import train
 
         s = self.setup
-        # a retry of a trial whose worker died inherits its user attributes, its seeds' folders among them
+        # a retry of a trial whose worker died inherits its user attributes, its seeds' folders among them; what
+        # described the dead run (its failure, its scores) is cleared, not shown as this trial's
         inherited = trial.user_attrs.get("run_dirs") or []
+        for key in RUN_ATTRS:
+            if trial.user_attrs.get(key) is not None:
+                trial.set_user_attr(key, None)
         values = s.space.suggest(trial)
         items = set_items(values)
         trial_dir = Path(s.trials_dir) / f"trial_{trial.number:04d}"

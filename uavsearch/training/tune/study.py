@@ -428,7 +428,7 @@ def format_trial(t, objectives) -> str:
     else:
         value = "no value"
     extra = ""
-    if "best_success" in t.user_attrs:
+    if t.user_attrs.get("best_success") is not None:
         extra = f" (best {_fmt(t.user_attrs['best_success'])})"
     reason = t.user_attrs.get("pruned_reason") or t.user_attrs.get("fail_reason")
     if t.state.name == "FAIL" and not reason:  # no error of its own: the heartbeat failed it
@@ -627,7 +627,7 @@ def trials_csv_text(spec: StudySpec, study) -> str:
                    "datetime_start": t.datetime_start.isoformat() if t.datetime_start else "",
                    "retried_from": t.system_attrs.get("failed_trial"),  # RetryHeartbeatStaleTrialCallback's mark
                    "evaluations": ";".join(f"{e['index']}:{e['success']:.4f}" for e in
-                                           t.user_attrs.get("evaluations", []))}
+                                           t.user_attrs.get("evaluations") or [])}
             row.update({o: v for o, v in zip(spec.setup.objectives, t.values or ())})
             row.update({k: t.params.get(k, "") for k in params})
             row.update({k: _cell(t.user_attrs.get(k, "")) for k in CSV_ATTRS})
