@@ -613,3 +613,36 @@ def test_a_full_disk_leaves_a_studys_outputs_as_they_were(tmp_path, monkeypatch,
     assert capsys.readouterr().err.strip() == (
         f"train.py: error: no space left on the device of {tmp_path / 'optuna' / 's' / 'trials.csv'} (No space left "
         "on device; nothing was overwritten): free some space and run it again")
+
+
+def test_a_retried_trial_trains_only_the_seeds_that_had_not_finished(tmp_path):
+    """A retry (the study's own: WAITING, the original's user attributes and parameters) of a 2-seed trial whose
+    seed 0 had trained its whole budget and whose seed 1 had no checkpoint left (its final save gone; its
+    evaluation checkpoint's buffer is deleted by the final save): seed 0 is not trained again (its files and
+    evaluations as they were, the first round reported as it was), seed 1 trains afresh in the retry's folder."""
+    import json
+
+    from uavsearch.training.tune.objective import EVALUATIONS_FILE
+
+    args = ["--trial-seeds", "2", "--n-trials", "1", "--sampler", "random"]
+    rc, folder, study = _study(tmp_path, *args, name="f", space=SPACE)
+    assert rc == 0
+    (first,) = study.trials
+    seed0, seed1 = (Path(d) for d in first.user_attrs["run_dirs"])
+    kept = {p: p.stat().st_mtime_ns for p in (seed0 / "model.zip", seed0 / "config.yml")}
+    for name in ("model.json", "model.zip", "replay_buffer.pkl"):  # seed 1 as if killed before its final save
+        (seed1 / name).unlink()
+    study.add_trial(optuna.create_trial(state=TrialState.WAITING, params=first.params,
+                                        distributions=first.distributions, user_attrs=first.user_attrs,
+                                        system_attrs={"failed_trial": first.number, "retry_history": [first.number]}))
+    rc, _, study = _study(tmp_path, *args, name="f", space=SPACE)
+    assert rc == 0
+    again = study.trials[1]
+    assert again.state == TrialState.COMPLETE and again.params == first.params
+    assert {p: p.stat().st_mtime_ns for p in kept} == kept  # seed 0 was not trained again
+    assert again.user_attrs["run_dirs"][0] == str(seed0) and again.user_attrs["resumed_from"][1] is None
+    fresh = Path(again.user_attrs["run_dirs"][1])
+    assert fresh.parent.name == "trial_0001" and (fresh / "model.zip").is_file()
+    assert not yaml.safe_load((fresh / "config.yml").read_text())["resumes"]
+    assert again.user_attrs["seed_evaluations"][0] == json.loads((seed0 / EVALUATIONS_FILE).read_text())
+    assert sorted(again.intermediate_values) == [1, 2]
