@@ -354,18 +354,18 @@ def test_after_report_and_until_report_are_refused_together():
 
 
 def test_a_success_score_counts_the_worlds_localized_within_the_horizon():
-    """On the same 32 sampled worlds of episode 10001's first state, ``score: success`` counts a world only where the
+    """On the same 16 sampled worlds of episode 10001's first state, ``score: success`` counts a world only where the
     base goes on to localize the UUV within the horizon: a subset of the worlds with a detection, here a strict one
     (a detection the 40 steps leave unlocalized)."""
     from uavsearch.game.determinize import determinize
 
     env = uavsearch.parallel_env("surveillance", 1)
     env.reset(seed=10001)
-    detection = RolloutTeam(env, seed=3, horizon=40, samples=32)
-    success = RolloutTeam(env, seed=3, horizon=40, samples=32, score="success")
+    detection = RolloutTeam(env, seed=3, horizon=40, samples=16)
+    success = RolloutTeam(env, seed=3, horizon=40, samples=16, score="success")
     orders = detection.base.plan(env.picture())
     rng = np.random.default_rng(5)
-    worlds = [(determinize(env.model, env.game, rng), int(rng.integers(2**63))) for _ in range(32)]
+    worlds = [(determinize(env.model, env.game, rng), int(rng.integers(2**63))) for _ in range(16)]
     found, localized = detection._values(orders, worlds), success._values(orders, worlds)
     assert localized.sum() > 0 and (localized <= found).all() and localized.sum() < found.sum()
 

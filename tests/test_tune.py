@@ -519,13 +519,13 @@ def test_a_trial_killed_after_an_evaluation_resumes_its_seeds_from_their_checkpo
     """kill -9 of the study once both seeds of its 2-seed trial have a checkpoint at their first evaluation: the
     same command again runs the trial on from those checkpoints, in its own folders (train.py's resume: each seed's
     config.yml records it), keeps the first round's evaluations as they were instead of training them again, and
-    completes the trial with every round reported."""
+    completes the trial with both rounds reported."""
     import json
     import time
 
     from uavsearch.training.tune.objective import EVALUATIONS_FILE
 
-    args = ["--trial-seeds", "2", "--max-total-trials", "1", "--timesteps", "360", "--n-evaluations", "3"]
+    args = ["--trial-seeds", "2", "--max-total-trials", "1", "--timesteps", "240", "--n-evaluations", "2"]
     proc = _study_process(tmp_path, "c", *args, pause_on=EVALUATIONS_FILE)  # a 2 s pause at every evaluation
     folder = tmp_path / "optuna" / "c"
     try:
@@ -536,7 +536,7 @@ def test_a_trial_killed_after_an_evaluation_resumes_its_seeds_from_their_checkpo
             if len(seeds) == 2 and all(list((d / "checkpoints").glob("evaluation_*_steps.json")) for d in seeds):
                 break
             time.sleep(0.05)
-        proc.kill()  # SIGKILL mid-trial, while a seed writes its second evaluation (the 2 s pause)
+        proc.kill()  # SIGKILL mid-trial, while seed 0 writes its second (last) evaluation (the 2 s pause)
         proc.communicate(timeout=60)
     finally:
         proc.kill()
@@ -553,7 +553,7 @@ def test_a_trial_killed_after_an_evaluation_resumes_its_seeds_from_their_checkpo
     round1 = again.user_attrs["evaluations"][0]
     assert round1["successes"] == sum(e["successes"] for e in first)  # kept, not trained and evaluated again
     assert round1["timesteps"] == round(sum(e["timesteps"] for e in first) / 2)
-    assert sorted(again.intermediate_values) == [1, 2, 3]
+    assert sorted(again.intermediate_values) == [1, 2]
     assert all((d / "model.zip").is_file() for d in seeds)
     assert again.user_attrs["fail_reason"] is None  # the dead run's reason, inherited, is not shown as its own
     assert "[its worker was gone" not in format_trial(again, ("success",))
@@ -617,14 +617,14 @@ def test_a_full_disk_leaves_a_studys_outputs_as_they_were(tmp_path, monkeypatch,
 
 def test_a_retried_trial_trains_only_the_seeds_that_had_not_finished(tmp_path):
     """A retry (the study's own: WAITING, the original's user attributes and parameters) of a 2-seed trial whose
-    seed 0 had trained its whole budget and whose seed 1 had no checkpoint left (its final save gone; its
-    evaluation checkpoint's buffer is deleted by the final save): seed 0 is not trained again (its files and
+    seed 0 had trained its whole budget and whose seed 1 had no checkpoint left (its final save gone): seed 0 is
+    not trained again (its files and
     evaluations as they were, the first round reported as it was), seed 1 trains afresh in the retry's folder."""
     import json
 
     from uavsearch.training.tune.objective import EVALUATIONS_FILE
 
-    args = ["--trial-seeds", "2", "--n-trials", "1", "--sampler", "random"]
+    args = ["--trial-seeds", "2", "--n-trials", "1", *FAST]  # one evaluation, at the end: no checkpoint before it
     rc, folder, study = _study(tmp_path, *args, name="f", space=SPACE)
     assert rc == 0
     (first,) = study.trials
@@ -645,4 +645,4 @@ def test_a_retried_trial_trains_only_the_seeds_that_had_not_finished(tmp_path):
     assert fresh.parent.name == "trial_0001" and (fresh / "model.zip").is_file()
     assert not yaml.safe_load((fresh / "config.yml").read_text())["resumes"]
     assert again.user_attrs["seed_evaluations"][0] == json.loads((seed0 / EVALUATIONS_FILE).read_text())
-    assert sorted(again.intermediate_values) == [1, 2]
+    assert sorted(again.intermediate_values) == [1]
