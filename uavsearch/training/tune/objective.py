@@ -425,15 +425,17 @@ class Objective:
         runs = [dataclasses.replace(s.train, seed=seed, set=tuple(s.train.set) + tuple(items),
                                     run_dir=str(trial_dir if s.trial_seeds == 1 else trial_dir / f"seed_{seed}"),
                                     progress=False, resume=None) for seed in s.seeds]
-        points = [resume_point(Path(d)) for d in inherited] if len(inherited) == len(runs) else [None] * len(runs)
+        olds = inherited if len(inherited) == len(runs) else [None] * len(runs)
+        points = [None if d is None else resume_point(Path(d)) for d in olds]
         runs = [a if pt is None else dataclasses.replace(a, run_dir=d, resume=d)  # on in the dead trial's folder
-                for a, pt, d in zip(runs, points, inherited or [None] * len(runs))]
+                for a, pt, d in zip(runs, points, olds)]
         if any(pt is not None for pt in points):
             trial.set_user_attr("resumed_from", [None if pt is None else str(pt[0].model) for pt in points])
         argvs = [train_argv(a) for a in runs]
         commands = ["python train.py " + " ".join(argv) for argv in argvs]
-        for key, value in (("set", items), ("run_dir", str(Path(runs[0].run_dir).parent if s.trial_seeds > 1
-                                                         else runs[0].run_dir)), ("run_dirs", [a.run_dir for a in runs]),
+        first_dir = Path(runs[0].run_dir)  # the trial's folder (a resumed trial's: the dead trial's)
+        for key, value in (("set", items), ("run_dir", str(first_dir.parent if s.trial_seeds > 1 else first_dir)),
+                           ("run_dirs", [a.run_dir for a in runs]),
                            ("train_seeds", s.seeds),
                            ("tune_seeds", f"{TUNE_SEED}..{TUNE_SEED + s.eval_episodes - 1}"),
                            ("worker", worker_name()), ("command", commands[0]), ("commands", commands)):
