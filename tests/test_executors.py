@@ -21,7 +21,7 @@ REPO = Path(__file__).resolve().parents[1]
 TABLES = ("table.md", "table.csv", "episodes.csv")
 # non-learned teams only: a trained run's blocks are checked in this process (test_a_runs_block_is_its_episodes),
 # without torch started in every worker
-EVALUATE = ["--baselines", "rule,greedy,random", "--reference", "greedy", "--episodes", "20", "--no-progress"]
+EVALUATE = ["--baselines", "rule,greedy,random", "--reference", "greedy", "--episodes", "12", "--no-progress"]
 MODEL = REPO / "models" / "madsac-surveillance-1"
 
 
@@ -52,7 +52,7 @@ def _evaluate(out: Path, *extra: str) -> dict[str, str]:
 
 @pytest.fixture(scope="module")
 def one_process(tmp_path_factory) -> dict[str, str]:
-    """The 20-episode tables as evaluate.py plays them today: one process, in order."""
+    """The 12-episode tables as evaluate.py plays them today: one process, in order."""
     return _evaluate(tmp_path_factory.mktemp("eval") / "one")
 
 

@@ -376,3 +376,32 @@ def test_a_success_score_counts_the_worlds_localized_within_the_horizon():
 def test_a_bad_score_is_refused(kw, match):
     with pytest.raises(ValueError, match=match):
         RolloutTeam(uavsearch.parallel_env("surveillance", 1), **kw)
+
+
+@pytest.mark.parametrize("run, score", [("models/mappo-surveillance-1", "success"),
+                                        ("models/mappo-plan4-advised", "detection")])
+def test_lockstep_simulations_score_as_one_at_a_time(run, score):
+    """On a learned base the candidates' simulations in all worlds are played together (one actor pass a step);
+    each world's score is the one its simulation alone gives (with advice columns from forked advisors too), for
+    the base's orders and for macro-actions to targets, on a state some steps into episode 10002."""
+    from pathlib import Path
+
+    from uavsearch import evaluation
+    from uavsearch.game.determinize import determinize
+
+    _, _, model = evaluation.load_run(Path(run))
+    env = evaluation.model_env(model, evaluation.scenario_for_run(Path(run), "surveillance", 1), 1)
+    team = RolloutTeam(env, seed=3, horizon=40, samples=6, base=run, candidates="targets", n_targets=3,
+                       macro_steps=6, score=score)
+    _play(env, team, 5, seed=10002)
+    pic = env.picture()
+    orders = team.policy.orders(env.game, env.advice)
+    x, y = pic.red_pos[0]
+    trials = [(orders, None)] + [(orders, {0: ((tx, ty), 6)}) for tx, ty in team._targets(pic, 0)]
+    rng = np.random.default_rng(7)
+    worlds = [(determinize(env.model, env.game, rng), int(rng.integers(2**63))) for _ in range(6)]
+    together = team._values_many(trials, worlds)
+    alone = np.array([[team._simulate(copy.deepcopy(g), o, np.random.default_rng(s), c) for g, s in worlds]
+                      for o, c in trials])
+    assert together.shape == (len(trials), 6) and np.array_equal(together, alone)
+    assert 0 < alone.sum() < alone.size  # some worlds score and some do not: the comparison can fail

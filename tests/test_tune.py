@@ -451,7 +451,7 @@ def test_a_killed_worker_is_replaced_and_its_trial_run_again(tmp_path):
 @pytest.mark.slow
 def test_a_stopped_study_fails_its_running_trials_and_its_workers_end(tmp_path):
     """SIGTERM (as Ctrl-C) of the study's parent: its workers end, their trials failed, not RUNNING, and it writes
-    its files. kill -9 of the parent: the workers stop themselves, and the next run leaves no trial RUNNING."""
+    its files. kill -9 of the parent: the workers stop themselves."""
     import signal
     import time
 
@@ -480,44 +480,14 @@ def test_a_stopped_study_fails_its_running_trials_and_its_workers_end(tmp_path):
         assert not _alive(pid)  # the orphan noticed and stopped
     finally:
         proc.kill()
-    rc, _, study = _study(tmp_path, "--n-trials", "1", *FAST, name="t", space=SPACE)
-    assert rc == 0 and not study.get_trials(states=(TrialState.RUNNING,))
-
-
-def test_a_killed_session_resumes_from_its_journal(tmp_path, capsys):
-    """kill -9 of the whole study (the session ends) mid-trial, a 2-seed one: the same command again fails the dead
-    worker's RUNNING trial, runs it again with its parameters and reaches --max-total-trials completed trials; the
-    same study with another scoring flag is refused before anything changes."""
-    args = ["--trial-seeds", "2", "--max-total-trials", "2"]
-    proc = _study_process(tmp_path, "r", *args)
-    folder = tmp_path / "optuna" / "r"
-    try:
-        killed, _ = _running_worker(folder, "r", proc)  # --n-jobs 1: the worker is the study's only process
-        proc.kill()
-        proc.communicate(timeout=60)
-    finally:
-        proc.kill()
-    assert _journal(folder, "r").trials[killed.number].state == TrialState.RUNNING
-    rc, _, _ = _study(tmp_path, *FAST, "--trial-seeds", "1", "--max-total-trials", "2", name="r", space=SPACE)
-    assert rc == 2 and "--trial-seeds 1: study 'r' scores its trials with --trial-seeds 2" in capsys.readouterr().err
-    assert _journal(folder, "r").trials[killed.number].state == TrialState.RUNNING  # refused before any change
-    rc, _, study = _study(tmp_path, *FAST, *args, name="r", space=SPACE)
-    assert rc == 0
-    dead = study.trials[killed.number]
-    assert dead.state == TrialState.FAIL and "its worker was gone" in dead.user_attrs["fail_reason"]
-    (again,) = [t for t in study.trials if t.system_attrs.get("failed_trial") == killed.number]
-    assert again.state == TrialState.COMPLETE and again.params == killed.params
-    complete = study.get_trials(states=(TrialState.COMPLETE,))
-    assert len(complete) == 2 and not study.get_trials(states=(TrialState.RUNNING, TrialState.WAITING))
-    for t in complete:
-        assert [Path(d).name for d in t.user_attrs["run_dirs"]] == ["seed_0", "seed_1"]
-        assert all((Path(d) / "model.zip").is_file() for d in t.user_attrs["run_dirs"])
+    # (the next run's handling of the trial left RUNNING: test_a_trial_killed_after_an_evaluation_resumes_...)
 
 
 @pytest.mark.slow
-def test_a_trial_killed_after_an_evaluation_resumes_its_seeds_from_their_checkpoints(tmp_path):
-    """kill -9 of the study once both seeds of its 2-seed trial have a checkpoint at their first evaluation: the
-    same command again runs the trial on from those checkpoints, in its own folders (train.py's resume: each seed's
+def test_a_trial_killed_after_an_evaluation_resumes_its_seeds_from_their_checkpoints(tmp_path, capsys):
+    """kill -9 of the study (the session ends) once both seeds of its 2-seed trial have a checkpoint at their first
+    evaluation: the same study with another scoring flag is refused before anything changes; the same command again
+    fails the dead worker's RUNNING trial and runs it on from those checkpoints, in its own folders (train.py's resume: each seed's
     config.yml records it), keeps the first round's evaluations as they were instead of training them again, and
     completes the trial with both rounds reported."""
     import json
@@ -542,10 +512,16 @@ def test_a_trial_killed_after_an_evaluation_resumes_its_seeds_from_their_checkpo
         proc.kill()
     (killed,) = _journal(folder, "c").get_trials(states=(TrialState.RUNNING,))
     first = [json.loads((d / EVALUATIONS_FILE).read_text())[0] for d in seeds]
+    rc, _, _ = _study(tmp_path, *FAST, *args[:1], "1", *args[2:], name="c", space=SPACE)
+    assert rc == 2 and "--trial-seeds 1: study 'c' scores its trials with --trial-seeds 2" in capsys.readouterr().err
+    assert _journal(folder, "c").trials[killed.number].state == TrialState.RUNNING  # refused before any change
     rc, _, study = _study(tmp_path, *FAST, *args, name="c", space=SPACE)
     assert rc == 0
+    dead = study.trials[killed.number]
+    assert dead.state == TrialState.FAIL and "its worker was gone" in dead.user_attrs["fail_reason"]
     (again,) = [t for t in study.trials if t.system_attrs.get("failed_trial") == killed.number]
     assert again.state == TrialState.COMPLETE and again.params == killed.params
+    assert not study.get_trials(states=(TrialState.RUNNING, TrialState.WAITING))
     assert again.user_attrs["run_dirs"] == [str(d) for d in seeds]  # on in the dead trial's folders
     for d in seeds:
         (resume,) = yaml.safe_load((d / "config.yml").read_text())["resumes"]

@@ -127,6 +127,32 @@ def test_a_cloned_env_mid_episode_plays_on_like_the_original(clone):
         np.testing.assert_array_equal(env.game.belief(env.model), twin.game.belief(twin.model))
 
 
+def test_a_copied_game_plays_on_as_a_deep_copy_and_apart_from_its_original():
+    """``Game.copy`` (the rollout's copy per simulation) plays on step for step as ``copy.deepcopy`` of the same game,
+    and neither its steps nor its buoys touch the original's state."""
+    import copy
+
+    env = uavsearch.parallel_env("surveillance", 1)
+    env.reset(seed=4)
+    m, rng = env.model, np.random.default_rng(1)
+    orders = lambda drop: [(int(rng.integers(m.sc.n_headings)), [True] if k < m.n_uavs else [False, drop])
+                           for k in range(m.n_units)]
+    for _ in range(6):
+        world.advance(m, env.game, world.order_array(orders(False)), np.random.default_rng(2))
+    before = copy.deepcopy(env.game)
+    mine, deep = env.game.copy(), copy.deepcopy(env.game)
+    for k in range(10):
+        row = world.order_array(orders(True))
+        world.advance(m, mine, row, np.random.default_rng(k))
+        world.advance(m, deep, row, np.random.default_rng(k))
+        np.testing.assert_array_equal(world.observe(m, mine, True), world.observe(m, deep, True))
+    np.testing.assert_array_equal(mine.belief(m), deep.belief(m))
+    assert len(mine.buoys) > len(before.buoys) and mine.buoys_count == deep.buoys_count  # the copy laid buoys
+    assert len(env.game.buoys) == len(before.buoys) and env.game.buoys_count == before.buoys_count
+    assert env.game.t == before.t and np.array_equal(env.game.units, before.units)
+    np.testing.assert_array_equal(env.game.belief(m), before.belief(m))
+
+
 def _reports_env(**kw):
     return uavsearch.parallel_env("surveillance", 1, action_mode="discrete", obs_reports=True, **kw)
 

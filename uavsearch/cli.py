@@ -401,7 +401,8 @@ def _play_and_write(args: argparse.Namespace, argv: list[str], sc, kinds: dict, 
     from uavsearch import evaluation
     from uavsearch.teams import make_team
 
-    if args.runs:
+    # a trained model, or a team that plays one (a rollout on a learned base), runs torch on --threads
+    if args.runs or any(p.get("base") not in (None, "greedy", "sweep") for p in team_params.values()):
         import torch
 
         torch.set_num_threads(args.threads)
@@ -472,7 +473,7 @@ def _play_spread(args: argparse.Namespace, sc, kinds: dict, team_params: dict, r
     from uavsearch.evaluation.spread import Row, play_rows
 
     rows = [Row(sc, sc.level, team=kind, params=tuple(sorted(team_params.get(name, {}).items())),
-                action_mode=args.action_mode) for name, kind in kinds.items()]
+                action_mode=args.action_mode, threads=args.threads) for name, kind in kinds.items()]
     rows += [Row(run_sc, sc.level, run=str(run), trust=args.trust_model, threads=args.threads)
              for (_, run), run_sc in zip(runs, run_scenarios)]
     ex = executors.make_executor(args.executor, args.workers, args.ray_address, processes=True)

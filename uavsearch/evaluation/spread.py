@@ -25,7 +25,7 @@ class Row:
 
     :param scenario: the game it plays, at ``level``
     :param action_mode: the env's action mode for a team (a run plays in its model's own)
-    :param threads: torch CPU threads for a run
+    :param threads: torch CPU threads for a run, or a team that plays a trained actor (a rollout's ``base``)
     """
 
     scenario: Scenario
@@ -67,6 +67,10 @@ def play_block(row: Row, seed: int, start: int, count: int) -> list[Episode]:
     else:
         from uavsearch.teams import make_team
 
+        if dict(row.params).get("base") not in (None, "greedy", "sweep"):  # a team that plays a trained actor
+            import torch
+
+            torch.set_num_threads(row.threads)
         env = uavsearch.parallel_env(row.scenario, row.level, row.action_mode)
         policy = make_team(row.team, env, seed, **dict(row.params))
     try:

@@ -26,6 +26,7 @@ the buoys and the helicopters' store counts are Python objects, changed only on 
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 
@@ -222,6 +223,18 @@ class Game:
     work_hits: np.ndarray | None = None  # (n,) int64, other units within d_col after the last move
     work_spent: np.ndarray | None = None  # (n_helicopters,) float64, stores spent on the last step (B / B0 + T / T0)
     work_rewards: np.ndarray | None = None  # (n,) float64, the last step's rewards
+
+    def copy(self) -> "Game":
+        """An independent copy, as ``copy.deepcopy`` gives and about 5x faster (a rollout copies a game per
+        simulation): arrays and lists are copied, what they hold is immutable (numbers, tuples, a UUVState, a
+        :class:`Buoy`, which no step changes once laid)."""
+        new = copy.copy(self)
+        for key, value in vars(self).items():
+            if isinstance(value, np.ndarray):
+                setattr(new, key, value.copy())
+            elif isinstance(value, list):
+                setattr(new, key, list(value))
+        return new
 
     @property
     def red_pos(self) -> np.ndarray:

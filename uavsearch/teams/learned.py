@@ -30,8 +30,8 @@ from uavsearch.game import world
 from uavsearch.scenario import OBSERVATION_FIELDS
 
 # hparams' policy.activation (PolicyConfig) as numpy
-_ACTIVATIONS = {"tanh": np.tanh, "relu": lambda x: np.maximum(x, 0.0),
-                "elu": lambda x: np.where(x > 0.0, x, np.expm1(np.minimum(x, 0.0)))}
+# SB3's activation_fn names (config.yml's policy.activation) -> torch's functions
+_ACTIVATIONS = ("tanh", "relu", "elu")
 
 
 class PolicyBase:
@@ -75,8 +75,13 @@ class PolicyBase:
         n_layers = sum(1 for k in state if k.startswith("mlp_extractor.policy_net.") and k.endswith(".weight"))
         weights = [(state[f"mlp_extractor.policy_net.{2 * i}.weight"], state[f"mlp_extractor.policy_net.{2 * i}.bias"])
                    for i in range(n_layers)] + [(state["action_net.weight"], state["action_net.bias"])]
-        self.layers = [(w.numpy().T.copy(), b.numpy().copy(), _ACTIVATIONS[fn]) for w, b in weights[:-1]]
-        self.out_w, self.out_b = weights[-1][0].numpy().T.copy(), weights[-1][1].numpy().copy()
+        # torch, not numpy: numpy's BLAS threads a batch of a few hundred rows (the rollout's lockstep) across every
+        # core and, on a busy machine, ran 30x slower than one thread; torch keeps the process's set_num_threads
+        import torch
+
+        self._torch, self._fn = torch, getattr(torch.nn.functional, fn)
+        self.layers = [(w.T.contiguous(), b.clone()) for w, b in weights[:-1]]
+        self.out_w, self.out_b = weights[-1][0].T.contiguous(), weights[-1][1].clone()
         self.env = env.unwrapped if hasattr(env, "unwrapped") else env
         self.m = self.env.model
         self.advised = bool(self.m.sc.obs_advice)
@@ -106,10 +111,12 @@ class PolicyBase:
 
     def actions(self, rows: np.ndarray) -> np.ndarray:
         """Deterministic actions (one row per agent) for observation ``rows`` (n, obs length)."""
-        h = rows[:, : self.actor_dim]
-        for w, b, f in self.layers:
-            h = f(h @ w + b)
-        out = h @ self.out_w + self.out_b
+        torch = self._torch
+        with torch.no_grad():
+            h = torch.from_numpy(np.ascontiguousarray(rows[:, : self.actor_dim], dtype=np.float32))
+            for w, b in self.layers:
+                h = self._fn(torch.addmm(b, h, w))
+            out = torch.addmm(self.out_b, h, self.out_w).numpy()
         if self._splits is None:
             return np.clip(out, -1.0, 1.0)
         return np.stack([part.argmax(axis=1) for part in np.split(out, self._splits, axis=1)], axis=1)
@@ -143,7 +150,10 @@ class PolicyBase:
     def orders(self, g: world.Game, advice: list | None = None) -> list:
         """Every unit's order ``(heading, switches)`` on game ``g`` (``advice``: see :meth:`rows`), as a team's
         :meth:`plan` gives them (decoded as the env decodes an action)."""
-        a = self.actions(self.rows(g, advice))
+        return self.decode(self.actions(self.rows(g, advice)))
+
+    def decode(self, a: np.ndarray) -> list:
+        """Every unit's order ``(heading, switches)`` from :meth:`actions`' rows for one game (one row a unit)."""
         flat = act.decode_orders(dict(enumerate(a)), self._plan, self.mode, self.m.sc.n_headings)
         # three entries a unit (heading, two switches); a UAV's second switch is decode_orders' padding
         return [(flat[3 * k], [flat[3 * k + 1]] if is_uav else [flat[3 * k + 1], flat[3 * k + 2]])

@@ -259,13 +259,62 @@ class RolloutTeam(Team):
                 break
         return score
 
+    def _simulate_lockstep(self, jobs: list) -> np.ndarray:
+        """:meth:`_simulate`'s sampled score of each job ``(game, first orders, rng, commit)`` (each game changed), all
+        played together: at each step one pass of the trained base's actor over every running game's rows. The
+        actor's arithmetic is the same per row, so each game plays the orders it would alone (up to the float
+        rounding of a batched product, which can move a heading only on a sector's boundary); what it saves is
+        the per-call cost of a small network, most of a lone simulation's time (benchmarks/bench_rollout.py)."""
+        m, pol = self.env.model, self.policy
+        out = np.zeros(len(jobs))
+        if not jobs:
+            return out
+        steps = min(self.horizon, m.n_steps - jobs[0][0].t)  # the worlds of one decision share the clock
+        live = [(i, g, list(first), rng, dict(commit or {}), pol.simulated_advisor()) for i, (g, first, rng, commit)
+                in enumerate(jobs)]
+        w = 1.0
+        for k in range(steps):
+            if k:
+                rows = [pol.rows(g, pol.advice(adv, g)) for _, g, _, _, _, adv in live]
+                acts = pol.actions(np.concatenate(rows))
+                n = m.n_units
+                live = [(i, g, pol.decode(acts[j * n:(j + 1) * n]), rng, commit, adv)
+                        for j, (i, g, _, rng, commit, adv) in enumerate(live)]
+            still = []
+            for i, g, orders, rng, commit, adv in live:
+                for u, ((tx, ty), n_left) in list(commit.items()):
+                    x, y = g.red_xy[u]
+                    if k >= n_left or math.hypot(tx - x, ty - y) <= self._step_km[u]:
+                        del commit[u]
+                    else:
+                        orders[u] = (heading_towards(tx - x, ty - y, m.sc.n_headings), orders[u][1])
+                res = world.advance(m, g, world.order_array(orders), rng)
+                if (g.neutralized if m.is_countermeasures else g.localized) if self.score_success else g.detected:
+                    out[i] = w
+                elif not (res.terminated or res.truncated):
+                    still.append((i, g, orders, rng, commit, adv))
+            live = still
+            w *= self.discount
+            if not live:
+                break
+        return out
+
     def _values(self, orders: list, worlds: list, commit: dict | None = None, buoys: dict | None = None) -> np.ndarray:
         """The score in each world (``worlds`` empty: the expected score, one value)."""
+        return self._values_many([(orders, commit)], worlds, buoys)[0]
+
+    def _values_many(self, trials: list, worlds: list, buoys: dict | None = None) -> np.ndarray:
+        """The scores (candidates x worlds) of each candidate ``(orders, commit)`` in each world; with a trained
+        base and sampled worlds all candidates' simulations are played in lockstep (:meth:`_simulate_lockstep`)."""
         if not worlds:
-            return np.array([self._simulate(known_copy(self.env.model, self.env.game), orders, _NO_REPORTS, commit,
-                                            buoys)])
-        return np.array([self._simulate(copy.deepcopy(g), orders, np.random.default_rng(s), commit, buoys)
-                         for g, s in worlds])
+            return np.array([[self._simulate(known_copy(self.env.model, self.env.game), orders, _NO_REPORTS, commit,
+                                             buoys)] for orders, commit in trials])
+        if self.policy is not None and not buoys:
+            jobs = [(g.copy(), orders, np.random.default_rng(s), commit)
+                    for orders, commit in trials for g, s in worlds]
+            return self._simulate_lockstep(jobs).reshape(len(trials), len(worlds))
+        return np.array([[self._simulate(g.copy(), orders, np.random.default_rng(s), commit, buoys)
+                          for g, s in worlds] for orders, commit in trials])
 
     def _score(self, orders: list, worlds: list, commit: dict | None = None, buoys: dict | None = None) -> float:
         return float(np.mean(self._values(orders, worlds, commit, buoys)))
@@ -368,19 +417,20 @@ class RolloutTeam(Team):
         for k in [u for _ in range(self.passes) for u in range(m.n_uavs)]:
             if env.game.fuel[k] <= 0.0 or k in self.hold:
                 continue
-            own = self._values(orders, worlds, commit)
-            best, best_score, best_target, best_values = orders[k], float(own.mean()), None, own  # greedy's own
-            scores = {orders[k][0]: best_score}
             if self.candidates == "headings":
                 trials = [((h, orders[k][1]), None) for h in range(m.sc.n_headings) if h != orders[k][0]]
             else:
                 x, y = pic.red_pos[k]
                 trials = [((heading_towards(tx - x, ty - y, m.sc.n_headings), orders[k][1]), (tx, ty))
                           for tx, ty in self._targets(pic, k)]
-            for order, target in trials:
-                trial = list(orders)
-                trial[k] = order
-                values = self._values(trial, worlds, commit if target is None else {**commit, k: (target, steps)})
+            # the base's own orders first, then each candidate's: one batch of simulations
+            every = self._values_many([(orders, commit)] + [
+                ([*orders[:k], order, *orders[k + 1:]], commit if target is None else {**commit, k: (target, steps)})
+                for order, target in trials], worlds)
+            own = every[0]
+            best, best_score, best_target, best_values = orders[k], float(own.mean()), None, own  # greedy's own
+            scores = {orders[k][0]: best_score}
+            for (order, target), values in zip(trials, every[1:]):
                 s = float(values.mean())
                 scores[order[0]] = max(s, scores.get(order[0], -math.inf))
                 if s > best_score + 1e-12:  # greedy's own order wins ties
