@@ -149,3 +149,88 @@ def test_bad_recipes_are_one_line_naming_the_field(tmp_path, student, capsys, ov
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and message in err, err
     assert not (tmp_path / "o").exists()
+
+
+@pytest.fixture(scope="module")
+def continuous_student(tmp_path_factory) -> Path:
+    """A small MAPPO actor of continuous actions on the tiny sea (the relaxation models/mappo-surveillance-1 acts on)."""
+    from uavsearch.cli import train_main
+
+    logs = tmp_path_factory.mktemp("continuous")
+    sea = "{" + ", ".join(f"{k}: {v}" for k, v in TINY_LEARNING.items()) + "}"
+    assert train_main(["--algo", "mappo", "--timesteps", "256", "--seed", "0", "--log-dir", str(logs), "--set",
+                       "n_steps=32", "--set", "n_envs=2", "--set", "batch_size=64", "--set", "policy.net_arch=[32,32]",
+                       "--set", f"env_kwargs={sea}", "--no-progress"]) == 0
+    return logs / "mappo" / "surveillance-1_s0"
+
+
+def test_a_continuous_students_kept_orders_are_fitted_to_its_own_actions(continuous_student):
+    """On the states the student plays, with greedy's orders as labels: ``own_where_kept`` marks exactly the rows
+    where the label decodes (as the env decodes an action) to the student's own order, and gives those rows the
+    student's own mean (``own``; its heading part alone with ``own_headings``, none with ``operator``); a fit to
+    labels that are all kept leaves every mean as it was (the canonical labels of the same orders move them), and
+    one with departures moves the departed rows towards the labels."""
+    import copy
+    from types import SimpleNamespace
+
+    import torch as th
+
+    from uavsearch.game import actions as act
+    from uavsearch.teams import make_team
+    from uavsearch.training.distill import _play, _tensors
+
+    _, _, model = evaluation.load_run(continuous_student)
+    sc = evaluation.trained_scenario(continuous_student)
+    env = evaluation.model_env(model, sc, sc.level)
+    obs, labels, _ = _play(env, make_team("greedy", env), model.policy, 3, 10_000, learner_plays=True)
+    n_h, n_uavs, n_agents = sc.n_headings, env.model.n_uavs, len(env.possible_agents)
+    X, _, _ = _tensors(model.policy, obs, labels)
+
+    def means(policy) -> np.ndarray:
+        with th.no_grad():
+            return policy.get_distribution(X).distribution.mean.numpy()
+
+    before = means(model.policy)
+
+    def order(a, i):  # the env's decode of row i's action
+        return act.decode_orders({0: np.clip(a, -1, 1)}, [(0, 4, i % n_agents < n_uavs)], "continuous", n_h)
+
+    want = np.array([order(before[i], i) == order(labels[i], i) for i in range(len(obs))])
+    fit_to, kept = ex.own_where_kept(model.policy, obs, labels, n_h)
+    assert np.array_equal(kept, want) and 0 < kept.sum() < len(kept)  # some kept, some departed: the check can fail
+    assert np.array_equal(fit_to[kept], before[kept]) and np.array_equal(fit_to[~kept], labels[~kept])
+    headings, same = ex.own_where_kept(model.policy, obs, labels, n_h, "own_headings")
+    assert np.array_equal(same, kept) and np.array_equal(headings[kept, :2], before[kept, :2])
+    assert np.array_equal(headings[:, 2:], labels[:, 2:]) and np.array_equal(headings[~kept], labels[~kept])
+    assert np.array_equal(ex.own_where_kept(model.policy, obs, labels, n_h, "operator")[0], labels)
+
+    cfg = ex.ExItConfig(epochs=5, learning_rate=0.01)
+    own = np.array([act.encode(*((lambda o: (o[0], o[1:] if i % n_agents >= n_uavs else o[1:2]))(order(before[i], i))),
+                               "continuous", n_h, 4) for i in range(len(obs))])  # every row: the student's own order
+    all_own, every = ex.own_where_kept(model.policy, obs, own, n_h)
+    assert every.all()
+    canonical = SimpleNamespace(policy=copy.deepcopy(model.policy), action_space=model.action_space)
+    ex.fit(canonical, obs, own, cfg, 0, n_h, every)
+    assert not np.allclose(means(canonical.policy), before)  # fitted to (cos, sin, +-0.5) of its own orders: moved
+    ex.fit(model, obs, all_own, cfg, 0, n_h, every)
+    assert np.array_equal(means(model.policy), before)  # nothing to fit: the student as it was
+
+    distance = lambda m: np.abs(np.clip(m, -1, 1) - labels)[~kept].sum()
+    ex.fit(model, obs, fit_to, cfg, 0, n_h, kept)
+    assert distance(means(model.policy)) < distance(before)
+
+
+def test_a_loop_begun_before_a_recipe_field_existed_resumes(tmp_path, student):
+    """A loop folder whose recipe.yml predates a field (``kept_labels``) is this recipe where the field is at its
+    default, and another recipe where it is not."""
+    import yaml as _yaml
+
+    cfg = ex.load_recipe(_recipe(tmp_path, student))
+    out = tmp_path / "o"
+    ex._check_out(out, cfg, 0)
+    record = _yaml.safe_load((out / "recipe.yml").read_text())
+    del record["recipe"]["kept_labels"]
+    (out / "recipe.yml").write_text(_yaml.safe_dump(record))
+    ex._check_out(out, cfg, 0)  # resumed: no error
+    with pytest.raises(ex.ConfigError, match="differs in kept_labels"):
+        ex._check_out(out, ex.dataclasses.replace(cfg, kept_labels="own"), 0)

@@ -45,6 +45,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 
@@ -67,8 +68,13 @@ class ExItConfig:
     batch_size: int = field(default=512, metadata={"range": (1, None)})
     learning_rate: float = field(default=1e-4, metadata={"range": (0.0, 1.0), "open": (True, False)})
     # the loss on a row whose label departs from student_k's own action (the operator's improvements, a few percent of
-    # the rows on a strong base) weighs this much more than on a row where they agree (discrete actions)
+    # the rows on a strong base) weighs this much more than on a row where they agree
     departure_weight: float = field(default=1.0, metadata={"range": (1.0, None)})
+    # continuous students, a row where the operator keeps student_k's order is fitted to: ``operator``, the order's
+    # canonical action (cos, sin, +-0.5: as first built); ``own``, student_k's own mean action; ``own_headings``, its
+    # own mean's heading part and the canonical switches (measured on MAPPO from scratch, 1,000 tuning episodes:
+    # +0.0 / -2.5 / +4.7 points over student_k, docs/rollout.md)
+    kept_labels: Literal["operator", "own", "own_headings"] = "operator"
     fine_tune_timesteps: int = field(default=0, metadata={"range": (0, None)})  # PPO agent-steps after the fit
     keep: float = field(default=1.0, metadata={"range": (0.0, None), "open": (True, False)})  # the labels' weight
     eval_episodes: int = field(default=200, metadata={"range": (1, None)})
@@ -153,6 +159,36 @@ def agrees(policy, X, Y, mask) -> np.ndarray:
     return (same | (mask == 0)).all(dim=1).cpu().numpy()
 
 
+def own_where_kept(policy, obs: np.ndarray, labels: np.ndarray, n_headings: int,
+                   how: str = "own") -> tuple[np.ndarray, np.ndarray]:
+    """(labels, kept) for a continuous student: ``kept`` (rows,) marks the rows whose label decodes to the order the
+    policy plays there (deterministic: its mean clipped to the box; the heading's sector and the switches its agent
+    type uses, as the env decodes them). Those rows' labels become (``how``, :attr:`ExItConfig.kept_labels`) the
+    policy's own mean (``own``: the fit's squared error is 0 on them before its first step), its own mean's heading
+    part with the labels' switches (``own_headings``), or stay as they are (``operator``)."""
+    import torch as th
+
+    from uavsearch.training.distill import _tensors
+
+    X, _, mask = _tensors(policy, obs, labels)
+    with th.no_grad():
+        mean = policy.get_distribution(X).distribution.mean.cpu().numpy()
+    own, lab, used = np.clip(mean, -1.0, 1.0).astype(np.float64), labels.astype(np.float64), mask.cpu().numpy() > 0
+
+    def heading(a: np.ndarray) -> np.ndarray:  # actions.decode_orders' sector, half-way ties to even as round()
+        h = np.rint(np.arctan2(a[:, 1], a[:, 0]) / (2.0 * np.pi / n_headings)).astype(np.int64) % n_headings
+        return np.where((a[:, 0] == 0.0) & (a[:, 1] == 0.0), 0, h)
+
+    switches = ((own[:, 2:] > 0.0) == (lab[:, 2:] > 0.0)) | ~used[:, 2:]
+    kept = (heading(own) == heading(lab)) & switches.all(axis=1)
+    out = labels.copy()
+    if how == "own":
+        out[kept] = mean[kept]
+    elif how == "own_headings":
+        out[kept, :2] = mean[kept, :2]
+    return out, kept
+
+
 def fit(model, obs: np.ndarray, labels: np.ndarray, cfg: ExItConfig, seed: int, n_headings: int,
         base_agrees: np.ndarray | None = None) -> dict:
     """``model``'s actor fitted to ``labels`` on ``obs`` (``cfg.epochs`` passes of Adam at ``cfg.learning_rate``),
@@ -179,7 +215,9 @@ def fit(model, obs: np.ndarray, labels: np.ndarray, cfg: ExItConfig, seed: int, 
     if base_agrees is not None:
         departed = ~base_agrees
         out["departures"] = float(departed.mean())
-        out["departures_learned"] = float(agrees(policy, X, Y, mask)[departed].mean()) if departed.any() else ""
+        if departed.any():
+            now = agrees(policy, X, Y, mask) if discrete else own_where_kept(policy, obs, labels, n_headings)[1]
+            out["departures_learned"] = float(now[departed].mean())
     return out
 
 
@@ -242,6 +280,9 @@ def _check_out(out: Path, cfg: ExItConfig, seed: int) -> None:
     mine = _recipe_record(cfg, seed)
     if path.is_file():
         theirs = yaml.safe_load(path.read_text()) or {}
+        if isinstance(theirs.get("recipe"), dict):  # a field added since that loop began: its default then
+            defaults = json.loads(json.dumps(dataclasses.asdict(ExItConfig())))
+            theirs["recipe"] = {**{k: v for k, v in defaults.items() if k not in theirs["recipe"]}, **theirs["recipe"]}
         if theirs != json.loads(json.dumps(mine)):
             keys = [k for k in mine["recipe"] if mine["recipe"][k] != (theirs.get("recipe") or {}).get(k)]
             what = ", ".join(keys) or ("seed" if theirs.get("seed") != seed else "the recipe")
@@ -278,9 +319,6 @@ def run_iteration(k: int, base: Path, cfg: ExItConfig, seed: int, out: Path, exe
     else:
         _, _, model = evaluation.load_run(base)
         discrete = evaluation.action_mode_of(model) == "discrete"
-        if cfg.departure_weight != 1.0 and not discrete:
-            raise ConfigError(f"--recipe: departure_weight = {cfg.departure_weight:g} needs a student of discrete "
-                              f"actions; {base} acts on continuous ones (allowed: 1.0 there)")
         learner = base
         for r in range(cfg.dagger_rounds):
             path = it / f"labels_{r}.npz"
@@ -297,15 +335,19 @@ def run_iteration(k: int, base: Path, cfg: ExItConfig, seed: int, out: Path, exe
                 np.savez_compressed(buf, **got)
                 atomic_write_files({path: buf.getvalue()})
                 times["label_s"] += time.monotonic() - start
-            if discrete:  # where the operator departs from student_k (before any fit: student_k's own weights)
-                if r == 0:
-                    _, _, frozen = evaluation.load_run(base)
+            # where the operator departs from student_k (before any fit: student_k's own weights)
+            if r == 0:
+                _, _, frozen = evaluation.load_run(base)
+            if discrete:
                 got["base_agrees"] = agrees(frozen.policy, *_tensors(frozen.policy, got["obs"], got["labels"]))
+            else:
+                got["labels"], got["base_agrees"] = own_where_kept(frozen.policy, got["obs"], got["labels"],
+                                                                   n_headings, cfg.kept_labels)
             data.append(got)
             start = time.monotonic()
             fitted = fit(model, np.concatenate([d["obs"] for d in data]), np.concatenate([d["labels"] for d in data]),
                          cfg, seed * 1_000 + k * 10 + r, n_headings,
-                         np.concatenate([d["base_agrees"] for d in data]) if discrete else None)
+                         np.concatenate([d["base_agrees"] for d in data]))
             times["fit_s"] += time.monotonic() - start
             if r + 1 < cfg.dagger_rounds:  # the next round's learner: the student being fitted
                 learner = save_student(model, base, it / f"dagger_{r + 1}", {"iteration": k, "dagger_round": r + 1})
