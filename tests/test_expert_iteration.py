@@ -19,17 +19,21 @@ from uavsearch.experiments import expert_iteration as ex
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
-@pytest.fixture(scope="module")
-def student(tmp_path_factory) -> Path:
-    """A small discrete MAPPO actor on the tiny sea (20 steps an episode): it need not play well."""
+def _small_mappo(logs: Path, timesteps: int, *extra: str) -> Path:
+    """A small MAPPO actor on the tiny sea (20 steps an episode), trained ``timesteps``: it need not play well."""
     from uavsearch.cli import train_main
 
-    logs = tmp_path_factory.mktemp("student")
     sea = "{" + ", ".join(f"{k}: {v}" for k, v in TINY_LEARNING.items()) + "}"
-    assert train_main(["--algo", "mappo", "--timesteps", "512", "--seed", "0", "--log-dir", str(logs), "--set",
-                       "action_mode=discrete", "--set", "n_steps=32", "--set", "n_envs=2", "--set", "batch_size=64",
+    assert train_main(["--algo", "mappo", "--timesteps", str(timesteps), "--seed", "0", "--log-dir", str(logs),
+                       *extra, "--set", "n_steps=32", "--set", "n_envs=2", "--set", "batch_size=64",
                        "--set", "policy.net_arch=[32,32]", "--set", f"env_kwargs={sea}", "--no-progress"]) == 0
     return logs / "mappo" / "surveillance-1_s0"
+
+
+@pytest.fixture(scope="module")
+def student(tmp_path_factory) -> Path:
+    """A small discrete MAPPO actor."""
+    return _small_mappo(tmp_path_factory.mktemp("student"), 512, "--set", "action_mode=discrete")
 
 
 def _recipe(tmp_path, student, **over) -> Path:
@@ -153,15 +157,8 @@ def test_bad_recipes_are_one_line_naming_the_field(tmp_path, student, capsys, ov
 
 @pytest.fixture(scope="module")
 def continuous_student(tmp_path_factory) -> Path:
-    """A small MAPPO actor of continuous actions on the tiny sea (the relaxation models/mappo-surveillance-1 acts on)."""
-    from uavsearch.cli import train_main
-
-    logs = tmp_path_factory.mktemp("continuous")
-    sea = "{" + ", ".join(f"{k}: {v}" for k, v in TINY_LEARNING.items()) + "}"
-    assert train_main(["--algo", "mappo", "--timesteps", "256", "--seed", "0", "--log-dir", str(logs), "--set",
-                       "n_steps=32", "--set", "n_envs=2", "--set", "batch_size=64", "--set", "policy.net_arch=[32,32]",
-                       "--set", f"env_kwargs={sea}", "--no-progress"]) == 0
-    return logs / "mappo" / "surveillance-1_s0"
+    """A small MAPPO actor of continuous actions (the relaxation models/mappo-surveillance-1 acts on)."""
+    return _small_mappo(tmp_path_factory.mktemp("continuous"), 256)
 
 
 def test_a_continuous_students_kept_orders_are_fitted_to_its_own_actions(continuous_student):
