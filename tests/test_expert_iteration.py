@@ -231,3 +231,33 @@ def test_a_loop_begun_before_a_recipe_field_existed_resumes(tmp_path, student):
     ex._check_out(out, cfg, 0)  # resumed: no error
     with pytest.raises(ex.ConfigError, match="differs in kept_labels"):
         ex._check_out(out, ex.dataclasses.replace(cfg, kept_labels="own"), 0)
+
+
+def test_refit_fits_the_start_again_to_a_loops_labels(tmp_path, continuous_student, capsys):
+    """``--refit ITER_DIR``: the recipe's start fitted to the labels on disk with the recipe's ``kept_labels``, saved
+    as a run folder that records them; a missing round's labels and a folder holding a run are one-line errors."""
+    from uavsearch.teams import make_team
+    from uavsearch.training.distill import _play
+
+    _, _, model = evaluation.load_run(continuous_student)
+    sc = evaluation.trained_scenario(continuous_student)
+    env = evaluation.model_env(model, sc, sc.level)
+    it = tmp_path / "iter_0"
+    it.mkdir()
+    obs, labels, _ = _play(env, make_team("greedy", env), model.policy, 2, 10_000, learner_plays=True)
+    np.savez_compressed(it / "labels_0.npz", obs=obs, labels=labels)
+    recipe = _recipe(tmp_path, continuous_student, dagger_rounds=1, kept_labels="own_headings", departure_weight=1.0)
+    argv = ["--recipe", str(recipe), "--refit", str(it), "--out", str(tmp_path / "s")]
+    assert ex.main(argv) == 0
+    assert "wrote" in capsys.readouterr().out
+    config = yaml.safe_load((tmp_path / "s" / "config.yml").read_text())
+    assert config["exit"]["refit_of"] == str(it) and config["exit"]["kept_labels"] == "own_headings"
+    from uavsearch.algos.run_folder import read_policy_state
+
+    before, after = read_policy_state(continuous_student / "model.zip"), read_policy_state(tmp_path / "s" / "model.zip")
+    assert any(not np.array_equal(before[k].numpy(), after[k].numpy()) for k in before)  # fitted
+    assert ex.main(argv) == 2 and "holds a run" in capsys.readouterr().err
+    recipe2 = _recipe(tmp_path, continuous_student, dagger_rounds=2)
+    assert ex.main(["--recipe", str(recipe2), "--refit", str(it), "--out", str(tmp_path / "t")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "labels_1.npz" in err and not (tmp_path / "t").exists()

@@ -23,11 +23,9 @@ dagger_rounds: 2        # round 0: student_k plays; round 1: the student being f
 epochs: 20
 batch_size: 512
 learning_rate: 0.0001
-# a row where the operator keeps the student's order is fitted to the student's own heading (its mean's first two
-# components) and the order's canonical switches (+-0.5): on iteration 0's labels that fit gained +4.7 [+2.0, +7.4]
-# and +4.5 [+1.8, +7.2] (two fit seeds) over student_0 on tuning episodes 10,200..11,199, where the canonical action
-# (kept_labels: operator) gained +0.0 and the own mean (own) -2.5 (docs/rollout.md)
-kept_labels: own_headings
+# kept_labels (how a row the operator keeps is fitted) stays at its default, the order's canonical action: own_headings
+# gained +4.7 [+2.0, +7.4] over student_0 when refitted from this recipe's first loop's labels, but the loop run with
+# it (its own DAgger round) gave -0.5 [-1.9, +0.9] on the same 1,000 tuning episodes (docs/rollout.md)
 fine_tune_timesteps: 0  # PPO agent-steps after the fit, held to the labels by keep
 keep: 1.0
 eval_episodes: 200      # tuning episodes 10,000..10,199: the operator, student_k and student_k+1, paired

@@ -238,6 +238,46 @@ def save_student(model, like: Path, dst: Path, exit_info: dict) -> Path:
     return dst
 
 
+def refit(cfg: ExItConfig, iteration: Path, seed: int, dst: Path) -> dict:
+    """A student fitted again from ``cfg.start`` to the labels an iteration of a loop left in ``iteration``
+    (``labels_<r>.npz`` of ``cfg.dagger_rounds`` rounds, the loop's step 2 round by round with ``cfg``'s fit and its
+    ``kept_labels``, the fit seeded ``seed`` x 1,000 + round: the loop's own for iteration 0), saved at ``dst`` (a
+    run folder; its config.yml's ``exit`` names the labels). Nothing is labelled or evaluated; ConfigError where a
+    file is missing or ``dst`` holds a run."""
+    from uavsearch import evaluation
+    from uavsearch.training.distill import _tensors
+
+    paths = [iteration / f"labels_{r}.npz" for r in range(cfg.dagger_rounds)]
+    missing = [str(p) for p in paths if not p.is_file()]
+    if missing:
+        raise ConfigError(f"--refit {iteration}: no {', '.join(missing)}; allowed: an iter_<k> folder of a loop "
+                          f"whose {cfg.dagger_rounds} DAgger rounds were labelled")
+    if (dst / "model.zip").exists() or (dst / "config.yml").exists():
+        raise ConfigError(f"--out {dst}: holds a run; give a new folder (nothing is written over)")
+    _torch_threads(1)
+    base = Path(cfg.start)
+    n_headings = evaluation.trained_scenario(base).n_headings
+    _, _, model = evaluation.load_run(base)
+    _, _, frozen = evaluation.load_run(base)
+    discrete = evaluation.action_mode_of(model) == "discrete"
+    data, fitted = [], {}
+    for r, path in enumerate(paths):
+        with np.load(path) as f:
+            got = {key: f[key] for key in f.files}
+        if discrete:
+            got["base_agrees"] = agrees(frozen.policy, *_tensors(frozen.policy, got["obs"], got["labels"]))
+        else:
+            got["labels"], got["base_agrees"] = own_where_kept(frozen.policy, got["obs"], got["labels"], n_headings,
+                                                               cfg.kept_labels)
+        data.append(got)
+        fitted = fit(model, np.concatenate([d["obs"] for d in data]), np.concatenate([d["labels"] for d in data]),
+                     cfg, seed * 1_000 + r, n_headings, np.concatenate([d["base_agrees"] for d in data]))
+    save_student(model, base, dst, {"refit_of": str(iteration), "base": str(base), "kept_labels": cfg.kept_labels,
+                                    "labels": int(sum(len(d["obs"]) for d in data)), "seed": seed,
+                                    "fit": dataclasses.asdict(cfg)})
+    return fitted
+
+
 def evaluate_iteration(base: Path, student: Path, cfg: ExItConfig, executor, bar=None) -> tuple[list[dict], dict]:
     """The operator on ``base``, ``base`` and ``student`` on the same ``cfg.eval_episodes`` tuning episodes: table
     rows (paired with ``base``) and each row's episodes."""
@@ -459,6 +499,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workers", type=int, default=1, help="processes for labelling and evaluation")
     executors.add_arguments(p)
     p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--refit", type=Path, default=None, metavar="ITER_DIR",
+                   help="fit a student again from the recipe's start to the labels of a loop's iter_<k> folder (the "
+                        "recipe's fit and kept_labels), saved at --out; nothing labelled or evaluated")
     p.add_argument("--no-progress", action="store_true")
     a = p.parse_args(argv)
     for name in ("iterations", "workers"):
@@ -479,6 +522,11 @@ def main(argv: list[str] | None = None) -> int:
         if (a.scenario is not None and a.scenario != sc.name) or (a.level is not None and a.level != sc.level):
             raise ConfigError(f"--scenario {a.scenario} --level {a.level}: the start student {cfg.start} trained on "
                               f"{sc.name} level {sc.level}; allowed: those (or leave them out)")
+        if a.refit is not None:
+            fitted = refit(cfg, a.refit, a.seed, a.out)
+            print(f"wrote {a.out}: {fitted['samples']} labelled rows, heading agreement {fitted['heading_agreement']:.3f}"
+                  f", departures {fitted['departures']:.3f} (learned {fitted.get('departures_learned') or 0:.3f})")
+            return 0
         executor = executors.make_executor(a.executor, a.workers, a.ray_address, processes=True)
         lines, best = expert_iteration(cfg, a.iterations, a.seed, a.out, executor, progress=not a.no_progress)
     except ConfigError as err:
