@@ -68,6 +68,14 @@ def test_every_shipped_model_has_a_card_whose_recipe_retrains_it(run):
         elif value is not None:
             assert got[key] == value, key
     assert f"]({run.name}/README.md)" in (ROOT / "models" / "README.md").read_text()  # listed
+    if "exit" in cfg:  # a student of expert iteration: the card's loop recipe is the one it was fitted with
+        import dataclasses
+
+        from uavsearch.experiments.expert_iteration import load_recipe
+
+        exit_recipe = re.search(r"expert_iteration --recipe (hparams/exit/[\w-]+\.yml)[\s\\]*--refit", card).group(1)
+        fitted = load_recipe(ROOT / exit_recipe)
+        assert dataclasses.asdict(fitted) == cfg["exit"]["fit"] and (ROOT / fitted.start) in MODELS
 
 
 def test_a_recipe_is_for_its_own_algorithm():
