@@ -72,8 +72,8 @@ class ExItConfig:
     departure_weight: float = field(default=1.0, metadata={"range": (1.0, None)})
     # continuous students, a row where the operator keeps student_k's order is fitted to: ``operator``, the order's
     # canonical action (cos, sin, +-0.5: as first built); ``own``, student_k's own mean action; ``own_headings``, its
-    # own mean's heading part and the canonical switches (measured on MAPPO from scratch, 1,000 tuning episodes:
-    # +0.0 / -2.5 / +4.7 points over student_k, docs/rollout.md)
+    # own mean's heading part and the canonical switches (MAPPO from scratch refitted to one loop's labels, 1,000
+    # tuning episodes: +0.0 / -2.5 / +4.7 points over student_k; the loop run with own_headings: -0.5; docs/rollout.md)
     kept_labels: Literal["operator", "own", "own_headings"] = "operator"
     fine_tune_timesteps: int = field(default=0, metadata={"range": (0, None)})  # PPO agent-steps after the fit
     keep: float = field(default=1.0, metadata={"range": (0.0, None), "open": (True, False)})  # the labels' weight
