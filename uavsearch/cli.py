@@ -400,9 +400,10 @@ def _play_and_write(args: argparse.Namespace, argv: list[str], sc, kinds: dict, 
     import uavsearch
     from uavsearch import evaluation
     from uavsearch.teams import make_team
+    from uavsearch.teams.rollout import plays_trained_actor
 
     # a trained model, or a team that plays one (a rollout on a learned base), runs torch on --threads
-    if args.runs or any(p.get("base") not in (None, "greedy", "sweep") for p in team_params.values()):
+    if args.runs or any(plays_trained_actor(p) for p in team_params.values()):
         import torch
 
         torch.set_num_threads(args.threads)

@@ -66,8 +66,9 @@ def play_block(row: Row, seed: int, start: int, count: int) -> list[Episode]:
             raise ConfigError(f"{row.run}: {err}") from None
     else:
         from uavsearch.teams import make_team
+        from uavsearch.teams.rollout import plays_trained_actor
 
-        if dict(row.params).get("base") not in (None, "greedy", "sweep"):  # a team that plays a trained actor
+        if plays_trained_actor(dict(row.params)):
             import torch
 
             torch.set_num_threads(row.threads)

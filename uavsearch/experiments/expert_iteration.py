@@ -238,6 +238,23 @@ def save_student(model, like: Path, dst: Path, exit_info: dict) -> Path:
     return dst
 
 
+def fit_round(model, frozen, got: dict, data: list, cfg: ExItConfig, seed: int, n_headings: int) -> dict:
+    """One DAgger round's step 2: ``got`` (a round's ``obs`` and ``labels``) marked where the operator departs from
+    student_k (``frozen``: its own weights, before any fit), its labels made as ``cfg.kept_labels`` says for a
+    continuous student, appended to ``data``; then ``model`` fitted to all of ``data`` (:func:`fit`'s dict)."""
+    from uavsearch import evaluation
+    from uavsearch.training.distill import _tensors
+
+    if evaluation.action_mode_of(frozen) == "discrete":
+        got["base_agrees"] = agrees(frozen.policy, *_tensors(frozen.policy, got["obs"], got["labels"]))
+    else:
+        got["labels"], got["base_agrees"] = own_where_kept(frozen.policy, got["obs"], got["labels"], n_headings,
+                                                           cfg.kept_labels)
+    data.append(got)
+    return fit(model, np.concatenate([d["obs"] for d in data]), np.concatenate([d["labels"] for d in data]), cfg,
+               seed, n_headings, np.concatenate([d["base_agrees"] for d in data]))
+
+
 def refit(cfg: ExItConfig, iteration: Path, seed: int, dst: Path) -> dict:
     """A student fitted again from ``cfg.start`` to the labels an iteration of a loop left in ``iteration``
     (``labels_<r>.npz`` of ``cfg.dagger_rounds`` rounds, the loop's step 2 round by round with ``cfg``'s fit and its
@@ -245,7 +262,6 @@ def refit(cfg: ExItConfig, iteration: Path, seed: int, dst: Path) -> dict:
     run folder; its config.yml's ``exit`` names the labels). Nothing is labelled or evaluated; ConfigError where a
     file is missing or ``dst`` holds a run."""
     from uavsearch import evaluation
-    from uavsearch.training.distill import _tensors
 
     paths = [iteration / f"labels_{r}.npz" for r in range(cfg.dagger_rounds)]
     missing = [str(p) for p in paths if not p.is_file()]
@@ -259,19 +275,11 @@ def refit(cfg: ExItConfig, iteration: Path, seed: int, dst: Path) -> dict:
     n_headings = evaluation.trained_scenario(base).n_headings
     _, _, model = evaluation.load_run(base)
     _, _, frozen = evaluation.load_run(base)
-    discrete = evaluation.action_mode_of(model) == "discrete"
     data, fitted = [], {}
     for r, path in enumerate(paths):
         with np.load(path) as f:
             got = {key: f[key] for key in f.files}
-        if discrete:
-            got["base_agrees"] = agrees(frozen.policy, *_tensors(frozen.policy, got["obs"], got["labels"]))
-        else:
-            got["labels"], got["base_agrees"] = own_where_kept(frozen.policy, got["obs"], got["labels"], n_headings,
-                                                               cfg.kept_labels)
-        data.append(got)
-        fitted = fit(model, np.concatenate([d["obs"] for d in data]), np.concatenate([d["labels"] for d in data]),
-                     cfg, seed * 1_000 + r, n_headings, np.concatenate([d["base_agrees"] for d in data]))
+        fitted = fit_round(model, frozen, got, data, cfg, seed * 1_000 + r, n_headings)
     save_student(model, base, dst, {"refit_of": str(iteration), "base": str(base), "kept_labels": cfg.kept_labels,
                                     "labels": int(sum(len(d["obs"]) for d in data)), "seed": seed,
                                     "fit": dataclasses.asdict(cfg)})
@@ -341,7 +349,6 @@ def run_iteration(k: int, base: Path, cfg: ExItConfig, seed: int, out: Path, exe
 
     from uavsearch import evaluation
     from uavsearch.training.checkpoints import atomic_write_files
-    from uavsearch.training.distill import _tensors
 
     it = out / f"iter_{k}"
     done = it / "iteration.json"
@@ -358,7 +365,6 @@ def run_iteration(k: int, base: Path, cfg: ExItConfig, seed: int, out: Path, exe
                 data.append({key: f[key] for key in f.files})
     else:
         _, _, model = evaluation.load_run(base)
-        discrete = evaluation.action_mode_of(model) == "discrete"
         learner = base
         for r in range(cfg.dagger_rounds):
             path = it / f"labels_{r}.npz"
@@ -375,19 +381,10 @@ def run_iteration(k: int, base: Path, cfg: ExItConfig, seed: int, out: Path, exe
                 np.savez_compressed(buf, **got)
                 atomic_write_files({path: buf.getvalue()})
                 times["label_s"] += time.monotonic() - start
-            # where the operator departs from student_k (before any fit: student_k's own weights)
-            if r == 0:
+            if r == 0:  # student_k's own weights, for where the operator departs from it
                 _, _, frozen = evaluation.load_run(base)
-            if discrete:
-                got["base_agrees"] = agrees(frozen.policy, *_tensors(frozen.policy, got["obs"], got["labels"]))
-            else:
-                got["labels"], got["base_agrees"] = own_where_kept(frozen.policy, got["obs"], got["labels"],
-                                                                   n_headings, cfg.kept_labels)
-            data.append(got)
             start = time.monotonic()
-            fitted = fit(model, np.concatenate([d["obs"] for d in data]), np.concatenate([d["labels"] for d in data]),
-                         cfg, seed * 1_000 + k * 10 + r, n_headings,
-                         np.concatenate([d["base_agrees"] for d in data]))
+            fitted = fit_round(model, frozen, got, data, cfg, seed * 1_000 + k * 10 + r, n_headings)
             times["fit_s"] += time.monotonic() - start
             if r + 1 < cfg.dagger_rounds:  # the next round's learner: the student being fitted
                 learner = save_student(model, base, it / f"dagger_{r + 1}", {"iteration": k, "dagger_round": r + 1})

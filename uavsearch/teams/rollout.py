@@ -70,6 +70,15 @@ from uavsearch.teams.learned import PolicyBase
 from uavsearch.teams.sweep import SweepTeam
 
 
+NON_LEARNED_BASES = ("greedy", "sweep")  # rollout bases that are teams; any other base is a trained actor's folder
+
+
+def plays_trained_actor(params: dict) -> bool:
+    """Whether a team built with ``params`` (``--team-set``'s) plays a trained actor: a rollout on a learned base
+    (torch's threads then matter)."""
+    return params.get("base") not in (None, *NON_LEARNED_BASES)
+
+
 class _NoReports:
     """A generator for ``world.advance`` on which every look misses: its uniforms are all 1.0, above every pd and
     pfa (a look reports when a uniform falls below one of them), and no weapon kills."""
@@ -213,7 +222,7 @@ class RolloutTeam(Team):
         self.base = SweepTeam(env, **greedy_kw) if base == "sweep" else GreedyTeam(
             env, **greedy_kw, helicopter_waits=helicopter_waits, buoy_drop=buoy_drop, late_buoys=late_buoys)
         # a trained actor plays the later steps
-        self.policy = None if base in ("greedy", "sweep") else PolicyBase(base, env)
+        self.policy = None if base in NON_LEARNED_BASES else PolicyBase(base, env)
         super().__init__(env, seed)
 
     def reset(self) -> None:
@@ -223,6 +232,22 @@ class RolloutTeam(Team):
         self.reported = False  # the team has had its first report (after_report, until_report)
 
     # -- scoring -------------------------------------------------------------------------------------------------
+    def _fly_commits(self, g: world.Game, orders: list, commit: dict, k: int) -> None:
+        """Step ``k`` of a simulation: each unit in ``commit`` flies towards its point (``orders`` changed), or leaves
+        ``commit`` once it has arrived or flown the macro-action's steps (the base's order from here)."""
+        for u, ((tx, ty), n) in list(commit.items()):
+            x, y = g.red_xy[u]
+            if k >= n or math.hypot(tx - x, ty - y) <= self._step_km[u]:
+                del commit[u]
+            else:
+                orders[u] = (heading_towards(tx - x, ty - y, self.env.model.sc.n_headings), orders[u][1])
+
+    def _scores(self, g: world.Game) -> bool:
+        """Whether a sampled simulation's game ``g`` has reached what the score counts (``score``)."""
+        if self.score_success:
+            return g.neutralized if self.env.model.is_countermeasures else g.localized
+        return g.detected
+
     def _simulate(self, g: world.Game, first: list, rng, commit: dict | None = None, buoys: dict | None = None) -> float:
         """The score of playing ``first`` (per-unit orders) now and greedy after, from ``g`` (changed); units in
         ``commit`` (unit -> (x, y) km, steps) fly towards their point for that many steps (math.inf: until they
@@ -241,18 +266,13 @@ class RolloutTeam(Team):
             if k:
                 orders = (self.policy.orders(g, self.policy.advice(advisor, g)) if self.policy is not None
                           else base.plan(team_picture(m, g)))
-            for u, ((tx, ty), n) in list(commit.items()):
-                x, y = g.red_xy[u]
-                if k >= n or math.hypot(tx - x, ty - y) <= self._step_km[u]:
-                    del commit[u]  # arrived, or the macro-action's steps are flown: greedy from here
-                else:
-                    orders[u] = (heading_towards(tx - x, ty - y, m.sc.n_headings), orders[u][1])
+            self._fly_commits(g, orders, commit, k)
             res = world.advance(m, g, world.order_array(orders), rng)
             if rng is _NO_REPORTS:
                 p = min(1.0, sum(g.work_cover))  # P(some look detects | none before), under the belief
                 score += w * undetected * p
                 undetected *= 1.0 - p
-            elif (g.neutralized if m.is_countermeasures else g.localized) if self.score_success else g.detected:
+            elif self._scores(g):
                 return w
             w *= self.discount
             if res.terminated or res.truncated:
@@ -276,20 +296,13 @@ class RolloutTeam(Team):
         for k in range(steps):
             if k:
                 rows = [pol.rows(g, pol.advice(adv, g)) for _, g, _, _, _, adv in live]
-                acts = pol.actions(np.concatenate(rows))
-                n = m.n_units
-                live = [(i, g, pol.decode(acts[j * n:(j + 1) * n]), rng, commit, adv)
-                        for j, (i, g, _, rng, commit, adv) in enumerate(live)]
+                acts = pol.actions(np.concatenate(rows)).reshape(len(live), m.n_units, -1)
+                live = [(i, g, pol.decode(a), rng, commit, adv) for a, (i, g, _, rng, commit, adv) in zip(acts, live)]
             still = []
             for i, g, orders, rng, commit, adv in live:
-                for u, ((tx, ty), n_left) in list(commit.items()):
-                    x, y = g.red_xy[u]
-                    if k >= n_left or math.hypot(tx - x, ty - y) <= self._step_km[u]:
-                        del commit[u]
-                    else:
-                        orders[u] = (heading_towards(tx - x, ty - y, m.sc.n_headings), orders[u][1])
+                self._fly_commits(g, orders, commit, k)
                 res = world.advance(m, g, world.order_array(orders), rng)
-                if (g.neutralized if m.is_countermeasures else g.localized) if self.score_success else g.detected:
+                if self._scores(g):
                     out[i] = w
                 elif not (res.terminated or res.truncated):
                     still.append((i, g, orders, rng, commit, adv))
