@@ -19,8 +19,8 @@ from uavsearch.config import ConfigError, parse_assignments
 from uavsearch.training.hparams import CONFIGS, load_hparams
 from uavsearch.scenario import RewardSpec, load_scenario
 from uavsearch.training.tune.space import SEARCH_DIR, check_values, load_space, parse_space, set_items
-from uavsearch.training.tune.study import (PRUNERS, SAMPLERS, StudySpec, check_spec, format_trial, make_pruner,
-                                          make_sampler)
+from uavsearch.training.tune.study import (MAX_RETRY, PRUNERS, SAMPLERS, StudySpec, check_spec, format_trial,
+                                          make_pruner, make_sampler, recover_trials, stalled_tries)
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
@@ -622,3 +622,36 @@ def test_a_retried_trial_trains_only_the_seeds_that_had_not_finished(tmp_path):
     assert not yaml.safe_load((fresh / "config.yml").read_text())["resumes"]
     assert again.user_attrs["seed_evaluations"][0] == json.loads((seed0 / EVALUATIONS_FILE).read_text())
     assert sorted(again.intermediate_values) == [1]
+
+
+def _killed_tries(rounds_per_try: list[int]) -> list:
+    """A study's tries of one trial, each killed (its worker gone) after reporting evaluation rounds 1..n (n from
+    ``rounds_per_try``), each failed and queued again by :func:`recover_trials`; returns the trials."""
+    study = optuna.create_study(direction="maximize")
+    for n in rounds_per_try:
+        trial = study.ask()  # the queued retry first, as a worker takes it
+        trial.suggest_float("learning_rate", 1e-4, 1e-2, log=True)
+        trial.set_user_attr("worker", "gone:1")
+        for step in range(1, n + 1):
+            trial.report(0.1 * step, step)
+        assert recover_trials(study, lambda worker: worker == "gone:1", "killed") == [trial.number]
+        if study.trials[-1].state != TrialState.WAITING:
+            break
+    return study.trials
+
+
+def test_a_killed_trial_is_retried_while_each_try_gets_further():
+    """Killed at every session's end, each try resuming one evaluation round further: retried past MAX_RETRY
+    tries, the same parameters each time and the retry history kept; one that stops getting further is retried
+    MAX_RETRY times more, then left failed; one that never reports is retried as Optuna's own callback would."""
+    trials = _killed_tries([1, 2, 3, 4, 5, 6])
+    assert len(trials) == 7 and trials[-1].state == TrialState.WAITING  # six kills, the seventh try queued
+    assert {t.params == trials[0].params for t in trials} == {True}
+    assert trials[-1].system_attrs["retry_history"] == [0, 1, 2, 3, 4, 5]
+    stuck = _killed_tries([1, 2, 2, 2, 2])  # round 2 reached, then MAX_RETRY tries that got no further
+    assert [t.state for t in stuck] == [TrialState.FAIL] * 5 + [TrialState.WAITING]
+    stuck = _killed_tries([1, 2, 2, 2, 2, 2, 2])
+    assert len(stuck) == 6 and {t.state for t in stuck} == {TrialState.FAIL}
+    never = _killed_tries([0] * 8)
+    assert len(never) == 1 + MAX_RETRY and {t.state for t in never} == {TrialState.FAIL}
+    assert stalled_tries(never[-1], never[:-1]) == 1 + MAX_RETRY

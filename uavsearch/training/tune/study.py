@@ -8,7 +8,7 @@ Storage:
 - ``--storage postgresql+psycopg2://...`` (or ``mysql...``): Optuna's RDB storage for workers on many machines, each
   running the same command. A running trial beats a heartbeat every ``--heartbeat-interval`` s; one silent for twice
   that (a worker killed, a machine lost) is failed by the next worker to start a trial and retried
-  (``RetryHeartbeatStaleTrialCallback``, at most ``MAX_RETRY`` times);
+  (``RetryHeartbeatStaleTrialCallback``, while each try gets further than the last: :func:`retry_callback`);
 - ``--storage sqlite:///...``: one worker only (SQLite's locking is not safe for parallel writers, Optuna's FAQ says).
 
 Workers (``--n-jobs``) are processes, each running its own ``optimize`` loop against the storage; the parent draws
@@ -16,7 +16,7 @@ the progress bar and prints one line per finished trial, from the storage (so tr
 
 Faults, on a storage without heartbeats (the journal file, SQLite): every trial records its worker
 (``host:pid``). When a worker process dies (``kill -9``, out of memory), the parent fails its RUNNING trials, queues
-each again with the same parameters (the heartbeat's retry callback, at most ``MAX_RETRY`` times) and starts
+each again with the same parameters (the heartbeat's retry callback, :func:`retry_callback`) and starts
 a worker in its place; a study opened again fails and queues the RUNNING trials of this machine whose worker is gone
 (its parent was killed too). Ctrl-C, or SIGTERM, stops the workers with their trials failed, not left RUNNING; a
 worker whose parent dies stops itself. Whatever ends the run, the parent writes ``trials.csv``, ``best.yml`` and
@@ -53,7 +53,7 @@ if typing.TYPE_CHECKING:
 
 SAMPLERS = ("tpe", "random", "nsgaii", "grid")
 PRUNERS = ("median", "halving", "hyperband", "none")
-MAX_RETRY = 3  # a trial that keeps killing its worker (out of memory, say) is not retried forever
+MAX_RETRY = 3  # retries in a row that got no further: a trial that keeps killing its worker (out of memory, say)
 CSV_ATTRS = ("best_success", "best_evaluation", "last_success", "success_ci95", "seed_success", "seed_sd",
              "last_completion_min", "train_seeds", "tune_seeds", "run_dir", "worker", "pruned_reason", "fail_reason")
 
@@ -143,6 +143,46 @@ def check_spec(spec: StudySpec) -> None:
                           "<log-dir>/optuna/<study>/trials/)")
 
 
+def furthest_evaluation(trial) -> int:
+    """The last evaluation round a trial reported (0: none)."""
+    return max(trial.intermediate_values, default=0)
+
+
+def stalled_tries(trial, earlier: list) -> int:
+    """How many tries of a retried trial in a row, ending with ``trial`` (``earlier``: the tries before it, the
+    first one first), reported no evaluation round past every try before them."""
+    stalled, furthest = 0, 0
+    for t in [*earlier, trial]:
+        reach = furthest_evaluation(t)
+        stalled = 0 if reach > furthest else stalled + 1
+        furthest = max(furthest, reach)
+    return stalled
+
+
+def retry_callback():
+    """Optuna's retry of a dead worker's trial (``RetryHeartbeatStaleTrialCallback``: WAITING again, the same
+    parameters, its ``retry_history``), with ``MAX_RETRY`` counting only the tries in a row that got no further
+    (:func:`stalled_tries`): a trial killed at every session's end while each try trains on from its seeds'
+    checkpoints (a study resumed in pieces) is retried until it finishes; one that keeps dying where it stands
+    (out of memory, say) stops as Optuna's would after ``MAX_RETRY`` retries."""
+    import optuna
+
+    base = getattr(optuna.storages, "RetryHeartbeatStaleTrialCallback", None)  # optuna >= 4.9
+    base = base or optuna.storages.RetryFailedTrialCallback
+
+    class RetryWhileProgressing(base):
+        def __call__(self, study, trial) -> None:
+            by_number = {t.number: t for t in study.get_trials(deepcopy=False)}
+            earlier = [by_number[n] for n in trial.system_attrs.get("retry_history", []) if n in by_number]
+            if stalled_tries(trial, earlier) > MAX_RETRY:
+                return
+            super().__call__(study, trial)
+
+    with warnings.catch_warnings():  # experimental since Optuna 2.8, and the study's own retry all along
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        return RetryWhileProgressing(max_retry=None)  # the count is the class's own
+
+
 def make_storage(spec: StudySpec):
     import optuna
     from optuna.storages import RDBStorage
@@ -158,9 +198,9 @@ def make_storage(spec: StudySpec):
     if not url.startswith(("postgresql", "mysql", "sqlite")):
         raise ConfigError(f"--storage {url!r}; allowed: a journal file path, postgresql+psycopg2://..., "
                           "mysql+pymysql://... or sqlite:///... (one worker)")
-    retry = getattr(optuna.storages, "RetryHeartbeatStaleTrialCallback", None)
-    kwargs = ({"heartbeat_stale_trial_callback": retry(max_retry=MAX_RETRY)} if retry is not None  # optuna >= 4.9
-              else {"failed_trial_callback": optuna.storages.RetryFailedTrialCallback(max_retry=MAX_RETRY)})
+    kwargs = ({"heartbeat_stale_trial_callback": retry_callback()}  # optuna >= 4.9
+              if hasattr(optuna.storages, "RetryHeartbeatStaleTrialCallback")
+              else {"failed_trial_callback": retry_callback()})
     try:
         if url.startswith("sqlite"):
             return RDBStorage(url)
@@ -288,14 +328,13 @@ def _gone(worker: str) -> bool:
 
 def recover_trials(study, dead, reason: str, retry: bool = True) -> list[int]:
     """Fail the RUNNING trials whose worker ``dead(worker)`` says is gone, their ``fail_reason`` ``reason``, and
-    (``retry``) queue each again with its parameters (``RetryFailedTrialCallback``, the heartbeat's retry on the
+    (``retry``) queue each again with its parameters (:func:`retry_callback`, the heartbeat's retry on the
     RDB storage); returns their numbers. What a heartbeat does where the storage has none."""
     import optuna
     from optuna.trial import TrialState
 
     storage, out = study._storage, []  # Optuna's public API cannot fail another process's trial
-    retry_class = getattr(optuna.storages, "RetryHeartbeatStaleTrialCallback", None)  # optuna >= 4.9
-    again = (retry_class or optuna.storages.RetryFailedTrialCallback)(max_retry=MAX_RETRY)
+    again = retry_callback()
     for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
         if not dead(t.user_attrs.get("worker", "")):
             continue
