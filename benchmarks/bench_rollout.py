@@ -23,6 +23,18 @@ from pathlib import Path
 import numpy as np
 
 
+def base_env(base: str, threads: int):
+    """(the run's folder, surveillance level 1's env as the trained base's model sees it), torch on ``threads``."""
+    import torch
+
+    torch.set_num_threads(threads)
+    from uavsearch import evaluation
+
+    run = Path(base)
+    _, _, model = evaluation.load_run(run)
+    return run, evaluation.model_env(model, evaluation.scenario_for_run(run, "surveillance", 1), 1)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--base", default="models/mappo-surveillance-1")
@@ -32,16 +44,10 @@ def main(argv=None) -> int:
     p.add_argument("--threads", type=int, default=1, help="torch CPU threads (evaluate.py's --threads)")
     args = p.parse_args(argv)
 
-    import torch
-
-    torch.set_num_threads(args.threads)
-    from uavsearch import evaluation
+    run, env = base_env(args.base, args.threads)
     from uavsearch.game.determinize import determinize
     from uavsearch.teams.rollout import RolloutTeam
 
-    run = Path(args.base)
-    _, _, model = evaluation.load_run(run)
-    env = evaluation.model_env(model, evaluation.scenario_for_run(run, "surveillance", 1), 1)
     print("| worlds | decisions | simulations | one at a time (s) | lockstep (s) | ratio |")
     print("|---|---|---|---|---|---|")
     for n in [int(s) for s in args.samples.split(",")]:

@@ -116,6 +116,9 @@ def test_rollout_departs_from_greedy_where_its_simulation_says_so():
                                        ({"macro_steps": -1, "candidates": "targets"}, "macro_steps must be"),
                                        ({"macro_steps": 3}, "needs candidates targets"),
                                        ({"after_report": "yes"}, "after_report must be true or false"),
+                                       ({"screen": 2, "samples": 2}, "screen must be 0"),
+                                       ({"screen": 1, "samples": 0}, "screen must be 0"),
+                                       ({"screen": 1.5, "samples": 4}, "screen must be an integer"),
                                        ({"depth": 3}, "allowed: horizon, samples")])
 def test_bad_parameters_name_the_field(kw, match):
     env = uavsearch.parallel_env("surveillance", 1)
@@ -405,3 +408,40 @@ def test_lockstep_simulations_score_as_one_at_a_time(run, score):
                       for o, c in trials])
     assert together.shape == (len(trials), 6) and np.array_equal(together, alone)
     assert 0 < alone.sum() < alone.size  # some worlds score and some do not: the comparison can fail
+
+
+
+def test_a_screened_candidate_is_scored_on_the_screen_worlds_and_the_pick_on_all():
+    """``screen`` S of ``samples`` N: every candidate on the first S worlds, then the base's order and the
+    screen's best on the other N - S, the pick (and its departure test) on all N: a candidate best on the screen
+    but no better than the base's on all N worlds is not played; with none better on the screen nothing more is
+    simulated. The simulations are a table here (row 0 the base's orders, then the targets; a column a world)."""
+    env = uavsearch.parallel_env("surveillance", 1)
+    team = RolloutTeam(env, seed=3, horizon=4, samples=6, candidates="targets", n_targets=3, macro_steps=2, screen=2)
+    env.reset(seed=10001)
+    calls = []
+
+    def decide(table):
+        """UAV 0's decision at the first step (True: it leaves the base's order) and the calls made for it."""
+        table = np.asarray(table, dtype=float)
+        screened_best = int(np.argmax(table[:, :2].mean(axis=1)))
+
+        def values_many(trials, worlds, buoys=None):
+            calls.append((len(trials), len(worlds)))
+            if len(trials) > 2:  # every run on the screen's worlds
+                assert len(worlds) == 2
+                return table[:len(trials), :2]
+            assert len(worlds) == 4  # the base's order and the screen's best on the others
+            return table[[0, screened_best], 2:]
+
+        team.reset()
+        calls.clear()
+        team._values_many = values_many
+        team.plan(env.picture())
+        return 0 in team.hold, calls[:2] if len(calls) > 1 and calls[1] == (2, 4) else calls[:1]
+
+    base, best, other = [0, 0, 0, 0, 0, 0], [1, 1, 1, 1, 1, 1], [0, 1, 0, 0, 0, 0]
+    assert decide([base, other, best, other]) == (True, [(4, 2), (2, 4)])  # best on the screen and on all six
+    # best on the screen (worlds 0-1), worse than the base's on all six: the base's order stays
+    assert decide([base, [1, 1, -1, -1, -1, -1], other, other]) == (False, [(4, 2), (2, 4)])
+    assert decide([best, other, other, other]) == (False, [(4, 2)])  # none above the base's on the screen

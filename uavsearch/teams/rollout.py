@@ -139,6 +139,10 @@ class RolloutTeam(Team):
     :param until_report: play the base alone from the team's first report on (a macro-action under way ends there)
     :param score: what a sampled simulation counts: ``detection`` (a true detection within the horizon) or
         ``success`` (the mission's success within it); ``success`` needs ``samples`` >= 1
+    :param screen: 0: every UAV candidate is scored on all ``samples`` worlds; S in 1..samples-1: every candidate
+        on the first S worlds only, then the base's order and the candidate best on those (if it beats the base's
+        there) on the other ``samples`` - S too, and the pick and its departure test are made on all ``samples``
+        (a screened-out candidate costs S simulations instead of ``samples``; ``last_scores`` are the S worlds')
 
     After each :meth:`plan`, ``last_scores[k]`` holds UAV ``k``'s score of each heading (an array of N_h, NaN for a
     heading not tried; None for a unit not planned: the helicopter, an empty tank), the earlier UAVs' choices fixed:
@@ -154,7 +158,7 @@ class RolloutTeam(Team):
                  buoy_candidates: int = 4, passes: int = 1, base: str = "greedy", helicopter_waits: str = "centre",
                  buoy_drop: str = "peak", late_buoys: tuple[float, ...] = (), departure: str = "always",
                  margin: float = 0.0, confidence: float = 0.95, macro_steps: int = 0, after_report: bool = False,
-                 until_report: bool = False, score: str = "detection"):
+                 until_report: bool = False, score: str = "detection", screen: int = 0):
         if int(horizon) != horizon or horizon < 1:
             raise ValueError(f"rollout horizon must be a whole number of steps >= 1, got {horizon!r}")
         if int(samples) != samples or samples < 0:
@@ -202,11 +206,14 @@ class RolloutTeam(Team):
         if score == "success" and not samples:
             raise ValueError("rollout score success is counted on sampled worlds: it needs samples >= 1, got 0 (the "
                              "expected score sees no report)")
+        if int(screen) != screen or not (screen == 0 or 1 <= screen < samples):
+            raise ValueError(f"rollout screen must be 0 (every candidate on all samples) or a whole number in "
+                             f"1..samples-1 = 1..{samples - 1}, got {screen!r}")
         if after_report and until_report:
             raise ValueError("rollout after_report and until_report: at most one of them can be true (both: the "
                              "operator never plays)")
         self.departure, self.margin, self.confidence = departure, float(margin), float(confidence)
-        self.macro_steps = int(macro_steps)
+        self.macro_steps, self.screen = int(macro_steps), int(screen)
         self.after_report, self.until_report = bool(after_report), bool(until_report)
         self.score_success = score == "success"
         self.plan_helicopter, self.buoy_candidates, self.passes = bool(plan_helicopter), int(buoy_candidates), int(passes)
@@ -437,17 +444,23 @@ class RolloutTeam(Team):
                 trials = [((heading_towards(tx - x, ty - y, m.sc.n_headings), orders[k][1]), (tx, ty))
                           for tx, ty in self._targets(pic, k)]
             # the base's own orders first, then each candidate's: one batch of simulations
-            every = self._values_many([(orders, commit)] + [
+            runs = [(orders, commit)] + [
                 ([*orders[:k], order, *orders[k + 1:]], commit if target is None else {**commit, k: (target, steps)})
-                for order, target in trials], worlds)
+                for order, target in trials]
+            every = self._values_many(runs, worlds[:self.screen] if self.screen else worlds)
             own = every[0]
             best, best_score, best_target, best_values = orders[k], float(own.mean()), None, own  # greedy's own
-            scores = {orders[k][0]: best_score}
-            for (order, target), values in zip(trials, every[1:]):
+            scores, picked = {orders[k][0]: best_score}, 0
+            for i, ((order, target), values) in enumerate(zip(trials, every[1:]), 1):
                 s = float(values.mean())
                 scores[order[0]] = max(s, scores.get(order[0], -math.inf))
                 if s > best_score + 1e-12:  # greedy's own order wins ties
-                    best, best_score, best_target, best_values = order, s, target, values
+                    best, best_score, best_target, best_values, picked = order, s, target, values, i
+            if self.screen and picked:  # the base's order and the screen's pick on the other worlds too
+                more = self._values_many([runs[0], runs[picked]], worlds[self.screen:])
+                own, best_values = np.concatenate([own, more[0]]), np.concatenate([best_values, more[1]])
+                if not best_values.mean() > own.mean() + 1e-12:
+                    best, best_target = orders[k], None  # no better on all the worlds: the base's order stays
             if best is not orders[k] and not self.departs(best_values, own, len(trials)):
                 best, best_target = orders[k], None  # not clearly better: the base's order stays
             orders[k] = best
