@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -117,6 +118,9 @@ def test_rollout_departs_from_greedy_where_its_simulation_says_so():
                                        ({"macro_steps": 3}, "needs candidates targets"),
                                        ({"after_report": "yes"}, "after_report must be true or false"),
                                        ({"screen": 2, "samples": 2}, "screen must be 0"),
+                                       ({"buoy_reserve": -1}, "buoy_reserve must be"),
+                                       ({"buoy_reserve": 2, "samples": 4}, "needs samples >= 1 and base"),
+                                       ({"candidates": "all"}, "headings, targets, none"),
                                        ({"screen": 1, "samples": 0}, "screen must be 0"),
                                        ({"screen": 1.5, "samples": 4}, "screen must be an integer"),
                                        ({"depth": 3}, "allowed: horizon, samples")])
@@ -445,3 +449,58 @@ def test_a_screened_candidate_is_scored_on_the_screen_worlds_and_the_pick_on_all
     # best on the screen (worlds 0-1), worse than the base's on all six: the base's order stays
     assert decide([base, [1, 1, -1, -1, -1, -1], other, other]) == (False, [(4, 2), (2, 4)])
     assert decide([best, other, other, other]) == (False, [(4, 2)])  # none above the base's on the screen
+
+
+def _learned_env():
+    from uavsearch import evaluation
+
+    _, _, model = evaluation.load_run(LEARNED)
+    return evaluation.model_env(model, evaluation.scenario_for_run(LEARNED, "surveillance", 1), 1)
+
+
+LEARNED = Path(__file__).resolve().parents[1] / "models" / "mappo-surveillance-1"
+
+
+def test_a_buoy_reserve_in_a_simulation_keeps_the_last_buoys_until_a_uav_reports():
+    """The reserve's entry in a simulation's commitments: the helicopter's deploy switch is held off while it has at
+    most K buoys and no UAV has reported (its other orders the base's), and the entry ends at the first UAV report."""
+    env = _learned_env()
+    team = RolloutTeam(env, seed=3, samples=2, base=str(LEARNED), candidates="none", buoy_reserve=2)
+    env.reset(seed=10001)
+    g, h = env.game.copy(), env.model.n_uavs
+    deploy = [(0, [False, False])] * h + [(3, [False, True])]
+    for left, held in [(3, False), (2, True), (1, True)]:
+        g.buoys_count[0], orders, commit = left, list(deploy), {h: (None, 2)}
+        team._fly_commits(g, orders, commit, 0)
+        assert orders[h] == ((3, [False, False]) if held else deploy[h]) and h in commit
+    g.first_uav_report_t, orders, commit = 4, list(deploy), {h: (None, 2)}
+    team._fly_commits(g, orders, commit, 0)
+    assert orders[h] == deploy[h] and commit == {}
+
+
+def test_the_reserve_is_kept_where_its_simulations_are_better():
+    """``buoy_reserve`` on a trained base (the UAVs on the base's orders, ``candidates: none``): at a step where the
+    base's helicopter deploys one of its last K buoys before any UAV report, the order that keeps it replaces the
+    base's where the reserve's simulations score higher (a table here), and not where they score lower; nothing is
+    simulated at a step where the base keeps its buoys."""
+    env = _learned_env()
+    team = RolloutTeam(env, seed=3, samples=4, base=str(LEARNED), candidates="none", buoy_reserve=6)
+    env.reset(seed=10001)
+    h = env.model.n_uavs
+    base = team.policy.orders(env.game, env.advice)
+    calls = []
+
+    def plan(deploy_values, keep_values, deploys=True):
+        def values_many(trials, worlds, buoys=None):
+            calls.append([commit.get(h) for _, commit in trials])
+            return np.array([deploy_values, keep_values], dtype=float)
+        team.reset()
+        calls.clear()
+        team._values_many = values_many
+        team.policy.orders = lambda game, advice: [*base[:h], (base[h][0], [False, deploys])]
+        return team.plan(env.picture())[h]
+
+    assert plan([0, 1, 0, 1], [1, 1, 1, 1]) == (base[h][0], [False, False])
+    assert calls == [[None, (None, 6)]]
+    assert plan([1, 1, 1, 1], [0, 1, 0, 1]) == (base[h][0], [False, True])
+    assert plan([0, 0, 0, 0], [1, 1, 1, 1], deploys=False) == (base[h][0], [False, False]) and calls == []

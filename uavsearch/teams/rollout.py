@@ -89,6 +89,7 @@ class _NoReports:
 
 _NO_REPORTS = _NoReports()
 DEPARTURES = ("always", "margin", "paired")
+CANDIDATES = ("headings", "targets", "none")
 
 
 def known_copy(m: world.Model, g: world.Game) -> world.Game:
@@ -110,7 +111,8 @@ class RolloutTeam(Team):
     :param claim_radius_km, mad_mass, search_buoys: the base greedy team's (see :class:`GreedyTeam`); by default
         its helicopter lays 2 search buoys (measured: 78.0% against greedy's 68.5% on surveillance level 1)
     :param candidates: ``headings``: each UAV's N_h headings for one step; ``targets``: each UAV flies to one of the
-        ``n_targets`` cells of highest greedy rate (spread a camera footprint apart) before greedy takes over
+        ``n_targets`` cells of highest greedy rate (spread a camera footprint apart) before greedy takes over;
+        ``none``: the UAVs play the base's orders (only the helicopter's ``buoy_reserve`` is planned)
     :param seed: seeds the determinizations (``samples`` > 0)
     :param plan_helicopter: plan where the helicopter lays its next search buoy (see the module's docstring); needs
         ``search_buoys`` > 0
@@ -143,6 +145,12 @@ class RolloutTeam(Team):
         on the first S worlds only, then the base's order and the candidate best on those (if it beats the base's
         there) on the other ``samples`` - S too, and the pick and its departure test are made on all ``samples``
         (a screened-out candidate costs S simulations instead of ``samples``; ``last_scores`` are the S worlds')
+    :param buoy_reserve: 0: the helicopter plays the base's orders (a trained base); K >= 1: where the trained base's
+        helicopter deploys a buoy before the team's first UAV report with at most K left, the operator scores that
+        order against keeping the buoys until the report (the reserve: in the simulation its deploy switch is held
+        off while it has at most K buoys and no UAV has reported, the base's orders otherwise) on the sampled worlds,
+        and keeps them where ``departure`` says the reserve is better (decided again at every such step). Planned
+        before the UAVs, whose simulations then play the reserve too. Needs ``samples`` >= 1 and a trained base
 
     After each :meth:`plan`, ``last_scores[k]`` holds UAV ``k``'s score of each heading (an array of N_h, NaN for a
     heading not tried; None for a unit not planned: the helicopter, an empty tank), the earlier UAVs' choices fixed:
@@ -158,15 +166,15 @@ class RolloutTeam(Team):
                  buoy_candidates: int = 4, passes: int = 1, base: str = "greedy", helicopter_waits: str = "centre",
                  buoy_drop: str = "peak", late_buoys: tuple[float, ...] = (), departure: str = "always",
                  margin: float = 0.0, confidence: float = 0.95, macro_steps: int = 0, after_report: bool = False,
-                 until_report: bool = False, score: str = "detection", screen: int = 0):
+                 until_report: bool = False, score: str = "detection", screen: int = 0, buoy_reserve: int = 0):
         if int(horizon) != horizon or horizon < 1:
             raise ValueError(f"rollout horizon must be a whole number of steps >= 1, got {horizon!r}")
         if int(samples) != samples or samples < 0:
             raise ValueError(f"rollout samples must be a whole number >= 0 (0: expected outcome), got {samples!r}")
         if not 0.0 < discount <= 1.0:
             raise ValueError(f"rollout discount must lie in (0, 1], got {discount!r}")
-        if candidates not in ("headings", "targets"):
-            raise ValueError(f"rollout candidates must be one of: headings, targets; got {candidates!r}")
+        if candidates not in CANDIDATES:
+            raise ValueError(f"rollout candidates must be one of: {', '.join(CANDIDATES)}; got {candidates!r}")
         if int(n_targets) != n_targets or n_targets < 1:
             raise ValueError(f"rollout n_targets must be a whole number >= 1, got {n_targets!r}")
         if int(passes) != passes or passes < 1:
@@ -209,11 +217,17 @@ class RolloutTeam(Team):
         if int(screen) != screen or not (screen == 0 or 1 <= screen < samples):
             raise ValueError(f"rollout screen must be 0 (every candidate on all samples) or a whole number in "
                              f"1..samples-1 = 1..{samples - 1}, got {screen!r}")
+        if int(buoy_reserve) != buoy_reserve or buoy_reserve < 0:
+            raise ValueError(f"rollout buoy_reserve must be a whole number >= 0 (0: none), got {buoy_reserve!r}")
+        if buoy_reserve and (not samples or base in NON_LEARNED_BASES):
+            raise ValueError(f"rollout buoy_reserve plans a trained base's helicopter on sampled worlds: it needs "
+                             f"samples >= 1 and base the folder of a trained model, got samples {samples!r} and base "
+                             f"{base!r} (greedy keeps buoys by search_buoys)")
         if after_report and until_report:
             raise ValueError("rollout after_report and until_report: at most one of them can be true (both: the "
                              "operator never plays)")
         self.departure, self.margin, self.confidence = departure, float(margin), float(confidence)
-        self.macro_steps, self.screen = int(macro_steps), int(screen)
+        self.macro_steps, self.screen, self.buoy_reserve = int(macro_steps), int(screen), int(buoy_reserve)
         self.after_report, self.until_report = bool(after_report), bool(until_report)
         self.score_success = score == "success"
         self.plan_helicopter, self.buoy_candidates, self.passes = bool(plan_helicopter), int(buoy_candidates), int(passes)
@@ -241,8 +255,16 @@ class RolloutTeam(Team):
     # -- scoring -------------------------------------------------------------------------------------------------
     def _fly_commits(self, g: world.Game, orders: list, commit: dict, k: int) -> None:
         """Step ``k`` of a simulation: each unit in ``commit`` flies towards its point (``orders`` changed), or leaves
-        ``commit`` once it has arrived or flown the macro-action's steps (the base's order from here)."""
-        for u, ((tx, ty), n) in list(commit.items()):
+        ``commit`` once it has arrived or flown the macro-action's steps (the base's order from here); a helicopter
+        whose point is None keeps its buoys while it has at most n and no UAV has reported (``buoy_reserve``)."""
+        for u, (point, n) in list(commit.items()):
+            if point is None:
+                if g.first_uav_report_t >= 0:
+                    del commit[u]
+                elif g.buoys_count[u - self.env.model.n_uavs] <= n and orders[u][1][1]:
+                    orders[u] = (orders[u][0], [orders[u][1][0], False, *orders[u][1][2:]])
+                continue
+            tx, ty = point
             x, y = g.red_xy[u]
             if k >= n or math.hypot(tx - x, ty - y) <= self._step_km[u]:
                 del commit[u]
@@ -384,6 +406,24 @@ class RolloutTeam(Team):
             if best is not None:
                 b.next_buoy[k] = best
 
+    def _plan_reserve(self, orders: list, commit: dict, worlds: list) -> None:
+        """``buoy_reserve``: each helicopter whose base order deploys one of its last ``buoy_reserve`` buoys before
+        the team's first UAV report: that order against the reserve on ``worlds``; the reserve's order (and its
+        entry in ``commit``, for the UAVs' simulations) where ``departs`` says so."""
+        g, nu = self.env.game, self.env.model.n_uavs
+        if g.first_uav_report_t >= 0:
+            return
+        for k in range(nu, len(orders)):
+            heading, switches = orders[k]
+            if not switches[1] or not 0 < g.buoys_count[k - nu] <= self.buoy_reserve or g.fuel[k] <= 0.0:
+                continue
+            held = [*orders[:k], (heading, [switches[0], False, *switches[2:]]), *orders[k + 1:]]
+            reserve = {**commit, k: (None, self.buoy_reserve)}
+            deploy, keep = self._values_many([(orders, commit), (held, reserve)], worlds)
+            if keep.mean() > deploy.mean() + 1e-12 and self.departs(keep, deploy, 1):
+                orders[k] = held[k]
+                commit[k] = reserve[k]
+
     def _targets(self, pic: TeamPicture, unit: int) -> list:
         """Up to ``n_targets`` points for UAV ``unit`` to fly to: the cells of highest expected detection per minute
         of flight (greedy's rate), each at least a footprint's width from those before."""
@@ -433,9 +473,11 @@ class RolloutTeam(Team):
             worlds = [(determinize(m, env.game, self.rng), int(self.rng.integers(2**63))) for _ in range(self.samples)]
         if self.plan_helicopter:
             self._plan_buoys(pic, orders, worlds)
+        if self.buoy_reserve:
+            self._plan_reserve(orders, commit, worlds)
         steps = self.macro_steps or math.inf
         for k in [u for _ in range(self.passes) for u in range(m.n_uavs)]:
-            if env.game.fuel[k] <= 0.0 or k in self.hold:
+            if env.game.fuel[k] <= 0.0 or k in self.hold or self.candidates == "none":
                 continue
             if self.candidates == "headings":
                 trials = [((h, orders[k][1]), None) for h in range(m.sc.n_headings) if h != orders[k][0]]
