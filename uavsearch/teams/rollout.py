@@ -92,6 +92,12 @@ DEPARTURES = ("always", "margin", "paired")
 CANDIDATES = ("headings", "targets", "none")
 
 
+def keeping_buoy(order: tuple) -> tuple:
+    """A helicopter's order (heading, [release, deploy]) with its buoy deployment off."""
+    heading, switches = order
+    return heading, [switches[0], False, *switches[2:]]
+
+
 def known_copy(m: world.Model, g: world.Game) -> world.Game:
     """A copy of ``g`` with everything the team knows and a placeholder UUV no sensor can see (its true state,
     route and the events that follow from them are not read: :data:`~uavsearch.game.determinize.HIDDEN`)."""
@@ -262,7 +268,7 @@ class RolloutTeam(Team):
                 if g.first_uav_report_t >= 0:
                     del commit[u]
                 elif g.buoys_count[u - self.env.model.n_uavs] <= n and orders[u][1][1]:
-                    orders[u] = (orders[u][0], [orders[u][1][0], False, *orders[u][1][2:]])
+                    orders[u] = keeping_buoy(orders[u])
                 continue
             tx, ty = point
             x, y = g.red_xy[u]
@@ -414,10 +420,9 @@ class RolloutTeam(Team):
         if g.first_uav_report_t >= 0:
             return
         for k in range(nu, len(orders)):
-            heading, switches = orders[k]
-            if not switches[1] or not 0 < g.buoys_count[k - nu] <= self.buoy_reserve or g.fuel[k] <= 0.0:
+            if not orders[k][1][1] or not 0 < g.buoys_count[k - nu] <= self.buoy_reserve or g.fuel[k] <= 0.0:
                 continue
-            held = [*orders[:k], (heading, [switches[0], False, *switches[2:]]), *orders[k + 1:]]
+            held = [*orders[:k], keeping_buoy(orders[k]), *orders[k + 1:]]
             reserve = {**commit, k: (None, self.buoy_reserve)}
             deploy, keep = self._values_many([(orders, commit), (held, reserve)], worlds)
             if keep.mean() > deploy.mean() + 1e-12 and self.departs(keep, deploy, 1):
