@@ -15,10 +15,11 @@ from conftest import TINY_LEARNING, exit_status
 from optuna.trial import TrialState
 
 from uavsearch.cli import train_main
-from uavsearch.config import ConfigError, parse_assignments
+from uavsearch.config import ConfigError, parse_assignments, to_dict
 from uavsearch.training.hparams import CONFIGS, load_hparams
 from uavsearch.scenario import RewardSpec, load_scenario
-from uavsearch.training.tune.space import SEARCH_DIR, check_values, load_space, parse_space, set_items
+from uavsearch.training.tune.space import (SEARCH_DIR, base_values, check_values, load_space, parse_space,
+                                          set_items)
 from uavsearch.training.tune.study import (MAX_RETRY, PRUNERS, SAMPLERS, StudySpec, check_spec, format_trial,
                                           make_pruner, make_sampler, recover_trials, stalled_tries)
 
@@ -655,3 +656,51 @@ def test_a_killed_trial_is_retried_while_each_try_gets_further():
     never = _killed_tries([0] * 8)
     assert len(never) == 1 + MAX_RETRY and {t.state for t in never} == {TrialState.FAIL}
     assert stalled_tries(never[-1], never[:-1]) == 1 + MAX_RETRY
+
+
+# ------------------------------------------------------------------------------------------- the untuned trial
+
+def test_the_untuned_recipe_is_read_as_optunas_params_and_values_outside_the_space_are_named():
+    space = parse_space({"learning_rate": {"low": 1e-4, "high": 1e-2, "log": True},
+                         "batch_size": {"choices": [43, 86]}, "policy.net_arch": {"choices": [[64, 64], [256, 256]]},
+                         "gamma": {"low": 0.97, "high": 0.99},  # the recipe's 0.95 is outside
+                         "n_steps": {"low": 1, "high": 5, "step": 2},
+                         "env_kwargs.reward.target": {"low": 1.0, "high": 9.0}}, "madsac")
+    cfg = load_hparams("madsac", "surveillance", overrides={"policy": {"net_arch": [256, 256]}})
+    sc = load_scenario("surveillance", 1, **cfg.env_kwargs)
+    values, outside = base_values(space, to_dict(cfg), to_dict(sc))
+    assert values == {"learning_rate": cfg.learning_rate, "batch_size": cfg.batch_size, "policy.net_arch": "[256, 256]",
+                      "n_steps": 1, "env_kwargs.reward.target": sc.reward.target}
+    assert outside == [f"gamma={cfg.gamma!r}"]
+    # a reward weight that env_kwargs sets is the one read
+    cfg = load_hparams("madsac", "surveillance", overrides={"env_kwargs": {"reward": {"target": 7.5}}})
+    assert base_values(space, to_dict(cfg), to_dict(load_scenario("surveillance", 1, **cfg.env_kwargs)))[0][
+        "env_kwargs.reward.target"] == 7.5
+
+
+@pytest.mark.parametrize("path, dist, inside, outside", [
+    ("gamma", {"low": 0.0, "high": 1.0}, [0.0, 0.5, 1.0], [-0.1, 1.5, True, "0.5", None]),
+    ("gamma", {"low": 0.0, "high": 1.0, "step": 0.25}, [0.25, 1.0], [0.3]),
+    ("n_steps", {"low": 1, "high": 4}, [1, 3], [2.5, 5]),
+    ("policy.net_arch", {"choices": [[64, 64], [128]]}, [[64, 64], (64, 64), [128]], [[64], 64]),
+])
+def test_a_parameter_says_which_values_it_can_take(path, dist, inside, outside):
+    (p,) = parse_space({path: dist}, "madsac").params
+    assert all(p.contains(v) for v in inside) and not any(p.contains(v) for v in outside)
+
+
+def test_a_study_starts_with_the_untuned_recipe_once_however_often_it_is_opened(tmp_path):
+    space = {"target_entropy_ratio": {"low": 0.4, "high": 0.95}, "env_kwargs.reward.target": {"low": 0.5, "high": 20.0}}
+    recipe = load_hparams("madsac", "surveillance")
+    _, folder, study = _study(tmp_path, "--n-trials", "2", *FAST, space=space)
+    first = study.trials
+    rows = list(csv.DictReader((folder / "trials.csv").read_text().splitlines()))
+    assert [r["base_trial"] for r in rows] == ["True", ""]
+    assert first[0].params == {"target_entropy_ratio": recipe.target_entropy_ratio,
+                               "env_kwargs.reward.target": load_scenario("surveillance", 1).reward.target}
+    assert first[0].user_attrs["base_trial"] is True and "base_trial" not in first[1].user_attrs
+    assert first[1].params != first[0].params  # the sampler's own draw after it
+    again = _study(tmp_path, "--n-trials", "1", *FAST, space=space)[2].trials
+    assert len(again) == 3 and sum(t.params == first[0].params for t in again) == 1
+    none = _study(tmp_path, "--n-trials", "1", "--no-base-trial", *FAST, space=space, name="n")[2].trials
+    assert none[0].params != first[0].params and "base_trial" not in none[0].user_attrs

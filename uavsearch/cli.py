@@ -22,7 +22,7 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from uavsearch.config import ConfigError, merge, parse_assignments
+from uavsearch.config import ConfigError, merge, parse_assignments, to_dict
 from uavsearch.evaluation import executors
 from uavsearch.evaluation.blocks import BLOCKS, check_inside
 from uavsearch.scenario import load_scenario
@@ -580,6 +580,10 @@ def _optimize_arguments(p: argparse.ArgumentParser) -> None:
                         "success,completion is the paper's pair, multi-objective with NSGA-II and no pruning "
                         "(completion: mean minutes over the successful tuning episodes, T_max if none) "
                         "(default: %(default)s)")
+    g.add_argument("--no-base-trial", action="store_true",
+                   help="do not queue the untuned recipe (the --hparams and --set values of the searched parameters) "
+                        "as a trial; by default it is queued once, so the study holds the reference its tuned trials "
+                        "are compared with")
     g.add_argument("--search-space", type=yaml_file, default=None,
                    help="search space YAML (default: hparams/search/ALGO.yml)")
     g.add_argument("--study-name", type=name_part, default=None, help="default: ALGO-SCENARIO-LEVEL")
@@ -609,7 +613,7 @@ def study_spec(a: argparse.Namespace, argv: list[str]):
     from uavsearch.training.hparams import load_hparams
     from uavsearch.training.tune import OBJECTIVES, TUNE_SEED
     from uavsearch.training.tune.objective import TrialSetup
-    from uavsearch.training.tune.space import check_values, load_space
+    from uavsearch.training.tune.space import base_values, check_values, load_space
     from uavsearch.training.tune.study import StudySpec, check_spec
 
     objectives = tuple(_parse_list(a.objectives))
@@ -632,6 +636,10 @@ def study_spec(a: argparse.Namespace, argv: list[str]):
 
     space = load_space(a.algo, a.search_space)
     check_values(space, build)
+    base_trial, outside = {}, []
+    if not a.no_base_trial and (a.sampler or "tpe") != "grid":  # a grid runs its own points only
+        base_trial, outside = base_values(space, to_dict(load_hparams(a.algo, base.name, a.hparams, user)),
+                                          to_dict(build({})))
     setup = TrialSetup(train=args, space=space, trials_dir=str(Path(a.log_dir) / "optuna" / name / "trials"),
                        n_evaluations=a.n_evaluations, eval_episodes=episodes, objectives=objectives,
                        trial_seeds=a.trial_seeds or 1)
@@ -641,7 +649,8 @@ def study_spec(a: argparse.Namespace, argv: list[str]):
                      pruner=a.pruner or ("none" if multi else "median"), n_startup_trials=a.n_startup_trials,
                      min_resource=a.min_resource,
                      heartbeat_interval=a.heartbeat_interval, threads=a.threads, seed=a.seed,
-                     command=" ".join(shlex.quote(x) for x in ["python", "train.py", *argv]))
+                     command=" ".join(shlex.quote(x) for x in ["python", "train.py", *argv]),
+                     base_trial=base_trial, base_trial_outside=tuple(outside))
     check_spec(spec)
     from uavsearch.training.experiment import prepare
 

@@ -77,6 +77,23 @@ class Param:
         vals = [self.low + k * self.step for k in range(n)]
         return [int(round(v)) for v in vals] if self.kind == "int" else [round(v, 12) for v in vals]
 
+    def contains(self, value: Any) -> bool:
+        """Whether ``value`` (as a config holds it) is one this parameter can take: a choice, or in the range (on
+        its step)."""
+        if self.kind == "categorical":
+            return encode_choice(to_plain(value)) in [encode_choice(c) for c in self.choices]
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not self.low <= value <= self.high:
+            return False
+        if self.kind == "int" and value != int(value):
+            return False
+        return self.step is None or abs((value - self.low) / self.step - round((value - self.low) / self.step)) < 1e-9
+
+    def optuna_value(self, value: Any) -> Any:
+        """``value`` as Optuna stores this parameter (a list choice as its YAML text), for ``enqueue_trial``."""
+        if self.kind == "categorical":
+            return encode_choice(to_plain(value))
+        return int(value) if self.kind == "int" else float(value)
+
     def endpoints(self) -> list:
         """Values that must all build a valid config: both ends of a range, every choice."""
         if self.kind == "categorical":
@@ -109,6 +126,39 @@ class SearchSpace:
                     d["step"] = p.step
                 out[p.path] = d
         return out
+
+
+def to_plain(value: Any) -> Any:
+    """Tuples as lists, recursively (a config's ``(256, 256)`` is the space's ``[256, 256]``)."""
+    return [to_plain(v) for v in value] if isinstance(value, (list, tuple)) else value
+
+
+def lookup(tree: dict, path: str) -> Any:
+    """The value at a dotted ``path`` of a nested mapping; KeyError if a part is missing."""
+    for part in path.split("."):
+        tree = tree[part]
+    return tree
+
+
+def base_values(space: SearchSpace, hparams: dict, scenario: dict) -> tuple[dict[str, Any], list[str]]:
+    """What the untuned recipe gives each searched parameter, as Optuna's params, and the ``path=value`` of those
+    whose recipe value the space does not hold. ``hparams``: the recipe's config as a mapping (``to_dict``);
+    ``scenario``: its scenario's (an ``env_kwargs.<field>`` path reads the scenario's field, which env_kwargs set
+    or left at the scenario's value). For ``study.enqueue_trial``: the study's first trial is then the untuned
+    recipe, the reference a tuned trial is compared with, and TPE's first good point."""
+    out, outside = {}, []
+    for p in space.params:
+        head, _, rest = p.path.partition(".")
+        try:
+            value = lookup(scenario, rest) if head == "env_kwargs" else lookup(hparams, p.path)
+        except (KeyError, TypeError):
+            outside.append(f"{p.path} (not in the recipe)")
+            continue
+        if p.contains(value):
+            out[p.path] = p.optuna_value(value)
+        else:
+            outside.append(f"{p.path}={value!r}")
+    return out, outside
 
 
 def encode_choice(value: Any) -> Any:

@@ -54,7 +54,7 @@ if typing.TYPE_CHECKING:
 SAMPLERS = ("tpe", "random", "nsgaii", "grid")
 PRUNERS = ("median", "halving", "hyperband", "none")
 MAX_RETRY = 3  # retries in a row that got no further: a trial that keeps killing its worker (out of memory, say)
-CSV_ATTRS = ("best_success", "best_evaluation", "last_success", "success_ci95", "seed_success", "seed_sd",
+CSV_ATTRS = ("base_trial", "best_success", "best_evaluation", "last_success", "success_ci95", "seed_success", "seed_sd",
              "last_completion_min", "train_seeds", "tune_seeds", "run_dir", "worker", "pruned_reason", "fail_reason")
 
 
@@ -79,6 +79,10 @@ class StudySpec:
     :param threads: torch CPU threads per worker
     :param seed: the sampler's seed (worker k uses seed + k; on a shared RDB storage each process its own)
     :param command: the study's command line (a study user attribute)
+    :param base_trial: the untuned recipe's values of the searched parameters (Optuna's params,
+        :func:`~uavsearch.training.tune.space.base_values`), queued as a trial unless one with them exists (so once,
+        however often the study is opened again); empty: none queued. ``base_trial_outside``: the searched
+        parameters it leaves to the sampler (``path=value``: the recipe's value is not in the space)
     """
 
     setup: TrialSetup
@@ -96,6 +100,8 @@ class StudySpec:
     threads: int = 1
     seed: int = 0
     command: str = ""
+    base_trial: dict = dataclasses.field(default_factory=dict)
+    base_trial_outside: tuple[str, ...] = ()
 
     @property
     def directions(self) -> list[str]:
@@ -498,6 +504,10 @@ def _optimize(spec: StudySpec, progress: bool) -> Path:
     if not spec.remote:  # a run killed before (parent and workers): its trials are RUNNING for ever otherwise
         for n in recover_trials(study, _gone, "its worker was gone when the study was opened again (killed)"):
             print(f"trial {n}: its worker is gone; failed, and queued again with its parameters", file=sys.stderr)
+    if spec.base_trial and queue_base_trial(spec, study):
+        left = (f"; the sampler draws {', '.join(spec.base_trial_outside)} (not in the space)"
+                if spec.base_trial_outside else "")
+        print(f"queued the untuned recipe as a trial{left}", file=sys.stderr)
     study_dir = Path(spec.study_dir)
     study_dir.mkdir(parents=True, exist_ok=True)
     for key, value in (("command", spec.command), ("search_space", spec.setup.space.to_dict()),
@@ -521,6 +531,16 @@ def _optimize(spec: StudySpec, progress: bool) -> Path:
         reporter.close()
         write_outputs(spec, study)
     return study_dir
+
+
+def queue_base_trial(spec: StudySpec, study) -> bool:
+    """Queue the untuned recipe (``spec.base_trial``) as a trial, marked ``base_trial``, unless a trial with its
+    values is there already (any state: a failed one is retried by the study's own rule); whether it was queued."""
+    if any(t.params == spec.base_trial or t.system_attrs.get("fixed_params") == spec.base_trial
+           for t in study.get_trials(deepcopy=False)):
+        return False
+    study.enqueue_trial(spec.base_trial, user_attrs={"base_trial": True})
+    return True
 
 
 STOP_WAIT_S = 30.0  # how long stopped workers may take to fail their trials and save (a Ctrl-C checkpoint)
