@@ -73,9 +73,13 @@ def test_every_shipped_model_has_a_card_whose_recipe_retrains_it(run):
 
         from uavsearch.experiments.expert_iteration import load_recipe
 
-        exit_recipe = re.search(r"expert_iteration --recipe (hparams/exit/[\w-]+\.yml)[\s\\]*--refit", card).group(1)
-        fitted = load_recipe(ROOT / exit_recipe)
-        assert dataclasses.asdict(fitted) == cfg["exit"]["fit"] and (ROOT / fitted.start) in MODELS
+        if "fit" in cfg["exit"]:  # a refit: the recipe it was fitted with, named with --refit
+            exit_recipe = re.search(r"expert_iteration --recipe (hparams/exit/[\w-]+\.yml)[\s\\]*--refit", card).group(1)
+            fitted = load_recipe(ROOT / exit_recipe)
+            assert dataclasses.asdict(fitted) == cfg["exit"]["fit"] and (ROOT / fitted.start) in MODELS
+        else:  # a loop's student: the card's loop recipe has the operator that labelled it, from a shipped start
+            loop = load_recipe(ROOT / re.search(r"expert_iteration --recipe (hparams/exit/[\w-]+\.yml)", card).group(1))
+            assert dataclasses.asdict(loop)["operator"] == cfg["exit"]["operator"] and (ROOT / loop.start) in MODELS
 
 
 def test_a_recipe_is_for_its_own_algorithm():
