@@ -14,7 +14,7 @@ import uavsearch
 from uavsearch.experiments.openloop import start_plan
 from uavsearch.teams import make_team
 from uavsearch.teams.greedy import GreedyTeam
-from uavsearch.teams.plan import PlanTeam, SearchPlan, load_plan
+from uavsearch.teams.plan import PLANS, PlanTeam, SearchPlan, load_plan
 from uavsearch.teams.rollout import RolloutTeam
 
 
@@ -143,8 +143,21 @@ def test_a_shipped_plan_by_name_is_its_file_and_an_unknown_name_lists_the_shippe
     by_file = load_plan(PLANS / "surveillance-1-4buoys.yml", env.scenario)
     assert np.array_equal(by_name.headings, by_file.headings) and by_name.buoys == by_file.buoys
     assert len(by_name.buoys) == 4
-    with pytest.raises(ValueError, match="shipped: surveillance-1, surveillance-1-4buoys"):
+    with pytest.raises(ValueError, match="shipped: interception-1, surveillance-1, surveillance-1-4buoys"):
         make_team("plan", env, path="surveillance-9")
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in PLANS.glob("*.yml")))
+def test_every_shipped_plan_fits_its_scenario_and_is_its_default_there(name):
+    """A shipped plan names the scenario and level it was searched for and loads there (its headings cover T_max,
+    its buoys are in the sea); ``<scenario>-<level>.yml`` is what ``plan`` plays there with no path."""
+    meta = yaml.safe_load((PLANS / f"{name}.yml").read_text())
+    env = uavsearch.parallel_env(meta["scenario"], meta["level"])
+    plan = make_team("plan", env, path=name).plan_
+    assert plan.headings.shape == (env.scenario.n_uavs, env.model.n_steps)
+    if name == f"{meta['scenario']}-{meta['level']}":
+        default = make_team("plan", env).plan_
+        assert np.array_equal(default.headings, plan.headings) and default.buoys == plan.buoys
 
 
 def test_rehearsal_heads_where_the_helicopter_lays_the_plans_buoys():
