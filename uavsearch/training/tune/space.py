@@ -27,7 +27,7 @@ from typing import Any, Literal, Union, get_args, get_origin, get_type_hints
 
 import yaml
 
-from uavsearch.config import ConfigError, _check_range, read_yaml
+from uavsearch.config import ConfigError, _check_range, read_yaml, to_dict
 from uavsearch.training.hparams import CONFIGS, HPARAMS_DIR
 from uavsearch.scenario import OBSERVATION_FIELDS, Scenario
 
@@ -81,7 +81,7 @@ class Param:
         """Whether ``value`` (as a config holds it) is one this parameter can take: a choice, or in the range (on
         its step)."""
         if self.kind == "categorical":
-            return encode_choice(to_plain(value)) in [encode_choice(c) for c in self.choices]
+            return encode_choice(to_dict(value)) in [encode_choice(c) for c in self.choices]
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not self.low <= value <= self.high:
             return False
         if self.kind == "int" and value != int(value):
@@ -91,7 +91,7 @@ class Param:
     def optuna_value(self, value: Any) -> Any:
         """``value`` as Optuna stores this parameter (a list choice as its YAML text), for ``enqueue_trial``."""
         if self.kind == "categorical":
-            return encode_choice(to_plain(value))
+            return encode_choice(to_dict(value))
         return int(value) if self.kind == "int" else float(value)
 
     def endpoints(self) -> list:
@@ -126,11 +126,6 @@ class SearchSpace:
                     d["step"] = p.step
                 out[p.path] = d
         return out
-
-
-def to_plain(value: Any) -> Any:
-    """Tuples as lists, recursively (a config's ``(256, 256)`` is the space's ``[256, 256]``)."""
-    return [to_plain(v) for v in value] if isinstance(value, (list, tuple)) else value
 
 
 def lookup(tree: dict, path: str) -> Any:

@@ -535,12 +535,11 @@ def _optimize(spec: StudySpec, progress: bool) -> Path:
 
 def queue_base_trial(spec: StudySpec, study) -> bool:
     """Queue the untuned recipe (``spec.base_trial``) as a trial, marked ``base_trial``, unless a trial with its
-    values is there already (any state: a failed one is retried by the study's own rule); whether it was queued."""
-    if any(t.params == spec.base_trial or t.system_attrs.get("fixed_params") == spec.base_trial
-           for t in study.get_trials(deepcopy=False)):
-        return False
-    study.enqueue_trial(spec.base_trial, user_attrs={"base_trial": True})
-    return True
+    values is there already (Optuna's ``skip_if_exists``: any state; a failed one is retried by the study's own
+    rule); whether it was queued."""
+    before = len(study.get_trials(deepcopy=False))
+    study.enqueue_trial(spec.base_trial, user_attrs={"base_trial": True}, skip_if_exists=True)
+    return len(study.get_trials(deepcopy=False)) > before
 
 
 STOP_WAIT_S = 30.0  # how long stopped workers may take to fail their trials and save (a Ctrl-C checkpoint)
