@@ -159,9 +159,9 @@ class PlanTeam(Team):
     """Play a search plan until the first report, then the greedy team (see the module's docstring).
 
     :param path: the plan file (YAML) made for this scenario and level, or the name of a shipped plan
-        (``uavsearch/teams/plans/<name>.yml``: ``surveillance-1-4buoys``, ``surveillance-1-4buoys-late``, searched with
-        ``late_buoys`` [26, 28]); empty: the plan shipped for it
-        (``uavsearch/teams/plans/<scenario>-<level>.yml``)
+        (``uavsearch/teams/plans/<name>.yml``: ``surveillance-1-4buoys``, ``surveillance-1-4buoys-late`` and
+        ``surveillance-1-beam``, the last two searched with ``uav`` + ``cover`` + ``late_buoys`` [26, 28]); empty:
+        the plan shipped for it (``uavsearch/teams/plans/<scenario>-<level>.yml``)
     :param claim_radius_km, mad_mass: the greedy team's (see :class:`GreedyTeam`); its ``search_buoys`` is the
         number of the plan's buoys
     :param after: who plays after the first report: ``greedy``, or ``rollout`` (the rollout planner on that

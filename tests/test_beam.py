@@ -1,0 +1,84 @@
+"""The beam search over whole paths (uavsearch/experiments/beam.py): its value is the exact score where its model
+is exact, it finds better paths than a poor start, and its plans play."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import exit_status
+
+import uavsearch
+from uavsearch.evaluation import run_episode
+from uavsearch.experiments import beam, openloop
+from uavsearch.scenario import load_scenario
+from uavsearch.teams.plan import PLANS, PlanTeam, SearchPlan, load_plan
+
+
+@pytest.mark.parametrize("score, which", [("success", 0), ("detection", 1)])
+def test_the_beams_value_of_a_path_is_the_exact_score_where_nothing_evades(score, which):
+    """With evasion off the tracks do not depend on the plan and the held looks are the plan's own, so the beam's
+    value of a UAV's own path (flown through the beam as its only candidate) must be openloop's exact score of
+    the plan: success's score or P(detected)."""
+    env = uavsearch.parallel_env(load_scenario("surveillance", 1, uuv={"evasion": False}), 1)
+    plan = load_plan(PLANS / "surveillance-1-4buoys.yml", env.scenario)
+    parts = openloop.particles(env.model, 150)
+    exact = openloop.score(env.model, parts, PlanTeam.from_plan(env, plan).rehearsal)[which]
+    for k in range(env.scenario.n_uavs):
+        same, value = beam.beam_path(env, plan, parts, k, beam=5, alpha=1.0, score=score, forced=True)
+        assert np.array_equal(same.headings, plan.headings)
+        assert value == pytest.approx(exact, abs=1e-9)
+
+
+def test_a_pass_finds_a_far_better_path_than_a_poor_start():
+    """From UAVs that fly due east out of the UUV's ground, one pass of the beam puts each UAV's path where the
+    particles are: the exact score (evasion included) rises by far more than particle noise, and a pass is kept
+    only where the exact score rises."""
+    env = uavsearch.parallel_env("surveillance", 1)
+    sc = env.scenario
+    start = load_plan(PLANS / "surveillance-1-4buoys.yml", sc)
+    east = SearchPlan(sc.name, sc.level, np.zeros_like(start.headings), list(start.buoys))
+    parts = openloop.particles(env.model, 200)
+    first = beam.exact(env, east, parts)
+    lines = []
+    best, s = beam.improve(env, east, parts, rounds=1, beam=60, bin_km=1.0, score="detection", log=lines.append)
+    assert s[1] > first[1] + 0.15 and s == beam.exact(env, best, parts)
+    assert len(lines) == sc.n_uavs and all("kept" in line for line in lines)
+    again, s2 = beam.improve(env, best, parts, rounds=1, beam=5, bin_km=1.0, score="detection", log=lines.append)
+    assert s2[1] >= s[1]  # a narrow beam's worse path is not kept
+
+
+def test_cli_writes_a_plan_the_team_plays(tmp_path):
+    out = tmp_path / "plans" / "b.yml"
+    argv = ["--start", str(PLANS / "surveillance-1-4buoys.yml"), "--fresh", "--particles", "60", "--beam", "20",
+            "--rounds", "1", "--bin-km", "1", "--out", str(out)]
+    assert beam.main(argv) == 0
+    env = uavsearch.parallel_env("surveillance", 1)
+    plan = load_plan(out, env.scenario)
+    assert plan.made_by["fresh"] is True and plan.made_by["beam"] == 20 and len(plan.buoys) == 4
+    again = beam.exact(env, plan, openloop.particles(env.model, 60))
+    assert again[1] == pytest.approx(plan.made_by["p_detected"], abs=1e-5)
+    assert run_episode(env, PlanTeam(env, path=str(out)), 10000).steps > 0
+
+
+def test_the_shipped_beam_plan_is_what_its_record_says():
+    """The shipped plan made by this tool and openloop's polish fits its scenario and scores what its file says on
+    the held-out particles (a check on the file, not on the search: the search takes 20 minutes)."""
+    env = uavsearch.parallel_env("surveillance", 1)
+    plan = load_plan(PLANS / "surveillance-1-beam.yml", env.scenario)
+    kw = dict(plan.made_by["played_with"])
+    kw["late_buoys"] = tuple(float(v) for v in kw["late_buoys"])
+    assert any("experiments.beam" in step for step in plan.made_by["steps"])
+    held = openloop.particles(env.model, 2000, openloop.HELD_OUT_SEED)
+    s = openloop.score(env.model, held, PlanTeam.from_plan(env, plan, **kw).rehearsal)
+    assert s[1] == pytest.approx(plan.made_by["held_out_p_detected"], abs=0.02)  # 2,000 of the record's 10,000
+
+
+@pytest.mark.parametrize("argv, message", [(["--start", "greedy"], "--start"), (["--beam", "0"], "--beam"),
+                                           (["--alpha", "2"], "--alpha"), (["--score", "kills"], "--score"),
+                                           (["--out", "x.txt"], "plan file"), (["--level", "9"], "level 9"),
+                                           (["--late-buoys", "20,22,24,26,28"], "--late-buoys")])
+def test_cli_bad_input_names_the_argument_and_writes_nothing(tmp_path, capsys, monkeypatch, argv, message):
+    monkeypatch.chdir(tmp_path)
+    base = ["--start", str(PLANS / "surveillance-1-4buoys.yml"), "--particles", "5", "--rounds", "1"]
+    assert exit_status(beam.main, [*base, *argv]) == 2
+    assert message in capsys.readouterr().err and not (tmp_path / "out").exists()

@@ -1,0 +1,292 @@
+"""Improve an open-loop plan by a beam search over one UAV's whole path at a time, the other units held.
+
+:mod:`uavsearch.experiments.openloop` changes a plan a heading or a stretch at a time and keeps what raises its
+score, so it ends in the local optimum nearest its start. This tool replaces one UAV's entire path per pass: a beam
+search over its 60 headings that keeps, for every ``bin_km`` square it can stand on after each step, the best
+partial path that ends there (up to ``beam`` squares, the best first), so that paths which reach ground of
+another basin survive the pass. Each UAV in turn, ``rounds`` times; a pass's path is kept when the plan's exact
+score (:func:`openloop.score`, evasion included) rises. ``--fresh`` starts from nothing: the first round plans
+UAV 0 alone (no other UAV's looks), then each next UAV given those before it, and keeps them whatever they score.
+
+What a beam scores (exact over the sensors' draws on fixed particle tracks, the game's footprint rule):
+- the particles move as the game's UUV against the plan's other units (``evasion.uuv_tracks``); the UAV being
+  planned is left out of their tracks, and a particle's looks after it could first hear that UAV (within
+  ``detect_radius_km`` of it, on its track) count ``alpha`` times (openloop's ``--alpha`` rule, for that UAV only);
+- the other UAVs' and the buoys' looks are those of the plan's rehearsal, held fixed during the pass;
+- ``--score detection``: P(detected) within the plan; ``success``: openloop's score (a buoy's detection 1, a UAV's
+  first one by its localization credit);
+- a move that ends within ``d_col_km`` of another UAV is not tried (the game would turn one of them aside).
+
+After a pass the plan is rehearsed again (:meth:`PlanTeam.from_plan`) and scored exactly, so nothing the beam's
+model leaves out (the evasion it approximates, the helicopter and late buoys that follow the UAVs) is trusted
+without the exact score. Particles on seeds from 300,000,000 (openloop's), held out from 300,100,000.
+
+    python -m uavsearch.experiments.beam --start uavsearch/teams/plans/surveillance-1-4buoys-late.yml --fresh \
+        --score detection --particles 10000 --beam 2000 --rounds 3 --helicopter-waits uav --buoy-drop cover \
+        --late-buoys 26,28 --out out/beam/det.yml      # then openloop --start out/beam/det.yml (the shipped plan)
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+from numba import njit
+
+from uavsearch.experiments import openloop as ol
+from uavsearch.scenario import BUOY_DROPS, HELICOPTER_WAITS
+
+SCORES = ("detection", "success")
+
+
+@njit(cache=True)
+def _look_logs(cells, uav_cells, skip, cam_r2, cam_log, mad_r2, mad_log, buoy_pts, n_buoys, buoy_r2, buoy_log):
+    """Per particle and step, the log-miss of the held looks: every UAV's but ``skip`` (-2: no UAV's), and the
+    buoys' apart; (n, steps) each."""
+    n, steps = cells.shape[0], cells.shape[1]
+    lu, lb = np.zeros((n, steps)), np.zeros((n, steps))
+    for q in range(n):
+        for t in range(steps):
+            i, j = cells[q, t, 0], cells[q, t, 1]
+            for k in range(uav_cells.shape[1]):
+                if k == skip or skip == -2:
+                    continue
+                d2 = (i - uav_cells[t, k, 0]) ** 2 + (j - uav_cells[t, k, 1]) ** 2
+                if d2 <= cam_r2:
+                    lu[q, t] += cam_log
+                if d2 <= mad_r2:
+                    lu[q, t] += mad_log
+            for b in range(n_buoys[t]):
+                if (i - buoy_pts[t, b, 0]) ** 2 + (j - buoy_pts[t, b, 1]) ** 2 <= buoy_r2:
+                    lb[q, t] += buoy_log
+    return lu, lb
+
+
+@njit(cache=True)
+def _beam(cells, pxy, lu, lb, credit, x0, y0, step_km, vectors, width, height, cell_km, nx, ny, cam_r2, cam_log,
+          mad_r2, mad_log, avoid_xy, d_col, beam, bin_km, hear_r, alpha, forced):
+    """The beam search of the module's docstring for one UAV from (x0, y0) km; ``forced`` (steps,) a heading per
+    step to fly instead (-1: free). Returns the best path's headings (steps,) and its value."""
+    n, steps = cells.shape[0], cells.shape[1]
+    n_h = vectors.shape[0]
+    pos = np.empty((1, 2))
+    pos[0, 0], pos[0, 1] = x0, y0
+    value = np.zeros(1)
+    before = np.ones((1, n))  # each particle's chance of no detection so far, per kept path
+    heard = np.zeros((1, n), np.bool_)  # whether it could have heard this UAV by then
+    hist = np.zeros((1, steps), np.int64)
+    nbx, nby = int(width / bin_km) + 2, int(height / bin_km) + 2
+    for t in range(steps):
+        nb = pos.shape[0]
+        cand_v = np.full(nb * n_h, -1.0)
+        cand_x, cand_y = np.empty(nb * n_h), np.empty(nb * n_h)
+        for b in range(nb):
+            for h in range(n_h):
+                c = b * n_h + h
+                if forced[t] >= 0 and h != forced[t]:
+                    continue
+                x = min(max(pos[b, 0] + vectors[h, 0] * step_km, 0.0), width)
+                y = min(max(pos[b, 1] + vectors[h, 1] * step_km, 0.0), height)
+                cand_x[c], cand_y[c] = x, y
+                close = False
+                for o in range(avoid_xy.shape[1]):
+                    dx, dy = x - avoid_xy[t, o, 0], y - avoid_xy[t, o, 1]
+                    close = close or dx * dx + dy * dy < d_col * d_col
+                if close:
+                    continue
+                ci, cj = min(int(x / cell_km), nx - 1), min(int(y / cell_km), ny - 1)
+                v = value[b]
+                for q in range(n):
+                    i, j = cells[q, t, 0], cells[q, t, 1]
+                    d2 = (i - ci) ** 2 + (j - cj) ** 2
+                    l = lu[q, t]
+                    if d2 <= cam_r2:
+                        l += cam_log
+                    if d2 <= mad_r2:
+                        l += mad_log
+                    w = alpha if heard[b, q] else 1.0
+                    mu, mb = math.exp(w * l), math.exp(w * lb[q, t])
+                    v += before[b, q] * ((1.0 - mb) + mb * (1.0 - mu) * credit[t]) / n
+                cand_v[c] = v
+        order = np.argsort(-cand_v)
+        seen = np.zeros(nbx * nby, np.bool_)
+        keep = np.empty(min(beam, nb * n_h), np.int64)
+        k = 0
+        for c in order:  # the best path into each square, the best squares first
+            if cand_v[c] < 0.0 or k >= keep.shape[0]:
+                break
+            key = int(cand_x[c] / bin_km) * nby + int(cand_y[c] / bin_km)
+            if seen[key]:
+                continue
+            seen[key] = True
+            keep[k] = c
+            k += 1
+        keep = keep[:k]
+        npos, nval, nbef = np.empty((k, 2)), np.empty(k), np.empty((k, n))
+        nhist, nheard = np.empty((k, steps), np.int64), np.empty((k, n), np.bool_)
+        for r in range(k):
+            c = keep[r]
+            b, h = c // n_h, c % n_h
+            npos[r, 0], npos[r, 1] = cand_x[c], cand_y[c]
+            nval[r] = cand_v[c]
+            nhist[r] = hist[b]
+            nhist[r, t] = h
+            ci, cj = min(int(cand_x[c] / cell_km), nx - 1), min(int(cand_y[c] / cell_km), ny - 1)
+            for q in range(n):
+                i, j = cells[q, t, 0], cells[q, t, 1]
+                d2 = (i - ci) ** 2 + (j - cj) ** 2
+                l = lu[q, t] + lb[q, t]
+                if d2 <= cam_r2:
+                    l += cam_log
+                if d2 <= mad_r2:
+                    l += mad_log
+                w = alpha if heard[b, q] else 1.0
+                nbef[r, q] = before[b, q] * math.exp(w * l)
+                ex, ey = pxy[q, t, 0] - cand_x[c], pxy[q, t, 1] - cand_y[c]
+                nheard[r, q] = heard[b, q] or (ex * ex + ey * ey <= hear_r * hear_r)
+        pos, value, before, hist, heard = npos, nval, nbef, nhist, nheard
+    best = np.argmax(value)
+    return hist[best], value[best]
+
+
+def beam_path(env, plan, parts, k: int, beam: int = 2000, bin_km: float = 0.5, alpha: float = 0.5,
+              score: str = "detection", alone: bool = False, forced: bool = False, team_kw: dict | None = None):
+    """UAV ``k``'s best path by the beam search, the plan's other units held (see the module's docstring).
+    ``alone``: no other UAV (its looks, its evasion, its separation) is held; ``forced``: score the plan's own path
+    of UAV ``k`` instead of searching. Returns (the plan with that path, the beam's value of it)."""
+    from uavsearch.game import world
+    from uavsearch.game.motion import heading_vectors
+    from uavsearch.teams.plan import PlanTeam, SearchPlan
+
+    m, sc = env.model, env.scenario
+    reh = PlanTeam.from_plan(env, plan, **(team_kw or {})).rehearsal
+    steps, nu = reh.uav_cells.shape[0], sc.n_uavs
+    red = reh.red_xy[:steps].copy()
+    red[:, k] = -1000.0  # the tracks evade the other units; UAV k's effect on them is alpha's
+    if alone:
+        red[:, :nu] = -1000.0
+    cells, pxy, _ = ol.tracks(m, parts, red)
+    n_buoys = np.array([len(b) for b in reh.buoy_cells], np.int64)
+    pts = np.zeros((steps, max(1, int(n_buoys.max(initial=0))), 2), np.int64)
+    for t, b in enumerate(reh.buoy_cells):
+        pts[t, :len(b)] = b
+    cam_log, mad_log, buoy_log = math.log1p(-m.camera.pd), math.log1p(-m.mad.pd), math.log1p(-m.buoy.pd)
+    cells = np.ascontiguousarray(cells)
+    lu, lb = _look_logs(cells, np.ascontiguousarray(reh.uav_cells), -2 if alone else k, m.camera.r2_cells, cam_log,
+                        m.mad.r2_cells, mad_log, pts, n_buoys, m.buoy.r2_cells, buoy_log)
+    others = [o for o in range(nu) if o != k]
+    avoid = np.ascontiguousarray(reh.red_xy[:steps][:, others] if others and not alone else np.zeros((steps, 0, 2)))
+    credit = np.ones(steps) if score == "detection" else ol.localization_credit(sc, steps)
+    x0, y0 = world.formation(sc)[k]
+    h, v = _beam(cells, np.ascontiguousarray(pxy), lu, lb, credit, float(x0), float(y0),
+                 sc.uav.speed_kmh * sc.step_min / 60.0, heading_vectors(sc.n_headings), float(sc.width_km),
+                 float(sc.height_km), float(sc.cell_km), m.nx, m.ny, m.camera.r2_cells, cam_log, m.mad.r2_cells,
+                 mad_log, avoid, float(sc.d_col_km), int(beam), float(bin_km), float(sc.uuv.detect_radius_km),
+                 float(alpha), plan.headings[k].copy() if forced else np.full(steps, -1, np.int64))
+    heads = plan.headings.copy()
+    heads[k] = h
+    return SearchPlan(plan.scenario, plan.level, heads, list(plan.buoys), dict(plan.made_by)), float(v)
+
+
+def exact(env, plan, parts, team_kw: dict | None = None) -> tuple[float, float]:
+    """(openloop's score, P(detected)) of ``plan``, rehearsed with ``team_kw``, on ``parts`` (evasion exact)."""
+    from uavsearch.teams.plan import PlanTeam
+
+    return ol.score(env.model, parts, PlanTeam.from_plan(env, plan, **(team_kw or {})).rehearsal)
+
+
+def improve(env, plan, parts, rounds: int = 3, beam: int = 2000, bin_km: float = 0.5, alpha: float = 0.5,
+            score: str = "detection", fresh: bool = False, team_kw: dict | None = None, on_best=None, log=print):
+    """The passes of the module's docstring; returns (the plan, its exact (score, P(detected)))."""
+    key = 1 if score == "detection" else 0
+    current = exact(env, plan, parts, team_kw)
+    for r in range(rounds):
+        for k in range(env.scenario.n_uavs):
+            t0 = time.time()
+            new_start = fresh and r == 0
+            trial, value = beam_path(env, plan, parts, k, beam, bin_km, alpha, score, alone=new_start and k == 0,
+                                     team_kw=team_kw)
+            s = exact(env, trial, parts, team_kw)
+            kept = new_start or s[key] > current[key]
+            log(f"round {r} UAV {k}: beam {value:.4f}, exact score {s[0]:.4f} (P detected {s[1]:.4f}) against "
+                f"{current[0]:.4f} ({current[1]:.4f}): {'kept' if kept else 'not kept'}; {time.time() - t0:.0f} s")
+            if kept:
+                plan, current = trial, s
+                if on_best is not None:
+                    on_best(plan, current)
+    return plan, current
+
+
+def main(argv: list[str] | None = None) -> int:
+    from uavsearch.cli import ArgumentParser, add_scenario_arguments, bounded_float, fail, positive_int
+    from uavsearch.config import ConfigError
+    from uavsearch.envs.parallel import SearchParallelEnv
+    from uavsearch.scenario import load_scenario
+    from uavsearch.teams.greedy import check_late_buoys
+
+    p = ArgumentParser(prog="python -m uavsearch.experiments.beam",
+                       description="Improve an open-loop plan by a beam search over each UAV's whole path; writes "
+                                   "OUT (a plan file for --baselines plan --team-set plan.path=OUT).")
+    add_scenario_arguments(p)
+    p.add_argument("--start", required=True, help="the plan to start from (.yml; --fresh keeps only its buoys)")
+    p.add_argument("--particles", type=positive_int, default=10000, help="UUVs the score averages over")
+    p.add_argument("--beam", type=positive_int, default=2000, help="paths kept after each step")
+    p.add_argument("--bin-km", type=bounded_float(0.05, 10.0), default=0.5,
+                   help="the squares (km) a kept path ends in")
+    p.add_argument("--alpha", type=bounded_float(0.0, 1.0), default=0.5,
+                   help="what a particle's looks count after it could hear the UAV being planned")
+    p.add_argument("--rounds", type=positive_int, default=3, help="passes over the UAVs")
+    p.add_argument("--score", choices=SCORES, default="detection",
+                   help="what a pass maximizes and keeps: P(detected), or openloop's success score")
+    p.add_argument("--fresh", action="store_true", help="the first round plans each UAV given only those before it")
+    p.add_argument("--helicopter-waits", choices=HELICOPTER_WAITS, default="centre",
+                   help="the plan team's helicopter_waits, which the plan is rehearsed with")
+    p.add_argument("--buoy-drop", choices=BUOY_DROPS, default="peak", help="the plan team's buoy_drop")
+    p.add_argument("--late-buoys", type=ol.minutes_list, default=(), help="the plan team's late_buoys (minutes)")
+    p.add_argument("--out", type=ol.plan_file, default="out/beam/plan.yml", help="the plan file to write")
+    args = p.parse_args(argv)
+    team_kw = {"helicopter_waits": args.helicopter_waits, "buoy_drop": args.buoy_drop, "late_buoys": args.late_buoys}
+    try:
+        from uavsearch.teams.plan import load_plan
+
+        sc = load_scenario(args.scenario, args.level)
+        if not args.start.endswith((".yml", ".yaml")):
+            raise ValueError(f"--start: {args.start!r}; allowed: a plan file (.yml)")
+        env = SearchParallelEnv(sc)
+        plan = load_plan(args.start, sc)
+        check_late_buoys(args.late_buoys, sc, len(plan.buoys), "--late-buoys:")
+    except (ConfigError, OSError, ValueError) as err:
+        return fail(p.prog, err)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    parts = ol.particles(env.model, args.particles)
+    held = ol.particles(env.model, args.particles, ol.HELD_OUT_SEED)
+    made = {"tool": "python -m uavsearch.experiments.beam", "start": args.start, "particles": args.particles,
+            "beam": args.beam, "bin_km": args.bin_km, "alpha": args.alpha, "rounds": args.rounds,
+            "score": args.score, "fresh": args.fresh,
+            **{k: list(v) if isinstance(v, tuple) else v for k, v in team_kw.items() if v != p.get_default(k)},
+            "particle_seeds": f"{ol.PARTICLE_SEED}..", "held_out_seeds": f"{ol.HELD_OUT_SEED}.."}
+
+    def save(pl, s):
+        pl.made_by = dict(made, exact_score=round(s[0], 5), p_detected=round(s[1], 5))
+        out.write_text(yaml.safe_dump(pl.to_yaml(), default_flow_style=None, sort_keys=False, width=200))
+
+    first, first_held = exact(env, plan, parts, team_kw), exact(env, plan, held, team_kw)
+    print(f"start: score {first[0]:.4f} (P detected {first[1]:.4f}); held out {first_held[0]:.4f} "
+          f"({first_held[1]:.4f})", flush=True)
+    if not args.fresh:
+        save(plan, first)
+    best, s = improve(env, plan, parts, args.rounds, args.beam, args.bin_km, args.alpha, args.score, args.fresh,
+                      team_kw, save, lambda line: print(line, flush=True))
+    save(best, s)
+    h = exact(env, best, held, team_kw)
+    print(f"final: score {s[0]:.4f} (P detected {s[1]:.4f}); held out {h[0]:.4f} ({h[1]:.4f}); wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
