@@ -67,6 +67,17 @@ def _look_logs(cells, uav_cells, skip, cam_r2, cam_log, mad_r2, mad_log, buoy_pt
 
 
 @njit(cache=True)
+def _with_own_look(l, i, j, ci, cj, cam_r2, cam_log, mad_r2, mad_log):
+    """The log-miss ``l`` of a particle in cell (i, j) with the planned UAV's look from cell (ci, cj) added."""
+    d2 = (i - ci) ** 2 + (j - cj) ** 2
+    if d2 <= cam_r2:
+        l += cam_log
+    if d2 <= mad_r2:
+        l += mad_log
+    return l
+
+
+@njit(cache=True)
 def _beam(cells, pxy, lu, lb, credit, x0, y0, step_km, vectors, width, height, cell_km, nx, ny, cam_r2, cam_log,
           mad_r2, mad_log, avoid_xy, d_col, beam, bin_km, hear_r, alpha, forced):
     """The beam search of the module's docstring for one UAV from (x0, y0) km; ``forced`` (steps,) a heading per
@@ -101,13 +112,8 @@ def _beam(cells, pxy, lu, lb, credit, x0, y0, step_km, vectors, width, height, c
                 ci, cj = min(int(x / cell_km), nx - 1), min(int(y / cell_km), ny - 1)
                 v = value[b]
                 for q in range(n):
-                    i, j = cells[q, t, 0], cells[q, t, 1]
-                    d2 = (i - ci) ** 2 + (j - cj) ** 2
-                    l = lu[q, t]
-                    if d2 <= cam_r2:
-                        l += cam_log
-                    if d2 <= mad_r2:
-                        l += mad_log
+                    l = _with_own_look(lu[q, t], cells[q, t, 0], cells[q, t, 1], ci, cj, cam_r2, cam_log, mad_r2,
+                                       mad_log)
                     w = alpha if heard[b, q] else 1.0
                     mu, mb = math.exp(w * l), math.exp(w * lb[q, t])
                     v += before[b, q] * ((1.0 - mb) + mb * (1.0 - mu) * credit[t]) / n
@@ -137,13 +143,8 @@ def _beam(cells, pxy, lu, lb, credit, x0, y0, step_km, vectors, width, height, c
             nhist[r, t] = h
             ci, cj = min(int(cand_x[c] / cell_km), nx - 1), min(int(cand_y[c] / cell_km), ny - 1)
             for q in range(n):
-                i, j = cells[q, t, 0], cells[q, t, 1]
-                d2 = (i - ci) ** 2 + (j - cj) ** 2
-                l = lu[q, t] + lb[q, t]
-                if d2 <= cam_r2:
-                    l += cam_log
-                if d2 <= mad_r2:
-                    l += mad_log
+                l = _with_own_look(lu[q, t] + lb[q, t], cells[q, t, 0], cells[q, t, 1], ci, cj, cam_r2, cam_log,
+                                   mad_r2, mad_log)
                 w = alpha if heard[b, q] else 1.0
                 nbef[r, q] = before[b, q] * math.exp(w * l)
                 ex, ey = pxy[q, t, 0] - cand_x[c], pxy[q, t, 1] - cand_y[c]
@@ -170,10 +171,7 @@ def beam_path(env, plan, parts, k: int, beam: int = 2000, bin_km: float = 0.5, a
     if alone:
         red[:, :nu] = -1000.0
     cells, pxy, _ = ol.tracks(m, parts, red)
-    n_buoys = np.array([len(b) for b in reh.buoy_cells], np.int64)
-    pts = np.zeros((steps, max(1, int(n_buoys.max(initial=0))), 2), np.int64)
-    for t, b in enumerate(reh.buoy_cells):
-        pts[t, :len(b)] = b
+    pts, n_buoys = ol.buoy_points(reh, steps)
     cam_log, mad_log, buoy_log = math.log1p(-m.camera.pd), math.log1p(-m.mad.pd), math.log1p(-m.buoy.pd)
     cells = np.ascontiguousarray(cells)
     lu, lb = _look_logs(cells, np.ascontiguousarray(reh.uav_cells), -2 if alone else k, m.camera.r2_cells, cam_log,

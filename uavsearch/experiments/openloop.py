@@ -142,6 +142,16 @@ def _values(cells, weight, uav_cells, cam_r2, cam_log, mad_r2, mad_log, buoy_pts
     return value, found
 
 
+def buoy_points(reh, steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """The rehearsal's buoys as the kernels take them: cells (steps, k, 2), the first ``n`` (steps,) of each step
+    in use."""
+    n_buoys = np.array([len(b) for b in reh.buoy_cells[:steps]], np.int64)
+    pts = np.zeros((steps, max(1, int(n_buoys.max(initial=0))), 2), np.int64)
+    for t, b in enumerate(reh.buoy_cells[:steps]):
+        pts[t, :len(b)] = b
+    return pts, n_buoys
+
+
 def score(m, parts: Particles, reh, alpha: float | None = None) -> tuple[float, float]:
     """(score, P(detected)) of a rehearsed plan (:func:`uavsearch.teams.plan.rehearse`) over ``parts``, exact over
     the sensors' draws. ``alpha`` None: every particle evades the plan's Red units as the game's UUV does (exact);
@@ -154,10 +164,7 @@ def score(m, parts: Particles, reh, alpha: float | None = None) -> tuple[float, 
     if not exact:
         after = (np.cumsum(heard, axis=1) - heard) > 0  # the steps after the first one heard
         weight[after] = alpha
-    n_buoys = np.array([len(b) for b in reh.buoy_cells], np.int64)
-    pts = np.zeros((steps, max(1, int(n_buoys.max(initial=0))), 2), np.int64)
-    for t, b in enumerate(reh.buoy_cells):
-        pts[t, :len(b)] = b
+    pts, n_buoys = buoy_points(reh, steps)
     value, found = _values(cells, weight, np.ascontiguousarray(reh.uav_cells, np.int64), m.camera.r2_cells,
                            math.log1p(-m.camera.pd), m.mad.r2_cells, math.log1p(-m.mad.pd), pts, n_buoys,
                            m.buoy.r2_cells, math.log1p(-m.buoy.pd), localization_credit(m.sc, steps))
