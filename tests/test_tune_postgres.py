@@ -42,6 +42,9 @@ def test_a_killed_worker_s_trial_is_failed_retried_and_the_study_completes(tmp_p
     from optuna.trial import TrialState
 
     name = f"kill-{uuid.uuid4().hex[:8]}"
+    # one storage for all the polling: a study loaded with the URL each time opens a new engine (and pool) each
+    # time, and the server's 100 connections ran out before they were collected (CI, 2026-12-24)
+    storage = optuna.storages.RDBStorage(PG_URL)
     survivor = _worker(tmp_path, name, "survivor.log")
     victim = _worker(tmp_path, name, "victim.log")
     procs = [survivor, victim]
@@ -55,7 +58,7 @@ def test_a_killed_worker_s_trial_is_failed_retried_and_the_study_completes(tmp_p
                 tmp_path / "victim.log").read_text()[-2000:]
             time.sleep(0.1)
             try:
-                study = optuna.load_study(study_name=name, storage=PG_URL)
+                study = optuna.load_study(study_name=name, storage=storage)
             except KeyError:  # not created yet
                 continue
             for t in study.get_trials(states=(TrialState.RUNNING,)):
@@ -71,7 +74,7 @@ def test_a_killed_worker_s_trial_is_failed_retried_and_the_study_completes(tmp_p
             if p.poll() is None:
                 p.kill()
                 p.wait()
-    study = optuna.load_study(study_name=name, storage=PG_URL)
+    study = optuna.load_study(study_name=name, storage=storage)
     by_number = {t.number: t for t in study.trials}
     assert by_number[killed].state == TrialState.FAIL  # failed by the heartbeat: nobody else could have
     retries = [t for t in study.trials if t.system_attrs.get("failed_trial") == killed]
@@ -80,4 +83,5 @@ def test_a_killed_worker_s_trial_is_failed_retried_and_the_study_completes(tmp_p
     assert retries[0].user_attrs["worker"].endswith(f":{survivor.pid}")
     done = study.get_trials(states=(TrialState.COMPLETE, TrialState.PRUNED))
     assert len(done) == 3 and len(study.trials) == 4  # exactly the trials asked for, plus the failed one
+    storage.engine.dispose()
     assert (tmp_path / "optuna" / name / "trials.csv").exists() and (tmp_path / "optuna" / name / "best.yml").exists()
