@@ -172,6 +172,8 @@ def test_a_study_leaves_its_folder_and_best_yml_trains(tmp_path, capsys):
     assert rc == 0
     out = capsys.readouterr()
     assert sum(line.startswith("trial ") and " COMPLETE " in line for line in out.out.splitlines()) == 3
+    # the figure in brackets is the trial's own best evaluation, said so (it read as the study's best)
+    assert all("(its best evaluation " in line for line in out.out.splitlines() if line.startswith("trial "))
     trials = study.get_trials(states=(TrialState.COMPLETE,))
     assert len(trials) == 3
     for t in trials:  # the objective is the last evaluation, the best one beside it

@@ -464,7 +464,8 @@ def _fmt(v) -> str:
 
 
 def format_trial(t, objectives) -> str:
-    """``trial 3 COMPLETE success=0.42 (best 0.46) 12s | target_entropy=-1.2 ...``."""
+    """``trial 3 COMPLETE success=0.42 (its best evaluation 0.46) 12s | target_entropy=-1.2 ...``: the value is the
+    trial's (its last evaluation), the best evaluation its own, not the study's best."""
     if t.values:
         value = " ".join(f"{o}={_fmt(v)}" for o, v in zip(objectives, t.values))
     elif t.intermediate_values:
@@ -474,7 +475,7 @@ def format_trial(t, objectives) -> str:
         value = "no value"
     extra = ""
     if t.user_attrs.get("best_success") is not None:
-        extra = f" (best {_fmt(t.user_attrs['best_success'])})"
+        extra = f" (its best evaluation {_fmt(t.user_attrs['best_success'])})"
     reason = t.user_attrs.get("pruned_reason") or t.user_attrs.get("fail_reason")
     if t.state.name == "FAIL" and not reason:  # no error of its own: the heartbeat failed it
         reason = "its worker stopped: failed by the heartbeat"
