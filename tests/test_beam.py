@@ -47,6 +47,25 @@ def test_a_pass_finds_a_far_better_path_than_a_poor_start():
     assert s2[1] >= s[1]  # a narrow beam's worse path is not kept
 
 
+def test_a_round_that_keeps_nothing_ends_the_search(monkeypatch):
+    """The passes are deterministic: after a round that kept no path, another would search the same plan again."""
+    env = uavsearch.parallel_env("surveillance", 1)
+    plan = load_plan(PLANS / "surveillance-1-4buoys.yml", env.scenario)
+    parts = openloop.particles(env.model, 50)
+    calls = []
+
+    def same_plan(env_, plan_, parts_, k, *args, **kw):  # a pass that finds nothing better than the plan held
+        calls.append(k)
+        return plan_, 0.0
+
+    monkeypatch.setattr(beam, "beam_path", same_plan)
+    lines = []
+    kept, s = beam.improve(env, plan, parts, rounds=3, log=lines.append)
+    assert kept is plan and s == beam.exact(env, plan, parts)
+    assert calls == list(range(env.scenario.n_uavs))  # one round, not three
+    assert "not kept" in lines[0] and lines[-1].startswith("round 0 kept nothing: stop")
+
+
 def test_cli_writes_a_plan_the_team_plays(tmp_path):
     out = tmp_path / "plans" / "b.yml"
     argv = ["--start", str(PLANS / "surveillance-1-4buoys.yml"), "--fresh", "--particles", "60", "--beam", "20",

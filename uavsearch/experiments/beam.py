@@ -4,8 +4,9 @@
 score, so it ends in the local optimum nearest its start. This tool replaces one UAV's entire path per pass: a beam
 search over its 60 headings that keeps, for every ``bin_km`` square it can stand on after each step, the best
 partial path that ends there (up to ``beam`` squares, the best first), so that paths which reach ground of
-another basin survive the pass. Each UAV in turn, ``rounds`` times; a pass's path is kept when the plan's exact
-score (:func:`openloop.score`, evasion included) rises. ``--fresh`` starts from nothing: the first round plans
+another basin survive the pass. Each UAV in turn, ``rounds`` times (fewer when a round keeps nothing: the next would
+search the same plan); a pass's path is kept when the plan's exact score (:func:`openloop.score`, evasion included)
+rises. ``--fresh`` starts from nothing: the first round plans
 UAV 0 alone (no other UAV's looks), then each next UAV given those before it, and keeps them whatever they score.
 
 What a beam scores (exact over the sensors' draws on fixed particle tracks, the game's footprint rule):
@@ -203,6 +204,7 @@ def improve(env, plan, parts, rounds: int = 3, beam: int = 2000, bin_km: float =
     key = 1 if score == "detection" else 0
     current = exact(env, plan, parts, team_kw)
     for r in range(rounds):
+        kept_any = False
         for k in range(env.scenario.n_uavs):
             t0 = time.time()
             new_start = fresh and r == 0
@@ -213,9 +215,12 @@ def improve(env, plan, parts, rounds: int = 3, beam: int = 2000, bin_km: float =
             log(f"round {r} UAV {k}: beam {value:.4f}, exact score {s[0]:.4f} (P detected {s[1]:.4f}) against "
                 f"{current[0]:.4f} ({current[1]:.4f}): {'kept' if kept else 'not kept'}; {time.time() - t0:.0f} s")
             if kept:
-                plan, current = trial, s
+                plan, current, kept_any = trial, s, True
                 if on_best is not None:
                     on_best(plan, current)
+        if not kept_any and r + 1 < rounds:  # the search is deterministic: the next round would find the same paths
+            log(f"round {r} kept nothing: stop (a next round would search the same plan again)")
+            break
     return plan, current
 
 
