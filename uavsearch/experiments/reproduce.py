@@ -85,9 +85,9 @@ LEARNERS: tuple[Learner, ...] = tuple(recipe_learner(name, family) for name, fam
     ("sac", "off"), ("maddpg", "off"), ("ippo", "on"), ("mappo", "on"), ("mappo-distill", "on"),
     ("mappo-rollout-distill", "on"), ("mappo-rollout-keep", "on"), ("mappo-plan-keep", "on"),
     ("mappo-plan4-keep", "on"), ("mappo-plan4-reports", "on"), ("mappo-plan4-late", "on"),
-    ("mappo-plan4-advised", "on")))
-# the best learned team so far on surveillance level 1 (README, Results): a distilled copy of the plan team
-BEST = "mappo-plan4-advised"
+    ("mappo-plan4-advised", "on"), ("mappo-beam-advised", "on")))
+# the best learned team so far on surveillance level 1 (README, Results): a distilled copy of the beam-searched plan
+BEST = "mappo-beam-advised"
 # Greedy with 2 search buoys as the teacher: the best learned team on interception (2M agent-steps) and
 # countermeasures (4M, the recipe's countermeasures entry) level 1 (docs/results.md, "Per-mode students")
 _GREEDY2 = recipe_learner("mappo-greedy2-distill", "on")
