@@ -6,8 +6,8 @@ search over its 60 headings that keeps, for every ``bin_km`` square it can stand
 partial path that ends there (up to ``beam`` squares, the best first), so that paths which reach ground of
 another basin survive the pass. Each UAV in turn, ``rounds`` times (fewer when a round keeps nothing: the next would
 search the same plan); a pass's path is kept when the plan's exact score (:func:`openloop.score`, evasion included)
-rises. ``--fresh`` starts from nothing: the first round plans
-UAV 0 alone (no other UAV's looks), then each next UAV given those before it, and keeps them whatever they score.
+rises. ``--fresh`` starts from nothing: the first round plans UAV 0 alone (no other UAV's looks), then each next
+UAV given those before it, and keeps them whatever they score.
 
 What a beam scores (exact over the sensors' draws on fixed particle tracks, the game's footprint rule):
 - the particles move as the game's UUV against the plan's other units (``evasion.uuv_tracks``); the UAV being
