@@ -96,7 +96,11 @@ def _beam(cells, pxy, lu, lb, credit, x0, y0, step_km, vectors, width, height, c
         nb = pos.shape[0]
         cand_v = np.full(nb * n_h, -1.0)
         cand_x, cand_y = np.empty(nb * n_h), np.empty(nb * n_h)
+        w_b, mb_b = np.empty(n), np.empty(n)
         for b in range(nb):
+            for q in range(n):  # what does not depend on the heading, once per kept path and not per candidate
+                w_b[q] = alpha if heard[b, q] else 1.0
+                mb_b[q] = math.exp(w_b[q] * lb[q, t])
             for h in range(n_h):
                 c = b * n_h + h
                 if forced[t] >= 0 and h != forced[t]:
@@ -115,8 +119,7 @@ def _beam(cells, pxy, lu, lb, credit, x0, y0, step_km, vectors, width, height, c
                 for q in range(n):
                     l = _with_own_look(lu[q, t], cells[q, t, 0], cells[q, t, 1], ci, cj, cam_r2, cam_log, mad_r2,
                                        mad_log)
-                    w = alpha if heard[b, q] else 1.0
-                    mu, mb = math.exp(w * l), math.exp(w * lb[q, t])
+                    mu, mb = math.exp(w_b[q] * l), mb_b[q]
                     v += before[b, q] * ((1.0 - mb) + mb * (1.0 - mu) * credit[t]) / n
                 cand_v[c] = v
         order = np.argsort(-cand_v)
