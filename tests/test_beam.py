@@ -47,6 +47,29 @@ def test_a_pass_finds_a_far_better_path_than_a_poor_start():
     assert s2[1] >= s[1]  # a narrow beam's worse path is not kept
 
 
+def test_rerank_takes_the_exactly_best_of_the_beams_paths():
+    """The beam's kept paths come best value first, its first is beam_path's, and a pass that reranks them exactly
+    keeps a path no worse by the exact score than the beam's own pick, and says where the pick stood."""
+    env = uavsearch.parallel_env("surveillance", 1)
+    sc = env.scenario
+    start = load_plan(PLANS / "surveillance-1-4buoys.yml", sc)
+    east = SearchPlan(sc.name, sc.level, np.zeros_like(start.headings), list(start.buoys))
+    parts = openloop.particles(env.model, 100)
+    found = beam.beam_paths(env, east, parts, 0, 8, beam=40, bin_km=1.0)
+    values = [v for _, v in found]
+    assert len(found) == 8 and values == sorted(values, reverse=True)
+    one, v1 = beam.beam_path(env, east, parts, 0, beam=40, bin_km=1.0)
+    assert np.array_equal(one.headings, found[0][0].headings) and v1 == values[0]
+    assert len({p.headings[0].tobytes() for p, _ in found}) == 8  # whole paths of their own
+    lines, plain = [], []
+    beam.improve(env, east, parts, rounds=1, beam=40, bin_km=1.0, log=plain.append)
+    beam.improve(env, east, parts, rounds=1, beam=40, bin_km=1.0, log=lines.append, rerank=8)
+    assert "rank correlation" in lines[0] and "rank correlation" not in plain[0]
+    first = [beam.exact(env, p, parts)[1] for p, _ in found]  # UAV 0's pass: the exact best of the 8, not the #1
+    assert f"P detected {max(first):.4f}" in lines[0] and f"P detected {first[0]:.4f}" in plain[0]
+    assert f"its #{int(np.argmax(first)) + 1} " in lines[0]
+
+
 def test_a_round_that_keeps_nothing_ends_the_search(monkeypatch):
     """The passes are deterministic: after a round that kept no path, another would search the same plan again."""
     env = uavsearch.parallel_env("surveillance", 1)
@@ -56,9 +79,9 @@ def test_a_round_that_keeps_nothing_ends_the_search(monkeypatch):
 
     def same_plan(env_, plan_, parts_, k, *args, **kw):  # a pass that finds nothing better than the plan held
         calls.append(k)
-        return plan_, 0.0
+        return [(plan_, 0.0)]
 
-    monkeypatch.setattr(beam, "beam_path", same_plan)
+    monkeypatch.setattr(beam, "beam_paths", same_plan)
     lines = []
     kept, s = beam.improve(env, plan, parts, rounds=3, log=lines.append)
     assert kept is plan and s == beam.exact(env, plan, parts)
@@ -95,7 +118,8 @@ def test_the_shipped_beam_plan_is_what_its_record_says():
 @pytest.mark.parametrize("argv, message", [(["--start", "greedy"], "--start"), (["--beam", "0"], "--beam"),
                                            (["--alpha", "2"], "--alpha"), (["--score", "kills"], "--score"),
                                            (["--out", "x.txt"], "plan file"), (["--level", "9"], "level 9"),
-                                           (["--late-buoys", "20,22,24,26,28"], "--late-buoys")])
+                                           (["--late-buoys", "20,22,24,26,28"], "--late-buoys"),
+                                           (["--rerank", "0"], "--rerank")])
 def test_cli_bad_input_names_the_argument_and_writes_nothing(tmp_path, capsys, monkeypatch, argv, message):
     monkeypatch.chdir(tmp_path)
     base = ["--start", str(PLANS / "surveillance-1-4buoys.yml"), "--particles", "5", "--rounds", "1"]

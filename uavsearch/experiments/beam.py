@@ -20,7 +20,8 @@ What a beam scores (exact over the sensors' draws on fixed particle tracks, the 
 
 After a pass the plan is rehearsed again (:meth:`PlanTeam.from_plan`) and scored exactly, so nothing the beam's
 model leaves out (the evasion it approximates, the helicopter and late buoys that follow the UAVs) is trusted
-without the exact score. Particles on seeds from 300,000,000 (openloop's), held out from 300,100,000.
+without the exact score. ``--rerank N`` scores the N best whole paths the beam keeps at its last step exactly and
+takes the best of those, so that a path the model ranks below its first but the exact score ranks above is found. Particles on seeds from 300,000,000 (openloop's), held out from 300,100,000.
 
     python -m uavsearch.experiments.beam --start uavsearch/teams/plans/surveillance-1-4buoys-late.yml --fresh \
         --score detection --particles 10000 --beam 2000 --rounds 3 --helicopter-waits uav --buoy-drop cover \
@@ -82,7 +83,8 @@ def _with_own_look(l, i, j, ci, cj, cam_r2, cam_log, mad_r2, mad_log):
 def _beam(cells, pxy, lu, lb, credit, x0, y0, step_km, vectors, width, height, cell_km, nx, ny, cam_r2, cam_log,
           mad_r2, mad_log, avoid_xy, d_col, beam, bin_km, hear_r, alpha, forced):
     """The beam search of the module's docstring for one UAV from (x0, y0) km; ``forced`` (steps,) a heading per
-    step to fly instead (-1: free). Returns the best path's headings (steps,) and its value."""
+    step to fly instead (-1: free). Returns the kept paths' headings (k, steps) and their values (k,), the best
+    first: one path per square it ends in."""
     n, steps = cells.shape[0], cells.shape[1]
     n_h = vectors.shape[0]
     pos = np.empty((1, 2))
@@ -154,8 +156,7 @@ def _beam(cells, pxy, lu, lb, credit, x0, y0, step_km, vectors, width, height, c
                 ex, ey = pxy[q, t, 0] - cand_x[c], pxy[q, t, 1] - cand_y[c]
                 nheard[r, q] = heard[b, q] or (ex * ex + ey * ey <= hear_r * hear_r)
         pos, value, before, hist, heard = npos, nval, nbef, nhist, nheard
-    best = np.argmax(value)
-    return hist[best], value[best]
+    return hist, value  # kept in the order of their values, the best first
 
 
 def beam_path(env, plan, parts, k: int, beam: int = 2000, bin_km: float = 0.5, alpha: float = 0.5,
@@ -163,6 +164,14 @@ def beam_path(env, plan, parts, k: int, beam: int = 2000, bin_km: float = 0.5, a
     """UAV ``k``'s best path by the beam search, the plan's other units held (see the module's docstring).
     ``alone``: no other UAV (its looks, its evasion, its separation) is held; ``forced``: score the plan's own path
     of UAV ``k`` instead of searching. Returns (the plan with that path, the beam's value of it)."""
+    return beam_paths(env, plan, parts, k, 1, beam, bin_km, alpha, score, alone, forced, team_kw)[0]
+
+
+def beam_paths(env, plan, parts, k: int, n: int, beam: int = 2000, bin_km: float = 0.5, alpha: float = 0.5,
+               score: str = "detection", alone: bool = False, forced: bool = False, team_kw: dict | None = None):
+    """The ``n`` best paths of UAV ``k`` the beam search keeps at its last step (fewer where it keeps fewer), each
+    ending in a square of its own, as :func:`beam_path` finds the best: a list of (the plan with that path, the
+    beam's value of it), the best value first."""
     from uavsearch.game import world
     from uavsearch.game.motion import heading_vectors
     from uavsearch.teams.plan import PlanTeam, SearchPlan
@@ -184,14 +193,17 @@ def beam_path(env, plan, parts, k: int, beam: int = 2000, bin_km: float = 0.5, a
     avoid = np.ascontiguousarray(reh.red_xy[:steps][:, others] if others and not alone else np.zeros((steps, 0, 2)))
     credit = np.ones(steps) if score == "detection" else ol.localization_credit(sc, steps)
     x0, y0 = world.formation(sc)[k]
-    h, v = _beam(cells, np.ascontiguousarray(pxy), lu, lb, credit, float(x0), float(y0),
+    hs, vs = _beam(cells, np.ascontiguousarray(pxy), lu, lb, credit, float(x0), float(y0),
                  sc.uav.speed_kmh * sc.step_min / 60.0, heading_vectors(sc.n_headings), float(sc.width_km),
                  float(sc.height_km), float(sc.cell_km), m.nx, m.ny, m.camera.r2_cells, cam_log, m.mad.r2_cells,
                  mad_log, avoid, float(sc.d_col_km), int(beam), float(bin_km), float(sc.uuv.detect_radius_km),
                  float(alpha), plan.headings[k].copy() if forced else np.full(steps, -1, np.int64))
-    heads = plan.headings.copy()
-    heads[k] = h
-    return SearchPlan(plan.scenario, plan.level, heads, list(plan.buoys), dict(plan.made_by)), float(v)
+    found = []
+    for h, v in zip(hs[:n], vs[:n]):
+        heads = plan.headings.copy()
+        heads[k] = h
+        found.append((SearchPlan(plan.scenario, plan.level, heads, list(plan.buoys), dict(plan.made_by)), float(v)))
+    return found
 
 
 def exact(env, plan, parts, team_kw: dict | None = None) -> tuple[float, float]:
@@ -202,8 +214,14 @@ def exact(env, plan, parts, team_kw: dict | None = None) -> tuple[float, float]:
 
 
 def improve(env, plan, parts, rounds: int = 3, beam: int = 2000, bin_km: float = 0.5, alpha: float = 0.5,
-            score: str = "detection", fresh: bool = False, team_kw: dict | None = None, on_best=None, log=print):
-    """The passes of the module's docstring; returns (the plan, its exact (score, P(detected)))."""
+            score: str = "detection", fresh: bool = False, team_kw: dict | None = None, on_best=None, log=print,
+            rerank: int = 1):
+    """The passes of the module's docstring; returns (the plan, its exact (score, P(detected))). ``rerank`` > 1: a
+    pass scores the beam's ``rerank`` best whole paths exactly (evasion included) and takes the best of them, not
+    the beam's own best; its line gives the pick's place in the beam's order and the rank correlation of the two
+    orders (does the beam's model rank whole paths as the exact score does?)."""
+    from scipy.stats import spearmanr
+
     key = 1 if score == "detection" else 0
     current = exact(env, plan, parts, team_kw)
     for r in range(rounds):
@@ -211,12 +229,20 @@ def improve(env, plan, parts, rounds: int = 3, beam: int = 2000, bin_km: float =
         for k in range(env.scenario.n_uavs):
             t0 = time.time()
             new_start = fresh and r == 0
-            trial, value = beam_path(env, plan, parts, k, beam, bin_km, alpha, score, alone=new_start and k == 0,
-                                     team_kw=team_kw)
-            s = exact(env, trial, parts, team_kw)
+            found = beam_paths(env, plan, parts, k, rerank, beam, bin_km, alpha, score, alone=new_start and k == 0,
+                               team_kw=team_kw)
+            scored = [exact(env, trial, parts, team_kw) for trial, _ in found]
+            pick = max(range(len(found)), key=lambda i: (scored[i][key], -i))  # ties: the beam's order
+            (trial, value), s = found[pick], scored[pick]
             kept = new_start or s[key] > current[key]
+            ranked = ""
+            if len(found) > 1:
+                rho = spearmanr([v for _, v in found], [x[key] for x in scored]).statistic
+                ranked = (f"; best of the beam's {len(found)} exactly: its #{pick + 1} (the beam's #1 "
+                          f"{scored[0][key]:.4f}), rank correlation {rho:+.2f}")
             log(f"round {r} UAV {k}: beam {value:.4f}, exact score {s[0]:.4f} (P detected {s[1]:.4f}) against "
-                f"{current[0]:.4f} ({current[1]:.4f}): {'kept' if kept else 'not kept'}; {time.time() - t0:.0f} s")
+                f"{current[0]:.4f} ({current[1]:.4f}): {'kept' if kept else 'not kept'}{ranked}; "
+                f"{time.time() - t0:.0f} s")
             if kept:
                 plan, current, kept_any = trial, s, True
                 if on_best is not None:
@@ -249,6 +275,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--score", choices=SCORES, default="detection",
                    help="what a pass maximizes and keeps: P(detected), or openloop's success score")
     p.add_argument("--fresh", action="store_true", help="the first round plans each UAV given only those before it")
+    p.add_argument("--rerank", type=positive_int, default=1,
+                   help="score the beam's N best whole paths exactly (evasion included) and take the best of them")
     p.add_argument("--helicopter-waits", choices=HELICOPTER_WAITS, default="centre",
                    help="the plan team's helicopter_waits, which the plan is rehearsed with")
     p.add_argument("--buoy-drop", choices=BUOY_DROPS, default="peak", help="the plan team's buoy_drop")
@@ -273,7 +301,7 @@ def main(argv: list[str] | None = None) -> int:
     held = ol.particles(env.model, args.particles, ol.HELD_OUT_SEED)
     made = {"tool": "python -m uavsearch.experiments.beam", "start": args.start, "particles": args.particles,
             "beam": args.beam, "bin_km": args.bin_km, "alpha": args.alpha, "rounds": args.rounds,
-            "score": args.score, "fresh": args.fresh,
+            "score": args.score, "fresh": args.fresh, **({"rerank": args.rerank} if args.rerank > 1 else {}),
             **{k: list(v) if isinstance(v, tuple) else v for k, v in team_kw.items() if v != p.get_default(k)},
             "particle_seeds": f"{ol.PARTICLE_SEED}..", "held_out_seeds": f"{ol.HELD_OUT_SEED}.."}
 
@@ -287,7 +315,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.fresh:
         save(plan, first)
     best, s = improve(env, plan, parts, args.rounds, args.beam, args.bin_km, args.alpha, args.score, args.fresh,
-                      team_kw, save, lambda line: print(line, flush=True))
+                      team_kw, save, lambda line: print(line, flush=True), args.rerank)
     save(best, s)
     h = exact(env, best, held, team_kw)
     print(f"final: score {s[0]:.4f} (P detected {s[1]:.4f}); held out {h[0]:.4f} ({h[1]:.4f}); wrote {out}")
