@@ -224,13 +224,13 @@ def test_a_loop_begun_before_a_recipe_field_existed_resumes(tmp_path, student):
 
     cfg = ex.load_recipe(_recipe(tmp_path, student))
     out = tmp_path / "o"
-    ex._check_out(out, cfg, 0)
+    ex.check_out(out, cfg, 0)
     record = _yaml.safe_load((out / "recipe.yml").read_text())
     del record["recipe"]["kept_labels"]
     (out / "recipe.yml").write_text(_yaml.safe_dump(record))
-    ex._check_out(out, cfg, 0)  # resumed: no error
+    ex.check_out(out, cfg, 0)  # resumed: no error
     with pytest.raises(ex.ConfigError, match="differs in kept_labels"):
-        ex._check_out(out, ex.dataclasses.replace(cfg, kept_labels="own"), 0)
+        ex.check_out(out, ex.dataclasses.replace(cfg, kept_labels="own"), 0)
 
 
 def test_refit_fits_the_start_again_to_a_loops_labels(tmp_path, continuous_student, capsys):

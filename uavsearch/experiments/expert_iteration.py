@@ -314,12 +314,13 @@ ROUND_COLUMNS = ["iteration", "base", "student", "labels", "label_success", "hea
                  "label_s", "fit_s", "eval_s"]
 
 
-def _recipe_record(cfg: ExItConfig, seed: int) -> dict:
+def _recipe_record(cfg, seed: int) -> dict:
     return {"recipe": dataclasses.asdict(cfg), "seed": seed}
 
 
-def _check_out(out: Path, cfg: ExItConfig, seed: int) -> None:
-    """``out`` is new, or holds this recipe and seed's loop (resumed); ConfigError naming what differs otherwise."""
+def check_out(out: Path, cfg, seed: int) -> None:
+    """``out`` is new, or holds this recipe (a loop's config dataclass) and seed's loop (resumed); ConfigError
+    naming what differs otherwise."""
     import yaml
 
     from uavsearch.training.checkpoints import atomic_write_files
@@ -329,7 +330,7 @@ def _check_out(out: Path, cfg: ExItConfig, seed: int) -> None:
     if path.is_file():
         theirs = yaml.safe_load(path.read_text()) or {}
         if isinstance(theirs.get("recipe"), dict):  # a field added since that loop began: its default then
-            defaults = json.loads(json.dumps(dataclasses.asdict(ExItConfig())))
+            defaults = json.loads(json.dumps(dataclasses.asdict(type(cfg)())))
             theirs["recipe"] = {**{k: v for k, v in defaults.items() if k not in theirs["recipe"]}, **theirs["recipe"]}
         if theirs != json.loads(json.dumps(mine)):
             keys = [k for k in mine["recipe"] if mine["recipe"][k] != (theirs.get("recipe") or {}).get(k)]
@@ -469,7 +470,7 @@ def expert_iteration(cfg: ExItConfig, iterations: int, seed: int, out: Path, exe
     gained more than ``cfg.min_gain`` points, or the start)."""
     from uavsearch.training.checkpoints import atomic_write_files
 
-    _check_out(out, cfg, seed)
+    check_out(out, cfg, seed)
     base, best, lines = Path(cfg.start), Path(cfg.start), []
     for k in range(iterations):
         line = run_iteration(k, base, cfg, seed, out, executor, progress)
@@ -531,15 +532,18 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as err:
         return fail("expert_iteration", no_space(err, a.out) or f"{a.out}: {err}")
     print((a.out / "rounds.md").read_text(), end="")
-    if best == start:
-        print(f"no iteration's student gained more than {cfg.min_gain:g} points: the loop's student is the start, {start}")
-        return 0
-    print(f"the loop's student: {best}\nits figures, paired with the start (on 0..199, then the confirmation "
-          f"block, for final claims only):\n  python evaluate.py --runs start={start} student={best} --reference start "
-          f"--episodes-block table8 --out {a.out / 'final-table8'}\n  python evaluate.py --runs start={start} "
-          f"student={best} --reference start --episodes-block confirmation --out "
-          f"{a.out / 'final-confirmation'}")
+    print(final_words(start, best, a.out, cfg.min_gain))
     return 0
+
+
+def final_words(start: Path, best: Path, out: Path, min_gain: float) -> str:
+    """What a loop prints at its end: its student, and the commands for its final figures."""
+    if best == start:
+        return f"no iteration's student gained more than {min_gain:g} points: the loop's student is the start, {start}"
+    return (f"the loop's student: {best}\nits figures, paired with the start (on 0..199, then the confirmation "
+            f"block, for final claims only):\n  python evaluate.py --runs start={start} student={best} --reference "
+            f"start --episodes-block table8 --out {out / 'final-table8'}\n  python evaluate.py --runs start={start} "
+            f"student={best} --reference start --episodes-block confirmation --out {out / 'final-confirmation'}")
 
 
 if __name__ == "__main__":
