@@ -100,3 +100,14 @@ def test_a_bad_recipe_is_one_line_naming_the_field_and_writes_nothing(tmp_path, 
     assert status == 2 and message in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
 
+
+
+@pytest.mark.parametrize("recipe", sorted((START_STUDENT.parents[1] / "hparams" / "exit").glob("*-plan*.yml")),
+                         ids=lambda p: p.name)
+def test_the_shipped_plan_recipes_load_and_name_what_ships(recipe):
+    """Each shipped plan-loop recipe is valid, its plan and student ship, and its student recipe's teacher is a plan."""
+    cfg = pi.load_recipe(recipe)
+    root = START_STUDENT.parents[1]
+    assert Path(pi.plan_path(cfg.start_plan)).is_file() and (root / cfg.start_student / "model.zip").is_file()
+    student = yaml.safe_load((root / cfg.student_recipe).read_text())
+    assert student["default"]["distill"]["teacher"] == "plan"
