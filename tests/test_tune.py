@@ -706,3 +706,39 @@ def test_a_study_starts_with_the_untuned_recipe_once_however_often_it_is_opened(
     assert len(again) == 3 and sum(t.params == first[0].params for t in again) == 1
     none = _study(tmp_path, "--n-trials", "1", "--no-base-trial", *FAST, space=space, name="n")[2].trials
     assert none[0].params != first[0].params and "base_trial" not in none[0].user_attrs
+
+
+def test_retrain_best_trains_the_best_trials_and_the_untuned_one_on_fresh_seeds(tmp_path, capsys):
+    """--retrain-best K: the K best complete trials and the untuned recipe, each trained on every fresh seed with
+    its own parameters at the study's budget; a rerun trains nothing; a trial's seed is refused."""
+    rc, folder, study = _study(tmp_path, "--n-trials", "2", "--pruner", "none", "--sampler", "random")
+    assert rc == 0
+    done = sorted(study.get_trials(states=(TrialState.COMPLETE,)), key=lambda t: (-t.value, t.number))
+    untuned = next(t for t in study.trials if t.user_attrs.get("base_trial"))
+    base = ["--algo", "madsac", "--optimize", "--study-name", "s", "--log-dir", str(tmp_path), *TINY,
+            "--n-trials", "2", "--pruner", "none", "--sampler", "random"]
+    capsys.readouterr()
+    assert train_main([*base, "--retrain-best", "1", "--retrain-seeds", "7", "--n-jobs", "2"]) == 0
+    out = folder / "retrain"
+    rows = list(csv.DictReader((out / "rows.csv").read_text().splitlines()))
+    want = [done[0]] + ([] if done[0].params == untuned.params else [untuned])
+    assert [int(r["trial"]) for r in rows] == [t.number for t in want]
+    assert rows[-1]["row"] == "untuned" or done[0].params == untuned.params
+    for t in want:
+        for seed in (7,):
+            run = out / f"trial_{t.number:04d}" / "madsac" / f"surveillance-1_s{seed}"
+            cfg = yaml.safe_load((run / "config.yml").read_text())
+            assert (run / "model.zip").is_file() and cfg["seed"] == seed
+            assert cfg["hparams"]["target_entropy_ratio"] == pytest.approx(t.params["target_entropy_ratio"])
+            assert cfg["scenario"]["reward"]["target"] == pytest.approx(t.params["env_kwargs.reward.target"])
+            assert cfg["hparams"]["n_timesteps"] == 240  # the study's budget
+    md = (out / "rows.md").read_text()
+    assert "evaluate.py --runs" in md and "--reference untuned" in md and "--episodes-block confirmation" in md
+    assert len(study.trials) == len(optuna.load_study(study_name="s", storage=study._storage).trials)  # none started
+    capsys.readouterr()
+    assert train_main([*base, "--retrain-best", "1", "--retrain-seeds", "7"]) == 0
+    assert "0 runs to train" in capsys.readouterr().out
+    assert exit_status(train_main, [*base, "--retrain-best", "1", "--retrain-seeds", "0,9"]) == 2
+    assert "--retrain-seeds: 0 trained the study's trials" in capsys.readouterr().err
+    assert exit_status(train_main, [*base, "--retrain-best", "1", "--retrain-seeds", "7,x"]) == 2
+    assert "--retrain-seeds '7,x'" in capsys.readouterr().err

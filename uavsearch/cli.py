@@ -586,6 +586,11 @@ def _optimize_arguments(p: argparse.ArgumentParser) -> None:
                         "are compared with")
     g.add_argument("--search-space", type=yaml_file, default=None,
                    help="search space YAML (default: hparams/search/ALGO.yml)")
+    g.add_argument("--retrain-best", type=positive_int, default=None, metavar="K",
+                   help="run no trial: retrain the study's K best complete trials and its untuned recipe on "
+                        "--retrain-seeds at the study's budget, --n-jobs at a time, into STUDY/retrain/ (resumable)")
+    g.add_argument("--retrain-seeds", default="100,101,102",
+                   help="comma-separated training seeds for --retrain-best, none a trial's (default: %(default)s)")
     g.add_argument("--study-name", type=name_part, default=None, help="default: ALGO-SCENARIO-LEVEL")
     g.add_argument("--storage", type=storage_url, default=None,
                    help="default: a journal file in the study folder (several workers on one machine); FILE.log: a "
@@ -594,6 +599,17 @@ def _optimize_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--heartbeat-interval", type=positive_int, default=60,
                    help="PostgreSQL/MySQL: seconds between a running trial's heartbeats; a trial silent for twice "
                         "that (its worker killed) is failed and retried (default 60)")
+
+
+def _retrain_seeds(text: str) -> list[int]:
+    """``--retrain-seeds``: distinct training seeds, comma-separated; ConfigError naming the flag otherwise."""
+    try:
+        seeds = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        seeds = []
+    if not seeds or len(set(seeds)) != len(seeds) or any(not 0 <= s <= MAX_SEED for s in seeds):
+        raise ConfigError(f"--retrain-seeds {text!r}; allowed: distinct integers 0..{MAX_SEED}, comma-separated")
+    return seeds
 
 
 def _train_args(a: argparse.Namespace, **changes):
@@ -721,8 +737,12 @@ def prepare_train(argv: list[str]) -> Job | int:
                                      "sampler", "pruner", "trial_seeds", "min_resource") if getattr(a, f) is not None]
         if optimize_only and not a.optimize:
             raise ConfigError(f"--{optimize_only[0].replace('_', '-')} needs --optimize")
+        if a.retrain_best is not None and not a.optimize:
+            raise ConfigError("--retrain-best needs --optimize (the study's own command)")
         if a.optimize:
             spec = study_spec(a, argv)
+            if a.retrain_best is not None:
+                seeds = _retrain_seeds(a.retrain_seeds)
         else:
             from uavsearch.training.experiment import prepare
 
@@ -741,7 +761,12 @@ def prepare_train(argv: list[str]) -> Job | int:
         where = spec.study_dir if a.optimize else plan.run_dir
         try:
             with sigterm_as_interrupt():  # a kill saves a checkpoint as Ctrl-C does
-                out = optimize(spec, progress=not a.no_progress) if a.optimize else run(plan, argv)
+                if a.optimize and a.retrain_best is not None:
+                    from uavsearch.training.tune.retrain import retrain
+
+                    out = retrain(spec, a.retrain_best, seeds, progress=not a.no_progress)
+                else:
+                    out = optimize(spec, progress=not a.no_progress) if a.optimize else run(plan, argv)
         except ConfigError as err:  # found only on the way (a study's storage, a damaged replay buffer, say)
             return fail("train.py", err)
         except KeyboardInterrupt:

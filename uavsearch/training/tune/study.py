@@ -650,11 +650,14 @@ def write_best(spec: StudySpec, study, path: Path) -> Path | None:
 def best_text(spec: StudySpec, study, path: Path) -> str | None:
     """The text of ``best.yml`` at ``path`` (its retrain command names it), or None when no trial completed."""
     trial = best_trial(study, spec.setup.objectives)
-    if trial is None:
-        return None
+    return None if trial is None else trial_text(spec, trial, path)
+
+
+def trial_text(spec: StudySpec, trial, path: Path, what: str = "best trial") -> str:
+    """An hparams file's text (``best.yml``'s format, at ``path``) that trains ``trial`` as it was tuned."""
     tr = spec.setup.train
-    values = ", ".join(f"{o} {_fmt(v)}" for o, v in zip(spec.setup.objectives, trial.values))
-    head = [f"# best trial {trial.number} of study {spec.study_name!r}: {values} on tuning episodes "
+    values = ", ".join(f"{o} {_fmt(v)}" for o, v in zip(spec.setup.objectives, trial.values or ()))
+    head = [f"# {what} {trial.number} of study {spec.study_name!r}: {values} on tuning episodes "
             f"{trial.user_attrs.get('tune_seeds', '')}",
             f"# params: {trial.params}",
             f"# retrain: python train.py --algo {tr.algo} --scenario {tr.scenario} --level {tr.level} "
