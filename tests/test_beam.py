@@ -29,6 +29,41 @@ def test_the_beams_value_of_a_path_is_the_exact_score_where_nothing_evades(score
         assert value == pytest.approx(exact, abs=1e-9)
 
 
+@pytest.mark.parametrize("score, which", [("success", 0), ("detection", 1)])
+def test_the_exact_beams_value_of_a_path_is_the_exact_score_with_evasion(score, which):
+    """--evasion exact moves each kept path's particles by the game's evasion: the value of a UAV's own path
+    (flown through the beam as its only candidate) is openloop's exact score of the plan, the UUV evading."""
+    env = uavsearch.parallel_env("surveillance", 1)
+    assert env.scenario.uuv.evasion
+    plan = load_plan(PLANS / "surveillance-1-beam.yml", env.scenario)
+    kw = dict(plan.made_by["played_with"], late_buoys=(26.0, 28.0))
+    parts = openloop.particles(env.model, 120)
+    exact = openloop.score(env.model, parts, PlanTeam.from_plan(env, plan, **kw).rehearsal)[which]
+    alpha = beam.beam_path(env, plan, parts, 0, beam=5, alpha=0.5, score=score, forced=True, team_kw=kw)[1]
+    assert alpha != pytest.approx(exact, abs=1e-6)  # the alpha model is not exact where the UUV evades
+    for k in range(env.scenario.n_uavs):
+        same, value = beam.beam_path(env, plan, parts, k, beam=5, score=score, forced=True, team_kw=kw,
+                                     evasion="exact")
+        assert np.array_equal(same.headings, plan.headings)
+        assert value == pytest.approx(exact, abs=1e-9)
+
+
+def test_the_exact_beam_keeps_its_incumbent_and_ends_no_lower():
+    """The plan's own path stays in the exact beam at every step: however narrow the beam, its best path is
+    valued at least as the plan's own, and a wide enough one finds a better path than a poor start."""
+    env = uavsearch.parallel_env("surveillance", 1)
+    sc = env.scenario
+    start = load_plan(PLANS / "surveillance-1-4buoys.yml", sc)
+    east = SearchPlan(sc.name, sc.level, np.zeros_like(start.headings), list(start.buoys))
+    parts = openloop.particles(env.model, 80)
+    for plan in (start, east):
+        own = beam.beam_path(env, plan, parts, 0, beam=3, forced=True, evasion="exact")[1]
+        found = beam.beam_paths(env, plan, parts, 0, 4, beam=3, bin_km=2.0, evasion="exact")
+        assert found[0][1] >= own - 1e-12 and [v for _, v in found] == sorted((v for _, v in found), reverse=True)
+    best, value = beam.beam_path(env, east, parts, 0, beam=40, bin_km=1.0, evasion="exact")
+    assert value > beam.beam_path(env, east, parts, 0, beam=3, forced=True, evasion="exact")[1] + 0.05
+
+
 def test_a_pass_finds_a_far_better_path_than_a_poor_start():
     """From UAVs that fly due east out of the UUV's ground, one pass of the beam puts each UAV's path where the
     particles are: the exact score (evasion included) rises by far more than particle noise, and a pass is kept
@@ -119,7 +154,7 @@ def test_the_shipped_beam_plan_is_what_its_record_says():
                                            (["--alpha", "2"], "--alpha"), (["--score", "kills"], "--score"),
                                            (["--out", "x.txt"], "plan file"), (["--level", "9"], "level 9"),
                                            (["--late-buoys", "20,22,24,26,28"], "--late-buoys"),
-                                           (["--rerank", "0"], "--rerank")])
+                                           (["--rerank", "0"], "--rerank"), (["--evasion", "none"], "--evasion")])
 def test_cli_bad_input_names_the_argument_and_writes_nothing(tmp_path, capsys, monkeypatch, argv, message):
     monkeypatch.chdir(tmp_path)
     base = ["--start", str(PLANS / "surveillance-1-4buoys.yml"), "--particles", "5", "--rounds", "1"]

@@ -21,7 +21,11 @@ What a beam scores (exact over the sensors' draws on fixed particle tracks, the 
 After a pass the plan is rehearsed again (:meth:`PlanTeam.from_plan`) and scored exactly, so nothing the beam's
 model leaves out (the evasion it approximates, the helicopter and late buoys that follow the UAVs) is trusted
 without the exact score. ``--rerank N`` scores the N best whole paths the beam keeps at its last step exactly and
-takes the best of those, so that a path the model ranks below its first but the exact score ranks above is found. Particles on seeds from 300,000,000 (openloop's), held out from 300,100,000.
+takes the best of those, so that a path the model ranks below its first but the exact score ranks above is found.
+``--evasion exact`` drops the ``alpha`` model: each kept path moves its own particles by the game's evasion against
+the held units and the candidate (:func:`_exact_beam`; the value of the plan's own path is then its exact score), and
+the UAV's path in the plan stays in the beam at every step, so that every path branching off it competes with it and
+a pass cannot end below the plan it starts from (``--fresh``'s first UAV excepted). Particles on seeds from 300,000,000 (openloop's), held out from 300,100,000.
 
     python -m uavsearch.experiments.beam --start uavsearch/teams/plans/surveillance-1-4buoys-late.yml --fresh \
         --score detection --particles 10000 --beam 2000 --rounds 3 --helicopter-waits uav --buoy-drop cover \
@@ -40,9 +44,12 @@ import yaml
 from numba import njit
 
 from uavsearch.experiments import openloop as ol
+from uavsearch.game.evasion import move
+from uavsearch.game.sensors import cell_of
 from uavsearch.scenario import BUOY_DROPS, HELICOPTER_WAITS
 
 SCORES = ("detection", "success")
+EVASIONS = ("alpha", "exact")  # how a pass's particles meet the UAV being planned
 
 
 @njit(cache=True)
@@ -80,6 +87,39 @@ def _with_own_look(l, i, j, ci, cj, cam_r2, cam_log, mad_r2, mad_log):
 
 
 @njit(cache=True)
+def _step_to(x0, y0, vx, vy, step_km, width, height, avoid_t, d_col):
+    """Where a heading takes the UAV from (x0, y0) km in one step (clipped to the sea), and whether that is within
+    ``d_col`` of another UAV (``avoid_t`` (units, 2) km: the move is not tried)."""
+    x = min(max(x0 + vx * step_km, 0.0), width)
+    y = min(max(y0 + vy * step_km, 0.0), height)
+    close = False
+    for o in range(avoid_t.shape[0]):
+        dx, dy = x - avoid_t[o, 0], y - avoid_t[o, 1]
+        close = close or dx * dx + dy * dy < d_col * d_col
+    return x, y, close
+
+
+@njit(cache=True)
+def _kept(cand_v, cand_x, cand_y, width: int, bin_km, nby, n_squares):
+    """The candidates a step keeps: the best path into each ``bin_km`` square, the best squares first, ``width`` at
+    most (a value < 0: not tried); (width + 1,) indices and how many, one slot spare for an incumbent."""
+    order = np.argsort(-cand_v)
+    seen = np.zeros(n_squares, np.bool_)
+    keep = np.empty(width + 1, np.int64)
+    k = 0
+    for c in order:
+        if cand_v[c] < 0.0 or k >= width:
+            break
+        key = int(cand_x[c] / bin_km) * nby + int(cand_y[c] / bin_km)
+        if seen[key]:
+            continue
+        seen[key] = True
+        keep[k] = c
+        k += 1
+    return keep, k
+
+
+@njit(cache=True)
 def _beam(cells, pxy, lu, lb, credit, x0, y0, step_km, vectors, width, height, cell_km, nx, ny, cam_r2, cam_log,
           mad_r2, mad_log, avoid_xy, d_col, beam, bin_km, hear_r, alpha, forced):
     """The beam search of the module's docstring for one UAV from (x0, y0) km; ``forced`` (steps,) a heading per
@@ -107,13 +147,9 @@ def _beam(cells, pxy, lu, lb, credit, x0, y0, step_km, vectors, width, height, c
                 c = b * n_h + h
                 if forced[t] >= 0 and h != forced[t]:
                     continue
-                x = min(max(pos[b, 0] + vectors[h, 0] * step_km, 0.0), width)
-                y = min(max(pos[b, 1] + vectors[h, 1] * step_km, 0.0), height)
+                x, y, close = _step_to(pos[b, 0], pos[b, 1], vectors[h, 0], vectors[h, 1], step_km, width, height,
+                                       avoid_xy[t], d_col)
                 cand_x[c], cand_y[c] = x, y
-                close = False
-                for o in range(avoid_xy.shape[1]):
-                    dx, dy = x - avoid_xy[t, o, 0], y - avoid_xy[t, o, 1]
-                    close = close or dx * dx + dy * dy < d_col * d_col
                 if close:
                     continue
                 ci, cj = min(int(x / cell_km), nx - 1), min(int(y / cell_km), ny - 1)
@@ -124,19 +160,7 @@ def _beam(cells, pxy, lu, lb, credit, x0, y0, step_km, vectors, width, height, c
                     mu, mb = math.exp(w_b[q] * l), mb_b[q]
                     v += before[b, q] * ((1.0 - mb) + mb * (1.0 - mu) * credit[t]) / n
                 cand_v[c] = v
-        order = np.argsort(-cand_v)
-        seen = np.zeros(nbx * nby, np.bool_)
-        keep = np.empty(min(beam, nb * n_h), np.int64)
-        k = 0
-        for c in order:  # the best path into each square, the best squares first
-            if cand_v[c] < 0.0 or k >= keep.shape[0]:
-                break
-            key = int(cand_x[c] / bin_km) * nby + int(cand_y[c] / bin_km)
-            if seen[key]:
-                continue
-            seen[key] = True
-            keep[k] = c
-            k += 1
+        keep, k = _kept(cand_v, cand_x, cand_y, min(beam, nb * n_h), bin_km, nby, nbx * nby)
         keep = keep[:k]
         npos, nval, nbef = np.empty((k, 2)), np.empty(k), np.empty((k, n))
         nhist, nheard = np.empty((k, steps), np.int64), np.empty((k, n), np.bool_)
@@ -159,16 +183,124 @@ def _beam(cells, pxy, lu, lb, credit, x0, y0, step_km, vectors, width, height, c
     return hist, value  # kept in the order of their values, the best first
 
 
+@njit(cache=True)
+def _exact_beam(starts, routes, n_waypoints, red_xy, uav_cells, buoy_pts, n_buoys, k, uuv_params, credit, x0, y0,
+                step_km, vectors, width, height, cell_km, nx, ny, cam_r2, cam_log, mad_r2, mad_log, buoy_r2, buoy_log,
+                avoid_xy, d_col, beam, bin_km, forced, incumbent):
+    """The beam search with the evasion exact (``--evasion exact``): every kept path carries each particle's UUV
+    state, moved each step by the game's own :func:`~uavsearch.game.evasion.move` against the plan's other Red
+    units (``red_xy``, unit ``k``'s column replaced by the candidate's position), and the held UAVs' and the buoys'
+    looks are taken where the particle then is. ``incumbent`` (steps,) headings (-1: none): that path's prefix is kept
+    at every step whatever its value or square, so that every path branching off it competes and the pass cannot
+    end below it. Returns the kept paths' headings (k, steps) and values (k,), the best first; the value of the
+    plan's own path (``forced``) is openloop's exact score of the plan."""
+    n, steps = starts.shape[0], red_xy.shape[0]
+    (dt_min, speed, ev_speed, ev_on, hear_r, ev_r, ev_min, sea_w, sea_h) = uuv_params
+    n_h, n_units = vectors.shape[0], red_xy.shape[1]
+    pos = np.empty((1, 2))
+    pos[0, 0], pos[0, 1] = x0, y0
+    value = np.zeros(1)
+    before = np.ones((1, n))
+    state = np.empty((1, n, 8))
+    state[0] = starts
+    hist = np.zeros((1, steps), np.int64)
+    nbx, nby = int(width / bin_km) + 2, int(height / bin_km) + 2
+    red = np.empty((n_units, 2))
+    inc = 0 if incumbent[0] >= 0 else -1  # the kept path that is the incumbent's prefix
+    for t in range(steps):
+        nb = pos.shape[0]
+        cand_v = np.full(nb * n_h, -1.0)
+        cand_x, cand_y = np.empty(nb * n_h), np.empty(nb * n_h)
+        for b in range(nb):
+            for h in range(n_h):
+                c = b * n_h + h
+                if forced[t] >= 0 and h != forced[t]:
+                    continue
+                x, y, close = _step_to(pos[b, 0], pos[b, 1], vectors[h, 0], vectors[h, 1], step_km, width, height,
+                                       avoid_xy[t], d_col)
+                cand_x[c], cand_y[c] = x, y
+                if close:
+                    continue
+                red[:] = red_xy[t]
+                red[k, 0], red[k, 1] = x, y
+                ci, cj = min(int(x / cell_km), nx - 1), min(int(y / cell_km), ny - 1)
+                v = value[b]
+                for q in range(n):
+                    s = state[b, q]
+                    nxt = move(s[0], s[1], s[2], int(s[3]), s[4], s[5], s[6], int(s[7]), routes[q, :n_waypoints[q]],
+                               red, t * dt_min, dt_min, speed, ev_speed, ev_on, hear_r, ev_r, ev_min, sea_w, sea_h)
+                    i, j = cell_of(nxt[0], nxt[1], cell_km, nx, ny)
+                    lu = _with_own_look(0.0, i, j, ci, cj, cam_r2, cam_log, mad_r2, mad_log)
+                    for o in range(uav_cells.shape[1]):
+                        if o != k:
+                            lu = _with_own_look(lu, i, j, uav_cells[t, o, 0], uav_cells[t, o, 1], cam_r2, cam_log,
+                                                mad_r2, mad_log)
+                    lb = 0.0
+                    for u in range(n_buoys[t]):
+                        if (i - buoy_pts[t, u, 0]) ** 2 + (j - buoy_pts[t, u, 1]) ** 2 <= buoy_r2:
+                            lb += buoy_log
+                    mu, mb = math.exp(lu), math.exp(lb)
+                    v += before[b, q] * ((1.0 - mb) + mb * (1.0 - mu) * credit[t]) / n
+                cand_v[c] = v
+        keep, kk = _kept(cand_v, cand_x, cand_y, min(beam, nb * n_h), bin_km, nby, nbx * nby)
+        if inc >= 0:  # the incumbent's continuation, kept where the squares or the width left it out
+            c_inc = inc * n_h + incumbent[t]
+            inc = -1
+            for r in range(kk):
+                if keep[r] == c_inc:
+                    inc = r
+            if inc < 0 and cand_v[c_inc] >= 0.0:
+                keep[kk] = c_inc
+                inc = kk
+                kk += 1
+        keep = keep[:kk]
+        npos, nval, nbef = np.empty((kk, 2)), np.empty(kk), np.empty((kk, n))
+        nstate, nhist = np.empty((kk, n, 8)), np.empty((kk, steps), np.int64)
+        for r in range(kk):  # the kept candidates' particles moved again, now to keep their states
+            c = keep[r]
+            b, h = c // n_h, c % n_h
+            x, y = cand_x[c], cand_y[c]
+            npos[r, 0], npos[r, 1] = x, y
+            nval[r] = cand_v[c]
+            nhist[r] = hist[b]
+            nhist[r, t] = h
+            red[:] = red_xy[t]
+            red[k, 0], red[k, 1] = x, y
+            ci, cj = min(int(x / cell_km), nx - 1), min(int(y / cell_km), ny - 1)
+            for q in range(n):
+                s = state[b, q]
+                nxt = move(s[0], s[1], s[2], int(s[3]), s[4], s[5], s[6], int(s[7]), routes[q, :n_waypoints[q]],
+                           red, t * dt_min, dt_min, speed, ev_speed, ev_on, hear_r, ev_r, ev_min, sea_w, sea_h)
+                nstate[r, q, 0], nstate[r, q, 1], nstate[r, q, 2], nstate[r, q, 3] = nxt[0], nxt[1], nxt[2], nxt[3]
+                nstate[r, q, 4], nstate[r, q, 5], nstate[r, q, 6], nstate[r, q, 7] = nxt[4], nxt[5], nxt[6], nxt[7]
+                i, j = cell_of(nxt[0], nxt[1], cell_km, nx, ny)
+                l = _with_own_look(0.0, i, j, ci, cj, cam_r2, cam_log, mad_r2, mad_log)
+                for o in range(uav_cells.shape[1]):
+                    if o != k:
+                        l = _with_own_look(l, i, j, uav_cells[t, o, 0], uav_cells[t, o, 1], cam_r2, cam_log, mad_r2,
+                                           mad_log)
+                for u in range(n_buoys[t]):
+                    if (i - buoy_pts[t, u, 0]) ** 2 + (j - buoy_pts[t, u, 1]) ** 2 <= buoy_r2:
+                        l += buoy_log
+                nbef[r, q] = before[b, q] * math.exp(l)
+        pos, value, before, state, hist = npos, nval, nbef, nstate, nhist
+    best = np.argsort(-value)  # the incumbent may stand out of order
+    return hist[best], value[best]
+
+
 def beam_path(env, plan, parts, k: int, beam: int = 2000, bin_km: float = 0.5, alpha: float = 0.5,
-              score: str = "detection", alone: bool = False, forced: bool = False, team_kw: dict | None = None):
+              score: str = "detection", alone: bool = False, forced: bool = False, team_kw: dict | None = None,
+              evasion: str = "alpha"):
     """UAV ``k``'s best path by the beam search, the plan's other units held (see the module's docstring).
     ``alone``: no other UAV (its looks, its evasion, its separation) is held; ``forced``: score the plan's own path
-    of UAV ``k`` instead of searching. Returns (the plan with that path, the beam's value of it)."""
-    return beam_paths(env, plan, parts, k, 1, beam, bin_km, alpha, score, alone, forced, team_kw)[0]
+    of UAV ``k`` instead of searching; ``evasion``: ``alpha`` (the tracks evade the other units, UAV k counted by
+    ``alpha``) or ``exact`` (:func:`_exact_beam`). Returns (the plan with that path, the beam's value of it)."""
+    return beam_paths(env, plan, parts, k, 1, beam, bin_km, alpha, score, alone, forced, team_kw, evasion)[0]
 
 
 def beam_paths(env, plan, parts, k: int, n: int, beam: int = 2000, bin_km: float = 0.5, alpha: float = 0.5,
-               score: str = "detection", alone: bool = False, forced: bool = False, team_kw: dict | None = None):
+               score: str = "detection", alone: bool = False, forced: bool = False, team_kw: dict | None = None,
+               evasion: str = "alpha"):
     """The ``n`` best paths of UAV ``k`` the beam search keeps at its last step (fewer where it keeps fewer), each
     ending in a square of its own, as :func:`beam_path` finds the best: a list of (the plan with that path, the
     beam's value of it), the best value first."""
@@ -179,6 +311,8 @@ def beam_paths(env, plan, parts, k: int, n: int, beam: int = 2000, bin_km: float
     m, sc = env.model, env.scenario
     reh = PlanTeam.from_plan(env, plan, **(team_kw or {})).rehearsal
     steps, nu = reh.uav_cells.shape[0], sc.n_uavs
+    if evasion == "exact":
+        return _found(plan, k, n, *_exact_pass(env, reh, parts, k, beam, bin_km, score, alone, forced, plan))
     red = reh.red_xy[:steps].copy()
     red[:, k] = -1000.0  # the tracks evade the other units; UAV k's effect on them is alpha's
     if alone:
@@ -198,12 +332,47 @@ def beam_paths(env, plan, parts, k: int, n: int, beam: int = 2000, bin_km: float
                  float(sc.height_km), float(sc.cell_km), m.nx, m.ny, m.camera.r2_cells, cam_log, m.mad.r2_cells,
                  mad_log, avoid, float(sc.d_col_km), int(beam), float(bin_km), float(sc.uuv.detect_radius_km),
                  float(alpha), plan.headings[k].copy() if forced else np.full(steps, -1, np.int64))
+    return _found(plan, k, n, hs, vs)
+
+
+def _found(plan, k: int, n: int, hs, vs) -> list:
+    """The plan with each of the ``n`` first of paths ``hs`` (values ``vs``) as UAV ``k``'s: (plan, value) pairs."""
+    from uavsearch.teams.plan import SearchPlan
+
     found = []
     for h, v in zip(hs[:n], vs[:n]):
         heads = plan.headings.copy()
         heads[k] = h
         found.append((SearchPlan(plan.scenario, plan.level, heads, list(plan.buoys), dict(plan.made_by)), float(v)))
     return found
+
+
+def _exact_pass(env, reh, parts, k: int, beam: int, bin_km: float, score: str, alone: bool, forced: bool, plan):
+    """:func:`_exact_beam` on rehearsal ``reh``'s held units: (headings, values) of the kept paths."""
+    from uavsearch.game import world
+    from uavsearch.game.motion import heading_vectors
+
+    m, sc = env.model, env.scenario
+    steps, nu = reh.uav_cells.shape[0], sc.n_uavs
+    red = np.ascontiguousarray(reh.red_xy[:steps], dtype=np.float64).copy()
+    uav_cells = np.ascontiguousarray(reh.uav_cells, np.int64)
+    others = [o for o in range(nu) if o != k]
+    if alone:  # no other UAV: not heard, no looks, no separation
+        red[:, others] = -1000.0
+        uav_cells = np.zeros((steps, 0, 2), np.int64)
+    avoid = np.ascontiguousarray(reh.red_xy[:steps][:, others] if others and not alone else np.zeros((steps, 0, 2)))
+    pts, n_buoys = ol.buoy_points(reh, steps)
+    credit = np.ones(steps) if score == "detection" else ol.localization_credit(sc, steps)
+    x0, y0 = world.formation(sc)[k]
+    return _exact_beam(np.ascontiguousarray(parts.starts), np.ascontiguousarray(parts.routes),
+                       np.ascontiguousarray(parts.n_waypoints), red, uav_cells, pts, n_buoys, k,
+                       tuple(float(v) if not isinstance(v, bool) else v for v in m.uuv_params), credit, float(x0),
+                       float(y0), sc.uav.speed_kmh * sc.step_min / 60.0, heading_vectors(sc.n_headings),
+                       float(sc.width_km), float(sc.height_km), float(sc.cell_km), m.nx, m.ny, m.camera.r2_cells,
+                       math.log1p(-m.camera.pd), m.mad.r2_cells, math.log1p(-m.mad.pd), m.buoy.r2_cells,
+                       math.log1p(-m.buoy.pd), avoid, float(sc.d_col_km), int(beam), float(bin_km),
+                       plan.headings[k].copy() if forced else np.full(steps, -1, np.int64),
+                       plan.headings[k].copy() if not alone else np.full(steps, -1, np.int64))
 
 
 def exact(env, plan, parts, team_kw: dict | None = None) -> tuple[float, float]:
@@ -215,11 +384,12 @@ def exact(env, plan, parts, team_kw: dict | None = None) -> tuple[float, float]:
 
 def improve(env, plan, parts, rounds: int = 3, beam: int = 2000, bin_km: float = 0.5, alpha: float = 0.5,
             score: str = "detection", fresh: bool = False, team_kw: dict | None = None, on_best=None, log=print,
-            rerank: int = 1):
+            rerank: int = 1, evasion: str = "alpha"):
     """The passes of the module's docstring; returns (the plan, its exact (score, P(detected))). ``rerank`` > 1: a
     pass scores the beam's ``rerank`` best whole paths exactly (evasion included) and takes the best of them, not
     the beam's own best; its line gives the pick's place in the beam's order and the rank correlation of the two
-    orders (does the beam's model rank whole paths as the exact score does?)."""
+    orders (does the beam's model rank whole paths as the exact score does?). ``evasion="exact"``:
+    :func:`_exact_beam`, the UAV's path in the plan kept as the incumbent."""
     from scipy.stats import spearmanr
 
     key = 1 if score == "detection" else 0
@@ -230,7 +400,7 @@ def improve(env, plan, parts, rounds: int = 3, beam: int = 2000, bin_km: float =
             t0 = time.time()
             new_start = fresh and r == 0
             found = beam_paths(env, plan, parts, k, rerank, beam, bin_km, alpha, score, alone=new_start and k == 0,
-                               team_kw=team_kw)
+                               team_kw=team_kw, evasion=evasion)
             scored = [exact(env, trial, parts, team_kw) for trial, _ in found]
             pick = max(range(len(found)), key=lambda i: (scored[i][key], -i))  # ties: the beam's order
             (trial, value), s = found[pick], scored[pick]
@@ -275,6 +445,10 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--score", choices=SCORES, default="detection",
                    help="what a pass maximizes and keeps: P(detected), or openloop's success score")
     p.add_argument("--fresh", action="store_true", help="the first round plans each UAV given only those before it")
+    p.add_argument("--evasion", choices=EVASIONS, default="alpha",
+                   help="alpha: the particles' tracks evade the other units and the planned UAV's looks count alpha "
+                        "times once it could be heard; exact: each kept path moves its own particles by the game's "
+                        "evasion, the UAV's path in the plan kept as the incumbent (slower)")
     p.add_argument("--rerank", type=positive_int, default=1,
                    help="score the beam's N best whole paths exactly (evasion included) and take the best of them")
     p.add_argument("--helicopter-waits", choices=HELICOPTER_WAITS, default="centre",
@@ -302,6 +476,7 @@ def main(argv: list[str] | None = None) -> int:
     made = {"tool": "python -m uavsearch.experiments.beam", "start": args.start, "particles": args.particles,
             "beam": args.beam, "bin_km": args.bin_km, "alpha": args.alpha, "rounds": args.rounds,
             "score": args.score, "fresh": args.fresh, **({"rerank": args.rerank} if args.rerank > 1 else {}),
+            **({"evasion": args.evasion} if args.evasion != "alpha" else {}),
             **{k: list(v) if isinstance(v, tuple) else v for k, v in team_kw.items() if v != p.get_default(k)},
             "particle_seeds": f"{ol.PARTICLE_SEED}..", "held_out_seeds": f"{ol.HELD_OUT_SEED}.."}
 
@@ -315,7 +490,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.fresh:
         save(plan, first)
     best, s = improve(env, plan, parts, args.rounds, args.beam, args.bin_km, args.alpha, args.score, args.fresh,
-                      team_kw, save, lambda line: print(line, flush=True), args.rerank)
+                      team_kw, save, lambda line: print(line, flush=True), args.rerank, args.evasion)
     save(best, s)
     h = exact(env, best, held, team_kw)
     print(f"final: score {s[0]:.4f} (P detected {s[1]:.4f}); held out {h[0]:.4f} ({h[1]:.4f}); wrote {out}")

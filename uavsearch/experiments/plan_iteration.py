@@ -61,6 +61,7 @@ class PlanLoopConfig:
     score: Literal["detection", "success"] = "detection"  # what a beam pass maximizes and keeps
     fresh: bool = True  # iteration 0's first beam round plans each UAV from nothing (plan_0's buoys kept)
     rerank: int = field(default=1, metadata={"range": (1, None)})  # the beam's best paths scored exactly
+    evasion: Literal["alpha", "exact"] = "alpha"  # the beam's model of the UUV's evasion (experiments.beam)
     polish_iterations: int = field(default=3000, metadata={"range": (0, None)})  # openloop's changes tried
     student_recipe: str = "hparams/recipes/mappo-beam-advised.yml"  # train.py --hparams; its teacher is a plan
     student_set: tuple[str, ...] = ()  # more train.py --set KEY=VALUE (e.g. n_timesteps=...)
@@ -122,7 +123,7 @@ def search(env, start: str, cfg: PlanLoopConfig, fresh: bool, seed: int, dst: Pa
     first, first_held = beam.exact(env, plan, parts, kw), beam.exact(env, plan, held, kw)
     log(f"start {start}: score {first[0]:.4f} (P detected {first[1]:.4f}); held out {first_held[0]:.4f}")
     found, s = beam.improve(env, plan, parts, cfg.beam_rounds, cfg.beam, cfg.bin_km, cfg.alpha, cfg.score, fresh,
-                            kw, log=log, rerank=cfg.rerank)
+                            kw, log=log, rerank=cfg.rerank, evasion=cfg.evasion)
     if cfg.polish_iterations:
         found, _, _ = ol.optimize(env, found, parts, cfg.polish_iterations, None, seed, progress=False, team_kw=kw)
     final, final_held = beam.exact(env, found, parts, kw), beam.exact(env, found, held, kw)
@@ -133,8 +134,9 @@ def search(env, start: str, cfg: PlanLoopConfig, fresh: bool, seed: int, dst: Pa
               "searched_held_out_p_detected": final_held[1]}
     found.made_by = {"tool": "python -m uavsearch.experiments.plan_iteration", "start": start, "fresh": fresh,
                      "beam": cfg.beam, "bin_km": cfg.bin_km, "alpha": cfg.alpha, "rounds": cfg.beam_rounds,
-                     "score_kept": cfg.score, "rerank": cfg.rerank, "polish_iterations": cfg.polish_iterations,
-                     "polish_seed": seed, "particles": cfg.particles, "played_with": dict(cfg.team),
+                     "score_kept": cfg.score, "rerank": cfg.rerank, "evasion": cfg.evasion,
+                     "polish_iterations": cfg.polish_iterations, "polish_seed": seed, "particles": cfg.particles,
+                     "played_with": dict(cfg.team),
                      "particle_seeds": f"{ol.PARTICLE_SEED}..", "held_out_seeds": f"{ol.HELD_OUT_SEED}..",
                      "score": round(final[0], 5), "held_out_score": round(final_held[0], 5),
                      "held_out_p_detected": round(final_held[1], 5)}
