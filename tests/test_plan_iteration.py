@@ -111,3 +111,11 @@ def test_the_shipped_plan_recipes_load_and_name_what_ships(recipe):
     assert Path(pi.plan_path(cfg.start_plan)).is_file() and (root / cfg.start_student / "model.zip").is_file()
     student = yaml.safe_load((root / cfg.student_recipe).read_text())
     assert student["default"]["distill"]["teacher"] == "plan"
+
+
+def test_a_gain_counts_by_its_interval_unless_the_recipe_says_point():
+    line = {"operator_gain": 0.002, "operator_gain_ci95_low": -0.003, "operator_gain_ci95_high": 0.007}
+    assert not pi.gained(line, "operator_gain", pi.PlanLoopConfig())  # +0.2 [-0.3, +0.7]: noise, not a gain
+    assert pi.gained(line, "operator_gain", pi.PlanLoopConfig(gain="point"))
+    assert pi.gained(line, "operator_gain", pi.PlanLoopConfig(min_gain=-0.5))
+    assert not pi.gained(line, "operator_gain", pi.PlanLoopConfig(gain="point", min_gain=0.2))

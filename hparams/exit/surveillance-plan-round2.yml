@@ -18,4 +18,5 @@ student_recipe: hparams/recipes/mappo-beam-advised.yml
 student_set: []
 eval_episodes: 2000       # tuning episodes 45,000..46,999 (after those the earlier rounds chose on)
 eval_seed: 45000
-min_gain: 0.0
+min_gain: 0.0           # points: a round whose operator or student gains no more stops the loop
+gain: interval          # judged by the paired 95% interval's lower end, not the point estimate

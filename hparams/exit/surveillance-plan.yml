@@ -19,4 +19,5 @@ student_recipe: hparams/recipes/mappo-beam-advised.yml
 student_set: []
 eval_episodes: 1000       # tuning episodes 30,000..30,999, every row paired
 eval_seed: 30000
-min_gain: 0.0
+min_gain: 0.0           # points: a round whose operator or student gains no more stops the loop
+gain: interval          # judged by the paired 95% interval's lower end, not the point estimate

@@ -10,13 +10,14 @@ the recipe's ``start_student``, a student of plan_0):
    openloop's local polish (:func:`uavsearch.experiments.openloop.optimize`, evasion exact), each scored on the
    search's particles and on held-out ones -> ``iter_<k>/plan.yml``.
 2. **play** plan_{k+1} against plan_k, paired on the same tuning episodes: the operator's gain. Where it is
-   ``min_gain`` points or less the loop stops here (a student of this plan would copy a plan no better).
+   ``min_gain`` points or less (by default its paired 95% interval's lower end: ``gain``) the loop stops here (a
+   student of this plan would copy a plan no better).
 3. **train** student_{k+1}: ``train.py`` on ``student_recipe`` with its teacher's plan set to plan_{k+1}
    (``distill.teacher_kwargs.path``) and ``student_set`` -> ``iter_<k>/student`` (a run folder; a killed run goes on
    from its newest checkpoint).
 4. **evaluate** student_{k+1} against student_k and plan_{k+1}, on the same tuning episodes as step 2. The loop
-   stops when the student gains ``min_gain`` points or less over student_k; the last student that gained is the
-   loop's.
+   stops when the student gains ``min_gain`` points or less over student_k (by the same rule); the last student
+   that gained is the loop's.
 
 Everything lands in ``--out``: ``recipe.yml`` (the recipe and the seed: a rerun with another is refused),
 ``iter_<k>/`` (``plan.yml``, ``search.log``, ``play/`` and ``eval/``, each ``table.md|csv`` and ``episodes.csv``,
@@ -68,6 +69,9 @@ class PlanLoopConfig:
     eval_episodes: int = field(default=1000, metadata={"range": (1, None)})
     eval_seed: int = field(default=30_000, metadata={"range": (TUNE_FIRST, TUNE_LAST)})
     min_gain: float = 0.0  # points of success: a round whose operator or student gains no more stops the loop
+    # what must exceed min_gain: the paired 95% interval's lower end (a gain that noise does not explain), or the
+    # point estimate
+    gain: Literal["interval", "point"] = "interval"
 
 
 def load_recipe(path: str | Path | None) -> PlanLoopConfig:
@@ -244,7 +248,7 @@ def run_iteration(k: int, plan: str, base: Path, cfg: PlanLoopConfig, seed: int,
                  "operator_gain": by["operator"]["diff_vs_reference"],
                  "operator_gain_ci95_low": by["operator"]["diff_ci95_low"],
                  "operator_gain_ci95_high": by["operator"]["diff_ci95_high"], **times})
-    if line["operator_gain"] * 100 > cfg.min_gain:
+    if gained(line, "operator_gain", cfg):
         student = it / "student"
         if not ((student / "model.zip").is_file() and (student / "config.yml").is_file()):
             start = time.monotonic()
@@ -265,6 +269,13 @@ def run_iteration(k: int, plan: str, base: Path, cfg: PlanLoopConfig, seed: int,
                      "student_minus_plan_ci95_high": d["diff_ci95_high"], **times})
     atomic_write_files({done: json.dumps(line, indent=2) + "\n"})
     return line
+
+
+def gained(line: dict, key: str, cfg: PlanLoopConfig) -> bool:
+    """Whether a round's ``key`` (operator_gain or student_gain) is above ``cfg.min_gain`` points: its paired
+    interval's lower end, or its point estimate (``cfg.gain``)."""
+    value = line[key + "_ci95_low"] if cfg.gain == "interval" else line[key]
+    return value * 100 > cfg.min_gain
 
 
 def rounds_files(lines: list[dict], out: Path) -> dict[Path, str]:
@@ -307,7 +318,7 @@ def plan_iteration(cfg: PlanLoopConfig, iterations: int, seed: int, out: Path, e
         line = run_iteration(k, plan, base, cfg, seed, out, executor, progress)
         lines.append(line)
         atomic_write_files(rounds_files(lines, out))
-        if line["student_gain"] == "" or not line["student_gain"] * 100 > cfg.min_gain:
+        if line["student_gain"] == "" or not gained(line, "student_gain", cfg):
             break
         plan, base = line["plan"], Path(line["student"])
         best = base
