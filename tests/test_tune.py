@@ -738,6 +738,11 @@ def test_retrain_best_trains_the_best_trials_and_the_untuned_one_on_fresh_seeds(
     capsys.readouterr()
     assert train_main([*base, "--retrain-best", "1", "--retrain-seeds", "7"]) == 0
     assert "0 runs to train" in capsys.readouterr().out
+    # a run killed before its first checkpoint (no final model) is trained again, its folder moved aside
+    killed = out / f"trial_{want[0].number:04d}" / "madsac" / "surveillance-1_s7"
+    (killed / "model.zip").unlink()
+    assert train_main([*base, "--retrain-best", "1", "--retrain-seeds", "7"]) == 0
+    assert "1 runs to train" in capsys.readouterr().out and (killed / "model.zip").is_file()
     assert exit_status(train_main, [*base, "--retrain-best", "1", "--retrain-seeds", "0,9"]) == 2
     assert "--retrain-seeds: 0 trained the study's trials" in capsys.readouterr().err
     assert exit_status(train_main, [*base, "--retrain-best", "1", "--retrain-seeds", "7,x"]) == 2

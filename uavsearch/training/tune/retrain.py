@@ -56,31 +56,32 @@ def chosen_trials(spec, study, best: int) -> tuple[list, object]:
     return ranked + ([] if same else [untuned]), (same[0] if same else untuned)
 
 
-def _train(argv: list[str]) -> int:
-    from uavsearch.cli import train_main
+def _train(args, threads: int) -> int:
+    """One retrained run, in a worker process (``train.py``'s own training, :func:`experiment.train`)."""
+    import torch
 
-    return train_main(argv)
+    from uavsearch.training.experiment import train
+    from uavsearch.training.tune.objective import train_argv
+
+    torch.set_num_threads(threads)
+    train(args, train_argv(args))
+    return 0
 
 
-def run_argv(spec, hparams: Path, seed: int, log_dir: Path) -> list[str]:
-    """The ``train.py`` command of one retrained run: the study's scenario and budget, the trial's hparams file,
-    checkpoints every :data:`SAVE_FREQ` agent-steps; ``--resume`` where a killed run left a checkpoint."""
+def run_args(spec, hparams: Path, seed: int, log_dir: Path):
+    """The :class:`TrainArgs` of one retrained run: the study's scenario and budget, the trial's hparams file
+    (the study's ``--set`` values are in it), checkpoints every :data:`SAVE_FREQ` agent-steps; continued from its
+    newest checkpoint where a killed run left one, trained again (the folder moved aside) where it left none."""
     from uavsearch.training.checkpoints import newest_complete
     from uavsearch.training.experiment import run_name
 
-    tr = spec.setup.train
-    argv = ["--algo", tr.algo, "--scenario", str(tr.scenario), "--level", str(tr.level), "--hparams", str(hparams),
-            "--seed", str(seed), "--log-dir", str(log_dir), "--save-freq", str(SAVE_FREQ), "--no-progress",
-            "--threads", str(spec.threads)]
-    for flag, value in (("--timesteps", tr.timesteps), ("--episodes", tr.episodes), ("--n-envs", tr.n_envs)):
-        if value is not None:
-            argv += [flag, str(value)]
-    run_dir = run_name(dataclasses.replace(tr, seed=seed, log_dir=str(log_dir)), Path(str(tr.scenario)).stem)
+    args = dataclasses.replace(spec.setup.train, seed=seed, log_dir=str(log_dir), hparams=str(hparams), set=(),
+                               save_freq=SAVE_FREQ, progress=False, resume=None, run_dir=None, overwrite=False,
+                               eval_freq=0)
+    run_dir = run_name(args, Path(str(args.scenario)).stem)
     if run_dir.exists() and newest_complete(run_dir) is not None:
-        argv += ["--resume", str(run_dir)]
-    elif run_dir.exists():
-        argv += ["--overwrite"]  # this command's own folder, killed before its first checkpoint
-    return argv
+        return dataclasses.replace(args, run_dir=str(run_dir), resume=str(run_dir))
+    return dataclasses.replace(args, overwrite=run_dir.exists())  # a folder of this command's, killed early
 
 
 def finished(run_dir: Path) -> bool:
@@ -128,13 +129,12 @@ def retrain(spec, best: int, seeds: list[int], progress: bool = True) -> Path:
     print(f"retraining {len(rows)} rows x {len(seeds)} seeds: {len(jobs)} runs to train, {len(rows) * len(seeds) - len(jobs)} "
           f"finished before; {out}", flush=True)
     if jobs:
+        from uavsearch.training.tune.objective import train_argv
+
         executor = executors.make_executor("local", min(spec.n_jobs, len(jobs)), None, processes=True)
-        argvs = [run_argv(spec, hp, s, log_dir) for hp, s, log_dir in jobs]
-        for k, status in executor.run(_train, [(a,) for a in argvs]):
-            print(f"{'trained' if status == 0 else f'FAILED (exit {status})'}: train.py {' '.join(argvs[k])}",
-                  flush=True)
-            if status != 0:
-                raise ConfigError(f"--retrain-best: train.py {' '.join(argvs[k])} exited {status}")
+        runs = [run_args(spec, hp, s, log_dir) for hp, s, log_dir in jobs]
+        for k, _ in executor.run(_train, [(a, spec.threads) for a in runs]):
+            print(f"trained: python train.py {' '.join(train_argv(runs[k]))}", flush=True)
     print((out / "rows.md").read_text(), end="")
     return out
 
