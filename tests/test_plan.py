@@ -123,6 +123,38 @@ def test_bad_plan_files_name_the_field(tmp_path, changes, message):
         make_team("plan", env, path=_write(tmp_path, **changes))
 
 
+def test_resume_after_goes_back_to_the_plan_once_the_reports_stop():
+    """With ``resume_after`` K, greedy plays from a report until K steps pass without another one; then the plan
+    plays again (its heading where the UAV is on its path, else towards the path's first point it can still reach),
+    and a new report hands over again. Episodes of interception level 1 where the UAVs' false alarms come early."""
+    env = uavsearch.parallel_env("interception", 1)
+    sc = env.scenario
+    team = make_team("plan", env, resume_after=2)
+    shadow = GreedyTeam(env, search_buoys=len(team.plan_.buoys))
+    handed = resumed = 0
+    for seed in range(60000, 60030):
+        env.reset(seed=seed)
+        team.reset()
+        shadow.reset()
+        last = None  # the step of the latest UAV report, worked out here from the pictures
+        while env.agents:
+            pic = env.picture()
+            t = int(round(pic.t_min / sc.step_min))
+            if any(r[0] != "buoy" for r in pic.reports):
+                last = t
+            orders, greedy_orders = team.plan(pic), shadow.plan(pic)
+            if last is not None and t - last < 2:
+                assert team.handed_over and orders == greedy_orders
+                handed += 1
+            elif t < team.plan_.headings.shape[1]:
+                assert not team.handed_over and all(o[1] == [True] for o in orders[:sc.n_uavs])
+                resumed += last is not None
+            env.step(env.encode_orders(orders))
+    assert handed > 0 and resumed > 0
+    with pytest.raises(ValueError, match="plan resume_after must be a whole number of steps >= 0"):
+        make_team("plan", env, resume_after=-1)
+
+
 def test_a_bad_after_names_the_choices():
     env = uavsearch.parallel_env("surveillance", 1)
     with pytest.raises(ValueError, match="plan after must be one of: greedy, rollout; got 'planner'"):

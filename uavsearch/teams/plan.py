@@ -172,6 +172,10 @@ class PlanTeam(Team):
         localization buoy (``peak``, or where it lands over the most belief: ``cover``); ``late_buoys`` the
         minutes at which one more of the buoys it keeps for a contact becomes a search buoy (greedy's, after the
         plan's buoys)
+    :param resume_after: steps (0: never). After a report the team behind the plan plays; once ``resume_after``
+        steps have passed without another report (a contact that was not confirmed: most are false alarms, whose
+        handover to greedy for the rest of the episode is where the interception plan loses most), the team goes
+        back to its plan, rejoining its path as below; a new report hands over again
 
     Off the plan's path (a learner's state that a teacher labels), each UAV heads for the first point of its planned
     path it can still reach in time, so that it rejoins the plan.
@@ -181,12 +185,14 @@ class PlanTeam(Team):
 
     def __init__(self, env, seed=None, path: str = "", claim_radius_km: float | None = None, mad_mass: float = 1e-3,
                  after: str = "greedy", horizon: int = 40, helicopter_waits: str = "centre", buoy_drop: str = "peak",
-                 late_buoys: tuple[float, ...] = ()):
+                 late_buoys: tuple[float, ...] = (), resume_after: int = 0):
         sc = (env.unwrapped if hasattr(env, "unwrapped") else env).scenario
         if not isinstance(path, str):
             raise ValueError(f"plan path must be a plan file (YAML), got {path!r}")
         if after not in AFTER:
             raise ValueError(f"plan after must be one of: {', '.join(AFTER)}; got {after!r}")
+        if isinstance(resume_after, bool) or not isinstance(resume_after, int) or resume_after < 0:
+            raise ValueError(f"plan resume_after must be a whole number of steps >= 0 (0: never), got {resume_after!r}")
         if path and not path.endswith((".yml", ".yaml")):  # a shipped plan by name
             if not (PLANS / f"{path}.yml").is_file():
                 raise ValueError(f"plan path: {path!r} is neither a plan file (.yml) nor a shipped plan; shipped: "
@@ -198,22 +204,24 @@ class PlanTeam(Team):
                 raise ValueError(f"plan path: no plan ships for {sc.name} level {sc.level} (shipped: "
                                  f"{shipped_plans()}); make one with python -m uavsearch.experiments.openloop and pass path=FILE")
             path = str(shipped)
-        self._setup(env, seed, load_plan(path, sc), after, horizon, claim_radius_km=claim_radius_km,
+        self._setup(env, seed, load_plan(path, sc), after, horizon, resume_after, claim_radius_km=claim_radius_km,
                     mad_mass=mad_mass, helicopter_waits=helicopter_waits, buoy_drop=buoy_drop, late_buoys=late_buoys)
 
     @classmethod
     def from_plan(cls, env, plan: SearchPlan, seed=None, after: str = "greedy", horizon: int = 40,
-                  **greedy_kw) -> PlanTeam:
+                  resume_after: int = 0, **greedy_kw) -> PlanTeam:
         """The team of a plan held in memory (checked against ``env``'s scenario); ``greedy_kw``: the greedy
         team's ``claim_radius_km``, ``mad_mass``, ``helicopter_waits``, ``buoy_drop``, ``late_buoys``, as for the
         constructor."""
         team = cls.__new__(cls)
         team._setup(env, seed, check_plan(plan, (env.unwrapped if hasattr(env, "unwrapped") else env).scenario),
-                    after, horizon, **greedy_kw)
+                    after, horizon, resume_after, **greedy_kw)
         return team
 
-    def _setup(self, env, seed, plan: SearchPlan, after: str = "greedy", horizon: int = 40, **greedy_kw) -> None:
+    def _setup(self, env, seed, plan: SearchPlan, after: str = "greedy", horizon: int = 40, resume_after: int = 0,
+               **greedy_kw) -> None:
         self.plan_ = plan
+        self.resume_after = int(resume_after)
         greedy_kw["search_buoys"] = len(plan.buoys)
         if after == "rollout":  # the planner's base is the greedy team that keeps the helicopter's memory
             from uavsearch.teams.rollout import RolloutTeam
@@ -234,6 +242,7 @@ class PlanTeam(Team):
     def reset(self) -> None:
         self.after.reset()  # and its base, greedy
         self.handed_over = False
+        self.last_report_t = -1  # the step of the latest report that handed over
         self.next_buoy = 0
 
     def plan(self, pic) -> list:
@@ -241,8 +250,11 @@ class PlanTeam(Team):
         # Where a buoy's true detection ends the mission (success is a localization), a buoy's report in an episode
         # that goes on is a false alarm, whatever the belief makes of it: the plan holds.
         known_false = ("buoy",) if sc.mode != "countermeasures" else ()
-        self.handed_over = self.handed_over or any(r[0] not in known_false for r in pic.reports)
         t = int(round(pic.t_min / sc.step_min))
+        if any(r[0] not in known_false for r in pic.reports):
+            self.handed_over, self.last_report_t = True, t
+        elif self.handed_over and self.resume_after and t - self.last_report_t >= self.resume_after:
+            self.handed_over = False  # no report since: back to the plan's path
         h = self.plan_.headings
         if self.handed_over or t >= h.shape[1]:
             return self.after.plan(pic)
