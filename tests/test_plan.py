@@ -123,36 +123,47 @@ def test_bad_plan_files_name_the_field(tmp_path, changes, message):
         make_team("plan", env, path=_write(tmp_path, **changes))
 
 
-def test_resume_after_goes_back_to_the_plan_once_the_reports_stop():
-    """With ``resume_after`` K, greedy plays from a report until K steps pass without another one; then the plan
-    plays again (its heading where the UAV is on its path, else towards the path's first point it can still reach),
-    and a new report hands over again. Episodes of interception level 1 where the UAVs' false alarms come early."""
-    env = uavsearch.parallel_env("interception", 1)
+@pytest.mark.parametrize("mode, resume_mass", [("interception", 1.0), ("surveillance", 0.2)])
+def test_resume_after_goes_back_to_the_plan_once_the_reports_stop_and_the_belief_leaves_them(mode, resume_mass):
+    """With ``resume_after`` K, greedy plays from a report until K steps pass without another one and the belief
+    within ``resume_radius_km`` of that report holds less than ``resume_mass`` (worked out here from the pictures);
+    then the plan plays again (the MAD on, its heading or a heading back to its path), and a new report hands over
+    again. Episodes of level 1 where the UAVs' false alarms come early."""
+    env = uavsearch.parallel_env(mode, 1)
     sc = env.scenario
-    team = make_team("plan", env, resume_after=2)
+    team = make_team("plan", env, resume_after=2, resume_mass=resume_mass, resume_radius_km=3.0)
     shadow = GreedyTeam(env, search_buoys=len(team.plan_.buoys))
-    handed = resumed = 0
+    cx = (np.arange(env.model.nx) + 0.5)[:, None] * sc.cell_km
+    cy = (np.arange(env.model.ny) + 0.5)[None, :] * sc.cell_km
+    handed = resumed = held_by_mass = 0
     for seed in range(60000, 60030):
         env.reset(seed=seed)
         team.reset()
         shadow.reset()
-        last = None  # the step of the latest UAV report, worked out here from the pictures
+        last, on_plan = None, True  # the latest UAV report (step, x, y); whether the plan plays
         while env.agents:
             pic = env.picture()
             t = int(round(pic.t_min / sc.step_min))
-            if any(r[0] != "buoy" for r in pic.reports):
-                last = t
+            reports = [r for r in pic.reports if r[0] != "buoy"]
+            if reports:
+                last, on_plan = (t, *reports[-1][2:4]), False
+            elif not on_plan and t - last[0] >= 2:
+                near = pic.belief[(cx - last[1]) ** 2 + (cy - last[2]) ** 2 <= 9.0].sum()
+                on_plan = near < resume_mass
+                held_by_mass += not on_plan
             orders, greedy_orders = team.plan(pic), shadow.plan(pic)
-            if last is not None and t - last < 2:
+            if not on_plan:
                 assert team.handed_over and orders == greedy_orders
                 handed += 1
             elif t < team.plan_.headings.shape[1]:
                 assert not team.handed_over and all(o[1] == [True] for o in orders[:sc.n_uavs])
                 resumed += last is not None
             env.step(env.encode_orders(orders))
-    assert handed > 0 and resumed > 0
+    assert handed > 0 and resumed > 0 and (held_by_mass > 0) == (resume_mass < 1.0)
     with pytest.raises(ValueError, match="plan resume_after must be a whole number of steps >= 0"):
         make_team("plan", env, resume_after=-1)
+    with pytest.raises(ValueError, match=r"plan resume_mass must be a number in \(0, 1\], got 1.5"):
+        make_team("plan", env, resume_mass=1.5)
 
 
 def test_a_bad_after_names_the_choices():

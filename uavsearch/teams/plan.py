@@ -175,7 +175,10 @@ class PlanTeam(Team):
     :param resume_after: steps (0: never). After a report the team behind the plan plays; once ``resume_after``
         steps have passed without another report (a contact that was not confirmed: most are false alarms, whose
         handover to greedy for the rest of the episode is where the interception plan loses most), the team goes
-        back to its plan, rejoining its path as below; a new report hands over again
+        back to its plan, rejoining its path as below, provided the belief holds less than ``resume_mass`` within
+        ``resume_radius_km`` of that report (1.0: whatever it holds). The belief tells the two apart: after a true
+        contact it stays on the report (surveillance level 1: median 0.85 within 3 km six steps on), after a false
+        one the misses drain it (median 0.07); resuming on a true contact abandons it. A new report hands over again
 
     Off the plan's path (a learner's state that a teacher labels), each UAV heads for the first point of its planned
     path it can still reach in time, so that it rejoins the plan.
@@ -185,7 +188,8 @@ class PlanTeam(Team):
 
     def __init__(self, env, seed=None, path: str = "", claim_radius_km: float | None = None, mad_mass: float = 1e-3,
                  after: str = "greedy", horizon: int = 40, helicopter_waits: str = "centre", buoy_drop: str = "peak",
-                 late_buoys: tuple[float, ...] = (), resume_after: int = 0):
+                 late_buoys: tuple[float, ...] = (), resume_after: int = 0, resume_mass: float = 1.0,
+                 resume_radius_km: float = 3.0):
         sc = (env.unwrapped if hasattr(env, "unwrapped") else env).scenario
         if not isinstance(path, str):
             raise ValueError(f"plan path must be a plan file (YAML), got {path!r}")
@@ -193,6 +197,9 @@ class PlanTeam(Team):
             raise ValueError(f"plan after must be one of: {', '.join(AFTER)}; got {after!r}")
         if isinstance(resume_after, bool) or not isinstance(resume_after, int) or resume_after < 0:
             raise ValueError(f"plan resume_after must be a whole number of steps >= 0 (0: never), got {resume_after!r}")
+        for name, v, hi in (("resume_mass", resume_mass, 1.0), ("resume_radius_km", resume_radius_km, math.inf)):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 < v <= hi:
+                raise ValueError(f"plan {name} must be a number in (0, {hi:g}], got {v!r}")
         if path and not path.endswith((".yml", ".yaml")):  # a shipped plan by name
             if not (PLANS / f"{path}.yml").is_file():
                 raise ValueError(f"plan path: {path!r} is neither a plan file (.yml) nor a shipped plan; shipped: "
@@ -204,24 +211,25 @@ class PlanTeam(Team):
                 raise ValueError(f"plan path: no plan ships for {sc.name} level {sc.level} (shipped: "
                                  f"{shipped_plans()}); make one with python -m uavsearch.experiments.openloop and pass path=FILE")
             path = str(shipped)
-        self._setup(env, seed, load_plan(path, sc), after, horizon, resume_after, claim_radius_km=claim_radius_km,
+        self._setup(env, seed, load_plan(path, sc), after, horizon, (resume_after, resume_mass, resume_radius_km),
+                    claim_radius_km=claim_radius_km,
                     mad_mass=mad_mass, helicopter_waits=helicopter_waits, buoy_drop=buoy_drop, late_buoys=late_buoys)
 
     @classmethod
     def from_plan(cls, env, plan: SearchPlan, seed=None, after: str = "greedy", horizon: int = 40,
-                  resume_after: int = 0, **greedy_kw) -> PlanTeam:
+                  resume: tuple = (0, 1.0, 3.0), **greedy_kw) -> PlanTeam:
         """The team of a plan held in memory (checked against ``env``'s scenario); ``greedy_kw``: the greedy
         team's ``claim_radius_km``, ``mad_mass``, ``helicopter_waits``, ``buoy_drop``, ``late_buoys``, as for the
         constructor."""
         team = cls.__new__(cls)
         team._setup(env, seed, check_plan(plan, (env.unwrapped if hasattr(env, "unwrapped") else env).scenario),
-                    after, horizon, resume_after, **greedy_kw)
+                    after, horizon, resume, **greedy_kw)
         return team
 
-    def _setup(self, env, seed, plan: SearchPlan, after: str = "greedy", horizon: int = 40, resume_after: int = 0,
-               **greedy_kw) -> None:
+    def _setup(self, env, seed, plan: SearchPlan, after: str = "greedy", horizon: int = 40,
+               resume: tuple = (0, 1.0, 3.0), **greedy_kw) -> None:
         self.plan_ = plan
-        self.resume_after = int(resume_after)
+        self.resume_after, self.resume_mass, radius_km = int(resume[0]), float(resume[1]), float(resume[2])
         greedy_kw["search_buoys"] = len(plan.buoys)
         if after == "rollout":  # the planner's base is the greedy team that keeps the helicopter's memory
             from uavsearch.teams.rollout import RolloutTeam
@@ -238,12 +246,21 @@ class PlanTeam(Team):
         Team.__init__(self, env, seed)
         self.rehearsal = rehearse(self.env.model, self, plan.headings.shape[1])
         self.track = self.rehearsal.red_xy[:, :sc.n_uavs]
+        centres = (np.arange(max(self.env.model.nx, self.env.model.ny)) + 0.5) * sc.cell_km
+        self._cx, self._cy, self._r2 = centres[:self.env.model.nx, None], centres[None, :self.env.model.ny], radius_km ** 2
 
     def reset(self) -> None:
         self.after.reset()  # and its base, greedy
         self.handed_over = False
-        self.last_report_t = -1  # the step of the latest report that handed over
+        self.last_report_t, self.last_report_xy = -1, (0.0, 0.0)  # the latest report that handed over
         self.next_buoy = 0
+
+    def _near_report(self, belief: np.ndarray) -> float:
+        """The belief's mass on the cells whose centres lie within ``resume_radius_km`` of the latest report."""
+        if self.resume_mass >= 1.0:
+            return 0.0  # any mass will do: not worth the sum
+        x, y = self.last_report_xy
+        return float(belief[(self._cx - x) ** 2 + (self._cy - y) ** 2 <= self._r2].sum())
 
     def plan(self, pic) -> list:
         sc = self.env.scenario
@@ -251,10 +268,12 @@ class PlanTeam(Team):
         # that goes on is a false alarm, whatever the belief makes of it: the plan holds.
         known_false = ("buoy",) if sc.mode != "countermeasures" else ()
         t = int(round(pic.t_min / sc.step_min))
-        if any(r[0] not in known_false for r in pic.reports):
-            self.handed_over, self.last_report_t = True, t
-        elif self.handed_over and self.resume_after and t - self.last_report_t >= self.resume_after:
-            self.handed_over = False  # no report since: back to the plan's path
+        reported = [r for r in pic.reports if r[0] not in known_false]
+        if reported:
+            self.handed_over, self.last_report_t, self.last_report_xy = True, t, reported[-1][2:4]
+        elif self.handed_over and self.resume_after and t - self.last_report_t >= self.resume_after \
+                and self._near_report(pic.belief) < self.resume_mass:
+            self.handed_over = False  # no report since, and the belief has left the report: back to the plan's path
         h = self.plan_.headings
         if self.handed_over or t >= h.shape[1]:
             return self.after.plan(pic)
