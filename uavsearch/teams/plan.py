@@ -220,7 +220,7 @@ class PlanTeam(Team):
                   resume: tuple = (0, 1.0, 3.0), **greedy_kw) -> PlanTeam:
         """The team of a plan held in memory (checked against ``env``'s scenario); ``greedy_kw``: the greedy
         team's ``claim_radius_km``, ``mad_mass``, ``helicopter_waits``, ``buoy_drop``, ``late_buoys``, as for the
-        constructor."""
+        constructor; ``resume``: its (``resume_after``, ``resume_mass``, ``resume_radius_km``)."""
         team = cls.__new__(cls)
         team._setup(env, seed, check_plan(plan, (env.unwrapped if hasattr(env, "unwrapped") else env).scenario),
                     after, horizon, resume, **greedy_kw)
