@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from uavsearch.config import ConfigError, read_yaml
-from uavsearch.game import world
+from uavsearch.game import belief, world
 from uavsearch.game.motion import heading_towards
 from uavsearch.envs.parallel import team_picture
 from uavsearch.teams.base import Team
@@ -246,8 +246,8 @@ class PlanTeam(Team):
         Team.__init__(self, env, seed)
         self.rehearsal = rehearse(self.env.model, self, plan.headings.shape[1])
         self.track = self.rehearsal.red_xy[:, :sc.n_uavs]
-        centres = (np.arange(max(self.env.model.nx, self.env.model.ny)) + 0.5) * sc.cell_km
-        self._cx, self._cy, self._r2 = centres[:self.env.model.nx, None], centres[None, :self.env.model.ny], radius_km ** 2
+        self._cx, self._cy = belief.cell_centres(self.env.model.nx, self.env.model.ny, sc.cell_km)
+        self._r2 = radius_km ** 2
 
     def reset(self) -> None:
         self.after.reset()  # and its base, greedy
@@ -255,12 +255,12 @@ class PlanTeam(Team):
         self.last_report_t, self.last_report_xy = -1, (0.0, 0.0)  # the latest report that handed over
         self.next_buoy = 0
 
-    def _near_report(self, belief: np.ndarray) -> float:
+    def _near_report(self, belief_map: np.ndarray) -> float:
         """The belief's mass on the cells whose centres lie within ``resume_radius_km`` of the latest report."""
         if self.resume_mass >= 1.0:
             return 0.0  # any mass will do: not worth the sum
         x, y = self.last_report_xy
-        return float(belief[(self._cx - x) ** 2 + (self._cy - y) ** 2 <= self._r2].sum())
+        return float(belief_map[(self._cx - x) ** 2 + (self._cy - y) ** 2 <= self._r2].sum())
 
     def plan(self, pic) -> list:
         sc = self.env.scenario
