@@ -105,6 +105,26 @@ def test_rerank_takes_the_exactly_best_of_the_beams_paths():
     assert f"its #{int(np.argmax(first)) + 1} " in lines[0]
 
 
+def test_pairs_choose_the_first_rounds_paths_together():
+    """--pairs N: the first round plans UAV 1 given each of UAV 0's N best paths alone and keeps the team's best by
+    the exact score. The beam's own first path is one of the N, so the pick scores at least the plain first round's
+    plan (with pairs=1 it is that plan), and each line names one of the N."""
+    env = uavsearch.parallel_env("surveillance", 1)
+    start = load_plan(PLANS / "surveillance-1-4buoys.yml", env.scenario)
+    parts = openloop.particles(env.model, 80)
+    kw = dict(beam=30, bin_km=1.0, score="detection")
+    plain, s1 = beam.improve(env, start, parts, rounds=1, fresh=True, log=[].append, **kw)
+    one, s_one = beam.fresh_pairs(env, start, parts, 1, log=[].append, **kw)
+    assert np.array_equal(one.headings, plain.headings) and s_one == s1
+    lines = []
+    best, s = beam.improve(env, start, parts, rounds=1, fresh=True, pairs=6, log=lines.append, **kw)
+    assert len(lines) == 6 and all("UAV 0's path #" in line for line in lines)
+    assert s[1] >= s1[1] and s == beam.exact(env, best, parts)
+    tried = [float(line.split("P detected ")[1].split(")")[0]) for line in lines]
+    assert s[1] == pytest.approx(max(tried), abs=5e-5)
+    assert any(t != tried[0] for t in tried)  # the N paths give different teams
+
+
 def test_a_round_that_keeps_nothing_ends_the_search(monkeypatch):
     """The passes are deterministic: after a round that kept no path, another would search the same plan again."""
     env = uavsearch.parallel_env("surveillance", 1)
@@ -154,7 +174,8 @@ def test_the_shipped_beam_plan_is_what_its_record_says():
                                            (["--alpha", "2"], "--alpha"), (["--score", "kills"], "--score"),
                                            (["--out", "x.txt"], "plan file"), (["--level", "9"], "level 9"),
                                            (["--late-buoys", "20,22,24,26,28"], "--late-buoys"),
-                                           (["--rerank", "0"], "--rerank"), (["--evasion", "none"], "--evasion")])
+                                           (["--rerank", "0"], "--rerank"), (["--evasion", "none"], "--evasion"),
+                                           (["--pairs", "3"], "--pairs")])
 def test_cli_bad_input_names_the_argument_and_writes_nothing(tmp_path, capsys, monkeypatch, argv, message):
     monkeypatch.chdir(tmp_path)
     base = ["--start", str(PLANS / "surveillance-1-4buoys.yml"), "--particles", "5", "--rounds", "1"]

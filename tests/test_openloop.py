@@ -34,6 +34,37 @@ def test_score_is_the_games_chance_of_detection_episode_by_episode():
     assert heard.any(1).mean() > 0.2
 
 
+def test_interceptions_score_ends_where_the_uuv_reaches_the_protected_point(monkeypatch):
+    """In interception the game ends the episode as a loss at the step the UUV comes within the protected radius:
+    each particle's chance counts its looks up to that step only, and is the game's chance of a detection by then,
+    episode by episode as above. Particles get there, and for some of them the cut lowers the chance: without it the
+    score would count looks the game never makes."""
+    sc = load_scenario("interception", 1, **QUIET)
+    env = uavsearch.parallel_env(sc, 1)
+    team = PlanTeam.from_plan(env, openloop.start_plan(env, "greedy", search_buoys=0))
+    n, first = 240, 10000
+    parts = openloop.particles(env.model, n, first)
+    found = np.array([run_episode(env, team, first + q).detected for q in range(n)])
+
+    def chances():
+        return np.array([openloop.score(env.model, parts.take(slice(q, q + 1)), team.rehearsal)[1] for q in range(n)])
+
+    chance = chances()
+    assert (chance < 1e-12).sum() >= 5 and not found[chance < 1e-12].any()
+    assert abs(found.mean() - chance.mean()) <= 3.0 * np.sqrt((chance * (1 - chance)).sum()) / n
+    xy = openloop.tracks(env.model, parts, team.rehearsal.red_xy)[1]
+    until = openloop.arrival(sc, xy)
+    arrived = np.flatnonzero(until < env.model.n_steps - 1)
+    assert len(arrived) >= 20
+    d = xy[arrived, until[arrived]] - np.asarray(sc.protected_point_km)
+    assert (np.hypot(d[:, 0], d[:, 1]) <= sc.protect_radius_km).all()
+    assert (openloop.arrival(load_scenario("surveillance", 1), xy) == env.model.n_steps - 1).all()
+    monkeypatch.setattr(openloop, "arrival", lambda sc_, xy_: np.full(len(xy_), xy_.shape[1] - 1, np.int64))
+    uncut = chances()
+    assert (uncut >= chance - 1e-12).all() and (uncut[arrived] > chance[arrived] + 0.1).sum() >= 5
+    assert not found[(uncut > 0.5) & (chance < 1e-12)].any()  # what only the uncut score counts, the game never saw
+
+
 def test_tracks_are_the_games_uuv_step_by_step():
     """The particles' tracks against a Red path are the game's own UUV moved on that path (the one implementation),
     and copying the quiet track until a particle hears a unit changes nothing."""

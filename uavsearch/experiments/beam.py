@@ -7,7 +7,8 @@ partial path that ends there (up to ``beam`` squares, the best first), so that p
 another basin survive the pass. Each UAV in turn, ``rounds`` times (fewer when a round keeps nothing: the next would
 search the same plan); a pass's path is kept when the plan's exact score (:func:`openloop.score`, evasion included)
 rises. ``--fresh`` starts from nothing: the first round plans UAV 0 alone (no other UAV's looks), then each next
-UAV given those before it, and keeps them whatever they score.
+UAV given those before it, and keeps them whatever they score; with ``--pairs N`` that round chooses the team's
+paths together instead (UAV 0's N best paths alone, the others planned given each, the best team by the exact score).
 
 What a beam scores (exact over the sensors' draws on fixed particle tracks, the game's footprint rule):
 - the particles move as the game's UUV against the plan's other units (``evasion.uuv_tracks``); the UAV being
@@ -382,19 +383,49 @@ def exact(env, plan, parts, team_kw: dict | None = None) -> tuple[float, float]:
     return ol.score(env.model, parts, PlanTeam.from_plan(env, plan, **(team_kw or {})).rehearsal)
 
 
+def fresh_pairs(env, plan, parts, pairs: int, beam: int = 2000, bin_km: float = 0.5, alpha: float = 0.5,
+                score: str = "detection", team_kw: dict | None = None, log=print, evasion: str = "alpha"):
+    """``--fresh``'s first round as a choice of the whole team's paths at once: UAV 0's ``pairs`` best paths alone
+    (the beam's last step, each ending in a square of its own), the other UAVs then planned in turn given each of
+    them, and of these ``pairs`` plans the one with the best exact score. With ``pairs=1`` it is the plain first
+    round. Why: the first round fixes UAV 0's path before any other UAV is planned, so a path the beam ranks first
+    alone may leave the others poorer ground than one it ranks lower; this picks UAV 0's path by what the team
+    does with it. Returns (the plan, its exact (score, P(detected)))."""
+    key = 1 if score == "detection" else 0
+    best, best_s = None, None
+    for i, (trial, _) in enumerate(beam_paths(env, plan, parts, 0, pairs, beam, bin_km, alpha, score, alone=True,
+                                              team_kw=team_kw, evasion=evasion)):
+        t0 = time.time()
+        for k in range(1, env.scenario.n_uavs):
+            trial = beam_path(env, trial, parts, k, beam, bin_km, alpha, score, team_kw=team_kw, evasion=evasion)[0]
+        s = exact(env, trial, parts, team_kw)
+        if best_s is None or s[key] > best_s[key]:  # ties: the beam's order
+            best, best_s = trial, s
+        log(f"round 0, UAV 0's path #{i + 1}, the others given it: exact score {s[0]:.4f} (P detected {s[1]:.4f}); "
+            f"best so far {best_s[0]:.4f} ({best_s[1]:.4f}); {time.time() - t0:.0f} s")
+    return best, best_s
+
+
 def improve(env, plan, parts, rounds: int = 3, beam: int = 2000, bin_km: float = 0.5, alpha: float = 0.5,
             score: str = "detection", fresh: bool = False, team_kw: dict | None = None, on_best=None, log=print,
-            rerank: int = 1, evasion: str = "alpha"):
+            rerank: int = 1, evasion: str = "alpha", pairs: int = 1):
     """The passes of the module's docstring; returns (the plan, its exact (score, P(detected))). ``rerank`` > 1: a
     pass scores the beam's ``rerank`` best whole paths exactly (evasion included) and takes the best of them, not
     the beam's own best; its line gives the pick's place in the beam's order and the rank correlation of the two
     orders (does the beam's model rank whole paths as the exact score does?). ``evasion="exact"``:
-    :func:`_exact_beam`, the UAV's path in the plan kept as the incumbent."""
+    :func:`_exact_beam`, the UAV's path in the plan kept as the incumbent. ``pairs`` > 1 (with ``fresh``): the first
+    round is :func:`fresh_pairs`, the team's paths chosen together."""
     from scipy.stats import spearmanr
 
     key = 1 if score == "detection" else 0
     current = exact(env, plan, parts, team_kw)
-    for r in range(rounds):
+    first = 0
+    if fresh and pairs > 1:
+        plan, current = fresh_pairs(env, plan, parts, pairs, beam, bin_km, alpha, score, team_kw, log, evasion)
+        if on_best is not None:
+            on_best(plan, current)
+        first = 1
+    for r in range(first, rounds):
         kept_any = False
         for k in range(env.scenario.n_uavs):
             t0 = time.time()
@@ -451,6 +482,9 @@ def main(argv: list[str] | None = None) -> int:
                         "evasion, the UAV's path in the plan kept as the incumbent (slower)")
     p.add_argument("--rerank", type=positive_int, default=1,
                    help="score the beam's N best whole paths exactly (evasion included) and take the best of them")
+    p.add_argument("--pairs", type=positive_int, default=1,
+                   help="with --fresh: the first round plans the other UAVs given each of UAV 0's N best paths alone "
+                        "and keeps the team's best (by the exact score)")
     p.add_argument("--helicopter-waits", choices=HELICOPTER_WAITS, default="centre",
                    help="the plan team's helicopter_waits, which the plan is rehearsed with")
     p.add_argument("--buoy-drop", choices=BUOY_DROPS, default="peak", help="the plan team's buoy_drop")
@@ -461,6 +495,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         from uavsearch.teams.plan import load_plan
 
+        if args.pairs > 1 and not args.fresh:
+            raise ValueError(f"--pairs: {args.pairs}; allowed: 1, or more with --fresh (it chooses the first round's "
+                             "paths)")
         sc = load_scenario(args.scenario, args.level)
         if not args.start.endswith((".yml", ".yaml")):
             raise ValueError(f"--start: {args.start!r}; allowed: a plan file (.yml)")
@@ -476,6 +513,7 @@ def main(argv: list[str] | None = None) -> int:
     made = {"tool": "python -m uavsearch.experiments.beam", "start": args.start, "particles": args.particles,
             "beam": args.beam, "bin_km": args.bin_km, "alpha": args.alpha, "rounds": args.rounds,
             "score": args.score, "fresh": args.fresh, **({"rerank": args.rerank} if args.rerank > 1 else {}),
+            **({"pairs": args.pairs} if args.pairs > 1 else {}),
             **({"evasion": args.evasion} if args.evasion != "alpha" else {}),
             **{k: list(v) if isinstance(v, tuple) else v for k, v in team_kw.items() if v != p.get_default(k)},
             "particle_seeds": f"{ol.PARTICLE_SEED}..", "held_out_seeds": f"{ol.HELD_OUT_SEED}.."}
@@ -490,7 +528,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.fresh:
         save(plan, first)
     best, s = improve(env, plan, parts, args.rounds, args.beam, args.bin_km, args.alpha, args.score, args.fresh,
-                      team_kw, save, lambda line: print(line, flush=True), args.rerank, args.evasion)
+                      team_kw, save, lambda line: print(line, flush=True), args.rerank, args.evasion, args.pairs)
     save(best, s)
     h = exact(env, best, held, team_kw)
     print(f"final: score {s[0]:.4f} (P detected {s[1]:.4f}); held out {h[0]:.4f} ({h[1]:.4f}); wrote {out}")

@@ -22,6 +22,10 @@ footprint holds its cell (``sensors.in_footprint``'s rule, the game's ``r2_cells
   contact; greedy's detections that it failed to localize came after minute 18 of 30), whatever buoys are left for
   it. This is surveillance's success; in interception (the protected point) and countermeasures (a kill) the score
   is a detection score only, and P(detected) the plan's exact chance of a detection.
+- *Interception's deadline.* The game ends an interception episode as a loss at the step the UUV comes within
+  ``protect_radius_km`` of the protected point, unless a buoy has it by then; so a particle counts only its looks up
+  to that step (:func:`arrival`). Without the cut the shipped interception plan scored 1.0000 (the particles that
+  reach the point linger there and are found later), which left its search nothing to rank.
 
 The search starts from a team's path with no report (``--start greedy``, ``sweep`` or ``rollout``, the planner's
 with horizon 40, each with ``--search-buoys`` search buoys, 2 by default; or a plan file),
@@ -116,14 +120,16 @@ def localization_credit(sc, steps: int) -> np.ndarray:
 
 
 @njit(cache=True)
-def _values(cells, weight, uav_cells, cam_r2, cam_log, mad_r2, mad_log, buoy_pts, n_buoys, buoy_r2, buoy_log, credit):
+def _values(cells, weight, uav_cells, cam_r2, cam_log, mad_r2, mad_log, buoy_pts, n_buoys, buoy_r2, buoy_log, credit,
+            until):
     """Per particle, the score's value and P(detected): a look holding the particle's cell (the game's footprint
-    rule, squared distance in cells <= r2) multiplies its miss by (1 - pd), ``weight`` times in the log."""
+    rule, squared distance in cells <= r2) multiplies its miss by (1 - pd), ``weight`` times in the log. Particle q
+    counts its looks at steps 0..``until[q]`` only (interception: the step it reaches the protected point)."""
     n, steps = cells.shape[0], cells.shape[1]
     value, found = np.zeros(n), np.zeros(n)
     for q in range(n):
         before, v = 1.0, 0.0
-        for t in range(steps):
+        for t in range(min(steps, until[q] + 1)):
             i, j = cells[q, t, 0], cells[q, t, 1]
             lu, lb = 0.0, 0.0
             for k in range(uav_cells.shape[1]):
@@ -159,7 +165,7 @@ def score(m, parts: Particles, reh, alpha: float | None = None) -> tuple[float, 
     ``alpha`` times (see the module's docstring). P(detected) is the chance of a detection within the plan."""
     steps = reh.uav_cells.shape[0]
     exact = alpha is None or not m.sc.uuv.evasion
-    cells, _, heard = tracks(m, parts, reh.red_xy[:steps], react=exact)
+    cells, xy, heard = tracks(m, parts, reh.red_xy[:steps], react=exact)
     weight = np.ones(cells.shape[:2])
     if not exact:
         after = (np.cumsum(heard, axis=1) - heard) > 0  # the steps after the first one heard
@@ -167,8 +173,22 @@ def score(m, parts: Particles, reh, alpha: float | None = None) -> tuple[float, 
     pts, n_buoys = buoy_points(reh, steps)
     value, found = _values(cells, weight, np.ascontiguousarray(reh.uav_cells, np.int64), m.camera.r2_cells,
                            math.log1p(-m.camera.pd), m.mad.r2_cells, math.log1p(-m.mad.pd), pts, n_buoys,
-                           m.buoy.r2_cells, math.log1p(-m.buoy.pd), localization_credit(m.sc, steps))
+                           m.buoy.r2_cells, math.log1p(-m.buoy.pd), localization_credit(m.sc, steps),
+                           arrival(m.sc, xy))
     return float(value.mean()), float(found.mean())
+
+
+def arrival(sc, xy: np.ndarray) -> np.ndarray:
+    """Per particle (``xy`` (n, steps, 2) km after each step's move), the last step whose looks count: in
+    interception the first step that ends within ``protect_radius_km`` of the protected point, where the game ends
+    the episode as a loss unless a buoy has the UUV by then (its looks of that step come first, as in the game's
+    step); the plan's last step where it never gets there, and in every other mode. (n,) int64."""
+    n, steps = xy.shape[0], xy.shape[1]
+    if sc.mode != "interception":
+        return np.full(n, steps - 1, np.int64)
+    px, py = sc.protected_point_km
+    inside = np.hypot(xy[..., 0] - px, xy[..., 1] - py) <= sc.protect_radius_km
+    return np.where(inside.any(1), inside.argmax(1), steps - 1).astype(np.int64)
 
 
 def _move(plan, rng: np.random.Generator, sc):
