@@ -65,6 +65,18 @@ def test_interceptions_score_ends_where_the_uuv_reaches_the_protected_point(monk
     assert not found[(uncut > 0.5) & (chance < 1e-12)].any()  # what only the uncut score counts, the game never saw
 
 
+def test_the_shipped_deadline_plan_is_what_its_record_says():
+    """interception-1-deadline, searched on the score cut at the protected point, scores what its file says on the
+    held-out particles and above the plan it started from (a check on the file: the search takes 15 minutes)."""
+    env = uavsearch.parallel_env("interception", 1)
+    plan = load_plan(PLANS / "interception-1-deadline.yml", env.scenario)
+    start = load_plan(PLANS / "interception-1.yml", env.scenario)
+    held = openloop.particles(env.model, 2000, openloop.HELD_OUT_SEED)
+    s, s0 = (openloop.score(env.model, held, PlanTeam.from_plan(env, p).rehearsal)[1] for p in (plan, start))
+    assert s == pytest.approx(plan.made_by["held_out_p_detected"], abs=0.004)  # 2,000 of the record's 10,000
+    assert s0 == pytest.approx(plan.made_by["start_held_out_p_detected"], abs=0.004) and s > s0
+
+
 def test_tracks_are_the_games_uuv_step_by_step():
     """The particles' tracks against a Red path are the game's own UUV moved on that path (the one implementation),
     and copying the quiet track until a particle hears a unit changes nothing."""

@@ -186,7 +186,7 @@ def test_a_shipped_plan_by_name_is_its_file_and_an_unknown_name_lists_the_shippe
     by_file = load_plan(PLANS / "surveillance-1-4buoys.yml", env.scenario)
     assert np.array_equal(by_name.headings, by_file.headings) and by_name.buoys == by_file.buoys
     assert len(by_name.buoys) == 4
-    with pytest.raises(ValueError, match="shipped: interception-1, surveillance-1, surveillance-1-4buoys"):
+    with pytest.raises(ValueError, match="shipped: interception-1, interception-1-deadline, surveillance-1, surveillance-1-4buoys"):
         make_team("plan", env, path="surveillance-9")
 
 

@@ -160,7 +160,8 @@ class PlanTeam(Team):
 
     :param path: the plan file (YAML) made for this scenario and level, or the name of a shipped plan
         (``uavsearch/teams/plans/<name>.yml``: ``surveillance-1-4buoys``, ``surveillance-1-4buoys-late`` and
-        ``surveillance-1-beam``, the last two searched with ``uav`` + ``cover`` + ``late_buoys`` [26, 28]); empty:
+        ``surveillance-1-beam``, the last two searched with ``uav`` + ``cover`` + ``late_buoys`` [26, 28];
+        ``interception-1-deadline``, searched to the protected point and played with ``resume_after`` 1); empty:
         the plan shipped for it (``uavsearch/teams/plans/<scenario>-<level>.yml``)
     :param claim_radius_km, mad_mass: the greedy team's (see :class:`GreedyTeam`); its ``search_buoys`` is the
         number of the plan's buoys
