@@ -17,7 +17,9 @@ What a beam scores (exact over the sensors' draws on fixed particle tracks, the 
 - the other UAVs' and the buoys' looks are those of the plan's rehearsal, held fixed during the pass;
 - ``--score detection``: P(detected) within the plan; ``success``: openloop's score (a buoy's detection 1, a UAV's
   first one by its localization credit);
-- a move that ends within ``d_col_km`` of another UAV is not tried (the game would turn one of them aside).
+- a move that ends within ``d_col_km`` of another UAV is not tried (the game would turn one of them aside);
+- in interception the beam's kernels do not stop a particle at the protected point (:func:`openloop.arrival`); the
+  exact score that keeps or drops each pass does.
 
 After a pass the plan is rehearsed again (:meth:`PlanTeam.from_plan`) and scored exactly, so nothing the beam's
 model leaves out (the evasion it approximates, the helicopter and late buoys that follow the UAVs) is trusted
