@@ -420,13 +420,14 @@ def improve(env, plan, parts, rounds: int = 3, beam: int = 2000, bin_km: float =
     from scipy.stats import spearmanr
 
     key = 1 if score == "detection" else 0
-    current = exact(env, plan, parts, team_kw)
     first = 0
-    if fresh and pairs > 1:
+    if fresh and pairs > 1:  # the start's own paths are not kept: its score is not needed
         plan, current = fresh_pairs(env, plan, parts, pairs, beam, bin_km, alpha, score, team_kw, log, evasion)
         if on_best is not None:
             on_best(plan, current)
         first = 1
+    else:
+        current = exact(env, plan, parts, team_kw)
     for r in range(first, rounds):
         kept_any = False
         for k in range(env.scenario.n_uavs):
