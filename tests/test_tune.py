@@ -747,3 +747,69 @@ def test_retrain_best_trains_the_best_trials_and_the_untuned_one_on_fresh_seeds(
     assert "--retrain-seeds: 0 trained the study's trials" in capsys.readouterr().err
     assert exit_status(train_main, [*base, "--retrain-best", "1", "--retrain-seeds", "7,x"]) == 2
     assert "--retrain-seeds '7,x'" in capsys.readouterr().err
+
+
+def _queue(tmp_path, trials) -> str:
+    (tmp_path / "queue.yml").write_text(yaml.safe_dump({"trials": trials}))
+    return str(tmp_path / "queue.yml")
+
+
+def test_a_queue_file_queues_its_trials_once_in_order_after_the_untuned_one(tmp_path):
+    """--enqueue FILE: its trials run first (after the untuned recipe), with their parameters, from_trial's
+    parameters changed by params, a parameter left out drawn by the sampler, each marked with its why; the study
+    opened again with the same file queues nothing again."""
+    space = {"target_entropy_ratio": {"low": 0.4, "high": 0.95}, "policy.net_arch": {"choices": [[16, 16], [32, 32]]},
+             "env_kwargs.reward.target": {"low": 0.5, "high": 20.0}}
+    queue = _queue(tmp_path, [
+        {"why": "both given", "params": {"target_entropy_ratio": 0.5, "policy.net_arch": [32, 32],
+                                         "env_kwargs.reward.target": 2.0}},
+        {"why": "the untuned one, a larger target", "from_trial": 0, "params": {"env_kwargs.reward.target": 9.0}},
+        {"why": "one given", "params": {"target_entropy_ratio": 0.9}}])
+    _, folder, study = _study(tmp_path, "--n-trials", "5", "--enqueue", queue, *FAST, space=space)
+    t = study.trials
+    assert t[0].user_attrs["base_trial"] is True
+    assert t[1].params == {"target_entropy_ratio": 0.5, "policy.net_arch": "[32, 32]", "env_kwargs.reward.target": 2.0}
+    assert t[2].params == {**t[0].params, "env_kwargs.reward.target": 9.0}
+    assert t[3].params["target_entropy_ratio"] == 0.9 and set(t[3].params) == set(space)
+    assert [x.user_attrs.get("queued") for x in t] == [None, "both given", "the untuned one, a larger target",
+                                                       "one given", None]
+    rows = list(csv.DictReader((folder / "trials.csv").read_text().splitlines()))
+    assert [r["queued"] for r in rows[1:4]] == ["both given", "the untuned one, a larger target", "one given"]
+    # each trial's run trained what it was queued with
+    cfg = yaml.safe_load((Path(t[1].user_attrs["run_dir"]) / "config.yml").read_text())
+    assert cfg["hparams"]["policy"]["net_arch"] == [32, 32] and cfg["hparams"]["target_entropy_ratio"] == 0.5
+    assert cfg["scenario"]["reward"]["target"] == 2.0
+    again = _study(tmp_path, "--n-trials", "1", "--enqueue", queue, *FAST, space=space)[2].trials
+    assert len(again) == 6 and "queued" not in again[5].user_attrs  # the sampler's own draw
+    assert sum(x.params == t[1].params for x in again) == 1
+
+
+@pytest.mark.parametrize("trials, message", [
+    ([{"why": "x", "params": {"gamma": 0.9}}], "trials[0].params: 'gamma' is not searched by"),
+    ([{"why": "x", "params": {"target_entropy_ratio": 2.0}}],
+     "trials[0].params.target_entropy_ratio = 2.0; allowed: a number in [0.4, 0.95]"),
+    ([{"why": "x", "params": {"policy.net_arch": [8]}}], "allowed: one of [16, 16], [32, 32]"),
+    ([{"params": {"target_entropy_ratio": 0.5}}], "trials[0] is ['params']; allowed: a mapping of why (required)"),
+    ([{"why": "x", "from_trial": -1}], "trials[0].from_trial = -1; allowed: a trial number"),
+    ([{"why": "x"}], "trials[0].params = {}; allowed: a mapping of searched parameters"),
+])
+def test_a_bad_queue_file_is_one_line_naming_the_entry_and_queues_nothing(tmp_path, capsys, trials, message):
+    space = {"target_entropy_ratio": {"low": 0.4, "high": 0.95}, "policy.net_arch": {"choices": [[16, 16], [32, 32]]}}
+    rc, folder, _ = _study(tmp_path, "--n-trials", "1", "--enqueue", _queue(tmp_path, trials), *FAST, space=space)
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and message in err and len(err.splitlines()) == 1, err
+    assert not folder.exists()
+
+
+def test_a_queued_trial_from_a_trial_the_study_lacks_queues_none_of_the_file(tmp_path, capsys):
+    space = {"target_entropy_ratio": {"low": 0.4, "high": 0.95}}
+    _, folder, study = _study(tmp_path, "--n-trials", "1", *FAST, space=space)
+    queue = _queue(tmp_path, [{"why": "fine", "params": {"target_entropy_ratio": 0.6}},
+                              {"why": "no such trial", "from_trial": 7}])
+    capsys.readouterr()
+    rc, _, _ = _study(tmp_path, "--n-trials", "1", "--enqueue", queue, *FAST, space=space)
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "trials[1].from_trial = 7: study 's' has no trial 7 with parameters; allowed: one of its " \
+                       "trials, 0..0" in err, err
+    storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(str(folder / "journal.log")))
+    assert len(optuna.load_study(study_name="s", storage=storage).trials) == 1

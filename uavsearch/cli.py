@@ -584,6 +584,11 @@ def _optimize_arguments(p: argparse.ArgumentParser) -> None:
                    help="do not queue the untuned recipe (the --hparams and --set values of the searched parameters) "
                         "as a trial; by default it is queued once, so the study holds the reference its tuned trials "
                         "are compared with")
+    g.add_argument("--enqueue", type=yaml_file, default=None, metavar="FILE",
+                   help="trials to queue before the sampler's draws (Optuna's enqueue_trial), each once however "
+                        "often the study is opened: {trials: [{why: TEXT, from_trial: N, params: {PATH: VALUE}}]}, "
+                        "from_trial (optional) a trial of this study whose parameters params change; a parameter "
+                        "left out is the sampler's")
     g.add_argument("--search-space", type=yaml_file, default=None,
                    help="search space YAML (default: hparams/search/ALGO.yml)")
     g.add_argument("--retrain-best", type=positive_int, default=None, metavar="K",
@@ -629,7 +634,7 @@ def study_spec(a: argparse.Namespace, argv: list[str]):
     from uavsearch.training.hparams import load_hparams
     from uavsearch.training.tune import OBJECTIVES, TUNE_SEED
     from uavsearch.training.tune.objective import TrialSetup
-    from uavsearch.training.tune.space import base_values, check_values, load_space
+    from uavsearch.training.tune.space import base_values, check_values, load_queue, load_space
     from uavsearch.training.tune.study import StudySpec, check_spec
 
     objectives = tuple(_parse_list(a.objectives))
@@ -666,7 +671,8 @@ def study_spec(a: argparse.Namespace, argv: list[str]):
                      min_resource=a.min_resource,
                      heartbeat_interval=a.heartbeat_interval, threads=a.threads, seed=a.seed,
                      command=" ".join(shlex.quote(x) for x in ["python", "train.py", *argv]),
-                     base_trial=base_trial, base_trial_outside=tuple(outside))
+                     base_trial=base_trial, base_trial_outside=tuple(outside),
+                     queue=load_queue(a.enqueue, space) if a.enqueue else (), queue_source=a.enqueue or "")
     check_spec(spec)
     from uavsearch.training.experiment import prepare
 

@@ -94,6 +94,14 @@ class Param:
             return encode_choice(to_dict(value))
         return int(value) if self.kind == "int" else float(value)
 
+    def allowed(self) -> str:
+        """What this parameter can take, for a message."""
+        if self.kind == "categorical":
+            return "one of " + ", ".join(repr(to_dict(c)) for c in self.choices)
+        grid = f" on a step of {self.step}" if self.step is not None else ""
+        kind = "an integer" if self.kind == "int" else "a number"
+        return f"{kind} in [{self.low}, {self.high}]{grid}"
+
     def endpoints(self) -> list:
         """Values that must all build a valid config: both ends of a range, every choice."""
         if self.kind == "categorical":
@@ -320,6 +328,57 @@ def load_space(algo: str, path: str | Path | None = None) -> SearchSpace:
         raise ConfigError(f"search space file {str(file)!r} does not exist{hint}")
     data = read_yaml(file, "a search space: dotted hparams paths mapped to {low, high[, log, step]} or {choices: [...]}")
     return parse_space(data, algo, str(file))
+
+
+@dataclass(frozen=True)
+class QueuedTrial:
+    """A trial to queue before the sampler's draws (``train.py --optimize --enqueue FILE``).
+
+    :param why: what it tests (kept as the trial's ``queued`` user attribute and in trials.csv)
+    :param params: Optuna's values of the parameters it fixes (a searched parameter it leaves out is the sampler's)
+    :param from_trial: start from that trial's parameters in the same study, ``params`` over them; None: none
+    """
+
+    why: str
+    params: dict
+    from_trial: int | None = None
+
+
+QUEUE_WHAT = ("trials to queue: {trials: [{why: TEXT, from_trial: N (optional), params: {PATH: VALUE, ...}}, ...]} "
+              "over the study's searched parameters")
+
+
+def load_queue(path: str | Path, space: SearchSpace) -> tuple[QueuedTrial, ...]:
+    """The trials of a queue file, each checked against ``space``: a parameter the space does not search, or a value
+    it cannot take, is a ConfigError naming the entry, the parameter and what is allowed."""
+    data = read_yaml(path, QUEUE_WHAT)
+    if set(data) != {"trials"} or not isinstance(data["trials"], list) or not data["trials"]:
+        raise ConfigError(f"{path}: keys {sorted(data)}; allowed: one key 'trials', a non-empty list ({QUEUE_WHAT})")
+    by_path = {p.path: p for p in space.params}
+    out = []
+    for k, entry in enumerate(data["trials"]):
+        where = f"{path}: trials[{k}]"
+        if not isinstance(entry, dict) or not set(entry) <= {"why", "from_trial", "params"} or "why" not in entry:
+            keys = sorted(entry) if isinstance(entry, dict) else type(entry).__name__
+            raise ConfigError(f"{where} is {keys}; allowed: a mapping of why (required), from_trial, params")
+        why, base, params = entry["why"], entry.get("from_trial"), entry.get("params") or {}
+        if not isinstance(why, str) or not why.strip():
+            raise ConfigError(f"{where}.why = {why!r}; allowed: a sentence saying what the trial tests")
+        if base is not None and (isinstance(base, bool) or not isinstance(base, int) or base < 0):
+            raise ConfigError(f"{where}.from_trial = {base!r}; allowed: a trial number of this study (0, 1, ...)")
+        if not isinstance(params, dict) or (base is None and not params):
+            raise ConfigError(f"{where}.params = {params!r}; allowed: a mapping of searched parameters to values "
+                              f"(empty only with from_trial)")
+        values = {}
+        for name, value in params.items():
+            if name not in by_path:
+                raise ConfigError(f"{where}.params: {name!r} is not searched by {space.source}; allowed: "
+                                  f"{', '.join(by_path)}")
+            if not by_path[name].contains(value):
+                raise ConfigError(f"{where}.params.{name} = {value!r}; allowed: {by_path[name].allowed()}")
+            values[name] = by_path[name].optuna_value(value)
+        out.append(QueuedTrial(why.strip(), values, base))
+    return tuple(out)
 
 
 def check_values(space: SearchSpace, build: typing.Callable[[dict], Any]) -> None:

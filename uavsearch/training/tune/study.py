@@ -54,7 +54,7 @@ if typing.TYPE_CHECKING:
 SAMPLERS = ("tpe", "random", "nsgaii", "grid")
 PRUNERS = ("median", "halving", "hyperband", "none")
 MAX_RETRY = 3  # retries in a row that got no further: a trial that keeps killing its worker (out of memory, say)
-CSV_ATTRS = ("base_trial", "best_success", "best_evaluation", "last_success", "success_ci95", "seed_success", "seed_sd",
+CSV_ATTRS = ("base_trial", "queued", "best_success", "best_evaluation", "last_success", "success_ci95", "seed_success", "seed_sd",
              "last_completion_min", "train_seeds", "tune_seeds", "run_dir", "worker", "pruned_reason", "fail_reason")
 
 
@@ -83,6 +83,8 @@ class StudySpec:
         :func:`~uavsearch.training.tune.space.base_values`), queued as a trial unless one with them exists (so once,
         however often the study is opened again); empty: none queued. ``base_trial_outside``: the searched
         parameters it leaves to the sampler (``path=value``: the recipe's value is not in the space)
+    :param queue: trials to queue after it (``--enqueue FILE``, :func:`~uavsearch.training.tune.space.load_queue`),
+        each once however often the study is opened again; ``queue_source``: the file, for messages
     """
 
     setup: TrialSetup
@@ -102,6 +104,8 @@ class StudySpec:
     command: str = ""
     base_trial: dict = dataclasses.field(default_factory=dict)
     base_trial_outside: tuple[str, ...] = ()
+    queue: tuple = ()
+    queue_source: str = ""
 
     @property
     def directions(self) -> list[str]:
@@ -132,6 +136,9 @@ def check_spec(spec: StudySpec) -> None:
             raise ConfigError(f"--{name.replace('_', '-')} must be at least {low}, got {getattr(spec, name)}")
     if spec.setup.n_evaluations < 1 or spec.setup.eval_episodes < 1:
         raise ConfigError("--n-evaluations and --eval-episodes must be at least 1")
+    if spec.queue and spec.sampler == "grid":
+        raise ConfigError(f"--enqueue {spec.queue_source} with --sampler grid: a grid runs its own points only; "
+                          f"allowed: --sampler tpe, random or nsgaii")
     if spec.setup.trial_seeds < 1:
         raise ConfigError(f"--trial-seeds must be at least 1, got {spec.setup.trial_seeds}")
     n, low = spec.setup.n_evaluations, earliest_rung(spec.setup.n_evaluations)
@@ -509,6 +516,11 @@ def _optimize(spec: StudySpec, progress: bool) -> Path:
         left = (f"; the sampler draws {', '.join(spec.base_trial_outside)} (not in the space)"
                 if spec.base_trial_outside else "")
         print(f"queued the untuned recipe as a trial{left}", file=sys.stderr)
+    if spec.queue:
+        numbers = queue_trials(spec, study)
+        print(f"--enqueue {spec.queue_source}: queued {len(numbers)} of its {len(spec.queue)} trials"
+              + (f" (trials {', '.join(map(str, numbers))})" if numbers else "")
+              + ("; the others are in the study already" if len(numbers) < len(spec.queue) else ""), file=sys.stderr)
     study_dir = Path(spec.study_dir)
     study_dir.mkdir(parents=True, exist_ok=True)
     for key, value in (("command", spec.command), ("search_space", spec.setup.space.to_dict()),
@@ -541,6 +553,33 @@ def queue_base_trial(spec: StudySpec, study) -> bool:
     before = len(study.get_trials(deepcopy=False))
     study.enqueue_trial(spec.base_trial, user_attrs={"base_trial": True}, skip_if_exists=True)
     return len(study.get_trials(deepcopy=False)) > before
+
+
+def queue_trials(spec: StudySpec, study) -> list[int]:
+    """Queue ``spec.queue`` in its order, each marked ``queued`` with its ``why``, unless a trial with the same values
+    is there already (Optuna's ``skip_if_exists``, as for the base trial); returns the numbers queued. Every
+    ``from_trial`` is checked first, so a bad one queues nothing."""
+    names = {p.path for p in spec.setup.space.params}
+    trials = {t.number: t for t in study.get_trials(deepcopy=False)}
+    resolved = []
+    for k, q in enumerate(spec.queue):
+        params = dict(q.params)
+        if q.from_trial is not None:
+            base = trials.get(q.from_trial)
+            # a queued trial not yet run holds its values as Optuna's fixed_params (the base trial, say)
+            given = (base.params or base.system_attrs.get("fixed_params") or {}) if base is not None else {}
+            if not given:
+                raise ConfigError(f"--enqueue {spec.queue_source}: trials[{k}].from_trial = {q.from_trial}: study "
+                                  f"{spec.study_name!r} has no trial {q.from_trial} with parameters; allowed: one of "
+                                  f"its trials, 0..{max(trials, default=-1)}")
+            params = {**{n: v for n, v in given.items() if n in names}, **params}
+        resolved.append((params, q.why))
+    numbers = []
+    for params, why in resolved:
+        before = {t.number for t in study.get_trials(deepcopy=False)}
+        study.enqueue_trial(params, user_attrs={"queued": why}, skip_if_exists=True)
+        numbers += sorted({t.number for t in study.get_trials(deepcopy=False)} - before)
+    return numbers
 
 
 STOP_WAIT_S = 30.0  # how long stopped workers may take to fail their trials and save (a Ctrl-C checkpoint)

@@ -1,0 +1,39 @@
+# Trials queued into the discrete MADSAC study (madsac-discrete-s1) by hand, session of 2026-12-25, after 20 complete
+# trials: every TPE proposal had scored 0.22-0.34 against the untuned recipe's 0.4875 (trial 0), and TPE drew far
+# from trial 0 (learning rate 1e-4..6e-4, n_steps 3, small execution weights). These ask which half of trial 0 makes
+# its score: its learner settings or its reward weights (a 2x2 with trial 26, TPE's best), and two of its neighbours.
+# They went in as trials 35-38; `train.py --optimize ... --enqueue docs/tuning/madsac-discrete-s1.queue.yml` queues
+# them again only where the study lacks them (Optuna's skip_if_exists).
+trials:
+- why: 'factorial: trial 0''s learner settings, trial 26''s reward weights'
+  from_trial: 0
+  params:
+    env_kwargs.reward.target: 2.776059679141975
+    env_kwargs.reward.explore: 0.0022092356360352648
+    env_kwargs.reward.execution: 0.15115595411480415
+    env_kwargs.reward.collision: 1.4959612452874478
+    env_kwargs.reward.stores: 0.9093428914973526
+    env_kwargs.reward.detect_bonus: 0.837472004986953
+    env_kwargs.reward.localize_bonus: 2.115980824879154
+    env_kwargs.reward.neutralize_bonus: 1.4261060425142462
+    env_kwargs.reward.team_share: 0.8730122132180007
+- why: 'factorial: trial 26''s learner settings, trial 0''s reward weights'
+  from_trial: 26
+  params:
+    env_kwargs.reward.target: 5.0
+    env_kwargs.reward.explore: 0.02
+    env_kwargs.reward.execution: 1.0
+    env_kwargs.reward.collision: 1.0
+    env_kwargs.reward.stores: 1.0
+    env_kwargs.reward.detect_bonus: 0.0
+    env_kwargs.reward.localize_bonus: 1.0
+    env_kwargs.reward.neutralize_bonus: 1.0
+    env_kwargs.reward.team_share: 0.0
+- why: 'neighbour of trial 0: n_steps 3'
+  from_trial: 0
+  params:
+    n_steps: 3
+- why: 'neighbour of trial 0: learning_rate 3e-4'
+  from_trial: 0
+  params:
+    learning_rate: 0.0003
