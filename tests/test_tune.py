@@ -813,3 +813,23 @@ def test_a_queued_trial_from_a_trial_the_study_lacks_queues_none_of_the_file(tmp
                        "trials, 0..0" in err, err
     storage = optuna.storages.JournalStorage(optuna.storages.journal.JournalFileBackend(str(folder / "journal.log")))
     assert len(optuna.load_study(study_name="s", storage=storage).trials) == 1
+
+
+def test_report_writes_the_studys_files_as_its_storage_holds_it_and_runs_nothing(tmp_path, capsys):
+    """--report: trials.csv, best.yml and the plots of the study as it is, no trial run or queued; a study that was
+    never run is one line, and makes no journal."""
+    rc, folder, study = _study(tmp_path, "--n-trials", "2", *FAST)
+    assert rc == 0
+    before = (folder / "trials.csv").read_text()
+    for name in ("trials.csv", "best.yml", "optimization_history.png"):
+        (folder / name).unlink()
+    rc, _, again = _study(tmp_path, "--n-trials", "2", "--report", *FAST)
+    assert rc == 0 and len(again.trials) == len(study.trials) == 2
+    assert (folder / "trials.csv").read_text() == before
+    assert (folder / "best.yml").is_file() and (folder / "optimization_history.png").stat().st_size > 0
+    capsys.readouterr()
+    rc, other, _ = _study(tmp_path, "--n-trials", "1", "--report", *FAST, name="never")
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and "--report: no journal" in err and len(err.splitlines()) == 1 and not other.exists()
+    rc, _, _ = _study(tmp_path, "--n-trials", "1", "--report", "--retrain-best", "1", *FAST)
+    assert rc == 2 and "--report with --retrain-best" in capsys.readouterr().err

@@ -594,6 +594,9 @@ def _optimize_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--retrain-best", type=positive_int, default=None, metavar="K",
                    help="run no trial: retrain the study's K best complete trials and its untuned recipe on "
                         "--retrain-seeds at the study's budget, --n-jobs at a time, into STUDY/retrain/ (resumable)")
+    g.add_argument("--report", action="store_true",
+                   help="run no trial: write trials.csv, best.yml and the plots of the study as its storage holds it "
+                        "now (a study running elsewhere is only read), with the study's own command")
     g.add_argument("--retrain-seeds", default="100,101,102",
                    help="comma-separated training seeds for --retrain-best, none a trial's (default: %(default)s)")
     g.add_argument("--study-name", type=name_part, default=None, help="default: ALGO-SCENARIO-LEVEL")
@@ -743,8 +746,11 @@ def prepare_train(argv: list[str]) -> Job | int:
                                      "sampler", "pruner", "trial_seeds", "min_resource") if getattr(a, f) is not None]
         if optimize_only and not a.optimize:
             raise ConfigError(f"--{optimize_only[0].replace('_', '-')} needs --optimize")
-        if a.retrain_best is not None and not a.optimize:
-            raise ConfigError("--retrain-best needs --optimize (the study's own command)")
+        for flag in ("retrain_best", "report"):
+            if getattr(a, flag) not in (None, False) and not a.optimize:
+                raise ConfigError(f"--{flag.replace('_', '-')} needs --optimize (the study's own command)")
+        if a.report and a.retrain_best is not None:
+            raise ConfigError("--report with --retrain-best; allowed: one of them (each runs no trial)")
         if a.optimize:
             spec = study_spec(a, argv)
             if a.retrain_best is not None:
@@ -771,6 +777,10 @@ def prepare_train(argv: list[str]) -> Job | int:
                     from uavsearch.training.tune.retrain import retrain
 
                     out = retrain(spec, a.retrain_best, seeds, progress=not a.no_progress)
+                elif a.optimize and a.report:
+                    from uavsearch.training.tune.study import report
+
+                    out = report(spec)
                 else:
                     out = optimize(spec, progress=not a.no_progress) if a.optimize else run(plan, argv)
         except ConfigError as err:  # found only on the way (a study's storage, a damaged replay buffer, say)

@@ -815,6 +815,25 @@ def _short_names(study):
     return copy
 
 
+def report(spec: StudySpec) -> Path:
+    """``--report``: the study's outputs (:func:`write_outputs`) as its storage holds it now, no trial run, queued
+    or failed (a study still running in another process is only read); returns the study folder."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    if "://" not in (spec.storage or "") and not (journal := Path(spec.storage or Path(spec.study_dir) / "journal.log")).is_file():
+        raise ConfigError(f"--report: no journal {str(journal)!r}; allowed: a study this command ran (its "
+                          "--study-name, --log-dir and --storage)")  # before make_storage, which would make one
+    try:
+        study = optuna.load_study(study_name=spec.study_name, storage=make_storage(spec))
+    except KeyError:
+        raise ConfigError(f"--report: no study {spec.study_name!r} in its storage; allowed: a study this command "
+                          "ran (its --study-name, --log-dir and --storage)") from None
+    check_scoring(spec, study)
+    write_outputs(spec, study)
+    return Path(spec.study_dir)
+
+
 def write_outputs(spec: StudySpec, study) -> dict[str, str]:
     """trials.csv, best.yml and the plots into the study folder, all at once (a full disk leaves the old ones as they
     were: OSError ENOSPC); prints where they are."""
