@@ -125,6 +125,26 @@ def test_pairs_choose_the_first_rounds_paths_together():
     assert any(t != tried[0] for t in tried)  # the N paths give different teams
 
 
+def test_order_plans_the_uavs_in_its_order_the_first_alone(monkeypatch):
+    """order=(1, 0): each round plans UAV 1 then UAV 0, and with fresh UAV 1 is the one planned alone; an order that
+    is not each UAV once is refused."""
+    env = uavsearch.parallel_env("surveillance", 1)
+    plan = load_plan(PLANS / "surveillance-1-4buoys.yml", env.scenario)
+    parts = openloop.particles(env.model, 50)
+    calls = []
+
+    def same_plan(env_, plan_, parts_, k, *args, alone=False, **kw):
+        calls.append((k, alone))
+        return [(plan_, 0.0)]
+
+    monkeypatch.setattr(beam, "beam_paths", same_plan)
+    beam.improve(env, plan, parts, rounds=2, fresh=True, order=(1, 0), log=[].append)
+    assert calls[:2] == [(1, True), (0, False)]
+    for bad in ((0,), (1, 1), (0, 2)):
+        with pytest.raises(ValueError, match="allowed: each UAV 0..1 once"):
+            beam.improve(env, plan, parts, order=bad, log=[].append)
+
+
 def test_a_round_that_keeps_nothing_ends_the_search(monkeypatch):
     """The passes are deterministic: after a round that kept no path, another would search the same plan again."""
     env = uavsearch.parallel_env("surveillance", 1)

@@ -37,6 +37,7 @@ a pass cannot end below the plan it starts from (``--fresh``'s first UAV excepte
 
 from __future__ import annotations
 
+import argparse
 import math
 import sys
 import time
@@ -410,14 +411,20 @@ def fresh_pairs(env, plan, parts, pairs: int, beam: int = 2000, bin_km: float = 
 
 def improve(env, plan, parts, rounds: int = 3, beam: int = 2000, bin_km: float = 0.5, alpha: float = 0.5,
             score: str = "detection", fresh: bool = False, team_kw: dict | None = None, on_best=None, log=print,
-            rerank: int = 1, evasion: str = "alpha", pairs: int = 1):
+            rerank: int = 1, evasion: str = "alpha", pairs: int = 1, order: tuple[int, ...] | None = None):
     """The passes of the module's docstring; returns (the plan, its exact (score, P(detected))). ``rerank`` > 1: a
     pass scores the beam's ``rerank`` best whole paths exactly (evasion included) and takes the best of them, not
     the beam's own best; its line gives the pick's place in the beam's order and the rank correlation of the two
     orders (does the beam's model rank whole paths as the exact score does?). ``evasion="exact"``:
     :func:`_exact_beam`, the UAV's path in the plan kept as the incumbent. ``pairs`` > 1 (with ``fresh``): the first
-    round is :func:`fresh_pairs`, the team's paths chosen together."""
+    round is :func:`fresh_pairs`, the team's paths chosen together. ``order``: the UAVs in the order each round plans
+    them (default 0, 1, ...; with ``fresh`` the first of them is planned alone), another start for the search."""
     from scipy.stats import spearmanr
+
+    order = tuple(range(env.scenario.n_uavs)) if order is None else tuple(order)
+    if sorted(order) != list(range(env.scenario.n_uavs)) or (pairs > 1 and order[0] != 0):
+        raise ValueError(f"order {order}: allowed: each UAV 0..{env.scenario.n_uavs - 1} once"
+                         + (", UAV 0 first with pairs" if pairs > 1 else ""))
 
     key = 1 if score == "detection" else 0
     first = 0
@@ -430,10 +437,10 @@ def improve(env, plan, parts, rounds: int = 3, beam: int = 2000, bin_km: float =
         current = exact(env, plan, parts, team_kw)
     for r in range(first, rounds):
         kept_any = False
-        for k in range(env.scenario.n_uavs):
+        for k in order:
             t0 = time.time()
             new_start = fresh and r == 0
-            found = beam_paths(env, plan, parts, k, rerank, beam, bin_km, alpha, score, alone=new_start and k == 0,
+            found = beam_paths(env, plan, parts, k, rerank, beam, bin_km, alpha, score, alone=new_start and k == order[0],
                                team_kw=team_kw, evasion=evasion)
             scored = [exact(env, trial, parts, team_kw) for trial, _ in found]
             pick = max(range(len(found)), key=lambda i: (scored[i][key], -i))  # ties: the beam's order
@@ -455,6 +462,15 @@ def improve(env, plan, parts, rounds: int = 3, beam: int = 2000, bin_km: float =
             log(f"round {r} kept nothing: stop (a next round would search the same plan again)")
             break
     return plan, current
+
+
+def uav_order(text: str) -> tuple[int, ...]:
+    """An argparse ``type``: UAV indices, comma-separated (``1,0``); which UAVs is checked against the scenario."""
+    try:
+        return tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a list of UAV indices; allowed: integers separated by "
+                                         "commas, e.g. 1,0") from None
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -488,6 +504,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--pairs", type=positive_int, default=1,
                    help="with --fresh: the first round plans the other UAVs given each of UAV 0's N best paths alone "
                         "and keeps the team's best (by the exact score)")
+    p.add_argument("--order", type=uav_order, default=None,
+                   help="the UAVs in the order each round plans them, comma-separated (default 0,1,...; with --fresh "
+                        "the first is planned alone): another start for the search")
     p.add_argument("--helicopter-waits", choices=HELICOPTER_WAITS, default="centre",
                    help="the plan team's helicopter_waits, which the plan is rehearsed with")
     p.add_argument("--buoy-drop", choices=BUOY_DROPS, default="peak", help="the plan team's buoy_drop")
@@ -502,6 +521,10 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--pairs: {args.pairs}; allowed: 1, or more with --fresh (it chooses the first round's "
                              "paths)")
         sc = load_scenario(args.scenario, args.level)
+        if args.order is not None and (sorted(args.order) != list(range(sc.n_uavs)) or
+                                       (args.pairs > 1 and args.order[0] != 0)):
+            raise ValueError(f"--order: {','.join(map(str, args.order))}; allowed: each UAV 0..{sc.n_uavs - 1} once, "
+                             "comma-separated" + (" (UAV 0 first with --pairs)" if args.pairs > 1 else ""))
         if not args.start.endswith((".yml", ".yaml")):
             raise ValueError(f"--start: {args.start!r}; allowed: a plan file (.yml)")
         env = SearchParallelEnv(sc)
@@ -518,6 +541,7 @@ def main(argv: list[str] | None = None) -> int:
             "score": args.score, "fresh": args.fresh, **({"rerank": args.rerank} if args.rerank > 1 else {}),
             **({"pairs": args.pairs} if args.pairs > 1 else {}),
             **({"evasion": args.evasion} if args.evasion != "alpha" else {}),
+            **({"order": list(args.order)} if args.order is not None else {}),
             **{k: list(v) if isinstance(v, tuple) else v for k, v in team_kw.items() if v != p.get_default(k)},
             "particle_seeds": f"{ol.PARTICLE_SEED}..", "held_out_seeds": f"{ol.HELD_OUT_SEED}.."}
 
@@ -531,7 +555,8 @@ def main(argv: list[str] | None = None) -> int:
     if not args.fresh:
         save(plan, first)
     best, s = improve(env, plan, parts, args.rounds, args.beam, args.bin_km, args.alpha, args.score, args.fresh,
-                      team_kw, save, lambda line: print(line, flush=True), args.rerank, args.evasion, args.pairs)
+                      team_kw, save, lambda line: print(line, flush=True), args.rerank, args.evasion, args.pairs,
+                      args.order)
     save(best, s)
     h = exact(env, best, held, team_kw)
     print(f"final: score {s[0]:.4f} (P detected {s[1]:.4f}); held out {h[0]:.4f} ({h[1]:.4f}); wrote {out}")
