@@ -7,7 +7,7 @@ partial path that ends there (up to ``beam`` squares, the best first), so that p
 another basin survive the pass. Each UAV in turn, ``rounds`` times (fewer when a round keeps nothing: the next would
 search the same plan); a pass's path is kept when the plan's exact score (:func:`openloop.score`, evasion included)
 rises. ``--fresh`` starts from nothing: the first round plans UAV 0 alone (no other UAV's looks), then each next
-UAV given those before it, and keeps them whatever they score; with ``--pairs N`` that round chooses the team's
+UAV given those before it, and keeps them whatever they score (``--order 1,0``: UAV 1 first, and alone); with ``--pairs N`` that round chooses the team's
 paths together instead (UAV 0's N best paths alone, the others planned given each, the best team by the exact score).
 
 What a beam scores (exact over the sensors' draws on fixed particle tracks, the game's footprint rule):
