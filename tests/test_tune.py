@@ -833,3 +833,10 @@ def test_report_writes_the_studys_files_as_its_storage_holds_it_and_runs_nothing
     assert rc == 2 and "--report: no journal" in err and len(err.splitlines()) == 1 and not other.exists()
     rc, _, _ = _study(tmp_path, "--n-trials", "1", "--report", "--retrain-best", "1", *FAST)
     assert rc == 2 and "--report with --retrain-best" in capsys.readouterr().err
+    # with --enqueue it queues the file's trials for the study's workers, and runs none of them
+    queue = _queue(tmp_path, [{"why": "for the workers", "from_trial": 1, "params": {"target_entropy_ratio": 0.6}}])
+    rc, _, queued = _study(tmp_path, "--n-trials", "2", "--report", "--enqueue", queue, *FAST)
+    assert rc == 0 and [t.state for t in queued.trials] == [TrialState.COMPLETE] * 2 + [TrialState.WAITING]
+    assert "--enqueue" in capsys.readouterr().err
+    rows = list(csv.DictReader((folder / "trials.csv").read_text().splitlines()))
+    assert [r["queued"] for r in rows] == ["", "", "for the workers"]

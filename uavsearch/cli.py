@@ -596,7 +596,8 @@ def _optimize_arguments(p: argparse.ArgumentParser) -> None:
                         "--retrain-seeds at the study's budget, --n-jobs at a time, into STUDY/retrain/ (resumable)")
     g.add_argument("--report", action="store_true",
                    help="run no trial: write trials.csv, best.yml and the plots of the study as its storage holds it "
-                        "now (a study running elsewhere is only read), with the study's own command")
+                        "now (a study running elsewhere is only read), with the study's own command; with --enqueue, "
+                        "queue the file's trials first, for the running workers to take")
     g.add_argument("--retrain-seeds", default="100,101,102",
                    help="comma-separated training seeds for --retrain-best, none a trial's (default: %(default)s)")
     g.add_argument("--study-name", type=name_part, default=None, help="default: ALGO-SCENARIO-LEVEL")

@@ -2,7 +2,7 @@
 # trials: every TPE proposal had scored 0.22-0.34 against the untuned recipe's 0.4875 (trial 0), and TPE drew far
 # from trial 0 (learning rate 1e-4..6e-4, n_steps 3, small execution weights). These ask which half of trial 0 makes
 # its score: its learner settings or its reward weights (a 2x2 with trial 26, TPE's best), and two of its neighbours.
-# They went in as trials 35-38; `train.py --optimize ... --enqueue docs/tuning/madsac-discrete-s1.queue.yml` queues
+# The first four went in as trials 35-38; `train.py --optimize ... --enqueue docs/tuning/madsac-discrete-s1.queue.yml` queues
 # them again only where the study lacks them (Optuna's skip_if_exists).
 trials:
 - why: 'factorial: trial 0''s learner settings, trial 26''s reward weights'
@@ -37,3 +37,15 @@ trials:
   from_trial: 0
   params:
     learning_rate: 0.0003
+# Then (05:30): trial 35 was pruned at its first evaluation (0.2225; its seeds 0.07 and 0.375) and trial 36 completed
+# at 0.465 against trial 26's 0.3375: trial 0's reward weights, not its learner settings, carry its score. Which of
+# them? The three where TPE's trials differ most from trial 0, one at a time (trials 39-41):
+- why: 'one weight of trial 0 at a time: team_share 0.8 (TPE''s trials 0.4-0.9)'
+  from_trial: 0
+  params: {env_kwargs.reward.team_share: 0.8}
+- why: 'one weight of trial 0 at a time: execution 0.2 (TPE''s trials 0.1-0.3)'
+  from_trial: 0
+  params: {env_kwargs.reward.execution: 0.2}
+- why: 'one weight of trial 0 at a time: detect_bonus 1.0 (TPE''s trials 0.6-1.6)'
+  from_trial: 0
+  params: {env_kwargs.reward.detect_bonus: 1.0}

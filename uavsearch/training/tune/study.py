@@ -517,10 +517,7 @@ def _optimize(spec: StudySpec, progress: bool) -> Path:
                 if spec.base_trial_outside else "")
         print(f"queued the untuned recipe as a trial{left}", file=sys.stderr)
     if spec.queue:
-        numbers = queue_trials(spec, study)
-        print(f"--enqueue {spec.queue_source}: queued {len(numbers)} of its {len(spec.queue)} trials"
-              + (f" (trials {', '.join(map(str, numbers))})" if numbers else "")
-              + ("; the others are in the study already" if len(numbers) < len(spec.queue) else ""), file=sys.stderr)
+        say_queued(spec, queue_trials(spec, study))
     study_dir = Path(spec.study_dir)
     study_dir.mkdir(parents=True, exist_ok=True)
     for key, value in (("command", spec.command), ("search_space", spec.setup.space.to_dict()),
@@ -553,6 +550,12 @@ def queue_base_trial(spec: StudySpec, study) -> bool:
     before = len(study.get_trials(deepcopy=False))
     study.enqueue_trial(spec.base_trial, user_attrs={"base_trial": True}, skip_if_exists=True)
     return len(study.get_trials(deepcopy=False)) > before
+
+
+def say_queued(spec: StudySpec, numbers: list[int]) -> None:
+    print(f"--enqueue {spec.queue_source}: queued {len(numbers)} of its {len(spec.queue)} trials"
+          + (f" (trials {', '.join(map(str, numbers))})" if numbers else "")
+          + ("; the others are in the study already" if len(numbers) < len(spec.queue) else ""), file=sys.stderr)
 
 
 def queue_trials(spec: StudySpec, study) -> list[int]:
@@ -816,8 +819,9 @@ def _short_names(study):
 
 
 def report(spec: StudySpec) -> Path:
-    """``--report``: the study's outputs (:func:`write_outputs`) as its storage holds it now, no trial run, queued
-    or failed (a study still running in another process is only read); returns the study folder."""
+    """``--report``: the study's outputs (:func:`write_outputs`) as its storage holds it now, no trial run or failed
+    (a study still running in another process is only read, its workers left alone); with ``--enqueue`` the file's
+    trials are queued first, for the running workers to take. Returns the study folder."""
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
@@ -830,6 +834,8 @@ def report(spec: StudySpec) -> Path:
         raise ConfigError(f"--report: no study {spec.study_name!r} in its storage; allowed: a study this command "
                           "ran (its --study-name, --log-dir and --storage)") from None
     check_scoring(spec, study)
+    if spec.queue:
+        say_queued(spec, queue_trials(spec, study))
     write_outputs(spec, study)
     return Path(spec.study_dir)
 
