@@ -187,7 +187,7 @@ def test_a_study_leaves_its_folder_and_best_yml_trains(tmp_path, capsys):
     rows = list(csv.DictReader((folder / "trials.csv").read_text().splitlines()))
     assert [r["state"] for r in rows] == ["COMPLETE"] * 3 and rows[0]["tune_seeds"] == "10000..10005"
     assert all(r["env_kwargs.reward.target"] and r["duration_s"] for r in rows)
-    for png in ("optimization_history", "param_importances", "parallel_coordinate"):
+    for png in ("optimization_history", "param_importances", "parallel_coordinate", "slice"):
         assert (folder / f"{png}.png").stat().st_size > 1000
     best = yaml.safe_load((folder / "best.yml").read_text())["default"]
     winner = study.best_trial.params

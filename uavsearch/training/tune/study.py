@@ -774,7 +774,9 @@ def plot_images(spec: StudySpec, study) -> tuple[dict[str, str], dict[str, bytes
     plots = {"optimization_history.png": lambda: ovm.plot_optimization_history(study, **target),
              "param_importances.png": lambda: ovm.plot_param_importances(
                  study, evaluator=PedAnovaImportanceEvaluator(), **target),
-             "parallel_coordinate.png": lambda: ovm.plot_parallel_coordinate(study, **target)}
+             "parallel_coordinate.png": lambda: ovm.plot_parallel_coordinate(study, **target),
+             # one panel per parameter, the most important first: a study of 18 parameters reads here, not above
+             "slice.png": lambda: ovm.plot_slice(study, params=_most_important(study, target, SLICE_PARAMS), **target)}
     if len(objectives) == 2:
         plots["pareto_front.png"] = lambda: ovm.plot_pareto_front(study, target_names=list(objectives))
     done, images = {}, {}
@@ -787,8 +789,11 @@ def plot_images(spec: StudySpec, study) -> tuple[dict[str, str], dict[str, bytes
             try:
                 ax = make()
                 fig = ax.figure if hasattr(ax, "figure") else ax.flat[0].figure
-                fig.set_size_inches(10, 6)
-                fig.tight_layout()
+                if name == "slice.png":  # Optuna places its colour bar itself: tight_layout would lay it on a panel
+                    fig.set_size_inches(15, 5)
+                else:
+                    fig.set_size_inches(10, 6)
+                    fig.tight_layout()
                 png = io.BytesIO()
                 fig.savefig(png, format="png", dpi=100)
                 plt.close(fig)
@@ -796,6 +801,23 @@ def plot_images(spec: StudySpec, study) -> tuple[dict[str, str], dict[str, bytes
             except (ValueError, RuntimeError, ZeroDivisionError, IndexError) as err:
                 done[name] = f"skipped: {err}"
     return done, images
+
+
+SLICE_PARAMS = 6  # panels of slice.png
+
+
+def _most_important(study, target: dict, n: int) -> list[str]:
+    """The ``n`` parameters PED-ANOVA ranks first (all of them, in the study's order, if it cannot rank them)."""
+    import optuna
+    from optuna.importance import PedAnovaImportanceEvaluator
+
+    names = list(dict.fromkeys(k for t in study.trials for k in t.params))
+    try:
+        ranked = list(optuna.importance.get_param_importances(
+            study, evaluator=PedAnovaImportanceEvaluator(), target=target.get("target")))
+    except (ValueError, RuntimeError, ZeroDivisionError, IndexError):
+        ranked = names
+    return ranked[:n]
 
 
 def _short_names(study):
