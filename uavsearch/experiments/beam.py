@@ -421,10 +421,7 @@ def improve(env, plan, parts, rounds: int = 3, beam: int = 2000, bin_km: float =
     them (default 0, 1, ...; with ``fresh`` the first of them is planned alone), another start for the search."""
     from scipy.stats import spearmanr
 
-    order = tuple(range(env.scenario.n_uavs)) if order is None else tuple(order)
-    if sorted(order) != list(range(env.scenario.n_uavs)) or (pairs > 1 and order[0] != 0):
-        raise ValueError(f"order {order}: allowed: each UAV 0..{env.scenario.n_uavs - 1} once"
-                         + (", UAV 0 first with pairs" if pairs > 1 else ""))
+    order = tuple(range(env.scenario.n_uavs)) if order is None else check_order(order, env.scenario.n_uavs, pairs)
 
     key = 1 if score == "detection" else 0
     first = 0
@@ -462,6 +459,16 @@ def improve(env, plan, parts, rounds: int = 3, beam: int = 2000, bin_km: float =
             log(f"round {r} kept nothing: stop (a next round would search the same plan again)")
             break
     return plan, current
+
+
+def check_order(order, n_uavs: int, pairs: int = 1, name: str = "order") -> tuple[int, ...]:
+    """``order`` as a tuple if it holds each UAV 0..n_uavs-1 once (UAV 0 first with ``pairs`` > 1, whose first round
+    starts from UAV 0's paths); ValueError naming ``name`` otherwise."""
+    order = tuple(order)
+    if sorted(order) != list(range(n_uavs)) or (pairs > 1 and order[0] != 0):
+        raise ValueError(f"{name}: {','.join(map(str, order))}; allowed: each UAV 0..{n_uavs - 1} once, "
+                         "comma-separated" + (" (UAV 0 first with pairs)" if pairs > 1 else ""))
+    return order
 
 
 def uav_order(text: str) -> tuple[int, ...]:
@@ -521,10 +528,8 @@ def main(argv: list[str] | None = None) -> int:
             raise ValueError(f"--pairs: {args.pairs}; allowed: 1, or more with --fresh (it chooses the first round's "
                              "paths)")
         sc = load_scenario(args.scenario, args.level)
-        if args.order is not None and (sorted(args.order) != list(range(sc.n_uavs)) or
-                                       (args.pairs > 1 and args.order[0] != 0)):
-            raise ValueError(f"--order: {','.join(map(str, args.order))}; allowed: each UAV 0..{sc.n_uavs - 1} once, "
-                             "comma-separated" + (" (UAV 0 first with --pairs)" if args.pairs > 1 else ""))
+        if args.order is not None:
+            check_order(args.order, sc.n_uavs, args.pairs, "--order")
         if not args.start.endswith((".yml", ".yaml")):
             raise ValueError(f"--start: {args.start!r}; allowed: a plan file (.yml)")
         env = SearchParallelEnv(sc)
