@@ -49,3 +49,26 @@ trials:
 - why: 'one weight of trial 0 at a time: detect_bonus 1.0 (TPE''s trials 0.6-1.6)'
   from_trial: 0
   params: {env_kwargs.reward.detect_bonus: 1.0}
+# Then (third session of 2026-12-25, 07:50): 28 complete, and the best four (0, 36, 41, 38) all
+# hold trial 0's reward weights. Near them TPE has tried almost nothing of the learner's own settings: every complete
+# trial has batch 86 or 43 and one gradient step, and none near trial 0's weights has a long horizon, a small entropy
+# target or a deeper net. One of those at a time from trial 0 (a coordinate step around the incumbent; TPE draws the
+# rest):
+- why: 'one learner setting of trial 0 at a time: gamma 0.99 (trial 0 0.95)'
+  from_trial: 0
+  params: {gamma: 0.99}
+- why: 'one learner setting of trial 0 at a time: target_entropy_ratio 0.5 (trial 0 0.7; alpha rising late was the seed-to-seed failure)'
+  from_trial: 0
+  params: {target_entropy_ratio: 0.5}
+- why: 'one learner setting of trial 0 at a time: batch 171 joint transitions (trial 0 86)'
+  from_trial: 0
+  params: {batch_size: 171}
+- why: 'one learner setting of trial 0 at a time: net [256, 256, 256] (trial 0 [256, 256])'
+  from_trial: 0
+  params: {policy.net_arch: [256, 256, 256]}
+- why: 'one learner setting of trial 0 at a time: tau 0.003 (trial 0 0.01)'
+  from_trial: 0
+  params: {tau: 0.003}
+- why: 'one reward weight of trial 0 at a time: target 10 (trial 0 5; the study''s range 0.5-20)'
+  from_trial: 0
+  params: {env_kwargs.reward.target: 10.0}
