@@ -734,6 +734,9 @@ def test_retrain_best_trains_the_best_trials_and_the_untuned_one_on_fresh_seeds(
             assert cfg["hparams"]["n_timesteps"] == 240  # the study's budget
     md = (out / "rows.md").read_text()
     assert "evaluate.py --runs" in md and "--reference untuned" in md and "--episodes-block confirmation" in md
+    # and each run's checkpoint chosen on tuning episodes the study did not score on, played with --load selected
+    assert f"select_checkpoint {out / f'trial_{want[0].number:04d}' / 'madsac'}" in md and "--seed 20000" in md
+    assert md.count("--load selected --reference untuned") == 2
     assert len(study.trials) == len(optuna.load_study(study_name="s", storage=study._storage).trials)  # none started
     capsys.readouterr()
     assert train_main([*base, "--retrain-best", "1", "--retrain-seeds", "7"]) == 0

@@ -207,6 +207,30 @@ def _labelled(items: list[str]) -> list[tuple[str | None, list[str]]]:
     return out
 
 
+def _model_files(load: list[str], runs: list[tuple[str | None, Path]]) -> list[str]:
+    """Each run's model file for ``--load [LABEL=]WHICH ...`` (:func:`uavsearch.evaluation.selection.model_file`): a
+    bare WHICH for every run, LABEL=WHICH for that label's runs. ConfigError naming the item otherwise."""
+    from uavsearch.evaluation.selection import model_file
+
+    default, by_label = None, {}
+    labels = {label for label, _ in runs if label is not None}
+    for item in load:
+        label, sep, which = item.rpartition("=") if "=" in item else (None, "", item)
+        if which not in ("final", "selected"):
+            raise ConfigError(f"--load {item!r}; allowed: final or selected, as WHICH or LABEL=WHICH")
+        if not sep:
+            if default is not None:
+                raise ConfigError(f"--load {item!r}: a second WHICH for every run; allowed: one, and LABEL=WHICH for "
+                                  "the others")
+            default = which
+        elif label not in labels or label in by_label:
+            raise ConfigError(f"--load {item!r}: {label!r} is not a --runs LABEL of this call, or is given twice; "
+                              f"allowed: {', '.join(sorted(labels)) or 'no labels (write --runs LABEL=DIR)'}")
+        else:
+            by_label[label] = which
+    return [model_file(run, by_label.get(label, default or "final")) for label, run in runs]
+
+
 def _parse_list(text: str) -> list[str]:
     return [t.strip() for t in text.split(",") if t.strip()]
 
@@ -254,6 +278,11 @@ def evaluate_parser() -> argparse.ArgumentParser:
                    help="load the --runs' models with SB3's full load, which unpickles each model.zip's data and so "
                         "runs any code put there: UNSAFE on a model you did not train yourself. By default a model "
                         "is rebuilt from its config.yml and only its weights are read, as tensors")
+    p.add_argument("--load", nargs="+", default=["final"], metavar="[LABEL=]WHICH",
+                   help="which saved model of each run plays: final (its model.zip) or selected (the checkpoint "
+                        "python -m uavsearch.analysis.select_checkpoint chose on tuning episodes, its selected.yml); "
+                        "LABEL=WHICH for the runs of one --runs LABEL (the same folders under two labels compare "
+                        "the two on the same episodes) (default: final)")
     p.add_argument("--workers", type=bounded_int(1, 256), default=1,
                    help="local processes playing blocks of episodes (default 1: all here; the tables are the same)")
     executors.add_arguments(p)
@@ -356,23 +385,27 @@ def prepare_evaluate(argv: list[str]) -> Job | int:
             return fail("evaluate.py", f"--team-set {name}: {err}")
     from uavsearch.training.checkpoints import check_model_file
 
+    try:
+        model_files = _model_files(args.load, runs)
+    except ConfigError as err:
+        return fail("evaluate.py", err)
     run_scenarios = []  # the evaluation scenario with the observation each run's policy trained on
-    for _, run in runs:
+    for (_, run), model_file in zip(runs, model_files):
         try:
-            check_model_file(run / "model.zip")
+            check_model_file(run / model_file)
             # the observation as the policy saw it; or, --on-trained-scenario, the run's own training game
             run_scenarios.append(evaluation.trained_scenario(run, sc.level) if args.on_trained_scenario
                                  else evaluation.scenario_for_run(run, sc, sc.level))
         except (ConfigError, OSError, ValueError) as err:
             return fail("evaluate.py", f"{run}: {err}")
     models = []  # every model loaded and checked against its env before any episode is played
-    for (_, run), run_sc in zip(runs, run_scenarios):
+    for (_, run), run_sc, model_file in zip(runs, run_scenarios, model_files):
         try:
-            _, seed, model = evaluation.load_run(run, trust=args.trust_model)
+            _, seed, model = evaluation.load_run(run, trust=args.trust_model, model=model_file)
             evaluation.TrainedTeam(model, evaluation.model_env(model, run_sc, sc.level))
         except (ConfigError, ValueError) as err:
             return fail("evaluate.py", f"{run}: {err}")
-        models.append((seed, model))
+        models.append((seed, model, model_file))
     if clash := sorted(set(teams) & set(run_rows)):
         return fail("evaluate.py", f"--runs: the row name(s) {clash} are also --baselines teams; give the runs "
                                    "another LABEL=")
@@ -427,7 +460,7 @@ def _play_and_write(args: argparse.Namespace, argv: list[str], sc, kinds: dict, 
                                                                                 **team_params.get(name, {})),
                     args.episodes, args.seed,
                     progress=bar)}
-            for (label, run), row, run_sc, (seed, model) in zip(runs, run_rows, run_scenarios, models):
+            for (label, run), row, run_sc, (seed, model, _) in zip(runs, run_rows, run_scenarios, models):
                 try:
                     bar.set_postfix_str(f"{row} s{seed}")
                     eps = evaluation.evaluate(lambda run_sc=run_sc, model=model: evaluation.model_env(model, run_sc,
@@ -475,15 +508,15 @@ def _play_spread(args: argparse.Namespace, sc, kinds: dict, team_params: dict, r
 
     rows = [Row(sc, sc.level, team=kind, params=tuple(sorted(team_params.get(name, {}).items())),
                 action_mode=args.action_mode, threads=args.threads) for name, kind in kinds.items()]
-    rows += [Row(run_sc, sc.level, run=str(run), trust=args.trust_model, threads=args.threads)
-             for (_, run), run_sc in zip(runs, run_scenarios)]
+    rows += [Row(run_sc, sc.level, run=str(run), trust=args.trust_model, threads=args.threads, model=model_file)
+             for (_, run), run_sc, (_, _, model_file) in zip(runs, run_scenarios, models)]
     ex = executors.make_executor(args.executor, args.workers, args.ray_address, processes=True)
     try:
         played = play_rows(rows, args.seed, args.episodes, ex, bar)
     finally:
         ex.close()
     episodes: dict[str, dict] = {name: {args.seed: eps} for name, eps in zip(kinds, played)}
-    for (_, run), row, (seed, _), eps in zip(runs, run_rows, models, played[len(kinds):]):
+    for (_, run), row, (seed, _, _), eps in zip(runs, run_rows, models, played[len(kinds):]):
         episodes.setdefault(row, {})[(seed, str(run))] = eps
     return episodes
 

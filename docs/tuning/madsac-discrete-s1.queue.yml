@@ -72,3 +72,11 @@ trials:
 - why: 'one reward weight of trial 0 at a time: target 10 (trial 0 5; the study''s range 0.5-20)'
   from_trial: 0
   params: {env_kwargs.reward.target: 10.0}
+# Then (08:10): trial 49 (trial 0 with gamma 0.99) completed at 0.5575, the study's best, and TPE's trial 48
+# (gamma 0.963, learning rate 4.9e-4, team_share 0.13) at 0.55. Two steps from trial 49, after the five above:
+- why: 'one setting of trial 49 (trial 0, gamma 0.99) at a time: gamma 0.995, the top of the range'
+  from_trial: 49
+  params: {gamma: 0.995}
+- why: 'one setting of trial 49 at a time: learning_rate 3e-4 (trial 38, trial 0 with it, peaked at 0.665 on a seed)'
+  from_trial: 49
+  params: {learning_rate: 0.0003}

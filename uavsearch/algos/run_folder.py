@@ -104,10 +104,10 @@ def _run_scenario(run_dir: Path) -> dict:
     return dict(trained)
 
 
-def load_run(run_dir: Path, device: str = "cpu"):
+def load_run(run_dir: Path, device: str = "cpu", model: str = "model.zip"):
     """(algorithm name, seed, model) of a run folder written by ``train.py``, by SB3's full load: unsafe on a folder
     from elsewhere (:func:`load_model`). ``uavsearch.evaluation.load_run`` rebuilds the model from ``config.yml``
-    and reads its weights alone."""
+    and reads its weights alone. ``model``: the model's file in the run folder (the final one by default)."""
 
     algo, seed = run_algorithm(run_dir)
-    return algo, seed, load_model(ALGOS[algo], Path(run_dir) / "model.zip", device)
+    return algo, seed, load_model(ALGOS[algo], Path(run_dir) / model, device)

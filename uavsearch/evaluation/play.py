@@ -135,18 +135,20 @@ def trained_scenario(run_dir: Path, level: int | None = None):
     return from_dict(Scenario, {**trained, "name": name, "level": trained_level}, f"{run_dir}: config.yml's scenario")
 
 
-def load_run(run_dir: Path, device: str = "cpu", trust: bool = False):
+def load_run(run_dir: Path, device: str = "cpu", trust: bool = False, model: str = "model.zip"):
     """(algorithm name, seed, model) of a run folder written by ``train.py``: the model rebuilt from its
     ``config.yml`` on the scenario it trained on, its policy's weights read as tensors only, no pickle of the zip
     run (:mod:`uavsearch.training.rebuild`). ``trust``: SB3's full load instead, which unpickles the model's
-    ``data`` and so runs any code put there (``evaluate.py --trust-model``: for a model one trained oneself)."""
+    ``data`` and so runs any code put there (``evaluate.py --trust-model``: for a model one trained oneself).
+    ``model``: the weights' file in the run folder, ``model.zip`` (the final model) or one of its checkpoints
+    (``checkpoints/<name>.zip``, :mod:`uavsearch.evaluation.selection`)."""
     from uavsearch.algos.run_folder import load_run as unpickle_run
     from uavsearch.training.rebuild import rebuild_model
 
     if trust:
-        return unpickle_run(run_dir, device)
+        return unpickle_run(run_dir, device, model)
     algo, seed = run_algorithm(run_dir)
-    return algo, seed, rebuild_model(run_dir, trained_scenario(run_dir), device)
+    return algo, seed, rebuild_model(run_dir, trained_scenario(run_dir), device, model=model)
 
 
 class DifferentGames(ConfigError):

@@ -36,16 +36,17 @@ class Row:
     trust: bool = False
     action_mode: str = "continuous"
     threads: int = 1
+    model: str = "model.zip"  # a run's weights: its final model, or a checkpoint (checkpoints/<name>.zip)
 
 
-_MODELS: dict = {}  # (run folder, model.zip's mtime, trust) -> model: a worker that plays several blocks loads it once
+_MODELS: dict = {}  # (run folder, model file, its mtime, trust) -> model: a worker that plays several blocks loads it once
 
 
 def _model(row: Row):
-    key = (row.run, (Path(row.run) / "model.zip").stat().st_mtime_ns, row.trust)
+    key = (row.run, row.model, (Path(row.run) / row.model).stat().st_mtime_ns, row.trust)
     if key not in _MODELS:
         _MODELS.clear()  # one run's model at a time: a worker's memory stays one model's
-        _MODELS[key] = load_run(Path(row.run), trust=row.trust)[2]
+        _MODELS[key] = load_run(Path(row.run), trust=row.trust, model=row.model)[2]
     return _MODELS[key]
 
 

@@ -32,10 +32,12 @@ def recorded_hparams(run_dir: Path, algo: str, config: dict):
     return from_dict(CONFIGS[algo], hparams, f"{run_dir}: config.yml's hparams")
 
 
-def rebuild_model(run_dir: Path, scenario, device: str = "cpu", learn: bool = False, seed_base: int = 0):
+def rebuild_model(run_dir: Path, scenario, device: str = "cpu", learn: bool = False, seed_base: int = 0,
+                  model: str = "model.zip"):
     """The SB3 model of run folder ``run_dir`` (``config.yml`` + ``model.zip``) on ``scenario`` (the one it trained
     on, :func:`uavsearch.evaluation.trained_scenario`), rebuilt with no code of the zip run (see the module's
-    docstring). ConfigError naming the folder when its config or its weights do not make a model.
+    docstring). ConfigError naming the folder when its config or its weights do not make a model. ``model``: the
+    weights' file in the run folder (a checkpoint's, ``checkpoints/<name>.zip``; the final model by default).
 
     By default it is built to play (one game copy, no replay buffer worth the name, no env). ``learn``: built to go
     on learning from its weights, with its recorded hyperparameters as they are, on its ``n_envs`` game copies (their
@@ -48,7 +50,7 @@ def rebuild_model(run_dir: Path, scenario, device: str = "cpu", learn: bool = Fa
     run_dir = Path(run_dir)
     algo, seed = run_algorithm(run_dir)
     cfg = recorded_hparams(run_dir, algo, run_config(run_dir))
-    state = read_policy_state(run_dir / "model.zip", device)
+    state = read_policy_state(run_dir / model, device)
     if algo not in ON_POLICY and not learn:
         # nothing is learned: a replay buffer of the run's size would take memory (~100 MB) for nothing
         cfg = dataclasses.replace(cfg, buffer_size=1, learning_starts=0)
@@ -69,7 +71,7 @@ def rebuild_model(run_dir: Path, scenario, device: str = "cpu", learn: bool = Fa
         model.policy.load_state_dict(state)  # strict: the recorded config must be the model's own
     except RuntimeError as err:
         first = " ".join(str(err).split())[:300]
-        raise ConfigError(f"{run_dir}: model.zip's weights are not those of the {algo} model its config.yml "
+        raise ConfigError(f"{run_dir}: {model}'s weights are not those of the {algo} model its config.yml "
                           f"describes (algo, action_mode, net_arch, scenario): {first}") from None
     model.policy.set_training_mode(False)
     return model

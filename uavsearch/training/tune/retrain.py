@@ -12,7 +12,8 @@ seeds) with the study's budget (``--timesteps``, ``--episodes``), ``--n-jobs`` r
 ``retrain/trial_<n>/<algo>/<scenario>-<level>_s<seed>/``. Each run checkpoints every :data:`SAVE_FREQ` agent-steps;
 the same command again keeps the finished runs and continues a killed one from its newest checkpoint.
 ``retrain/rows.md|csv`` list the rows (the trial, its study score, its folder) and the ``evaluate.py`` commands that
-play them, paired with the untuned row, on Table 8's episodes and (for final claims only) the confirmation block.
+play them, paired with the untuned row, on Table 8's episodes and (for final claims only) the confirmation block;
+then the same with each run's checkpoint chosen on tuning episodes (``select_checkpoint``, ``--load selected``).
 """
 
 from __future__ import annotations
@@ -23,8 +24,10 @@ import io
 from pathlib import Path
 
 from uavsearch.config import ConfigError
+from uavsearch.training.tune import TUNE_SEED
 
 SAVE_FREQ = 50_000  # agent-steps between a retrained run's checkpoints: a killed session loses at most these
+SELECT_SEED = 20_000  # tuning episodes that choose a retrained run's checkpoint (the study's trials: 10,000 up)
 
 
 def trial_seeds(spec) -> set[int]:
@@ -154,5 +157,13 @@ def rows_files(table: list[dict], out: Path, tr) -> dict[Path, str]:
            "", f"    python evaluate.py --runs {runs} --reference untuned --scenario {tr.scenario} --level {tr.level} "
                f"--episodes-block table8 --out {out / 'table8'}",
            f"    python evaluate.py --runs {runs} --reference untuned --scenario {tr.scenario} --level {tr.level} "
-           f"--episodes-block confirmation --out {out / 'confirmation'}"]
+           f"--episodes-block confirmation --out {out / 'confirmation'}",
+           "", "Each run's checkpoint chosen on tuning episodes other than the study's (its trials were scored on "
+               f"{TUNE_SEED:,} up), then the same two tables with --load selected:", "",
+           f"    python -m uavsearch.analysis.select_checkpoint {' '.join(r['runs'] for r in table)} --seed "
+           f"{SELECT_SEED} --out {out / 'selection'}",
+           f"    python evaluate.py --runs {runs} --load selected --reference untuned --scenario {tr.scenario} "
+           f"--level {tr.level} --episodes-block table8 --out {out / 'table8-selected'}",
+           f"    python evaluate.py --runs {runs} --load selected --reference untuned --scenario {tr.scenario} "
+           f"--level {tr.level} --episodes-block confirmation --out {out / 'confirmation-selected'}"]
     return {out / "rows.csv": text.getvalue(), out / "rows.md": "\n".join(md) + "\n"}
