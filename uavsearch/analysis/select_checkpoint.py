@@ -4,7 +4,7 @@
     python evaluate.py --runs RUN ... --load selected --episodes-block table8     # the chosen models, on fresh episodes
 
 Every saved model of every run (its checkpoints and its final model) plays the same tuning episodes ``--seed ..
---seed + --episodes - 1`` (inside 10,000..89,999), in blocks on ``--workers`` processes or a Ray cluster as
+--seed + --episodes - 1`` (inside 10,000..89,999), on the game the run trained on, in blocks on ``--workers`` processes or a Ray cluster as
 ``evaluate.py``'s. Each run folder gets ``selection.csv``, ``selection.png`` and ``selected.yml``; the table of all
 runs (the chosen model against the final one, paired on the same episodes) is printed and, with ``--out``, written
 as ``selection.md`` and ``selection.csv``. A run already chosen on the same episodes and the same saved models is
@@ -112,10 +112,14 @@ def main(argv: list[str] | None = None) -> int:
     if rows:
         ex = executors.make_executor(args.executor, args.workers, args.ray_address, processes=True)
         try:
-            with tqdm(total=len(rows) * args.episodes, desc="select", unit="ep", disable=args.no_progress) as bar:
+            with cli.sigterm_as_interrupt(), tqdm(total=len(rows) * args.episodes, desc="select", unit="ep",
+                                                  disable=args.no_progress) as bar:
                 played = play_rows(rows, args.seed, args.episodes, ex, bar)
         except ConfigError as err:
             return cli.fail(PROG, err)
+        except KeyboardInterrupt:
+            print(f"{PROG}: interrupted: nothing written (every run's files are as they were)", file=sys.stderr)
+            return 130
         finally:
             ex.close()
     files, summary, k = {}, [], 0
