@@ -210,14 +210,14 @@ def _labelled(items: list[str]) -> list[tuple[str | None, list[str]]]:
 def _model_files(load: list[str], runs: list[tuple[str | None, Path]]) -> list[str]:
     """Each run's model file for ``--load [LABEL=]WHICH ...`` (:func:`uavsearch.evaluation.selection.model_file`): a
     bare WHICH for every run, LABEL=WHICH for that label's runs. ConfigError naming the item otherwise."""
-    from uavsearch.evaluation.selection import model_file
+    from uavsearch.evaluation.selection import LOADS, model_file
 
     default, by_label = None, {}
     labels = {label for label, _ in runs if label is not None}
     for item in load:
         label, sep, which = item.rpartition("=") if "=" in item else (None, "", item)
-        if which not in ("final", "selected"):
-            raise ConfigError(f"--load {item!r}; allowed: final or selected, as WHICH or LABEL=WHICH")
+        if which not in LOADS:
+            raise ConfigError(f"--load {item!r}; allowed: {' or '.join(LOADS)}, as WHICH or LABEL=WHICH")
         if not sep:
             if default is not None:
                 raise ConfigError(f"--load {item!r}: a second WHICH for every run; allowed: one, and LABEL=WHICH for "

@@ -32,6 +32,7 @@ SELECTED = "selected.yml"
 TABLE = "selection.csv"
 CURVE = "selection.png"
 FINAL = "model.zip"
+LOADS = ("final", "selected")  # evaluate.py --load: the final model, or the one selected.yml names
 COLUMNS = ["model", "num_timesteps", "episodes", "successes", "success", "success_ci95_low", "success_ci95_high",
            "completion_min"]
 
@@ -165,8 +166,8 @@ def model_file(run_dir: Path, load: str) -> str:
         return FINAL
     if load == "selected":
         return read_selected(run_dir)["model"]
-    raise ConfigError(f"--load {load!r}; allowed: final, selected")
+    raise ConfigError(f"--load {load!r}; allowed: {', '.join(LOADS)}")
 
 
-__all__ = ["COLUMNS", "CURVE", "Candidate", "SELECTED", "TABLE", "candidates", "choose", "csv_text", "curve_png",
+__all__ = ["COLUMNS", "CURVE", "Candidate", "LOADS", "SELECTED", "TABLE", "candidates", "choose", "csv_text", "curve_png",
            "model_file", "read_selected", "selected_text", "table_rows"]

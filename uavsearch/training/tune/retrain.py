@@ -154,16 +154,18 @@ def rows_files(table: list[dict], out: Path, tr) -> dict[Path, str]:
         score = "" if r["study_score"] is None else f"{r['study_score']:.4f}"
         md.append(f"| {r['row']} | {r['trial']} | {score} | {r['hparams']} | {r['runs']} |")
     md += ["", "Played paired with the untuned row (Table 8's episodes; the confirmation block for final claims only):",
-           "", f"    python evaluate.py --runs {runs} --reference untuned --scenario {tr.scenario} --level {tr.level} "
-               f"--episodes-block table8 --out {out / 'table8'}",
-           f"    python evaluate.py --runs {runs} --reference untuned --scenario {tr.scenario} --level {tr.level} "
-           f"--episodes-block confirmation --out {out / 'confirmation'}",
+           "", *_evaluate_lines(runs, tr, out, ""),
            "", "Each run's checkpoint chosen on tuning episodes other than the study's (its trials were scored on "
                f"{TUNE_SEED:,} up), then the same two tables with --load selected:", "",
            f"    python -m uavsearch.analysis.select_checkpoint {' '.join(r['runs'] for r in table)} --seed "
            f"{SELECT_SEED} --out {out / 'selection'}",
-           f"    python evaluate.py --runs {runs} --load selected --reference untuned --scenario {tr.scenario} "
-           f"--level {tr.level} --episodes-block table8 --out {out / 'table8-selected'}",
-           f"    python evaluate.py --runs {runs} --load selected --reference untuned --scenario {tr.scenario} "
-           f"--level {tr.level} --episodes-block confirmation --out {out / 'confirmation-selected'}"]
+           *_evaluate_lines(runs, tr, out, "selected")]
     return {out / "rows.csv": text.getvalue(), out / "rows.md": "\n".join(md) + "\n"}
+
+
+def _evaluate_lines(runs: str, tr, out: Path, load: str) -> list[str]:
+    """The evaluate.py commands of the rows on Table 8's episodes and the confirmation block (``load``: '' for the
+    final models, ``selected`` for the chosen checkpoints)."""
+    flag, suffix = (f" --load {load}", f"-{load}") if load else ("", "")
+    return [f"    python evaluate.py --runs {runs}{flag} --reference untuned --scenario {tr.scenario} --level {tr.level} "
+            f"--episodes-block {block} --out {out / (block + suffix)}" for block in ("table8", "confirmation")]
