@@ -232,6 +232,61 @@ def test_uniform_exploration_plays_that_fraction_at_random(model, monkeypatch):
         DiscreteMADSAC("MlpPolicy", discrete_env(), uniform_exploration=1.5)
 
 
+def test_averaged_actor_follows_polyak_plays_deterministically_and_round_trips(tmp_path):
+    """actor_average = 0.3: after each actor update the averaged actor's weights are 0.7 x theirs + 0.3 x the
+    live actor's; deterministic play is the averaged actor's argmax, collection the live actor's draws; it is saved,
+    loaded by SB3 and rebuilt tensors-only from a run folder, and playing is the same after each."""
+    th.set_num_threads(1)
+    m = DiscreteMADSAC("MlpPolicy", discrete_env(), seed=0, actor_average=0.3, **small())
+    m.learn(total_timesteps=240)
+    average = m.policy.actor_average
+    assert all(not p.requires_grad for p in average.parameters())
+    data = m.replay_buffer.sample(8)
+    m.replay_buffer.sample = lambda *args, **kwargs: data
+    m._n_updates = m.policy_delay - 1  # this step updates the actor
+    before = copy.deepcopy(average)
+    m.train(gradient_steps=1, batch_size=8)
+    for new, old, live in zip(average.parameters(), before.parameters(), m.actor.parameters()):
+        th.testing.assert_close(new, 0.7 * old + 0.3 * live)
+    assert any(not th.equal(a, b) for a, b in zip(average.parameters(), m.actor.parameters()))
+    obs = th.as_tensor(m.env.reset(), dtype=th.float32)
+    with th.no_grad():
+        want = average(obs, deterministic=True)
+        th.testing.assert_close(m.policy._predict(obs, deterministic=True), want)
+        th.manual_seed(3)
+        drawn = m.policy._predict(obs, deterministic=False)
+        th.manual_seed(3)
+        th.testing.assert_close(drawn, m.actor(obs, deterministic=False))
+    path = tmp_path / "m.zip"
+    m.save(path)
+    loaded = MADSAC.load(path)
+    assert type(loaded) is DiscreteMADSAC and loaded.actor_average == 0.3
+    with th.no_grad():
+        th.testing.assert_close(loaded.policy._predict(obs, deterministic=True), want)
+    with pytest.raises(ValueError, match=r"actor_average = 1.0; allowed: a number in \[0, 1\)"):
+        DiscreteMADSAC("MlpPolicy", discrete_env(), actor_average=1.0)
+
+
+def test_train_py_averaged_actor_rebuilds_from_its_config(tmp_path, capsys):
+    from uavsearch.algos.run_folder import load_run
+
+    run = _train(tmp_path, "madsac", 240, "--set", "actor_average=0.05")
+    assert yaml.safe_load(open(run / "config.yml"))["hparams"]["actor_average"] == 0.05
+    _, _, rebuilt = load_run(run)  # tensors only, strictly: the averaged actor's weights are in the policy's
+    sb3 = MADSAC.load(run / "model.zip")
+    obs = np.random.default_rng(0).random((6, rebuilt.observation_space.shape[0]), dtype=np.float32)
+    np.testing.assert_array_equal(rebuilt.predict(obs, deterministic=True)[0], sb3.predict(obs, deterministic=True)[0])
+    th.testing.assert_close(rebuilt.policy.actor_average.logits_net.weight, sb3.policy.actor_average.logits_net.weight)
+    # the live actor learns as the same seed's without the averaged one: one more module, no other change
+    plain = _train(tmp_path / "plain", "madsac", 240)
+    without = MADSAC.load(plain / "model.zip")
+    for a, b in zip(without.actor.parameters(), sb3.actor.parameters()):
+        th.testing.assert_close(a, b)
+    assert exit_status(train_main, ["--algo", "madsac", "--timesteps", "10", "--log-dir", str(tmp_path / "c"),
+                                    "--set", "action_mode=continuous", "--set", "actor_average=0.05"]) != 0
+    assert "actor_average = 0.05 with action_mode continuous; allowed: 0" in capsys.readouterr().err
+
+
 # --- train.py ------------------------------------------------------------------------------------------------------
 
 TRAIN = ["--set", "learning_starts=60", "--set", "batch_size=16", "--set", "policy.net_arch=[16,16]",

@@ -92,6 +92,9 @@ class SACConfig(OffPolicyConfig):
     # UAV, log 32 for the helicopter); see uavsearch.algos.madsac.discrete
     target_entropy_ratio: float = field(default=0.7, metadata={"range": (0.0, 1.0)})
     n_critics: int = field(default=2, metadata={"range": (1, 8)})  # Q networks, the min of which is the target (twin)
+    # discrete actions: > 0 plays the deterministic policy (evaluation) from a Polyak average of the actor, moved
+    # by this rate after each actor update; 0: the live actor plays (see uavsearch.algos.madsac.discrete)
+    actor_average: float = field(default=0.0, metadata={"range": (0.0, 1.0), "open": (False, True)})
 
     def validate(self) -> None:
         for name in ("ent_coef", "target_entropy"):
@@ -99,6 +102,9 @@ class SACConfig(OffPolicyConfig):
             if isinstance(v, str) and not (v == "auto" or (name == "ent_coef" and _auto_init(v) is not None)):
                 allowed = "'auto', 'auto_<init>' (init a number > 0)" if name == "ent_coef" else "'auto'"
                 raise ConfigError(f"{type(self).__name__}.{name} = {v!r}; allowed: {allowed} or a number")
+        if self.actor_average > 0 and self.action_mode != "discrete":
+            raise ConfigError(f"{type(self).__name__}.actor_average = {self.actor_average} with action_mode "
+                              f"{self.action_mode}; allowed: 0 (the averaged actor is built for discrete actions)")
         if isinstance(self.ent_coef, float) and self.ent_coef < 0:
             raise ConfigError(f"{type(self).__name__}.ent_coef = {self.ent_coef!r}; allowed: a number >= 0, 'auto' or "
                               "'auto_<init>'")
@@ -107,7 +113,8 @@ class SACConfig(OffPolicyConfig):
         kw = super().sb3_kwargs()
         kw["policy_kwargs"] = {**kw["policy_kwargs"], "n_critics": self.n_critics}
         if self.action_mode == "discrete":
-            return {**kw, "ent_coef": self.ent_coef, "target_entropy_ratio": self.target_entropy_ratio}
+            return {**kw, "ent_coef": self.ent_coef, "target_entropy_ratio": self.target_entropy_ratio,
+                    "actor_average": self.actor_average}
         return {**kw, "ent_coef": self.ent_coef, "target_entropy": self.target_entropy}
 
 

@@ -24,6 +24,10 @@ Differences from :class:`~uavsearch.algos.madsac.MADSAC` (SB3's SAC with a centr
   seed 0), 0.5 gave 42% and 0% (seeds 0 and 1), 0.7 58% and 0%, 0.9 39% (seed 1): the default is 0.7;
 - the actor and alpha update every ``policy_delay`` gradient steps (after ``actor_starts``), the targets by polyak
   averaging (``tau``) every ``target_update_interval`` steps, as MADSAC's;
+- ``actor_average`` > 0 keeps a Polyak average of the actor (rate ``actor_average`` after each actor update) that
+  plays the deterministic policy (evaluation, ``predict(deterministic=True)``), while collection draws from the live
+  actor: a run's own evaluations swing by up to 25 points between checkpoints (docs/tuning.md), and the argmax of
+  an average moves less than that of the last step's weights;
 - collection may play a fraction ``uniform_exploration`` of the steps uniformly at random (hparams: 5%): the 0% runs
   above are a helicopter that never drops a buoy again, the entropy being spent on the heading (see
   :class:`~uavsearch.algos.categorical.DiscreteActionSpaces`); with 5% the seed that had collapsed gave 54% (0.5)
@@ -47,6 +51,7 @@ from typing import ClassVar
 import torch as th
 from stable_baselines3 import SAC
 from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.utils import polyak_update
 from torch.nn import functional as F
 
 from uavsearch.algos.categorical import DiscreteActionSpaces, entropy_of
@@ -89,6 +94,8 @@ class DiscreteMADSAC(MADSAC, DiscreteActionSpaces):
         the row's valid joint actions; in [0, 1]
     :param uniform_exploration: fraction of an agent's collection steps played uniformly at random (see
         :class:`~uavsearch.algos.categorical.DiscreteActionSpaces`); in [0, 1]
+    :param actor_average: rate of the Polyak-averaged actor that plays deterministically, per actor update; in
+        [0, 1), 0 for none (the live actor plays)
     :param policy_gradient: ``"own"`` only (the others' actions from the buffer)
     :param target_entropy: ``"auto"`` only (set by ``target_entropy_ratio``; a number is the continuous rule)
     :param advice_weight: 0 only (the advised actor is continuous)
@@ -99,17 +106,26 @@ class DiscreteMADSAC(MADSAC, DiscreteActionSpaces):
     policy: DiscreteMADSACPolicy
     continuous_class = MADSAC  # the twin a continuous model loads as
 
+    actor_average: float = 0.0  # a class default: a model saved before the option loads without it
+
     def __init__(self, policy, env, *args, target_entropy_ratio: float = 0.7, uniform_exploration: float = 0.0,
-                 **kwargs):
+                 actor_average: float = 0.0, **kwargs):
         for name, allowed in (("policy_gradient", "own"), ("target_entropy", "auto")):
             if kwargs.get(name, allowed) != allowed:
                 raise ValueError(f"{type(self).__name__}: {name} = {kwargs[name]!r}; allowed with discrete actions: "
                                  f"{allowed!r}" + (" (set target_entropy_ratio)" if name == "target_entropy" else ""))
         if not 0.0 <= target_entropy_ratio <= 1.0:
             raise ValueError(f"target_entropy_ratio = {target_entropy_ratio}; allowed: a number in [0, 1]")
-        self.target_entropy_ratio = float(target_entropy_ratio)
+        if not 0.0 <= actor_average < 1.0:
+            raise ValueError(f"actor_average = {actor_average}; allowed: a number in [0, 1) (0: no averaged actor)")
+        self.target_entropy_ratio, self.actor_average = float(target_entropy_ratio), float(actor_average)
         self._set_uniform_exploration(uniform_exploration)
         super().__init__(policy, env, *args, **kwargs)
+
+    def _setup_model(self) -> None:
+        super()._setup_model()
+        if self.actor_average > 0:  # after SB3's load too, which sets actor_average from the saved data first
+            self.policy.add_actor_average()
 
     def _target_entropy(self, valid: th.Tensor | None) -> th.Tensor | float:
         """ratio * log |A_i| (nats) per row, |A_i| the row's valid joint actions (valid (..., K) or None: all K)."""
@@ -160,6 +176,8 @@ class DiscreteMADSAC(MADSAC, DiscreteActionSpaces):
         policy_loss = actor_loss(probs, log_probs, q_min, ent_coef)
         logs["actor_loss"].append(policy_loss.item())
         self._optimize(self.actor.optimizer, policy_loss)
+        if self.actor_average > 0:
+            polyak_update(self.actor.parameters(), self.policy.actor_average.parameters(), self.actor_average)
 
 
 class DiscreteSAC(DiscreteMADSAC):

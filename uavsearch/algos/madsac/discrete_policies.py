@@ -83,3 +83,17 @@ class DiscreteMADSACPolicy(MADSACPolicy):
     def make_actor(self, features_extractor: BaseFeaturesExtractor | None = None) -> CategoricalActor:
         actor_kwargs = actor_kwargs_of(self._update_features_extractor(self.actor_kwargs, features_extractor))
         return CategoricalActor(**actor_kwargs, action_masks=self.action_masks).to(self.device)
+
+    def add_actor_average(self) -> None:
+        """Add ``actor_average``, a copy of the actor that the algorithm moves towards it by Polyak averaging and
+        that plays when ``deterministic`` (evaluation); it is a module of the policy, so its weights are saved and
+        loaded with the policy's (a rebuilt model needs ``actor_average > 0`` in its config to load them)."""
+        with th.random.fork_rng():  # no draw from torch's RNG: the same seed collects and learns as without it
+            self.actor_average = self.make_actor()
+        self.actor_average.load_state_dict(self.actor.state_dict())
+        self.actor_average.requires_grad_(False)
+
+    def _predict(self, observation: th.Tensor, deterministic: bool = False) -> th.Tensor:
+        # the averaged actor plays deterministically; collection (deterministic=False) draws from the live actor
+        average = getattr(self, "actor_average", None)
+        return (average if deterministic and average is not None else self.actor)(observation, deterministic)
