@@ -96,3 +96,45 @@ def test_the_command_writes_both_tables_and_never_overwrites(tmp_path, capsys):
     assert "nothing was overwritten" in capsys.readouterr().err
     assert (out / "paired.md").read_text() == before
     assert paired.main([str(e), "--reference", "x", "--out", str(out), "--overwrite"]) == 0
+
+
+def test_matched_seeds_pair_each_seed_with_its_own_and_narrow_only_where_they_share_randomness(tmp_path):
+    """Seeds whose rates spread widely (20/50/80%) played two ways, the second winning 20 more episodes of 200 on
+    every seed: matched, the difference is t over the three per-seed differences (all +0.10: a zero-width t, so
+    the bootstrap of the matched difference matrix, which keeps the episodes' spread) and far narrower than the
+    unmatched Welch term; McNemar is per matched seed. Seeds that are not the reference's are refused."""
+    rng = np.random.default_rng(0)
+    ref, team = {}, {}
+    for s, r in zip(("100", "101", "102"), (0.2, 0.5, 0.8)):
+        base = np.array(_outcomes(r, 200))
+        rng.shuffle(base)
+        better = base.copy()
+        better[np.flatnonzero(base == 0)[:20]] = 1  # 20 more successes on this seed
+        ref[s], team[s] = base.tolist(), better.tolist()
+    rows = paired.read_rows([_write(tmp_path / "e.csv", {"avg": team, "plain": ref})])
+    matched = next(r for r in paired.compare(rows, "plain", n_resamples=999, matched_seeds=True) if r["row"] == "avg")
+    loose = next(r for r in paired.compare(rows, "plain", n_resamples=999) if r["row"] == "avg")
+    assert matched["diff"] == pytest.approx(0.1) == loose["diff"]
+    assert matched["diff_ci95_method"] == "matched_bootstrap" and loose["diff_ci95_method"] == "welch_t_seeds"
+    assert 0.0 < matched["diff_ci95_low"] <= 0.1 <= matched["diff_ci95_high"]
+    assert matched["diff_ci95_high"] - matched["diff_ci95_low"] < (loose["diff_ci95_high"] - loose["diff_ci95_low"]) / 4
+    from scipy.stats import binomtest
+    assert matched["mcnemar_p"] == pytest.approx(binomtest(20, 20, 0.5).pvalue)
+    assert matched["mcnemar_method"] == "median_over_matched_seeds"
+    other = paired.read_rows([_write(tmp_path / "o.csv", {"avg": {"7": team["100"]}, "plain": ref})])
+    with pytest.raises(ConfigError, match=r"--matched-seeds: row 'avg' has training seeds \['7'\]"):
+        paired.compare(other, "plain", matched_seeds=True)
+
+
+def test_matched_seeds_t_is_taken_where_the_seeds_differences_differ():
+    from uavsearch.evaluation.stats import matched_seeds_diff, t_interval
+
+    ref = np.zeros((3, 200))
+    team = np.zeros((3, 200))
+    for k, gain in enumerate((0, 20, 80)):  # per-seed differences 0, +0.1, +0.4
+        team[k, :gain] = 1
+    low, high, method = matched_seeds_diff(team, ref, n_resamples=999)
+    assert method == "matched_t_seeds"
+    assert (low, high) == pytest.approx(t_interval(np.array([0.0, 0.1, 0.4])))
+    with pytest.raises(ValueError, match="as many seeds a side"):
+        matched_seeds_diff(team[:2], ref)

@@ -15,6 +15,12 @@ Welch's t over the two sets of per-seed rates, ``scipy.stats.ttest_ind(equal_var
 two learners are independent, not paired; where one has, Student t over its seeds). McNemar's exact p is the median over every pair of seeds (never on
 pooled copies of an episode). Writes ``DIR/paired.md`` and ``DIR/paired.csv``; refuses to overwrite them unless
 ``--overwrite``.
+
+``--matched-seeds``: the rows' training seeds are the reference's, each sharing its randomness with the
+reference's run of that seed (one run played two ways; two settings that train the same live policy, as
+``actor_average`` does), so the seeds are paired too: the interval is
+:func:`~uavsearch.evaluation.stats.matched_seeds_diff` and McNemar's p the median over the matched seeds. A row
+whose seeds are not the reference's is refused.
 """
 
 from __future__ import annotations
@@ -30,7 +36,8 @@ from scipy import stats as sps
 
 from uavsearch import cli
 from uavsearch.config import ConfigError
-from uavsearch.evaluation.stats import mcnemar_per_seed, paired_bootstrap_diff, rate_interval, t_interval
+from uavsearch.evaluation.stats import (
+    matched_seeds_diff, mcnemar_exact, mcnemar_per_seed, paired_bootstrap_diff, rate_interval, t_interval)
 
 COLUMNS = ("row", "seeds", "episodes", "success", "success_ci95_low", "success_ci95_high", "success_ci95_method",
            "reference", "diff", "diff_ci95_low", "diff_ci95_high", "diff_ci95_method", "mcnemar_p",
@@ -81,8 +88,9 @@ def seeds_interval(team: np.ndarray, reference: np.ndarray, confidence: float = 
 
 
 def compare(rows: dict, reference: str, names: list[str] | None = None, seed: int = 0,
-            n_resamples: int = 9999) -> list[dict]:
-    """One dict per row (the reference first) with the columns of :data:`COLUMNS` (rates as fractions)."""
+            n_resamples: int = 9999, matched_seeds: bool = False) -> list[dict]:
+    """One dict per row (the reference first) with the columns of :data:`COLUMNS` (rates as fractions);
+    ``matched_seeds``: each row's seeds paired with the reference's of the same training seed (see the module)."""
     if reference not in rows:
         raise ConfigError(f"--reference {reference!r}: no such row; allowed: {', '.join(rows)}")
     names = [n for n in (names or rows) if n != reference]
@@ -94,6 +102,9 @@ def compare(rows: dict, reference: str, names: list[str] | None = None, seed: in
             if sorted(eps) != ref_eps:
                 raise ConfigError(f"row {name!r} (seed {s or '-'}) played other episodes than the reference "
                                   f"{reference!r} ({len(eps)} vs {len(ref_eps)}); allowed: rows of the same episodes")
+        if matched_seeds and name != reference and sorted(rows[name]) != sorted(rows[reference]):
+            raise ConfigError(f"--matched-seeds: row {name!r} has training seeds {sorted(rows[name])}, the reference "
+                              f"{reference!r} {sorted(rows[reference])}; allowed: the same seeds")
     ref = matrix(rows[reference], ref_eps)
     out = []
     for name in [reference, *names]:
@@ -105,6 +116,12 @@ def compare(rows: dict, reference: str, names: list[str] | None = None, seed: in
         if name == reference:
             row |= {"diff": 0.0, "diff_ci95_low": 0.0, "diff_ci95_high": 0.0, "diff_ci95_method": "",
                     "mcnemar_p": 1.0, "mcnemar_method": ""}
+        elif matched_seeds:  # rows in sorted seed order on both sides: row k is the same seed
+            low, high, method = matched_seeds_diff(m, ref, seed=seed, n_resamples=n_resamples)
+            ps = [mcnemar_exact(a, b) for a, b in zip(m, ref)]
+            row |= {"diff": m.mean() - ref.mean(), "diff_ci95_low": low, "diff_ci95_high": high,
+                    "diff_ci95_method": method, "mcnemar_p": float(np.median(ps)),
+                    "mcnemar_method": "exact" if len(ps) == 1 else "median_over_matched_seeds"}
         else:
             boot = paired_bootstrap_diff(m, ref, n_resamples=n_resamples, seed=seed)
             *seeds_iv, seeds_method = seeds_interval(m, ref)
@@ -146,6 +163,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--out", type=cli.output_dir, required=True, help="folder for paired.md and paired.csv")
     p.add_argument("--overwrite", action="store_true", help="replace paired.md and paired.csv if they exist")
     p.add_argument("--seed", type=cli.seed_int, default=0, help="bootstrap generator seed (default 0)")
+    p.add_argument("--matched-seeds", action="store_true",
+                   help="pair each row's training seeds with the reference's of the same seed (runs that share "
+                        "their randomness, e.g. one run played two ways); refused where the seeds differ")
     return p
 
 
@@ -161,7 +181,8 @@ def main(argv: list[str] | None = None) -> int:
             if not Path(path).is_file():
                 raise ConfigError(f"episodes: {path} is not a file; allowed: the episodes.csv that evaluate.py writes")
         names = None if args.rows is None else [s.strip() for s in args.rows.split(",") if s.strip()]
-        table = compare(read_rows(args.episodes), args.reference, names, seed=args.seed)
+        table = compare(read_rows(args.episodes), args.reference, names, seed=args.seed,
+                        matched_seeds=args.matched_seeds)
     except ConfigError as err:
         return cli.fail(prog, err)
     out.mkdir(parents=True, exist_ok=True)

@@ -136,6 +136,27 @@ def paired_bootstrap_diff(team, reference, n_resamples: int = 9999, confidence: 
     return _crossed_bootstrap({"team": (1.0, t), "reference": (-1.0, r)}, n_resamples, confidence, seed, method, batch)
 
 
+def matched_seeds_diff(team, reference, confidence: float = 0.95, seed: int = 0,
+                       n_resamples: int = 9999) -> tuple[float, float, str]:
+    """The interval ``(low, high, method)`` of ``mean(team) - mean(reference)`` where row k of both matrices is the
+    same training seed (common random numbers: e.g. one run played two ways, or two settings that train the same
+    live policy), so that the seeds are paired as the episodes are: the wider of the crossed bootstrap of the
+    (seeds, episodes) matrix of differences (a drawn seed is drawn for both sides; ``"matched_bootstrap"``) and
+    Student t over the seeds' own differences (``"matched_t_seeds"``, with two or more seeds).
+
+    Not for learners whose seeds are independent (that is :func:`paired_bootstrap_diff`): pairing seeds that do not
+    share their randomness narrows nothing honestly."""
+    t, r = _paired(team, reference)
+    if t.shape[0] != r.shape[0]:
+        raise ValueError(f"matched seeds need as many seeds a side, got {t.shape[0]} and {r.shape[0]}")
+    d = t - r
+    boot = _crossed_bootstrap({"diff": (1.0, d)}, n_resamples, confidence, seed, "percentile", 1000)
+    if d.shape[0] < 2:
+        return (*boot, "matched_bootstrap")
+    t_iv = t_interval(d.mean(axis=1), confidence)
+    return (*t_iv, "matched_t_seeds") if _wider(t_iv, boot) else (*boot, "matched_bootstrap")
+
+
 def _wider(a: tuple[float, float], b: tuple[float, float]) -> bool:
     """Whether interval ``a`` is wider than ``b`` (a NaN interval is never the wider)."""
     return not math.isnan(a[0]) and (math.isnan(b[0]) or a[1] - a[0] > b[1] - b[0])
