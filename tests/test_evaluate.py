@@ -273,6 +273,21 @@ def test_runs_share_a_row_only_when_they_are_seeds_of_one_recipe(tmp_path):
     assert evaluation.row_names([("x", seeds[0]), ("x", seeds[1])]) == ["x", "x"]
     with pytest.raises(ConfigError, match=r"not seeds of one recipe \(they differ in .*scenario"):
         evaluation.row_names([("x", a), ("x", b)])
+    # a seed trained before a field existed (its config.yml lacks it) is a seed of the recipe that records the
+    # field at its default, and not of one that sets it otherwise
+    recorded = yaml.safe_load((a / "config.yml").read_text())
+    assert "gae_lambda" in recorded["hparams"] and "prior_uniform_weight" in recorded["scenario"]
+    old = dict(recorded, hparams={k: v for k, v in recorded["hparams"].items() if k != "gae_lambda"},
+               scenario={k: v for k, v in recorded["scenario"].items() if k != "prior_uniform_weight"}, seed=1)
+    (seeds[1] / "config.yml").write_text(yaml.safe_dump(old, sort_keys=False))
+    defaults = evaluation.play._recorded_defaults("mappo")
+    assert recorded["hparams"]["gae_lambda"] == defaults["hparams"]["gae_lambda"]  # the shipped value is the default
+    assert recorded["scenario"]["prior_uniform_weight"] == defaults["scenario"]["prior_uniform_weight"]
+    assert evaluation.row_names([("x", seeds[0]), ("x", seeds[1])]) == ["x", "x"]
+    other = dict(old, hparams={**old["hparams"], "gae_lambda": 0.5})
+    (seeds[1] / "config.yml").write_text(yaml.safe_dump(other, sort_keys=False))
+    with pytest.raises(ConfigError, match=r"they differ in hparams.gae_lambda"):
+        evaluation.row_names([("x", seeds[0]), ("x", seeds[1])])
 
 
 def test_evaluate_gives_each_shipped_model_its_own_row(tmp_path, capsys):

@@ -87,10 +87,18 @@ def seeds_interval(team: np.ndarray, reference: np.ndarray, confidence: float = 
     return math.nan, math.nan, ""
 
 
+def _matched(rows: dict, name: str, reference: str) -> bool | None:
+    """With ``--matched-seeds``: True where row ``name`` has the reference's training seeds, False where it has
+    others, None where either side is a non-learned team (no training seed: compared as without the option)."""
+    if name == reference or "" in rows[name] or "" in rows[reference]:
+        return None
+    return sorted(rows[name]) == sorted(rows[reference])
+
+
 def compare(rows: dict, reference: str, names: list[str] | None = None, seed: int = 0,
             n_resamples: int = 9999, matched_seeds: bool = False) -> list[dict]:
     """One dict per row (the reference first) with the columns of :data:`COLUMNS` (rates as fractions);
-    ``matched_seeds``: each row's seeds paired with the reference's of the same training seed (see the module)."""
+    ``matched_seeds``: each row's seeds paired with the reference's of the same training seed (see the module; a non-learned team is compared as without it)."""
     if reference not in rows:
         raise ConfigError(f"--reference {reference!r}: no such row; allowed: {', '.join(rows)}")
     names = [n for n in (names or rows) if n != reference]
@@ -102,7 +110,7 @@ def compare(rows: dict, reference: str, names: list[str] | None = None, seed: in
             if sorted(eps) != ref_eps:
                 raise ConfigError(f"row {name!r} (seed {s or '-'}) played other episodes than the reference "
                                   f"{reference!r} ({len(eps)} vs {len(ref_eps)}); allowed: rows of the same episodes")
-        if matched_seeds and name != reference and sorted(rows[name]) != sorted(rows[reference]):
+        if matched_seeds and _matched(rows, name, reference) is False:
             raise ConfigError(f"--matched-seeds: row {name!r} has training seeds {sorted(rows[name])}, the reference "
                               f"{reference!r} {sorted(rows[reference])}; allowed: the same seeds")
     ref = matrix(rows[reference], ref_eps)
@@ -116,7 +124,7 @@ def compare(rows: dict, reference: str, names: list[str] | None = None, seed: in
         if name == reference:
             row |= {"diff": 0.0, "diff_ci95_low": 0.0, "diff_ci95_high": 0.0, "diff_ci95_method": "",
                     "mcnemar_p": 1.0, "mcnemar_method": ""}
-        elif matched_seeds:  # rows in sorted seed order on both sides: row k is the same seed
+        elif matched_seeds and _matched(rows, name, reference):  # sorted seeds on both sides: row k is one seed
             low, high, method = matched_seeds_diff(m, ref, seed=seed, n_resamples=n_resamples)
             ps = [mcnemar_exact(a, b) for a, b in zip(m, ref)]
             row |= {"diff": m.mean() - ref.mean(), "diff_ci95_low": low, "diff_ci95_high": high,
