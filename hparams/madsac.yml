@@ -23,6 +23,8 @@ default:
   target_entropy: -2.0      # continuous: -dim(A) / 2; at -dim(A) = -4 the policy turned near-deterministic within
                             # ~20k steps, before the critic knew anything (alpha fell to 0.001)
   n_critics: 2              # the twin critic (the min of the two is the target); 1 for the ablation
+  actor_average: 0.0        # discrete: > 0 plays a Polyak average of the actor (this rate per actor update);
+                            # 0.001 smoothed the checkpoints' swings but did not raise success (docs/tuning.md)
   policy_delay: 2           # delayed actor updates (section 3.7.1)
   policy_gradient: own      # actor loss with agent i's action from the actor, the others' from the buffer
                             # (MADDPG's form; 'joint', all from the actor, let the critic be exploited)
