@@ -135,9 +135,9 @@ def test_annealing_walks_through_worse_plans_and_returns_the_best_it_saw(monkeyp
     def run(temperature):
         starts = []
 
-        def recorded(p, rng, sc):
+        def recorded(p, rng, sc, *joint):
             starts.append(p)
-            return move(p, rng, sc)
+            return move(p, rng, sc, *joint)
 
         monkeypatch.setattr(openloop, "_move", recorded)
         best, best_score, _ = openloop.optimize(env, plan, parts, 30, progress=False, temperature=temperature)
@@ -151,6 +151,44 @@ def test_annealing_walks_through_worse_plans_and_returns_the_best_it_saw(monkeyp
     assert best_score >= max(scores) - 1e-12
     plain = run(0.0)[1]
     assert plain == sorted(plain)  # a plain search starts only from better plans
+
+
+def test_joint_moves_change_several_units_at_once_and_single_moves_stay_single():
+    """Without joint moves every change touches one unit (one UAV's headings, or one buoy); with them some change
+    both UAVs' headings in one move: the shared detour (each UAV two steps apart from its own path, its turn
+    undone), the exchange (the two rows' headings swapped over a stretch), the detour with a buoy moved."""
+    env = uavsearch.parallel_env("surveillance", 1)
+    sc = env.scenario
+    plan = openloop.start_plan(env, "greedy")
+    h0 = plan.headings
+
+    def touched(p):
+        rows = [u for u in range(h0.shape[0]) if not np.array_equal(p.headings[u], h0[u])]
+        return rows, [q for q, (a, b) in enumerate(zip(p.buoys, plan.buoys)) if a != b]
+
+    rng = np.random.default_rng(0)
+    for _ in range(300):
+        rows, buoys = touched(openloop._move(plan, rng, sc))
+        assert len(rows) + len(buoys) <= 1
+    rng, kinds = np.random.default_rng(0), set()
+    for _ in range(600):
+        p = openloop._move(plan, rng, sc, joint=True)
+        assert p.headings.min() >= 0 and p.headings.max() < sc.n_headings and len(p.buoys) == len(plan.buoys)
+        rows, buoys = touched(p)
+        if len(rows) == 2:
+            swapped = np.flatnonzero((p.headings != h0).any(axis=0))
+            if np.array_equal(p.headings[:, swapped], h0[::-1][:, swapped]):
+                kinds.add("exchange")
+            else:
+                assert all(((p.headings[u] != h0[u]).sum() == 2) for u in rows)
+                kinds.add("detour of both")
+        if len(rows) == 1 and len(buoys) == 1:
+            kinds.add("detour and buoy")
+    assert kinds == {"exchange", "detour of both", "detour and buoy"}
+    parts = openloop.particles(env.model, 200)
+    start = openloop.score(env.model, parts, PlanTeam.from_plan(env, plan).rehearsal)[0]
+    best_score = openloop.optimize(env, plan, parts, 40, progress=False, joint=True)[1]
+    assert best_score > start
 
 
 def test_cli_writes_a_plan_the_team_plays(tmp_path):

@@ -30,7 +30,9 @@ footprint holds its cell (``sensors.in_footprint``'s rule, the game's ``r2_cells
 The search starts from a team's path with no report (``--start greedy``, ``sweep`` or ``rollout``, the planner's
 with horizon 40, each with ``--search-buoys`` search buoys, 2 by default; or a plan file),
 and tries, one at a time, a heading changed, two swapped, a detour (a turn now and its undoing a few steps later), a
-stretch of headings reordered (same end point), or a buoy's point moved; it keeps a change that raises the score
+stretch of headings reordered (same end point), or a buoy's point moved (``--joint-moves`` adds three changes of
+several units at once: every UAV's detour at one step, two UAVs exchanging a stretch, a detour with a buoy moved);
+it keeps a change that raises the score
 (``--temperature T``: simulated annealing, which also keeps a worse one with probability exp(-d / T), T falling to 0).
 A held-out set of as many particles (seeds from 300,100,000) shows whether the search has overfitted its particles.
 
@@ -191,15 +193,25 @@ def arrival(sc, xy: np.ndarray) -> np.ndarray:
     return np.where(inside.any(1), inside.argmax(1), steps - 1).astype(np.int64)
 
 
-def _move(plan, rng: np.random.Generator, sc):
-    """A neighbour of ``plan``: one of the five changes of the module's docstring."""
+JOINT_KINDS = 3  # the changes of several units at once that ``joint`` adds (see :func:`_move`)
+
+
+def _move(plan, rng: np.random.Generator, sc, joint: bool = False):
+    """A neighbour of ``plan``: one of the five changes of the module's docstring, each of one unit. ``joint``
+    adds three that change several units at once, drawn as often as each of the others: every UAV's detour at the
+    same step (each turning its own way), two UAVs exchanging a stretch of headings (each then flies the other's
+    turns from where it is), and one UAV's detour with a buoy's point moved. Without ``joint`` the draws are those
+    of the five alone (a seed's search is unchanged)."""
     from uavsearch.teams.plan import SearchPlan
 
     h, buoys = plan.headings.copy(), [list(b) for b in plan.buoys]
     nu, steps = h.shape
     n_h = sc.n_headings
     k, t = int(rng.integers(nu)), int(rng.integers(steps - 1)) if steps > 1 else 0
-    kind = int(rng.integers(5 if buoys else 4))
+    single = 5 if buoys else 4
+    kind = int(rng.integers(single + (JOINT_KINDS if joint else 0)))
+    if kind >= single:  # several units at once
+        return _joint_move(plan, h, buoys, rng, sc, k, t, kind - single)
     if kind == 0:
         h[k, t] = rng.integers(n_h)
     elif kind == 1 and steps > 1:
@@ -214,6 +226,31 @@ def _move(plan, rng: np.random.Generator, sc):
         q = int(rng.integers(len(buoys)))
         buoys[q] = [min(max(buoys[q][0] + rng.normal(0.0, 1.5), 0.0), sc.width_km),
                     min(max(buoys[q][1] + rng.normal(0.0, 1.5), 0.0), sc.height_km)]
+    return SearchPlan(plan.scenario, plan.level, h, [tuple(b) for b in buoys], dict(plan.made_by))
+
+
+def _joint_move(plan, h: np.ndarray, buoys: list, rng: np.random.Generator, sc, k: int, t: int, which: int):
+    """:func:`_move`'s changes of several units at once (``which``: 0 every UAV's detour at step ``t``, 1 two UAVs
+    exchanging a stretch from ``t``, 2 UAV ``k``'s detour and a buoy moved; with one UAV, or no buoy, the detour
+    alone)."""
+    from uavsearch.teams.plan import SearchPlan
+
+    nu, steps = h.shape
+    n_h = sc.n_headings
+    t2 = min(steps - 1, t + int(rng.integers(1, 6)))
+    if which == 1 and nu >= 2:
+        other = (k + 1 + int(rng.integers(nu - 1))) % nu
+        end = min(steps, t + int(rng.integers(2, 13)))
+        h[[k, other], t:end] = h[[other, k], t:end]
+    else:
+        units = range(nu) if which == 0 else (k,)
+        for u in units:
+            turn = int(rng.choice([-1, 1]))
+            h[u, t], h[u, t2] = (h[u, t] + turn) % n_h, (h[u, t2] - turn) % n_h
+        if which == 2 and buoys:
+            q = int(rng.integers(len(buoys)))
+            buoys[q] = [min(max(buoys[q][0] + rng.normal(0.0, 1.5), 0.0), sc.width_km),
+                        min(max(buoys[q][1] + rng.normal(0.0, 1.5), 0.0), sc.height_km)]
     return SearchPlan(plan.scenario, plan.level, h, [tuple(b) for b in buoys], dict(plan.made_by))
 
 
@@ -241,13 +278,15 @@ def start_plan(env, start: str, search_buoys: int = 2):
 
 
 def optimize(env, plan, parts, iterations: int, alpha: float | None = None, seed: int = 0, held_out=None,
-             progress: bool = True, on_best=None, temperature: float = 0.0, team_kw: dict | None = None):
+             progress: bool = True, on_best=None, temperature: float = 0.0, team_kw: dict | None = None,
+             joint: bool = False):
     """Local search from ``plan`` (see the module's docstring); returns (best plan, its score, log lines).
     ``team_kw``: the plan team's greedy parameters the plan is rehearsed with (``helicopter_waits``, ``buoy_drop``,
     ``late_buoys``: the late search buoys are greedy's, laid on the rehearsed belief, and their looks count).
     ``on_best(plan, score)`` is called whenever the best improves (to save it). ``temperature`` > 0: simulated
     annealing, a change that lowers the score by d is kept with probability exp(-d / T), T falling linearly from
-    ``temperature`` (score units) to 0 over the iterations; the best plan seen is returned."""
+    ``temperature`` (score units) to 0 over the iterations; the best plan seen is returned. ``joint``: also try
+    changes of several units at once (:func:`_move`)."""
     from tqdm.auto import tqdm
 
     from uavsearch.teams.plan import PlanTeam
@@ -262,7 +301,7 @@ def optimize(env, plan, parts, iterations: int, alpha: float | None = None, seed
     log = []
     with tqdm(total=iterations, desc="openloop", unit="it", disable=not progress) as bar:
         for it in range(1, iterations + 1):
-            trial = _move(current, rng, sc)
+            trial = _move(current, rng, sc, joint)
             s, _ = value(trial)
             t = temperature * (1.0 - (it - 1) / iterations)
             # the acceptance draw only when annealing: a plain search's changes stay those of the same seed
@@ -324,6 +363,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--late-buoys", type=minutes_list, default=(),
                    help="the plan team's late_buoys, comma-separated minutes (e.g. 26,28): the late search buoys' "
                         "looks count in the score")
+    p.add_argument("--joint-moves", action="store_true",
+                   help="also try changes of several units at once: every UAV's detour at one step, two UAVs "
+                        "exchanging a stretch of headings, a detour with a buoy moved")
     p.add_argument("--seed", type=seed_int, default=0, help="seeds the search's changes")
     p.add_argument("--out", type=plan_file, default="out/openloop/plan.yml", help="the plan file to write")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -354,6 +396,7 @@ def main(argv: list[str] | None = None) -> int:
             "iterations": args.iterations, "evasion": "exact" if args.alpha is None else f"alpha {args.alpha:g}",
             "seed": args.seed,
             **({"temperature": args.temperature} if args.temperature else {}),
+            **({"joint_moves": True} if args.joint_moves else {}),
             **{k: list(v) if isinstance(v, tuple) else v for k, v in team_kw.items() if v != p.get_default(k)},
             "particle_seeds": f"{PARTICLE_SEED}..", "held_out_seeds": f"{HELD_OUT_SEED}.."}
 
@@ -368,7 +411,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"start ({args.start}): score {first[0]:.4f} (P detected {first[1]:.4f}); held out {first_held[0]:.4f}")
     save(plan, first[0])
     best, best_score, log = optimize(env, plan, parts, args.iterations, args.alpha, args.seed, held,
-                                     not args.no_progress, save, args.temperature, team_kw)
+                                     not args.no_progress, save, args.temperature, team_kw, args.joint_moves)
     save(best, best_score)
     for it, s, hs, hd in log:
         print(f"iteration {it}: score {s:.4f}; held out {hs:.4f} (P detected {hd:.4f})")
