@@ -1,42 +1,43 @@
-command: python train.py --algo madsac --scenario surveillance --level 1 --episodes
-  2000 --timesteps 1000000 --seed 1 --log-dir /tmp/full/runs --save-freq 60000 --no-progress
+command: python train.py --algo madsac --scenario surveillance --level 1 --seed 100
+  --timesteps 1000000 --episodes 2000 --hparams out/tune/optuna/madsac-discrete-s1/retrain/trial_0058.yml
+  --save-freq 50000
 args:
   algo: madsac
   scenario: surveillance
   level: 1
   timesteps: 1000000
   episodes: 2000
-  seed: 1
-  log_dir: /tmp/full/runs
-  hparams: null
+  seed: 100
+  log_dir: out/tune/optuna/madsac-discrete-s1/retrain/trial_0058
+  hparams: out/tune/optuna/madsac-discrete-s1/retrain/trial_0058.yml
   set: []
   n_envs: null
-  save_freq: 60000
+  save_freq: 50000
   resume: null
   overwrite: false
   device: cpu
   progress: false
   run_dir: null
   eval_freq: 0
-  eval_episodes: 20
+  eval_episodes: 200
 algo: madsac
 level: 1
-seed: 1
+seed: 100
 n_agents: 3
 hparams:
-  n_timesteps: 360000
+  n_timesteps: 1000000
   n_envs: 4
-  learning_rate: 0.001
+  learning_rate: 0.0008796917192554915
   buffer_size: 100000
   batch_size: 86
-  gamma: 0.95
-  tau: 0.01
+  gamma: 0.9582755867590277
+  tau: 0.008121587032677543
   learning_starts: 3000
   train_freq: 1
   gradient_steps: 1
   n_steps: 1
   action_mode: discrete
-  uniform_exploration: 0.05
+  uniform_exploration: 0.04692013804265949
   mask_unused_actions: true
   policy:
     net_arch:
@@ -44,10 +45,20 @@ hparams:
     - 256
     activation: relu
     advice_gain: 0.0
-  env_kwargs: {}
+  env_kwargs:
+    reward:
+      target: 9.247254534613244
+      explore: 0.014982981547372758
+      execution: 1.62561017447111
+      collision: 1.404094711952346
+      stores: 1.2693485487613585
+      detect_bonus: 0.04815211617430612
+      localize_bonus: 0.14484082019994993
+      neutralize_bonus: 0.32634794986984383
+      team_share: 0.12102468579745271
   ent_coef: auto_0.02
   target_entropy: -2.0
-  target_entropy_ratio: 0.7
+  target_entropy_ratio: 0.4267137813472529
   n_critics: 2
   policy_delay: 2
   policy_gradient: own
@@ -154,18 +165,18 @@ scenario:
       - - -12.0
         - 20.0
   reward:
-    target: 5.0
-    explore: 0.02
-    execution: 1.0
-    collision: 1.0
+    target: 9.247254534613244
+    explore: 0.014982981547372758
+    execution: 1.62561017447111
+    collision: 1.404094711952346
     gain: event
-    stores: 1.0
-    detect_bonus: 0.0
-    localize_bonus: 1.0
-    neutralize_bonus: 1.0
+    stores: 1.2693485487613585
+    detect_bonus: 0.04815211617430612
+    localize_bonus: 0.14484082019994993
+    neutralize_bonus: 0.32634794986984383
     pheromone_deposit: 1.0
     pheromone_evaporation_per_min: 0.02
-    team_share: 0.0
+    team_share: 0.12102468579745271
 resumed_from: null
 start_timesteps: 0
 resumes: []

@@ -1,9 +1,10 @@
-# MADSAC as the paper specifies it (discrete actions), tuned: trial 58 of the study 'madsac-discrete-s1' (docs/tuning.md),
-# the best of the three retrained configurations on tuning episodes 20,000..20,199 (3 fresh seeds each).
-# python train.py --algo madsac --scenario surveillance --level 1 --hparams hparams/tuned/madsac-discrete-surveillance-1.yml --episodes 2000 --timesteps 1000000 --seed SEED
-# trial 58 of study 'madsac-discrete-s1': success 0.565 on tuning episodes 10000..10199
+# MADSAC as the paper specifies it (discrete actions), tuned: trial 58 of the Optuna study 'madsac-discrete-s1'
+# (41 complete trials, docs/tuning.md), the best of its three retrained configurations on tuning episodes
+# 20,000..20,199 (3 fresh seeds each). Every field as the study resolved it, at the paper's 2,000 episodes:
+# python train.py --algo madsac --hparams hparams/recipes/madsac-tuned.yml --episodes 2000 --timesteps 1000000 --seed 0
 # params: {'target_entropy_ratio': 0.4267137813472529, 'uniform_exploration': 0.04692013804265949, 'learning_rate': 0.0008796917192554915, 'tau': 0.008121587032677543, 'batch_size': 86, 'gamma': 0.9582755867590277, 'n_steps': 1, 'gradient_steps': 1, 'policy.net_arch': '[256, 256]', 'env_kwargs.reward.target': 9.247254534613244, 'env_kwargs.reward.explore': 0.014982981547372758, 'env_kwargs.reward.execution': 1.62561017447111, 'env_kwargs.reward.collision': 1.404094711952346, 'env_kwargs.reward.stores': 1.2693485487613585, 'env_kwargs.reward.detect_bonus': 0.04815211617430612, 'env_kwargs.reward.localize_bonus': 0.14484082019994993, 'env_kwargs.reward.neutralize_bonus': 0.32634794986984383, 'env_kwargs.reward.team_share': 0.12102468579745271}
-# study command: python train.py --algo madsac --scenario surveillance --level 1 --hparams hparams/recipes/madsac.yml --episodes 2000 --timesteps 1000000 --seed 0 --optimize --trial-seeds 2 --eval-episodes 200 --n-evaluations 3 --pruner median --n-startup-trials 10 --n-jobs 2 --max-total-trials 100 --threads 1 --study-name madsac-discrete-s1 --log-dir out/tune --no-progress --retrain-best 3 --retrain-seeds 100,101,102
+algo: madsac
+about: "MADSAC as the paper specifies it (discrete actions), tuned: trial 58 of the discrete study"
 default:
   n_timesteps: 1000000
   n_envs: 4
