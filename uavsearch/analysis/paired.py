@@ -98,7 +98,8 @@ def _matched(rows: dict, name: str, reference: str) -> bool | None:
 def compare(rows: dict, reference: str, names: list[str] | None = None, seed: int = 0,
             n_resamples: int = 9999, matched_seeds: bool = False) -> list[dict]:
     """One dict per row (the reference first) with the columns of :data:`COLUMNS` (rates as fractions);
-    ``matched_seeds``: each row's seeds paired with the reference's of the same training seed (see the module; a non-learned team is compared as without it)."""
+    ``matched_seeds``: each row's seeds paired with the reference's of the same training seed (see the module; a
+    non-learned team is compared as without it)."""
     if reference not in rows:
         raise ConfigError(f"--reference {reference!r}: no such row; allowed: {', '.join(rows)}")
     names = [n for n in (names or rows) if n != reference]

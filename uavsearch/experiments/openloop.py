@@ -200,7 +200,7 @@ def _move(plan, rng: np.random.Generator, sc, joint: bool = False):
     """A neighbour of ``plan``: one of the five changes of the module's docstring, each of one unit. ``joint``
     adds three that change several units at once, drawn as often as each of the others: every UAV's detour at the
     same step (each turning its own way), two UAVs exchanging a stretch of headings (each then flies the other's
-    turns from where it is), and one UAV's detour with a buoy's point moved. Without ``joint`` the draws are those
+    headings from where it is), and one UAV's detour with a buoy's point moved. Without ``joint`` the draws are those
     of the five alone (a seed's search is unchanged)."""
     from uavsearch.teams.plan import SearchPlan
 

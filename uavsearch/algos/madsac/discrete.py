@@ -27,7 +27,7 @@ Differences from :class:`~uavsearch.algos.madsac.MADSAC` (SB3's SAC with a centr
 - ``actor_average`` > 0 keeps a Polyak average of the actor (rate ``actor_average`` after each actor update) that
   plays the deterministic policy (evaluation, ``predict(deterministic=True)``), while collection draws from the live
   actor: a run's own evaluations swing by up to 25 points between checkpoints (docs/tuning.md), and the argmax of
-  an average moves less than that of the last step's weights;
+  an average moves less than that of the last step's weights (measured there: smoother, not higher);
 - collection may play a fraction ``uniform_exploration`` of the steps uniformly at random (hparams: 5%): the 0% runs
   above are a helicopter that never drops a buoy again, the entropy being spent on the heading (see
   :class:`~uavsearch.algos.categorical.DiscreteActionSpaces`); with 5% the seed that had collapsed gave 54% (0.5)
