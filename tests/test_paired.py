@@ -111,8 +111,8 @@ def test_matched_seeds_pair_each_seed_with_its_own_and_narrow_only_where_they_sh
         better = base.copy()
         better[np.flatnonzero(base == 0)[:20]] = 1  # 20 more successes on this seed
         ref[s], team[s] = base.tolist(), better.tolist()
-    greedy = {"": _outcomes(0.6, 200)}
-    rows = paired.read_rows([_write(tmp_path / "e.csv", {"avg": team, "plain": ref, "greedy": greedy})])
+    greedy_team = {"": _outcomes(0.6, 200)}
+    rows = paired.read_rows([_write(tmp_path / "e.csv", {"avg": team, "plain": ref, "greedy": greedy_team})])
     table = paired.compare(rows, "plain", n_resamples=999, matched_seeds=True)
     matched = next(r for r in table if r["row"] == "avg")
     greedy = next(r for r in table if r["row"] == "greedy")  # a non-learned team: compared as without the option
