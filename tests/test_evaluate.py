@@ -280,7 +280,9 @@ def test_runs_share_a_row_only_when_they_are_seeds_of_one_recipe(tmp_path):
     old = dict(recorded, hparams={k: v for k, v in recorded["hparams"].items() if k != "gae_lambda"},
                scenario={k: v for k, v in recorded["scenario"].items() if k != "prior_uniform_weight"}, seed=1)
     (seeds[1] / "config.yml").write_text(yaml.safe_dump(old, sort_keys=False))
-    defaults = evaluation.play._recorded_defaults("mappo")
+    from uavsearch.training.checkpoints import recorded_defaults
+
+    defaults = recorded_defaults("mappo")
     assert recorded["hparams"]["gae_lambda"] == defaults["hparams"]["gae_lambda"]  # the shipped value is the default
     assert recorded["scenario"]["prior_uniform_weight"] == defaults["scenario"]["prior_uniform_weight"]
     assert evaluation.row_names([("x", seeds[0]), ("x", seeds[1])]) == ["x", "x"]

@@ -8,7 +8,6 @@ the paper's table.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 import os
 import re
@@ -19,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 import uavsearch
-from uavsearch.config import ConfigError, from_dict
+from uavsearch.config import ConfigError, from_dict, merge
 from uavsearch.algos.run_folder import _run_scenario, run_algorithm, run_config
 from uavsearch.envs.parallel import SearchParallelEnv
 from uavsearch.scenario import Scenario, available_scenarios
@@ -233,41 +232,15 @@ def recipe_of(run_dir: Path) -> dict:
     :data:`RUN_ONLY_KEYS`, a field its ``hparams`` or ``scenario`` predates read as its default (as resuming reads
     it: :func:`uavsearch.training.checkpoints.recorded_difference`), so that a field added since does not split the
     seeds of one recipe. Two runs are seeds of one recipe when their recipes are equal."""
-    recipe = {k: v for k, v in run_config(run_dir).items() if k not in RUN_ONLY_KEYS}
-    defaults = _recorded_defaults(recipe.get("algo"))
-    for section, default in defaults.items():
-        if isinstance(recipe.get(section), dict):
-            recipe[section] = _with_defaults(recipe[section], default)
-    return recipe
-
-
-@functools.lru_cache(maxsize=None)
-def _recorded_defaults_cached(algo: str) -> str:
-    import json
-
     from uavsearch.training.checkpoints import recorded_defaults
-
-    return json.dumps(recorded_defaults(algo))
-
-
-def _recorded_defaults(algo) -> dict:
-    """``hparams`` and ``scenario`` defaults as a config.yml records them ({} for an algorithm no longer known)."""
-    import json
-
     from uavsearch.training.hparams import CONFIGS
 
-    return json.loads(_recorded_defaults_cached(algo)) if algo in CONFIGS else {}
-
-
-def _with_defaults(recorded: dict, default: dict) -> dict:
-    """``recorded`` with every key of ``default`` it lacks added (nested mappings likewise)."""
-    out = dict(recorded)
-    for k, v in default.items():
-        if k not in out:
-            out[k] = v
-        elif isinstance(out[k], dict) and isinstance(v, dict):
-            out[k] = _with_defaults(out[k], v)
-    return out
+    recipe = {k: v for k, v in run_config(run_dir).items() if k not in RUN_ONLY_KEYS}
+    if recipe.get("algo") in CONFIGS:  # an algorithm no longer known keeps its record as it is
+        for section, default in recorded_defaults(recipe["algo"]).items():
+            if isinstance(recipe.get(section), dict):
+                recipe[section] = merge(default, recipe[section])
+    return recipe
 
 
 def _recipe_difference(a: dict, b: dict, prefix: str = "") -> list[str]:

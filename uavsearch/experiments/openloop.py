@@ -211,47 +211,49 @@ def _move(plan, rng: np.random.Generator, sc, joint: bool = False):
     single = 5 if buoys else 4
     kind = int(rng.integers(single + (JOINT_KINDS if joint else 0)))
     if kind >= single:  # several units at once
-        return _joint_move(plan, h, buoys, rng, sc, k, t, kind - single)
-    if kind == 0:
+        _joint_move(h, buoys, rng, sc, k, t, kind - single)
+    elif kind == 0:
         h[k, t] = rng.integers(n_h)
     elif kind == 1 and steps > 1:
         h[k, t], h[k, t + 1] = h[k, t + 1], h[k, t]
     elif kind == 2:  # a detour: turn one sector now, turn back L steps later
         turn, t2 = int(rng.choice([-1, 1])), min(steps - 1, t + int(rng.integers(1, 6)))
-        h[k, t], h[k, t2] = (h[k, t] + turn) % n_h, (h[k, t2] - turn) % n_h
+        _detour(h, k, t, t2, turn, n_h)
     elif kind == 3:  # a stretch flown in another order: the same end point
         t2 = min(steps, t + int(rng.integers(2, 9)))
         h[k, t:t2] = rng.permutation(h[k, t:t2])
     else:
-        q = int(rng.integers(len(buoys)))
-        buoys[q] = [min(max(buoys[q][0] + rng.normal(0.0, 1.5), 0.0), sc.width_km),
-                    min(max(buoys[q][1] + rng.normal(0.0, 1.5), 0.0), sc.height_km)]
+        _nudge_buoy(buoys, rng, sc)
     return SearchPlan(plan.scenario, plan.level, h, [tuple(b) for b in buoys], dict(plan.made_by))
 
 
-def _joint_move(plan, h: np.ndarray, buoys: list, rng: np.random.Generator, sc, k: int, t: int, which: int):
-    """:func:`_move`'s changes of several units at once (``which``: 0 every UAV's detour at step ``t``, 1 two UAVs
-    exchanging a stretch from ``t``, 2 UAV ``k``'s detour and a buoy moved; with one UAV, or no buoy, the detour
-    alone)."""
-    from uavsearch.teams.plan import SearchPlan
+def _detour(h: np.ndarray, u: int, t: int, t2: int, turn: int, n_h: int) -> None:
+    """Unit ``u`` turns ``turn`` sectors at step ``t`` and back at ``t2`` (in place)."""
+    h[u, t], h[u, t2] = (h[u, t] + turn) % n_h, (h[u, t2] - turn) % n_h
 
+
+def _nudge_buoy(buoys: list, rng: np.random.Generator, sc) -> None:
+    """One search buoy's point moved by a normal step of 1.5 km a coordinate, kept on the sea (in place)."""
+    q = int(rng.integers(len(buoys)))
+    buoys[q] = [min(max(buoys[q][0] + rng.normal(0.0, 1.5), 0.0), sc.width_km),
+                min(max(buoys[q][1] + rng.normal(0.0, 1.5), 0.0), sc.height_km)]
+
+
+def _joint_move(h: np.ndarray, buoys: list, rng: np.random.Generator, sc, k: int, t: int, which: int) -> None:
+    """:func:`_move`'s changes of several units at once, in place (``which``: 0 every UAV's detour at step ``t``, 1
+    two UAVs exchanging a stretch from ``t``, 2 UAV ``k``'s detour and a buoy moved; with one UAV, or no buoy, the
+    detour alone)."""
     nu, steps = h.shape
-    n_h = sc.n_headings
     t2 = min(steps - 1, t + int(rng.integers(1, 6)))
     if which == 1 and nu >= 2:
         other = (k + 1 + int(rng.integers(nu - 1))) % nu
         end = min(steps, t + int(rng.integers(2, 13)))
         h[[k, other], t:end] = h[[other, k], t:end]
-    else:
-        units = range(nu) if which == 0 else (k,)
-        for u in units:
-            turn = int(rng.choice([-1, 1]))
-            h[u, t], h[u, t2] = (h[u, t] + turn) % n_h, (h[u, t2] - turn) % n_h
-        if which == 2 and buoys:
-            q = int(rng.integers(len(buoys)))
-            buoys[q] = [min(max(buoys[q][0] + rng.normal(0.0, 1.5), 0.0), sc.width_km),
-                        min(max(buoys[q][1] + rng.normal(0.0, 1.5), 0.0), sc.height_km)]
-    return SearchPlan(plan.scenario, plan.level, h, [tuple(b) for b in buoys], dict(plan.made_by))
+        return
+    for u in (range(nu) if which == 0 else (k,)):
+        _detour(h, u, t, t2, int(rng.choice([-1, 1])), sc.n_headings)
+    if which == 2 and buoys:
+        _nudge_buoy(buoys, rng, sc)
 
 
 def start_plan(env, start: str, search_buoys: int = 2):
