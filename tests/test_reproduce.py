@@ -22,11 +22,17 @@ FAKE_TRAIN = textwrap.dedent('''
     """A stand-in for train.py: writes what train.py writes of a finished run (config.yml, model.zip, model.json),
     after a pause, and logs every call to TRAIN_LOG. It imports nothing of uavsearch (fast to start on a busy
     machine): a run's config.yml comes from FAKE_CONFIGS, a JSON file of run folder -> config (see _expect)."""
-    import fcntl, json, os, sys, time
+    import fcntl, json, os, signal, sys, time
     from pathlib import Path
 
     import yaml
 
+    def stopped(signum, frame):  # as train.py saves its checkpoint on SIGTERM and exits
+        with open(os.environ["TRAIN_LOG"], "a") as log:
+            log.write(f"stopped {run} {os.getpid()}\\n")
+        sys.exit(143)
+
+    signal.signal(signal.SIGTERM, stopped)
     argv = sys.argv[1:]
     if "--resume" in argv:
         run = Path(argv[argv.index("--resume") + 1])
@@ -215,6 +221,49 @@ def test_two_processes_never_train_one_run_twice(tmp_path, fakes, monkeypatch):
     assert len(trained) == 4 and len(set(trained)) == 4  # each run once, by one process or the other
     statuses = [s for o in outs for s in o.split()]
     assert statuses.count("train") == 4 and statuses.count("done") == 4  # the other waited and found it done
+
+
+STOP_DRIVER = textwrap.dedent('''
+    import sys
+    from uavsearch.experiments.runs import Plan, RunSpec, execute
+
+    specs = [RunSpec("sac", "sac", seed=s, timesteps=600) for s in range(4)]
+    try:
+        execute(Plan(specs), sys.argv[1], sys.argv[2], workers=2, progress=False, train_cmd=[sys.executable, sys.argv[3]])
+    except KeyboardInterrupt:
+        sys.exit(130)
+    sys.exit(0)
+''')
+
+
+def test_a_sigterm_stops_the_runs_it_started_and_starts_no_other(tmp_path, fakes, monkeypatch):
+    """``kill`` on the process that runs a plan reaches its train.py children (each saves its checkpoint, as on
+    Ctrl-C), the runs not started stay so, and it exits 130; none trains on orphaned."""
+    import os
+    import signal
+    import time
+
+    train_cmd, _, log = fakes
+    monkeypatch.setenv("FAKE_TRAIN_S", "120")
+    monkeypatch.setenv("PYTHONPATH", str(REPO))
+    _expect(SPECS, tmp_path / "runs")
+    (tmp_path / "driver.py").write_text(STOP_DRIVER)
+    proc = subprocess.Popen([sys.executable, str(tmp_path / "driver.py"), str(tmp_path / "runs"),
+                             str(tmp_path / "out"), train_cmd[1]])
+    deadline = time.monotonic() + 300
+    while len(_calls(log)) < 2 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+    started = _calls(log)
+    assert [c[0] for c in started] == ["train", "train"]  # two workers: two runs under way
+    os.kill(proc.pid, signal.SIGTERM)
+    assert proc.wait(timeout=60) == 130
+    calls = _calls(log)
+    assert sorted(c[0] for c in calls) == ["stopped", "stopped", "train", "train"]
+    assert {c[1] for c in calls if c[0] == "stopped"} == {c[1] for c in started}  # the runs it had started
+    for c in started:
+        with pytest.raises(ProcessLookupError):
+            os.kill(int(c[2]), 0)
+        assert not (Path(c[1]) / "model.zip").exists()
 
 
 def test_pieces_share_runs_and_the_cli_checks_its_input(capsys):

@@ -55,9 +55,10 @@ def no_space(err: OSError, where: object, then: str = "free some space and run i
 
 
 @contextlib.contextmanager
-def sigterm_as_interrupt():
+def sigterm_as_interrupt(first: Callable[[], None] | None = None):
     """SIGTERM raises KeyboardInterrupt in the main thread for the block, so that a ``kill`` (a scheduler's, a
-    timeout's) stops the work as Ctrl-C does: training saves its checkpoint, evaluation writes nothing half."""
+    timeout's) stops the work as Ctrl-C does: training saves its checkpoint, evaluation writes nothing half.
+    ``first`` is called before it is raised (passing the signal on to child processes, say)."""
     import signal
     import threading
 
@@ -66,6 +67,8 @@ def sigterm_as_interrupt():
         return
 
     def interrupt(signum, frame):
+        if first is not None:
+            first()
         raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGTERM, interrupt)

@@ -80,7 +80,7 @@ def recipe_learner(name: str, family: str = "off") -> Learner:
 # recipe is its file in hparams/recipes/ (docs/training.md says what each adds). A new row is a new recipe and a name
 # here.
 LEARNERS: tuple[Learner, ...] = tuple(recipe_learner(name, family) for name, family in (
-    ("madsac", "off"), ("sac-discrete", "off"), ("maddpg-discrete", "off"), ("madsac-3m", "off"),
+    ("madsac", "off"), ("madsac-tuned", "off"), ("sac-discrete", "off"), ("maddpg-discrete", "off"), ("madsac-3m", "off"),
     ("sac-discrete-3m", "off"), ("maddpg-discrete-3m", "off"), ("madsac-continuous", "off"),
     ("sac", "off"), ("maddpg", "off"), ("ippo", "on"), ("mappo", "on"), ("mappo-distill", "on"),
     ("mappo-rollout-distill", "on"), ("mappo-rollout-keep", "on"), ("mappo-plan-keep", "on"),
@@ -508,6 +508,10 @@ def main(argv: list[str] | None = None) -> int:
             ex.close()
     except (ConfigError, executors.TaskLost) as err:
         return cli.fail("python -m uavsearch.reproduce", err)
+    except KeyboardInterrupt:  # Ctrl-C, or a SIGTERM that runs.execute passed on to its train.py children
+        print(f"python -m uavsearch.reproduce: interrupted: each run stopped saved a checkpoint; the same command "
+              f"goes on from there (no table written to {out})", file=sys.stderr)
+        return 130
     failed = [o for o in runs + evals if o.returncode != 0]
     for o in failed:
         print(f"reproduce: {o.name} ({o.folder}): {o.status}: {o.note}", file=sys.stderr)

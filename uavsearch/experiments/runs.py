@@ -17,11 +17,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
 import shlex
+import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -323,14 +326,56 @@ def train_one(spec: RunSpec, runs_dir: Path, found: list[tuple[Path, dict]] = ()
             log.flush()
             # the lock's descriptor goes to train.py too: the lock holds while it trains, even if we die, and
             # train.py knows it as the lock of its run folder (LOCK_FD_ENV), not another process's
-            rc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                pass_fds=(fd,), env={**os.environ, LOCK_FD_ENV: str(fd)}, check=False).returncode
+            rc = _child(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, pass_fds=(fd,),
+                        env={**os.environ, LOCK_FD_ENV: str(fd)})
         seconds = time.monotonic() - start
         got = final_progress(own)
         note = "" if rc == 0 else f"train.py exited {rc}; see {own / LOG_NAME}"
         return Outcome(spec, spec.label, st.kind, own, rc, seconds, got[0] if got else None, note)
     finally:
         os.close(fd)
+
+
+_CHILDREN: set[subprocess.Popen] = set()  # the train.py and evaluate.py processes running now
+_CHILDREN_LOCK = threading.Lock()
+_STOPPING = threading.Event()  # set by a SIGTERM: no child is started after it
+
+
+def _child(cmd: Sequence[str], **popen) -> int:
+    """``subprocess.run(cmd, **popen).returncode``, the child known to :func:`_terminate_children` while it runs
+    (-SIGTERM, nothing started, once the work is being stopped)."""
+    with _CHILDREN_LOCK:
+        if _STOPPING.is_set():
+            return -signal.SIGTERM
+        proc = subprocess.Popen(cmd, **popen)
+        _CHILDREN.add(proc)
+    try:
+        return proc.wait()
+    finally:
+        with _CHILDREN_LOCK:
+            _CHILDREN.discard(proc)
+
+
+@contextlib.contextmanager
+def _terminate_children():
+    """A SIGTERM to this process (``kill``, a scheduler's stop) goes on to every child running, as Ctrl-C reaches
+    them from the terminal: each train.py saves its checkpoint and a rerun resumes it. No child starts after it,
+    and KeyboardInterrupt is raised in the main thread once they have been told. Without this the default action
+    ended this process alone, and its children trained on, orphaned, holding their runs' locks."""
+    from uavsearch import cli
+
+    def terminate() -> None:
+        with _CHILDREN_LOCK:
+            _STOPPING.set()
+            for proc in _CHILDREN:
+                with contextlib.suppress(ProcessLookupError):
+                    proc.send_signal(signal.SIGTERM)
+
+    try:
+        with cli.sigterm_as_interrupt(terminate):
+            yield
+    finally:
+        _STOPPING.clear()
 
 
 def evaluate_one(ev: EvalSpec, argv: list[str], folders: Sequence[Path],
@@ -343,8 +388,7 @@ def evaluate_one(ev: EvalSpec, argv: list[str], folders: Sequence[Path],
     start = time.monotonic()
     cmd = [*(eval_cmd or [*_python(), str(EVAL_SCRIPT)]), *argv]
     with open(out / "evaluate.log", "wb") as log:
-        rc = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                            check=False).returncode
+        rc = _child(cmd, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
     return Outcome(ev, ev.name, "evaluate", out, rc, time.monotonic() - start,
                    note="" if rc == 0 else f"evaluate.py exited {rc}; see {out / 'evaluate.log'}")
 
@@ -380,7 +424,12 @@ def execute(plan: Plan, runs_dir: str | Path, out: str | Path, workers: int = 1,
     from uavsearch.evaluation.executors import LocalExecutor
 
     executor = executor or LocalExecutor(workers)
-    runs_dir, out = Path(runs_dir), Path(out)
+    with _terminate_children():
+        return _execute(plan, Path(runs_dir), Path(out), reuse, progress, train_cmd, eval_cmd, executor)
+
+
+def _execute(plan: Plan, runs_dir: Path, out: Path, reuse: Sequence[Path], progress: bool,
+             train_cmd: Sequence[str] | None, eval_cmd: Sequence[str] | None, executor) -> tuple[list, list]:
     found = index_runs([runs_dir, *reuse])
     statuses = {spec: run_status(spec, runs_dir, found) for spec in plan.runs}
     if conflicts := [s for s in statuses.values() if s.kind == "conflict"]:
