@@ -10,6 +10,7 @@ import uavsearch
 from uavsearch.evaluation import run_episode
 from uavsearch.experiments import openloop
 from uavsearch.scenario import load_scenario
+from uavsearch.teams import make_team
 from uavsearch.teams.plan import PLANS, PlanTeam, load_plan
 
 QUIET = dict(uav={"camera": {"pfa": 0.0}, "mad": {"pfa": 0.0}}, helicopter={"buoy": {"pfa": 0.0}})
@@ -219,7 +220,10 @@ def test_late_buoys_count_in_the_score_and_are_recorded(tmp_path):
             "--late-buoys", "26,28", "--particles", "2000", "--iterations", "1", "--out", str(out), "--no-progress"]
     assert openloop.main(argv) == 0
     made = load_plan(out, env.scenario).made_by
-    assert (made["helicopter_waits"], made["buoy_drop"], made["late_buoys"]) == ("uav", "cover", [26.0, 28.0])
+    assert made["played_with"] == {"helicopter_waits": "uav", "buoy_drop": "cover", "late_buoys": [26.0, 28.0]}
+    played = make_team("plan", env, path=str(out))  # played as it was searched, with no parameter given
+    assert (played.greedy.helicopter_waits, played.greedy.buoy_drop, played.greedy.late_buoys) == (
+        "uav", "cover", (26.0, 28.0))
     assert made["score"] >= round(late[0], 5) - 1e-5
 
 

@@ -131,7 +131,8 @@ def test_resume_after_goes_back_to_the_plan_once_the_reports_stop_and_the_belief
     again. Episodes of level 1 where the UAVs' false alarms come early."""
     env = uavsearch.parallel_env(mode, 1)
     sc = env.scenario
-    team = make_team("plan", env, resume_after=2, resume_mass=resume_mass, resume_radius_km=3.0)
+    # the plans greedy plays as it is (the shadow below): not the default ones, which are played with uav + cover
+    team = make_team("plan", env, path=f"{mode}-1", resume_after=2, resume_mass=resume_mass, resume_radius_km=3.0)
     shadow = GreedyTeam(env, search_buoys=len(team.plan_.buoys))
     cx = (np.arange(env.model.nx) + 0.5)[:, None] * sc.cell_km
     cy = (np.arange(env.model.ny) + 0.5)[None, :] * sc.cell_km
@@ -193,14 +194,54 @@ def test_a_shipped_plan_by_name_is_its_file_and_an_unknown_name_lists_the_shippe
 @pytest.mark.parametrize("name", sorted(p.stem for p in PLANS.glob("*.yml")))
 def test_every_shipped_plan_fits_its_scenario_and_is_its_default_there(name):
     """A shipped plan names the scenario and level it was searched for and loads there (its headings cover T_max,
-    its buoys are in the sea); ``<scenario>-<level>.yml`` is what ``plan`` plays there with no path."""
+    its buoys are in the sea); DEFAULT_PLANS's (else ``<scenario>-<level>.yml``) is what ``plan`` plays there with no
+    path, as it was searched to be played."""
+    from uavsearch.teams.plan import DEFAULT_PLANS
+
     meta = yaml.safe_load((PLANS / f"{name}.yml").read_text())
     env = uavsearch.parallel_env(meta["scenario"], meta["level"])
-    plan = make_team("plan", env, path=name).plan_
-    assert plan.headings.shape == (env.scenario.n_uavs, env.model.n_steps)
-    if name == f"{meta['scenario']}-{meta['level']}":
-        default = make_team("plan", env).plan_
-        assert np.array_equal(default.headings, plan.headings) and default.buoys == plan.buoys
+    team = make_team("plan", env, path=name)
+    assert team.plan_.headings.shape == (env.scenario.n_uavs, env.model.n_steps)
+    played = meta["made_by"].get("played_with", {})
+    assert team.greedy.helicopter_waits == played.get("helicopter_waits", "centre")
+    assert team.greedy.buoy_drop == played.get("buoy_drop", "peak")
+    assert team.greedy.late_buoys == tuple(played.get("late_buoys", ()))
+    assert team.resume_after == played.get("resume_after", 0)
+    key = (meta["scenario"], meta["level"])
+    if name == DEFAULT_PLANS.get(key, f"{meta['scenario']}-{meta['level']}"):
+        default = make_team("plan", env)
+        assert np.array_equal(default.plan_.headings, team.plan_.headings) and default.plan_.buoys == team.plan_.buoys
+        assert (default.greedy.helicopter_waits, default.greedy.late_buoys, default.resume_after) == (
+            team.greedy.helicopter_waits, team.greedy.late_buoys, team.resume_after)
+
+
+def test_the_default_plan_is_the_best_shipped_and_what_is_given_wins_over_its_played_with():
+    """With no path the plan team plays the beam plan on surveillance level 1 (uav, cover, late buoys at 26 and 28
+    min: the README's plan row) and the deadline plan resuming after 1 step on interception level 1; a parameter
+    given wins over the file's played_with, and a plan file without one plays the team's defaults."""
+    surv, icpt = uavsearch.parallel_env("surveillance", 1), uavsearch.parallel_env("interception", 1)
+    beam = make_team("plan", surv)
+    assert len(beam.plan_.buoys) == 4 and beam.plan_.made_by["held_out_p_detected"] == 0.8218
+    assert (beam.greedy.helicopter_waits, beam.greedy.buoy_drop, beam.greedy.late_buoys) == ("uav", "cover",
+                                                                                             (26.0, 28.0))
+    given = make_team("plan", surv, helicopter_waits="centre", late_buoys=[])
+    assert (given.greedy.helicopter_waits, given.greedy.buoy_drop, given.greedy.late_buoys) == ("centre", "cover", ())
+    old = make_team("plan", surv, path="surveillance-1")
+    assert (old.greedy.helicopter_waits, old.greedy.buoy_drop, old.greedy.late_buoys, old.resume_after) == (
+        "centre", "peak", (), 0)
+    deadline = make_team("plan", icpt)
+    assert deadline.resume_after == 1 and "protected point" in deadline.plan_.made_by["why"]
+    assert make_team("plan", icpt, resume_after=0).resume_after == 0
+
+
+def test_a_plan_files_played_with_names_the_allowed_parameters(tmp_path):
+    env = uavsearch.parallel_env("surveillance", 1)
+    raw = yaml.safe_load((PLANS / "surveillance-1.yml").read_text())
+    raw["made_by"] = {"played_with": {"helicopter_wait": "uav"}}
+    (tmp_path / "p.yml").write_text(yaml.safe_dump(raw))
+    with pytest.raises(ValueError, match=r"made_by.played_with must be a mapping of the plan team's parameters "
+                                         r"helicopter_waits, buoy_drop, late_buoys, resume_after"):
+        make_team("plan", env, path=str(tmp_path / "p.yml"))
 
 
 def test_rehearsal_heads_where_the_helicopter_lays_the_plans_buoys():

@@ -195,8 +195,8 @@ def test_greedy_helicopter_waits_by_the_uav_nearest_the_belief_centre():
     assert GreedyTeam(env).plan(pic)[2][0] == to_centre
     assert GreedyTeam(env, helicopter_waits="uav").plan(pic)[2][0] == to_uav
     laid = dataclasses.replace(pic, buoys_left=np.array([sc.helicopter.sonar_buoys - 2]))  # the plan's 2 are out
-    assert make_team("plan", env, helicopter_waits="uav").plan(laid)[2][0] == to_uav
-    assert make_team("plan", env).plan(laid)[2][0] == to_centre
+    assert make_team("plan", env, path="surveillance-1", helicopter_waits="uav").plan(laid)[2][0] == to_uav
+    assert make_team("plan", env, path="surveillance-1").plan(laid)[2][0] == to_centre
 
 
 @pytest.mark.parametrize("name", ["greedy", "plan", "rollout"])

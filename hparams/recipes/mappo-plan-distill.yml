@@ -8,6 +8,7 @@ default:
   critic_observes: privileged
   distill:
     teacher: plan
+    teacher_kwargs: {path: surveillance-1}  # the plan it was made with; a plan team with no path plays the best shipped since 2026-12-25
     rounds: 4
     episodes: 100
     value_timesteps: 150000

@@ -11,6 +11,7 @@ default:
   distill:
     teacher: plan
     teacher_kwargs:
+      path: interception-1  # the plan it was made with; a plan team with no path plays the best shipped since 2026-12-25
       resume_after: 1
     rounds: 4
     value_timesteps: 150000

@@ -45,6 +45,7 @@ hparams:
   distill:
     teacher: plan
     teacher_kwargs:
+      path: interception-1  # written in on 2026-12-25: the plan team's default then, which it was trained with
       resume_after: 1
     rounds: 4
     episodes: 240

@@ -547,7 +547,7 @@ def main(argv: list[str] | None = None) -> int:
             **({"pairs": args.pairs} if args.pairs > 1 else {}),
             **({"evasion": args.evasion} if args.evasion != "alpha" else {}),
             **({"order": list(args.order)} if args.order is not None else {}),
-            **{k: list(v) if isinstance(v, tuple) else v for k, v in team_kw.items() if v != p.get_default(k)},
+            **ol.played_with(team_kw, p),
             "particle_seeds": f"{ol.PARTICLE_SEED}..", "held_out_seeds": f"{ol.HELD_OUT_SEED}.."}
 
     def save(pl, s):

@@ -320,6 +320,13 @@ def optimize(env, plan, parts, iterations: int, alpha: float | None = None, seed
     return best, best_score, log
 
 
+def played_with(team_kw: dict, p: argparse.ArgumentParser) -> dict:
+    """``made_by``'s ``played_with``: the plan team's parameters the search rehearsed with where they are not the
+    defaults (a plan file's defaults when it is played: :func:`uavsearch.teams.plan.played_with`); {} if none."""
+    kw = {k: list(v) if isinstance(v, tuple) else v for k, v in team_kw.items() if v != p.get_default(k)}
+    return {"played_with": kw} if kw else {}
+
+
 def minutes_list(text: str) -> tuple[float, ...]:
     """An argparse ``type``: comma-separated minutes (``26,28``), or empty for none."""
     try:
@@ -399,7 +406,7 @@ def main(argv: list[str] | None = None) -> int:
             "seed": args.seed,
             **({"temperature": args.temperature} if args.temperature else {}),
             **({"joint_moves": True} if args.joint_moves else {}),
-            **{k: list(v) if isinstance(v, tuple) else v for k, v in team_kw.items() if v != p.get_default(k)},
+            **played_with(team_kw, p),
             "particle_seeds": f"{PARTICLE_SEED}..", "held_out_seeds": f"{HELD_OUT_SEED}.."}
 
     def save(p, s):

@@ -36,6 +36,14 @@ from uavsearch.teams.greedy import GreedyTeam
 
 PLANS = Path(__file__).parent / "plans"  # shipped plans, <scenario>-<level>.yml
 AFTER = ("greedy", "rollout")  # who plays after the first report
+# The plan the team plays where no path is given: the best shipped for that scenario and level (README, Results;
+# docs/results.md). Elsewhere <scenario>-<level>.yml. Until 2026-12-25 it was <scenario>-<level>.yml everywhere:
+# an older command with no path meant path=surveillance-1 (or interception-1).
+DEFAULT_PLANS = {("surveillance", 1): "surveillance-1-beam", ("interception", 1): "interception-1-deadline"}
+# The parameters a plan file's made_by.played_with may set (how it was searched to be played), and what the team
+# plays where neither the caller nor the file sets them.
+PLAYED_WITH = {"helicopter_waits": "centre", "buoy_drop": "peak", "late_buoys": (), "resume_after": 0,
+               "resume_mass": 1.0, "resume_radius_km": 3.0}
 
 
 def shipped_plans() -> str:
@@ -102,7 +110,18 @@ def load_plan(path: str | Path, sc) -> SearchPlan:
         raise ValueError(f"{path}: headings must be one list of heading indices per UAV, all of one length") from None
     plan = SearchPlan(str(raw["scenario"]), raw["level"], headings, list(raw.get("buoys") or []),
                       dict(raw.get("made_by") or {}))
+    played = plan.made_by.get("played_with") or {}
+    if not isinstance(played, dict) or (unknown := sorted(set(played) - set(PLAYED_WITH))):
+        raise ValueError(f"{path}: made_by.played_with must be a mapping of the plan team's parameters "
+                         f"{', '.join(PLAYED_WITH)}; got {played!r}")
     return check_plan(plan, sc, str(path))
+
+
+def played_with(plan: SearchPlan, **given) -> dict:
+    """The plan team's :data:`PLAYED_WITH` parameters: each one ``given`` (not None), else the plan file's
+    ``made_by.played_with``, else the team's default."""
+    from_file = plan.made_by.get("played_with") or {}
+    return {k: given[k] if given.get(k) is not None else from_file.get(k, default) for k, default in PLAYED_WITH.items()}
 
 
 def helicopter_order(sc, x: float, y: float, point: tuple[float, float]) -> tuple[int, list[bool]]:
@@ -162,7 +181,11 @@ class PlanTeam(Team):
         (``uavsearch/teams/plans/<name>.yml``: ``surveillance-1-4buoys``, ``surveillance-1-4buoys-late`` and
         ``surveillance-1-beam``, the last two searched with ``uav`` + ``cover`` + ``late_buoys`` [26, 28];
         ``interception-1-deadline``, searched to the protected point and played with ``resume_after`` 1); empty:
-        the plan shipped for it (``uavsearch/teams/plans/<scenario>-<level>.yml``)
+        the best plan shipped for it (:data:`DEFAULT_PLANS`: ``surveillance-1-beam`` on surveillance level 1,
+        ``interception-1-deadline`` on interception level 1; elsewhere ``<scenario>-<level>.yml``). The
+        parameters below that are not given (None) are the plan file's ``made_by.played_with`` (how it was
+        searched to be played: ``uav``, ``cover`` and late buoys at 26 and 28 min for the beam plan), else
+        :data:`PLAYED_WITH`'s defaults (``centre``, ``peak``, none, 0, 1.0, 3.0)
     :param claim_radius_km, mad_mass: the greedy team's (see :class:`GreedyTeam`); its ``search_buoys`` is the
         number of the plan's buoys
     :param after: who plays after the first report: ``greedy``, or ``rollout`` (the rollout planner on that
@@ -188,33 +211,38 @@ class PlanTeam(Team):
     name = "plan"
 
     def __init__(self, env, seed=None, path: str = "", claim_radius_km: float | None = None, mad_mass: float = 1e-3,
-                 after: str = "greedy", horizon: int = 40, helicopter_waits: str = "centre", buoy_drop: str = "peak",
-                 late_buoys: tuple[float, ...] = (), resume_after: int = 0, resume_mass: float = 1.0,
-                 resume_radius_km: float = 3.0):
+                 after: str = "greedy", horizon: int = 40, helicopter_waits: str | None = None,
+                 buoy_drop: str | None = None, late_buoys: tuple[float, ...] | None = None,
+                 resume_after: int | None = None, resume_mass: float | None = None,
+                 resume_radius_km: float | None = None):
         sc = (env.unwrapped if hasattr(env, "unwrapped") else env).scenario
         if not isinstance(path, str):
             raise ValueError(f"plan path must be a plan file (YAML), got {path!r}")
         if after not in AFTER:
             raise ValueError(f"plan after must be one of: {', '.join(AFTER)}; got {after!r}")
-        if isinstance(resume_after, bool) or not isinstance(resume_after, int) or resume_after < 0:
-            raise ValueError(f"plan resume_after must be a whole number of steps >= 0 (0: never), got {resume_after!r}")
-        for name, v, hi in (("resume_mass", resume_mass, 1.0), ("resume_radius_km", resume_radius_km, math.inf)):
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0.0 < v <= hi:
-                raise ValueError(f"plan {name} must be a number in (0, {hi:g}], got {v!r}")
         if path and not path.endswith((".yml", ".yaml")):  # a shipped plan by name
             if not (PLANS / f"{path}.yml").is_file():
                 raise ValueError(f"plan path: {path!r} is neither a plan file (.yml) nor a shipped plan; shipped: "
                                  f"{shipped_plans()}")
             path = str(PLANS / f"{path}.yml")
-        if not path:  # the shipped plan of this scenario, if there is one
-            shipped = PLANS / f"{sc.name}-{sc.level}.yml"
+        if not path:  # the best plan shipped for this scenario, if there is one
+            shipped = PLANS / f"{DEFAULT_PLANS.get((sc.name, int(sc.level)), f'{sc.name}-{sc.level}')}.yml"
             if not shipped.is_file():
                 raise ValueError(f"plan path: no plan ships for {sc.name} level {sc.level} (shipped: "
                                  f"{shipped_plans()}); make one with python -m uavsearch.experiments.openloop and pass path=FILE")
             path = str(shipped)
-        self._setup(env, seed, load_plan(path, sc), after, horizon, (resume_after, resume_mass, resume_radius_km),
-                    claim_radius_km=claim_radius_km,
-                    mad_mass=mad_mass, helicopter_waits=helicopter_waits, buoy_drop=buoy_drop, late_buoys=late_buoys)
+        plan = load_plan(path, sc)
+        p = played_with(plan, helicopter_waits=helicopter_waits, buoy_drop=buoy_drop, late_buoys=late_buoys,
+                        resume_after=resume_after, resume_mass=resume_mass, resume_radius_km=resume_radius_km)
+        if isinstance(p["resume_after"], bool) or not isinstance(p["resume_after"], int) or p["resume_after"] < 0:
+            raise ValueError(f"plan resume_after must be a whole number of steps >= 0 (0: never), got "
+                             f"{p['resume_after']!r}")
+        for name, hi in (("resume_mass", 1.0), ("resume_radius_km", math.inf)):
+            if isinstance(v := p[name], bool) or not isinstance(v, (int, float)) or not 0.0 < v <= hi:
+                raise ValueError(f"plan {name} must be a number in (0, {hi:g}], got {v!r}")
+        self._setup(env, seed, plan, after, horizon, (p["resume_after"], p["resume_mass"], p["resume_radius_km"]),
+                    claim_radius_km=claim_radius_km, mad_mass=mad_mass, helicopter_waits=p["helicopter_waits"],
+                    buoy_drop=p["buoy_drop"], late_buoys=tuple(p["late_buoys"]))
 
     @classmethod
     def from_plan(cls, env, plan: SearchPlan, seed=None, after: str = "greedy", horizon: int = 40,

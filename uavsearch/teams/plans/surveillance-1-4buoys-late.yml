@@ -15,9 +15,10 @@ made_by:
   iterations: 5000
   evasion: exact
   seed: 1
-  helicopter_waits: uav
-  buoy_drop: cover
-  late_buoys: [26.0, 28.0]
+  played_with:
+    helicopter_waits: uav
+    buoy_drop: cover
+    late_buoys: [26.0, 28.0]
   particle_seeds: 300000000..
   held_out_seeds: 300100000..
   score: 0.77411
