@@ -80,7 +80,8 @@ def recipe_learner(name: str, family: str = "off") -> Learner:
 # recipe is its file in hparams/recipes/ (docs/training.md says what each adds). A new row is a new recipe and a name
 # here.
 LEARNERS: tuple[Learner, ...] = tuple(recipe_learner(name, family) for name, family in (
-    ("madsac", "off"), ("madsac-tuned", "off"), ("sac-discrete", "off"), ("maddpg-discrete", "off"), ("madsac-3m", "off"),
+    ("madsac", "off"), ("madsac-tuned", "off"), ("sac-discrete", "off"), ("maddpg-discrete", "off"),
+    ("sac-discrete-madsac-tuned", "off"), ("maddpg-discrete-madsac-tuned", "off"), ("madsac-3m", "off"),
     ("sac-discrete-3m", "off"), ("maddpg-discrete-3m", "off"), ("madsac-continuous", "off"),
     ("sac", "off"), ("maddpg", "off"), ("ippo", "on"), ("mappo", "on"), ("mappo-distill", "on"),
     ("mappo-rollout-distill", "on"), ("mappo-rollout-keep", "on"), ("mappo-plan-keep", "on"),
