@@ -278,6 +278,10 @@ def test_pieces_share_runs_and_the_cli_checks_its_input(capsys):
     madsac = [s for s in table8.runs if s.label == "madsac"]
     assert set(madsac) <= set(escalation.runs) and set(madsac) <= set(ablations.runs)
     assert madsac[0].timesteps == 1_000_000 and madsac[0].episodes == 2000
+    for label in ("madsac-tuned", "sac-discrete", "maddpg-discrete", "sac-discrete-madsac-tuned",
+                  "maddpg-discrete-madsac-tuned"):  # the paper's budget: a tuned recipe's n_timesteps would be its own
+        spec = next(s for s in table8.runs if s.label == label)
+        assert (spec.timesteps, spec.episodes) == (1_000_000, 2000), label
     distill = next(s for s in table8.runs if s.label == "mappo-distill")
     # a row is its recipe file, which train.py reads as reproduce does
     assert distill.algo == "mappo" and distill.hparams == "hparams/recipes/mappo-distill.yml"

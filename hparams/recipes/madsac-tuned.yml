@@ -6,7 +6,6 @@
 algo: madsac
 about: "MADSAC as the paper specifies it (discrete actions), tuned: trial 58 of the discrete study"
 default:
-  n_timesteps: 1000000
   n_envs: 4
   learning_rate: 0.0008796917192554915
   buffer_size: 100000

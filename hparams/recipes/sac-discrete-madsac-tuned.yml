@@ -5,7 +5,6 @@
 algo: sac
 about: 'SAC-Discrete, parameter shared, with the tuned MADSAC''s settings (trial 58): the paper''s order on equal settings'
 default:
-  n_timesteps: 1000000
   n_envs: 4
   learning_rate: 0.0008796917192554915
   buffer_size: 100000
